@@ -1,0 +1,8 @@
+cmake_minimum_required(VERSION 3.10)
+project(turntable_calibration_msgs)
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs sensor_msgs geometry_msgs actionlib_msgs)
+add_message_files(FILES CalibrationStatus.msg SequencerProgress.msg)
+add_service_files(FILES Solve.srv Capture.srv)
+add_action_files(FILES MoveTurntable.action)
+generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs actionlib_msgs)
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs sensor_msgs geometry_msgs actionlib_msgs)
