@@ -1,0 +1,1 @@
+"""Capture sequencer: grid planning (ROS-free) and the sequencer node."""

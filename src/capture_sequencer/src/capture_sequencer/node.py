@@ -1,0 +1,520 @@
+"""The sequencer node: drives /turntable/move and the camera triggers over the planned grid,
+records the run to a bag as it goes, reports progress. See the package README for the interface.
+
+Exit codes: 0 done; 1 stopped on a failed pose (the message names the pose and prints the command
+that resumes); 2 bad arguments / rig description / resume bag; 3 the turntable action server is
+not available; 130 interrupted (Ctrl-C / SIGTERM).
+"""
+import argparse
+import collections
+import json
+import math
+import os
+import shlex
+import sys
+import threading
+import time
+
+from . import bagio
+from .planning import PlanningError, coverage_stats, format_plan, make_plan
+from .rig import ConfigError, load_rig
+
+EXIT_OK, EXIT_STOPPED, EXIT_USAGE, EXIT_NO_SERVER, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+def build_parser():
+    p = argparse.ArgumentParser(
+        prog="rosrun capture_sequencer sequencer",
+        description="Plan the turntable grid, then move / settle / capture at every pose, "
+                    "recording the whole run to a bag as it goes.")
+    p.add_argument("--plan", choices=("paper", "coverage"), default="paper",
+                   help="paper: 4x4 poses per camera at the step (default); coverage: the lattice "
+                        "that brings the board to every part of each image")
+    p.add_argument("--rig", required=True, help="nominal rig description (e.g. config/rig_nominal.yaml)")
+    p.add_argument("--bag", help="bag to write (must not exist); with --resume the default is "
+                                 "<stem>.resumeN.bag beside the resumed bag")
+    p.add_argument("--resume", metavar="BAG", help="continue the run recorded in BAG: poses captured there "
+                                                  "(and in the runs it resumed) are skipped")
+    p.add_argument("--dry-run", action="store_true", help="print the plan and exit (no ROS needed)")
+    p.add_argument("--cameras", help="comma-separated subset of the rig's cameras to plan for")
+    p.add_argument("--limit", type=int, default=0, help="only the first N poses of the plan (0 = all)")
+    p.add_argument("--action", default="/turntable/move", help="MoveTurntable action (default %(default)s)")
+    p.add_argument("--retries", type=int, default=3,
+                   help="attempts per step (move, capture) before stopping (default %(default)s)")
+    p.add_argument("--retry-delay", type=float, default=1.0, help="seconds between attempts (default %(default)s)")
+    p.add_argument("--move-timeout", type=float, default=120.0,
+                   help="seconds to wait for a move to settle (default %(default)s)")
+    p.add_argument("--capture-timeout", type=float, default=10.0,
+                   help="seconds for /camN/capture to answer, or for a free-running camera's frame "
+                        "after the settle (default %(default)s)")
+    p.add_argument("--image-timeout", type=float, default=5.0,
+                   help="seconds for the captured image to arrive on /camN/image_raw (default %(default)s)")
+    p.add_argument("--wait-servers", type=float, default=30.0,
+                   help="seconds to wait for the action server at start (default %(default)s)")
+    p.add_argument("--angle-tolerance-deg", type=float, default=0.1,
+                   help="settled angles must be within this of the planned ones (default %(default)s)")
+    p.add_argument("--no-trigger", default="",
+                   help="comma-separated cameras to treat as free-running (overrides the rig's trigger)")
+    p.add_argument("--no-pause", action="store_true",
+                   help="do not wait for the operator between segments (board placements)")
+    return p
+
+
+def resume_command(argv_args, bag_path):
+    """The command that resumes: the same arguments, without --bag/--resume/--dry-run, plus --resume."""
+    out, skip = [], False
+    for a in argv_args:
+        if skip:
+            skip = False
+            continue
+        if a in ("--bag", "--resume"):
+            skip = True
+            continue
+        if a.startswith("--bag=") or a.startswith("--resume=") or a == "--dry-run":
+            continue
+        out.append(a)
+    # make a relative rig path absolute so the command works from anywhere
+    for i, a in enumerate(out):
+        if a == "--rig" and i + 1 < len(out):
+            out[i + 1] = os.path.abspath(out[i + 1])
+        elif a.startswith("--rig="):
+            out[i] = "--rig=" + os.path.abspath(a[len("--rig="):])
+    return " ".join(shlex.quote(x) for x in ["rosrun", "capture_sequencer", "sequencer"] + out
+                    + ["--resume", os.path.abspath(bag_path)])
+
+
+def fmt_duration(s):
+    s = int(round(max(0.0, s)))
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return "%d:%02d:%02d" % (h, m, sec) if h else "%d:%02d" % (m, sec)
+
+
+class Console:
+    """Progress bar on stdout: redrawn in place on a terminal, one line per event otherwise."""
+
+    def __init__(self, stream=sys.stdout):
+        self.stream = stream
+        self.tty = stream.isatty()
+        self._bar_shown = False
+
+    def bar(self, k, n, text, elapsed, remaining):
+        width = 30
+        filled = int(round(width * k / float(max(n, 1))))
+        line = "[%s%s] pose %d of %d | %s | elapsed %s | left %s" % (
+            "#" * filled, "-" * (width - filled), k, n, text, fmt_duration(elapsed),
+            "?" if remaining is None else "~" + fmt_duration(remaining))
+        if self.tty:
+            self.stream.write("\r\033[K" + line)
+            self._bar_shown = True
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def say(self, text):
+        if self._bar_shown:
+            self.stream.write("\n")
+            self._bar_shown = False
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+class StepFailed(Exception):
+    pass
+
+
+class ImageWatch:
+    """Headers of recent frames of one camera, to confirm a capture arrived."""
+
+    def __init__(self):
+        self.cond = threading.Condition()
+        self.frames = collections.deque(maxlen=500)  # (stamp, seq)
+
+    def add(self, stamp, seq):
+        with self.cond:
+            self.frames.append((stamp, seq))
+            self.cond.notify_all()
+
+    def wait(self, predicate, timeout):
+        deadline = time.time() + timeout
+        with self.cond:
+            while True:
+                for f in self.frames:
+                    if predicate(f):
+                        return f
+                left = deadline - time.time()
+                if left <= 0:
+                    return None
+                self.cond.wait(min(left, 0.1))
+
+
+def call_with_timeout(fn, timeout):
+    """Runs fn() in a daemon thread; returns its result, raises its exception, or TimeoutError."""
+    box = {}
+
+    def run():
+        try:
+            box["r"] = fn()
+        except Exception as e:  # noqa: BLE001
+            box["e"] = e
+
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    t.join(timeout)
+    if t.is_alive():
+        raise TimeoutError("no answer within %.1f s" % timeout)
+    if "e" in box:
+        raise box["e"]
+    return box["r"]
+
+
+class Sequencer:
+    def __init__(self, args, argv_args, rig, plan, bag_path, done_keys, resumed_from, console):
+        import rospy
+        from sensor_msgs.msg import CameraInfo, Image, JointState
+        from std_msgs.msg import String
+        from turntable_calibration_msgs.msg import SequencerProgress
+        self.rospy = rospy
+        self.args, self.argv_args = args, argv_args
+        self.rig, self.plan = rig, plan
+        self.bag_path = bag_path
+        self.done_keys = set(done_keys)
+        self.console = console
+        self.no_trigger = set(c for c in args.no_trigger.split(",") if c)
+        self.poses = plan.poses()
+        self.todo = [p for p in self.poses if p.key not in self.done_keys]
+        self.SequencerProgress = SequencerProgress
+        self.t0 = time.time()
+        self.captured_now = 0
+        self.pose_times = []
+
+        self.bag = bagio.BagRecorder(bag_path)
+        self.pub_progress = rospy.Publisher("~progress", SequencerProgress, queue_size=10, latch=True)
+        self.pub_log = rospy.Publisher("~capture_log", SequencerProgress, queue_size=100, latch=True)
+        self.pub_plan = rospy.Publisher("~plan", String, queue_size=1, latch=True)
+
+        self.watch = {c: ImageWatch() for c in rig.cameras}
+        self.subs = [rospy.Subscriber("/turntable/joint_states", JointState, self._record,
+                                      callback_args="/turntable/joint_states", queue_size=200)]
+        for c in rig.cameras:
+            self.subs.append(rospy.Subscriber("/%s/image_raw" % c, Image, self._on_image, callback_args=c,
+                                              queue_size=20, buff_size=1 << 25))
+            self.subs.append(rospy.Subscriber("/%s/camera_info" % c, CameraInfo, self._record,
+                                              callback_args="/%s/camera_info" % c, queue_size=50))
+
+        record = {"format": bagio.LOG_FORMAT, "plan": plan.to_dict(), "rig_file": os.path.abspath(args.rig),
+                  "rig": rig.raw, "arguments": argv_args, "started_wall": time.time(),
+                  "bag": os.path.abspath(bag_path), "resumed_from": resumed_from,
+                  "already_captured": sorted(self.done_keys)}
+        msg = String(data=json.dumps(record))
+        self.bag.write(bagio.PLAN_TOPIC, msg, self._now(), durable=True)
+        self.pub_plan.publish(msg)
+
+    # -- recording ------------------------------------------------------------------------------
+    def _now(self, stamp=None):
+        t = self.rospy.Time.now()
+        if t.is_zero():
+            t = stamp if (stamp is not None and not stamp.is_zero()) else self.rospy.Time.from_sec(time.time())
+        return t
+
+    def _record(self, msg, topic):
+        stamp = getattr(getattr(msg, "header", None), "stamp", None)
+        self.bag.write(topic, msg, self._now(stamp))
+
+    def _on_image(self, msg, camera):
+        self.bag.write("/%s/image_raw" % camera, msg, self._now(msg.header.stamp))
+        self.watch[camera].add(msg.header.stamp, msg.header.seq)
+
+    # -- progress -------------------------------------------------------------------------------
+    def _remaining(self):
+        left = len([p for p in self.todo if p.key not in self.done_keys])
+        if not self.pose_times:
+            return None
+        return left * (sum(self.pose_times) / len(self.pose_times))
+
+    def _progress_msg(self, pose, state, message, stamp=None):
+        m = self.SequencerProgress()
+        m.header.stamp = stamp if stamp is not None else self._now()
+        if pose is not None:
+            m.pose_index, m.camera, m.outer, m.inner, m.segment = (pose.index + 1, pose.camera, pose.outer,
+                                                                   pose.inner, pose.segment)
+        m.pose_count = len(self.poses)
+        m.elapsed = time.time() - self.t0
+        r = self._remaining()
+        m.remaining = -1.0 if r is None else (0.0 if state == "done" else r)
+        m.state, m.message = state, message
+        return m
+
+    def progress(self, pose, state, message="", durable=False):
+        m = self._progress_msg(pose, state, message)
+        self.bag.write(bagio.PROGRESS_TOPIC, m, self._now(), durable=durable)
+        if not self.rospy.is_shutdown():
+            self.pub_progress.publish(m)
+        return m
+
+    def _bar(self, pose, what):
+        k = len(self.done_keys)
+        self.console.bar(k, len(self.poses), "%s %s outer %+.3f° inner %+.3f° %s" % (
+            pose.segment, pose.camera, math.degrees(pose.outer), math.degrees(pose.inner), what),
+            time.time() - self.t0, self._remaining())
+
+    # -- steps ----------------------------------------------------------------------------------
+    def connect(self):
+        import actionlib
+        from turntable_calibration_msgs.msg import MoveTurntableAction
+        self.client = actionlib.SimpleActionClient(self.args.action, MoveTurntableAction)
+        deadline = time.time() + self.args.wait_servers
+        while time.time() < deadline and not self.rospy.is_shutdown():
+            if self.client.wait_for_server(self.rospy.Duration(0.2)):
+                return True
+        return False
+
+    def move(self, pose):
+        from turntable_calibration_msgs.msg import MoveTurntableGoal
+        done = threading.Event()
+        box = {}
+
+        def on_done(state, result):
+            box["state"], box["result"] = state, result
+            done.set()
+
+        self.client.send_goal(MoveTurntableGoal(outer=pose.outer, inner=pose.inner), done_cb=on_done)
+        deadline = time.time() + self.args.move_timeout
+        while not done.wait(0.05):
+            if self.rospy.is_shutdown():
+                self.client.cancel_goal()
+                raise KeyboardInterrupt
+            if time.time() > deadline:
+                self.client.cancel_goal()
+                raise StepFailed("the turntable did not settle within %.0f s" % self.args.move_timeout)
+        r = box["result"]
+        if r is None:
+            raise StepFailed("the move ended without a result (action state %d)" % box["state"])
+        if not r.success:
+            raise StepFailed("the driver reports: %s" % (r.message or "move failed"))
+        if not (math.isfinite(r.outer) and math.isfinite(r.inner)):
+            raise StepFailed("the driver reports non-finite settled angles (%r, %r)" % (r.outer, r.inner))
+        tol = math.radians(self.args.angle_tolerance_deg)
+        if abs(r.outer - pose.outer) > tol or abs(r.inner - pose.inner) > tol:
+            raise StepFailed("settled at outer %.4f° inner %.4f°, more than %.3f° from the plan"
+                             % (math.degrees(r.outer), math.degrees(r.inner), self.args.angle_tolerance_deg))
+        return r
+
+    def capture(self, pose, settle_stamp):
+        cam = pose.camera
+        trigger = self.rig.cameras[cam].trigger and cam not in self.no_trigger
+        watch = self.watch[cam]
+        if not trigger:
+            f = watch.wait(lambda fr: fr[0] > settle_stamp, self.args.capture_timeout)
+            if f is None:
+                raise StepFailed("free-running camera %s: no frame on /%s/image_raw stamped after the settle "
+                                 "(%.3f) within %.1f s" % (cam, cam, settle_stamp.to_sec(), self.args.capture_timeout))
+            return f[0], f[1], False
+        from turntable_calibration_msgs.srv import Capture
+        name = "/%s/capture" % cam
+
+        def call():
+            self.rospy.wait_for_service(name, timeout=self.args.capture_timeout)
+            return self.rospy.ServiceProxy(name, Capture)(tag=pose.pose_id)
+        try:
+            resp = call_with_timeout(call, self.args.capture_timeout + 1.0)
+        except TimeoutError:
+            raise StepFailed("%s did not answer within %.1f s" % (name, self.args.capture_timeout))
+        except self.rospy.ROSException as e:
+            raise StepFailed("%s is not available (%s)" % (name, e))
+        except Exception as e:  # noqa: BLE001 - ServiceException, connection errors
+            raise StepFailed("%s failed: %s" % (name, e))
+        if not resp.success:
+            raise StepFailed("%s reports: %s" % (name, resp.message or "capture failed"))
+        f = watch.wait(lambda fr: fr[0] == resp.stamp, self.args.image_timeout)
+        if f is None:
+            raise StepFailed("%s answered (stamp %.6f, seq %d) but that image did not arrive on /%s/image_raw "
+                             "within %.1f s" % (name, resp.stamp.to_sec(), resp.seq, cam, self.args.image_timeout))
+        return resp.stamp, resp.seq, True
+
+    def attempt(self, pose, what, fn):
+        last = None
+        for k in range(1, self.args.retries + 1):
+            if self.rospy.is_shutdown():
+                raise KeyboardInterrupt
+            try:
+                return fn(), k
+            except StepFailed as e:
+                last = str(e)
+                self.console.say("pose %d of %d (%s, %s): %s attempt %d of %d failed: %s"
+                                 % (pose.index + 1, len(self.poses), pose.camera, pose.segment, what, k,
+                                    self.args.retries, last))
+                self.rospy.logwarn("pose %s: %s attempt %d failed: %s", pose.pose_id, what, k, last)
+                if k < self.args.retries:
+                    time.sleep(self.args.retry_delay)
+        raise StepFailed("%s failed %d times; last: %s" % (what, self.args.retries, last))
+
+    def wait_operator(self, segment):
+        from std_srvs.srv import Trigger, TriggerResponse
+        text = "segment %s: %s" % (segment.name, segment.prompt or "place the board for this segment")
+        self.progress(None, "paused", text, durable=True)
+        go = threading.Event()
+        srv = self.rospy.Service("~continue", Trigger,
+                                 lambda _req: (go.set(), TriggerResponse(success=True, message="continuing"))[1])
+        self.console.say("PAUSED: %s\n  press Enter here, or call: rosservice call %s/continue"
+                         % (text, self.rospy.get_name()))
+        if sys.stdin is not None and sys.stdin.isatty():
+            threading.Thread(target=lambda: (sys.stdin.readline(), go.set()), daemon=True).start()
+        while not go.wait(0.1):
+            if self.rospy.is_shutdown():
+                srv.shutdown()
+                raise KeyboardInterrupt
+        srv.shutdown()
+
+    # -- the run --------------------------------------------------------------------------------
+    def stop_message(self, pose, why):
+        where = ("pose %d of %d (%s, camera %s, outer %+.3f°, inner %+.3f°)"
+                 % (pose.index + 1, len(self.poses), pose.segment, pose.camera, math.degrees(pose.outer),
+                    math.degrees(pose.inner))) if pose is not None else "start"
+        return ("STOPPED at %s: %s\n  %d of %d poses captured; the bag so far is %s\n  to resume:\n    %s"
+                % (where, why, len(self.done_keys), len(self.poses), self.bag_path,
+                   resume_command(self.argv_args, self.bag_path)))
+
+    def run(self):
+        pose = None
+        try:
+            self.console.say("sequencer: plan %s, %d poses (%d already captured), bag %s"
+                             % (self.plan.kind, len(self.poses), len(self.poses) - len(self.todo), self.bag_path))
+            if not self.connect():
+                msg = "the turntable action server %s is not available after %.0f s" % (
+                    self.args.action, self.args.wait_servers)
+                self.progress(None, "failed", msg, durable=True)
+                self.console.say(self.stop_message(None, msg))
+                return EXIT_NO_SERVER
+            started_segments = set(p.segment for p in self.poses if p.key in self.done_keys)
+            first_segment = self.plan.segments[0].name if self.plan.segments else None
+            for seg in self.plan.segments:
+                todo = [p for p in seg.poses if p.key not in self.done_keys]
+                if not todo:
+                    continue
+                if (seg.name != first_segment and seg.name not in started_segments
+                        and not self.args.no_pause):
+                    self.wait_operator(seg)
+                for pose in todo:
+                    t_pose = time.time()
+                    self.progress(pose, "moving")
+                    self._bar(pose, "moving")
+                    result, _ = self.attempt(pose, "move", lambda: self.move(pose))
+                    self.progress(pose, "capturing")
+                    self._bar(pose, "capturing")
+                    (stamp, seq, triggered), attempts = self.attempt(
+                        pose, "capture", lambda: self.capture(pose, result.stamp))
+                    self.done_keys.add(pose.key)
+                    self.captured_now += 1
+                    self.pose_times.append(time.time() - t_pose)
+                    self._log_capture(pose, stamp, seq, triggered, result, attempts)
+                    self._bar(pose, "captured")
+                pose = None
+            msg = "all %d poses captured" % len(self.poses)
+            self.progress(None, "done", msg, durable=True)
+            self.console.say("DONE: %s in %s; bag %s" % (msg, fmt_duration(time.time() - self.t0), self.bag_path))
+            return EXIT_OK
+        except StepFailed as e:
+            msg = self.stop_message(pose, str(e))
+            self.progress(pose, "failed", str(e), durable=True)
+            self.console.say(msg)
+            self.rospy.logerr(msg)
+            return EXIT_STOPPED
+        except KeyboardInterrupt:
+            msg = self.stop_message(pose, "interrupted")
+            self.bag.write(bagio.PROGRESS_TOPIC, self._progress_msg(pose, "failed", "interrupted"), self._now(),
+                           durable=True)
+            self.console.say(msg)
+            return EXIT_INTERRUPTED
+        finally:
+            for s in self.subs:
+                s.unregister()
+            self.bag.close()
+
+    def _log_capture(self, pose, stamp, seq, triggered, result, attempts):
+        details = {"format": bagio.LOG_FORMAT, "key": pose.key, "pose_id": pose.pose_id,
+                   "plan_digest": self.plan.digest(), "image_seq": int(seq),
+                   "image_stamp_ns": int(stamp.to_nsec()), "triggered": triggered,
+                   "measured_outer": result.outer, "measured_inner": result.inner,
+                   "settle_stamp_ns": int(result.stamp.to_nsec()), "attempts": attempts}
+        m = self._progress_msg(pose, "captured", json.dumps(details), stamp=stamp)
+        m.header.frame_id = pose.camera
+        self.bag.write(bagio.CAPTURE_LOG_TOPIC, m, self._now(stamp), durable=True)
+        if not self.rospy.is_shutdown():
+            self.pub_log.publish(m)
+
+
+def main(argv=None):
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        import rospy
+        argv = rospy.myargv(argv)
+    except ImportError:
+        rospy = None
+    argv_args = argv[1:]
+    args = build_parser().parse_args(argv_args)
+    console = Console()
+
+    def fail(msg, code=EXIT_USAGE):
+        sys.stderr.write("sequencer: error: %s\n" % msg)
+        return code
+
+    try:
+        rig = load_rig(args.rig)
+        cams = [c for c in args.cameras.split(",") if c] if args.cameras else None
+        plan = make_plan(rig, args.plan, cams)
+    except (ConfigError, PlanningError) as e:
+        return fail(str(e))
+    if args.limit < 0 or args.retries < 1:
+        return fail("--limit must be >= 0 and --retries >= 1")
+    for c in (x for x in args.no_trigger.split(",") if x):
+        if c not in rig.cameras:
+            return fail("--no-trigger: camera %r is not in %s" % (c, args.rig))
+    if args.limit:
+        keep = set(p.key for p in plan.poses()[:args.limit])
+        for s in plan.segments:
+            s.poses = [p for p in s.poses if p.key in keep]
+        plan.segments = [s for s in plan.segments if s.poses]
+        pl = {q.name: q for q in rig.placements}
+        plan.coverage = {(sg, c): coverage_stats(rig, c, pl[sg], [(p.outer, p.inner) for p in plan.poses()
+                                                                   if p.segment == sg and p.camera == c])
+                         for (sg, c) in plan.coverage
+                         if any(p.segment == sg and p.camera == c for p in plan.poses())}
+
+    if args.dry_run:
+        console.say(format_plan(plan, rig))
+        return EXIT_OK
+
+    done, resumed_from = set(), []
+    if args.resume:
+        try:
+            prev, done, reindexed = bagio.read_resume_state(args.resume)
+        except bagio.ResumeError as e:
+            return fail(str(e))
+        if reindexed:
+            console.say("resume: %s was not indexed (killed run?); reindexed it, original kept as %s"
+                        % (args.resume, os.path.splitext(args.resume)[0] + ".orig.bag"))
+        keys = set(p.key for p in plan.poses())
+        if done and not (done & keys):
+            return fail("%s was recorded with a different plan (%s, digest %s): none of its %d captured poses "
+                        "is in this plan (%s, digest %s)" % (args.resume, prev.get("plan", {}).get("kind"),
+                                                             prev.get("plan", {}).get("digest"), len(done),
+                                                             plan.kind, plan.digest()))
+        resumed_from = [os.path.abspath(args.resume)] + list(prev.get("resumed_from", []))
+        console.say("resume: %d of %d poses already captured in %s" % (len(done & keys), len(keys), args.resume))
+        done &= keys
+    bag_path = args.bag or (bagio.next_resume_path(args.resume) if args.resume else None)
+    if not bag_path:
+        return fail("--bag FILE is required (or --resume BAG, or --dry-run)")
+    if os.path.exists(bag_path):
+        return fail("%s exists; not overwriting a recording (choose another --bag)" % bag_path)
+    if not os.path.isdir(os.path.dirname(os.path.abspath(bag_path))):
+        return fail("the folder of %s does not exist" % bag_path)
+    if rospy is None:
+        return fail("rospy cannot be imported (use /usr/bin/python3)")
+
+    rospy.init_node("sequencer")
+    seq = Sequencer(args, argv_args, rig, plan, bag_path, done, resumed_from, console)
+    code = seq.run()
+    rospy.signal_shutdown("sequencer finished")
+    return code

@@ -1,0 +1,362 @@
+"""Grid planning for the capture sequencer. ROS-free (numpy only).
+
+Model (DESIGN.md §2): T_B_P(β, α) = RotY(β) · RotX(α) with β the outer and α the inner angle.
+A board corner X_W is seen by camera n at
+    X_C = T_P_C⁻¹ · T_B_P(β, α)⁻¹ · T_B_W · X_W,   u = f·x/z + cx,  v = f·y/z + cy
+with the NOMINAL pinhole model (data-sheet focal length / pixel size, principal point at the image
+centre, no distortion) and the nominal mounts from the rig description.
+
+Two plans:
+  paper     per camera and placement an n_outer x n_inner grid at the lattice step, centred on the
+            pose where the camera looks at the board centre (Xu et al. 2019: 4 x 4 at 3°).
+  coverage  per camera and placement every pose of the lattice (anchored at that centred pose) that
+            keeps all inner corners inside the image by the margin and stays within the soft
+            limits; the union of their corners covers the image up to the margin ("all"), or the
+            fewest of them that still reach every coverage cell ("greedy").
+
+Poses are ordered serpentine (as in the paper: sweep the outer axis, step the inner axis once,
+sweep back), each camera's block oriented so that it starts next to where the last one ended.
+"""
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .rig import Rig, rot_x, rot_y
+
+
+class PlanningError(ValueError):
+    """No valid plan for this rig description; the message says which camera / placement."""
+
+
+@dataclass
+class Pose:
+    index: int          # 0-based position in the whole plan
+    segment: str        # board placement name
+    camera: str         # the camera that faces the board and is triggered
+    outer: float        # planned outer angle, rad
+    inner: float        # planned inner angle, rad
+    grid: Tuple[int, int] = (0, 0)  # lattice indices (outer, inner) relative to the centred pose
+
+    @property
+    def key(self):
+        """Identity of the pose, independent of its position in the plan (used by --resume)."""
+        return "%s/%s/%+.4f/%+.4f" % (self.segment, self.camera, math.degrees(self.outer),
+                                      math.degrees(self.inner))
+
+    @property
+    def pose_id(self):
+        return "%s/%s/%04d" % (self.segment, self.camera, self.index + 1)
+
+    def to_dict(self):
+        return {"index": self.index, "segment": self.segment, "camera": self.camera,
+                "outer": self.outer, "inner": self.inner, "key": self.key}
+
+
+@dataclass
+class Segment:
+    name: str
+    prompt: str
+    poses: List[Pose]
+
+
+@dataclass
+class Plan:
+    kind: str
+    segments: List[Segment]
+    coverage: Dict[Tuple[str, str], dict] = field(default_factory=dict)  # (segment, camera) -> stats
+
+    def poses(self):
+        return [p for s in self.segments for p in s.poses]
+
+    def digest(self):
+        keys = [p.key for p in self.poses()]
+        return hashlib.sha1(json.dumps([self.kind] + keys).encode()).hexdigest()[:16]
+
+    def to_dict(self):
+        return {"kind": self.kind, "digest": self.digest(),
+                "segments": [{"name": s.name, "prompt": s.prompt,
+                              "poses": [p.to_dict() for p in s.poses]} for s in self.segments]}
+
+
+# ---------------------------------------------------------------------------------------------
+# Projection with the nominal model
+
+
+def platform_rotation(outer, inner):
+    return rot_y(outer) @ rot_x(inner)
+
+
+def project(rig, camera, placement, outer, inner, points=None):
+    """Pixel coordinates (N, 2) and depths (N,) of board points (default: the inner corners)."""
+    cam = rig.cameras[camera]
+    X_W = rig.board_points() if points is None else np.atleast_2d(points)
+    T_B_W = placement.T_base_board
+    X_B = X_W @ T_B_W[:3, :3].T + T_B_W[:3, 3]
+    X_P = X_B @ platform_rotation(outer, inner)          # R_B_P⁻¹ X_B (row vectors)
+    R_P_C, t_P_C = cam.T_platform_camera[:3, :3], cam.T_platform_camera[:3, 3]
+    X_C = (X_P - t_P_C) @ R_P_C                          # R_P_C⁻¹ (X_P - t)
+    z = X_C[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.stack([cam.f_px * X_C[:, 0] / z + cam.cx, cam.f_px * X_C[:, 1] / z + cam.cy], axis=1)
+    return uv, z
+
+
+def board_fully_visible(rig, camera, placement, outer, inner, margin=None):
+    """True when every inner corner is in front of the camera and inside the image by the margin,
+    and the camera sees the board's front (the side facing the rig)."""
+    cam = rig.cameras[camera]
+    m = rig.margin_px if margin is None else margin
+    uv, z = project(rig, camera, placement, outer, inner)
+    if np.any(z <= 0.01):
+        return False
+    # camera centre in the board frame must be on the side the board faces (board z < 0)
+    T_B_W = placement.T_base_board
+    c_P = cam.T_platform_camera[:3, 3]
+    c_B = platform_rotation(outer, inner) @ c_P
+    c_W = T_B_W[:3, :3].T @ (c_B - T_B_W[:3, 3])
+    if c_W[2] >= 0:
+        return False
+    return bool(np.all(uv[:, 0] >= m) and np.all(uv[:, 0] <= cam.width - 1 - m)
+                and np.all(uv[:, 1] >= m) and np.all(uv[:, 1] <= cam.height - 1 - m))
+
+
+def within_limits(rig, outer, inner, eps=1e-9):
+    return (rig.outer_limits[0] - eps <= outer <= rig.outer_limits[1] + eps
+            and rig.inner_limits[0] - eps <= inner <= rig.inner_limits[1] + eps)
+
+
+def centred_pose(rig, camera, placement):
+    """(outer, inner) where the board centre projects onto the principal point (Newton's method
+    on the normalised image coordinates, numeric Jacobian)."""
+    cam = rig.cameras[camera]
+    centre = rig.board_centre()
+
+    def residual(x):
+        uv, z = project(rig, camera, placement, x[0], x[1], centre)
+        if z[0] <= 0:
+            return None
+        return np.array([(uv[0, 0] - cam.cx) / cam.f_px, (uv[0, 1] - cam.cy) / cam.f_px])
+
+    best = None
+    for start in ([0.0, 0.0], [math.pi / 2, 0.0], [-math.pi / 2, 0.0], [math.pi, 0.0]):
+        x = np.array(start)
+        for _ in range(50):
+            r = residual(x)
+            if r is None:
+                break
+            if np.linalg.norm(r) < 1e-12:
+                break
+            J = np.zeros((2, 2))
+            h = 1e-6
+            for k in range(2):
+                dx = np.zeros(2)
+                dx[k] = h
+                rk = residual(x + dx)
+                if rk is None:
+                    break
+                J[:, k] = (rk - r) / h
+            try:
+                step = np.linalg.solve(J, -r)
+            except np.linalg.LinAlgError:
+                break
+            n = np.linalg.norm(step)
+            if n > 0.3:
+                step *= 0.3 / n
+            x = x + step
+        r = residual(x)
+        if r is not None and np.linalg.norm(r) < 1e-9:
+            x = np.array([math.remainder(x[0], 2 * math.pi), math.remainder(x[1], 2 * math.pi)])
+            if best is None or abs(x[0]) + abs(x[1]) < abs(best[0]) + abs(best[1]):
+                best = x
+            break
+    if best is None:
+        raise PlanningError("camera %s, placement %s: no turntable pose brings the board centre onto "
+                            "the image centre with the nominal rig description" % (camera, placement.name))
+    return float(best[0]), float(best[1])
+
+
+# ---------------------------------------------------------------------------------------------
+# Coverage
+
+
+def coverage_stats(rig, camera, placement, angles):
+    """How the union of observed corners covers the image: cells hit, the four corner cells, extent."""
+    cam = rig.cameras[camera]
+    ncol, nrow = rig.coverage_cells
+    hit = np.zeros((nrow, ncol), dtype=bool)
+    umin = vmin = float("inf")
+    umax = vmax = -float("inf")
+    for outer, inner in angles:
+        uv, _ = project(rig, camera, placement, outer, inner)
+        ci = np.clip((uv[:, 0] / cam.width * ncol).astype(int), 0, ncol - 1)
+        ri = np.clip((uv[:, 1] / cam.height * nrow).astype(int), 0, nrow - 1)
+        hit[ri, ci] = True
+        umin, umax = min(umin, uv[:, 0].min()), max(umax, uv[:, 0].max())
+        vmin, vmax = min(vmin, uv[:, 1].min()), max(vmax, uv[:, 1].max())
+    return {"cells_hit": int(hit.sum()), "cells_total": int(hit.size),
+            "corner_cells_hit": bool(hit[0, 0] and hit[0, -1] and hit[-1, 0] and hit[-1, -1]),
+            "extent_px": [umin, vmin, umax, vmax] if angles else None, "cells": hit}
+
+
+def _cells_of(rig, camera, placement, outer, inner):
+    cam = rig.cameras[camera]
+    ncol, nrow = rig.coverage_cells
+    uv, _ = project(rig, camera, placement, outer, inner)
+    ci = np.clip((uv[:, 0] / cam.width * ncol).astype(int), 0, ncol - 1)
+    ri = np.clip((uv[:, 1] / cam.height * nrow).astype(int), 0, nrow - 1)
+    return set(zip(ri.tolist(), ci.tolist()))
+
+
+def _lattice_candidates(rig, camera, placement):
+    bc, ac = centred_pose(rig, camera, placement)
+    n = int(math.floor(rig.search_range / rig.step + 1e-9))
+    cand = []
+    for i in range(-n, n + 1):
+        for j in range(-n, n + 1):
+            b, a = bc + i * rig.step, ac + j * rig.step
+            if within_limits(rig, b, a) and board_fully_visible(rig, camera, placement, b, a):
+                cand.append((i, j, b, a))
+    return cand
+
+
+def _greedy_cover(rig, camera, placement, cand):
+    cells = [_cells_of(rig, camera, placement, b, a) for (_, _, b, a) in cand]
+    reachable = set().union(*cells) if cells else set()
+    chosen, covered = [], set()
+    while covered != reachable:
+        k = max(range(len(cand)), key=lambda q: (len(cells[q] - covered), -abs(cand[q][0]) - abs(cand[q][1])))
+        chosen.append(cand[k])
+        covered |= cells[k]
+    return chosen
+
+
+# ---------------------------------------------------------------------------------------------
+# Ordering
+
+
+def serpentine(block, start=None):
+    """Orders lattice poses [(i, j, outer, inner), ...]: rows of equal inner index j, the outer axis
+    swept alternately up and down. Of the four orientations the one starting nearest `start`
+    (outer, inner) is chosen; returns the ordered list."""
+    if not block:
+        return []
+    rows = sorted(set(j for (_, j, _, _) in block))
+    best, best_d = None, None
+    for rows_up in (True, False):
+        for first_up in (True, False):
+            order = []
+            up = first_up
+            for j in (rows if rows_up else rows[::-1]):
+                row = sorted((p for p in block if p[1] == j), key=lambda p: p[0], reverse=not up)
+                order.extend(row)
+                up = not up
+            d = 0.0 if start is None else max(abs(order[0][2] - start[0]), abs(order[0][3] - start[1]))
+            if best is None or d < best_d - 1e-12:
+                best, best_d = order, d
+    return best
+
+
+def path_length(angles, start=(0.0, 0.0)):
+    """Sum of per-move max(|Δouter|, |Δinner|) (both axes move together), from `start`."""
+    total, prev = 0.0, start
+    for a in angles:
+        total += max(abs(a[0] - prev[0]), abs(a[1] - prev[1]))
+        prev = a
+    return total
+
+
+# ---------------------------------------------------------------------------------------------
+# Plans
+
+
+def _blocks_paper(rig, camera, placement):
+    bc, ac = centred_pose(rig, camera, placement)
+    no, ni = rig.paper_grid
+    block = []
+    for i in range(no):
+        for j in range(ni):
+            oi, oj = i - (no - 1) / 2.0, j - (ni - 1) / 2.0
+            b, a = bc + oi * rig.step, ac + oj * rig.step
+            if not within_limits(rig, b, a):
+                raise PlanningError("paper plan, camera %s, placement %s: pose outer %.3f° inner %.3f° is "
+                                    "beyond the soft limits" % (camera, placement.name, math.degrees(b),
+                                                                math.degrees(a)))
+            if not board_fully_visible(rig, camera, placement, b, a):
+                raise PlanningError("paper plan, camera %s, placement %s: at outer %.3f° inner %.3f° the "
+                                    "board is not fully inside the image (margin %.0f px)"
+                                    % (camera, placement.name, math.degrees(b), math.degrees(a), rig.margin_px))
+            block.append((int(round(2 * oi)), int(round(2 * oj)), b, a))
+    return block
+
+
+def _blocks_coverage(rig, camera, placement):
+    cand = _lattice_candidates(rig, camera, placement)
+    if rig.coverage_select == "greedy" and cand:
+        cand = _greedy_cover(rig, camera, placement, cand)
+    return cand
+
+
+def make_plan(rig, kind, cameras=None):
+    """Builds the plan `kind` ("paper" or "coverage") for the given cameras (default: all)."""
+    if kind not in ("paper", "coverage"):
+        raise PlanningError("unknown plan %r (expected paper or coverage)" % kind)
+    names = list(rig.cameras) if cameras is None else list(cameras)
+    for n in names:
+        if n not in rig.cameras:
+            raise PlanningError("camera %r is not in the rig description %s (cameras: %s)"
+                                % (n, rig.source, ", ".join(rig.cameras)))
+    segments, coverage = [], {}
+    index = 0
+    here = (0.0, 0.0)
+    for placement in rig.placements:
+        blocks = {}
+        for cam in names:
+            block = (_blocks_paper if kind == "paper" else _blocks_coverage)(rig, cam, placement)
+            if block:
+                blocks[cam] = block
+                coverage[(placement.name, cam)] = coverage_stats(rig, cam, placement,
+                                                                 [(b, a) for (_, _, b, a) in block])
+        poses = []
+        remaining = list(blocks)
+        while remaining:
+            # next: the camera block whose best orientation starts nearest to where we are
+            ordered = {c: serpentine(blocks[c], here) for c in remaining}
+            cam = min(remaining, key=lambda c: max(abs(ordered[c][0][2] - here[0]),
+                                                   abs(ordered[c][0][3] - here[1])))
+            remaining.remove(cam)
+            for (i, j, b, a) in ordered[cam]:
+                poses.append(Pose(index, placement.name, cam, b, a, (i, j)))
+                index += 1
+            here = (poses[-1].outer, poses[-1].inner)
+        segments.append(Segment(placement.name, placement.prompt, poses))
+    seen = set(c for (_, c) in coverage)
+    missing = [c for c in names if c not in seen]
+    if missing:
+        raise PlanningError("%s plan: camera(s) %s never see the whole board in any placement within the "
+                            "soft limits; check the rig description %s" % (kind, ", ".join(missing), rig.source))
+    return Plan(kind, segments, coverage)
+
+
+def format_plan(plan, rig=None):
+    """Human-readable plan: one line per pose, with a coverage summary per camera."""
+    poses = plan.poses()
+    lines = ["plan %s: %d poses in %d segment(s), digest %s, motion %.1f°"
+             % (plan.kind, len(poses), len(plan.segments), plan.digest(),
+                math.degrees(path_length([(p.outer, p.inner) for p in poses])))]
+    for seg in plan.segments:
+        lines.append("segment %s (%d poses)%s" % (seg.name, len(seg.poses),
+                                                 (": " + seg.prompt) if seg.prompt else ""))
+        for p in seg.poses:
+            lines.append("  %4d  %-8s outer %+9.3f°  inner %+9.3f°" % (p.index + 1, p.camera,
+                                                                      math.degrees(p.outer),
+                                                                      math.degrees(p.inner)))
+    for (seg, cam), st in plan.coverage.items():
+        ext = st["extent_px"]
+        lines.append("coverage %s/%s: %d of %d cells, image corners %s, corners seen u %.0f..%.0f v %.0f..%.0f px"
+                     % (seg, cam, st["cells_hit"], st["cells_total"],
+                        "covered" if st["corner_cells_hit"] else "NOT covered", ext[0], ext[2], ext[1], ext[3]))
+    return "\n".join(lines)

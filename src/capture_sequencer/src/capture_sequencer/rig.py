@@ -1,0 +1,255 @@
+"""Nominal rig description (config/rig_nominal.yaml): loading and validation. ROS-free.
+
+Every key is checked: an unknown key, a missing key or a wrong type raises ConfigError with a
+message that names the file and the key path (e.g. ``rig.yaml: cameras.cam1.pixel_size_um``).
+"""
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+import yaml
+
+
+class ConfigError(ValueError):
+    """The rig description is invalid; the message names the file and the key."""
+
+
+def rot_x(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]], dtype=float)
+
+
+def rot_y(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], dtype=float)
+
+
+def rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], dtype=float)
+
+
+def transform(translation, rpy_deg):
+    """4x4 homogeneous transform from a translation and [roll, pitch, yaw] in degrees (Rz·Ry·Rx)."""
+    r, p, y = (math.radians(v) for v in rpy_deg)
+    T = np.eye(4)
+    T[:3, :3] = rot_z(y) @ rot_y(p) @ rot_x(r)
+    T[:3, 3] = np.asarray(translation, dtype=float)
+    return T
+
+
+@dataclass
+class CameraNominal:
+    name: str
+    width: int
+    height: int
+    focal_length_mm: float
+    pixel_size_um: float
+    trigger: bool
+    T_platform_camera: np.ndarray  # 4x4, maps camera-frame points into the platform frame
+
+    @property
+    def f_px(self):
+        return self.focal_length_mm * 1e-3 / (self.pixel_size_um * 1e-6)
+
+    @property
+    def cx(self):
+        return (self.width - 1) / 2.0
+
+    @property
+    def cy(self):
+        return (self.height - 1) / 2.0
+
+
+@dataclass
+class Placement:
+    name: str
+    T_base_board: np.ndarray  # 4x4, maps board-frame points into the base frame
+    prompt: str = ""
+
+
+@dataclass
+class Rig:
+    cameras: Dict[str, CameraNominal]
+    corners_cols: int
+    corners_rows: int
+    square_size: float
+    placements: List[Placement]
+    outer_limits: Tuple[float, float]  # rad
+    inner_limits: Tuple[float, float]  # rad
+    step: float  # rad
+    paper_grid: Tuple[int, int]
+    margin_px: float
+    coverage_cells: Tuple[int, int]
+    coverage_select: str
+    search_range: float  # rad
+    source: str = ""
+    raw: dict = field(default_factory=dict)
+
+    def board_points(self):
+        """Inner corners in the board frame, (N, 3): corner (r, c) at (c·s, r·s, 0)."""
+        pts = [(c * self.square_size, r * self.square_size, 0.0)
+               for r in range(self.corners_rows) for c in range(self.corners_cols)]
+        return np.array(pts, dtype=float)
+
+    def board_centre(self):
+        return np.array([(self.corners_cols - 1) * self.square_size / 2.0,
+                         (self.corners_rows - 1) * self.square_size / 2.0, 0.0])
+
+
+class _Checker:
+    def __init__(self, source):
+        self.source = source
+
+    def fail(self, path, what):
+        raise ConfigError("%s: %s: %s" % (self.source, path, what))
+
+    def mapping(self, value, path, required, optional=()):
+        if not isinstance(value, dict):
+            self.fail(path, "expected a mapping, got %s" % type(value).__name__)
+        unknown = sorted(set(value) - set(required) - set(optional))
+        if unknown:
+            self.fail(path + "." + str(unknown[0]) if path else str(unknown[0]),
+                      "unknown key (known here: %s)" % ", ".join(list(required) + list(optional)))
+        for key in required:
+            if key not in value:
+                self.fail(path + "." + key if path else key, "missing key")
+        return value
+
+    def number(self, value, path, positive=False):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(path, "expected a number, got %r" % (value,))
+        v = float(value)
+        if not math.isfinite(v):
+            self.fail(path, "must be finite, got %r" % (value,))
+        if positive and v <= 0:
+            self.fail(path, "must be > 0, got %r" % (value,))
+        return v
+
+    def integer(self, value, path, minimum=1):
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(path, "expected an integer, got %r" % (value,))
+        if value < minimum:
+            self.fail(path, "must be >= %d, got %r" % (minimum, value))
+        return value
+
+    def vector(self, value, path, n, kind="number"):
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            self.fail(path, "expected a list of %d %ss, got %r" % (n, kind, value))
+        if kind == "integer":
+            return [self.integer(v, "%s[%d]" % (path, i)) for i, v in enumerate(value)]
+        return [self.number(v, "%s[%d]" % (path, i)) for i, v in enumerate(value)]
+
+    def boolean(self, value, path):
+        if not isinstance(value, bool):
+            self.fail(path, "expected true or false, got %r" % (value,))
+        return value
+
+    def string(self, value, path):
+        if not isinstance(value, str):
+            self.fail(path, "expected a string, got %r" % (value,))
+        return value
+
+    def pose(self, value, path):
+        self.mapping(value, path, ("translation_m", "rpy_deg"))
+        return transform(self.vector(value["translation_m"], path + ".translation_m", 3),
+                         self.vector(value["rpy_deg"], path + ".rpy_deg", 3))
+
+    def limits(self, value, path):
+        lo, hi = self.vector(value, path, 2)
+        if not lo < hi:
+            self.fail(path, "expected [min, max] with min < max, got %r" % (value,))
+        return math.radians(lo), math.radians(hi)
+
+
+def parse_rig(data, source="<rig>", defaults_only=False):
+    """Validates a parsed YAML document and returns a Rig."""
+    ck = _Checker(source)
+    if data is None:
+        ck.fail("(document)", "the file is empty")
+    ck.mapping(data, "", ("cameras", "board", "turntable"), ("planning",))
+
+    cams = data["cameras"]
+    if not isinstance(cams, dict) or not cams:
+        ck.fail("cameras", "expected a non-empty mapping of camera name -> description")
+    cameras = {}
+    for name, c in cams.items():
+        p = "cameras.%s" % name
+        if not isinstance(name, str) or not name or not (name[0].isalpha() and name.replace("_", "").isalnum()):
+            ck.fail(p, "camera name must be a ROS name (letters, digits, _), got %r" % (name,))
+        ck.mapping(c, p, ("image_width", "image_height", "focal_length_mm", "pixel_size_um", "T_platform_camera"),
+                   ("trigger",))
+        cameras[name] = CameraNominal(
+            name=name,
+            width=ck.integer(c["image_width"], p + ".image_width"),
+            height=ck.integer(c["image_height"], p + ".image_height"),
+            focal_length_mm=ck.number(c["focal_length_mm"], p + ".focal_length_mm", positive=True),
+            pixel_size_um=ck.number(c["pixel_size_um"], p + ".pixel_size_um", positive=True),
+            trigger=ck.boolean(c.get("trigger", True), p + ".trigger"),
+            T_platform_camera=ck.pose(c["T_platform_camera"], p + ".T_platform_camera"))
+
+    b = ck.mapping(data["board"], "board", ("inner_corners", "square_size_m", "placements"))
+    cols, rows = ck.vector(b["inner_corners"], "board.inner_corners", 2, "integer")
+    if cols < 2 or rows < 2:
+        ck.fail("board.inner_corners", "need at least 2 x 2 inner corners, got %r" % (b["inner_corners"],))
+    square = ck.number(b["square_size_m"], "board.square_size_m", positive=True)
+    if not isinstance(b["placements"], list) or not b["placements"]:
+        ck.fail("board.placements", "expected a non-empty list of placements")
+    centre = np.array([(cols - 1) * square / 2.0, (rows - 1) * square / 2.0, 0.0])
+    placements = []
+    for i, pl in enumerate(b["placements"]):
+        p = "board.placements[%d]" % i
+        ck.mapping(pl, p, ("name",), ("distance_m", "pose", "prompt"))
+        name = ck.string(pl["name"], p + ".name")
+        if not name or "/" in name:
+            ck.fail(p + ".name", "must be a non-empty name without '/', got %r" % (name,))
+        if any(q.name == name for q in placements):
+            ck.fail(p + ".name", "duplicate placement name %r" % name)
+        if ("distance_m" in pl) == ("pose" in pl):
+            ck.fail(p, "give exactly one of distance_m or pose")
+        if "distance_m" in pl:
+            d = ck.number(pl["distance_m"], p + ".distance_m", positive=True)
+            T = np.eye(4)
+            T[:3, 3] = np.array([0.0, 0.0, d]) - centre
+        else:
+            T = ck.pose(pl["pose"], p + ".pose")
+        placements.append(Placement(name, T, ck.string(pl.get("prompt", ""), p + ".prompt")))
+
+    t = ck.mapping(data["turntable"], "turntable", ("soft_limits_deg", "step_deg"))
+    lim = ck.mapping(t["soft_limits_deg"], "turntable.soft_limits_deg", ("outer", "inner"))
+    outer_limits = ck.limits(lim["outer"], "turntable.soft_limits_deg.outer")
+    inner_limits = ck.limits(lim["inner"], "turntable.soft_limits_deg.inner")
+    step = ck.number(t["step_deg"], "turntable.step_deg", positive=True)
+
+    pl = data.get("planning", {}) or {}
+    ck.mapping(pl, "planning", (), ("paper_grid", "margin_px", "coverage_cells", "coverage_select",
+                                    "search_range_deg"))
+    paper_grid = ck.vector(pl.get("paper_grid", [4, 4]), "planning.paper_grid", 2, "integer")
+    margin = ck.number(pl.get("margin_px", 20.0), "planning.margin_px")
+    if margin < 0:
+        ck.fail("planning.margin_px", "must be >= 0")
+    cells = ck.vector(pl.get("coverage_cells", [8, 6]), "planning.coverage_cells", 2, "integer")
+    select = ck.string(pl.get("coverage_select", "all"), "planning.coverage_select")
+    if select not in ("all", "greedy"):
+        ck.fail("planning.coverage_select", "expected 'all' or 'greedy', got %r" % select)
+    search = ck.number(pl.get("search_range_deg", 60.0), "planning.search_range_deg", positive=True)
+
+    return Rig(cameras=cameras, corners_cols=cols, corners_rows=rows, square_size=square,
+               placements=placements, outer_limits=outer_limits, inner_limits=inner_limits,
+               step=math.radians(step), paper_grid=tuple(paper_grid), margin_px=margin,
+               coverage_cells=tuple(cells), coverage_select=select, search_range=math.radians(search),
+               source=source, raw=data)
+
+
+def load_rig(path):
+    """Reads and validates a rig YAML file."""
+    if not os.path.isfile(path):
+        raise ConfigError("%s: no such file" % path)
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except yaml.YAMLError as e:
+        raise ConfigError("%s: not valid YAML: %s" % (path, e))
+    return parse_rig(data, source=path)
