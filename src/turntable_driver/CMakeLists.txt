@@ -1,0 +1,13 @@
+cmake_minimum_required(VERSION 3.10)
+project(turntable_driver)
+
+# Pure Python package: the library under src/turntable_driver (ROS-free backends, config,
+# settle supervision; the node class) and two executables.
+find_package(catkin REQUIRED)
+catkin_python_setup()
+catkin_package()
+
+catkin_install_python(PROGRAMS
+  scripts/turntable_driver_node
+  scripts/esp301_emulator
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

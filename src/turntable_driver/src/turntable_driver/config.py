@@ -1,0 +1,208 @@
+"""Driver configuration: schema, loading and validation (ROS-free, readParameters style).
+
+Every key of config/turntable.yaml is declared in SCHEMA with its type and check. Loading fails
+loudly with ConfigError naming the offending key: missing keys, unknown keys, wrong types and
+values out of range are all errors. Units are in the key names (deg, arcsec, s, hz).
+"""
+import math
+
+import yaml
+
+from .backend import AxisLimits, TurntableError
+
+
+class ConfigError(TurntableError):
+    """A configuration key is missing, unknown, of the wrong type or out of range."""
+
+
+def _positive(v):
+    return None if v > 0 else "must be > 0"
+
+
+def _non_negative(v):
+    return None if v >= 0 else "must be >= 0"
+
+
+def _rate(v):
+    return None if v >= 50.0 else "must be >= 50 Hz (the joint-state contract)"
+
+
+def _choice(*options):
+    def check(v):
+        return None if v in options else "must be one of %s" % ", ".join(options)
+    return check
+
+
+def _axis_number(v):
+    return None if 1 <= v <= 3 else "must be an ESP301 axis number 1..3"
+
+
+_JOINT = {
+    "min_deg": (float, None),
+    "max_deg": (float, None),
+    "max_velocity_deg_s": (float, _positive),
+    "acceleration_deg_s2": (float, _positive),
+}
+
+SCHEMA = {
+    "backend": (str, _choice("sim", "serial")),
+    "rate_hz": (float, _rate),
+    "joints": {"outer": _JOINT, "inner": _JOINT},
+    "settle": {
+        "tolerance_arcsec": (float, _positive),
+        "dwell_s": (float, _non_negative),
+        "timeout_s": (float, _positive),
+    },
+    "serial": {
+        "port": (str, None),
+        "baud": (int, _positive),
+        "read_timeout_s": (float, _positive),
+        "reconnect_period_s": (float, _positive),
+        "error_poll_period_s": (float, _positive),
+        "outer_axis": (int, _axis_number),
+        "inner_axis": (int, _axis_number),
+    },
+    "sim": {
+        "ring_amplitude_arcsec": (float, _non_negative),
+        "ring_frequency_hz": (float, _positive),
+        "ring_time_constant_s": (float, _positive),
+        "initial_outer_deg": (float, None),
+        "initial_inner_deg": (float, None),
+    },
+}
+
+
+def _convert(key, typ, value):
+    if isinstance(value, bool):
+        raise ConfigError("config key '%s': expected %s, got a boolean (%r)" % (key, typ.__name__, value))
+    if typ is float:
+        if not isinstance(value, (int, float)):
+            raise ConfigError("config key '%s': expected a number, got %r" % (key, value))
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError("config key '%s': must be finite, got %r" % (key, value))
+        return value
+    if typ is int:
+        if not isinstance(value, int):
+            raise ConfigError("config key '%s': expected an integer, got %r" % (key, value))
+        return value
+    if typ is str:
+        if not isinstance(value, str) or not value:
+            raise ConfigError("config key '%s': expected a non-empty string, got %r" % (key, value))
+        return value
+    raise AssertionError(typ)
+
+
+def _walk(schema, data, prefix):
+    if not isinstance(data, dict):
+        raise ConfigError("config key '%s': expected a mapping, got %r" % (prefix or "<root>", data))
+    unknown = sorted(set(data) - set(schema))
+    if unknown:
+        raise ConfigError("unknown config key '%s%s' (known keys here: %s)"
+                          % (prefix + "." if prefix else "", unknown[0], ", ".join(sorted(schema))))
+    out = {}
+    for name, spec in schema.items():
+        key = prefix + "." + name if prefix else name
+        if name not in data:
+            raise ConfigError("missing config key '%s'" % key)
+        if isinstance(spec, dict):
+            out[name] = _walk(spec, data[name], key)
+        else:
+            typ, check = spec
+            value = _convert(key, typ, data[name])
+            problem = check(value) if check else None
+            if problem:
+                raise ConfigError("config key '%s': %s, got %r" % (key, problem, value))
+            out[name] = value
+    return out
+
+
+def validate(data, overrides=None):
+    """Validate a config dict (as loaded from YAML); ``overrides`` maps dotted keys to values
+    (e.g. from ROS parameters) applied before validation. Returns the validated nested dict."""
+    data = _deepcopy(data if data is not None else {})
+    for dotted, value in (overrides or {}).items():
+        node = data
+        parts = dotted.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    cfg = _walk(SCHEMA, data, "")
+    for joint in ("outer", "inner"):
+        j = cfg["joints"][joint]
+        if not j["min_deg"] < j["max_deg"]:
+            raise ConfigError("config key 'joints.%s.min_deg': must be < joints.%s.max_deg (%g >= %g)"
+                              % (joint, joint, j["min_deg"], j["max_deg"]))
+    if cfg["serial"]["outer_axis"] == cfg["serial"]["inner_axis"]:
+        raise ConfigError("config key 'serial.inner_axis': must differ from serial.outer_axis")
+    for joint in ("outer", "inner"):
+        lo, hi = cfg["joints"][joint]["min_deg"], cfg["joints"][joint]["max_deg"]
+        init = cfg["sim"]["initial_%s_deg" % joint]
+        if not lo <= init <= hi:
+            raise ConfigError("config key 'sim.initial_%s_deg': %g is outside the soft limits [%g, %g]"
+                              % (joint, init, lo, hi))
+    return cfg
+
+
+def load(path, overrides=None):
+    """Load and validate a config file; errors name the file and the key."""
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except OSError as e:
+        raise ConfigError("cannot read config file '%s': %s" % (path, e))
+    except yaml.YAMLError as e:
+        raise ConfigError("config file '%s' is not valid YAML: %s" % (path, e))
+    try:
+        return validate(data, overrides)
+    except ConfigError as e:
+        raise ConfigError("%s: %s" % (path, e))
+
+
+def axis_limits(cfg):
+    """(AxisLimits outer, AxisLimits inner) in SI units (rad, rad/s, rad/s^2)."""
+    out = []
+    for joint in ("outer", "inner"):
+        j = cfg["joints"][joint]
+        out.append(AxisLimits("turntable_" + joint, math.radians(j["min_deg"]), math.radians(j["max_deg"]),
+                              math.radians(j["max_velocity_deg_s"]), math.radians(j["acceleration_deg_s2"])))
+    return tuple(out)
+
+
+SIM_WORLD_KEYS = ("encoder_noise_arcsec", "outer_scale", "inner_scale")
+
+
+def load_sim_world(path):
+    """The turntable truth of the sim world file: its ``turntable`` section plus ``seed``.
+    Other sections and keys belong to other nodes and are ignored here."""
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except OSError as e:
+        raise ConfigError("cannot read sim world file '%s': %s" % (path, e))
+    except yaml.YAMLError as e:
+        raise ConfigError("sim world file '%s' is not valid YAML: %s" % (path, e))
+    if not isinstance(data, dict) or not isinstance(data.get("turntable"), dict):
+        raise ConfigError("sim world file '%s': missing section 'turntable'" % path)
+    section = data["turntable"]
+    world = {}
+    for key in SIM_WORLD_KEYS:
+        if key not in section:
+            raise ConfigError("sim world file '%s': missing key 'turntable.%s'" % (path, key))
+        world[key] = _convert("turntable." + key, float, section[key])
+    if world["encoder_noise_arcsec"] < 0:
+        raise ConfigError("sim world file '%s': key 'turntable.encoder_noise_arcsec' must be >= 0" % path)
+    for key in ("outer_scale", "inner_scale"):
+        if world[key] <= -1.0:
+            raise ConfigError("sim world file '%s': key 'turntable.%s' must be > -1" % (path, key))
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ConfigError("sim world file '%s': key 'seed' must be an integer, got %r" % (path, seed))
+    world["seed"] = seed
+    return world
+
+
+def _deepcopy(d):
+    if isinstance(d, dict):
+        return {k: _deepcopy(v) for k, v in d.items()}
+    return d

@@ -1,0 +1,354 @@
+"""An emulator of an ESP301-style controller on a pseudo-terminal (ROS-free, for tests).
+
+The emulator owns a pty pair and publishes the slave device under a stable symlink (``link``),
+the way udev names a USB serial adapter, so a client can reopen the same path after the line
+drops. Its axes move with trapezoidal profiles in degrees on the wall (monotonic) clock.
+
+Faults it can be told to produce (methods, or lines on the control socket of the script):
+    drop SECONDS      unplug the line: close the pty and remove the link; replug after SECONDS
+                      (the controller keeps running meanwhile, as a real one would)
+    silent on|off     read commands but answer nothing
+    error CODE [N]    the next N (default 1) motion commands fail with error CODE, no motion
+    never_settle on|off  after a move the axis keeps oscillating and MD? never answers 1
+    state             one line: JSON of positions, targets, moving flags and counters
+"""
+import errno
+import json
+import math
+import os
+import re
+import select
+import socket
+import threading
+import time
+import tty
+
+from .esp301 import describe_error
+from .profile import Profile, braking_profile, rest_profile
+
+_COMMAND = re.compile(r"^\s*(\d*)\s*([A-Za-z]{2})\s*(\?)?\s*([-+0-9.eE]*)\s*$")
+
+NEVER_SETTLE_AMPLITUDE_DEG = 0.01
+NEVER_SETTLE_FREQUENCY_HZ = 3.0
+
+
+class EmulatedAxis:
+    def __init__(self, t0):
+        self.velocity = 20.0        # VA, deg/s
+        self.max_velocity = 60.0    # VU: VA above it is refused
+        self.acceleration = 40.0    # AC
+        self.deceleration = 40.0    # AG
+        self.low = -170.0           # SL
+        self.high = 170.0           # SR
+        self.motor_on = False
+        self.profile = rest_profile(t0, 0.0)
+        self.max_commanded_velocity = 0.0  # the fastest VA a client ever made a move with
+
+    def state(self, t):
+        return self.profile.state(t)
+
+    def move(self, t, target):
+        p, v = self.profile.state(t)
+        self.profile = Profile(t, p, v, target, self.velocity, min(self.acceleration, self.deceleration))
+        self.max_commanded_velocity = max(self.max_commanded_velocity, self.velocity)
+
+    def stop(self, t):
+        p, v = self.profile.state(t)
+        self.profile = braking_profile(t, p, v, max(self.velocity, abs(v)), self.deceleration)
+
+
+class Esp301Emulator:
+    def __init__(self, link, axes=3, clock=time.monotonic):
+        self.link = link
+        self.clock = clock
+        self.t_start = clock()
+        self.axes = {n: EmulatedAxis(self.t_start) for n in range(1, axes + 1)}
+        self.errors = []            # the controller's error buffer: (code, timestamp ms)
+        self.silent = False
+        self.never_settle = False
+        self.injected = []          # error codes for the next motion commands
+        self.commands = []          # every command received, for tests
+        self.lock = threading.RLock()
+        self._drop_request = None
+        self._stop = threading.Event()
+        self.master = self.slave = None
+        self.connected = threading.Event()
+        self._open()
+        self.thread = threading.Thread(target=self._run, name="esp301_emulator", daemon=True)
+        self.thread.start()
+
+    # -- the line ---------------------------------------------------------------------------
+    def _open(self):
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        os.set_blocking(self.master, False)
+        tmp = self.link + ".tmp"
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+        os.symlink(os.ttyname(self.slave), tmp)
+        os.replace(tmp, self.link)
+        self.connected.set()
+
+    def _close_line(self):
+        self.connected.clear()
+        if os.path.lexists(self.link):
+            os.unlink(self.link)
+        for fd in (self.master, self.slave):
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self.master = self.slave = None
+
+    def drop(self, seconds):
+        """Unplug the line now and plug it back in after ``seconds``."""
+        with self.lock:
+            self._drop_request = seconds
+        # wait until the run loop has unplugged it, so a caller can rely on it
+        deadline = time.monotonic() + 2.0
+        while self.connected.is_set() and time.monotonic() < deadline:
+            time.sleep(0.005)
+
+    def close(self):
+        self._stop.set()
+        self.thread.join(2.0)
+        self._close_line()
+
+    def _run(self):
+        buf = b""
+        while not self._stop.is_set():
+            with self.lock:
+                drop, self._drop_request = self._drop_request, None
+            if drop is not None:
+                self._close_line()
+                buf = b""
+                if self._stop.wait(drop):
+                    return
+                self._open()
+                continue
+            try:
+                ready, _, _ = select.select([self.master], [], [], 0.02)
+            except (OSError, ValueError):
+                continue
+            if not ready:
+                continue
+            try:
+                data = os.read(self.master, 4096)
+            except OSError as e:
+                if e.errno in (errno.EAGAIN, errno.EIO):
+                    time.sleep(0.005)
+                    continue
+                raise
+            buf += data
+            while True:
+                m = re.search(rb"[\r\n]", buf)
+                if not m:
+                    break
+                line, buf = buf[:m.start()], buf[m.end():]
+                text = line.decode("ascii", "replace").strip()
+                if text:
+                    self._handle_line(text)
+
+    def _reply(self, text):
+        if self.silent or self.master is None:
+            return
+        try:
+            os.write(self.master, (text + "\r\n").encode("ascii"))
+        except OSError:
+            pass  # nobody reads the line: a real controller's output would be lost too
+
+    # -- the protocol -----------------------------------------------------------------------
+    def _error(self, code):
+        self.errors.append((code, int((self.clock() - self.t_start) * 1000)))
+        del self.errors[:-10]  # the buffer holds the last 10 errors
+
+    def _handle_line(self, text):
+        with self.lock:
+            for command in text.split(";"):
+                if command.strip():
+                    self.commands.append(command.strip())
+                    self._handle(command.strip())
+
+    def _handle(self, command):
+        m = _COMMAND.match(command)
+        if not m:
+            self._error(6)
+            return
+        axis_s, name, query, arg = m.groups()
+        name = name.upper()
+        t = self.clock()
+        if name in ("VE", "TB", "TE") and not axis_s:
+            if name == "VE":
+                self._reply("ESP301 Version 3.0 (emulator)")
+            elif not self.errors:
+                self._reply("0, %d, NO ERROR DETECTED" % int((t - self.t_start) * 1000) if name == "TB" else "0")
+            else:
+                code, stamp = self.errors.pop(0)
+                self._reply("%d, %d, %s" % (code, stamp, describe_error(code)) if name == "TB" else str(code))
+            return
+        try:
+            axis_n = int(axis_s)
+        except ValueError:
+            self._error(6 if name not in ("PA", "TP", "TV", "MD", "ST", "MO", "MF", "VA", "AC", "AG",
+                                          "SL", "SR", "PR", "VU") else 9)
+            return
+        axis = self.axes.get(axis_n)
+        if axis is None:
+            self._error(9)
+            return
+        value = None
+        if arg:
+            try:
+                value = float(arg)
+            except ValueError:
+                self._error(7)
+                return
+            if not math.isfinite(value):
+                self._error(7)
+                return
+        if name == "TP":
+            self._reply("%.6f" % self._position(axis, t))
+        elif name == "TV":
+            self._reply("%.6f" % axis.state(t)[1])
+        elif name == "MD":
+            done = axis.profile.done(t) and not (self.never_settle and axis.profile.duration > 0)
+            self._reply("1" if done else "0")
+        elif name in ("PA", "PR"):
+            if query or value is None:
+                if query and name == "PA":
+                    self._reply("%.6f" % axis.profile.target)
+                else:
+                    self._error(axis_n * 100 + 1)
+                return
+            target = value if name == "PA" else axis.profile.target + value
+            if self.injected:
+                self._error(self.injected.pop(0))
+            elif not axis.motor_on:
+                self._error(axis_n * 100 + 13)
+            elif target > axis.high:
+                self._error(axis_n * 100 + 6)
+            elif target < axis.low:
+                self._error(axis_n * 100 + 7)
+            else:
+                axis.move(t, target)
+        elif name == "ST":
+            axis.stop(t)
+        elif name in ("MO", "MF"):
+            if name == "MF":
+                axis.stop(t)
+            axis.motor_on = name == "MO"
+        elif name in ("VA", "AC", "AG", "SL", "SR", "VU"):
+            attr = {"VA": "velocity", "AC": "acceleration", "AG": "deceleration", "SL": "low",
+                    "SR": "high", "VU": "max_velocity"}[name]
+            if query:
+                self._reply("%.6f" % getattr(axis, attr))
+            elif value is None:
+                self._error(axis_n * 100 + 1)
+            elif name == "VA" and not 0 < value <= axis.max_velocity:
+                self._error(axis_n * 100 + 10)
+            elif name in ("AC", "AG") and value <= 0:
+                self._error(axis_n * 100 + 11)
+            else:
+                setattr(axis, attr, value)
+        else:
+            self._error(6)
+
+    def _position(self, axis, t):
+        p, _ = axis.state(t)
+        if self.never_settle and axis.profile.done(t) and axis.profile.duration > 0:
+            p += NEVER_SETTLE_AMPLITUDE_DEG * math.sin(2 * math.pi * NEVER_SETTLE_FREQUENCY_HZ * (t - axis.profile.t_end))
+        return p
+
+    # -- fault control ----------------------------------------------------------------------
+    def set_silent(self, on):
+        with self.lock:
+            self.silent = bool(on)
+
+    def set_never_settle(self, on):
+        with self.lock:
+            self.never_settle = bool(on)
+
+    def inject_error(self, code, count=1):
+        with self.lock:
+            self.injected.extend([int(code)] * int(count))
+
+    def state(self):
+        with self.lock:
+            t = self.clock()
+            return {str(n): {"position": self._position(a, t), "target": a.profile.target,
+                             "moving": not a.profile.done(t), "velocity_setting": a.velocity,
+                             "max_commanded_velocity": a.max_commanded_velocity,
+                             "low": a.low, "high": a.high, "motor_on": a.motor_on}
+                    for n, a in self.axes.items()}
+
+    def control(self, line):
+        """Execute one control-socket line; returns the reply line."""
+        words = line.split()
+        if not words:
+            return "error empty command"
+        cmd, args = words[0], words[1:]
+        try:
+            if cmd == "drop":
+                self.drop(float(args[0]))
+            elif cmd == "silent":
+                self.set_silent(args[0] == "on")
+            elif cmd == "never_settle":
+                self.set_never_settle(args[0] == "on")
+            elif cmd == "error":
+                self.inject_error(int(args[0]), int(args[1]) if len(args) > 1 else 1)
+            elif cmd == "state":
+                return "ok " + json.dumps(self.state())
+            else:
+                return "error unknown command %r" % cmd
+        except (IndexError, ValueError) as e:
+            return "error %s" % e
+        return "ok"
+
+
+def serve_control(emulator, path, stop_event):
+    """Serve control lines on a UNIX stream socket at ``path`` until stop_event is set."""
+    if os.path.lexists(path):
+        os.unlink(path)
+    srv = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    srv.bind(path)
+    srv.listen(4)
+    srv.settimeout(0.1)
+    try:
+        while not stop_event.is_set():
+            try:
+                conn, _ = srv.accept()
+            except socket.timeout:
+                continue
+            with conn:
+                conn.settimeout(2.0)
+                data = b""
+                try:
+                    while not data.endswith(b"\n"):
+                        chunk = conn.recv(1024)
+                        if not chunk:
+                            break
+                        data += chunk
+                    reply = emulator.control(data.decode("utf-8", "replace").strip())
+                    conn.sendall((reply + "\n").encode("utf-8"))
+                except OSError:
+                    pass
+    finally:
+        srv.close()
+        if os.path.lexists(path):
+            os.unlink(path)
+
+
+def send_control(path, line, timeout=5.0):
+    """Client side of the control socket: send one line, return the reply line."""
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        s.settimeout(timeout)
+        s.connect(path)
+        s.sendall((line + "\n").encode("utf-8"))
+        data = b""
+        while not data.endswith(b"\n"):
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            data += chunk
+    return data.decode("utf-8").strip()

@@ -1,0 +1,70 @@
+"""Settle detection and move supervision (ROS-free).
+
+A move is settled when the controller reports its trajectory done and both measured angles have
+stayed within ``tolerance`` of the target for ``dwell`` seconds without interruption (sample
+stamps, so sim time works). ``settle_time`` = stamp of settling minus the end of the commanded
+motion (the first sample with motion done), so it includes the dwell.
+
+A move times out when it has not settled ``timeout`` seconds after the end of the motion. A
+controller that never reports the motion done is given the planned motion time (trapezoid at the
+configured max velocity and acceleration) times 1.5 plus 1 s before the timeout clock starts.
+"""
+import math
+from collections import namedtuple
+
+from .profile import move_duration
+
+Progress = namedtuple("Progress", ["state", "settled", "timed_out", "settle_time", "message"])
+
+ARCSEC = math.pi / (180.0 * 3600.0)
+
+
+class MoveSupervisor:
+    def __init__(self, target, start_sample, limits, tolerance, dwell, timeout):
+        self.target = target  # (outer, inner) rad
+        self.tolerance = tolerance
+        self.dwell = dwell
+        self.timeout = timeout
+        self.start = start_sample.stamp
+        planned = max(move_duration(t - p, lim.max_velocity, lim.acceleration)
+                      for t, p, lim in zip(target, (start_sample.outer, start_sample.inner), limits))
+        self.planned_end = self.start + 1.5 * planned + 1.0
+        self.motion_end = None
+        self.within_since = None
+        self.last = start_sample
+
+    def errors(self, sample):
+        return (sample.outer - self.target[0], sample.inner - self.target[1])
+
+    def update(self, sample):
+        """Feed one sample; returns Progress(state 'moving' | 'settling' | 'settled' | 'timeout')."""
+        self.last = sample
+        t = sample.stamp
+        if sample.motion_done and self.motion_end is None:
+            self.motion_end = t
+        err = self.errors(sample)
+        within = sample.motion_done and all(abs(e) <= self.tolerance for e in err)
+        if within:
+            if self.within_since is None:
+                self.within_since = t
+            if t - self.within_since >= self.dwell:
+                return Progress("settled", True, False, t - self.motion_end,
+                                "settled within %.2f arcsec for %.3f s; settle time %.3f s"
+                                % (self.tolerance / ARCSEC, self.dwell, t - self.motion_end))
+        else:
+            self.within_since = None
+        clock_start = self.motion_end if self.motion_end is not None else self.planned_end
+        if t - clock_start > self.timeout:
+            return Progress("timeout", False, True, float("nan"), self.timeout_message(sample))
+        state = "settling" if sample.motion_done else "moving"
+        return Progress(state, False, False, float("nan"), state)
+
+    def timeout_message(self, sample):
+        err = self.errors(sample)
+        if self.motion_end is None:
+            why = "the controller never reported the motion done"
+        else:
+            why = "the angles did not stay within %.2f arcsec for %.3f s" % (self.tolerance / ARCSEC, self.dwell)
+        return ("turntable did not settle within the settle timeout of %.1f s after the end of the motion: "
+                "%s (last errors: outer %.2f arcsec, inner %.2f arcsec); motion stopped"
+                % (self.timeout, why, err[0] / ARCSEC, err[1] / ARCSEC))
