@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.10)
+project(rig_sim)
+
+# A ROS-free library (like tf2): catkin only exports it to the other packages of the workspace.
+find_package(catkin REQUIRED COMPONENTS turntable_calibration_core)
+find_package(Eigen3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(yaml-cpp REQUIRED)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES ${PROJECT_NAME}
+  CATKIN_DEPENDS turntable_calibration_core
+  DEPENDS OpenCV EIGEN3
+)
+
+add_library(${PROJECT_NAME}
+  src/sim_world.cpp
+  src/renderer.cpp
+)
+target_include_directories(${PROJECT_NAME} PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR}
+  ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(${PROJECT_NAME} PUBLIC ${catkin_LIBRARIES} ${OpenCV_LIBS} PRIVATE yaml-cpp)
+target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
+
+# Benchmark (DESIGN.md §6.4: a program that prints figures, not a timed test):
+#   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR]
+add_executable(render_benchmark bench/render_benchmark.cpp)
+target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
+target_compile_definitions(render_benchmark PRIVATE
+  RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml")
+
+install(TARGETS ${PROJECT_NAME}
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS render_benchmark RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
+  find_package(GTest REQUIRED)
+  foreach(t test_sim_world test_renderer)
+    add_executable(${t} test/${t}.cpp)
+    target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
+    target_compile_definitions(${t} PRIVATE
+      RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml")
+    add_test(NAME ${t} COMMAND ${t}
+      --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/gtest-${t}.xml)
+  endforeach()
+endif()

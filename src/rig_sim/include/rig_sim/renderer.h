@@ -1,0 +1,71 @@
+// Renders what a true sim camera sees at a true turntable pose (DESIGN.md §3, issue 3).
+//
+// The scene is the checkerboard of the sim world (black and white squares, white margin) on a grey
+// background. Light goes through the TRUE lens (pinhole + plumb_bob distortion) of the camera at
+// its TRUE pose T_B_C(outer, inner) = T_B_P(outer, inner) · T_P_C.
+//
+// Method (exact up to the supersampling of edge pixels):
+//   - once per camera: the undistorted ray of every pixel CORNER (u ± 0.5, v ± 0.5), by the
+//     core's CameraIntrinsics::unproject(); the vignetting gain map;
+//   - per frame: every pixel-corner ray is intersected with the board plane and labelled with the
+//     board region (background, margin, or square (i, j)) it hits. A pixel whose four corners hit
+//     the same region lies wholly inside it (regions are convex), so it takes that region's value;
+//     a pixel that straddles an edge is supersampled S x S (board coordinates interpolated
+//     bilinearly between its corners), which is the box-filtered area coverage;
+//   - then the sensor: Gaussian blur, vignetting, levels, Gaussian noise, 8-bit rounding.
+// Pixel centres are at integer coordinates (OpenCV's convention), as in the core's project().
+#pragma once
+
+#include "rig_sim/sim_world.h"
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace rig_sim {
+
+/// Not thread-safe (per-frame scratch and the noise generator): use one Renderer per thread.
+class Renderer {
+ public:
+  /// Precomputes the rays of the named camera (throws UnknownCameraError). Takes about a second
+  /// for 1920x1080.
+  Renderer(const SimWorld& world, const std::string& camera_name);
+
+  const CameraSpec& camera() const { return camera_; }
+  const SimWorld& world() const { return world_; }
+
+  /// The ideal irradiance in [0, 1] (0 black square, 1 white), area-averaged per pixel, no blur,
+  /// vignetting or noise. CV_32FC1, height x width.
+  cv::Mat renderIrradiance(double outer, double inner) const;
+
+  /// One 8-bit mono frame (CV_8UC1) at the true joint angles (rad), with the full sensor model.
+  /// Each call draws fresh noise from the renderer's generator.
+  cv::Mat renderMono8(double outer, double inner);
+  /// The same frame as BGR (CV_8UC3, grey).
+  cv::Mat renderBgr8(double outer, double inner);
+
+  /// Restarts the noise generator (the default seed derives from the world's seed and the camera).
+  void setNoiseSeed(std::uint64_t seed);
+  /// Switches parts of the sensor model off (tests); all on by default.
+  void setSensorEffects(bool blur, bool vignetting, bool noise);
+
+ private:
+  float regionValue(int code) const;
+  float regionValue(int rx, int ry) const;
+
+  SimWorld world_;
+  CameraSpec camera_;
+  int width_ = 0, height_ = 0;
+  std::vector<float> ray_x_, ray_y_;  // (width+1) x (height+1) pixel-corner rays, row-major
+  cv::Mat gain_;                      // CV_32F vignetting gain
+  cv::RNG rng_;
+  bool blur_ = true, vignetting_ = true, noise_ = true;
+  // Per-frame scratch (pixel-corner region codes and board coordinates), kept to avoid
+  // reallocating 40 MB per frame. A Renderer is therefore not thread-safe: one per thread.
+  mutable std::vector<int> codes_;
+  mutable std::vector<float> bxs_, bys_, lut_;
+};
+
+}  // namespace rig_sim

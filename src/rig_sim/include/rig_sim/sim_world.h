@@ -1,0 +1,122 @@
+// The simulated world (DESIGN.md §2, §3): the truth shared by the sim turntable and the sim cameras.
+//
+// Loaded from config/sim_world.yaml (see the comments there for every key). ROS-free.
+//
+// Frames (all optical / REP-103, metres, radians):
+//   B  turntable_base      fixed; T_B_P(outer, inner) from the core's platformPose() with the TRUE
+//                          error model (non-orthogonality, axis offset, encoder scales)
+//   P  turntable_platform  the inner frame, where the cameras are mounted
+//   Cn camN                optical frame (z forward, x right, y down), T_P_Cn rigid
+//   W  board              corner (row r, col c) at (c·s, r·s, 0); the squares span
+//                          x ∈ [-s, cols·s], y ∈ [-s, rows·s], then a white margin
+//
+// Rotations in the file are roll-pitch-yaw in degrees, R = Rz(yaw) · Ry(pitch) · Rx(roll) (the
+// tf / URDF convention: roll about X first, then pitch about the fixed Y, then yaw about fixed Z).
+#pragma once
+
+#include "rig_sim/errors.h"
+#include "turntable_calibration_core/camera_model.h"
+#include "turntable_calibration_core/kinematics.h"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace rig_sim {
+
+/// Rotation from roll, pitch, yaw in radians: Rz(yaw) · Ry(pitch) · Rx(roll).
+Eigen::Matrix3d rotationFromRpy(double roll, double pitch, double yaw);
+
+/// The planar checkerboard.
+struct BoardSpec {
+  int cols = 9;               // inner corners along board x
+  int rows = 6;               // inner corners along board y
+  double square_size = 0.05;  // m
+  double margin = 0.03;       // m of white around the squares
+  Eigen::Isometry3d T_base_board = Eigen::Isometry3d::Identity();  // T_B_W
+
+  int numCorners() const { return cols * rows; }
+  /// Inner corner (row r, col c) in the board frame: (c·s, r·s, 0). Index i = r·cols + c.
+  Eigen::Vector3d corner(int row, int col) const {
+    return Eigen::Vector3d(col * square_size, row * square_size, 0.0);
+  }
+  /// All inner corners, row-major (the order of cv::findChessboardCorners with pattern
+  /// size (cols, rows) when the board is seen upright).
+  std::vector<Eigen::Vector3d> corners() const;
+  /// Outer limits of the squares (without margin), board frame.
+  double squaresMinX() const { return -square_size; }
+  double squaresMaxX() const { return cols * square_size; }
+  double squaresMinY() const { return -square_size; }
+  double squaresMaxY() const { return rows * square_size; }
+};
+
+/// How the sensor turns light into numbers (all levels in 8-bit digital numbers, DN).
+struct ImageModel {
+  double noise_sigma = 1.5;        // DN, additive Gaussian read noise (before quantisation)
+  double blur_sigma = 0.6;         // px, Gaussian optical blur (0 = none)
+  double vignetting = 0.2;         // relative signal fall-off at the farthest image corner:
+                                   // gain = 1 - vignetting · (r / r_corner)², r from (cx, cy)
+  double black_level = 20.0;       // DN of a black square
+  double white_level = 220.0;      // DN of a white square / the margin at the image centre
+  double background_level = 0.45;  // reflectance of the background, 0 = black, 1 = white
+  int supersampling = 8;           // samples per pixel side on pixels that straddle an edge
+};
+
+/// One simulated camera: true intrinsics, true mount, image model.
+struct CameraSpec {
+  std::string name;
+  turntable_calibration::CameraIntrinsics intrinsics;
+  Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();  // T_P_C
+  ImageModel image;
+};
+
+/// The true turntable (what the sim driver moves and the cameras are carried by).
+struct TurntableTruth {
+  turntable_calibration::TurntableErrorModel error_model;
+  double encoder_noise = 0.0;  // rad, 1-sigma of each reported encoder angle
+};
+
+/// A board corner as the true camera sees it.
+struct CornerProjection {
+  int row = 0, col = 0;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();  // pixels, centres at integer coordinates
+  bool in_front = false;  // in front of the camera
+  bool in_image = false;  // in front and inside the image (with no margin)
+};
+
+class SimWorld {
+ public:
+  /// Loads and validates a sim world file. Throws a SimWorldError subclass naming the key.
+  static SimWorld loadFile(const std::string& path);
+  /// Parses and validates YAML text; `source` prefixes the keys in error messages.
+  static SimWorld loadString(const std::string& yaml_text, const std::string& source = "<string>");
+
+  std::uint64_t seed() const { return seed_; }
+  const TurntableTruth& turntable() const { return turntable_; }
+  const BoardSpec& board() const { return board_; }
+  const std::vector<CameraSpec>& cameras() const { return cameras_; }
+  /// The camera of that name; throws UnknownCameraError listing the known names.
+  const CameraSpec& camera(const std::string& name) const;
+  int cameraIndex(const std::string& name) const;
+
+  /// True T_B_P at the TRUE mechanical joint angles (rad), with the true imperfections.
+  Eigen::Isometry3d T_base_platform(double outer, double inner) const;
+  /// True T_B_C of a camera at the true joint angles.
+  Eigen::Isometry3d T_base_camera(const CameraSpec& camera, double outer, double inner) const;
+  /// True T_C_W (board into camera) at the true joint angles.
+  Eigen::Isometry3d T_camera_board(const CameraSpec& camera, double outer, double inner) const;
+  /// True projections of all inner corners, row-major.
+  std::vector<CornerProjection> projectCorners(const CameraSpec& camera, double outer,
+                                               double inner) const;
+
+ private:
+  std::uint64_t seed_ = 1;
+  TurntableTruth turntable_;
+  BoardSpec board_;
+  std::vector<CameraSpec> cameras_;
+};
+
+}  // namespace rig_sim

@@ -1,0 +1,230 @@
+#include "rig_sim/renderer.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace rig_sim {
+namespace {
+
+// Region codes of a board-plane point: along each axis -2 = outside (background), -1 = margin
+// before the squares, 0..n = square index, n + 1 = margin after, n + 2 = outside after.
+constexpr int kAxisOffset = 2;
+constexpr int kAxisStride = 256;
+constexpr int kMissed = -1;  // the ray does not hit the board plane in front of the camera
+
+// Board-plane intersection of the ray (x, y, 1) with T_W_C = [R | t].
+struct PlaneIntersector {
+  double r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz;
+  explicit PlaneIntersector(const Eigen::Isometry3d& T_W_C) {
+    const Eigen::Matrix3d& R = T_W_C.linear();
+    r00 = R(0, 0); r01 = R(0, 1); r02 = R(0, 2);
+    r10 = R(1, 0); r11 = R(1, 1); r12 = R(1, 2);
+    r20 = R(2, 0); r21 = R(2, 1); r22 = R(2, 2);
+    tx = T_W_C.translation().x(); ty = T_W_C.translation().y(); tz = T_W_C.translation().z();
+  }
+  // Returns false when the ray misses the plane (parallel, or behind the camera).
+  bool intersect(double x, double y, double* bx, double* by) const {
+    const double dz = r20 * x + r21 * y + r22;
+    const double lambda = -tz / dz;
+    if (!(lambda > 0.0) || !std::isfinite(lambda)) return false;
+    *bx = tx + lambda * (r00 * x + r01 * y + r02);
+    *by = ty + lambda * (r10 * x + r11 * y + r12);
+    return true;
+  }
+};
+
+}  // namespace
+
+Renderer::Renderer(const SimWorld& world, const std::string& camera_name)
+    : world_(world), camera_(world.camera(camera_name)) {
+  const auto& in = camera_.intrinsics;
+  width_ = in.width;
+  height_ = in.height;
+  const int vw = width_ + 1, vh = height_ + 1;
+  ray_x_.resize(static_cast<std::size_t>(vw) * vh);
+  ray_y_.resize(ray_x_.size());
+  for (int j = 0; j < vh; ++j) {
+    for (int i = 0; i < vw; ++i) {
+      const Eigen::Vector3d r = in.unproject(Eigen::Vector2d(i - 0.5, j - 0.5));
+      ray_x_[static_cast<std::size_t>(j) * vw + i] = static_cast<float>(r.x());
+      ray_y_[static_cast<std::size_t>(j) * vw + i] = static_cast<float>(r.y());
+    }
+  }
+  gain_.create(height_, width_, CV_32F);
+  const double rc2 = std::pow(std::max(in.cx + 0.5, width_ - 0.5 - in.cx), 2) +
+                     std::pow(std::max(in.cy + 0.5, height_ - 0.5 - in.cy), 2);
+  const double v = camera_.image.vignetting;
+  for (int y = 0; y < height_; ++y) {
+    float* g = gain_.ptr<float>(y);
+    for (int x = 0; x < width_; ++x) {
+      const double r2 = (x - in.cx) * (x - in.cx) + (y - in.cy) * (y - in.cy);
+      g[x] = static_cast<float>(1.0 - v * r2 / rc2);
+    }
+  }
+  setNoiseSeed(world_.seed() * 1000003ULL + 17ULL * (world_.cameraIndex(camera_name) + 1));
+}
+
+void Renderer::setNoiseSeed(std::uint64_t seed) { rng_ = cv::RNG(seed == 0 ? 0x9e3779b97f4a7c15ULL : seed); }
+
+void Renderer::setSensorEffects(bool blur, bool vignetting, bool noise) {
+  blur_ = blur;
+  vignetting_ = vignetting;
+  noise_ = noise;
+}
+
+namespace {
+
+// Region of a board-plane point along one axis (see kAxisOffset); the squares start at `lo`.
+struct AxisRegions {
+  double lo, hi, inv_square, margin;
+  int n;  // squares along the axis
+  int operator()(double v) const {
+    if (v < lo) return v < lo - margin ? -2 : -1;
+    if (v >= hi) return v >= hi + margin ? n + 1 : n;
+    const int i = static_cast<int>((v - lo) * inv_square);  // v >= lo: truncation is floor
+    return i < n ? i : n - 1;
+  }
+};
+
+}  // namespace
+
+float Renderer::regionValue(int code) const {
+  if (code == kMissed) return static_cast<float>(camera_.image.background_level);
+  return regionValue(code / kAxisStride - kAxisOffset, code % kAxisStride - kAxisOffset);
+}
+
+float Renderer::regionValue(int rx, int ry) const {
+  const BoardSpec& b = world_.board();
+  const int nx = b.cols + 1, ny = b.rows + 1;  // squares per axis
+  if (rx == -2 || ry == -2 || rx == nx + 1 || ry == ny + 1)
+    return static_cast<float>(camera_.image.background_level);
+  if (rx == -1 || ry == -1 || rx == nx || ry == ny) return 1.0f;  // white margin
+  return ((rx + ry) % 2 == 0) ? 0.0f : 1.0f;  // square (0, 0), at the board's origin corner, is black
+}
+
+cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
+  const PlaneIntersector plane(world_.T_camera_board(camera_, outer, inner).inverse());
+  const BoardSpec& b = world_.board();
+  const AxisRegions ax{b.squaresMinX(), b.squaresMaxX(), 1.0 / b.square_size, b.margin, b.cols + 1};
+  const AxisRegions ay{b.squaresMinY(), b.squaresMaxY(), 1.0 / b.square_size, b.margin, b.rows + 1};
+  const float background = static_cast<float>(camera_.image.background_level);
+
+  // Pass 1: every pixel corner's ray hits the board plane at (bx, by), in region `code`.
+  const int vw = width_ + 1, vh = height_ + 1;
+  const std::size_t nv = static_cast<std::size_t>(vw) * vh;
+  codes_.resize(nv);  // scratch kept between frames (no reallocation per frame)
+  bxs_.resize(nv);
+  bys_.resize(nv);
+  std::vector<int>& codes = codes_;
+  std::vector<float>& bxs = bxs_;
+  std::vector<float>& bys = bys_;
+  for (std::size_t k = 0; k < nv; ++k) {
+    double bx, by;
+    if (plane.intersect(ray_x_[k], ray_y_[k], &bx, &by)) {
+      codes[k] = (ax(bx) + kAxisOffset) * kAxisStride + (ay(by) + kAxisOffset);
+      bxs[k] = static_cast<float>(bx);
+      bys[k] = static_cast<float>(by);
+    } else {
+      codes[k] = kMissed;
+    }
+  }
+
+  // Value of each code: a small table (codes are at most kAxisStride² apart).
+  if (lut_.empty()) {
+    lut_.resize(kAxisStride * kAxisStride);
+    for (int c = 0; c < kAxisStride * kAxisStride; ++c) lut_[c] = regionValue(c);
+  }
+  const std::vector<float>& lut = lut_;
+
+  // Pass 2: uniform pixels take their region's value; pixels that straddle an edge are
+  // supersampled S x S. Within one pixel the board coordinates are interpolated bilinearly
+  // between its corners (the perspective map is affine to ~1e-6 px over a pixel).
+  const int S = camera_.image.supersampling;
+  const float inv_samples = 1.0f / static_cast<float>(S * S);
+  cv::Mat out(height_, width_, CV_32F);
+  for (int y = 0; y < height_; ++y) {
+    float* row = out.ptr<float>(y);
+    const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
+    for (int x = 0; x < width_; ++x) {
+      const std::size_t i00 = top + x, i10 = i00 + 1, i01 = bottom + x, i11 = i01 + 1;
+      const int c00 = codes[i00];
+      if (c00 == codes[i10] && c00 == codes[i01] && c00 == codes[i11]) {
+        row[x] = c00 == kMissed ? background : lut[c00];
+        continue;
+      }
+      if (codes[i00] == kMissed || codes[i10] == kMissed || codes[i01] == kMissed ||
+          codes[i11] == kMissed) {
+        // The plane's horizon crosses the pixel: sample the rays exactly.
+        const double rx00 = ray_x_[i00], rx10 = ray_x_[i10], rx01 = ray_x_[i01], rx11 = ray_x_[i11];
+        const double ry00 = ray_y_[i00], ry10 = ray_y_[i10], ry01 = ray_y_[i01], ry11 = ray_y_[i11];
+        float sum = 0.0f;
+        for (int j = 0; j < S; ++j) {
+          const double fy = (j + 0.5) / S;
+          const double xl = rx00 + fy * (rx01 - rx00), xr = rx10 + fy * (rx11 - rx10);
+          const double yl = ry00 + fy * (ry01 - ry00), yr = ry10 + fy * (ry11 - ry10);
+          for (int i = 0; i < S; ++i) {
+            const double fx = (i + 0.5) / S;
+            double bx, by;
+            sum += plane.intersect(xl + fx * (xr - xl), yl + fx * (yr - yl), &bx, &by)
+                       ? regionValue(ax(bx), ay(by))
+                       : background;
+          }
+        }
+        row[x] = sum * inv_samples;
+        continue;
+      }
+      const double bx00 = bxs[i00], bx10 = bxs[i10], bx01 = bxs[i01], bx11 = bxs[i11];
+      const double by00 = bys[i00], by10 = bys[i10], by01 = bys[i01], by11 = bys[i11];
+      float sum = 0.0f;
+      for (int j = 0; j < S; ++j) {
+        const double fy = (j + 0.5) / S;
+        const double xl = bx00 + fy * (bx01 - bx00), xr = bx10 + fy * (bx11 - bx10);
+        const double yl = by00 + fy * (by01 - by00), yr = by10 + fy * (by11 - by10);
+        for (int i = 0; i < S; ++i) {
+          const double fx = (i + 0.5) / S;
+          sum += regionValue(ax(xl + fx * (xr - xl)), ay(yl + fx * (yr - yl)));
+        }
+      }
+      row[x] = sum * inv_samples;
+    }
+  }
+  return out;
+}
+
+cv::Mat Renderer::renderMono8(double outer, double inner) {
+  cv::Mat e = renderIrradiance(outer, inner);
+  const ImageModel& m = camera_.image;
+  if (blur_ && m.blur_sigma > 0.0)
+    cv::GaussianBlur(e, e, cv::Size(0, 0), m.blur_sigma, m.blur_sigma, cv::BORDER_REPLICATE);
+  cv::Mat noise;
+  const bool with_noise = noise_ && m.noise_sigma > 0.0;
+  if (with_noise) {
+    noise.create(height_, width_, CV_32F);
+    rng_.fill(noise, cv::RNG::NORMAL, 0.0, m.noise_sigma);
+  }
+  const float black = static_cast<float>(m.black_level);
+  const float span = static_cast<float>(m.white_level - m.black_level);
+  cv::Mat out(height_, width_, CV_8U);
+  for (int y = 0; y < height_; ++y) {
+    const float* ep = e.ptr<float>(y);
+    const float* gp = gain_.ptr<float>(y);
+    const float* np = with_noise ? noise.ptr<float>(y) : nullptr;
+    unsigned char* op = out.ptr<unsigned char>(y);
+    for (int x = 0; x < width_; ++x) {
+      float dn = black + span * ep[x] * (vignetting_ ? gp[x] : 1.0f);
+      if (np) dn += np[x];
+      op[x] = cv::saturate_cast<unsigned char>(dn);  // rounds to nearest, clips to [0, 255]
+    }
+  }
+  return out;
+}
+
+cv::Mat Renderer::renderBgr8(double outer, double inner) {
+  cv::Mat mono = renderMono8(outer, inner), bgr;
+  cv::cvtColor(mono, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+}  // namespace rig_sim

@@ -1,0 +1,331 @@
+#include "rig_sim/sim_world.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace rig_sim {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr double kArcsec = kDeg / 3600.0;
+
+// A YAML node together with its key path, so that every error names the key.
+struct Key {
+  YAML::Node node;
+  std::string path;
+};
+
+std::string describe(const YAML::Node& n) {
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a map";
+  return "null";
+}
+
+Key child(const Key& parent, const std::string& name) {
+  const std::string path = parent.path.empty() ? name : parent.path + "." + name;
+  if (!parent.node.IsMap())
+    throw WrongTypeError(parent.path, "expected a map with key '" + name + "', got " +
+                                          describe(parent.node));
+  const YAML::Node n = parent.node[name];
+  if (!n.IsDefined() || n.IsNull()) throw MissingKeyError(path, "required key is missing");
+  return {n, path};
+}
+
+Key element(const Key& list, std::size_t i) {
+  return {list.node[i], list.path + "[" + std::to_string(i) + "]"};
+}
+
+double asDouble(const Key& k) {
+  if (!k.node.IsScalar()) throw WrongTypeError(k.path, "expected a number, got " + describe(k.node));
+  double v = 0.0;
+  try {
+    v = k.node.as<double>();
+  } catch (const YAML::Exception&) {
+    throw WrongTypeError(k.path, "expected a number, got " + describe(k.node));
+  }
+  if (!std::isfinite(v)) throw InvalidValueError(k.path, "not a finite number (" + k.node.Scalar() + ")");
+  return v;
+}
+
+long long asInteger(const Key& k) {
+  if (!k.node.IsScalar())
+    throw WrongTypeError(k.path, "expected an integer, got " + describe(k.node));
+  try {
+    return k.node.as<long long>();
+  } catch (const YAML::Exception&) {
+    throw WrongTypeError(k.path, "expected an integer, got " + describe(k.node));
+  }
+}
+
+std::string asString(const Key& k) {
+  if (!k.node.IsScalar()) throw WrongTypeError(k.path, "expected a string, got " + describe(k.node));
+  return k.node.Scalar();
+}
+
+Key asList(const Key& k, std::size_t expected_size) {
+  if (!k.node.IsSequence())
+    throw WrongTypeError(k.path, "expected a list of " + std::to_string(expected_size) +
+                                     " values, got " + describe(k.node));
+  if (k.node.size() != expected_size)
+    throw WrongTypeError(k.path, "expected a list of " + std::to_string(expected_size) +
+                                     " values, got " + std::to_string(k.node.size()));
+  return k;
+}
+
+double number(const Key& parent, const std::string& name) { return asDouble(child(parent, name)); }
+
+double numberInRange(const Key& parent, const std::string& name, double lo, double hi,
+                     const std::string& range_text) {
+  const Key k = child(parent, name);
+  const double v = asDouble(k);
+  if (!(v >= lo && v <= hi)) {
+    std::ostringstream s;
+    s << v << " is out of range: must be " << range_text;
+    throw InvalidValueError(k.path, s.str());
+  }
+  return v;
+}
+
+double positive(const Key& parent, const std::string& name) {
+  const Key k = child(parent, name);
+  const double v = asDouble(k);
+  if (!(v > 0.0)) {
+    std::ostringstream s;
+    s << "must be positive, got " << v;
+    throw InvalidValueError(k.path, s.str());
+  }
+  return v;
+}
+
+Eigen::Isometry3d pose(const Key& parent, const std::string& name) {
+  const Key k = child(parent, name);
+  const Key t = asList(child(k, "translation"), 3);
+  const Key r = asList(child(k, "rpy_deg"), 3);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 3; ++i) T.translation()[i] = asDouble(element(t, i));
+  T.linear() = rotationFromRpy(asDouble(element(r, 0)) * kDeg, asDouble(element(r, 1)) * kDeg,
+                               asDouble(element(r, 2)) * kDeg);
+  return T;
+}
+
+TurntableTruth parseTurntable(const Key& root) {
+  const Key k = child(root, "turntable");
+  TurntableTruth t;
+  t.error_model.non_orthogonality = number(k, "non_orthogonality_arcsec") * kArcsec;
+  t.error_model.axis_offset = number(k, "axis_offset_mm") * 1e-3;
+  t.error_model.outer_scale = number(k, "outer_scale");
+  t.error_model.inner_scale = number(k, "inner_scale");
+  t.encoder_noise = numberInRange(k, "encoder_noise_arcsec", 0.0, 3600.0, "in [0, 3600]") * kArcsec;
+  return t;
+}
+
+BoardSpec parseBoard(const Key& root) {
+  const Key k = child(root, "board");
+  BoardSpec b;
+  const Key ic = asList(child(k, "inner_corners"), 2);
+  for (int i = 0; i < 2; ++i) {
+    const Key e = element(ic, i);
+    const long long n = asInteger(e);
+    if (n < 2 || n > 100) throw InvalidValueError(e.path, "inner corner count must be in [2, 100]");
+    (i == 0 ? b.cols : b.rows) = static_cast<int>(n);
+  }
+  b.square_size = positive(k, "square_size");
+  b.margin = numberInRange(k, "margin", 0.0, 10.0, "in [0, 10] m");
+  b.T_base_board = pose(k, "T_base_board");
+  return b;
+}
+
+ImageModel parseImageModel(const Key& cam) {
+  const Key k = child(cam, "image");
+  ImageModel m;
+  m.noise_sigma = numberInRange(k, "noise_sigma", 0.0, 100.0, "in [0, 100] DN");
+  m.blur_sigma = numberInRange(k, "blur_sigma", 0.0, 20.0, "in [0, 20] px");
+  m.vignetting = numberInRange(k, "vignetting", 0.0, 0.95, "in [0, 0.95]");
+  m.black_level = numberInRange(k, "black_level", 0.0, 255.0, "in [0, 255] DN");
+  m.white_level = numberInRange(k, "white_level", 0.0, 255.0, "in [0, 255] DN");
+  if (!(m.white_level > m.black_level))
+    throw InvalidValueError(k.path + ".white_level", "must be greater than black_level");
+  m.background_level = numberInRange(k, "background_level", 0.0, 1.0, "in [0, 1]");
+  const Key ss = child(k, "supersampling");
+  const long long s = asInteger(ss);
+  if (s < 1 || s > 32) throw InvalidValueError(ss.path, "must be an integer in [1, 32]");
+  m.supersampling = static_cast<int>(s);
+  return m;
+}
+
+bool validCameraName(const std::string& n) {
+  if (n.empty()) return false;
+  for (char c : n)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
+  return std::isalpha(static_cast<unsigned char>(n[0]));
+}
+
+CameraSpec parseCamera(const Key& k) {
+  CameraSpec c;
+  const Key name = child(k, "name");
+  c.name = asString(name);
+  if (!validCameraName(c.name))
+    throw InvalidValueError(name.path, "camera name '" + c.name +
+                                           "' must start with a letter and hold only letters, "
+                                           "digits and '_' (it becomes a ROS namespace)");
+  auto& in = c.intrinsics;
+  for (const char* dim : {"width", "height"}) {
+    const Key d = child(k, dim);
+    const long long v = asInteger(d);
+    if (v < 16 || v > 20000) throw InvalidValueError(d.path, "image size must be in [16, 20000] px");
+    (std::string(dim) == "width" ? in.width : in.height) = static_cast<int>(v);
+  }
+  in.fx = positive(k, "fx");
+  in.fy = positive(k, "fy");
+  in.cx = numberInRange(k, "cx", 0.0, in.width - 1.0, "inside the image, [0, width-1]");
+  in.cy = numberInRange(k, "cy", 0.0, in.height - 1.0, "inside the image, [0, height-1]");
+  const Key dist = asList(child(k, "distortion"), 5);
+  for (int i = 0; i < 5; ++i) in.dist[i] = asDouble(element(dist, i));
+  if (!in.isDistortionMonotonicInImage()) {
+    std::ostringstream s;
+    s << "the radial distortion [k1, k2, k3] = [" << in.dist[0] << ", " << in.dist[1] << ", "
+      << in.dist[4] << "] folds back " << in.foldBackRadiusPixels()
+      << " px from the principal point, inside the image (corners at "
+      << std::hypot(std::max(in.cx, in.width - in.cx), std::max(in.cy, in.height - in.cy))
+      << " px); a real lens cannot do that";
+    throw NonMonotonicDistortionError(dist.path, s.str());
+  }
+  c.T_platform_camera = pose(k, "T_platform_camera");
+  c.image = parseImageModel(k);
+  return c;
+}
+
+// Prefixes the key of any error with the source (file name).
+template <typename F>
+auto withSource(const std::string& source, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const NonMonotonicDistortionError& e) {
+    throw NonMonotonicDistortionError(source + ": " + e.key(), e.detail());
+  } catch (const InvalidValueError& e) {
+    throw InvalidValueError(source + ": " + e.key(), e.detail());
+  } catch (const MissingKeyError& e) {
+    throw MissingKeyError(source + ": " + e.key(), e.detail());
+  } catch (const WrongTypeError& e) {
+    throw WrongTypeError(source + ": " + e.key(), e.detail());
+  }
+}
+
+}  // namespace
+
+Eigen::Matrix3d rotationFromRpy(double roll, double pitch, double yaw) {
+  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+std::vector<Eigen::Vector3d> BoardSpec::corners() const {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(numCorners());
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) out.push_back(corner(r, c));
+  return out;
+}
+
+SimWorld SimWorld::loadFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw SimWorldFileError(path, "cannot open the sim world file");
+  std::stringstream buf;
+  buf << in.rdbuf();
+  return loadString(buf.str(), path);
+}
+
+SimWorld SimWorld::loadString(const std::string& yaml_text, const std::string& source) {
+  YAML::Node root_node;
+  try {
+    root_node = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw SimWorldFileError(source, std::string("not valid YAML: ") + e.what());
+  }
+  return withSource(source, [&]() {
+    const Key root{root_node, ""};
+    if (!root_node.IsMap()) throw WrongTypeError("(top level)", "expected a map of sections");
+    SimWorld w;
+    const Key seed = child(root, "seed");
+    const long long s = asInteger(seed);
+    if (s < 0) throw InvalidValueError(seed.path, "must be a non-negative integer");
+    w.seed_ = static_cast<std::uint64_t>(s);
+    w.turntable_ = parseTurntable(root);
+    w.board_ = parseBoard(root);
+    const Key cams = child(root, "cameras");
+    if (!cams.node.IsSequence() || cams.node.size() == 0)
+      throw WrongTypeError(cams.path, "expected a non-empty list of cameras");
+    std::set<std::string> names;
+    for (std::size_t i = 0; i < cams.node.size(); ++i) {
+      const Key ck = element(cams, i);
+      CameraSpec c = parseCamera(ck);
+      if (!names.insert(c.name).second)
+        throw InvalidValueError(ck.path + ".name", "duplicate camera name '" + c.name + "'");
+      w.cameras_.push_back(std::move(c));
+    }
+    return w;
+  });
+}
+
+int SimWorld::cameraIndex(const std::string& name) const {
+  for (std::size_t i = 0; i < cameras_.size(); ++i)
+    if (cameras_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+const CameraSpec& SimWorld::camera(const std::string& name) const {
+  const int i = cameraIndex(name);
+  if (i >= 0) return cameras_[i];
+  std::string known;
+  for (const auto& c : cameras_) known += (known.empty() ? "" : ", ") + c.name;
+  throw UnknownCameraError("cameras", "no camera named '" + name + "' (the sim world has: " + known + ")");
+}
+
+Eigen::Isometry3d SimWorld::T_base_platform(double outer, double inner) const {
+  return turntable_calibration::platformPose(outer, inner, turntable_.error_model);
+}
+
+Eigen::Isometry3d SimWorld::T_base_camera(const CameraSpec& camera, double outer,
+                                          double inner) const {
+  return T_base_platform(outer, inner) * camera.T_platform_camera;
+}
+
+Eigen::Isometry3d SimWorld::T_camera_board(const CameraSpec& camera, double outer,
+                                           double inner) const {
+  return T_base_camera(camera, outer, inner).inverse() * board_.T_base_board;
+}
+
+std::vector<CornerProjection> SimWorld::projectCorners(const CameraSpec& camera, double outer,
+                                                       double inner) const {
+  const Eigen::Isometry3d T_C_W = T_camera_board(camera, outer, inner);
+  const auto& in = camera.intrinsics;
+  std::vector<CornerProjection> out;
+  out.reserve(board_.numCorners());
+  for (int r = 0; r < board_.rows; ++r) {
+    for (int c = 0; c < board_.cols; ++c) {
+      CornerProjection p;
+      p.row = r;
+      p.col = c;
+      p.in_front = in.project(T_C_W * board_.corner(r, c), &p.uv);
+      // A point far outside the image can map back inside through the (polynomial) distortion;
+      // require the undistorted ray to be within the image's field too.
+      p.in_image = p.in_front && p.uv.x() >= -0.5 && p.uv.y() >= -0.5 &&
+                   p.uv.x() <= in.width - 0.5 && p.uv.y() <= in.height - 0.5;
+      if (p.in_image) {
+        const Eigen::Vector3d X = T_C_W * board_.corner(r, c);
+        const Eigen::Vector3d ray = in.unproject(p.uv);
+        p.in_image = (ray.head<2>() - X.head<2>() / X.z()).norm() < 1e-6;
+      }
+      out.push_back(p);
+    }
+  }
+  return out;
+}
+
+}  // namespace rig_sim
