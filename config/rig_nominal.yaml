@@ -39,8 +39,8 @@ board:
 
 turntable:
   soft_limits_deg:                # the driver's soft limits; planned poses stay inside them
-    outer: [-170.0, 170.0]        # outer axis (about base Y), [min, max]
-    inner: [-60.0, 60.0]          # inner axis (about platform X), [min, max]
+    outer: [-90.0, 90.0]          # outer axis (about base Y), [min, max] (config/turntable.yaml: joints.outer)
+    inner: [-60.0, 60.0]          # inner axis (about platform X), [min, max] (config/turntable.yaml: joints.inner)
   step_deg: 3.0                   # lattice step of both axes
 
 planning:

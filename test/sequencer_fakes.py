@@ -7,6 +7,7 @@
                           --hang CAM: never answers; --fail-first N: the first N calls fail
   --stream CAM            free-running camera: publishes frames at 20 Hz, no capture service
   --clock                 publishes /clock (sim time from 1000 s, 1x) for use_sim_time tests
+  --no-turntable          cameras only (the real driver serves the action)
   --tag-log FILE          appends "<cam> <tag> <stamp_ns>" per answered capture
 """
 import argparse
@@ -30,6 +31,7 @@ def main():
     ap.add_argument("--stream", default="")
     ap.add_argument("--clock", action="store_true")
     ap.add_argument("--tag-log", default="")
+    ap.add_argument("--no-turntable", action="store_true", help="cameras only (with the real driver)")
     args = ap.parse_args(rospy.myargv()[1:])
 
     rospy.init_node("sequencer_fakes")
@@ -56,8 +58,9 @@ def main():
         server.set_succeeded(MoveTurntableResult(success=True, message="settled", outer=goal.outer,
                                                  inner=goal.inner, stamp=rospy.Time.now(), settle_time=0.01))
 
-    server = actionlib.SimpleActionServer("/turntable/move", MoveTurntableAction, on_goal, auto_start=False)
-    server.start()
+    if not args.no_turntable:
+        server = actionlib.SimpleActionServer("/turntable/move", MoveTurntableAction, on_goal, auto_start=False)
+        server.start()
 
     calls = {"n": 0}
     hang = set(c for c in args.hang.split(",") if c)
@@ -104,7 +107,8 @@ def main():
         with lock:
             js = JointState(name=["turntable_outer", "turntable_inner"], position=[state["outer"], state["inner"]])
         js.header.stamp = rospy.Time.now()
-        pub_js.publish(js)
+        if not args.no_turntable:
+            pub_js.publish(js)
         if k % 2 == 0:
             for cam in stream:
                 frame(cam)

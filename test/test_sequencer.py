@@ -230,3 +230,40 @@ def test_no_turntable_server_exits_non_zero(nodes, tmp_path):
                               timeout=40)
     assert code == 3, out
     assert "/turntable/move is not available" in out
+
+
+def _have(package):
+    return subprocess.run(["rospack", "find", package], capture_output=True).returncode == 0
+
+
+def _start_driver(nodes, rospy_client):
+    drv = nodes.rosrun("turntable_driver", "turntable_driver", "turntable_driver_node",
+                       "_config:=%s" % os.path.join(ROOT, "config", "turntable.yaml"),
+                       "_sim_world:=%s" % os.path.join(ROOT, "config", "sim_world.yaml"))
+    import actionlib
+    from turntable_calibration_msgs.msg import MoveTurntableAction
+    client = actionlib.SimpleActionClient("/turntable/move", MoveTurntableAction)
+    if not client.wait_for_server(rospy_client.Duration(30.0)):
+        raise AssertionError("turntable driver did not come up:\n%s" % drv.output())
+    return drv
+
+
+@pytest.mark.skipif(not _have("turntable_driver"), reason="turntable_driver is not in the workspace")
+def test_short_grid_with_real_sim_driver(nodes, rospy_client, tmp_path):
+    """The real sim turntable driver (settle supervision, soft limits) with fake cameras: the
+    recorded settled angles are the driver's measurements, near the planned ones."""
+    import math
+    _start_driver(nodes, rospy_client)
+    start_fakes(nodes, rospy_client, "--no-turntable")
+    bag = str(tmp_path / "run.bag")
+    # the 16 cam0 poses and the first of cam1 (a 22° move between the two blocks)
+    code, out = run_sequencer(nodes, "--rig", RIG, "--bag", bag, "--limit", "17", "--move-timeout", "60",
+                              timeout=150)
+    assert code == 0, out
+    topics, logs, _, progress = read_bag(bag)
+    assert len(logs) == 17 and progress[-1] == "done"
+    for l in logs:
+        assert abs(l["measured_outer"] - l["outer"]) < math.radians(0.01)
+        assert abs(l["measured_inner"] - l["inner"]) < math.radians(0.01)
+        assert l["image_stamp_ns"] >= l["settle_stamp_ns"]
+    assert topics["/turntable/joint_states"] > 50
