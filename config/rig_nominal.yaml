@@ -45,7 +45,8 @@ turntable:
 
 planning:
   paper_grid: [4, 4]              # paper plan: poses per camera along [outer, inner]
-  margin_px: 20.0                 # every inner corner must lie this far inside the image for a pose to count
+  margin_px: 60.0                 # every inner corner must lie this far inside the image (nominal model) for a
+                                  # pose to count; absorbs the nominal model's errors (focal length, mount)
   coverage_cells: [8, 6]          # coverage check: image split into [columns, rows] cells; each must
                                   # receive at least one observed corner
   coverage_select: all            # coverage plan: "all" = every valid lattice pose in the reachable range
