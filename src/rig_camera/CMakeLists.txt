@@ -1,0 +1,31 @@
+cmake_minimum_required(VERSION 3.10)
+project(rig_camera)
+
+find_package(catkin REQUIRED COMPONENTS
+  roscpp sensor_msgs image_transport camera_info_manager cv_bridge turntable_calibration_msgs rig_sim)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+catkin_package(
+  CATKIN_DEPENDS roscpp sensor_msgs image_transport camera_info_manager cv_bridge
+                 turntable_calibration_msgs rig_sim
+)
+
+add_executable(camera_node
+  src/camera_node_main.cpp
+  src/camera_node.cpp
+  src/sim_backend.cpp
+  src/opencv_backend.cpp
+)
+target_include_directories(camera_node PRIVATE include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(camera_node ${catkin_LIBRARIES} ${OpenCV_LIBS})
+target_compile_options(camera_node PRIVATE -Wall -Wextra)
+add_dependencies(camera_node ${catkin_EXPORTED_TARGETS})
+
+install(TARGETS camera_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
