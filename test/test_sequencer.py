@@ -201,6 +201,27 @@ def test_kill_mid_run_then_resume_without_recapturing(nodes, rospy_client, tmp_p
     assert len(tags.read_text().splitlines()) == len(all_tags)
 
 
+def test_ctrl_c_closes_the_bag_and_prints_the_resume_command(nodes, rospy_client, tmp_path):
+    from turntable_calibration_msgs.msg import SequencerProgress
+    logged = []
+    sub = rospy_client.Subscriber("/sequencer/capture_log", SequencerProgress, lambda m: logged.append(m.pose_index))
+    start_fakes(nodes, rospy_client, "--move-time", "0.3")
+    bag = str(tmp_path / "run.bag")
+    p = nodes.master.rosrun("sequencer", "capture_sequencer", "sequencer", "--rig", RIG, "--bag", bag)
+    try:
+        harness.wait_for(lambda: len(logged) >= 2 or not p.alive(), 60.0, "2 captures before Ctrl-C")
+        os.killpg(p.proc.pid, signal.SIGINT)
+        p.proc.wait(20)
+        out = p.output()
+    finally:
+        p.stop()
+        sub.unregister()
+    assert p.proc.returncode == 130, out
+    assert "interrupted" in out and "--resume %s" % bag in out
+    topics, logs, _, progress = read_bag(bag)           # indexed: opened without reindexing
+    assert len(logs) >= 2 and progress[-1] == "failed"
+
+
 def test_resume_refuses_a_corrupt_bag(ros_master, tmp_path):
     bad = tmp_path / "bad.bag"
     bad.write_bytes(b"not a bag at all")
@@ -267,3 +288,29 @@ def test_short_grid_with_real_sim_driver(nodes, rospy_client, tmp_path):
         assert abs(l["measured_inner"] - l["inner"]) < math.radians(0.01)
         assert l["image_stamp_ns"] >= l["settle_stamp_ns"]
     assert topics["/turntable/joint_states"] > 50
+
+
+@pytest.mark.skipif(not (_have("turntable_driver") and _have("rig_camera")),
+                    reason="the sim turntable driver and the sim camera node are not both in the workspace")
+def test_short_grid_with_real_sim_nodes(nodes, rospy_client, tmp_path):
+    """The real sim turntable driver and the real sim cameras (rendered frames): a short grid of
+    each camera; every logged capture pairs with a recorded image of that stamp."""
+    _start_driver(nodes, rospy_client)
+    world = os.path.join(ROOT, "config", "sim_world.yaml")
+    for cam in ("cam0", "cam1"):
+        nodes.rosrun("camera_%s" % cam, "rig_camera", "camera_node", "__name:=camera_%s" % cam,
+                     "_camera_name:=%s" % cam, "_backend:=sim", "_sim_world:=%s" % world)
+    for cam in ("cam0", "cam1"):
+        rospy_client.wait_for_service("/%s/capture" % cam, timeout=60.0)
+    bag = str(tmp_path / "run.bag")
+    code, out = run_sequencer(nodes, "--rig", RIG, "--bag", bag, "--cameras", "cam1", "--limit", "3",
+                              timeout=240)
+    assert code == 0, out
+    topics, logs, _, progress = read_bag(bag)
+    assert len(logs) == 3 and progress[-1] == "done"
+    stamps = set(image_stamps(bag, "cam1"))
+    assert all(l["stamp"] in stamps for l in logs)
+    import rosbag
+    with rosbag.Bag(bag) as b:
+        img = next(m for _, m, _ in b.read_messages(topics=["/cam1/image_raw"]))
+    assert (img.width, img.height) == (1920, 1080)
