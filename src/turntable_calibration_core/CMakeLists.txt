@@ -22,6 +22,9 @@ catkin_package(
 
 add_library(${PROJECT_NAME}
   src/camera_model.cpp
+  src/pose.cpp
+  src/detection.cpp
+  src/calibration.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
@@ -33,3 +36,8 @@ install(TARGETS ${PROJECT_NAME}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_calibration test/test_calibration.cpp test/main.cpp)
+  target_link_libraries(test_calibration ${PROJECT_NAME})
+endif()

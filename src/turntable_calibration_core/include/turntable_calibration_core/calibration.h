@@ -1,0 +1,200 @@
+// The joint turntable calibration: every camera's intrinsics and camera-to-platform transform,
+// every board placement's pose in the turntable base, and the turntable's error model, in one
+// Ceres problem (DESIGN.md §2).
+#pragma once
+
+#include "turntable_calibration_core/board.h"
+#include "turntable_calibration_core/camera_model.h"
+#include "turntable_calibration_core/kinematics.h"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <functional>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace turntable_calibration {
+
+/// One image's detected corners with the settled encoder angles at its exposure.
+struct Observation {
+  std::string image_id;                  // label: file name or "cam0@1234.567"
+  double stamp = 0.0;                    // seconds
+  int camera = 0;                        // index into the camera setups
+  int placement = 0;                     // index into the board placements
+  double outer = 0.0, inner = 0.0;       // encoder angles, rad
+  std::vector<Eigen::Vector2d> corners;  // pixels
+  std::vector<int> corner_ids;           // board corner ids (board.h), same length
+};
+
+struct CameraSetup {
+  std::string name;                       // e.g. "cam0"
+  CameraModelKind model = CameraModelKind::kPlumbBob;
+  CameraIntrinsics initial;               // width/height required; fx = 0: initialise from data
+  std::vector<std::string> fixed;         // model parameter names held at their initial value
+  // A known camera pose on the platform (e.g. identity for an intrinsic-only calibration with a
+  // still camera): used as the initial value, and held fixed when pose_fixed is set.
+  bool has_initial_pose = false;
+  bool pose_fixed = false;
+  Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
+};
+
+struct PlacementSetup {
+  std::string name = "board0";
+  BoardSpec board;
+};
+
+struct SolveOptions {
+  // One board pose per placement shared by every camera (default), or one per camera and
+  // placement as in the paper.
+  bool shared_board_pose = true;
+  // Turntable error model parts (kinematics.h); the first two are on by default.
+  bool estimate_non_orthogonality = true;
+  bool estimate_axis_offset = true;
+  bool estimate_outer_scale = false;
+  bool estimate_inner_scale = false;
+  // Initial intrinsics: cv::calibrateCamera on each camera's views, started from the setup's
+  // (data-sheet) intrinsics; if it fails or lands far from them, the setup's values are used.
+  // A setup with fx = 0 always goes through cv::calibrateCamera.
+  bool init_with_calibrate_camera = true;
+  // Robust loss against bad corners: "none", "huber", "cauchy"; scale in pixels.
+  std::string robust_loss = "none";
+  double robust_scale_px = 1.0;
+  // After a robust solve, corners whose residual exceeds this many robust sigmas are listed as
+  // outliers, removed, and the problem is solved again without the loss (0 = keep them all).
+  double outlier_sigmas = 0.0;
+  int max_iterations = 200;
+  int num_threads = 1;
+  int min_images_per_camera = 3;
+  // Relative eigenvalue of the scaled normal matrix below which a direction counts as not
+  // constrained by the data.
+  double null_space_tolerance = 1e-10;
+  bool compute_covariance = true;
+  // Called after each Levenberg-Marquardt iteration with (iteration, cost); may be empty.
+  std::function<void(int, double)> progress;
+};
+
+/// One estimated scalar with its 1-sigma. Unobservable parameters carry no number.
+struct ParameterEstimate {
+  std::string name;          // e.g. "cam0.fx", "cam1.T_platform_camera.tz"
+  std::string description;   // in words
+  std::string unit;          // "px", "m", "rad", ""
+  double value = 0.0;
+  double sigma = std::numeric_limits<double>::quiet_NaN();  // NaN when fixed or unobservable
+  bool fixed = false;
+  bool observable = true;
+};
+
+struct CameraResult {
+  std::string name;
+  CameraModelKind model = CameraModelKind::kPlumbBob;
+  CameraIntrinsics intrinsics;
+  Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
+  std::vector<ParameterEstimate> intrinsic_parameters;  // model order
+  std::vector<ParameterEstimate> pose_parameters;        // rx ry rz (angle-axis) tx ty tz
+  Eigen::MatrixXd intrinsics_covariance;                 // model order
+  Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  int num_images = 0;
+  int num_corners = 0;
+  double rms_px = 0.0;
+  bool distortion_monotonic = true;  // over the image it was fitted on
+};
+
+struct PlacementResult {
+  std::string name;
+  BoardSpec board;
+  std::vector<int> cameras;               // cameras that saw it (shared mode: all of them)
+  int camera = -1;                        // per-camera mode: the camera this pose belongs to
+  Eigen::Isometry3d T_base_board = Eigen::Isometry3d::Identity();
+  std::vector<ParameterEstimate> pose_parameters;
+  int num_images = 0;
+};
+
+/// Transform between two cameras with its uncertainty. T_from_to maps points from `to`'s frame
+/// into `from`'s frame. Rotation sigmas are of a small rotation vector applied on the left
+/// (in `from`'s frame), rad; translation sigmas in metres.
+struct RelativePose {
+  std::string from, to;
+  Eigen::Isometry3d T_from_to = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (rot, trans)
+  Eigen::Vector3d rotation_sigma = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d translation_sigma = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  bool observable = true;
+};
+
+struct ImageResidual {
+  std::string image_id;
+  int observation = 0;  // index into the input observations
+  int camera = 0, placement = 0;
+  double stamp = 0.0;
+  double outer = 0.0, inner = 0.0;
+  int num_corners = 0;
+  double rms_px = 0.0, max_px = 0.0;
+  bool outlier = false;  // RMS far above the others
+};
+
+struct CornerResidual {
+  int observation = 0;
+  int corner_id = 0;
+  Eigen::Vector2d observed = Eigen::Vector2d::Zero();
+  Eigen::Vector2d residual = Eigen::Vector2d::Zero();  // projected − observed, px
+  bool outlier = false;
+};
+
+struct CalibrationResult {
+  std::vector<CameraResult> cameras;
+  std::vector<PlacementResult> placements;  // one per board pose estimated
+  TurntableErrorModel turntable;
+  std::vector<ParameterEstimate> turntable_parameters;
+  std::vector<RelativePose> camera_to_camera;  // first camera → every other camera
+  std::vector<ImageResidual> images;
+  std::vector<CornerResidual> corners;
+  double rms_px = 0.0;
+  double sigma0_px = 0.0;  // a-posteriori standard deviation of one residual coordinate
+  int num_residuals = 0;
+  int num_parameters = 0;  // free, in the tangent space
+  int rank = 0;
+  std::vector<std::string> unobservable;  // parameter names
+  std::vector<std::string> warnings;      // observability and other warnings in plain words
+  std::vector<std::string> errors;        // reasons the result must not be used
+  int num_outliers = 0;
+  int iterations = 0;
+  double init_seconds = 0.0;        // initial values (calibrateCamera, PnP, hand-eye)
+  double solve_seconds = 0.0;       // initialisation + Levenberg-Marquardt
+  double covariance_seconds = 0.0;
+  std::string solver_report;
+
+  /// True when every camera's intrinsics and pose are observable and the solve converged.
+  bool usable() const { return errors.empty(); }
+  /// All estimated parameters (cameras, placements, turntable) in one list.
+  std::vector<ParameterEstimate> allParameters() const;
+  const CameraResult* camera(const std::string& name) const;
+};
+
+/// Initial board pose of one observation by cv::solvePnP (IPPE, then iterative refinement).
+/// Returns T_camera_board. Throws InvalidInput if the observation has fewer than 4 corners.
+Eigen::Isometry3d solveBoardPose(const Observation& obs, const BoardSpec& board,
+                                 const CameraIntrinsics& intrinsics);
+
+/// The joint solve. Throws InvalidInput (NaN/inf angles or corners, bad indices, wrong board
+/// ids), InsufficientData (no observations, a camera with too few usable images) and
+/// SolverFailure (no usable solution). An unobservable parameter does not throw: it is named
+/// in result.unobservable / result.errors in words, and carries no number.
+CalibrationResult calibrate(const std::vector<CameraSetup>& cameras,
+                            const std::vector<PlacementSetup>& placements,
+                            const std::vector<Observation>& observations,
+                            const SolveOptions& options = SolveOptions());
+
+/// Reprojects the board corners of an observation with estimated parameters (for residuals,
+/// reports and simulation): returns the pixel positions of `ids` (points behind the camera: NaN).
+std::vector<Eigen::Vector2d> projectBoardCorners(const CameraIntrinsics& intrinsics,
+                                                 const Eigen::Isometry3d& T_platform_camera,
+                                                 const Eigen::Isometry3d& T_base_board,
+                                                 const TurntableErrorModel& turntable,
+                                                 double outer, double inner,
+                                                 const BoardSpec& board,
+                                                 const std::vector<int>& ids);
+
+}  // namespace turntable_calibration

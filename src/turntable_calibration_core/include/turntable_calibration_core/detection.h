@@ -1,0 +1,46 @@
+// Checkerboard corner detection: ordered, subpixel corners or a reason for failure.
+#pragma once
+
+#include "turntable_calibration_core/board.h"
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace turntable_calibration {
+
+struct DetectionOptions {
+  // The search runs on a copy reduced so that its longer side is at most this many pixels;
+  // the corners are then refined at full resolution. 0 = search at full resolution.
+  int max_search_dimension = 1000;
+  bool use_sector_based = true;  // cv::findChessboardCornersSB first
+  bool fallback_classic = true;  // then cv::findChessboardCorners + cornerSubPix
+  // Images whose 1st-99th percentile spread is below this (grey levels of 255) are refused as
+  // too dark / without contrast before any search.
+  double min_contrast = 20.0;
+  // Images whose corner sharpness (mean gradient magnitude at the corners, grey levels per
+  // pixel) is below this are refused as blurred. 0 disables.
+  double min_sharpness = 4.0;
+};
+
+struct Detection {
+  bool found = false;
+  std::string reason;                     // why not, in words (empty when found)
+  std::vector<Eigen::Vector2d> corners;   // row-major: id = r * cols + c (board.h)
+  std::vector<int> ids;                   // corner ids, same length as corners
+  std::string method;                     // "sb", "classic"
+  double sharpness = 0.0;                 // mean gradient magnitude at the corners
+};
+
+/// Converts any 8- or 16-bit, 1-, 3- or 4-channel image to 8-bit grey.
+cv::Mat toGray8(const cv::Mat& image);
+
+/// Detects the board. The corners are ordered per board.h's convention (handedness and colour),
+/// so a 180°-rotated view yields the same ids for the same physical corners. Never returns a
+/// board of another size: a larger checker pattern around the detected one is refused.
+Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
+                             const DetectionOptions& options = DetectionOptions());
+
+}  // namespace turntable_calibration

@@ -1,0 +1,1001 @@
+#include "turntable_calibration_core/calibration.h"
+
+#include "turntable_calibration_core/cost_functions.h"
+#include "turntable_calibration_core/exceptions.h"
+#include "turntable_calibration_core/pose.h"
+
+#include <ceres/ceres.h>
+#include <ceres/covariance.h>
+#include <ceres/manifold.h>
+#include <opencv2/calib3d.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <set>
+#include <sstream>
+
+namespace turntable_calibration {
+
+namespace {
+
+constexpr double kArcsecPerRad = 180.0 * 3600.0 / M_PI;
+
+std::string fmt(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+// ---------------------------------------------------------------- validation
+void validateInput(const std::vector<CameraSetup>& cameras,
+                   const std::vector<PlacementSetup>& placements,
+                   const std::vector<Observation>& observations) {
+  if (cameras.empty()) throw InvalidInput("calibrate: no cameras given");
+  if (placements.empty()) throw InvalidInput("calibrate: no board placements given");
+  if (observations.empty())
+    throw InsufficientData("calibrate: no observations (no image with a detected board)");
+  std::set<std::string> names;
+  for (const auto& c : cameras) {
+    if (c.name.empty()) throw InvalidInput("calibrate: a camera has no name");
+    if (!names.insert(c.name).second) throw InvalidInput("calibrate: camera name '" + c.name + "' appears twice");
+    if (c.initial.width <= 0 || c.initial.height <= 0)
+      throw InvalidInput("calibrate: camera '" + c.name + "' has no image size");
+    if (!c.initial.isFinite())
+      throw InvalidInput("calibrate: camera '" + c.name + "' has NaN or infinite initial intrinsics");
+    const auto known = parameterNames(c.model);
+    for (const auto& f : c.fixed)
+      if (std::find(known.begin(), known.end(), f) == known.end())
+        throw InvalidInput("calibrate: camera '" + c.name + "': cannot fix unknown parameter '" + f +
+                           "' of model " + toString(c.model));
+  }
+  for (size_t p = 0; p < placements.size(); ++p)
+    placements[p].board.validate("board placement '" + placements[p].name + "'");
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const auto& o = observations[i];
+    const std::string where = "observation " + std::to_string(i) + " ('" + o.image_id + "')";
+    if (o.camera < 0 || o.camera >= static_cast<int>(cameras.size()))
+      throw InvalidInput(where + ": camera index " + std::to_string(o.camera) + " out of range");
+    if (o.placement < 0 || o.placement >= static_cast<int>(placements.size()))
+      throw InvalidInput(where + ": placement index " + std::to_string(o.placement) + " out of range");
+    if (!std::isfinite(o.outer) || !std::isfinite(o.inner))
+      throw InvalidInput(where + ": turntable angle is NaN or infinite (outer " + fmt(o.outer, 6) +
+                         ", inner " + fmt(o.inner, 6) + ")");
+    if (std::abs(o.outer) > 2 * M_PI || std::abs(o.inner) > 2 * M_PI)
+      throw InvalidInput(where + ": turntable angle beyond ±2π rad; angles must be in radians");
+    if (o.corners.size() != o.corner_ids.size())
+      throw InvalidInput(where + ": " + std::to_string(o.corners.size()) + " corners but " +
+                         std::to_string(o.corner_ids.size()) + " corner ids");
+    const BoardSpec& b = placements[o.placement].board;
+    std::set<int> seen;
+    for (size_t k = 0; k < o.corners.size(); ++k) {
+      if (!o.corners[k].allFinite()) throw InvalidInput(where + ": corner " + std::to_string(k) + " is NaN or infinite");
+      const int id = o.corner_ids[k];
+      if (id < 0 || id >= b.numCorners())
+        throw BoardSizeError(where + ": corner id " + std::to_string(id) + " does not exist on the " +
+                             std::to_string(b.cols) + "x" + std::to_string(b.rows) + " board '" +
+                             placements[o.placement].name + "' (wrong board size?)");
+      if (!seen.insert(id).second) throw InvalidInput(where + ": corner id " + std::to_string(id) + " appears twice");
+      const auto& ci = cameras[o.camera].initial;
+      if (o.corners[k].x() < -1.0 || o.corners[k].y() < -1.0 || o.corners[k].x() > ci.width ||
+          o.corners[k].y() > ci.height)
+        throw InvalidInput(where + ": corner " + std::to_string(k) + " at (" + fmt(o.corners[k].x(), 1) + ", " +
+                           fmt(o.corners[k].y(), 1) + ") lies outside the " + std::to_string(ci.width) + "x" +
+                           std::to_string(ci.height) + " image of camera '" + cameras[o.camera].name + "'");
+    }
+  }
+}
+
+// ------------------------------------------------------------ initialisation
+CameraIntrinsics calibrateCameraInit(const CameraSetup& cam, const std::vector<PlacementSetup>& placements,
+                                     const std::vector<const Observation*>& obs) {
+  std::vector<std::vector<cv::Point3f>> object;
+  std::vector<std::vector<cv::Point2f>> image;
+  for (const auto* o : obs) {
+    std::vector<cv::Point3f> op;
+    std::vector<cv::Point2f> ip;
+    for (size_t k = 0; k < o->corners.size(); ++k) {
+      const auto X = placements[o->placement].board.cornerPosition(o->corner_ids[k]);
+      op.emplace_back(X.x(), X.y(), X.z());
+      ip.emplace_back(o->corners[k].x(), o->corners[k].y());
+    }
+    object.push_back(op);
+    image.push_back(ip);
+  }
+  const cv::Size size(cam.initial.width, cam.initial.height);
+  CameraIntrinsics start = cam.initial;
+  if (!(start.fx > 0)) start = CameraIntrinsics::fromFieldOfView(size.width, size.height, 60.0 * M_PI / 180.0);
+  cv::Mat K = (cv::Mat_<double>(3, 3) << start.fx, 0, start.cx, 0, start.fy, start.cy, 0, 0, 1);
+  cv::Mat D = cv::Mat::zeros(5, 1, CV_64F);
+  for (int i = 0; i < 5; ++i) D.at<double>(i) = start.dist[i];
+  // k3 is held in the initialisation: views near the image centre leave it free to fold the
+  // distortion back; the joint solve estimates it.
+  int flags = cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3;
+  if (cam.model == CameraModelKind::kPlumbBobSingleF) flags |= cv::CALIB_FIX_ASPECT_RATIO;
+  auto isFixed = [&](const char* n) { return std::find(cam.fixed.begin(), cam.fixed.end(), n) != cam.fixed.end(); };
+  if (isFixed("cx") && isFixed("cy")) flags |= cv::CALIB_FIX_PRINCIPAL_POINT;
+  if (isFixed("p1") && isFixed("p2")) flags |= cv::CALIB_FIX_TANGENT_DIST;
+  if (isFixed("k1")) flags |= cv::CALIB_FIX_K1;
+  if (isFixed("k2")) flags |= cv::CALIB_FIX_K2;
+  if ((isFixed("fx") && isFixed("fy")) || isFixed("f")) flags |= cv::CALIB_FIX_FOCAL_LENGTH;
+  std::vector<cv::Mat> rvecs, tvecs;
+  double rms = 0.0;
+  try {
+    rms = cv::calibrateCamera(object, image, size, K, D, rvecs, tvecs, flags);
+  } catch (const cv::Exception&) {
+    return start;
+  }
+  CameraIntrinsics out = cam.initial;
+  out.fx = K.at<double>(0, 0);
+  out.fy = K.at<double>(1, 1);
+  out.cx = K.at<double>(0, 2);
+  out.cy = K.at<double>(1, 2);
+  for (int i = 0; i < 5; ++i) out.dist[i] = D.at<double>(i);
+  // Sanity: views of small diversity can leave calibrateCamera far off; keep the guess then.
+  const bool plausible = out.isFinite() && rms < 5.0 && out.fx > 0.5 * start.fx && out.fx < 2.0 * start.fx &&
+                         out.fy > 0.5 * start.fy && out.fy < 2.0 * start.fy && out.cx > 0 && out.cx < size.width &&
+                         out.cy > 0 && out.cy < size.height;
+  if (std::getenv("TC_DEBUG_INIT")) fprintf(stderr, "calibrateCamera %s: rms %.3f fx %.1f fy %.1f cx %.1f cy %.1f k %.3f %.3f %.3f plausible %d\n", cam.name.c_str(), rms, out.fx, out.fy, out.cx, out.cy, out.dist[0], out.dist[1], out.dist[4], int(plausible));
+  return plausible ? out : start;
+}
+
+// -------------------------------------------------------------- the problem
+struct Problem {
+  // Parameter storage (stable addresses).
+  std::vector<std::vector<double>> intrinsics;  // per camera
+  std::vector<Pose6> T_P_C;                      // per camera
+  std::vector<Pose6> T_B_W;                      // per board unit
+  std::array<double, 4> turntable{{0, 0, 0, 0}};
+  std::vector<int> unit_of_obs;                  // board unit of each observation
+  std::vector<int> unit_placement;               // placement of each unit
+  std::vector<int> unit_camera;                  // per-camera mode: camera of each unit, else -1
+};
+
+struct Residual {
+  int obs, k;  // observation, index of the corner within it
+};
+
+ceres::CostFunction* makeCost(CameraModelKind kind, const Eigen::Vector2d& uv, const Eigen::Vector3d& X,
+                              double outer, double inner) {
+  if (kind == CameraModelKind::kPlumbBob) return ReprojectionError<PlumbBobModel>::Create(uv, X, outer, inner);
+  return ReprojectionError<PlumbBobSingleFModel>::Create(uv, X, outer, inner);
+}
+
+ceres::LossFunction* makeLoss(const std::string& name, double scale) {
+  if (name == "none" || name.empty()) return nullptr;
+  if (name == "huber") return new ceres::HuberLoss(scale);
+  if (name == "cauchy") return new ceres::CauchyLoss(scale);
+  throw InvalidInput("unknown robust_loss '" + name + "' (known: none, huber, cauchy)");
+}
+
+std::vector<int> turntableFreeIndices(const SolveOptions& o) {
+  std::vector<int> free;
+  if (o.estimate_non_orthogonality) free.push_back(0);
+  if (o.estimate_axis_offset) free.push_back(1);
+  if (o.estimate_outer_scale) free.push_back(2);
+  if (o.estimate_inner_scale) free.push_back(3);
+  return free;
+}
+
+std::vector<int> intrinsicsFixedIndices(const CameraSetup& c) {
+  const auto names = parameterNames(c.model);
+  std::vector<int> fixed;
+  for (const auto& f : c.fixed)
+    fixed.push_back(static_cast<int>(std::find(names.begin(), names.end(), f) - names.begin()));
+  std::sort(fixed.begin(), fixed.end());
+  fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
+  return fixed;
+}
+
+struct BuiltProblem {
+  std::unique_ptr<ceres::Problem> problem;
+  std::vector<Residual> residuals;
+  std::vector<double*> free_blocks;               // non-constant blocks, in a fixed order
+  std::vector<std::vector<int>> free_indices;     // per free block: its free coordinates
+  std::vector<std::string> block_names;           // per free block
+};
+
+BuiltProblem buildProblem(Problem& P, const std::vector<CameraSetup>& cameras,
+                          const std::vector<PlacementSetup>& placements,
+                          const std::vector<Observation>& observations, const std::vector<char>& use,
+                          const SolveOptions& options, bool robust, bool intrinsics_constant) {
+  BuiltProblem B;
+  ceres::Problem::Options po;
+  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  B.problem = std::make_unique<ceres::Problem>(po);
+  int flat = 0;
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const auto& o = observations[i];
+    const BoardSpec& board = placements[o.placement].board;
+    for (size_t k = 0; k < o.corners.size(); ++k, ++flat) {
+      if (!use[flat]) continue;
+      ceres::LossFunction* loss = robust ? makeLoss(options.robust_loss, options.robust_scale_px) : nullptr;
+      B.problem->AddResidualBlock(
+          makeCost(cameras[o.camera].model, o.corners[k], board.cornerPosition(o.corner_ids[k]), o.outer, o.inner),
+          loss, P.intrinsics[o.camera].data(), P.T_P_C[o.camera].data(), P.T_B_W[P.unit_of_obs[i]].data(),
+          P.turntable.data());
+      B.residuals.push_back({static_cast<int>(i), static_cast<int>(k)});
+    }
+  }
+  // Intrinsics: fixed parameters through a SubsetManifold.
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    double* blk = P.intrinsics[c].data();
+    if (!B.problem->HasParameterBlock(blk)) continue;
+    const auto fixed = intrinsicsFixedIndices(cameras[c]);
+    const int n = numParameters(cameras[c].model);
+    if (intrinsics_constant || static_cast<int>(fixed.size()) == n) {
+      B.problem->SetParameterBlockConstant(blk);
+    } else {
+      if (!fixed.empty()) B.problem->SetManifold(blk, new ceres::SubsetManifold(n, fixed));
+      std::vector<int> free;
+      for (int j = 0; j < n; ++j)
+        if (!std::binary_search(fixed.begin(), fixed.end(), j)) free.push_back(j);
+      B.free_blocks.push_back(blk);
+      B.free_indices.push_back(free);
+      B.block_names.push_back(cameras[c].name + ".intrinsics");
+    }
+  }
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    if (!B.problem->HasParameterBlock(P.T_P_C[c].data())) continue;
+    if (cameras[c].pose_fixed) {
+      B.problem->SetParameterBlockConstant(P.T_P_C[c].data());
+      continue;
+    }
+    B.free_blocks.push_back(P.T_P_C[c].data());
+    B.free_indices.push_back({0, 1, 2, 3, 4, 5});
+    B.block_names.push_back(cameras[c].name + ".T_platform_camera");
+  }
+  for (size_t u = 0; u < P.T_B_W.size(); ++u) {
+    if (!B.problem->HasParameterBlock(P.T_B_W[u].data())) continue;
+    B.free_blocks.push_back(P.T_B_W[u].data());
+    B.free_indices.push_back({0, 1, 2, 3, 4, 5});
+    B.block_names.push_back("unit" + std::to_string(u));
+  }
+  const auto tfree = turntableFreeIndices(options);
+  if (tfree.empty()) {
+    B.problem->SetParameterBlockConstant(P.turntable.data());
+  } else {
+    std::vector<int> tfixed;
+    for (int j = 0; j < 4; ++j)
+      if (std::find(tfree.begin(), tfree.end(), j) == tfree.end()) tfixed.push_back(j);
+    if (!tfixed.empty()) B.problem->SetManifold(P.turntable.data(), new ceres::SubsetManifold(4, tfixed));
+    B.free_blocks.push_back(P.turntable.data());
+    B.free_indices.push_back(tfree);
+    B.block_names.push_back("turntable");
+  }
+  return B;
+}
+
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  explicit ProgressCallback(std::function<void(int, double)> f) : f_(std::move(f)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (f_) f_(s.iteration, s.cost);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  std::function<void(int, double)> f_;
+};
+
+ceres::Solver::Summary runSolver(ceres::Problem& problem, const SolveOptions& options, int max_iterations,
+                                 bool report_progress) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(so.sparse_linear_algebra_library_type))
+    so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = max_iterations;
+  so.num_threads = std::max(1, options.num_threads);
+  so.function_tolerance = 1e-14;
+  so.gradient_tolerance = 1e-14;
+  so.parameter_tolerance = 1e-14;
+  so.minimizer_progress_to_stdout = false;
+  so.logging_type = ceres::SILENT;
+  ProgressCallback cb(options.progress);
+  if (report_progress && options.progress) so.callbacks.push_back(&cb);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  return summary;
+}
+
+// ------------------------------------------------------- parameter naming
+struct ParamInfo {
+  std::string name, description, unit;
+};
+
+std::vector<ParamInfo> blockParamInfo(const std::string& block, const std::vector<CameraSetup>& cameras,
+                                      const Problem& P, const std::vector<PlacementSetup>& placements) {
+  std::vector<ParamInfo> out;
+  static const char* axes[3] = {"X", "Y", "Z"};
+  auto dot = block.find('.');
+  if (block == "turntable") {
+    out = {{"turntable.non_orthogonality", "non-orthogonality of the two turntable axes", "rad"},
+           {"turntable.axis_offset", "offset between the two turntable axes", "m"},
+           {"turntable.outer_scale", "scale error of the outer-axis encoder", ""},
+           {"turntable.inner_scale", "scale error of the inner-axis encoder", ""}};
+    return out;
+  }
+  if (block.rfind("unit", 0) == 0) {
+    const int u = std::stoi(block.substr(4));
+    std::string nm = placements[P.unit_placement[u]].name;
+    if (P.unit_camera[u] >= 0) nm += "@" + cameras[P.unit_camera[u]].name;
+    const char* axis_role[3] = {" (across the outer axis)", " (along the outer axis)", " (across the outer axis)"};
+    for (int j = 0; j < 3; ++j)
+      out.push_back({nm + ".T_base_board.r" + std::string(1, "xyz"[j]),
+                     "rotation of board " + nm + " about the base " + axes[j] + " axis" + (j == 1 ? " (the outer axis)" : ""), "rad"});
+    for (int j = 0; j < 3; ++j)
+      out.push_back({nm + ".T_base_board.t" + std::string(1, "xyz"[j]),
+                     "position of board " + nm + " along the base " + axes[j] + " axis" + axis_role[j], "m"});
+    return out;
+  }
+  const std::string cam = block.substr(0, dot);
+  const std::string what = block.substr(dot + 1);
+  if (what == "intrinsics") {
+    int c = 0;
+    while (cameras[c].name != cam) ++c;
+    const auto names = parameterNames(cameras[c].model);
+    for (const auto& n : names) {
+      std::string d;
+      if (n == "fx" || n == "fy" || n == "f") d = "focal length" + std::string(n == "fx" ? " along x" : n == "fy" ? " along y" : "");
+      else if (n == "cx" || n == "cy") d = std::string("principal point ") + n.substr(1);
+      else if (n[0] == 'k') d = "radial distortion " + n;
+      else d = "tangential distortion " + n;
+      out.push_back({cam + "." + n, cam + " " + d, (n[0] == 'f' || n[0] == 'c') ? "px" : ""});
+    }
+    return out;
+  }
+  // Camera pose on the platform.
+  const char* role[3] = {" (the inner rotation axis)", " (the outer rotation axis at zero inner angle)", ""};
+  for (int j = 0; j < 3; ++j)
+    out.push_back({cam + ".T_platform_camera.r" + std::string(1, "xyz"[j]),
+                   cam + " rotation about the platform " + axes[j] + " axis" + role[j], "rad"});
+  for (int j = 0; j < 3; ++j)
+    out.push_back({cam + ".T_platform_camera.t" + std::string(1, "xyz"[j]),
+                   cam + " position along the platform " + axes[j] + " axis" + role[j], "m"});
+  return out;
+}
+
+// ----------------------------------------------------------- relative pose
+RelativePose relativePose(const std::string& from, const std::string& to, const Pose6& a, const Pose6& b,
+                          const Eigen::Matrix<double, 12, 12>& cov, bool observable) {
+  RelativePose rp;
+  rp.from = from;
+  rp.to = to;
+  rp.observable = observable;
+  auto compose = [](const double* pa, const double* pb) { return fromPose6(pa).inverse() * fromPose6(pb); };
+  const Eigen::Isometry3d T0 = compose(a.data(), b.data());
+  rp.T_from_to = T0;
+  Eigen::Matrix<double, 6, 12> J;
+  const double h = 1e-7;
+  for (int j = 0; j < 12; ++j) {
+    double x[12], y[12];
+    for (int i = 0; i < 6; ++i) {
+      x[i] = y[i] = a[i];
+      x[6 + i] = y[6 + i] = b[i];
+    }
+    x[j] += h;
+    y[j] -= h;
+    const Eigen::Isometry3d Tp = compose(x, x + 6), Tm = compose(y, y + 6);
+    J.block<3, 1>(0, j) = (rotationVector(Tp.linear() * T0.linear().transpose()) -
+                           rotationVector(Tm.linear() * T0.linear().transpose())) / (2 * h);
+    J.block<3, 1>(3, j) = (Tp.translation() - Tm.translation()) / (2 * h);
+  }
+  rp.covariance = J * cov * J.transpose();
+  for (int i = 0; i < 3; ++i) {
+    rp.rotation_sigma[i] = std::sqrt(std::max(0.0, rp.covariance(i, i)));
+    rp.translation_sigma[i] = std::sqrt(std::max(0.0, rp.covariance(3 + i, 3 + i)));
+  }
+  return rp;
+}
+
+}  // namespace
+
+// ====================================================================== API
+
+Eigen::Isometry3d solveBoardPose(const Observation& obs, const BoardSpec& board, const CameraIntrinsics& K) {
+  if (obs.corners.size() < 4) throw InvalidInput("solveBoardPose: '" + obs.image_id + "' has fewer than 4 corners");
+  std::vector<cv::Point3d> op;
+  std::vector<cv::Point2d> ip;
+  for (size_t k = 0; k < obs.corners.size(); ++k) {
+    const auto X = board.cornerPosition(obs.corner_ids[k]);
+    op.emplace_back(X.x(), X.y(), X.z());
+    ip.emplace_back(obs.corners[k].x(), obs.corners[k].y());
+  }
+  cv::Mat Km = (cv::Mat_<double>(3, 3) << K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1);
+  cv::Mat D(5, 1, CV_64F);
+  for (int i = 0; i < 5; ++i) D.at<double>(i) = K.dist[i];
+  cv::Mat rvec, tvec;
+  bool ok = cv::solvePnP(op, ip, Km, D, rvec, tvec, false, cv::SOLVEPNP_IPPE);
+  if (ok) ok = cv::solvePnP(op, ip, Km, D, rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
+  if (!ok) throw SolverFailure("solvePnP failed for '" + obs.image_id + "'");
+  const double p[6] = {rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2),
+                       tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)};
+  return fromPose6(p);
+}
+
+std::vector<Eigen::Vector2d> projectBoardCorners(const CameraIntrinsics& K, const Eigen::Isometry3d& T_P_C,
+                                                 const Eigen::Isometry3d& T_B_W, const TurntableErrorModel& tt,
+                                                 double outer, double inner, const BoardSpec& board,
+                                                 const std::vector<int>& ids) {
+  const Eigen::Isometry3d T_C_W = T_P_C.inverse() * platformPose(outer, inner, tt).inverse() * T_B_W;
+  std::vector<Eigen::Vector2d> out;
+  for (int id : ids) {
+    Eigen::Vector2d uv;
+    if (!K.project(T_C_W * board.cornerPosition(id), &uv)) uv.setConstant(std::numeric_limits<double>::quiet_NaN());
+    out.push_back(uv);
+  }
+  return out;
+}
+
+std::vector<ParameterEstimate> CalibrationResult::allParameters() const {
+  std::vector<ParameterEstimate> all;
+  for (const auto& c : cameras) {
+    all.insert(all.end(), c.intrinsic_parameters.begin(), c.intrinsic_parameters.end());
+    all.insert(all.end(), c.pose_parameters.begin(), c.pose_parameters.end());
+  }
+  for (const auto& p : placements) all.insert(all.end(), p.pose_parameters.begin(), p.pose_parameters.end());
+  all.insert(all.end(), turntable_parameters.begin(), turntable_parameters.end());
+  return all;
+}
+
+const CameraResult* CalibrationResult::camera(const std::string& name) const {
+  for (const auto& c : cameras)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+CalibrationResult calibrate(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
+                            const std::vector<Observation>& observations, const SolveOptions& options) {
+  const auto t_start = std::chrono::steady_clock::now();
+  validateInput(cameras, placements, observations);
+  makeLoss(options.robust_loss, 1.0);  // validates the name
+  if (options.robust_loss != "none" && !(options.robust_scale_px > 0))
+    throw InvalidInput("robust_scale_px must be positive");
+  const int nc = static_cast<int>(cameras.size());
+
+  // Usable observations per camera.
+  std::vector<std::vector<int>> obs_of_cam(nc);
+  for (size_t i = 0; i < observations.size(); ++i)
+    if (observations[i].corners.size() >= 4) obs_of_cam[observations[i].camera].push_back(static_cast<int>(i));
+  for (int c = 0; c < nc; ++c)
+    if (static_cast<int>(obs_of_cam[c].size()) < options.min_images_per_camera)
+      throw InsufficientData("camera '" + cameras[c].name + "' has " + std::to_string(obs_of_cam[c].size()) +
+                             " usable image(s) with the board; at least " +
+                             std::to_string(options.min_images_per_camera) + " are needed");
+
+  CalibrationResult R;
+  Problem P;
+  // Board units: one per placement (shared) or per (camera, placement).
+  std::map<std::pair<int, int>, int> unit_index;
+  P.unit_of_obs.resize(observations.size());
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const auto& o = observations[i];
+    const auto key = std::make_pair(options.shared_board_pose ? -1 : o.camera, o.placement);
+    auto it = unit_index.find(key);
+    if (it == unit_index.end()) {
+      it = unit_index.emplace(key, static_cast<int>(P.unit_placement.size())).first;
+      P.unit_placement.push_back(o.placement);
+      P.unit_camera.push_back(key.first);
+    }
+    P.unit_of_obs[i] = it->second;
+  }
+  const int nu = static_cast<int>(P.unit_placement.size());
+  P.T_B_W.assign(nu, Pose6{});
+  P.T_P_C.assign(nc, Pose6{});
+
+  // Initial intrinsics.
+  std::vector<CameraIntrinsics> K(nc);
+  for (int c = 0; c < nc; ++c) {
+    K[c] = cameras[c].initial;
+    if (!(K[c].fx > 0) || options.init_with_calibrate_camera) {
+      std::vector<const Observation*> obs;
+      for (int i : obs_of_cam[c]) obs.push_back(&observations[i]);
+      K[c] = calibrateCameraInit(cameras[c], placements, obs);
+    }
+    P.intrinsics.push_back(toParameters(cameras[c].model, K[c]));
+    {
+      // Parameters held fixed keep exactly the setup's values.
+      const auto given = toParameters(cameras[c].model, cameras[c].initial);
+      for (int j : intrinsicsFixedIndices(cameras[c])) P.intrinsics[c][j] = given[j];
+    }
+    fromParameters(cameras[c].model, P.intrinsics[c].data(), &K[c]);
+  }
+
+  // Board poses in the cameras (PnP) and the turntable poses.
+  std::vector<Eigen::Isometry3d> T_C_W(observations.size()), T_B_P(observations.size());
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const auto& o = observations[i];
+    T_B_P[i] = platformPose(o.outer, o.inner);
+    if (o.corners.size() >= 4) T_C_W[i] = solveBoardPose(o, placements[o.placement].board, K[o.camera]);
+  }
+
+  // T_P_C and T_B_W: robot-world hand-eye (platform = gripper, board = world) on the best-seen
+  // (camera, unit) pair, then propagated through the camera/unit graph by composition.
+  std::vector<char> cam_known(nc, 0), unit_known(nu, 0);
+  std::vector<Eigen::Isometry3d> Tpc(nc, Eigen::Isometry3d::Identity()), Tbw(nu, Eigen::Isometry3d::Identity());
+  auto pairObs = [&](int c, int u) {
+    std::vector<int> v;
+    for (int i : obs_of_cam[c])
+      if (P.unit_of_obs[i] == u) v.push_back(i);
+    return v;
+  };
+  // Translations given the rotation R_CP: t_CW(k) = R_CP (R_PB(k) t_BW + t_PB(k)) + t_CP is linear
+  // in (t_BW, t_CP). Small grids make it ill-conditioned, so a weak prior keeps the camera near
+  // the axes' crossing; the joint solve removes that bias.
+  auto translationsGiven = [&](const std::vector<int>& ids, const Eigen::Matrix3d& R_CP, Eigen::Vector3d* t_BW,
+                               Eigen::Vector3d* t_CP) {
+    Eigen::Matrix<double, 6, 6> AtA = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> Atb = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int i : ids) {
+      const Eigen::Isometry3d Tpb = T_B_P[i].inverse();
+      Eigen::Matrix<double, 3, 6> A;
+      A.leftCols<3>() = R_CP * Tpb.linear();
+      A.rightCols<3>() = Eigen::Matrix3d::Identity();
+      const Eigen::Vector3d b = T_C_W[i].translation() - R_CP * Tpb.translation();
+      AtA += A.transpose() * A;
+      Atb += A.transpose() * b;
+    }
+    AtA.bottomRightCorner<3, 3>() += 1e-4 * static_cast<double>(ids.size()) * Eigen::Matrix3d::Identity();
+    const Eigen::Matrix<double, 6, 1> x = AtA.ldlt().solve(Atb);
+    *t_BW = x.head<3>();
+    *t_CP = x.tail<3>();
+  };
+  // Mean reprojection error of a candidate (T_P_C, T_B_W) over the pair's images.
+  auto candidateRms = [&](int c, const std::vector<int>& ids, const Eigen::Isometry3d& tpc, const Eigen::Isometry3d& tbw) {
+    double s2 = 0.0;
+    int n = 0;
+    for (int i : ids) {
+      const auto& o = observations[i];
+      const auto uv = projectBoardCorners(K[c], tpc, tbw, TurntableErrorModel(), o.outer, o.inner,
+                                          placements[o.placement].board, o.corner_ids);
+      for (size_t k = 0; k < uv.size(); ++k) {
+        const double e = (uv[k] - o.corners[k]).squaredNorm();
+        s2 += std::isfinite(e) ? e : 1e12;
+        ++n;
+      }
+    }
+    return std::sqrt(s2 / std::max(1, n));
+  };
+  auto handEye = [&](int c, int u) {
+    const auto ids = pairObs(c, u);
+    std::vector<Eigen::Matrix3d> rotations;  // candidate R_CP
+    // (a) OpenCV's robot-world hand-eye (platform = gripper, board = world).
+    if (ids.size() >= 3) {
+      std::vector<cv::Mat> Rw2c, tw2c, Rb2g, tb2g;
+      for (int i : ids) {
+        cv::Mat R(3, 3, CV_64F), t(3, 1, CV_64F), R2(3, 3, CV_64F), t2(3, 1, CV_64F);
+        const Eigen::Isometry3d Tpb = T_B_P[i].inverse();
+        for (int r = 0; r < 3; ++r) {
+          for (int q = 0; q < 3; ++q) {
+            R.at<double>(r, q) = T_C_W[i].linear()(r, q);
+            R2.at<double>(r, q) = Tpb.linear()(r, q);
+          }
+          t.at<double>(r) = T_C_W[i].translation()(r);
+          t2.at<double>(r) = Tpb.translation()(r);
+        }
+        Rw2c.push_back(R); tw2c.push_back(t); Rb2g.push_back(R2); tb2g.push_back(t2);
+      }
+      try {
+        cv::Mat Rbw, tbw, Rgc, tgc;  // base→world (T_W_B), gripper→camera (T_C_P)
+        cv::calibrateRobotWorldHandEye(Rw2c, tw2c, Rb2g, tb2g, Rbw, tbw, Rgc, tgc, cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
+        Eigen::Matrix3d R;
+        for (int r = 0; r < 3; ++r)
+          for (int q = 0; q < 3; ++q) R(r, q) = Rgc.at<double>(r, q);
+        if (R.allFinite()) rotations.push_back(R);
+      } catch (const cv::Exception&) {
+      }
+    }
+    // (b) The rotation axes of the relative motions: rotvec(R_CW(k) R_CW(l)ᵀ) = R_CP rotvec(R_PB(k) R_PB(l)ᵀ),
+    // aligned by an SVD (Kabsch). Robust for the small motions of a 3° grid.
+    {
+      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+      for (size_t a = 0; a < ids.size(); ++a)
+        for (size_t b = a + 1; b < ids.size(); ++b) {
+          const Eigen::Vector3d vc = rotationVector(T_C_W[ids[a]].linear() * T_C_W[ids[b]].linear().transpose());
+          const Eigen::Vector3d vp = rotationVector(T_B_P[ids[a]].linear().transpose() * T_B_P[ids[b]].linear());
+          H += vp * vc.transpose();
+        }
+      Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d Dg = Eigen::Matrix3d::Identity();
+      Dg(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+      const Eigen::Matrix3d R = svd.matrixV() * Dg * svd.matrixU().transpose();
+      if (R.allFinite()) rotations.push_back(R);
+    }
+    if (rotations.empty()) rotations.push_back(Eigen::Matrix3d::Identity());
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t cand_i = 0; cand_i < 2 * rotations.size(); ++cand_i) {
+      // Each rotation twice: with the least-squares camera offset, and with the camera at the
+      // axes' crossing (robust when poor starting intrinsics bias the board poses).
+      const Eigen::Matrix3d& R_CP = rotations[cand_i / 2];
+      Eigen::Vector3d t_BW, t_CP;
+      translationsGiven(ids, R_CP, &t_BW, &t_CP);
+      if (cand_i % 2 == 1) t_CP.setZero();
+      Eigen::Isometry3d Tcp = Eigen::Isometry3d::Identity();
+      Tcp.linear() = R_CP;
+      Tcp.translation() = t_CP;
+      Eigen::Isometry3d tpc = Tcp.inverse();
+      if (!tpc.matrix().allFinite() || tpc.translation().norm() > 2.0) tpc.translation().setZero();
+      std::vector<Eigen::Isometry3d> cand;
+      for (int i : ids) cand.push_back(T_B_P[i] * tpc * T_C_W[i]);
+      const Eigen::Isometry3d tbw = averagePoses(cand);
+      const double rms = candidateRms(c, ids, tpc, tbw);
+      if (std::getenv("TC_DEBUG_INIT")) fprintf(stderr, "hand-eye candidate for %s: rms %.2f px, t_PC %.3f %.3f %.3f\n", cameras[c].name.c_str(), rms, tpc.translation().x(), tpc.translation().y(), tpc.translation().z());
+      if (rms < best) {
+        best = rms;
+        Tpc[c] = tpc;
+        Tbw[u] = tbw;
+      }
+    }
+    cam_known[c] = unit_known[u] = 1;
+  };
+  for (int c = 0; c < nc; ++c)
+    if (cameras[c].has_initial_pose || cameras[c].pose_fixed) {
+      Tpc[c] = cameras[c].T_platform_camera;
+      cam_known[c] = 1;
+    }
+  while (true) {
+    bool progress = true;
+    while (progress) {
+      progress = false;
+      for (int u = 0; u < nu; ++u) {
+        if (unit_known[u]) continue;
+        std::vector<Eigen::Isometry3d> cand;
+        for (int c = 0; c < nc; ++c)
+          if (cam_known[c])
+            for (int i : pairObs(c, u)) cand.push_back(T_B_P[i] * Tpc[c] * T_C_W[i]);
+        if (!cand.empty()) { Tbw[u] = averagePoses(cand); unit_known[u] = 1; progress = true; }
+      }
+      for (int c = 0; c < nc; ++c) {
+        if (cam_known[c]) continue;
+        std::vector<Eigen::Isometry3d> cand;
+        for (int i : obs_of_cam[c])
+          if (unit_known[P.unit_of_obs[i]]) cand.push_back(T_B_P[i].inverse() * Tbw[P.unit_of_obs[i]] * T_C_W[i].inverse());
+        if (!cand.empty()) { Tpc[c] = averagePoses(cand); cam_known[c] = 1; progress = true; }
+      }
+    }
+    // Seed the next connected component with the best-observed unknown pair.
+    int best_c = -1, best_u = -1;
+    size_t best_n = 0;
+    for (int c = 0; c < nc; ++c) {
+      if (cam_known[c]) continue;
+      for (int u = 0; u < nu; ++u) {
+        const size_t n = pairObs(c, u).size();
+        if (n > best_n) { best_n = n; best_c = c; best_u = u; }
+      }
+    }
+    if (best_c < 0) break;
+    handEye(best_c, best_u);
+  }
+  for (int c = 0; c < nc; ++c) P.T_P_C[c] = toPose6(Tpc[c]);
+  for (int u = 0; u < nu; ++u) P.T_B_W[u] = toPose6(Tbw[u]);
+
+  R.init_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  // ---- Solve: poses first with the initial intrinsics held, then everything.
+  size_t total_corners = 0;
+  for (const auto& o : observations) total_corners += o.corners.size();
+  std::vector<char> use(total_corners, 1);
+  {
+    // Observations with fewer than 4 corners take no part.
+    size_t f = 0;
+    for (const auto& o : observations) {
+      for (size_t k = 0; k < o.corners.size(); ++k, ++f) use[f] = o.corners.size() >= 4;
+    }
+  }
+  const bool robust = options.robust_loss != "none";
+  {
+    auto B0 = buildProblem(P, cameras, placements, observations, use, options, robust, true);
+    runSolver(*B0.problem, options, 50, false);
+  }
+  auto B = buildProblem(P, cameras, placements, observations, use, options, robust, false);
+  ceres::Solver::Summary summary = runSolver(*B.problem, options, options.max_iterations, true);
+  if (!summary.IsSolutionUsable())
+    throw SolverFailure("the joint solve did not reach a usable solution: " + summary.message);
+  R.iterations = static_cast<int>(summary.iterations.size());
+
+  // ---- Outliers: corners far beyond the robust spread are dropped and the problem solved again.
+  auto cornerResiduals = [&](std::vector<Eigen::Vector2d>* res) {
+    res->assign(total_corners, Eigen::Vector2d::Zero());
+    size_t f = 0;
+    for (size_t i = 0; i < observations.size(); ++i) {
+      const auto& o = observations[i];
+      CameraIntrinsics Ki = cameras[o.camera].initial;
+      fromParameters(cameras[o.camera].model, P.intrinsics[o.camera].data(), &Ki);
+      const auto proj = projectBoardCorners(Ki, fromPose6(P.T_P_C[o.camera]), fromPose6(P.T_B_W[P.unit_of_obs[i]]),
+                                            TurntableErrorModel::fromArray(P.turntable.data()), o.outer, o.inner,
+                                            placements[o.placement].board, o.corner_ids);
+      for (size_t k = 0; k < o.corners.size(); ++k, ++f) (*res)[f] = proj[k] - o.corners[k];
+    }
+  };
+  std::vector<Eigen::Vector2d> res;
+  cornerResiduals(&res);
+  std::vector<char> outlier(total_corners, 0);
+  if (robust && options.outlier_sigmas > 0) {
+    std::vector<double> absr;
+    for (size_t f = 0; f < total_corners; ++f)
+      if (use[f]) { absr.push_back(std::abs(res[f].x())); absr.push_back(std::abs(res[f].y())); }
+    std::nth_element(absr.begin(), absr.begin() + absr.size() / 2, absr.end());
+    const double sigma_robust = 1.4826 * absr[absr.size() / 2];
+    const double thr = options.outlier_sigmas * std::max(sigma_robust, 1e-6) * std::sqrt(2.0);
+    for (size_t f = 0; f < total_corners; ++f)
+      if (use[f] && res[f].norm() > thr) { outlier[f] = 1; use[f] = 0; ++R.num_outliers; }
+    if (R.num_outliers > 0) {
+      B = buildProblem(P, cameras, placements, observations, use, options, false, false);
+      summary = runSolver(*B.problem, options, options.max_iterations, true);
+      if (!summary.IsSolutionUsable())
+        throw SolverFailure("the solve without the outliers did not reach a usable solution: " + summary.message);
+      R.iterations += static_cast<int>(summary.iterations.size());
+      cornerResiduals(&res);
+    }
+  }
+  R.solver_report = summary.BriefReport();
+  R.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+
+  // ---- Residual statistics.
+  double sum2 = 0.0;
+  int nres = 0;
+  for (size_t f = 0; f < total_corners; ++f)
+    if (use[f]) { sum2 += res[f].squaredNorm(); nres += 2; }
+  R.num_residuals = nres;
+  R.rms_px = std::sqrt(sum2 / std::max(1, nres / 2));  // RMS of the residual vector length
+
+  // ---- Observability: the scaled normal matrix in the tangent space.
+  const auto t_cov = std::chrono::steady_clock::now();
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = B.free_blocks;
+  eo.apply_loss_function = true;
+  eo.num_threads = std::max(1, options.num_threads);
+  ceres::CRSMatrix crs;
+  double cost = 0.0;
+  B.problem->Evaluate(eo, &cost, nullptr, nullptr, &crs);
+  std::vector<ParamInfo> col_info;
+  std::vector<std::pair<int, int>> col_of;  // (free block, coordinate) per column
+  for (size_t b = 0; b < B.free_blocks.size(); ++b) {
+    const auto info = blockParamInfo(B.block_names[b], cameras, P, placements);
+    for (int j : B.free_indices[b]) {
+      col_info.push_back(info[j]);
+      col_of.emplace_back(static_cast<int>(b), j);
+    }
+  }
+  const int np = static_cast<int>(col_info.size());
+  if (crs.num_cols != np) throw SolverFailure("internal: Jacobian has " + std::to_string(crs.num_cols) + " columns, expected " + std::to_string(np));
+  R.num_parameters = np;
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(np, np);
+  {
+    // N = JᵀJ, row by row (each row has few non-zeros).
+    for (int r = 0; r < crs.num_rows; ++r) {
+      for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a)
+        for (int b2 = crs.rows[r]; b2 < crs.rows[r + 1]; ++b2)
+          N(crs.cols[a], crs.cols[b2]) += crs.values[a] * crs.values[b2];
+    }
+  }
+  Eigen::VectorXd D(np);
+  for (int j = 0; j < np; ++j) D[j] = N(j, j) > 0 ? 1.0 / std::sqrt(N(j, j)) : 1.0;
+  const Eigen::MatrixXd Ns = D.asDiagonal() * N * D.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Ns);
+  const double lmax = std::max(es.eigenvalues().maxCoeff(), 1e-300);
+  std::vector<char> unobservable_col(np, 0);
+  int deficiency = 0;
+  for (int e = 0; e < np; ++e) {
+    if (es.eigenvalues()[e] > options.null_space_tolerance * lmax) continue;
+    ++deficiency;
+    const Eigen::VectorXd v = es.eigenvectors().col(e);
+    std::vector<std::string> parts;
+    for (int j = 0; j < np; ++j)
+      if (std::abs(v[j]) > 0.1) { unobservable_col[j] = 1; parts.push_back(col_info[j].description); }
+    std::string w = "the data do not constrain ";
+    for (size_t q = 0; q < parts.size(); ++q) w += (q ? (q + 1 == parts.size() ? " and " : ", ") : "") + parts[q];
+    w += parts.size() > 1 ? ": they can change together without changing any reprojection" : ": it can change without changing any reprojection";
+    R.warnings.push_back(w);
+  }
+  R.rank = np - deficiency;
+  for (int j = 0; j < np; ++j)
+    if (unobservable_col[j]) R.unobservable.push_back(col_info[j].name);
+  if (deficiency > 0) {
+    // Say why, in terms of the grid.
+    for (int c = 0; c < nc; ++c) {
+      double omin = 1e9, omax = -1e9, imin = 1e9, imax = -1e9;
+      for (int i : obs_of_cam[c]) {
+        omin = std::min(omin, observations[i].outer); omax = std::max(omax, observations[i].outer);
+        imin = std::min(imin, observations[i].inner); imax = std::max(imax, observations[i].inner);
+      }
+      if (imax - imin < 1e-9)
+        R.warnings.push_back(cameras[c].name + ": the inner axis never moved while it looked at the board; rotation "
+                             "about one axis leaves the camera's offset along that axis free. Add poses that turn both axes.");
+      if (omax - omin < 1e-9)
+        R.warnings.push_back(cameras[c].name + ": the outer axis never moved while it looked at the board; rotation "
+                             "about one axis leaves the camera's offset along that axis free. Add poses that turn both axes.");
+    }
+  }
+
+  // ---- Covariance (ceres::Covariance), scaled by the a-posteriori residual variance.
+  R.sigma0_px = std::sqrt(2.0 * cost / std::max(1, nres - R.rank));
+  Eigen::MatrixXd cov_all;  // over the ambient parameters of the free blocks
+  std::vector<int> block_offset;
+  int ambient = 0;
+  for (double* blk : B.free_blocks) { block_offset.push_back(ambient); ambient += B.problem->ParameterBlockSize(blk); }
+  bool have_cov = false;
+  if (options.compute_covariance) {
+    ceres::Covariance::Options co;
+    co.num_threads = std::max(1, options.num_threads);
+    co.apply_loss_function = true;
+    if (deficiency > 0) {
+      co.algorithm_type = ceres::DENSE_SVD;
+      co.null_space_rank = deficiency;
+    } else {
+      co.algorithm_type = ceres::SPARSE_QR;
+    }
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (size_t a = 0; a < B.free_blocks.size(); ++a)
+      for (size_t b2 = a; b2 < B.free_blocks.size(); ++b2) pairs.emplace_back(B.free_blocks[a], B.free_blocks[b2]);
+    if (covariance.Compute(pairs, B.problem.get())) {
+      std::vector<const double*> blocks(B.free_blocks.begin(), B.free_blocks.end());
+      cov_all.resize(ambient, ambient);
+      if (covariance.GetCovarianceMatrix(blocks, cov_all.data())) {
+        cov_all = cov_all.transpose().eval();  // row-major into column-major storage
+        cov_all *= R.sigma0_px * R.sigma0_px;
+        have_cov = true;
+      }
+    }
+    if (!have_cov) R.warnings.push_back("the covariance could not be computed (the problem is too close to singular)");
+  }
+  R.covariance_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cov).count();
+
+  auto ambientIndex = [&](const double* blk) {
+    for (size_t b = 0; b < B.free_blocks.size(); ++b)
+      if (B.free_blocks[b] == blk) return block_offset[b];
+    return -1;
+  };
+  auto isUnobservable = [&](const std::string& name) {
+    return std::find(R.unobservable.begin(), R.unobservable.end(), name) != R.unobservable.end();
+  };
+  auto makeEstimates = [&](const std::string& block_name, const double* blk, int n, const std::vector<int>& fixed_idx) {
+    std::vector<ParameterEstimate> out;
+    const auto info = blockParamInfo(block_name, cameras, P, placements);
+    const int off = ambientIndex(blk);
+    for (int j = 0; j < n; ++j) {
+      ParameterEstimate e;
+      e.name = info[j].name;
+      e.description = info[j].description;
+      e.unit = info[j].unit;
+      e.value = blk[j];
+      e.fixed = off < 0 || std::binary_search(fixed_idx.begin(), fixed_idx.end(), j);
+      e.observable = e.fixed || !isUnobservable(e.name);
+      if (!e.fixed && e.observable && have_cov) e.sigma = std::sqrt(std::max(0.0, cov_all(off + j, off + j)));
+      out.push_back(e);
+    }
+    return out;
+  };
+
+  // ---- Cameras.
+  for (int c = 0; c < nc; ++c) {
+    CameraResult cr;
+    cr.name = cameras[c].name;
+    cr.model = cameras[c].model;
+    cr.intrinsics = cameras[c].initial;
+    fromParameters(cr.model, P.intrinsics[c].data(), &cr.intrinsics);
+    cr.T_platform_camera = fromPose6(P.T_P_C[c]);
+    const int n = numParameters(cr.model);
+    cr.intrinsic_parameters = makeEstimates(cr.name + ".intrinsics", P.intrinsics[c].data(), n, intrinsicsFixedIndices(cameras[c]));
+    cr.pose_parameters = makeEstimates(cr.name + ".T_platform_camera", P.T_P_C[c].data(), 6, {});
+    cr.intrinsics_covariance = Eigen::MatrixXd::Zero(n, n);
+    const int oi = ambientIndex(P.intrinsics[c].data()), op = ambientIndex(P.T_P_C[c].data());
+    if (have_cov && oi >= 0) cr.intrinsics_covariance = cov_all.block(oi, oi, n, n);
+    if (have_cov && op >= 0) cr.pose_covariance = cov_all.block<6, 6>(op, op);
+    cr.distortion_monotonic = cr.intrinsics.isDistortionMonotonicInImage();
+    if (!cr.distortion_monotonic)
+      R.errors.push_back(cr.name + ": the fitted distortion folds back " + fmt(cr.intrinsics.foldBackRadiusPixels(), 0) +
+                         " px from the principal point, inside its " + std::to_string(cr.intrinsics.width) + "x" +
+                         std::to_string(cr.intrinsics.height) + " image, which no real lens does: the image corners "
+                         "were not observed well enough. Add views that bring the board into the image corners, "
+                         "or hold k3 fixed.");
+    for (const auto& e : cr.intrinsic_parameters)
+      if (!e.observable) R.errors.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
+    for (const auto& e : cr.pose_parameters)
+      if (!e.observable) R.errors.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
+    R.cameras.push_back(cr);
+  }
+  // ---- Board units.
+  for (int u = 0; u < nu; ++u) {
+    PlacementResult pr;
+    pr.name = placements[P.unit_placement[u]].name;
+    pr.board = placements[P.unit_placement[u]].board;
+    pr.camera = P.unit_camera[u];
+    pr.T_base_board = fromPose6(P.T_B_W[u]);
+    std::set<int> cams;
+    for (size_t i = 0; i < observations.size(); ++i)
+      if (P.unit_of_obs[i] == u) { cams.insert(observations[i].camera); ++pr.num_images; }
+    pr.cameras.assign(cams.begin(), cams.end());
+    pr.pose_parameters = makeEstimates("unit" + std::to_string(u), P.T_B_W[u].data(), 6, {});
+    R.placements.push_back(pr);
+  }
+  // ---- Turntable.
+  R.turntable = TurntableErrorModel::fromArray(P.turntable.data());
+  {
+    const auto tfree = turntableFreeIndices(options);
+    std::vector<int> tfixed;
+    for (int j = 0; j < 4; ++j)
+      if (std::find(tfree.begin(), tfree.end(), j) == tfree.end()) tfixed.push_back(j);
+    R.turntable_parameters = makeEstimates("turntable", P.turntable.data(), 4, tfixed);
+    for (const auto& e : R.turntable_parameters)
+      if (!e.fixed && !e.observable)
+        R.warnings.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
+  }
+  // ---- Camera-to-camera transforms.
+  for (int c = 1; c < nc; ++c) {
+    Eigen::Matrix<double, 12, 12> cov = Eigen::Matrix<double, 12, 12>::Zero();
+    const int o0 = ambientIndex(P.T_P_C[0].data()), o1 = ambientIndex(P.T_P_C[c].data());
+    if (have_cov && o0 >= 0 && o1 >= 0) {
+      cov.block<6, 6>(0, 0) = cov_all.block<6, 6>(o0, o0);
+      cov.block<6, 6>(6, 6) = cov_all.block<6, 6>(o1, o1);
+      cov.block<6, 6>(0, 6) = cov_all.block<6, 6>(o0, o1);
+      cov.block<6, 6>(6, 0) = cov_all.block<6, 6>(o1, o0);
+    }
+    bool observable = true;
+    for (const auto* cr : {&R.cameras[0], &R.cameras[c]})
+      for (const auto& e : cr->pose_parameters) observable = observable && e.observable;
+    auto rp = relativePose(cameras[0].name, cameras[c].name, P.T_P_C[0], P.T_P_C[c], cov, observable);
+    if (!have_cov || !observable) {
+      rp.rotation_sigma.setConstant(std::numeric_limits<double>::quiet_NaN());
+      rp.translation_sigma.setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+    R.camera_to_camera.push_back(rp);
+  }
+
+  // ---- Residuals per corner and per image.
+  {
+    size_t f = 0;
+    std::vector<double> image_rms;
+    for (size_t i = 0; i < observations.size(); ++i) {
+      const auto& o = observations[i];
+      ImageResidual ir;
+      ir.image_id = o.image_id;
+      ir.observation = static_cast<int>(i);
+      ir.camera = o.camera;
+      ir.placement = o.placement;
+      ir.stamp = o.stamp;
+      ir.outer = o.outer;
+      ir.inner = o.inner;
+      double s2 = 0.0;
+      for (size_t k = 0; k < o.corners.size(); ++k, ++f) {
+        CornerResidual cr;
+        cr.observation = static_cast<int>(i);
+        cr.corner_id = o.corner_ids[k];
+        cr.observed = o.corners[k];
+        cr.residual = res[f];
+        cr.outlier = outlier[f];
+        R.corners.push_back(cr);
+        if (!use[f]) continue;
+        s2 += res[f].squaredNorm();
+        ++ir.num_corners;
+        ir.max_px = std::max(ir.max_px, res[f].norm());
+      }
+      ir.rms_px = ir.num_corners ? std::sqrt(s2 / ir.num_corners) : 0.0;
+      image_rms.push_back(ir.rms_px);
+      R.images.push_back(ir);
+    }
+    std::vector<double> sorted = image_rms;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double med = sorted[sorted.size() / 2];
+    for (auto& ir : R.images) ir.outlier = ir.rms_px > 3.0 * med && ir.rms_px > 3.0 * R.sigma0_px * std::sqrt(2.0);
+    for (int c = 0; c < nc; ++c) {
+      double s2 = 0.0;
+      int n = 0, images = 0;
+      for (const auto& ir : R.images)
+        if (ir.camera == c) { s2 += ir.rms_px * ir.rms_px * ir.num_corners; n += ir.num_corners; ++images; }
+      R.cameras[c].num_images = images;
+      R.cameras[c].num_corners = n;
+      R.cameras[c].rms_px = n ? std::sqrt(s2 / n) : 0.0;
+    }
+  }
+  return R;
+}
+
+}  // namespace turntable_calibration

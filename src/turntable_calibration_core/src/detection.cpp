@@ -1,0 +1,213 @@
+#include "turntable_calibration_core/detection.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace turntable_calibration {
+
+cv::Mat toGray8(const cv::Mat& image) {
+  if (image.empty()) return cv::Mat();
+  cv::Mat src = image;
+  if (image.depth() == CV_16U) {
+    double mx = 0.0;
+    cv::minMaxLoc(image.reshape(1), nullptr, &mx);
+    image.convertTo(src, CV_8U, mx > 0 ? 255.0 / mx : 1.0);
+  } else if (image.depth() != CV_8U) {
+    cv::normalize(image, src, 0, 255, cv::NORM_MINMAX, CV_8U);
+  }
+  cv::Mat gray;
+  if (src.channels() == 1)
+    gray = src;
+  else if (src.channels() == 3)
+    cv::cvtColor(src, gray, cv::COLOR_BGR2GRAY);
+  else if (src.channels() == 4)
+    cv::cvtColor(src, gray, cv::COLOR_BGRA2GRAY);
+  else
+    return cv::Mat();
+  return gray;
+}
+
+namespace {
+
+// Mean grey level in a small disc around a point given in board-cell coordinates.
+double sampleCell(const cv::Mat& gray, const std::vector<cv::Point2f>& c, int cols, int rows,
+                  double bc, double br) {
+  // Bilinear map from board coordinates (col, row) to the image using the nearest grid cell,
+  // extrapolating outside the grid from the border cell.
+  int c0 = std::clamp(static_cast<int>(std::floor(bc)), 0, cols - 2);
+  int r0 = std::clamp(static_cast<int>(std::floor(br)), 0, rows - 2);
+  const double fc = bc - c0, fr = br - r0;
+  const cv::Point2f p00 = c[r0 * cols + c0], p01 = c[r0 * cols + c0 + 1];
+  const cv::Point2f p10 = c[(r0 + 1) * cols + c0], p11 = c[(r0 + 1) * cols + c0 + 1];
+  const cv::Point2f p = (1 - fr) * ((1 - fc) * p00 + fc * p01) + fr * ((1 - fc) * p10 + fc * p11);
+  const double cell = std::max(2.0, 0.15 * cv::norm(p01 - p00));
+  const int x0 = static_cast<int>(std::round(p.x - cell)), x1 = static_cast<int>(std::round(p.x + cell));
+  const int y0 = static_cast<int>(std::round(p.y - cell)), y1 = static_cast<int>(std::round(p.y + cell));
+  if (x0 < 0 || y0 < 0 || x1 >= gray.cols || y1 >= gray.rows) return -1.0;
+  return cv::mean(gray(cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1)))[0];
+}
+
+void reverseRows(std::vector<cv::Point2f>* c, int cols, int rows) {
+  for (int r = 0; r < rows / 2; ++r)
+    for (int k = 0; k < cols; ++k) std::swap((*c)[r * cols + k], (*c)[(rows - 1 - r) * cols + k]);
+}
+
+}  // namespace
+
+Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
+                             const DetectionOptions& options) {
+  board.validate();
+  Detection det;
+  const cv::Mat gray = toGray8(image);
+  if (gray.empty()) {
+    det.reason = "empty or unsupported image";
+    return det;
+  }
+  // Contrast gate: dark, saturated or flat images are refused before searching.
+  {
+    cv::Mat small;
+    cv::resize(gray, small, cv::Size(), 0.125, 0.125, cv::INTER_AREA);
+    std::vector<uchar> v(small.begin<uchar>(), small.end<uchar>());
+    if (v.empty()) {
+      det.reason = "image too small";
+      return det;
+    }
+    std::sort(v.begin(), v.end());
+    const double p1 = v[v.size() / 100], p99 = v[v.size() * 99 / 100];
+    if (p99 - p1 < options.min_contrast) {
+      det.reason = "image too dark or without contrast (grey levels " + std::to_string(int(p1)) +
+                   ".." + std::to_string(int(p99)) + ")";
+      return det;
+    }
+  }
+  const cv::Size pattern(board.cols, board.rows);
+  const int longer = std::max(gray.cols, gray.rows);
+  const double scale =
+      (options.max_search_dimension > 0 && longer > options.max_search_dimension)
+          ? static_cast<double>(longer) / options.max_search_dimension
+          : 1.0;
+  cv::Mat search = gray;
+  if (scale > 1.0) cv::resize(gray, search, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
+
+  std::vector<cv::Point2f> corners;
+  bool found = false;
+  if (options.use_sector_based) {
+    const int flags = cv::CALIB_CB_NORMALIZE_IMAGE | (scale > 1.0 ? 0 : cv::CALIB_CB_ACCURACY);
+    found = cv::findChessboardCornersSB(search, pattern, corners, flags);
+    if (found) det.method = "sb";
+  }
+  if (!found && options.fallback_classic) {
+    found = cv::findChessboardCorners(
+        search, pattern, corners,
+        cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
+    if (found) det.method = "classic";
+  }
+  if (!found || static_cast<int>(corners.size()) != board.numCorners()) {
+    det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
+                 " checkerboard found";
+    return det;
+  }
+  // Back to full-resolution coordinates (pixel centres at integers), then refine there.
+  if (scale > 1.0)
+    for (auto& p : corners) p = cv::Point2f((p.x + 0.5f) * scale - 0.5f, (p.y + 0.5f) * scale - 0.5f);
+  double min_spacing = 1e9;
+  for (int r = 0; r < board.rows; ++r)
+    for (int c = 0; c + 1 < board.cols; ++c)
+      min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[r * board.cols + c + 1] - corners[r * board.cols + c])));
+  for (int r = 0; r + 1 < board.rows; ++r)
+    for (int c = 0; c < board.cols; ++c)
+      min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[(r + 1) * board.cols + c] - corners[r * board.cols + c])));
+  if (det.method == "classic" || scale > 1.0) {
+    const int win = std::clamp(static_cast<int>(0.3 * min_spacing), 2, 15);
+    cv::cornerSubPix(gray, corners, cv::Size(win, win), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+  }
+  // Handedness: with x along the columns and y along the rows the board's printed face is seen
+  // from the front when (x-direction × y-direction) points into the image (positive in pixel
+  // coordinates, y down). A mirrored order is fixed by reversing the rows.
+  {
+    const cv::Point2f o = corners[0], ex = corners[board.cols - 1] - o,
+                      ey = corners[(board.rows - 1) * board.cols] - o;
+    if (ex.x * ey.y - ex.y * ey.x < 0) reverseRows(&corners, board.cols, board.rows);
+  }
+  // Colour: the square between corners 0, 1, cols, cols+1 is black (board.h); otherwise the
+  // order is the 180°-rotated one.
+  {
+    const double inside = sampleCell(gray, corners, board.cols, board.rows, 0.5, 0.5);
+    const double next = sampleCell(gray, corners, board.cols, board.rows, 1.5, 0.5);
+    if (inside < 0 || next < 0) {
+      det.reason = "board at the image border: its squares cannot be sampled";
+      return det;
+    }
+    if (std::abs(inside - next) < 0.5 * options.min_contrast) {
+      det.reason = "board squares indistinct (too little contrast between neighbouring squares)";
+      return det;
+    }
+    if (inside > next) std::reverse(corners.begin(), corners.end());
+  }
+  // Size check: beyond the outer ring of squares there must be no further checker squares
+  // (a larger board detected as a smaller one). Sample the cells two beyond the inner corners
+  // along each edge; alternating dark/light there means the pattern continues.
+  {
+    auto continues = [&](double c0, double r0, double dc, double dr, int n) {
+      int alternations = 0, samples = 0;
+      double prev = -1.0;
+      for (int k = 0; k < n; ++k) {
+        const double v = sampleCell(gray, corners, board.cols, board.rows, c0 + k * dc, r0 + k * dr);
+        if (v < 0) return false;  // outside the image: cannot tell, accept
+        if (prev >= 0 && std::abs(v - prev) > 0.5 * options.min_contrast) ++alternations;
+        prev = v;
+        ++samples;
+      }
+      return samples > 2 && alternations >= samples - 1;
+    };
+    const int C = board.cols, R = board.rows;
+    const bool top = continues(0.5, -1.5, 1.0, 0.0, C - 1);
+    const bool bottom = continues(0.5, R + 0.5, 1.0, 0.0, C - 1);
+    const bool left = continues(-1.5, 0.5, 0.0, 1.0, R - 1);
+    const bool right = continues(C + 0.5, 0.5, 0.0, 1.0, R - 1);
+    if (top || bottom || left || right) {
+      det.reason = "the checker pattern continues beyond the detected " + std::to_string(C) + "x" +
+                   std::to_string(R) + " corners: the board is larger than configured";
+      return det;
+    }
+  }
+  // Sharpness: mean gradient magnitude in small windows at the corners.
+  {
+    cv::Mat gx, gy;
+    const int half = std::clamp(static_cast<int>(0.15 * min_spacing), 2, 8);
+    double sum = 0.0;
+    int n = 0;
+    for (const auto& p : corners) {
+      const int x = static_cast<int>(std::round(p.x)), y = static_cast<int>(std::round(p.y));
+      if (x - half - 1 < 0 || y - half - 1 < 0 || x + half + 1 >= gray.cols || y + half + 1 >= gray.rows) continue;
+      cv::Mat roi = gray(cv::Rect(x - half - 1, y - half - 1, 2 * half + 3, 2 * half + 3));
+      cv::Sobel(roi, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+      cv::Sobel(roi, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+      cv::Mat mag;
+      cv::magnitude(gx, gy, mag);
+      double mx = 0.0;
+      cv::minMaxLoc(mag, nullptr, &mx);
+      sum += mx;
+      ++n;
+    }
+    det.sharpness = n > 0 ? sum / n : 0.0;
+    if (options.min_sharpness > 0 && det.sharpness < options.min_sharpness) {
+      det.reason = "image too blurred (corner sharpness " + std::to_string(det.sharpness) +
+                   " below " + std::to_string(options.min_sharpness) + ")";
+      return det;
+    }
+  }
+  det.found = true;
+  det.corners.reserve(corners.size());
+  for (size_t i = 0; i < corners.size(); ++i) {
+    det.corners.emplace_back(corners[i].x, corners[i].y);
+    det.ids.push_back(static_cast<int>(i));
+  }
+  return det;
+}
+
+}  // namespace turntable_calibration

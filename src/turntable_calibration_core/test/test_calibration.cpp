@@ -1,0 +1,277 @@
+// The joint solve on the synthetic paper rig: exact recovery, honest uncertainty, the turntable
+// error model, observability, and bad input.
+#include "synthetic_rig.h"
+#include "turntable_calibration_core/exceptions.h"
+
+#include <gtest/gtest.h>
+
+using namespace turntable_calibration;
+using namespace turntable_calibration::testing;
+
+namespace {
+
+std::vector<PlacementSetup> onePlacement(const SyntheticRig& rig) {
+  PlacementSetup p;
+  p.board = rig.board;
+  return {p};
+}
+
+}  // namespace
+
+TEST(CameraModel, ProjectUnprojectRoundTrip) {
+  const auto rig = paperRig();
+  const auto& K = rig.intrinsics[0];
+  for (double u = 0; u <= 1919; u += 240)
+    for (double v = 0; v <= 1079; v += 180) {
+      const Eigen::Vector3d ray = K.unproject(Eigen::Vector2d(u, v));
+      Eigen::Vector2d uv;
+      ASSERT_TRUE(K.project(ray, &uv));
+      EXPECT_NEAR(uv.x(), u, 1e-6);
+      EXPECT_NEAR(uv.y(), v, 1e-6);
+    }
+}
+
+TEST(CameraModel, DistortionFoldBack) {
+  // The paper's k3 = -0.09 folds back about 960 px from the centre, before the image corners.
+  auto bad = paperRig(-0.09).intrinsics[0];
+  EXPECT_FALSE(bad.isDistortionMonotonicInImage());
+  EXPECT_NEAR(bad.foldBackRadiusPixels(), 966.0, 20.0);
+  EXPECT_TRUE(paperRig(-0.05).intrinsics[0].isDistortionMonotonicInImage());
+}
+
+TEST(Kinematics, TemplateMatchesIsometry) {
+  TurntableErrorModel m;
+  m.non_orthogonality = 1e-3;
+  m.axis_offset = 2e-3;
+  m.outer_scale = 1e-4;
+  m.inner_scale = -2e-4;
+  const double b = 0.3, a = -0.2;
+  const Eigen::Vector3d X(0.1, -0.2, 0.9);
+  double e[4];
+  m.toArray(e);
+  Eigen::Vector3d Xp;
+  baseToPlatform(e, b, a, X.data(), Xp.data());
+  const Eigen::Vector3d ref = platformPose(b, a, m).inverse() * X;
+  EXPECT_LT((Xp - ref).norm(), 1e-14);
+  // Ideal kinematics: RotY(β)·RotX(α).
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(b, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  EXPECT_LT((platformPose(b, a).linear() - R).norm(), 1e-15);
+}
+
+TEST(JointSolve, NoiseFreeRecoversEveryParameter) {
+  const auto rig = paperRig();
+  const auto obs = makeObservations(rig, 0.0, 1);
+  ASSERT_EQ(obs.size(), 32u);
+  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+  ASSERT_TRUE(res.usable()) << (res.errors.empty() ? "" : res.errors[0]);
+  EXPECT_LT(res.rms_px, 1e-6);
+  for (int c = 0; c < 2; ++c) {
+    const auto& K = res.cameras[c].intrinsics;
+    const auto& T = rig.intrinsics[c];
+    EXPECT_NEAR(K.fx, T.fx, 1e-5);
+    EXPECT_NEAR(K.fy, T.fy, 1e-5);
+    EXPECT_NEAR(K.cx, T.cx, 1e-5);
+    EXPECT_NEAR(K.cy, T.cy, 1e-5);
+    for (int i = 0; i < 5; ++i) EXPECT_NEAR(K.dist[i], T.dist[i], 1e-8) << "cam" << c << " dist " << i;
+    EXPECT_LT((res.cameras[c].T_platform_camera.translation() - rig.T_P_C[c].translation()).norm(), 1e-8);
+    EXPECT_LT(rotationVector(res.cameras[c].T_platform_camera.linear() * rig.T_P_C[c].linear().transpose()).norm(), 1e-9);
+  }
+  EXPECT_NEAR(res.turntable.non_orthogonality, rig.turntable.non_orthogonality, 1e-9);
+  EXPECT_NEAR(res.turntable.axis_offset, rig.turntable.axis_offset, 1e-9);
+  ASSERT_EQ(res.camera_to_camera.size(), 1u);
+  const auto err = relativeError(res.camera_to_camera[0], rig, 1);
+  EXPECT_LT(err.head<3>().norm(), 1e-9);
+  EXPECT_LT(err.tail<3>().norm(), 1e-9);
+  EXPECT_EQ(res.rank, res.num_parameters);
+  EXPECT_TRUE(res.unobservable.empty());
+}
+
+TEST(JointSolve, ReportedSigmasAreHonest) {
+  // With 0.1 px corner noise, errors divided by the reported sigmas must have an RMS near 1.
+  const auto rig = paperRig();
+  double sum2_params = 0.0, sum2_rel = 0.0;
+  int n_params = 0, n_rel = 0;
+  const int seeds = 20;
+  int folded = 0;
+  for (int seed = 0; seed < seeds; ++seed) {
+    const auto obs = makeObservations(rig, 0.1, 100 + seed);
+    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+    // The paper's grid leaves k3 loose enough that some seeds fit a distortion folding back in
+    // the unobserved image corners (refused, see RefusesDistortionThatFoldsBackInTheImage); the
+    // uncertainty must be honest all the same.
+    ASSERT_EQ(res.rank, res.num_parameters);
+    folded += res.usable() ? 0 : 1;
+    EXPECT_NEAR(res.sigma0_px, 0.1, 0.01);
+    for (int c = 0; c < 2; ++c) {
+      const auto truth = PlumbBobModel::toParameters(rig.intrinsics[c]);
+      for (int j = 0; j < 9; ++j) {
+        const auto& e = res.cameras[c].intrinsic_parameters[j];
+        ASSERT_TRUE(std::isfinite(e.sigma) && e.sigma > 0) << e.name;
+        const double z = (e.value - truth[j]) / e.sigma;
+        sum2_params += z * z;
+        ++n_params;
+      }
+    }
+    const auto err = relativeError(res.camera_to_camera[0], rig, 1);
+    for (int i = 0; i < 3; ++i) {
+      const double zr = err[i] / res.camera_to_camera[0].rotation_sigma[i];
+      const double zt = err[3 + i] / res.camera_to_camera[0].translation_sigma[i];
+      sum2_rel += zr * zr + zt * zt;
+      n_rel += 2;
+    }
+  }
+  const double rms_params = std::sqrt(sum2_params / n_params);
+  const double rms_rel = std::sqrt(sum2_rel / n_rel);
+  std::cout << "normalised error RMS: intrinsics " << rms_params << ", camera-to-camera " << rms_rel
+            << "; " << folded << " of " << seeds << " seeds refused for fold-back\n";
+  EXPECT_GT(rms_params, 0.7);
+  EXPECT_LT(rms_params, 1.4);
+  EXPECT_GT(rms_rel, 0.7);
+  EXPECT_LT(rms_rel, 1.4);
+}
+
+TEST(JointSolve, ErrorModelRecoversAxisImperfectionsAndIdealModelIsBiased) {
+  auto rig = paperRig();
+  rig.turntable.non_orthogonality = 20.0 * kArcsec;
+  rig.turntable.axis_offset = 0.0002;
+  const auto obs = makeObservations(rig, 0.0, 3);
+  const auto with = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+  ASSERT_TRUE(with.usable());
+  EXPECT_NEAR(with.turntable.non_orthogonality / kArcsec, 20.0, 1e-3);
+  EXPECT_NEAR(with.turntable.axis_offset, 0.0002, 1e-9);
+  const double err_with = relativeError(with.camera_to_camera[0], rig, 1).head<3>().norm() / kArcsec;
+
+  SolveOptions ideal;
+  ideal.estimate_non_orthogonality = false;
+  ideal.estimate_axis_offset = false;
+  const auto without = calibrate(dataSheetSetups(rig), onePlacement(rig), obs, ideal);
+  const double err_without = relativeError(without.camera_to_camera[0], rig, 1).head<3>().norm() / kArcsec;
+  const double terr_without = relativeError(without.camera_to_camera[0], rig, 1).tail<3>().norm();
+  std::cout << "camera-to-camera rotation error: error model " << err_with << " arcsec, ideal model "
+            << err_without << " arcsec (translation " << terr_without * 1e3 << " mm); RMS ideal "
+            << without.rms_px << " px\n";
+  EXPECT_LT(err_with, 1e-3);
+  EXPECT_GT(err_without, 5.0);  // the bias the imperfections cause
+  EXPECT_LT(without.rms_px, 0.05); // ... which hides in the residuals
+
+  // With noise the error model's estimates are consistent with their sigmas.
+  const auto noisy = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.1, 4));
+  const auto& g = noisy.turntable_parameters[TurntableErrorModel::kNonOrthogonality];
+  const auto& d = noisy.turntable_parameters[TurntableErrorModel::kAxisOffset];
+  EXPECT_LT(std::abs(g.value - 20.0 * kArcsec), 4.0 * g.sigma);
+  EXPECT_LT(std::abs(d.value - 0.0002), 4.0 * d.sigma);
+}
+
+TEST(JointSolve, SingleAxisGridIsReportedUnobservable) {
+  const auto rig = paperRig();
+  const auto obs = makeObservations(rig, 0.0, 5, 6, 1);  // inner angle never changes
+  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+  EXPECT_FALSE(res.usable());
+  EXPECT_LT(res.rank, res.num_parameters);
+  ASSERT_FALSE(res.unobservable.empty());
+  bool mentions_inner = false;
+  for (const auto& w : res.warnings) mentions_inner |= w.find("inner axis never moved") != std::string::npos;
+  EXPECT_TRUE(mentions_inner);
+  // No number is presented for an unconstrained parameter.
+  for (const auto& p : res.allParameters())
+    if (!p.observable) EXPECT_TRUE(std::isnan(p.sigma)) << p.name;
+  EXPECT_TRUE(std::isnan(res.camera_to_camera[0].translation_sigma[0]));
+}
+
+TEST(JointSolve, PerCameraBoardPosesAsInThePaper) {
+  const auto rig = paperRig();
+  SolveOptions o;
+  o.shared_board_pose = false;
+  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 6), o);
+  ASSERT_TRUE(res.usable());
+  EXPECT_EQ(res.placements.size(), 2u);
+  EXPECT_LT(relativeError(res.camera_to_camera[0], rig, 1).norm(), 1e-8);
+}
+
+TEST(JointSolve, SingleFocalLengthModel) {
+  auto rig = paperRig();
+  for (auto& K : rig.intrinsics) K.fy = K.fx;
+  auto setups = dataSheetSetups(rig);
+  for (auto& s : setups) s.model = CameraModelKind::kPlumbBobSingleF;
+  const auto res = calibrate(setups, onePlacement(rig), makeObservations(rig, 0.0, 7));
+  ASSERT_TRUE(res.usable());
+  EXPECT_NEAR(res.cameras[0].intrinsics.fx, rig.intrinsics[0].fx, 1e-5);
+  EXPECT_EQ(res.cameras[0].intrinsic_parameters.size(), 8u);
+}
+
+TEST(JointSolve, FixedParametersStayFixed) {
+  const auto rig = paperRig();
+  auto setups = dataSheetSetups(rig);
+  setups[0].initial.dist[4] = rig.intrinsics[0].dist[4];
+  setups[0].fixed = {"k3", "p1"};
+  const auto res = calibrate(setups, onePlacement(rig), makeObservations(rig, 0.0, 8));
+  EXPECT_EQ(res.cameras[0].intrinsics.dist[4], rig.intrinsics[0].dist[4]);
+  EXPECT_EQ(res.cameras[0].intrinsics.dist[2], 0.0);
+  EXPECT_TRUE(res.cameras[0].intrinsic_parameters[8].fixed);
+  EXPECT_TRUE(std::isnan(res.cameras[0].intrinsic_parameters[8].sigma));
+}
+
+TEST(JointSolve, RefusesDistortionThatFoldsBackInTheImage) {
+  // Fitted on the paper's k3 = -0.09 truth, the distortion folds back inside the image.
+  const auto rig = paperRig(-0.09);
+  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 9));
+  EXPECT_FALSE(res.usable());
+  ASSERT_FALSE(res.errors.empty());
+  EXPECT_NE(res.errors[0].find("folds back"), std::string::npos) << res.errors[0];
+}
+
+TEST(BadInput, NoObservations) {
+  const auto rig = paperRig();
+  EXPECT_THROW(calibrate(dataSheetSetups(rig), onePlacement(rig), {}), InsufficientData);
+}
+
+TEST(BadInput, NaNAndInfiniteAngles) {
+  const auto rig = paperRig();
+  auto obs = makeObservations(rig, 0.0, 1);
+  obs[3].outer = std::numeric_limits<double>::quiet_NaN();
+  try {
+    calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+    FAIL() << "NaN accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(obs[3].image_id), std::string::npos) << e.what();
+  }
+  obs[3].outer = 0.0;
+  obs[5].inner = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(calibrate(dataSheetSetups(rig), onePlacement(rig), obs), InvalidInput);
+  obs[5].inner = 0.0;
+  obs[6].corners[2].x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(calibrate(dataSheetSetups(rig), onePlacement(rig), obs), InvalidInput);
+}
+
+TEST(BadInput, WrongBoardSize) {
+  const auto rig = paperRig();
+  const auto obs = makeObservations(rig, 0.0, 1);
+  auto placements = onePlacement(rig);
+  placements[0].board.cols = 7;  // the images show 9x6
+  EXPECT_THROW(calibrate(dataSheetSetups(rig), placements, obs), BoardSizeError);
+  placements[0].board.cols = 6;  // symmetric 6x6 is ambiguous
+  EXPECT_THROW(calibrate(dataSheetSetups(rig), placements, obs), BoardSizeError);
+}
+
+TEST(BadInput, CameraWithTooFewImages) {
+  const auto rig = paperRig();
+  auto obs = makeObservations(rig, 0.0, 1);
+  obs.erase(std::remove_if(obs.begin(), obs.end(), [](const Observation& o) { return o.camera == 1 && o.image_id != "cam1_0_0"; }),
+            obs.end());
+  try {
+    calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+    FAIL() << "a camera with one image was accepted";
+  } catch (const InsufficientData& e) {
+    EXPECT_NE(std::string(e.what()).find("cam1"), std::string::npos) << e.what();
+  }
+}
+
+TEST(BadInput, UnknownFixedParameterAndLoss) {
+  const auto rig = paperRig();
+  auto setups = dataSheetSetups(rig);
+  setups[0].fixed = {"k4"};
+  EXPECT_THROW(calibrate(setups, onePlacement(rig), makeObservations(rig, 0.0, 1)), InvalidInput);
+  SolveOptions o;
+  o.robust_loss = "tukey-ish";
+  EXPECT_THROW(calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 1), o), InvalidInput);
+}
