@@ -1,0 +1,335 @@
+"""Node tests of rig_camera's camera_node (issue 3), each node alone with a real roscore.
+
+Needs the workspace built and sourced (scripts/env.sh). The sim camera is fed its true joint states
+by the test itself; the opencv backend reads an image sequence / a video file generated here.
+"""
+import math
+import os
+import threading
+import time
+
+import pytest
+
+import harness
+
+CONFIG = os.path.join(harness.ROOT, "config", "sim_world.yaml")
+
+
+class Collector:
+    """Collects the messages of one topic."""
+
+    def __init__(self, rospy, topic, msg_type):
+        self.msgs = []
+        self.lock = threading.Lock()
+        self.sub = rospy.Subscriber(topic, msg_type, self._cb, queue_size=20)
+
+    def _cb(self, msg):
+        with self.lock:
+            self.msgs.append(msg)
+
+    def snapshot(self):
+        with self.lock:
+            return list(self.msgs)
+
+    def count(self):
+        with self.lock:
+            return len(self.msgs)
+
+    def close(self):
+        self.sub.unregister()
+
+
+def joint_state(rospy, outer, inner):
+    from sensor_msgs.msg import JointState
+    msg = JointState()
+    msg.header.stamp = rospy.Time.now()
+    msg.name = ["turntable_outer", "turntable_inner"]
+    msg.position = [outer, inner]
+    msg.velocity = [0.0, 0.0]
+    return msg
+
+
+def start_sim_camera(nodes, name, topic, *extra):
+    return nodes.rosrun(name, "rig_camera", "camera_node", "_camera_name:=%s" % name,
+                        "_backend:=sim", "_sim_world:=%s" % CONFIG,
+                        "_true_joint_states_topic:=%s" % topic, *extra)
+
+
+def capture_proxy(rospy, proc, name, timeout=30.0):
+    from turntable_calibration_msgs.srv import Capture
+    service = "/%s/capture" % name
+    deadline = time.time() + timeout
+    while True:
+        try:
+            rospy.wait_for_service(service, timeout=1.0)
+            break
+        except rospy.ROSException:
+            assert proc.alive(), "camera node died:\n" + proc.output()
+            assert time.time() < deadline, "no %s; node log:\n%s" % (service, proc.output())
+    return rospy.ServiceProxy(service, Capture)
+
+
+def wait_connected(pub_or_sub, timeout=10.0):
+    harness.wait_for(lambda: pub_or_sub.get_num_connections() > 0, timeout, "a connection")
+
+
+def as_array(img):
+    import numpy as np
+    channels = {"mono8": 1, "bgr8": 3}[img.encoding]
+    a = np.frombuffer(img.data, dtype=np.uint8).reshape(img.height, img.step)
+    return a[:, :img.width * channels].reshape(img.height, img.width, channels).squeeze()
+
+
+def test_capture_before_any_joint_state_fails_clearly(rospy_client, nodes):
+    rospy = rospy_client
+    proc = start_sim_camera(nodes, "cam0", "/test_nostate/true_joint_states")
+    capture = capture_proxy(rospy, proc, "cam0")
+    t0 = time.time()
+    res = capture("early")
+    assert time.time() - t0 < 5.0
+    assert not res.success
+    assert "no true joint state" in res.message and "/test_nostate/true_joint_states" in res.message, res.message
+
+
+def test_sim_capture_publishes_one_stamped_image(rospy_client, nodes, tmp_path):
+    from sensor_msgs.msg import CameraInfo, Image, JointState
+    import cv2
+    rospy = rospy_client
+    topic = "/test_capture/true_joint_states"
+    pub = rospy.Publisher(topic, JointState, queue_size=1, latch=True)
+    proc = start_sim_camera(nodes, "cam0", topic,
+                            "_camera_info_url:=file://%s" % (tmp_path / "cam0.yaml"))
+    capture = capture_proxy(rospy, proc, "cam0")
+    images = Collector(rospy, "/cam0/image_raw", Image)
+    infos = Collector(rospy, "/cam0/camera_info", CameraInfo)
+    wait_connected(images.sub)
+    wait_connected(infos.sub)
+    pub.publish(joint_state(rospy, 0.0, 0.0))
+    wait_connected(pub)
+
+    # The node may not have the state yet: retry until it does, then count from a clean slate.
+    res = None
+    deadline = time.time() + 10.0
+    while time.time() < deadline:
+        res = capture("warmup")
+        if res.success:
+            break
+        time.sleep(0.2)
+    assert res is not None and res.success, res.message
+    harness.wait_for(lambda: images.count() >= 1, 10.0, "the warm-up image")
+    time.sleep(0.5)
+    n0, i0 = images.count(), infos.count()
+
+    before = rospy.Time.now()
+    res = capture("pose_0")
+    after = rospy.Time.now()
+    assert res.success, res.message
+    assert before <= res.stamp <= after
+    harness.wait_for(lambda: images.count() > n0 and infos.count() > i0, 10.0, "the image")
+    time.sleep(1.0)  # triggered mode: no other frame may follow
+    new = images.snapshot()[n0:]
+    assert len(new) == 1
+    img = new[0]
+    assert (img.width, img.height, img.encoding) == (1920, 1080, "mono8")
+    assert img.header.stamp == res.stamp
+    assert img.header.seq == res.seq
+    assert img.header.frame_id == "cam0"
+    info = [i for i in infos.snapshot() if i.header.stamp == res.stamp]
+    assert len(info) == 1 and (info[0].width, info[0].height) == (1920, 1080)
+
+    # The board is there, detectable, at the pose of the latest true joint state.
+    a = as_array(img)
+    found, corners = cv2.findChessboardCornersSB(a, (9, 6), flags=cv2.CALIB_CB_ACCURACY)
+    assert found
+    pub.publish(joint_state(rospy, math.radians(70.0), 0.0))  # turned away from the board
+    time.sleep(0.5)
+    n1 = images.count()
+    res2 = capture("away")
+    assert res2.success and res2.seq == res.seq + 1
+    harness.wait_for(lambda: images.count() > n1, 10.0, "the second image")
+    a2 = as_array(images.snapshot()[n1])
+    assert not cv2.findChessboardCornersSB(a2, (9, 6))[0]
+    assert a2.std() < 10.0  # only the grey background
+    images.close()
+    infos.close()
+
+
+def test_set_camera_info_writes_yaml(rospy_client, nodes, tmp_path):
+    from sensor_msgs.msg import CameraInfo, Image, JointState
+    from sensor_msgs.srv import SetCameraInfo
+    import camera_calibration_parsers
+    rospy = rospy_client
+    path = tmp_path / "calib" / "cam1.yaml"
+    topic = "/test_cinfo/true_joint_states"
+    pub = rospy.Publisher(topic, JointState, queue_size=1, latch=True)
+    proc = start_sim_camera(nodes, "cam1", topic, "_camera_info_url:=file://%s" % path)
+    capture = capture_proxy(rospy, proc, "cam1")
+    rospy.wait_for_service("/cam1/set_camera_info", timeout=10.0)
+    set_info = rospy.ServiceProxy("/cam1/set_camera_info", SetCameraInfo)
+
+    info = CameraInfo()
+    info.width, info.height = 1920, 1080
+    info.distortion_model = "plumb_bob"
+    info.D = [-0.41, 0.24, 0.0006, -0.0004, -0.05]
+    info.K = [1254.3, 0.0, 963.2, 0.0, 1255.1, 538.7, 0.0, 0.0, 1.0]
+    info.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    info.P = [1254.3, 0.0, 963.2, 0.0, 0.0, 1255.1, 538.7, 0.0, 0.0, 0.0, 1.0, 0.0]
+    res = set_info(info)
+    assert res.success, res.status_message
+    assert path.exists()
+    name, read = camera_calibration_parsers.readCalibration(str(path))
+    assert name == "cam1"
+    assert (read.width, read.height) == (1920, 1080)
+    assert read.distortion_model == "plumb_bob"
+    assert list(read.K) == pytest.approx(list(info.K))
+    assert list(read.D) == pytest.approx(list(info.D))
+    assert list(read.P) == pytest.approx(list(info.P))
+
+    # The next published camera_info carries it.
+    infos = Collector(rospy, "/cam1/camera_info", CameraInfo)
+    wait_connected(infos.sub)
+    pub.publish(joint_state(rospy, math.radians(-31.0), 0.0))
+    harness.wait_for(lambda: capture("x").success, 10.0, "a successful capture")
+    harness.wait_for(lambda: infos.count() >= 1, 10.0, "camera_info")
+    assert list(infos.snapshot()[-1].K) == pytest.approx(list(info.K))
+    infos.close()
+
+    # A restarted node loads it from the URL.
+    proc.stop()
+    proc2 = start_sim_camera(nodes, "cam1", topic, "_camera_info_url:=file://%s" % path)
+    capture = capture_proxy(rospy, proc2, "cam1")
+    infos = Collector(rospy, "/cam1/camera_info", CameraInfo)
+    wait_connected(infos.sub)
+    harness.wait_for(lambda: capture("y").success, 10.0, "a successful capture")
+    harness.wait_for(lambda: infos.count() >= 1, 10.0, "camera_info")
+    assert list(infos.snapshot()[-1].D) == pytest.approx(list(info.D))
+    infos.close()
+
+
+def test_free_running_mode(rospy_client, nodes):
+    from sensor_msgs.msg import Image, JointState
+    rospy = rospy_client
+    topic = "/test_free/true_joint_states"
+    pub = rospy.Publisher(topic, JointState, queue_size=1, latch=True)
+    pub.publish(joint_state(rospy, 0.0, 0.0))
+    proc = start_sim_camera(nodes, "cam0", topic, "_rate:=4.0", "_encoding:=bgr8")
+    images = Collector(rospy, "/cam0/image_raw", Image)
+    harness.wait_for(lambda: images.count() >= 4, 20.0, "4 free-running frames")
+    msgs = images.snapshot()
+    assert all(m.encoding == "bgr8" and m.width == 1920 for m in msgs)
+    stamps = [m.header.stamp.to_sec() for m in msgs]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert proc.alive()
+    images.close()
+
+
+def test_stamp_is_sim_time_under_use_sim_time(rospy_client, nodes, ros_master):
+    """The node's /use_sim_time and /clock are remapped into a private namespace so that the
+    shared master's other nodes are not switched to sim time."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    rospy = rospy_client
+    rospy.set_param("/test_simtime/use_sim_time", True)
+    clock_pub = rospy.Publisher("/test_simtime/clock", Clock, queue_size=1, latch=True)
+    topic = "/test_simtime/true_joint_states"
+    pub = rospy.Publisher(topic, JointState, queue_size=1, latch=True)
+    pub.publish(joint_state(rospy, 0.0, 0.0))
+    proc = start_sim_camera(nodes, "cam0", topic, "/use_sim_time:=/test_simtime/use_sim_time",
+                            "/clock:=/test_simtime/clock")
+    capture = capture_proxy(rospy, proc, "cam0")
+    res = capture("no clock yet")
+    assert not res.success and "/clock" in res.message, res.message
+    clock_pub.publish(Clock(clock=rospy.Time(1234, 500000000)))
+    harness.wait_for(lambda: capture("sim").success, 10.0, "a capture under sim time")
+    res = capture("sim")
+    assert res.success
+    assert res.stamp == rospy.Time(1234, 500000000)
+
+
+def test_bad_parameters_fail_loudly(rospy_client, nodes):
+    p = nodes.rosrun("cam5", "rig_camera", "camera_node", "_camera_name:=cam5", "_backend:=sim")
+    harness.wait_for(lambda: not p.alive(), 20.0, "the node to exit")
+    assert p.proc.returncode != 0
+    assert "~sim_world" in p.output()
+    p = nodes.rosrun("cam6", "rig_camera", "camera_node", "_camera_name:=cam6", "_backend:=usb")
+    harness.wait_for(lambda: not p.alive(), 20.0, "the node to exit")
+    assert "~backend" in p.output() and "usb" in p.output()
+    p = nodes.rosrun("cam7", "rig_camera", "camera_node", "_camera_name:=cam7",
+                     "_sim_world:=%s" % CONFIG)
+    harness.wait_for(lambda: not p.alive(), 20.0, "the node to exit")
+    assert "cam7" in p.output() and "cam0, cam1" in p.output()  # no such camera in the world
+    p = nodes.rosrun("cam8", "rig_camera", "camera_node", "_camera_name:=cam8", "_backend:=opencv",
+                     "_device:=0", "_rate:=fast")
+    harness.wait_for(lambda: not p.alive(), 20.0, "the node to exit")
+    assert "~rate" in p.output()
+
+
+def write_frames(directory, n, size=(640, 480)):
+    import cv2
+    import numpy as np
+    os.makedirs(directory, exist_ok=True)
+    for i in range(n):
+        img = np.full((size[1], size[0], 3), 40, np.uint8)
+        cv2.putText(img, str(i), (50, 300), cv2.FONT_HERSHEY_SIMPLEX, 6, (0, 200, 255), 10)
+        img[0, 0] = (i, i, i)  # frame number, readable back in mono and bgr
+        cv2.imwrite(os.path.join(directory, "frame_%03d.png" % i), img)
+
+
+def test_opencv_backend_image_sequence_and_reconnection(rospy_client, nodes, tmp_path):
+    from sensor_msgs.msg import Image
+    rospy = rospy_client
+    frames = str(tmp_path / "seq")
+    write_frames(frames, 3)
+    proc = nodes.rosrun("cvcam", "rig_camera", "camera_node", "_camera_name:=cvcam",
+                        "_backend:=opencv", "_device:=%s/frame_%%03d.png" % frames,
+                        "_encoding:=bgr8", "_reconnect_interval:=0.5")
+    capture = capture_proxy(rospy, proc, "cvcam")
+    images = Collector(rospy, "/cvcam/image_raw", Image)
+    wait_connected(images.sub)
+    results = [capture("f%d" % i) for i in range(5)]  # 3 frames, then the sequence loops
+    assert all(r.success for r in results), [r.message for r in results]
+    assert [r.seq for r in results] == list(range(results[0].seq, results[0].seq + 5))
+    harness.wait_for(lambda: images.count() >= 5, 10.0, "5 images")
+    got = images.snapshot()
+    assert all((m.width, m.height, m.encoding) == (640, 480, "bgr8") for m in got)
+    assert [int(as_array(m)[0, 0, 0]) for m in got[:5]] == [0, 1, 2, 0, 1]
+    assert [m.header.stamp for m in got[:5]] == [r.stamp for r in results]
+
+    # The device disappears: captures fail with a message, promptly; then it comes back.
+    for name in os.listdir(frames):
+        os.remove(os.path.join(frames, name))
+    # (a frame or two already buffered by the capture backend may still come through)
+    results = [capture("gone") for _ in range(5)]
+    assert not results[-1].success and not results[-2].success
+    assert "cannot open camera device" in results[-1].message, results[-1].message
+    write_frames(frames, 3)
+    time.sleep(0.7)
+    harness.wait_for(lambda: capture("back").success, 10.0, "the device to come back")
+    images.close()
+
+
+def test_opencv_backend_video_file_mono(rospy_client, nodes, tmp_path):
+    from sensor_msgs.msg import Image
+    import cv2
+    import numpy as np
+    rospy = rospy_client
+    path = str(tmp_path / "clip.avi")
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (320, 240))
+    if not writer.isOpened():
+        pytest.skip("this OpenCV cannot write MJPG video")
+    for i in range(4):
+        writer.write(np.full((240, 320, 3), 50 * i, np.uint8))
+    writer.release()
+    proc = nodes.rosrun("vidcam", "rig_camera", "camera_node", "_camera_name:=vidcam",
+                        "_backend:=opencv", "_device:=%s" % path, "_api:=ffmpeg")
+    capture = capture_proxy(rospy, proc, "vidcam")
+    images = Collector(rospy, "/vidcam/image_raw", Image)
+    wait_connected(images.sub)
+    res = [capture("v%d" % i) for i in range(6)]  # loops past the end of the clip
+    assert all(r.success for r in res), [r.message for r in res]
+    harness.wait_for(lambda: images.count() >= 6, 10.0, "6 images")
+    got = images.snapshot()
+    assert all((m.width, m.height, m.encoding) == (320, 240, "mono8") for m in got)
+    levels = [int(round(as_array(m).mean())) for m in got[:6]]
+    assert levels[:4] == pytest.approx([0, 50, 100, 150], abs=3)
+    images.close()
