@@ -121,7 +121,8 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
     for (int c = 0; c < board.cols; ++c)
       min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[(r + 1) * board.cols + c] - corners[r * board.cols + c])));
   if (det.method == "classic" || scale > 1.0) {
-    const int win = std::clamp(static_cast<int>(0.3 * min_spacing), 2, 15);
+    const int win = options.refine_half_window > 0 ? options.refine_half_window
+                                                   : std::clamp(static_cast<int>(0.3 * min_spacing), 2, 15);
     cv::cornerSubPix(gray, corners, cv::Size(win, win), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
   }
@@ -150,25 +151,38 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
   }
   // Size check: beyond the outer ring of squares there must be no further checker squares
   // (a larger board detected as a smaller one). Sample the cells two beyond the inner corners
-  // along each edge; alternating dark/light there means the pattern continues.
+  // along each edge: the pattern continues if they alternate in the checker's phase with a
+  // contrast like the board's own.
   {
-    auto continues = [&](double c0, double r0, double dc, double dr, int n) {
-      int alternations = 0, samples = 0;
-      double prev = -1.0;
+    const double inside = sampleCell(gray, corners, board.cols, board.rows, 0.5, 0.5);
+    const double next = sampleCell(gray, corners, board.cols, board.rows, 1.5, 0.5);
+    const double board_contrast = std::abs(next - inside);
+    // (r0, c0) is the top-left inner corner of the first sampled cell; steps along the edge.
+    auto continues = [&](int r0, int c0, int dr, int dc, int n) {
+      double sum_black = 0.0, sum_white = 0.0;
+      int n_black = 0, n_white = 0;
+      std::vector<std::pair<double, bool>> v;
       for (int k = 0; k < n; ++k) {
-        const double v = sampleCell(gray, corners, board.cols, board.rows, c0 + k * dc, r0 + k * dr);
-        if (v < 0) return false;  // outside the image: cannot tell, accept
-        if (prev >= 0 && std::abs(v - prev) > 0.5 * options.min_contrast) ++alternations;
-        prev = v;
-        ++samples;
+        const int r = r0 + k * dr, c = c0 + k * dc;
+        const double g = sampleCell(gray, corners, board.cols, board.rows, c + 0.5, r + 0.5);
+        if (g < 0) return false;  // outside the image: nothing there to mistake
+        const bool black = BoardSpec::isBlackSquare(r, c);
+        v.emplace_back(g, black);
+        (black ? sum_black : sum_white) += g;
+        ++(black ? n_black : n_white);
       }
-      return samples > 2 && alternations >= samples - 1;
+      if (n_black == 0 || n_white == 0) return false;
+      const double mid = 0.5 * (sum_black / n_black + sum_white / n_white);
+      if (sum_white / n_white - sum_black / n_black < 0.5 * board_contrast) return false;
+      for (const auto& [g, black] : v)
+        if ((g < mid) != black) return false;
+      return true;
     };
     const int C = board.cols, R = board.rows;
-    const bool top = continues(0.5, -1.5, 1.0, 0.0, C - 1);
-    const bool bottom = continues(0.5, R + 0.5, 1.0, 0.0, C - 1);
-    const bool left = continues(-1.5, 0.5, 0.0, 1.0, R - 1);
-    const bool right = continues(C + 0.5, 0.5, 0.0, 1.0, R - 1);
+    const bool top = continues(-2, 0, 0, 1, C - 1);
+    const bool bottom = continues(R, 0, 0, 1, C - 1);
+    const bool left = continues(0, -2, 1, 0, R - 1);
+    const bool right = continues(0, C, 1, 0, R - 1);
     if (top || bottom || left || right) {
       det.reason = "the checker pattern continues beyond the detected " + std::to_string(C) + "x" +
                    std::to_string(R) + " corners: the board is larger than configured";

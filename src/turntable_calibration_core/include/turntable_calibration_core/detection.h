@@ -17,6 +17,8 @@ struct DetectionOptions {
   int max_search_dimension = 1000;
   bool use_sector_based = true;  // cv::findChessboardCornersSB first
   bool fallback_classic = true;  // then cv::findChessboardCorners + cornerSubPix
+  // Half-size of the cornerSubPix window in pixels (0 = from the square size in the image).
+  int refine_half_window = 0;
   // Images whose 1st-99th percentile spread is below this (grey levels of 255) are refused as
   // too dark / without contrast before any search.
   double min_contrast = 20.0;

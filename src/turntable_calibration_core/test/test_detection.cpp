@@ -1,0 +1,213 @@
+// Checkerboard detection on drawn boards and on real photographs, and an intrinsic-only
+// calibration of the OpenCV sample images against OpenCV's reference.
+#include "turntable_calibration_core/calibration.h"
+#include "turntable_calibration_core/detection.h"
+#include "turntable_calibration_core/exceptions.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/core/persistence.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <string>
+
+using namespace turntable_calibration;
+
+namespace {
+
+const std::string kData = std::string(TEST_DATA_DIR) + "/opencv-samples/";
+
+// Draws a board (cols x rows inner corners, black square at corner (0,0) per board.h) seen
+// through homography H (board units of one square → pixels), 4x4 supersampled.
+cv::Mat drawBoard(int cols, int rows, const cv::Matx33d& H, cv::Size size, std::vector<cv::Point2d>* truth) {
+  const cv::Matx33d Hi = H.inv();
+  cv::Mat img(size, CV_8U);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      int acc = 0;
+      for (int sy = 0; sy < 4; ++sy)
+        for (int sx = 0; sx < 4; ++sx) {
+          const cv::Vec3d p = Hi * cv::Vec3d(x - 0.375 + 0.25 * sx, y - 0.375 + 0.25 * sy, 1.0);
+          const double bx = p[0] / p[2], by = p[1] / p[2];
+          int v = 128;  // background
+          if (bx > -1.6 && bx < cols + 0.6 && by > -1.6 && by < rows + 0.6) v = 235;  // white margin
+          if (bx > -1 && bx < cols && by > -1 && by < rows) {
+            const int c = static_cast<int>(std::floor(bx)), r = static_cast<int>(std::floor(by));
+            v = BoardSpec::isBlackSquare(r, c) ? 25 : 235;
+          }
+          acc += v;
+        }
+      img.at<uchar>(y, x) = static_cast<uchar>(acc / 16);
+    }
+  if (truth) {
+    truth->clear();
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) {
+        const cv::Vec3d p = H * cv::Vec3d(c, r, 1.0);
+        truth->emplace_back(p[0] / p[2], p[1] / p[2]);
+      }
+  }
+  return img;
+}
+
+cv::Matx33d viewHomography() {
+  // A mildly perspective view of the board, ~40 px squares.
+  return cv::Matx33d(40.0, 4.0, 140.0, -3.0, 41.0, 120.0, 0.00004, 0.00012, 1.0);
+}
+
+}  // namespace
+
+TEST(Detection, FindsOrderedSubpixelCorners) {
+  BoardSpec board;
+  std::vector<cv::Point2d> truth;
+  const cv::Mat img = drawBoard(9, 6, viewHomography(), cv::Size(640, 480), &truth);
+  const auto det = detectCheckerboard(img, board);
+  ASSERT_TRUE(det.found) << det.reason;
+  ASSERT_EQ(det.corners.size(), 54u);
+  double s2 = 0.0;
+  for (int i = 0; i < 54; ++i) s2 += (det.corners[i] - Eigen::Vector2d(truth[i].x, truth[i].y)).squaredNorm();
+  EXPECT_LT(std::sqrt(s2 / 54), 0.1);
+}
+
+TEST(Detection, RotatedViewKeepsTheIds) {
+  // Turned by 180°, the same physical corner keeps its id (colour convention of board.h).
+  BoardSpec board;
+  std::vector<cv::Point2d> truth;
+  const cv::Mat img = drawBoard(9, 6, viewHomography(), cv::Size(640, 480), &truth);
+  cv::Mat rot;
+  cv::rotate(img, rot, cv::ROTATE_180);
+  const auto det = detectCheckerboard(rot, board);
+  ASSERT_TRUE(det.found) << det.reason;
+  for (int i = 0; i < 54; ++i) {
+    const Eigen::Vector2d expected(639.0 - truth[i].x, 479.0 - truth[i].y);
+    EXPECT_LT((det.corners[i] - expected).norm(), 0.2) << "corner " << i;
+  }
+  // A mirrored image (seen from behind) is ordered so the board's face points at the camera.
+  cv::Mat flipped;
+  cv::flip(img, flipped, 1);
+  const auto detf = detectCheckerboard(flipped, board);
+  ASSERT_TRUE(detf.found) << detf.reason;
+  const Eigen::Vector2d ex = detf.corners[8] - detf.corners[0], ey = detf.corners[45] - detf.corners[0];
+  EXPECT_GT(ex.x() * ey.y() - ex.y() * ey.x(), 0.0);
+}
+
+TEST(Detection, RefusesABoardOfAnotherSize) {
+  std::vector<cv::Point2d> truth;
+  const cv::Mat img = drawBoard(11, 8, cv::Matx33d(32.0, 2.0, 110.0, -2.0, 33.0, 100.0, 0.0, 0.0001, 1.0),
+                                cv::Size(640, 480), &truth);
+  BoardSpec nine_by_six;
+  const auto det = detectCheckerboard(img, nine_by_six);
+  EXPECT_FALSE(det.found) << "an 11x8 board was returned as 9x6";
+  EXPECT_FALSE(det.reason.empty());
+  BoardSpec right;
+  right.cols = 11;
+  right.rows = 8;
+  EXPECT_TRUE(detectCheckerboard(img, right).found);
+}
+
+TEST(Detection, DarkBlurredAndEmptyImages) {
+  BoardSpec board;
+  const cv::Mat img = drawBoard(9, 6, viewHomography(), cv::Size(640, 480), nullptr);
+  cv::Mat dark = img / 40;
+  const auto d = detectCheckerboard(dark, board);
+  EXPECT_FALSE(d.found);
+  EXPECT_NE(d.reason.find("dark"), std::string::npos) << d.reason;
+  cv::Mat blurred;
+  cv::GaussianBlur(img, blurred, cv::Size(0, 0), 12.0);
+  EXPECT_FALSE(detectCheckerboard(blurred, board).found);
+  EXPECT_FALSE(detectCheckerboard(cv::Mat(), board).found);
+  BoardSpec symmetric;
+  symmetric.cols = 7;
+  symmetric.rows = 7;
+  EXPECT_THROW(detectCheckerboard(img, symmetric), BoardSizeError);
+}
+
+TEST(Detection, RealPhotographs) {
+  BoardSpec board;
+  int found = 0;
+  for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
+    const cv::Mat img = cv::imread(kData + "left" + n + ".jpg", cv::IMREAD_UNCHANGED);
+    ASSERT_FALSE(img.empty()) << n;
+    const auto det = detectCheckerboard(img, board);
+    if (det.found) ++found;
+    else std::cout << "left" << n << ": " << det.reason << "\n";
+  }
+  EXPECT_EQ(found, 13);
+}
+
+namespace {
+
+CalibrationResult calibrateLeftImages(const DetectionOptions& dopt) {
+  // Intrinsic-only: a still camera (pose fixed), each image its own board placement, no turntable.
+  BoardSpec board;
+  board.square_size = 0.025;
+  CameraSetup cam;
+  cam.name = "left";
+  cam.model = CameraModelKind::kPlumbBobSingleF;  // fixed aspect ratio, as OpenCV's reference
+  cam.initial = CameraIntrinsics::fromFieldOfView(640, 480, 60.0 * M_PI / 180.0);
+  cam.pose_fixed = true;
+  std::vector<PlacementSetup> placements;
+  std::vector<Observation> obs;
+  for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
+    const cv::Mat img = cv::imread(kData + "left" + n + ".jpg", cv::IMREAD_GRAYSCALE);
+    const auto det = detectCheckerboard(img, board, dopt);
+    if (!det.found) throw std::runtime_error(std::string("left") + n + ": " + det.reason);
+    PlacementSetup p;
+    p.name = std::string("view") + n;
+    p.board = board;
+    placements.push_back(p);
+    Observation o;
+    o.image_id = std::string("left") + n + ".jpg";
+    o.placement = static_cast<int>(placements.size()) - 1;
+    o.corners = det.corners;
+    o.corner_ids = det.ids;
+    obs.push_back(o);
+  }
+  SolveOptions opt;
+  opt.estimate_non_orthogonality = false;
+  opt.estimate_axis_offset = false;
+  return calibrate({cam}, placements, obs, opt);
+}
+
+}  // namespace
+
+TEST(IntrinsicCalibration, OpenCvSampleImagesMatchTheReference) {
+  cv::FileStorage fs(kData + "left_intrinsics.yml", cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  cv::Mat Kref;
+  double rms_ref = 0.0;
+  fs["camera_matrix"] >> Kref;
+  fs["avg_reprojection_error"] >> rms_ref;
+  // The reference's corners: findChessboardCorners + cornerSubPix with an 11 px half-window.
+  DetectionOptions classic;
+  classic.use_sector_based = false;
+  classic.refine_half_window = 11;
+  const auto res = calibrateLeftImages(classic);
+  ASSERT_TRUE(res.usable()) << (res.errors.empty() ? "" : res.errors[0]);
+  const auto& K = res.cameras[0].intrinsics;
+  std::cout << "left: f " << K.fx << " cx " << K.cx << " cy " << K.cy << " k " << K.dist[0] << " " << K.dist[1]
+            << " " << K.dist[4] << " rms " << res.rms_px << " (reference f " << Kref.at<double>(0, 0) << " cx "
+            << Kref.at<double>(0, 2) << " cy " << Kref.at<double>(1, 2) << " rms " << rms_ref << ")\n";
+  EXPECT_NEAR(K.fx / Kref.at<double>(0, 0), 1.0, 0.005);
+  EXPECT_NEAR(K.cx, Kref.at<double>(0, 2), 2.0);
+  EXPECT_NEAR(K.cy, Kref.at<double>(1, 2), 2.0);
+  EXPECT_NEAR(res.rms_px / rms_ref, 1.0, 0.10);
+}
+
+TEST(IntrinsicCalibration, SectorBasedCornersFitAtLeastAsWell) {
+  // With the default detector (findChessboardCornersSB, accuracy flag) the fit is tighter than
+  // the reference's and the intrinsics stay close to it.
+  cv::FileStorage fs(kData + "left_intrinsics.yml", cv::FileStorage::READ);
+  cv::Mat Kref;
+  double rms_ref = 0.0;
+  fs["camera_matrix"] >> Kref;
+  fs["avg_reprojection_error"] >> rms_ref;
+  const auto res = calibrateLeftImages(DetectionOptions());
+  ASSERT_TRUE(res.usable());
+  const auto& K = res.cameras[0].intrinsics;
+  std::cout << "left (SB corners): f " << K.fx << " cx " << K.cx << " cy " << K.cy << " rms " << res.rms_px << "\n";
+  EXPECT_LT(res.rms_px, rms_ref);
+  EXPECT_NEAR(K.fx / Kref.at<double>(0, 0), 1.0, 0.01);
+  EXPECT_NEAR(K.cx, Kref.at<double>(0, 2), 4.0);
+  EXPECT_NEAR(K.cy, Kref.at<double>(1, 2), 4.0);
+}
