@@ -350,6 +350,6 @@ def main():
         cfg, world = read_parameters()
     except config.ConfigError as e:
         rospy.logfatal("turntable_driver: %s", e)
-        raise SystemExit(2)
+        raise SystemExit(1)
     node = TurntableDriverNode(cfg, world)
     node.spin()
