@@ -12,8 +12,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src", "turntable_driver", "src"))
 
 from turntable_driver import config  # noqa: E402
-from turntable_driver.backend import (AxisLimits, BackendError, ConnectionLost, GoalRejected,  # noqa: E402
-                                      Sample)
+from turntable_driver.backend import AxisLimits, ConnectionLost, GoalRejected, Sample  # noqa: E402
 from turntable_driver.esp301 import Esp301Backend, Esp301Error, describe_error  # noqa: E402
 from turntable_driver.esp301_emulator import Esp301Emulator, send_control, serve_control  # noqa: E402
 from turntable_driver.kinematics import platform_quaternion, platform_rotation  # noqa: E402
