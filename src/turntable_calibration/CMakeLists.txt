@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.10)
+project(turntable_calibration)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+find_package(catkin REQUIRED COMPONENTS
+  turntable_calibration_core turntable_calibration_msgs roscpp rosbag sensor_msgs geometry_msgs std_msgs
+  visualization_msgs cv_bridge image_transport tf2 tf2_ros tf2_eigen camera_calibration_parsers)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(Threads REQUIRED)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES ${PROJECT_NAME}
+  CATKIN_DEPENDS turntable_calibration_core turntable_calibration_msgs roscpp rosbag sensor_msgs cv_bridge
+)
+
+include_directories(include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+
+# Shared by the node and the offline tool: configuration, detection pool, pairing, result files.
+add_library(${PROJECT_NAME}
+  src/joint_state_buffer.cpp
+  src/calibration_config.cpp
+  src/calibration_session.cpp
+  src/results_io.cpp
+  src/console.cpp
+)
+add_dependencies(${PROJECT_NAME} ${catkin_EXPORTED_TARGETS})
+target_link_libraries(${PROJECT_NAME} ${catkin_LIBRARIES} ${OpenCV_LIBS} yaml-cpp Ceres::ceres Threads::Threads)
+
+add_executable(calibrate_bag src/calibrate_bag.cpp)
+add_dependencies(calibrate_bag ${catkin_EXPORTED_TARGETS})
+target_link_libraries(calibrate_bag ${PROJECT_NAME} ${catkin_LIBRARIES})
+
+install(TARGETS ${PROJECT_NAME} calibrate_bag
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_turntable_calibration test/test_session.cpp)
+  target_link_libraries(test_turntable_calibration ${PROJECT_NAME} ${catkin_LIBRARIES})
+endif()

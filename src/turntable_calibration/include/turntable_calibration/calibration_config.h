@@ -1,0 +1,50 @@
+// The calibration configuration shared by the calibration node and calibrate_bag
+// (config/calibration.yaml documents every key). Unknown keys and wrong types are errors that
+// name the key.
+#pragma once
+
+#include "turntable_calibration/joint_state_buffer.h"
+
+#include <turntable_calibration_core/board.h>
+#include <turntable_calibration_core/calibration.h>
+#include <turntable_calibration_core/detection.h>
+
+#include <string>
+#include <vector>
+
+namespace turntable_calibration {
+
+struct CameraConfig {
+  std::string name;
+  std::string image_topic;
+  std::string camera_info_topic;       // default: <image_topic's namespace>/camera_info
+  CameraModelKind model = CameraModelKind::kPlumbBob;
+  std::vector<std::string> fixed;      // model parameters held fixed
+  double focal_length_mm = 0.0;        // data sheet (optional)
+  double pixel_size_um = 0.0;          // data sheet (optional)
+  double default_fov_deg = 60.0;       // horizontal field of view when nothing better is known
+};
+
+struct CalibrationConfig {
+  std::vector<PlacementSetup> placements;  // at least one; the first is `board`
+  std::string joint_states_topic = "/turntable/joint_states";
+  std::string outer_joint = "turntable_outer";
+  std::string inner_joint = "turntable_inner";
+  std::string turntable_frame = "turntable_platform";
+  std::string capture_log_topic = "/sequencer/capture_log";  // placement of each image, if recorded
+  std::vector<CameraConfig> cameras;
+  PairingOptions pairing;
+  SolveOptions solver;
+  DetectionOptions detection;
+  int detection_threads = 0;  // 0 = all cores
+
+  int cameraIndex(const std::string& name) const;
+  int placementIndex(const std::string& name) const;
+};
+
+/// Parses a YAML file; throws turntable_calibration::FileFormatError naming the file and key.
+CalibrationConfig loadCalibrationConfig(const std::string& path);
+/// Parses YAML text (`where` names its origin in messages).
+CalibrationConfig parseCalibrationConfig(const std::string& yaml_text, const std::string& where);
+
+}  // namespace turntable_calibration

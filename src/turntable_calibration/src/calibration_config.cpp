@@ -1,0 +1,218 @@
+#include "turntable_calibration/calibration_config.h"
+
+#include <turntable_calibration_core/exceptions.h>
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace turntable_calibration {
+
+namespace {
+
+[[noreturn]] void fail(const std::string& where, const std::string& key, const std::string& what) {
+  throw FileFormatError(where + ": " + key + ": " + what);
+}
+
+void checkKeys(const YAML::Node& n, const std::string& where, const std::string& path,
+               const std::set<std::string>& known) {
+  if (!n.IsMap()) fail(where, path.empty() ? "top level" : path, "must be a mapping");
+  for (const auto& kv : n) {
+    const std::string k = kv.first.as<std::string>();
+    if (!known.count(k)) {
+      std::string list;
+      for (const auto& s : known) list += (list.empty() ? "" : ", ") + s;
+      fail(where, path.empty() ? k : path + "." + k, "unknown key (known here: " + list + ")");
+    }
+  }
+}
+
+template <typename T>
+T get(const YAML::Node& n, const std::string& key, const std::string& where, const std::string& path, const T& dflt,
+      bool required = false) {
+  const std::string full = path.empty() ? key : path + "." + key;
+  if (!n[key]) {
+    if (required) fail(where, full, "missing (required)");
+    return dflt;
+  }
+  try {
+    return n[key].as<T>();
+  } catch (const YAML::Exception&) {
+    fail(where, full, "has the wrong type");
+  }
+}
+
+double getNumber(const YAML::Node& n, const std::string& key, const std::string& where, const std::string& path,
+                 double dflt, bool positive = false, bool required = false) {
+  const double v = get<double>(n, key, where, path, dflt, required);
+  const std::string full = path.empty() ? key : path + "." + key;
+  if (!std::isfinite(v)) fail(where, full, "must be a finite number");
+  if (positive && !(v > 0)) fail(where, full, "must be positive");
+  return v;
+}
+
+BoardSpec parseBoard(const YAML::Node& n, const std::string& where, const std::string& path) {
+  BoardSpec b;
+  if (!n[std::string("inner_corners")]) fail(where, path + ".inner_corners", "missing (required): [columns, rows]");
+  std::vector<int> ic;
+  try {
+    ic = n["inner_corners"].as<std::vector<int>>();
+  } catch (const YAML::Exception&) {
+    fail(where, path + ".inner_corners", "must be a list of two integers [columns, rows]");
+  }
+  if (ic.size() != 2) fail(where, path + ".inner_corners", "must be a list of two integers [columns, rows]");
+  b.cols = ic[0];
+  b.rows = ic[1];
+  b.square_size = getNumber(n, "square_size", where, path, 0.0, true, true);
+  try {
+    b.validate(where + ": " + path);
+  } catch (const BoardSizeError& e) {
+    throw FileFormatError(e.what());
+  }
+  return b;
+}
+
+}  // namespace
+
+int CalibrationConfig::cameraIndex(const std::string& name) const {
+  for (size_t i = 0; i < cameras.size(); ++i)
+    if (cameras[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+int CalibrationConfig::placementIndex(const std::string& name) const {
+  for (size_t i = 0; i < placements.size(); ++i)
+    if (placements[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+CalibrationConfig parseCalibrationConfig(const std::string& text, const std::string& where) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw FileFormatError(where + ": not valid YAML: " + e.what());
+  }
+  if (!root || root.IsNull()) throw FileFormatError(where + ": empty configuration");
+  CalibrationConfig c;
+  checkKeys(root, where, "", {"board", "placements", "turntable", "cameras", "pairing", "solver", "detection", "output"});
+  // Board(s).
+  if (!root["board"]) fail(where, "board", "missing (required)");
+  checkKeys(root["board"], where, "board", {"inner_corners", "square_size", "name"});
+  PlacementSetup first;
+  first.board = parseBoard(root["board"], where, "board");
+  first.name = get<std::string>(root["board"], "name", where, "board", "board0");
+  c.placements.push_back(first);
+  if (root["placements"]) {
+    if (!root["placements"].IsSequence()) fail(where, "placements", "must be a list");
+    for (size_t i = 0; i < root["placements"].size(); ++i) {
+      const std::string path = "placements[" + std::to_string(i) + "]";
+      const YAML::Node p = root["placements"][i];
+      checkKeys(p, where, path, {"name", "inner_corners", "square_size"});
+      PlacementSetup ps;
+      ps.name = get<std::string>(p, "name", where, path, "", true);
+      ps.board = p["inner_corners"] ? parseBoard(p, where, path) : first.board;
+      if (c.placementIndex(ps.name) >= 0) fail(where, path + ".name", "placement '" + ps.name + "' appears twice");
+      c.placements.push_back(ps);
+    }
+  }
+  // Turntable.
+  if (root["turntable"]) {
+    const YAML::Node t = root["turntable"];
+    checkKeys(t, where, "turntable", {"joint_states_topic", "outer_joint", "inner_joint", "frame", "capture_log_topic"});
+    c.joint_states_topic = get<std::string>(t, "joint_states_topic", where, "turntable", c.joint_states_topic);
+    c.outer_joint = get<std::string>(t, "outer_joint", where, "turntable", c.outer_joint);
+    c.inner_joint = get<std::string>(t, "inner_joint", where, "turntable", c.inner_joint);
+    c.turntable_frame = get<std::string>(t, "frame", where, "turntable", c.turntable_frame);
+    c.capture_log_topic = get<std::string>(t, "capture_log_topic", where, "turntable", c.capture_log_topic);
+  }
+  // Cameras.
+  if (!root["cameras"] || !root["cameras"].IsSequence() || root["cameras"].size() == 0)
+    fail(where, "cameras", "missing or empty (required: a list of {name, image_topic})");
+  for (size_t i = 0; i < root["cameras"].size(); ++i) {
+    const std::string path = "cameras[" + std::to_string(i) + "]";
+    const YAML::Node n = root["cameras"][i];
+    checkKeys(n, where, path, {"name", "image_topic", "camera_info_topic", "model", "fixed", "focal_length_mm",
+                               "pixel_size_um", "default_fov_deg"});
+    CameraConfig cc;
+    cc.name = get<std::string>(n, "name", where, path, "", true);
+    cc.image_topic = get<std::string>(n, "image_topic", where, path, "", true);
+    if (c.cameraIndex(cc.name) >= 0) fail(where, path + ".name", "camera '" + cc.name + "' appears twice");
+    std::string ns = cc.image_topic.substr(0, cc.image_topic.find_last_of('/'));
+    cc.camera_info_topic = get<std::string>(n, "camera_info_topic", where, path, ns + "/camera_info");
+    try {
+      cc.model = cameraModelKindFromString(get<std::string>(n, "model", where, path, "plumb_bob"));
+    } catch (const InvalidInput& e) {
+      fail(where, path + ".model", e.what());
+    }
+    cc.fixed = get<std::vector<std::string>>(n, "fixed", where, path, {});
+    const auto names = parameterNames(cc.model);
+    for (const auto& f : cc.fixed)
+      if (std::find(names.begin(), names.end(), f) == names.end())
+        fail(where, path + ".fixed", "'" + f + "' is not a parameter of model " + toString(cc.model));
+    cc.focal_length_mm = getNumber(n, "focal_length_mm", where, path, 0.0);
+    cc.pixel_size_um = getNumber(n, "pixel_size_um", where, path, 0.0);
+    if ((cc.focal_length_mm > 0) != (cc.pixel_size_um > 0))
+      fail(where, path, "focal_length_mm and pixel_size_um go together (both or neither)");
+    cc.default_fov_deg = getNumber(n, "default_fov_deg", where, path, 60.0, true);
+    c.cameras.push_back(cc);
+  }
+  if (root["pairing"]) {
+    const YAML::Node p = root["pairing"];
+    checkKeys(p, where, "pairing", {"window", "max_gap", "max_velocity", "max_spread_arcsec"});
+    c.pairing.window = getNumber(p, "window", where, "pairing", c.pairing.window, true);
+    c.pairing.max_gap = getNumber(p, "max_gap", where, "pairing", c.pairing.max_gap, true);
+    c.pairing.max_velocity = getNumber(p, "max_velocity", where, "pairing", c.pairing.max_velocity, true);
+    c.pairing.max_spread = getNumber(p, "max_spread_arcsec", where, "pairing", c.pairing.max_spread * 180.0 / M_PI * 3600.0, true) * M_PI / (180.0 * 3600.0);
+  }
+  if (root["solver"]) {
+    const YAML::Node s = root["solver"];
+    const std::string P = "solver";
+    checkKeys(s, where, P, {"shared_board_pose", "estimate_non_orthogonality", "estimate_axis_offset",
+                            "estimate_outer_scale", "estimate_inner_scale", "init_with_calibrate_camera",
+                            "robust_loss", "robust_scale_px", "outlier_sigmas", "max_iterations", "threads",
+                            "min_images_per_camera"});
+    auto& o = c.solver;
+    o.shared_board_pose = get<bool>(s, "shared_board_pose", where, P, o.shared_board_pose);
+    o.estimate_non_orthogonality = get<bool>(s, "estimate_non_orthogonality", where, P, o.estimate_non_orthogonality);
+    o.estimate_axis_offset = get<bool>(s, "estimate_axis_offset", where, P, o.estimate_axis_offset);
+    o.estimate_outer_scale = get<bool>(s, "estimate_outer_scale", where, P, o.estimate_outer_scale);
+    o.estimate_inner_scale = get<bool>(s, "estimate_inner_scale", where, P, o.estimate_inner_scale);
+    o.init_with_calibrate_camera = get<bool>(s, "init_with_calibrate_camera", where, P, o.init_with_calibrate_camera);
+    o.robust_loss = get<std::string>(s, "robust_loss", where, P, o.robust_loss);
+    if (o.robust_loss != "none" && o.robust_loss != "huber" && o.robust_loss != "cauchy")
+      fail(where, "solver.robust_loss", "must be none, huber or cauchy");
+    o.robust_scale_px = getNumber(s, "robust_scale_px", where, P, o.robust_scale_px, true);
+    o.outlier_sigmas = getNumber(s, "outlier_sigmas", where, P, o.outlier_sigmas);
+    o.max_iterations = get<int>(s, "max_iterations", where, P, o.max_iterations);
+    o.num_threads = get<int>(s, "threads", where, P, o.num_threads);
+    o.min_images_per_camera = get<int>(s, "min_images_per_camera", where, P, o.min_images_per_camera);
+  }
+  if (root["detection"]) {
+    const YAML::Node d = root["detection"];
+    checkKeys(d, where, "detection", {"max_search_dimension", "min_contrast", "min_sharpness", "threads", "fallback_classic"});
+    c.detection.max_search_dimension = get<int>(d, "max_search_dimension", where, "detection", c.detection.max_search_dimension);
+    c.detection.min_contrast = getNumber(d, "min_contrast", where, "detection", c.detection.min_contrast);
+    c.detection.min_sharpness = getNumber(d, "min_sharpness", where, "detection", c.detection.min_sharpness);
+    c.detection.fallback_classic = get<bool>(d, "fallback_classic", where, "detection", c.detection.fallback_classic);
+    c.detection_threads = get<int>(d, "threads", where, "detection", 0);
+  }
+  if (root["output"]) {
+    checkKeys(root["output"], where, "output", {"turntable_frame"});
+    c.turntable_frame = get<std::string>(root["output"], "turntable_frame", where, "output", c.turntable_frame);
+  }
+  return c;
+}
+
+CalibrationConfig loadCalibrationConfig(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw FileFormatError(path + ": cannot be read");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parseCalibrationConfig(ss.str(), path);
+}
+
+}  // namespace turntable_calibration

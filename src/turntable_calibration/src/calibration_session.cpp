@@ -1,0 +1,229 @@
+#include "turntable_calibration/calibration_session.h"
+
+#include <turntable_calibration_core/detection.h>
+#include <turntable_calibration_core/exceptions.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace turntable_calibration {
+
+// ------------------------------------------------------------------ DetectionPool
+DetectionPool::DetectionPool(BoardSpec board, DetectionOptions options, int threads, size_t max_queue)
+    : board_(board), options_(options) {
+  if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  max_queue_ = max_queue > 0 ? max_queue : static_cast<size_t>(2 * threads);
+  for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { run(); });
+}
+
+DetectionPool::~DetectionPool() {
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    stop_ = true;
+  }
+  cv_work_.notify_all();
+  cv_space_.notify_all();
+  for (auto& w : workers_) w.join();
+}
+
+void DetectionPool::submit(int camera, double stamp, const std::string& image_id, cv::Mat image) {
+  std::unique_lock<std::mutex> lk(mutex_);
+  cv_space_.wait(lk, [this] { return queue_.size() < max_queue_ || stop_; });
+  queue_.push_back({camera, stamp, image_id, std::move(image)});
+  lk.unlock();
+  cv_work_.notify_one();
+}
+
+bool DetectionPool::trySubmit(int camera, double stamp, const std::string& image_id, cv::Mat image) {
+  std::unique_lock<std::mutex> lk(mutex_);
+  if (queue_.size() >= max_queue_) return false;
+  queue_.push_back({camera, stamp, image_id, std::move(image)});
+  lk.unlock();
+  cv_work_.notify_one();
+  return true;
+}
+
+void DetectionPool::waitIdle() {
+  std::unique_lock<std::mutex> lk(mutex_);
+  cv_idle_.wait(lk, [this] { return queue_.empty() && busy_ == 0; });
+}
+
+std::vector<DetectionRecord> DetectionPool::takeResults() {
+  std::lock_guard<std::mutex> lk(mutex_);
+  std::vector<DetectionRecord> out;
+  out.swap(results_);
+  return out;
+}
+
+void DetectionPool::run() {
+  while (true) {
+    Job job;
+    {
+      std::unique_lock<std::mutex> lk(mutex_);
+      cv_work_.wait(lk, [this] { return !queue_.empty() || stop_; });
+      if (stop_ && queue_.empty()) return;
+      job = std::move(queue_.front());
+      queue_.pop_front();
+      ++busy_;
+    }
+    cv_space_.notify_one();
+    DetectionRecord rec;
+    rec.camera = job.camera;
+    rec.stamp = job.stamp;
+    rec.image_id = job.image_id;
+    rec.width = job.image.cols;
+    rec.height = job.image.rows;
+    try {
+      const Detection d = detectCheckerboard(job.image, board_, options_);
+      rec.found = d.found;
+      rec.reason = d.reason;
+      rec.corners = d.corners;
+      rec.ids = d.ids;
+    } catch (const std::exception& e) {
+      rec.found = false;
+      rec.reason = std::string("detection failed: ") + e.what();
+    }
+    if (on_detection) on_detection(rec, job.image);
+    job.image.release();  // images are dropped after detection
+    {
+      std::lock_guard<std::mutex> lk(mutex_);
+      results_.push_back(std::move(rec));
+      --busy_;
+      ++processed_;
+    }
+    cv_idle_.notify_all();
+  }
+}
+
+// ------------------------------------------------------------------ intrinsics
+CameraIntrinsics initialIntrinsics(const CameraConfig& cam, int width, int height, const std::array<double, 9>* K,
+                                   const std::vector<double>* D, std::string* source) {
+  if (K) {
+    const double fx = (*K)[0], fy = (*K)[4], cx = (*K)[2], cy = (*K)[5];
+    const bool plausible = std::isfinite(fx) && std::isfinite(fy) && fx > 0.1 * width && fx < 20.0 * width &&
+                           fy > 0.1 * width && fy < 20.0 * width && std::abs(fx / fy - 1.0) < 0.2 && cx > 0 &&
+                           cx < width && cy > 0 && cy < height;
+    if (plausible) {
+      CameraIntrinsics c;
+      c.width = width;
+      c.height = height;
+      c.fx = fx; c.fy = fy; c.cx = cx; c.cy = cy;
+      if (D && D->size() >= 5 && std::all_of(D->begin(), D->end(), [](double v) { return std::isfinite(v); }))
+        for (int i = 0; i < 5; ++i) c.dist[i] = (*D)[i];
+      if (!c.isDistortionMonotonicInImage()) c.dist = {0, 0, 0, 0, 0};
+      if (source) *source = "camera_info";
+      return c;
+    }
+  }
+  if (cam.focal_length_mm > 0 && cam.pixel_size_um > 0) {
+    if (source) *source = "data sheet";
+    return CameraIntrinsics::fromDataSheet(width, height, cam.focal_length_mm * 1e-3, cam.pixel_size_um * 1e-6);
+  }
+  if (source) {
+    std::ostringstream s;
+    s << "image size and a " << cam.default_fov_deg << "° default field of view";
+    *source = s.str();
+  }
+  return CameraIntrinsics::fromFieldOfView(width, height, cam.default_fov_deg * M_PI / 180.0);
+}
+
+// ------------------------------------------------------------------ session
+CalibrationSession::CalibrationSession(CalibrationConfig config)
+    : config_(std::move(config)), joints_(config_.pairing), images_(config_.cameras.size(), 0),
+      infos_(config_.cameras.size()) {}
+
+void CalibrationSession::addCameraInfo(int camera, int width, int height, const std::array<double, 9>& K,
+                                       const std::vector<double>& D) {
+  if (camera < 0 || camera >= static_cast<int>(infos_.size())) return;
+  if (infos_[camera]) return;  // the first one counts
+  Info i;
+  i.width = width;
+  i.height = height;
+  i.K = K;
+  i.D = D;
+  infos_[camera] = i;
+}
+
+void CalibrationSession::setPlacement(int camera, double stamp, const std::string& placement) {
+  placement_of_[{camera, std::llround(stamp * 1e9)}] = placement;
+}
+
+void CalibrationSession::addDetection(const DetectionRecord& d) { detections_.push_back(d); }
+
+PreparedData CalibrationSession::prepare() const {
+  PreparedData P;
+  const int nc = static_cast<int>(config_.cameras.size());
+  P.stats.assign(nc, CameraStats());
+  P.placements = config_.placements;
+  for (int c = 0; c < nc; ++c) P.stats[c].images = images_[c];
+  std::vector<DetectionRecord> sorted = detections_;
+  std::sort(sorted.begin(), sorted.end(), [](const DetectionRecord& a, const DetectionRecord& b) {
+    return a.camera != b.camera ? a.camera < b.camera : a.stamp < b.stamp;
+  });
+  std::vector<int> width(nc, 0), height(nc, 0);
+  for (const auto& d : sorted) {
+    auto& st = P.stats[d.camera];
+    const std::string& cam = config_.cameras[d.camera].name;
+    if (st.images < static_cast<int>(&d - &sorted[0]) && images_[d.camera] == 0) st.images = 0;
+    if (width[d.camera] == 0) { width[d.camera] = d.width; height[d.camera] = d.height; }
+    if (d.width != width[d.camera] || d.height != height[d.camera]) {
+      P.rejections.push_back({cam, d.stamp, "image size " + std::to_string(d.width) + "x" + std::to_string(d.height) +
+                                                " differs from the camera's first image"});
+      continue;
+    }
+    if (!d.found) {
+      ++st.no_board;
+      P.rejections.push_back({cam, d.stamp, d.reason});
+      continue;
+    }
+    ++st.detected;
+    const PairingResult pr = joints_.pair(d.stamp);
+    if (!pr.ok) {
+      (pr.moving ? st.rejected_moving : st.unpaired)++;
+      P.rejections.push_back({cam, d.stamp, pr.reason});
+      continue;
+    }
+    int placement = 0;
+    auto it = placement_of_.find({d.camera, std::llround(d.stamp * 1e9)});
+    if (it != placement_of_.end()) {
+      placement = config_.placementIndex(it->second);
+      if (placement < 0) {
+        P.rejections.push_back({cam, d.stamp, "board placement '" + it->second + "' is not in the configuration"});
+        continue;
+      }
+    }
+    Observation o;
+    o.image_id = d.image_id.empty() ? cam + "@" + std::to_string(d.stamp) : d.image_id;
+    o.stamp = d.stamp;
+    o.camera = d.camera;
+    o.placement = placement;
+    o.outer = pr.outer;
+    o.inner = pr.inner;
+    o.corners = d.corners;
+    o.corner_ids = d.ids;
+    P.observations.push_back(o);
+    ++st.used;
+  }
+  for (int c = 0; c < nc; ++c) {
+    if (images_[c] == 0) P.stats[c].images = P.stats[c].detected + P.stats[c].no_board;
+    CameraSetup s;
+    s.name = config_.cameras[c].name;
+    s.model = config_.cameras[c].model;
+    s.fixed = config_.cameras[c].fixed;
+    int w = width[c], h = height[c];
+    const std::array<double, 9>* K = nullptr;
+    const std::vector<double>* D = nullptr;
+    if (infos_[c]) {
+      if (w == 0) { w = infos_[c]->width; h = infos_[c]->height; }
+      if (infos_[c]->width == w && infos_[c]->height == h) { K = &infos_[c]->K; D = &infos_[c]->D; }
+    }
+    std::string source;
+    if (w > 0 && h > 0) s.initial = initialIntrinsics(config_.cameras[c], w, h, K, D, &source);
+    P.intrinsics_source.push_back(source);
+    P.cameras.push_back(s);
+  }
+  return P;
+}
+
+}  // namespace turntable_calibration

@@ -1,0 +1,133 @@
+#include "turntable_calibration/console.h"
+
+#include <turntable_calibration_core/pose.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <map>
+#include <sstream>
+
+namespace turntable_calibration {
+
+namespace {
+
+std::string duration(double s) {
+  char buf[32];
+  if (s < 60) std::snprintf(buf, sizeof(buf), "%.1f s", s);
+  else std::snprintf(buf, sizeof(buf), "%d min %02d s", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  return buf;
+}
+
+std::string num(double v, int prec) {
+  if (!std::isfinite(v)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", prec, v);
+  return buf;
+}
+
+}  // namespace
+
+ProgressBar::ProgressBar(std::string label, size_t total, FILE* out)
+    : label_(std::move(label)), total_(total), out_(out), start_(std::chrono::steady_clock::now()),
+      last_(start_ - std::chrono::seconds(10)), tty_(isatty(fileno(out))) {}
+
+void ProgressBar::update(size_t done, const std::string& note) {
+  const auto now = std::chrono::steady_clock::now();
+  if (done < total_ && now - last_ < std::chrono::milliseconds(tty_ ? 200 : 2000)) return;
+  last_ = now;
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const double frac = total_ ? static_cast<double>(done) / total_ : 1.0;
+  const int width = 30;
+  const int filled = static_cast<int>(frac * width + 0.5);
+  std::string bar(filled, '#');
+  bar += std::string(width - filled, '-');
+  std::string left = done > 0 && done < total_ ? ", ~" + duration(elapsed / frac - elapsed) + " left" : "";
+  std::fprintf(out_, "%s%s [%s] %zu/%zu, %s elapsed%s%s%s", tty_ ? "\r" : "", label_.c_str(), bar.c_str(), done,
+               total_, duration(elapsed).c_str(), left.c_str(), note.empty() ? "" : " | ", note.c_str());
+  std::fprintf(out_, tty_ ? "\033[K" : "\n");
+  std::fflush(out_);
+}
+
+void ProgressBar::finish(const std::string& note) {
+  last_ = std::chrono::steady_clock::now() - std::chrono::seconds(10);
+  update(total_, note);
+  if (tty_) std::fprintf(out_, "\n");
+}
+
+std::string rejectionReport(const PreparedData& data, size_t max_per_reason) {
+  std::map<std::string, std::vector<const Rejection*>> by;
+  for (const auto& r : data.rejections) {
+    // Group by the reason's wording without its numbers.
+    std::string key = r.camera + ": ";
+    for (char ch : r.reason) key += (std::isdigit(static_cast<unsigned char>(ch)) || ch == '.') ? '#' : ch;
+    by[key].push_back(&r);
+  }
+  std::ostringstream s;
+  for (const auto& [key, list] : by) {
+    s << "  " << list.size() << " image(s) of " << list[0]->camera << ": " << list[0]->reason << "\n    stamps:";
+    for (size_t i = 0; i < list.size() && i < max_per_reason; ++i) s << " " << num(list[i]->stamp, 3);
+    if (list.size() > max_per_reason) s << " ... (" << list.size() - max_per_reason << " more)";
+    s << "\n";
+  }
+  return s.str();
+}
+
+std::string summaryTable(const PreparedData& data, const CalibrationResult& R) {
+  std::ostringstream s;
+  char line[512];
+  s << "\n=== Calibration summary ===\n";
+  std::snprintf(line, sizeof(line), "%-8s %6s %6s %6s %6s %6s %6s %7s %9s %9s %8s %8s %8s %8s %8s\n", "camera",
+                "images", "board", "noboard", "moving", "unpair", "used", "rms_px", "fx", "fy", "cx", "cy", "k1",
+                "k2", "k3");
+  s << line;
+  for (size_t c = 0; c < R.cameras.size(); ++c) {
+    const auto& cr = R.cameras[c];
+    const auto& st = c < data.stats.size() ? data.stats[c] : CameraStats();
+    const auto& K = cr.intrinsics;
+    std::snprintf(line, sizeof(line), "%-8s %6d %6d %6d %6d %6d %6d %7.3f %9.2f %9.2f %8.2f %8.2f %8.4f %8.4f %8.4f\n",
+                  cr.name.c_str(), st.images, st.detected, st.no_board, st.rejected_moving, st.unpaired, st.used,
+                  cr.rms_px, K.fx, K.fy, K.cx, K.cy, K.dist[0], K.dist[1], K.dist[4]);
+    s << line;
+    std::string sig = "           1-sigma:";
+    for (const auto& p : cr.intrinsic_parameters) {
+      if (p.name.find(".k") == std::string::npos && p.name.find(".f") == std::string::npos &&
+          p.name.find(".c") == std::string::npos)
+        continue;
+      sig += " " + p.name.substr(p.name.find('.') + 1) + "=" + (p.fixed ? "fixed" : p.observable ? num(p.sigma, 4) : "UNOBSERVABLE");
+    }
+    s << sig << "\n";
+  }
+  if (!R.camera_to_camera.empty()) {
+    s << "\ncamera-to-camera (T_from_to; rotation as RPY in degrees, translation in mm; ± 1-sigma):\n";
+    for (const auto& rp : R.camera_to_camera) {
+      const Eigen::Vector3d ypr = rp.T_from_to.linear().eulerAngles(2, 1, 0) * 180.0 / M_PI;
+      const Eigen::Vector3d t = rp.T_from_to.translation() * 1e3;
+      const double rs = rp.rotation_sigma.norm() * 180.0 / M_PI * 3600.0;
+      std::snprintf(line, sizeof(line),
+                    "  %s -> %s: yaw %.4f pitch %.4f roll %.4f deg (± %s arcsec), t = (%.3f, %.3f, %.3f) mm (± %s, %s, %s)\n",
+                    rp.from.c_str(), rp.to.c_str(), ypr[0], ypr[1], ypr[2], num(rs, 1).c_str(), t.x(), t.y(), t.z(),
+                    num(rp.translation_sigma[0] * 1e3, 3).c_str(), num(rp.translation_sigma[1] * 1e3, 3).c_str(),
+                    num(rp.translation_sigma[2] * 1e3, 3).c_str());
+      s << line;
+    }
+  }
+  s << "\nturntable:";
+  for (const auto& p : R.turntable_parameters) {
+    if (p.fixed) continue;
+    const bool ang = p.unit == "rad";
+    const double k = ang ? 180.0 / M_PI * 3600.0 : (p.unit == "m" ? 1e3 : 1.0);
+    s << " " << p.name.substr(p.name.find('.') + 1) << " = "
+      << (p.observable ? num(p.value * k, 3) + " ± " + num(p.sigma * k, 3) : "UNOBSERVABLE")
+      << (ang ? " arcsec" : p.unit == "m" ? " mm" : "") << ";";
+  }
+  std::snprintf(line, sizeof(line), "\nresiduals: RMS %.4f px, sigma0 %.4f px, %d observations, %d outlier corners, rank %d of %d, solve %.3f s\n",
+                R.rms_px, R.sigma0_px, static_cast<int>(data.observations.size()), R.num_outliers, R.rank,
+                R.num_parameters, R.solve_seconds + R.covariance_seconds);
+  s << line;
+  for (const auto& w : R.warnings) s << "WARNING: " << w << "\n";
+  for (const auto& e : R.errors) s << "ERROR: " << e << "\n";
+  return s.str();
+}
+
+}  // namespace turntable_calibration
