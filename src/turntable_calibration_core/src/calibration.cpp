@@ -451,8 +451,38 @@ const CameraResult* CalibrationResult::camera(const std::string& name) const {
   return nullptr;
 }
 
+namespace {
+CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
+                                const std::vector<Observation>& observations, const SolveOptions& options);
+}  // namespace
+
 CalibrationResult calibrate(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
                             const std::vector<Observation>& observations, const SolveOptions& options) {
+  CalibrationResult r = calibrateOnce(cameras, placements, observations, options);
+  if (!options.refit_folded_with_k3_fixed) return r;
+  std::vector<CameraSetup> refit = cameras;
+  std::vector<std::string> names;
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const auto& f = cameras[c].fixed;
+    if (r.cameras[c].distortion_monotonic || std::find(f.begin(), f.end(), "k3") != f.end()) continue;
+    refit[c].fixed.push_back("k3");
+    refit[c].initial.dist[4] = 0.0;
+    names.push_back(cameras[c].name + " (fitted k3 " + fmt(r.cameras[c].intrinsics.dist[4], 4) + " folds back " +
+                    fmt(r.cameras[c].intrinsics.foldBackRadiusPixels(), 0) + " px from the principal point)");
+  }
+  if (names.empty()) return r;
+  CalibrationResult r2 = calibrateOnce(refit, placements, observations, options);
+  for (const auto& n : names)
+    r2.warnings.push_back(n + ": the views do not constrain k3 at the image corners, so it was held at 0 and the "
+                          "camera solved again; the sigmas do not include the error this may cause beyond the "
+                          "observed region. Views that bring the board into the image corners (the coverage plan) "
+                          "let k3 be estimated.");
+  return r2;
+}
+
+namespace {
+CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
+                                const std::vector<Observation>& observations, const SolveOptions& options) {
   const auto t_start = std::chrono::steady_clock::now();
   validateInput(cameras, placements, observations);
   makeLoss(options.robust_loss, 1.0);  // validates the name
@@ -997,5 +1027,7 @@ CalibrationResult calibrate(const std::vector<CameraSetup>& cameras, const std::
   }
   return R;
 }
+
+}  // namespace
 
 }  // namespace turntable_calibration

@@ -95,7 +95,9 @@ TEST(JointSolve, ReportedSigmasAreHonest) {
   int folded = 0;
   for (int seed = 0; seed < seeds; ++seed) {
     const auto obs = makeObservations(rig, 0.1, 100 + seed);
-    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+    SolveOptions refuse;
+    refuse.refit_folded_with_k3_fixed = false;
+    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs, refuse);
     // The paper's grid leaves k3 loose enough that some seeds fit a distortion folding back in
     // the unobserved image corners (refused, see RefusesDistortionThatFoldsBackInTheImage); the
     // uncertainty must be honest all the same.
@@ -214,7 +216,9 @@ TEST(JointSolve, FixedParametersStayFixed) {
 TEST(JointSolve, RefusesDistortionThatFoldsBackInTheImage) {
   // Fitted on the paper's k3 = -0.09 truth, the distortion folds back inside the image.
   const auto rig = paperRig(-0.09);
-  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 9));
+  SolveOptions refuse;
+  refuse.refit_folded_with_k3_fixed = false;
+  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 9), refuse);
   EXPECT_FALSE(res.usable());
   ASSERT_FALSE(res.errors.empty());
   EXPECT_NE(res.errors[0].find("folds back"), std::string::npos) << res.errors[0];
@@ -274,4 +278,18 @@ TEST(BadInput, UnknownFixedParameterAndLoss) {
   SolveOptions o;
   o.robust_loss = "tukey-ish";
   EXPECT_THROW(calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 1), o), InvalidInput);
+}
+
+TEST(JointSolve, FoldedDistortionIsRefittedWithK3Held) {
+  // Noisy paper grid: where the fit folds back, the camera is solved again with k3 = 0, and the
+  // result says so.
+  const auto rig = paperRig();
+  int refits = 0;
+  for (int seed = 0; seed < 6; ++seed) {
+    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.1, 300 + seed));
+    ASSERT_TRUE(res.usable()) << (res.errors.empty() ? "" : res.errors[0]);
+    for (const auto& c : res.cameras) EXPECT_TRUE(c.distortion_monotonic);
+    for (const auto& w : res.warnings) refits += w.find("held at 0") != std::string::npos;
+  }
+  EXPECT_GT(refits, 0);
 }

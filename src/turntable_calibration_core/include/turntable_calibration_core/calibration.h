@@ -72,6 +72,10 @@ struct SolveOptions {
   // constrained by the data.
   double null_space_tolerance = 1e-10;
   bool compute_covariance = true;
+  // A fitted distortion that folds back inside the image is never reported. When this is set,
+  // the cameras concerned are solved again with k3 held at 0 (a warning says so and why);
+  // otherwise the result carries an error and is not usable.
+  bool refit_folded_with_k3_fixed = true;
   // Called after each Levenberg-Marquardt iteration with (iteration, cost); may be empty.
   std::function<void(int, double)> progress;
 };
