@@ -389,7 +389,8 @@ WrittenFiles writeResults(const std::string& dir, const CalibrationConfig& confi
     ci.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     ci.P = {K.fx, 0.0, K.cx, 0.0, 0.0, K.fy, K.cy, 0.0, 0.0, 0.0, 1.0, 0.0};
     const std::string path = dir + "/" + c.name + ".yaml";
-    const std::string tmp = path + ".tmp-cp-" + std::to_string(getpid());
+    // camera_calibration_parsers picks the format from the extension: the temporary name ends in .yaml.
+    const std::string tmp = dir + "/." + c.name + ".tmp-cp-" + std::to_string(getpid()) + ".yaml";
     if (!camera_calibration_parsers::writeCalibration(tmp, c.name, ci))
       throw FileFormatError("camera_calibration_parsers could not write " + tmp);
     std::ifstream f(tmp);

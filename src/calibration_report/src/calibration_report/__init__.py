@@ -1,0 +1,1 @@
+"""Report, exports and rviz markers of a turntable calibration result folder."""

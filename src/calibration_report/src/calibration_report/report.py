@@ -1,0 +1,304 @@
+"""The HTML report of a calibration result folder: DIR/report/index.html and its PNG figures.
+
+    rosrun calibration_report calibration_report DIR [--output OUT]
+
+Reads only the result files (calibration.yaml, observations.yaml, residuals.yaml); writes nothing
+outside the report folder.
+"""
+import argparse
+import html
+import math
+import os
+import sys
+
+import numpy as np
+
+from . import figures, geometry
+from .results import ResultFolder, ResultFolderError, rotation_angle, rotation_to_rpy
+
+ARCSEC = math.pi / (180.0 * 3600.0)
+
+# What each parameter is, in words.
+DESCRIPTIONS = {
+    "fx": "focal length along u", "fy": "focal length along v", "f": "focal length",
+    "cx": "principal point u", "cy": "principal point v",
+    "k1": "radial distortion r^2", "k2": "radial distortion r^4", "k3": "radial distortion r^6",
+    "p1": "tangential distortion", "p2": "tangential distortion",
+    "rx": "rotation vector x", "ry": "rotation vector y", "rz": "rotation vector z",
+    "tx": "translation x", "ty": "translation y", "tz": "translation z",
+    "non_orthogonality": "angle between the axes minus 90 degrees (rotation about Z)",
+    "axis_offset": "distance between the two axes along Z",
+    "outer_scale": "outer encoder scale error", "inner_scale": "inner encoder scale error",
+}
+
+
+def format_estimate(e):
+    """(value text, sigma text) in the units a person reads: px, mm, degrees / arcsec."""
+    if e.fixed:
+        return ("%.6g" % e.value if e.value is not None else "-"), "held fixed"
+    if not e.observable:
+        return "not determined by the data", "-"
+    s = e.sigma
+    if e.unit == "m":
+        return "%.3f mm" % (e.value * 1e3), ("%.3f mm" % (s * 1e3) if s is not None else "?")
+    if e.unit == "rad":
+        if abs(e.value) < 0.01:
+            return "%.1f arcsec" % (e.value / ARCSEC), ("%.1f arcsec" % (s / ARCSEC) if s is not None else "?")
+        return "%.4f deg" % math.degrees(e.value), ("%.1f arcsec" % (s / ARCSEC) if s is not None else "?")
+    if e.unit == "px":
+        return "%.3f px" % e.value, ("%.3f px" % s if s is not None else "?")
+    return "%.6g" % e.value, ("%.2g" % s if s is not None else "?")
+
+
+def k3_corner_shift_px(camera):
+    """How far dropping k3 (Kalibr's radtan has none) moves the farthest image corner, px (the
+    same measure as results_io's warning)."""
+    corners = np.array([[0.0, 0.0], [camera.width - 1.0, 0.0], [0.0, camera.height - 1.0],
+                        [camera.width - 1.0, camera.height - 1.0]])
+    xy, _ = geometry.undistort(camera.K, camera.dist, corners)
+    r = np.linalg.norm(xy, axis=1)
+    return float(np.max(abs(camera.dist[4]) * r ** 7 * max(camera.fx, camera.fy)))
+
+
+def radtan_costs(camera, observed_uv=None):
+    """What Kalibr's radtan model (no k3) costs, px:
+      drop_image / drop_observed: largest shift when k3 is simply dropped (camchain.yaml as written),
+        over the whole image / over the detected corners;
+      refit_image / refit_observed: largest error of the best radtan fit (k1, k2, p1, p2 refitted
+        to the full model over the image, fx..cy kept), i.e. what a radtan calibration could reach;
+      refit: the refitted [k1, k2, p1, p2]."""
+    gu, gv = np.meshgrid(np.linspace(0, camera.width - 1, 41), np.linspace(0, camera.height - 1, 24))
+    grid = np.stack([gu.ravel(), gv.ravel()], axis=1)
+    xy, ok = geometry.undistort(camera.K, camera.dist, grid)
+    xy, grid = xy[ok], grid[ok]
+    d_no_k3 = camera.dist.copy()
+    d_no_k3[4] = 0.0
+
+    def err(dist, pts_xy, pts_uv):
+        X = np.concatenate([pts_xy, np.ones((len(pts_xy), 1))], axis=1)
+        return np.linalg.norm(geometry.project(camera.K, dist, X) - pts_uv, axis=1)
+
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    target = np.stack([(grid[:, 0] - camera.cx) / camera.fx, (grid[:, 1] - camera.cy) / camera.fy], axis=1)
+    A = np.zeros((2 * len(x), 4))
+    A[0::2] = np.stack([x * r2, x * r2 * r2, 2 * x * y, r2 + 2 * x * x], axis=1) * camera.fx
+    A[1::2] = np.stack([y * r2, y * r2 * r2, r2 + 2 * y * y, 2 * x * y], axis=1) * camera.fy
+    b = np.zeros(2 * len(x))
+    b[0::2] = (target[:, 0] - x) * camera.fx
+    b[1::2] = (target[:, 1] - y) * camera.fy
+    k = np.linalg.lstsq(A, b, rcond=None)[0]
+    d_refit = np.array([k[0], k[1], k[2], k[3], 0.0])
+    out = {"drop_image": float(err(d_no_k3, xy, grid).max()), "refit_image": float(err(d_refit, xy, grid).max()),
+           "refit": [float(v) for v in k], "drop_observed": None, "refit_observed": None}
+    if observed_uv is not None and len(observed_uv):
+        oxy, ook = geometry.undistort(camera.K, camera.dist, observed_uv)
+        out["drop_observed"] = float(err(d_no_k3, oxy[ook], observed_uv[ook]).max())
+        out["refit_observed"] = float(err(d_refit, oxy[ook], observed_uv[ook]).max())
+    return out
+
+
+def plain_warnings(result):
+    """Everything a person should know before using the result, in plain words: the solver's own
+    warnings, then checks of the report. Returns a list of (severity, text); severity is
+    'warning' or 'note'."""
+    out = [("warning", w) for w in result.warnings]
+    if result.rank is not None and result.num_parameters is not None and result.rank < result.num_parameters:
+        out.append(("warning", "Only %d of the %d unknowns are constrained by the data: %d combination(s) of "
+                    "parameters could take any value without changing the fit. Parameters reported as not "
+                    "determined have no value." % (result.rank, result.num_parameters,
+                                                    result.num_parameters - result.rank)))
+    for cam in result.cameras:
+        for e in cam.intrinsics + cam.pose_parameters:
+            if not e.observable:
+                out.append(("warning", "%s: %s (%s) could not be determined from these views, so no value is given."
+                            % (cam.name, e.name, DESCRIPTIONS.get(e.name, e.name))))
+        for e in cam.intrinsics:
+            if e.name in ("k2", "k3") and e.observable and not e.fixed and e.sigma is not None and e.sigma > abs(e.value):
+                out.append(("note", "%s: %s = %.3g is not distinguishable from zero (1-sigma %.2g): the views do "
+                            "not reach far enough into the image corners to pin the outer distortion down. It is "
+                            "correlated with k1/k2, so the fit is still good where corners were seen." %
+                            (cam.name, e.name, e.value, e.sigma)))
+        shift = k3_corner_shift_px(cam)
+        if shift > 0.1:
+            c = radtan_costs(cam, figures.camera_uv(result, cam.name))
+            seen = ("; within the detected corners up to %.2f px" % c["drop_observed"]
+                    if c["drop_observed"] is not None else "")
+            refit_seen = (" (%.2f px within the detected corners)" % c["refit_observed"]
+                          if c["refit_observed"] is not None else "")
+            out.append(("warning", "%s: Kalibr's camchain.yaml (radtan model) has no k3 (here %.4g), so it is "
+                        "dropped there. That moves the image corners by %.1f px%s. A radtan model refitted to "
+                        "this lens (k1..p2 = %s) would still be off by up to %.2f px over the image%s. Use "
+                        "calibration.yaml or %s.yaml (full plumb_bob model) where the image edges matter."
+                        % (cam.name, cam.dist[4], shift, seen, ", ".join("%.4g" % v for v in c["refit"]),
+                           c["refit_image"], refit_seen, cam.name)))
+        cov = figures.coverage_fraction(result, result.cameras.index(cam))
+        if cov is not None and cov < 0.5:
+            out.append(("warning", "%s: detected corners cover only %.0f %% of the image (coverage map). The "
+                        "distortion outside the covered part is extrapolated; add views that bring the board "
+                        "there." % (cam.name, 100 * cov)))
+    for e in result.turntable:
+        if e.observable and not e.fixed and e.sigma is not None and e.sigma > abs(e.value) / 2.0:
+            v, s = format_estimate(e)
+            out.append(("note", "Turntable %s (%s) is %s with a 1-sigma of %s: not significantly different from "
+                        "zero with these data." % (e.name, DESCRIPTIONS.get(e.name, ""), v, s)))
+        elif not e.observable:
+            out.append(("warning", "Turntable %s could not be determined from these poses." % e.name))
+    if result.num_outliers > 0:
+        n_img = len({int(k) for k in result.corners[result.corners[:, 6] > 0.5, 0]}) if len(result.corners) else 0
+        out.append(("note", "%d corner(s)%s were flagged as outliers (far from the fit, e.g. a mis-detection) and "
+                    "left out of the final solve; they are marked red in the figures."
+                    % (result.num_outliers, " in %d image(s)" % n_img if n_img else "")))
+    bad_images = [im["image"] for im in result.images if im.get("outlier")]
+    if bad_images:
+        out.append(("warning", "%d image(s) fit much worse than the others: %s. Check them for motion blur, a "
+                    "moved board or a wrong angle pairing." % (len(bad_images), ", ".join(bad_images[:10]) +
+                                                                (" ..." if len(bad_images) > 10 else ""))))
+    if math.isfinite(result.sigma0_px) and result.sigma0_px > 1.0:
+        out.append(("warning", "The corner noise estimated from the fit is %.2f px, much more than a sharp "
+                    "checkerboard gives (about 0.1-0.3 px): the model does not fit the data well." % result.sigma0_px))
+    return out
+
+
+def _table(header, rows, cls=""):
+    h = "".join("<th>%s</th>" % html.escape(x) for x in header)
+    body = "".join("<tr>%s</tr>" % "".join("<td>%s</td>" % html.escape(str(c)) for c in r) for r in rows)
+    return '<table class="%s"><tr>%s</tr>%s</table>' % (cls, h, body)
+
+
+def _estimate_rows(estimates):
+    rows = []
+    for e in estimates:
+        v, s = format_estimate(e)
+        rows.append([e.name, DESCRIPTIONS.get(e.name, ""), v, s])
+    return rows
+
+
+def _pose_summary(T):
+    roll, pitch, yaw = rotation_to_rpy(T[:3, :3])
+    t = T[:3, 3] * 1e3
+    return ("(%.2f, %.2f, %.2f) mm" % tuple(t),
+            "roll %.3f, pitch %.3f, yaw %.3f deg" % (math.degrees(roll), math.degrees(pitch), math.degrees(yaw)))
+
+
+CSS = """
+body { font-family: sans-serif; margin: 2em; max-width: 1250px; color: #222; }
+h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
+table { border-collapse: collapse; margin: 0.8em 0; }
+td, th { border: 1px solid #ccc; padding: 3px 8px; text-align: left; font-size: 0.92em; }
+th { background: #f0f0f0; }
+.warning { background: #fff3cd; border-left: 5px solid #e0a800; padding: 6px 10px; margin: 6px 0; }
+.note { background: #eef5ff; border-left: 5px solid #6a9fd8; padding: 6px 10px; margin: 6px 0; }
+.ok { background: #e8f6e8; border-left: 5px solid #3a3; padding: 6px 10px; margin: 6px 0; }
+img { max-width: 100%; border: 1px solid #ddd; margin: 6px 0; }
+.figs { display: flex; flex-wrap: wrap; gap: 10px; align-items: flex-start; }
+"""
+
+
+def write_report(directory, out_dir=None):
+    """Writes the report; returns the path of index.html. Raises ResultFolderError."""
+    result = ResultFolder(directory)
+    out_dir = out_dir or os.path.join(result.directory, "report")
+    os.makedirs(out_dir, exist_ok=True)
+    parts = []
+    add = parts.append
+    add("<!DOCTYPE html><html><head><meta charset='utf-8'><title>Calibration report</title><style>%s</style>"
+        "</head><body>" % CSS)
+    add("<h1>Turntable calibration report</h1>")
+    add("<p>Result folder <code>%s</code>, solved %s.</p>" % (html.escape(result.directory), html.escape(result.created)))
+    summary = [["cameras", ", ".join(c.name for c in result.cameras)],
+               ["images", str(len(result.images) or sum(c.num_images for c in result.cameras))],
+               ["reprojection RMS", "%.3f px" % result.rms_px],
+               ["estimated corner noise (sigma0)", "%.3f px" % result.sigma0_px],
+               ["unknowns constrained (rank)", "%s of %s" % (result.rank, result.num_parameters)],
+               ["outlier corners", str(result.num_outliers)]]
+    add(_table(["", ""], summary))
+
+    add("<h2>Warnings</h2>")
+    warns = plain_warnings(result)
+    if not warns:
+        add('<div class="ok">No warnings: every parameter is constrained by the data.</div>')
+    for sev, text in warns:
+        add('<div class="%s"><b>%s:</b> %s</div>' % (sev, "Warning" if sev == "warning" else "Note", html.escape(text)))
+
+    add("<h2>The rig</h2>")
+    name = figures.rig_sketch(result, out_dir)
+    add('<img src="%s" alt="3D sketch of the rig" width="900">' % name)
+    name = figures.turntable_poses(result, out_dir)
+    if name:
+        add('<img src="%s" alt="turntable poses">' % name)
+
+    add("<h2>Per image</h2>")
+    name = figures.image_rms_bars(result, out_dir)
+    add('<img src="%s" alt="RMS per image">' % name if name else "<p>No residuals.yaml: no per-image errors.</p>")
+
+    for i, cam in enumerate(result.cameras):
+        add("<h2>Camera %s</h2>" % html.escape(cam.name))
+        add("<p>%d images, %d corners, RMS %.3f px, model %s, topic <code>%s</code>.</p>"
+            % (cam.num_images, cam.num_corners, cam.rms_px, html.escape(cam.model), html.escape(cam.image_topic)))
+        add('<div class="figs">')
+        for fig in (figures.error_scatter, figures.residual_vectors, figures.coverage_map):
+            name = fig(result, i, out_dir)
+            if name:
+                add('<img src="%s" alt="%s" %s>' % (name, name, 'width="520"' if fig is figures.error_scatter else ""))
+        add("</div>")
+        add("<h3>Intrinsics (1-sigma)</h3>")
+        add(_table(["parameter", "meaning", "value", "1-sigma"], _estimate_rows(cam.intrinsics)))
+        t, rpy = _pose_summary(cam.T_platform_camera)
+        add("<h3>Pose on the platform, T_platform_camera (camera &rarr; platform)</h3>")
+        add("<p>translation %s; rotation %s.</p>" % (t, rpy))
+        add(_table(["parameter", "meaning", "value", "1-sigma"], _estimate_rows(cam.pose_parameters)))
+
+    if result.relative:
+        add("<h2>Camera to camera</h2>")
+        rows = []
+        for r in result.relative:
+            t, rpy = _pose_summary(r.T)
+            rows.append(["%s &rarr; %s" % (r.source, r.target), t,
+                         "%.3f mm" % (1e3 * np.linalg.norm(r.T[:3, 3])),
+                         "(%.3f, %.3f, %.3f) mm" % tuple(1e3 * r.translation_sigma),
+                         "%.4f deg" % math.degrees(rotation_angle(r.T[:3, :3])), rpy,
+                         "(%.1f, %.1f, %.1f) arcsec" % tuple(r.rotation_sigma / ARCSEC)])
+        h = ["", "translation", "distance", "translation 1-sigma", "rotation angle", "rotation", "rotation 1-sigma"]
+        table = _table(h, rows).replace("&amp;rarr;", "&rarr;")
+        add(table)
+        add("<p>T_from_to maps points from the second camera's optical frame into the first's.</p>")
+
+    add("<h2>Turntable</h2>")
+    add(_table(["parameter", "meaning", "value", "1-sigma"], _estimate_rows(result.turntable)))
+    if result.boards:
+        add("<h2>Boards</h2>")
+        rows = []
+        for b in result.boards:
+            t, rpy = _pose_summary(b.T_base_board)
+            rows.append([b.name, "%d x %d inner corners, %.1f mm squares" % (b.cols, b.rows, 1e3 * b.square_size),
+                         b.num_images, t, rpy])
+        add(_table(["board", "size", "images", "T_base_board translation", "rotation"], rows))
+
+    add("<h2>Files</h2><ul>")
+    for f in sorted(os.listdir(result.directory)):
+        if os.path.isfile(os.path.join(result.directory, f)) and ".previous-" not in f:
+            add('<li><a href="../%s">%s</a></li>' % (html.escape(f), html.escape(f)))
+    add("</ul></body></html>")
+    path = os.path.join(out_dir, "index.html")
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write("\n".join(parts))
+    os.replace(tmp, path)
+    return path
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="calibration_report",
+                                description="Writes DIR/report/index.html and PNG figures from a calibration "
+                                            "result folder (calibration.yaml, observations.yaml, residuals.yaml).")
+    p.add_argument("directory", help="the result folder")
+    p.add_argument("--output", help="report folder (default DIR/report)")
+    a = p.parse_args(argv)
+    try:
+        path = write_report(a.directory, a.output)
+    except ResultFolderError as e:
+        print("calibration_report: %s" % e, file=sys.stderr)
+        return 1
+    print(path)
+    return 0
