@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
-# The main job (README): installs what is missing, builds, then runs the simulated rig end to end.
+# The main job (README): installs what is missing, builds, then runs the simulated rig end to end:
+# roscore, sim turntable, sim cameras, calibration node and sequencer (the paper's sweep by
+# default; pass --plan coverage for the coverage plan), then prints the calibration beside the
+# sim truth. Arguments go to scripts/sim_rig.py (see --help).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "${ROOT}/scripts/setup.sh"
 # shellcheck disable=SC1091
 source "${ROOT}/scripts/env.sh"
-exec rosrun turntable_calibration_core calibration_demo "$@"
+exec /usr/bin/python3 "${ROOT}/scripts/sim_rig.py" "$@"

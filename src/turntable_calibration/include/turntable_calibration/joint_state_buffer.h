@@ -11,8 +11,8 @@ namespace turntable_calibration {
 struct PairingOptions {
   double window = 0.05;              // s: joint states within ±window of the image stamp are used
   double max_gap = 0.1;              // s: the nearest joint state must be this close to the stamp
-  double max_velocity = 1e-4;        // rad/s: a reported velocity above this means "moving"
-  double max_spread = 2.5e-5;        // rad (~5 arcsec): angle spread within the window above this means "moving"
+  double max_velocity = 1e-3;        // rad/s (~0.06°/s): a reported velocity above this means "moving"
+  double max_spread = 1e-4;          // rad (~20 arcsec): angle spread within the window above this means "moving"
 };
 
 struct PairingResult {

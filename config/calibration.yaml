@@ -1,0 +1,59 @@
+# Calibration configuration: read by the calibration node (~config) and by calibrate_bag (--config).
+# Only board, turntable and cameras are needed; every other key is optional with the default shown.
+board:
+  inner_corners: [9, 6]          # inner corners [columns, rows]; one even and one odd count
+  square_size: 0.05              # side of one square (m)
+  name: board0                   # name of this (first) board placement, as the sequencer's segments
+# placements:                    # further board placements (several boards, or the board moved):
+#   - name: board1               #   name used by the sequencer's plan segments / capture log
+#     inner_corners: [9, 6]      #   defaults to the board above
+#     square_size: 0.05          #   defaults to the board above
+
+turntable:
+  joint_states_topic: /turntable/joint_states  # sensor_msgs/JointState of the turntable driver
+  outer_joint: turntable_outer   # joint about turntable_base Y
+  inner_joint: turntable_inner   # joint about the platform X
+  frame: turntable_platform      # parent frame of the camera transforms on /tf_static
+  capture_log_topic: /sequencer/capture_log  # the sequencer's record of which placement an image shows
+
+cameras:
+  - name: cam0                   # camera name = its optical frame on tf
+    image_topic: /cam0/image_raw # sensor_msgs/Image (or CompressedImage in bags)
+    camera_info_topic: /cam0/camera_info  # default: <image topic namespace>/camera_info
+    model: plumb_bob             # plumb_bob (fx, fy) or plumb_bob_single_f (the paper's single f)
+    fixed: []                    # model parameters held at their initial value, e.g. [k3] or [p1, p2]
+    focal_length_mm: 3.6         # data sheet: lens focal length (used when camera_info has no K)
+    pixel_size_um: 3.0           # data sheet: pixel pitch
+    default_fov_deg: 60.0        # horizontal field of view assumed when neither is known
+  - name: cam1
+    image_topic: /cam1/image_raw
+    focal_length_mm: 3.6
+    pixel_size_um: 3.0
+
+pairing:
+  window: 0.05                   # s: joint states within ±window of an image's stamp give its angles
+  max_gap: 0.1                   # s: an image with no joint state this close is not used
+  max_velocity: 1.0e-3           # rad/s (~0.06°/s): a reported joint velocity above this means the turntable moved
+  max_spread_arcsec: 20.0        # angle spread within the window above this means the turntable moved
+                                 # (encoder noise of 1 arcsec spreads 100 Hz samples by ~6 arcsec)
+
+solver:
+  shared_board_pose: true        # one board pose shared by all cameras (false: per camera, as the paper)
+  estimate_non_orthogonality: true  # turntable axis non-orthogonality (rotation about Z)
+  estimate_axis_offset: true     # offset between the axes along Z
+  estimate_outer_scale: false    # outer encoder scale error
+  estimate_inner_scale: false    # inner encoder scale error
+  init_with_calibrate_camera: true  # initial intrinsics by cv::calibrateCamera (else the data sheet)
+  robust_loss: none              # none, huber or cauchy (against bad corners)
+  robust_scale_px: 1.0           # scale of the robust loss (px)
+  outlier_sigmas: 0.0            # with a robust loss: drop corners beyond this many sigmas and solve again (0 = keep)
+  max_iterations: 200            # Levenberg-Marquardt iterations
+  threads: 2                     # threads of the solve
+  min_images_per_camera: 3       # a camera with fewer usable images is an error
+
+detection:
+  max_search_dimension: 1000     # search on a copy reduced to this longer side (px), refine at full size
+  min_contrast: 20.0             # grey levels: darker or flatter images are refused as too dark
+  min_sharpness: 4.0             # grey levels per px at the corners: below this the image is refused as blurred
+  fallback_classic: true         # fall back to findChessboardCorners + cornerSubPix
+  threads: 0                     # detection worker threads (0 = all cores)

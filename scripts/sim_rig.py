@@ -1,0 +1,281 @@
+#!/usr/bin/python3
+"""The main job: the simulated rig end to end, launch-free.
+
+Starts a roscore on a free port, the sim turntable driver, one sim camera node per camera of the
+sim world, the calibration node and the sequencer; runs the sweep; waits for the calibration; then
+prints per camera the intrinsics and the camera-to-camera extrinsics beside the sim truth, with the
+errors and the reported 1-sigma, and checks the tf lookup cam0 -> cam1 against calibration.yaml.
+
+    scripts/sim_rig.py [--plan paper|coverage] [--output DIR] [--limit N]
+
+With --rig-config/--turntable-config/--calibration-config the same runs on other files; the real
+rig has scripts/real_rig.py.
+"""
+import argparse
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import xmlrpc.client
+
+import numpy as np
+import yaml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Proc:
+    def __init__(self, name, cmd, env, log_dir, echo=False):
+        self.name = name
+        self.log_path = os.path.join(log_dir, name + ".log")
+        self.log = open(self.log_path, "wb")
+        self.proc = subprocess.Popen(cmd, env=env, stdout=None if echo else self.log,
+                                     stderr=None if echo else subprocess.STDOUT, start_new_session=True)
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def stop(self, timeout=10):
+        if self.alive():
+            try:
+                os.killpg(self.proc.pid, signal.SIGINT)
+                self.proc.wait(timeout)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                try:
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+        self.log.close()
+
+    def tail(self, n=30):
+        try:
+            with open(self.log_path, "rb") as f:
+                return "\n".join(f.read().decode("utf-8", "replace").splitlines()[-n:])
+        except OSError:
+            return ""
+
+
+def rot_rpy(rpy_deg):
+    r, p, y = [math.radians(a) for a in rpy_deg]
+    Rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    Ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    Rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def truth_from_world(path):
+    w = yaml.safe_load(open(path))
+    cams = {}
+    for c in w["cameras"]:
+        T = np.eye(4)
+        T[:3, :3] = rot_rpy(c["T_platform_camera"]["rpy_deg"])
+        T[:3, 3] = c["T_platform_camera"]["translation"]
+        cams[c["name"]] = {"fx": c["fx"], "fy": c["fy"], "cx": c["cx"], "cy": c["cy"],
+                           "dist": c["distortion"], "T": T}
+    return cams, w
+
+
+def rotvec(R):
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1) / 2)))
+    if angle < 1e-12:
+        return np.zeros(3)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return v / (2 * math.sin(angle)) * angle
+
+
+def euler_zyx_deg(R):
+    """Yaw, pitch, roll (deg) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    pitch = math.asin(-max(-1.0, min(1.0, R[2, 0])))
+    roll = math.atan2(R[2, 1], R[2, 2])
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    return [math.degrees(yaw), math.degrees(pitch), math.degrees(roll)]
+
+
+def report(calib_path, world_path, tf_T=None):
+    cal = yaml.safe_load(open(calib_path))
+    truth, _ = truth_from_world(world_path)
+    lines = []
+    ARC = 180 / math.pi * 3600
+    lines.append("\n=== Intrinsics: estimate vs sim truth ===")
+    lines.append("%-5s %-4s %14s %14s %11s %10s %7s" % ("cam", "par", "estimate", "truth", "error", "1-sigma", "err/sig"))
+    names = sorted(cal["cameras"].keys())
+    for n in names:
+        c = cal["cameras"][n]
+        if n not in truth:
+            continue
+        t = truth[n]
+        K = c["camera_matrix"]
+        D = c["distortion_coefficients"]
+        est = {"fx": K[0], "fy": K[4], "cx": K[2], "cy": K[5], "k1": D[0], "k2": D[1], "p1": D[2], "p2": D[3], "k3": D[4]}
+        tru = {"fx": t["fx"], "fy": t["fy"], "cx": t["cx"], "cy": t["cy"], "k1": t["dist"][0], "k2": t["dist"][1],
+               "p1": t["dist"][2], "p2": t["dist"][3], "k3": t["dist"][4]}
+        for p in ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"]:
+            sig = c.get("intrinsics", {}).get(p, {}).get("sigma", float("nan"))
+            err = est[p] - tru[p]
+            lines.append("%-5s %-4s %14.6f %14.6f %+11.6f %10.6f %7.2f" % (n, p, est[p], tru[p], err, sig,
+                                                                         err / sig if sig and sig == sig else float("nan")))
+    lines.append("\n=== Camera-to-camera extrinsics (T_cam0_camN): estimate vs sim truth ===")
+    results = []
+    for rel in cal.get("camera_to_camera", []):
+        a, b = rel["from"], rel["to"]
+        if a not in truth or b not in truth:
+            continue
+        T_est = np.array(rel["T_from_to"]).reshape(4, 4)
+        T_true = np.linalg.inv(truth[a]["T"]) @ truth[b]["T"]
+        dR = rotvec(T_est[:3, :3] @ T_true[:3, :3].T)
+        dt = T_est[:3, 3] - T_true[:3, 3]
+        rs = np.array(rel["rotation_sigma_rad"])
+        ts = np.array(rel["translation_sigma_m"])
+        ye, yt = euler_zyx_deg(T_est[:3, :3]), euler_zyx_deg(T_true[:3, :3])
+        lines.append("%s -> %s" % (a, b))
+        lines.append("  %-12s %14s %14s %12s %10s" % ("", "estimate", "truth", "error", "1-sigma"))
+        for i, nm in enumerate(["yaw (deg)", "pitch (deg)", "roll (deg)"]):
+            lines.append("  %-12s %14.6f %14.6f %+9.2f\"" % (nm, ye[i], yt[i], (ye[i] - yt[i]) * 3600))
+        for i, ax in enumerate("xyz"):
+            lines.append("  %-12s %14.4f %14.4f %+9.4f mm %7.4f mm" % ("t%s (mm)" % ax, T_est[i, 3] * 1e3,
+                                                                     T_true[i, 3] * 1e3, dt[i] * 1e3, ts[i] * 1e3))
+        lines.append("  rotation error %.2f arcsec (1-sigma %.2f arcsec), translation error %.4f mm (1-sigma %.4f mm)"
+                     % (np.linalg.norm(dR) * ARC, np.linalg.norm(rs) * ARC, np.linalg.norm(dt) * 1e3,
+                        np.linalg.norm(ts) * 1e3))
+        lines.append("  per axis error/sigma: rotation %s, translation %s" % (
+            np.array2string(dR / rs, precision=2), np.array2string(dt / ts, precision=2)))
+        results.append((a, b, T_est, dR, dt, rs, ts))
+    lines.append("\nreprojection RMS %.4f px (sigma0 %.4f px), %d observations" % (
+        cal.get("rms_px", float("nan")), cal.get("sigma0_px", float("nan")), cal.get("num_observations", 0)))
+    for w in cal.get("warnings", []) or []:
+        lines.append("WARNING: " + w)
+    if tf_T is not None and results:
+        T_est = results[0][2]
+        d = np.abs(tf_T - T_est).max()
+        lines.append("tf lookup %s -> %s matches calibration.yaml: max element difference %.2e" % (
+            results[0][0], results[0][1], d))
+    return "\n".join(lines), results
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--plan", default="paper", choices=["paper", "coverage"])
+    ap.add_argument("--output", default=os.path.join(ROOT, "output", time.strftime("sim_%Y%m%d_%H%M%S")))
+    ap.add_argument("--limit", type=int, default=0, help="only the first N poses (short runs)")
+    ap.add_argument("--cameras", default="", help="comma-separated subset of the rig's cameras")
+    ap.add_argument("--sim-world", default=os.path.join(ROOT, "config", "sim_world.yaml"))
+    ap.add_argument("--rig-config", default=os.path.join(ROOT, "config", "rig_nominal.yaml"))
+    ap.add_argument("--turntable-config", default=os.path.join(ROOT, "config", "turntable.yaml"))
+    ap.add_argument("--calibration-config", default=os.path.join(ROOT, "config", "calibration.yaml"))
+    ap.add_argument("--solve-timeout", type=float, default=120.0)
+    args = ap.parse_args()
+
+    os.makedirs(args.output, exist_ok=True)
+    log_dir = os.path.join(args.output, "logs")
+    os.makedirs(log_dir, exist_ok=True)
+    results_dir = os.path.join(args.output, "results")
+    port = free_port()
+    env = dict(os.environ)
+    env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin:" + env.get("PATH", "")
+    env["ROS_MASTER_URI"] = "http://127.0.0.1:%d" % port
+    env["ROS_IP"] = "127.0.0.1"
+    env.pop("ROS_HOSTNAME", None)
+    env["ROS_HOME"] = os.path.join(args.output, "ros_home")
+    env["PYTHONUNBUFFERED"] = "1"
+    os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOME")})
+    procs = []
+    t0 = time.time()
+
+    def start(name, cmd, echo=False):
+        p = Proc(name, cmd, env, log_dir, echo)
+        procs.append(p)
+        return p
+
+    def shutdown():
+        for p in reversed(procs):
+            p.stop()
+
+    try:
+        core = start("roscore", ["roscore", "-p", str(port)])
+        deadline = time.time() + 30
+        while True:
+            try:
+                xmlrpc.client.ServerProxy(env["ROS_MASTER_URI"]).getSystemState("/sim_rig")
+                break
+            except OSError:
+                if time.time() > deadline:
+                    raise RuntimeError("roscore did not start:\n" + core.tail())
+                time.sleep(0.2)
+        print("[sim_rig] roscore on port %d; logs in %s" % (port, log_dir), flush=True)
+        _, world = truth_from_world(args.sim_world)
+        cams = [c["name"] for c in world["cameras"]]
+        if args.cameras:
+            cams = [c for c in cams if c in args.cameras.split(",")]
+        start("turntable_driver", ["rosrun", "turntable_driver", "turntable_driver_node",
+                                   "_config:=" + args.turntable_config, "_backend:=sim",
+                                   "_sim_world:=" + args.sim_world])
+        for c in cams:
+            start("camera_" + c, ["rosrun", "rig_camera", "camera_node", "_camera_name:=" + c, "_backend:=sim",
+                                  "_sim_world:=" + args.sim_world,
+                                  "_camera_info_url:=file://" + os.path.join(args.output, "camera_info", c + ".yaml")])
+        calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
+                                           "_config:=" + args.calibration_config, "_output_dir:=" + results_dir,
+                                           "_resume:=false"])
+        import rospy
+        from turntable_calibration_msgs.msg import CalibrationStatus
+        rospy.init_node("sim_rig", anonymous=True, disable_signals=True)
+        status = {}
+
+        def on_status(m):
+            status["state"], status["message"] = m.state, m.message
+        rospy.Subscriber("/calibration/status", CalibrationStatus, on_status)
+        seq_cmd = ["rosrun", "capture_sequencer", "sequencer", "--plan", args.plan, "--rig", args.rig_config,
+                   "--bag", os.path.join(args.output, "sweep.bag"), "--no-pause"]
+        if args.limit:
+            seq_cmd += ["--limit", str(args.limit)]
+        if args.cameras:
+            seq_cmd += ["--cameras", args.cameras]
+        print("[sim_rig] sweep: " + " ".join(seq_cmd), flush=True)
+        seq = subprocess.run(seq_cmd, env=env)
+        if seq.returncode != 0:
+            print("[sim_rig] the sequencer stopped with exit code %d" % seq.returncode, file=sys.stderr)
+            return seq.returncode
+        deadline = time.time() + args.solve_timeout
+        while status.get("state") not in ("solved", "failed"):
+            if time.time() > deadline or not calib.alive():
+                print("[sim_rig] no calibration result (state %s):\n%s" % (status.get("state"), calib.tail()),
+                      file=sys.stderr)
+                return 1
+            time.sleep(0.2)
+        if status["state"] == "failed":
+            print("[sim_rig] %s\n%s" % (status.get("message"), calib.tail(60)), file=sys.stderr)
+            return 1
+        # tf: the camera transforms as a positioning node would see them.
+        import tf2_ros
+        buf = tf2_ros.Buffer()
+        tf2_ros.TransformListener(buf)
+        tf_T = None
+        if len(cams) > 1:
+            tr = buf.lookup_transform(cams[0], cams[1], rospy.Time(0), rospy.Duration(10.0))
+            q = tr.transform.rotation
+            x, y, z, w = q.x, q.y, q.z, q.w
+            tf_T = np.eye(4)
+            tf_T[:3, :3] = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+            tf_T[:3, 3] = [tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z]
+        text, _ = report(os.path.join(results_dir, "calibration.yaml"), args.sim_world, tf_T)
+        print(text)
+        print("\n[sim_rig] %s plan done in %.1f s; results in %s" % (args.plan, time.time() - t0, results_dir))
+        return 0
+    finally:
+        shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

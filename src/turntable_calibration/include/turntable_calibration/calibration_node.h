@@ -1,0 +1,81 @@
+// The live calibration node: detections as images arrive (worker threads), pairing with the
+// settled turntable angles, the joint solve on a service call or when the sequencer reports the
+// sweep done, results on disk and each turntable_platform → camN on /tf_static.
+#pragma once
+
+#include "turntable_calibration/calibration_config.h"
+#include "turntable_calibration/calibration_session.h"
+
+#include <turntable_calibration_core/calibration.h>
+#include <turntable_calibration_msgs/CalibrationStatus.h>
+#include <turntable_calibration_msgs/SequencerProgress.h>
+#include <turntable_calibration_msgs/Solve.h>
+
+#include <image_transport/image_transport.h>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace turntable_calibration {
+
+class CalibrationNode {
+ public:
+  explicit CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh);
+  ~CalibrationNode();
+
+ private:
+  void readParameters();
+  void jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg);
+  void imageCallback(int camera, const sensor_msgs::ImageConstPtr& msg);
+  void cameraInfoCallback(int camera, const sensor_msgs::CameraInfo::ConstPtr& msg);
+  void progressCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg);
+  void captureLogCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg);
+  bool solveService(turntable_calibration_msgs::Solve::Request& req, turntable_calibration_msgs::Solve::Response& res);
+  void statusTimer(const ros::TimerEvent&);
+  void debugImage(const DetectionRecord& d, const cv::Mat& image);
+
+  /// Runs the solve (thread-safe; one at a time); returns a message for the service / status.
+  bool solve(const std::string& output_dir, std::string* message, double* rms);
+  void broadcast(const CalibrationResult& result);
+  void broadcastExisting(const std::string& calibration_yaml);
+  void collect();
+  void saveObservations();
+  void publishStatus();
+
+  ros::NodeHandle nh_, pnh_;
+  std::string config_path_, output_dir_;
+  bool auto_solve_ = true, resume_ = true, publish_debug_ = true;
+  int threads_ = 0;
+  CalibrationConfig config_;
+  std::unique_ptr<CalibrationSession> session_;
+  std::unique_ptr<DetectionPool> pool_;
+  PreparedData loaded_;  // observations reloaded from a previous run of the node
+  std::mutex mutex_;     // guards session_ and the counters
+  std::mutex solve_mutex_;
+  std::vector<int> dropped_;
+  std::string state_ = "collecting", message_;
+  double last_rms_ = 0.0;
+  bool solved_for_done_ = false;
+  size_t saved_observations_ = 0;
+
+  image_transport::ImageTransport it_;
+  ros::Subscriber joint_sub_, progress_sub_, log_sub_;
+  std::vector<image_transport::Subscriber> image_subs_;
+  std::vector<ros::Subscriber> info_subs_;
+  ros::Publisher status_pub_;
+  image_transport::Publisher debug_pub_;
+  ros::ServiceServer solve_srv_;
+  ros::Timer status_timer_;
+  tf2_ros::StaticTransformBroadcaster static_broadcaster_;
+  std::thread auto_solve_thread_;
+};
+
+}  // namespace turntable_calibration

@@ -1,0 +1,373 @@
+#include "turntable_calibration/calibration_node.h"
+
+#include "turntable_calibration/console.h"
+#include "turntable_calibration/results_io.h"
+
+#include <turntable_calibration_core/detection.h>
+#include <turntable_calibration_core/exceptions.h>
+
+#include <cv_bridge/cv_bridge.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sensor_msgs/image_encodings.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <yaml-cpp/yaml.h>
+
+#include <sys/stat.h>
+
+#include <cstdlib>
+#include <map>
+#include <set>
+
+namespace turntable_calibration {
+
+namespace {
+
+bool fileExists(const std::string& p) {
+  struct stat st;
+  return stat(p.c_str(), &st) == 0;
+}
+
+// Observations of a previous run, re-indexed to this configuration's cameras and placements.
+void mergeLoaded(const PreparedData& loaded, const CalibrationConfig& config, PreparedData* into) {
+  std::set<std::pair<int, long long>> have;
+  for (const auto& o : into->observations) have.insert({o.camera, std::llround(o.stamp * 1e9)});
+  for (const auto& o : loaded.observations) {
+    const int c = config.cameraIndex(loaded.cameras[o.camera].name);
+    const int p = config.placementIndex(loaded.placements[o.placement].name);
+    if (c < 0 || p < 0) continue;
+    if (!have.insert({c, std::llround(o.stamp * 1e9)}).second) continue;
+    Observation m = o;
+    m.camera = c;
+    m.placement = p;
+    into->observations.push_back(m);
+    ++into->stats[c].used;
+    if (into->cameras[c].initial.width == 0) into->cameras[c].initial = loaded.cameras[o.camera].initial;
+  }
+}
+
+}  // namespace
+
+CalibrationNode::CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : nh_(nh), pnh_(pnh), it_(nh) {
+  readParameters();
+  session_ = std::make_unique<CalibrationSession>(config_);
+  dropped_.assign(config_.cameras.size(), 0);
+  pool_ = std::make_unique<DetectionPool>(config_.placements[0].board, config_.detection, threads_, 32);
+  if (publish_debug_) {
+    debug_pub_ = it_.advertise("calibration/debug_image", 1);
+    pool_->on_detection = [this](const DetectionRecord& d, const cv::Mat& img) { debugImage(d, img); };
+  }
+  if (resume_ && fileExists(output_dir_ + "/observations.yaml")) {
+    try {
+      loaded_ = readObservations(output_dir_ + "/observations.yaml");
+      ROS_INFO("reloaded %zu observations saved by a previous run from %s/observations.yaml", loaded_.observations.size(),
+               output_dir_.c_str());
+    } catch (const CalibrationError& e) {
+      ROS_WARN("could not reload %s/observations.yaml (%s); starting empty", output_dir_.c_str(), e.what());
+    }
+  }
+  if (fileExists(output_dir_ + "/calibration.yaml")) broadcastExisting(output_dir_ + "/calibration.yaml");
+
+  joint_sub_ = nh_.subscribe(config_.joint_states_topic, 1000, &CalibrationNode::jointStateCallback, this);
+  for (size_t c = 0; c < config_.cameras.size(); ++c) {
+    const int ci = static_cast<int>(c);
+    image_subs_.push_back(it_.subscribe(config_.cameras[c].image_topic, 10,
+                                        [this, ci](const sensor_msgs::ImageConstPtr& m) { imageCallback(ci, m); }));
+    info_subs_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
+        config_.cameras[c].camera_info_topic, 2,
+        [this, ci](const sensor_msgs::CameraInfo::ConstPtr& m) { cameraInfoCallback(ci, m); }));
+  }
+  progress_sub_ = nh_.subscribe("/sequencer/progress", 10, &CalibrationNode::progressCallback, this);
+  log_sub_ = nh_.subscribe(config_.capture_log_topic, 100, &CalibrationNode::captureLogCallback, this);
+  status_pub_ = nh_.advertise<turntable_calibration_msgs::CalibrationStatus>("calibration/status", 1, true);
+  solve_srv_ = nh_.advertiseService("calibration/solve", &CalibrationNode::solveService, this);
+  status_timer_ = nh_.createTimer(ros::Duration(1.0), &CalibrationNode::statusTimer, this);
+  publishStatus();
+  ROS_INFO("calibration node: %zu camera(s), board %dx%d of %.4f m, %d detection thread(s), results in %s",
+           config_.cameras.size(), config_.placements[0].board.cols, config_.placements[0].board.rows,
+           config_.placements[0].board.square_size, pool_->threads(), output_dir_.c_str());
+}
+
+CalibrationNode::~CalibrationNode() {
+  if (auto_solve_thread_.joinable()) auto_solve_thread_.join();
+}
+
+void CalibrationNode::readParameters() {
+  if (!pnh_.getParam("config", config_path_)) {
+    ROS_FATAL("parameter ~config (the calibration configuration YAML, e.g. config/calibration.yaml) is required");
+    throw std::runtime_error("missing parameter ~config");
+  }
+  try {
+    config_ = loadCalibrationConfig(config_path_);
+  } catch (const CalibrationError& e) {
+    ROS_FATAL("~config: %s", e.what());
+    throw;
+  }
+  std::string home = std::getenv("ROS_HOME") ? std::getenv("ROS_HOME") : std::string(std::getenv("HOME") ? std::getenv("HOME") : "/tmp") + "/.ros";
+  pnh_.param<std::string>("output_dir", output_dir_, home + "/turntable_calibration");
+  pnh_.param("auto_solve", auto_solve_, true);
+  pnh_.param("resume", resume_, true);
+  pnh_.param("publish_debug_image", publish_debug_, true);
+  pnh_.param("detection_threads", threads_, config_.detection_threads);
+  if (output_dir_.empty()) {
+    ROS_FATAL("parameter ~output_dir must not be empty");
+    throw std::runtime_error("empty ~output_dir");
+  }
+}
+
+void CalibrationNode::jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg) {
+  int io = -1, ii = -1;
+  for (size_t k = 0; k < msg->name.size(); ++k) {
+    if (msg->name[k] == config_.outer_joint) io = static_cast<int>(k);
+    if (msg->name[k] == config_.inner_joint) ii = static_cast<int>(k);
+  }
+  if (io < 0 || ii < 0 || msg->position.size() < msg->name.size()) {
+    ROS_WARN_THROTTLE(10.0, "%s: joint states without '%s' and '%s'; ignored", config_.joint_states_topic.c_str(),
+                      config_.outer_joint.c_str(), config_.inner_joint.c_str());
+    return;
+  }
+  const double vo = msg->velocity.size() > static_cast<size_t>(io) ? msg->velocity[io] : 0.0;
+  const double vi = msg->velocity.size() > static_cast<size_t>(ii) ? msg->velocity[ii] : 0.0;
+  std::lock_guard<std::mutex> lk(mutex_);
+  if (!session_->joints().add(msg->header.stamp.toSec(), msg->position[io], msg->position[ii], vo, vi))
+    ROS_WARN_THROTTLE(10.0, "%s: joint state with a duplicate stamp or NaN/inf angles ignored", config_.joint_states_topic.c_str());
+}
+
+void CalibrationNode::imageCallback(int camera, const sensor_msgs::ImageConstPtr& msg) {
+  cv::Mat gray;
+  try {
+    const std::string& enc = msg->encoding;
+    if (enc == sensor_msgs::image_encodings::MONO16) gray = toGray8(cv_bridge::toCvShare(msg)->image);
+    else gray = cv_bridge::toCvCopy(msg, sensor_msgs::image_encodings::MONO8)->image;
+  } catch (const std::exception& e) {
+    ROS_WARN_THROTTLE(5.0, "%s: image with encoding '%s' cannot be converted: %s", config_.cameras[camera].image_topic.c_str(),
+                      msg->encoding.c_str(), e.what());
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    session_->countImage(camera);
+  }
+  const double stamp = msg->header.stamp.toSec();
+  char id[128];
+  std::snprintf(id, sizeof(id), "%s@%.6f", config_.cameras[camera].name.c_str(), stamp);
+  if (!pool_->trySubmit(camera, stamp, id, gray)) {
+    std::lock_guard<std::mutex> lk(mutex_);
+    ++dropped_[camera];
+    ROS_WARN_THROTTLE(2.0, "%s: detection is behind (queue full); image at %.3f skipped", config_.cameras[camera].name.c_str(), stamp);
+  }
+}
+
+void CalibrationNode::cameraInfoCallback(int camera, const sensor_msgs::CameraInfo::ConstPtr& msg) {
+  std::array<double, 9> K;
+  for (int k = 0; k < 9; ++k) K[k] = msg->K[k];
+  std::lock_guard<std::mutex> lk(mutex_);
+  session_->addCameraInfo(camera, msg->width, msg->height, K, msg->D);
+}
+
+void CalibrationNode::captureLogCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg) {
+  if (msg->state != "captured") return;
+  const int c = config_.cameraIndex(msg->camera);
+  if (c < 0 || msg->segment.empty()) return;
+  std::lock_guard<std::mutex> lk(mutex_);
+  session_->setPlacement(c, msg->header.stamp.toSec(), msg->segment);
+}
+
+void CalibrationNode::progressCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg) {
+  if (msg->state != "done" || !auto_solve_ || solved_for_done_) return;
+  solved_for_done_ = true;
+  ROS_INFO("the sequencer reports the sweep done: solving");
+  if (auto_solve_thread_.joinable()) auto_solve_thread_.join();
+  auto_solve_thread_ = std::thread([this] {
+    // Give the last images and joint states a moment to arrive.
+    ros::WallDuration(1.0).sleep();
+    std::string message;
+    double rms = 0.0;
+    solve(output_dir_, &message, &rms);
+  });
+}
+
+bool CalibrationNode::solveService(turntable_calibration_msgs::Solve::Request& req,
+                                   turntable_calibration_msgs::Solve::Response& res) {
+  res.output_dir = req.output_dir.empty() ? output_dir_ : req.output_dir;
+  res.success = solve(res.output_dir, &res.message, &res.rms_px);
+  return true;
+}
+
+void CalibrationNode::collect() {
+  auto results = pool_->takeResults();
+  std::lock_guard<std::mutex> lk(mutex_);
+  for (auto& d : results) session_->addDetection(d);
+}
+
+void CalibrationNode::saveObservations() {
+  PreparedData data;
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    data = session_->prepare();
+  }
+  mergeLoaded(loaded_, config_, &data);
+  if (data.observations.size() == saved_observations_) return;
+  try {
+    writeObservations(output_dir_, config_, data);
+    saved_observations_ = data.observations.size();
+  } catch (const CalibrationError& e) {
+    ROS_ERROR_THROTTLE(30.0, "cannot save the observations: %s", e.what());
+  }
+}
+
+void CalibrationNode::statusTimer(const ros::TimerEvent&) {
+  collect();
+  if (state_ != "solving") saveObservations();
+  publishStatus();
+}
+
+void CalibrationNode::publishStatus() {
+  turntable_calibration_msgs::CalibrationStatus st;
+  st.header.stamp = ros::Time::now();
+  PreparedData data;
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    data = session_->prepare();
+    st.state = state_;
+    st.message = message_;
+    st.rms_px = last_rms_;
+  }
+  mergeLoaded(loaded_, config_, &data);
+  for (size_t c = 0; c < config_.cameras.size(); ++c) {
+    st.cameras.push_back(config_.cameras[c].name);
+    st.images_received.push_back(data.stats[c].images);
+    st.images_detected.push_back(data.stats[c].detected);
+    st.images_rejected_moving.push_back(data.stats[c].rejected_moving);
+    st.images_no_board.push_back(data.stats[c].no_board);
+  }
+  status_pub_.publish(st);
+}
+
+bool CalibrationNode::solve(const std::string& output_dir, std::string* message, double* rms) {
+  std::lock_guard<std::mutex> solving(solve_mutex_);
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    state_ = "solving";
+    message_ = "";
+  }
+  publishStatus();
+  pool_->waitIdle();
+  collect();
+  PreparedData data;
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    data = session_->prepare();
+  }
+  mergeLoaded(loaded_, config_, &data);
+  bool ok = false;
+  try {
+    for (size_t c = 0; c < data.cameras.size(); ++c)
+      if (data.cameras[c].initial.width == 0)
+        throw InsufficientData("camera '" + data.cameras[c].name + "' has sent no usable image");
+    writeObservations(output_dir, config_, data);
+    SolveOptions opt = config_.solver;
+    opt.progress = [](int it, double cost) {
+      if (it % 10 == 0) ROS_INFO("solve: iteration %d, cost %.6g", it, cost);
+    };
+    const CalibrationResult result = calibrate(data.cameras, data.placements, data.observations, opt);
+    ROS_INFO_STREAM(summaryTable(data, result));
+    if (!data.rejections.empty()) ROS_INFO_STREAM("images not used:\n" << rejectionReport(data));
+    const auto written = writeResults(output_dir, config_, data, result);
+    for (const auto& w : written.warnings) ROS_WARN("%s", w.c_str());
+    for (const auto& k : written.kept) ROS_INFO("previous result kept as %s", k.c_str());
+    broadcast(result);
+    *rms = result.rms_px;
+    *message = "calibrated " + std::to_string(result.cameras.size()) + " camera(s) from " +
+               std::to_string(data.observations.size()) + " images, RMS " + std::to_string(result.rms_px) +
+               " px; results in " + output_dir;
+    for (const auto& w : result.warnings) *message += "; warning: " + w;
+    ok = true;
+  } catch (const std::exception& e) {
+    *message = std::string("calibration failed: ") + e.what();
+    ROS_ERROR("%s", message->c_str());
+  }
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    state_ = ok ? "solved" : "failed";
+    message_ = *message;
+    if (ok) last_rms_ = *rms;
+  }
+  publishStatus();
+  return ok;
+}
+
+void CalibrationNode::broadcast(const CalibrationResult& result) {
+  std::vector<geometry_msgs::TransformStamped> tfs;
+  const ros::Time now = ros::Time::now();
+  for (const auto& c : result.cameras) {
+    geometry_msgs::TransformStamped t = tf2::eigenToTransform(c.T_platform_camera);
+    t.header.stamp = now;
+    t.header.frame_id = config_.turntable_frame;
+    t.child_frame_id = c.name;
+    tfs.push_back(t);
+  }
+  static_broadcaster_.sendTransform(tfs);
+  ROS_INFO("broadcast %zu camera transform(s) %s -> camN on /tf_static", tfs.size(), config_.turntable_frame.c_str());
+}
+
+void CalibrationNode::broadcastExisting(const std::string& path) {
+  try {
+    const YAML::Node root = YAML::LoadFile(path);
+    const std::string frame = root["turntable_frame"] ? root["turntable_frame"].as<std::string>() : config_.turntable_frame;
+    std::vector<geometry_msgs::TransformStamped> tfs;
+    for (const auto& kv : root["cameras"]) {
+      const auto m = kv.second["T_platform_camera"].as<std::vector<double>>();
+      if (m.size() != 16) continue;
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m[4 * r + c];
+      geometry_msgs::TransformStamped t = tf2::eigenToTransform(T);
+      t.header.stamp = ros::Time::now();
+      t.header.frame_id = frame;
+      t.child_frame_id = kv.first.as<std::string>();
+      tfs.push_back(t);
+    }
+    static_broadcaster_.sendTransform(tfs);
+    ROS_INFO("broadcast the existing calibration %s (%zu camera(s)) on /tf_static", path.c_str(), tfs.size());
+  } catch (const std::exception& e) {
+    ROS_WARN("could not broadcast the existing calibration %s: %s", path.c_str(), e.what());
+  }
+}
+
+void CalibrationNode::debugImage(const DetectionRecord& d, const cv::Mat& image) {
+  if (debug_pub_.getNumSubscribers() == 0) return;
+  cv::Mat small, color;
+  const double s = image.cols > 1280 ? 0.5 : 1.0;
+  cv::resize(image, small, cv::Size(), s, s, cv::INTER_AREA);
+  cv::cvtColor(small, color, cv::COLOR_GRAY2BGR);
+  if (d.found) {
+    std::vector<cv::Point2f> pts;
+    for (const auto& p : d.corners) pts.emplace_back(static_cast<float>(p.x() * s), static_cast<float>(p.y() * s));
+    cv::drawChessboardCorners(color, cv::Size(config_.placements[0].board.cols, config_.placements[0].board.rows), pts, true);
+  }
+  cv::putText(color, config_.cameras[d.camera].name + (d.found ? ": board found" : ": " + d.reason), cv::Point(10, 30),
+              cv::FONT_HERSHEY_SIMPLEX, 0.8, d.found ? cv::Scalar(0, 200, 0) : cv::Scalar(0, 0, 255), 2);
+  std_msgs::Header h;
+  h.stamp = ros::Time(d.stamp);
+  h.frame_id = config_.cameras[d.camera].name;
+  debug_pub_.publish(cv_bridge::CvImage(h, sensor_msgs::image_encodings::BGR8, color).toImageMsg());
+}
+
+}  // namespace turntable_calibration
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "calibration_node");
+  ros::NodeHandle nh, pnh("~");
+  try {
+    turntable_calibration::CalibrationNode node(nh, pnh);
+    ros::AsyncSpinner spinner(4);
+    spinner.start();
+    ros::waitForShutdown();
+  } catch (const std::exception& e) {
+    ROS_FATAL("calibration node: %s", e.what());
+    return 1;
+  }
+  return 0;
+}
