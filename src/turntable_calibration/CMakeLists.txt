@@ -38,7 +38,11 @@ add_executable(calibrate_bag src/calibrate_bag.cpp)
 add_dependencies(calibrate_bag ${catkin_EXPORTED_TARGETS})
 target_link_libraries(calibrate_bag ${PROJECT_NAME} ${catkin_LIBRARIES})
 
-install(TARGETS ${PROJECT_NAME} calibrate_bag
+add_executable(calibration_node src/calibration_node.cpp)
+add_dependencies(calibration_node ${catkin_EXPORTED_TARGETS})
+target_link_libraries(calibration_node ${PROJECT_NAME} ${catkin_LIBRARIES})
+
+install(TARGETS ${PROJECT_NAME} calibrate_bag calibration_node
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
