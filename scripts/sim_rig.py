@@ -269,8 +269,16 @@ def main():
                                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
             tf_T[:3, 3] = [tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z]
-        text, _ = report(os.path.join(results_dir, "calibration.yaml"), args.sim_world, tf_T)
+        text, rel = report(os.path.join(results_dir, "calibration.yaml"), args.sim_world, tf_T)
         print(text)
+        summary = {"plan": args.plan, "results": results_dir, "seconds": time.time() - t0,
+                   "tf_max_difference": None if tf_T is None or not rel else float(np.abs(tf_T - rel[0][2]).max()),
+                   "camera_to_camera": [{"from": a, "to": b, "rotation_error_rad": dR.tolist(),
+                                         "translation_error_m": dt.tolist(), "rotation_sigma_rad": rs.tolist(),
+                                         "translation_sigma_m": ts.tolist()} for a, b, _, dR, dt, rs, ts in rel]}
+        with open(os.path.join(args.output, "summary.json"), "w") as f:
+            import json
+            json.dump(summary, f, indent=1)
         print("\n[sim_rig] %s plan done in %.1f s; results in %s" % (args.plan, time.time() - t0, results_dir))
         return 0
     finally:
