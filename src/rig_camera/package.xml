@@ -16,6 +16,8 @@
   <depend>cv_bridge</depend>
   <depend>turntable_calibration_msgs</depend>
   <depend>rig_sim</depend>
+  <depend>rosbag</depend>
+  <depend>std_msgs</depend>
   <depend>libopencv-dev</depend>
   <test_depend>python3-camera-calibration-parsers</test_depend>
   <test_depend>python3-opencv</test_depend>

@@ -1,0 +1,666 @@
+// make_sim_bag: writes the bag a sequencer run on the simulated rig would record, without a ROS
+// master, nodes or real time (issue 5: test and benchmark input for calibrate_bag).
+//
+//   rosrun rig_camera make_sim_bag --world config/sim_world.yaml --poses FILE --output BAG
+//       [--encoding mono8|mono16|bgr8|rgb8|bayer_rggb8|compressed] [--seed N] [--truth FILE] ...
+//
+// Poses file: one capture per line, `camera outer_rad inner_rad [segment] [moving]` ('#' starts a
+// comment). `moving`: the image is taken half-way through the motion towards the pose (the
+// turntable does not stop there), for tests of the "taken while moving" rejection.
+//
+// Timeline (all stamps from --start-time, nothing from the wall clock): the turntable rests at
+// (0, 0) for a second, then for each pose moves there (per axis a trapezoidal velocity profile,
+// then a small damped oscillation as it settles), waits --settle seconds, and the camera exposes;
+// the turntable holds still --hold seconds before the next move. Written:
+//   /turntable/joint_states  sensor_msgs/JointState at --rate Hz throughout: joints turntable_outer,
+//                            turntable_inner; position = encoder reading (true controller angle +
+//                            Gaussian noise of the sim world's encoder_noise_arcsec), velocity
+//   /camN/image_raw          the frame rendered by rig_sim at the TRUE angles at the exposure stamp
+//                            (or /camN/image_raw/compressed, sensor_msgs/CompressedImage, PNG/JPEG)
+//   /camN/camera_info        same stamp; K from the data sheet (--focal-length-mm / --pixel-size-um),
+//                            all zeros (--camera-info zeros) or not written (none)
+//   /sequencer/plan          std_msgs/String JSON, once (omitted with --no-capture-log)
+//   /sequencer/capture_log   turntable_calibration_msgs/SequencerProgress, state "captured",
+//                            header.stamp = the image stamp, segment = placement (see the
+//                            capture_sequencer README); omitted with --no-capture-log
+// Bag (receive) time = stamp + a small transport latency, as `rosbag record` would store it.
+// Frames are rendered in worker threads (one rig_sim::Renderer per thread); the output is the same
+// whatever the number of threads (the image noise is seeded per image).
+#include <rig_sim/renderer.h>
+#include <rig_sim/sim_world.h>
+
+#include <turntable_calibration_msgs/SequencerProgress.h>
+
+#include <cv_bridge/cv_bridge.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <rosbag/bag.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/String.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+constexpr double kArcsec = M_PI / (180.0 * 3600.0);
+
+struct Args {
+  std::string world, poses, output, truth;
+  std::string encoding = "mono8";
+  std::string compressed_format = "png";
+  std::string camera_info = "nominal";  // nominal | zeros | none
+  std::string plan_kind = "custom";
+  bool capture_log = true;
+  std::uint64_t seed = 0;  // 0: the sim world's seed
+  double rate = 100.0;
+  double start_time = 1700000000.0;
+  double settle = 0.5;
+  double hold = 0.1;
+  double max_velocity_deg = 10.0;
+  double acceleration_deg = 20.0;
+  double ring_arcsec = 15.0;
+  double focal_length_mm = 3.6;
+  double pixel_size_um = 3.0;
+  int threads = 0;
+  int jpeg_quality = 95;
+  bool quiet = false;
+};
+
+[[noreturn]] void usage(int code) {
+  std::fprintf(code ? stderr : stdout,
+               "usage: make_sim_bag --world SIM_WORLD.yaml --poses FILE --output BAG [options]\n"
+               "  --encoding E          mono8 (default), mono16, bgr8, rgb8, bayer_rggb8, compressed\n"
+               "  --compressed-format F png (default) or jpeg (with --encoding compressed)\n"
+               "  --camera-info M       nominal (data-sheet K, default), zeros, none\n"
+               "  --focal-length-mm F   data-sheet focal length for the nominal K (3.6)\n"
+               "  --pixel-size-um P     data-sheet pixel pitch for the nominal K (3.0)\n"
+               "  --seed N              noise seed (default: the sim world's seed)\n"
+               "  --truth FILE          also write the true intrinsics and mounts (YAML)\n"
+               "  --no-capture-log      no /sequencer/plan or /sequencer/capture_log (a plain `rosbag record`)\n"
+               "  --plan-kind NAME      plan kind recorded in /sequencer/plan (custom)\n"
+               "  --rate HZ             joint state rate (100)\n"
+               "  --start-time S        first stamp, seconds since the epoch (1700000000)\n"
+               "  --settle S            wait after a move before the exposure (0.5)\n"
+               "  --hold S              still time after the exposure (0.1)\n"
+               "  --max-velocity-deg V  per-axis velocity limit, deg/s (10)\n"
+               "  --acceleration-deg A  per-axis acceleration, deg/s^2 (20)\n"
+               "  --threads N           render threads (0 = all cores)\n"
+               "  --quiet               no progress output\n"
+               "Poses file: `camera outer_rad inner_rad [segment] [moving]` per line, '#' comments.\n");
+  std::exit(code);
+}
+
+Args parseArgs(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "make_sim_bag: %s needs a value\n", k.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    auto number = [&]() -> double {
+      const std::string v = value();
+      char* end = nullptr;
+      const double d = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !std::isfinite(d)) {
+        std::fprintf(stderr, "make_sim_bag: %s: '%s' is not a number\n", k.c_str(), v.c_str());
+        std::exit(2);
+      }
+      return d;
+    };
+    if (k == "--world") a.world = value();
+    else if (k == "--poses") a.poses = value();
+    else if (k == "--output") a.output = value();
+    else if (k == "--truth") a.truth = value();
+    else if (k == "--encoding") a.encoding = value();
+    else if (k == "--compressed-format") a.compressed_format = value();
+    else if (k == "--camera-info") a.camera_info = value();
+    else if (k == "--focal-length-mm") a.focal_length_mm = number();
+    else if (k == "--pixel-size-um") a.pixel_size_um = number();
+    else if (k == "--seed") a.seed = static_cast<std::uint64_t>(number());
+    else if (k == "--no-capture-log") a.capture_log = false;
+    else if (k == "--plan-kind") a.plan_kind = value();
+    else if (k == "--rate") a.rate = number();
+    else if (k == "--start-time") a.start_time = number();
+    else if (k == "--settle") a.settle = number();
+    else if (k == "--hold") a.hold = number();
+    else if (k == "--max-velocity-deg") a.max_velocity_deg = number();
+    else if (k == "--acceleration-deg") a.acceleration_deg = number();
+    else if (k == "--threads") a.threads = static_cast<int>(number());
+    else if (k == "--jpeg-quality") a.jpeg_quality = static_cast<int>(number());
+    else if (k == "--quiet") a.quiet = true;
+    else if (k == "-h" || k == "--help") usage(0);
+    else {
+      std::fprintf(stderr, "make_sim_bag: unknown argument '%s'\n", k.c_str());
+      usage(2);
+    }
+  }
+  if (a.world.empty() || a.poses.empty() || a.output.empty()) usage(2);
+  const std::vector<std::string> encodings{"mono8", "mono16", "bgr8", "rgb8", "bayer_rggb8", "compressed"};
+  if (std::find(encodings.begin(), encodings.end(), a.encoding) == encodings.end()) {
+    std::fprintf(stderr, "make_sim_bag: --encoding: '%s' is not one of mono8, mono16, bgr8, rgb8, bayer_rggb8, compressed\n",
+                 a.encoding.c_str());
+    std::exit(2);
+  }
+  if (a.compressed_format != "png" && a.compressed_format != "jpeg") {
+    std::fprintf(stderr, "make_sim_bag: --compressed-format must be png or jpeg\n");
+    std::exit(2);
+  }
+  if (a.camera_info != "nominal" && a.camera_info != "zeros" && a.camera_info != "none") {
+    std::fprintf(stderr, "make_sim_bag: --camera-info must be nominal, zeros or none\n");
+    std::exit(2);
+  }
+  if (!(a.rate > 0) || !(a.max_velocity_deg > 0) || !(a.acceleration_deg > 0) || a.settle < 0 || a.hold < 0) {
+    std::fprintf(stderr, "make_sim_bag: --rate, --max-velocity-deg, --acceleration-deg must be positive; --settle, --hold not negative\n");
+    std::exit(2);
+  }
+  return a;
+}
+
+struct PoseLine {
+  std::string camera, segment = "board0";
+  double outer = 0.0, inner = 0.0;
+  bool moving = false;
+  int line = 0;
+};
+
+std::vector<PoseLine> readPoses(const std::string& path, const rig_sim::SimWorld& world) {
+  std::ifstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot be read");
+  std::vector<PoseLine> out;
+  std::string line;
+  int n = 0;
+  while (std::getline(f, line)) {
+    ++n;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line = line.substr(0, hash);
+    std::istringstream ss(line);
+    PoseLine p;
+    p.line = n;
+    if (!(ss >> p.camera)) continue;  // blank line
+    if (!(ss >> p.outer >> p.inner) || !std::isfinite(p.outer) || !std::isfinite(p.inner))
+      throw std::runtime_error(path + ":" + std::to_string(n) + ": expected `camera outer_rad inner_rad [segment] [moving]`");
+    if (std::abs(p.outer) > 2 * M_PI || std::abs(p.inner) > 2 * M_PI)
+      throw std::runtime_error(path + ":" + std::to_string(n) + ": angle beyond ±2π: the file is in radians");
+    std::string word;
+    while (ss >> word) {
+      if (word == "moving") p.moving = true;
+      else p.segment = word;
+    }
+    world.camera(p.camera);  // throws UnknownCameraError listing the names
+    out.push_back(p);
+  }
+  if (out.empty()) throw std::runtime_error(path + ": no poses");
+  return out;
+}
+
+// ------------------------------------------------------------------------- motion
+// One axis moving from a to b with a trapezoidal (or triangular) velocity profile from t0.
+struct AxisMove {
+  double t0 = 0, a = 0, b = 0, vmax = 1, acc = 1;
+  double ta = 0, tc = 0, duration = 0, vpeak = 0;  // accel time, cruise time, total, peak velocity
+
+  void plan() {
+    const double d = std::abs(b - a);
+    if (d <= 0) {
+      duration = 0;
+      return;
+    }
+    if (d < vmax * vmax / acc) {
+      ta = std::sqrt(d / acc);
+      tc = 0;
+      vpeak = acc * ta;
+    } else {
+      ta = vmax / acc;
+      tc = (d - vmax * ta) / vmax;
+      vpeak = vmax;
+    }
+    duration = 2 * ta + tc;
+  }
+  // Position and velocity at time t (before t0: a; after the end: b).
+  void state(double t, double* q, double* dq) const {
+    const double s = b >= a ? 1.0 : -1.0;
+    const double u = t - t0;
+    if (duration <= 0 || u >= duration) { *q = b; *dq = 0; return; }
+    if (u <= 0) { *q = a; *dq = 0; return; }
+    double x, v;
+    if (u < ta) { x = 0.5 * acc * u * u; v = acc * u; }
+    else if (u < ta + tc) { x = 0.5 * acc * ta * ta + vpeak * (u - ta); v = vpeak; }
+    else {
+      const double r = duration - u;
+      x = std::abs(b - a) - 0.5 * acc * r * r;
+      v = acc * r;
+    }
+    *q = a + s * x;
+    *dq = s * v;
+  }
+};
+
+// A move of both axes, with the damped ringing (in the direction of motion) once it ends.
+struct Move {
+  AxisMove axis[2];
+  double t_start = 0, t_end = 0;
+  double ring_amp[2] = {0, 0};
+};
+
+class Trajectory {
+ public:
+  Trajectory(double ring_amplitude, double ring_frequency, double ring_tau)
+      : ring_amp_(ring_amplitude), omega_(2 * M_PI * ring_frequency), tau_(ring_tau) {}
+
+  // Appends a move from the current end position to (outer, inner) starting at t; returns the end time.
+  double moveTo(double t, double outer, double inner, double vmax, double acc) {
+    Move m;
+    m.t_start = t;
+    const double target[2] = {outer, inner};
+    double longest = 0;
+    for (int k = 0; k < 2; ++k) {
+      m.axis[k].t0 = t;
+      m.axis[k].a = here_[k];
+      m.axis[k].b = target[k];
+      m.axis[k].vmax = vmax;
+      m.axis[k].acc = acc;
+      m.axis[k].plan();
+      longest = std::max(longest, m.axis[k].duration);
+      const double d = target[k] - here_[k];
+      m.ring_amp[k] = std::abs(d) > 1e-9 ? (d > 0 ? ring_amp_ : -ring_amp_) : 0.0;
+      here_[k] = target[k];
+    }
+    m.t_end = t + longest;
+    moves_.push_back(m);
+    return m.t_end;
+  }
+
+  // Controller-space (encoder-nominal, noise-free) angle and velocity of both axes at t.
+  void state(double t, double q[2], double dq[2]) const {
+    q[0] = q[1] = 0;
+    dq[0] = dq[1] = 0;
+    if (moves_.empty()) return;
+    // The last move started at or before t.
+    auto it = std::upper_bound(moves_.begin(), moves_.end(), t, [](double x, const Move& m) { return x < m.t_start; });
+    if (it == moves_.begin()) {
+      q[0] = moves_.front().axis[0].a;
+      q[1] = moves_.front().axis[1].a;
+      return;
+    }
+    const Move& m = *std::prev(it);
+    for (int k = 0; k < 2; ++k) m.axis[k].state(t, &q[k], &dq[k]);
+    // Ringing of this move's and the previous move's ends (older ones have died out).
+    for (auto r = std::prev(it);; --r) {
+      for (int k = 0; k < 2; ++k) {
+        const double te = r->axis[k].t0 + r->axis[k].duration;
+        const double u = t - te;
+        if (r->ring_amp[k] == 0.0 || u <= 0 || u > 20 * tau_) continue;
+        const double e = std::exp(-u / tau_);
+        q[k] += r->ring_amp[k] * e * std::sin(omega_ * u);
+        dq[k] += r->ring_amp[k] * e * (omega_ * std::cos(omega_ * u) - std::sin(omega_ * u) / tau_);
+      }
+      if (r == moves_.begin() || std::prev(it) - r >= 1) break;
+    }
+  }
+
+ private:
+  double ring_amp_, omega_, tau_;
+  double here_[2] = {0, 0};
+  std::vector<Move> moves_;
+};
+
+// ------------------------------------------------------------------------- rendering
+struct Frame {
+  int index = 0;
+  std::string camera;
+  double outer_true = 0, inner_true = 0;  // controller-space angles at the exposure
+};
+
+// Renders frames in worker threads, handed out in order, at most `window` ahead of the writer.
+class RenderPool {
+ public:
+  RenderPool(const rig_sim::SimWorld& world, const std::vector<Frame>& frames, const Args& args, int threads)
+      : world_(world), frames_(frames), args_(args), window_(static_cast<size_t>(2 * threads + 2)) {
+    for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { run(); });
+  }
+  ~RenderPool() {
+    {
+      std::lock_guard<std::mutex> lk(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& w : workers_) w.join();
+  }
+  // Blocks until frame i is rendered; returns it (encoded as requested) and frees its slot.
+  cv::Mat take(size_t i, std::string* error) {
+    std::unique_lock<std::mutex> lk(mutex_);
+    cv_.wait(lk, [&] { return done_.count(i) || !error_.empty(); });
+    if (!error_.empty()) {
+      *error = error_;
+      return cv::Mat();
+    }
+    cv::Mat m = std::move(done_[i]);
+    done_.erase(i);
+    consumed_ = i + 1;
+    lk.unlock();
+    cv_.notify_all();
+    return m;
+  }
+
+ private:
+  void run() {
+    std::unique_ptr<rig_sim::Renderer> renderer;
+    while (true) {
+      size_t i;
+      {
+        std::unique_lock<std::mutex> lk(mutex_);
+        cv_.wait(lk, [&] { return stop_ || (next_ < frames_.size() && next_ < consumed_ + window_); });
+        if (stop_ || next_ >= frames_.size()) return;
+        i = next_++;
+      }
+      const Frame& f = frames_[i];
+      cv::Mat img;
+      try {
+        // One renderer per thread, rebuilt when the camera changes (plans are grouped by camera).
+        if (!renderer || renderer->camera().name != f.camera) {
+          renderer.reset();
+          renderer = std::make_unique<rig_sim::Renderer>(world_, f.camera);
+        }
+        const std::uint64_t base = args_.seed ? args_.seed : world_.seed();
+        renderer->setNoiseSeed(base * 1000003ULL + 7919ULL * static_cast<std::uint64_t>(i) + 1);
+        img = renderer->renderMono8(f.outer_true, f.inner_true);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lk(mutex_);
+        error_ = std::string("rendering ") + f.camera + " failed: " + e.what();
+        cv_.notify_all();
+        return;
+      }
+      {
+        std::lock_guard<std::mutex> lk(mutex_);
+        done_[i] = std::move(img);
+      }
+      cv_.notify_all();
+    }
+  }
+
+  const rig_sim::SimWorld& world_;
+  const std::vector<Frame>& frames_;
+  const Args& args_;
+  size_t window_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::map<size_t, cv::Mat> done_;
+  size_t next_ = 0, consumed_ = 0;
+  bool stop_ = false;
+  std::string error_;
+  std::vector<std::thread> workers_;
+};
+
+// A grey scene seen through an RGGB colour filter array with unequal channel sensitivities.
+cv::Mat toBayerRggb(const cv::Mat& mono) {
+  cv::Mat out(mono.size(), CV_8UC1);
+  const double gain_r = 0.82, gain_g = 1.0, gain_b = 0.68;
+  for (int y = 0; y < mono.rows; ++y) {
+    const uchar* s = mono.ptr<uchar>(y);
+    uchar* d = out.ptr<uchar>(y);
+    for (int x = 0; x < mono.cols; ++x) {
+      const double g = (y % 2 == 0) ? (x % 2 == 0 ? gain_r : gain_g) : (x % 2 == 0 ? gain_g : gain_b);
+      d[x] = cv::saturate_cast<uchar>(s[x] * g);
+    }
+  }
+  return out;
+}
+
+std::string jsonEscape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o;
+}
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), f, v);
+  return buf;
+}
+
+void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const std::string& world_path) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot be written");
+  f.precision(17);
+  f << "# The sim world's truth (written by make_sim_bag from " << world_path << ")\n";
+  const auto& em = world.turntable().error_model;
+  f << "turntable: {non_orthogonality_rad: " << em.non_orthogonality << ", axis_offset_m: " << em.axis_offset
+    << ", outer_scale: " << em.outer_scale << ", inner_scale: " << em.inner_scale
+    << ", encoder_noise_rad: " << world.turntable().encoder_noise << "}\n";
+  const auto& b = world.board();
+  f << "board: {inner_corners: [" << b.cols << ", " << b.rows << "], square_size: " << b.square_size << ", T_base_board: [";
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) f << (r || c ? ", " : "") << b.T_base_board.matrix()(r, c);
+  f << "]}\ncameras:\n";
+  for (const auto& c : world.cameras()) {
+    const auto& K = c.intrinsics;
+    f << "  " << c.name << ":\n";
+    f << "    image_width: " << K.width << "\n    image_height: " << K.height << "\n";
+    f << "    camera_matrix: [" << K.fx << ", 0, " << K.cx << ", 0, " << K.fy << ", " << K.cy << ", 0, 0, 1]\n";
+    f << "    distortion_coefficients: [" << K.dist[0] << ", " << K.dist[1] << ", " << K.dist[2] << ", " << K.dist[3]
+      << ", " << K.dist[4] << "]\n";
+    f << "    T_platform_camera: [";
+    for (int r = 0; r < 4; ++r)
+      for (int q = 0; q < 4; ++q) f << (r || q ? ", " : "") << c.T_platform_camera.matrix()(r, q);
+    f << "]\n";
+  }
+}
+
+int run(const Args& args) {
+  const rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(args.world);
+  const std::vector<PoseLine> poses = readPoses(args.poses, world);
+  if (!args.truth.empty()) writeTruth(args.truth, world, args.world);
+
+  const double vmax = args.max_velocity_deg * M_PI / 180.0, acc = args.acceleration_deg * M_PI / 180.0;
+  Trajectory traj(args.ring_arcsec * kArcsec, 4.0, 0.08);
+  const double dt_js = 1.0 / args.rate;
+  // The timeline: exposure stamps and true angles.
+  struct Capture {
+    double stamp;
+    double settle_stamp;
+  };
+  std::vector<Frame> frames;
+  std::vector<Capture> caps;
+  double t = args.start_time + 1.0;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const PoseLine& p = poses[i];
+    const double t_move = t;
+    const double t_end = traj.moveTo(t, p.outer, p.inner, vmax, acc);
+    double stamp;
+    if (p.moving && t_end > t_move) {
+      stamp = 0.5 * (t_move + t_end);  // the camera exposes half-way through the move
+    } else {
+      stamp = t_end + args.settle + 0.02;  // settle, trigger, exposure latency
+    }
+    // Round to microseconds, as a camera driver's clock would.
+    stamp = std::round(stamp * 1e6) / 1e6;
+    Frame f;
+    f.index = static_cast<int>(i);
+    f.camera = p.camera;
+    double q[2], dq[2];
+    traj.state(stamp, q, dq);
+    f.outer_true = q[0];
+    f.inner_true = q[1];
+    frames.push_back(f);
+    caps.push_back({stamp, t_end + args.settle});
+    t = std::max(stamp, t_end) + args.hold;
+  }
+  const double t_last = t + 0.5;
+
+  const int threads = args.threads > 0 ? args.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  rosbag::Bag bag;
+  bag.open(args.output, rosbag::bagmode::Write);
+  bag.setChunkThreshold(768 * 1024);
+
+  std::mt19937_64 rng(args.seed ? args.seed : world.seed());
+  std::normal_distribution<double> enc_noise(0.0, 1.0);
+  std::uniform_real_distribution<double> jitter(0.0, 1.0);
+  const double noise = world.turntable().encoder_noise;
+
+  if (args.capture_log) {
+    std::ostringstream js;
+    js << "{\"format\": 1, \"source\": \"make_sim_bag\", \"world\": \"" << jsonEscape(args.world)
+       << "\", \"plan\": {\"kind\": \"" << jsonEscape(args.plan_kind) << "\", \"poses\": [";
+    for (size_t i = 0; i < poses.size(); ++i)
+      js << (i ? ", " : "") << "{\"index\": " << i << ", \"segment\": \"" << jsonEscape(poses[i].segment)
+         << "\", \"camera\": \"" << jsonEscape(poses[i].camera) << "\", \"outer\": " << fmt("%.12g", poses[i].outer)
+         << ", \"inner\": " << fmt("%.12g", poses[i].inner) << "}";
+    js << "]}}";
+    std_msgs::String s;
+    s.data = js.str();
+    bag.write("/sequencer/plan", ros::Time(args.start_time), s);
+  }
+
+  double next_js = args.start_time;
+  uint32_t js_seq = 0;
+  auto writeJointStatesUntil = [&](double until) {
+    while (next_js <= until) {
+      double q[2], dq[2];
+      traj.state(next_js, q, dq);
+      sensor_msgs::JointState js;
+      js.header.seq = js_seq++;
+      js.header.stamp = ros::Time(next_js);
+      js.name = {"turntable_outer", "turntable_inner"};
+      js.position = {q[0] + noise * enc_noise(rng), q[1] + noise * enc_noise(rng)};
+      js.velocity = {dq[0], dq[1]};
+      js.effort = {};
+      bag.write("/turntable/joint_states", ros::Time(next_js + 0.0005 + 0.001 * jitter(rng)), js);
+      next_js += dt_js;
+    }
+  };
+
+  RenderPool pool(world, frames, args, threads);
+  std::map<std::string, uint32_t> image_seq;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const Frame& f = frames[i];
+    const double stamp = caps[i].stamp;
+    const double receive = stamp + 0.015 + 0.02 * jitter(rng);
+    writeJointStatesUntil(receive);
+    std::string error;
+    cv::Mat mono = pool.take(i, &error);
+    if (mono.empty()) throw std::runtime_error(error.empty() ? "rendering failed" : error);
+    const auto& cam = world.camera(f.camera);
+    std_msgs::Header h;
+    h.seq = image_seq[f.camera]++;
+    h.stamp = ros::Time(stamp);
+    h.frame_id = f.camera;
+    const std::string ns = "/" + f.camera;
+    if (args.encoding == "compressed") {
+      sensor_msgs::CompressedImage ci;
+      ci.header = h;
+      std::vector<int> params;
+      if (args.compressed_format == "jpeg") params = {cv::IMWRITE_JPEG_QUALITY, args.jpeg_quality};
+      else params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+      cv::imencode(args.compressed_format == "jpeg" ? ".jpg" : ".png", mono, ci.data, params);
+      ci.format = "mono8; " + args.compressed_format + " compressed mono8";
+      bag.write(ns + "/image_raw/compressed", ros::Time(receive), ci);
+    } else {
+      cv::Mat img;
+      std::string enc = args.encoding;
+      if (enc == "mono8") img = mono;
+      else if (enc == "mono16") mono.convertTo(img, CV_16U, 16.0);  // a 12-bit sensor in 16-bit words
+      else if (enc == "bgr8") cv::cvtColor(mono, img, cv::COLOR_GRAY2BGR);
+      else if (enc == "rgb8") cv::cvtColor(mono, img, cv::COLOR_GRAY2RGB);
+      else if (enc == "bayer_rggb8") img = toBayerRggb(mono);
+      sensor_msgs::ImagePtr msg = cv_bridge::CvImage(h, enc, img).toImageMsg();
+      bag.write(ns + "/image_raw", ros::Time(receive), *msg);
+    }
+    if (args.camera_info != "none") {
+      sensor_msgs::CameraInfo info;
+      info.header = h;
+      info.width = cam.intrinsics.width;
+      info.height = cam.intrinsics.height;
+      if (args.camera_info == "nominal") {
+        const double fpx = args.focal_length_mm * 1e-3 / (args.pixel_size_um * 1e-6);
+        const double cx = (cam.intrinsics.width - 1) / 2.0, cy = (cam.intrinsics.height - 1) / 2.0;
+        info.distortion_model = "plumb_bob";
+        info.D = {0, 0, 0, 0, 0};
+        info.K = {fpx, 0, cx, 0, fpx, cy, 0, 0, 1};
+        info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+        info.P = {fpx, 0, cx, 0, 0, fpx, cy, 0, 0, 0, 1, 0};
+      }  // zeros: an uncalibrated camera_info_manager publishes K = 0
+      bag.write(ns + "/camera_info", ros::Time(receive + 0.0001), info);
+    }
+    if (args.capture_log) {
+      const PoseLine& p = poses[i];
+      turntable_calibration_msgs::SequencerProgress log;
+      log.header.stamp = ros::Time(stamp);
+      log.header.frame_id = p.camera;
+      log.pose_index = static_cast<int>(i) + 1;
+      log.pose_count = static_cast<int>(poses.size());
+      log.camera = p.camera;
+      log.outer = p.outer;
+      log.inner = p.inner;
+      log.segment = p.segment;
+      log.elapsed = stamp - args.start_time;
+      log.remaining = (caps.back().stamp - stamp);
+      log.state = "captured";
+      char key[160];
+      std::snprintf(key, sizeof(key), "%s/%s/%+.4f/%+.4f", p.segment.c_str(), p.camera.c_str(), p.outer * 180 / M_PI,
+                    p.inner * 180 / M_PI);
+      char pose_id[128];
+      std::snprintf(pose_id, sizeof(pose_id), "%s/%s/%04d", p.segment.c_str(), p.camera.c_str(), static_cast<int>(i) + 1);
+      double q[2], dq[2];
+      traj.state(caps[i].settle_stamp, q, dq);
+      std::ostringstream m;
+      m << "{\"format\": 1, \"key\": \"" << jsonEscape(key) << "\", \"pose_id\": \"" << jsonEscape(pose_id)
+        << "\", \"plan_digest\": \"sim\", \"image_seq\": " << h.seq << ", \"image_stamp_ns\": " << h.stamp.toNSec()
+        << ", \"triggered\": true, \"measured_outer\": " << fmt("%.12g", q[0]) << ", \"measured_inner\": "
+        << fmt("%.12g", q[1]) << ", \"settle_stamp_ns\": " << ros::Time(caps[i].settle_stamp).toNSec()
+        << ", \"attempts\": 1}";
+      log.message = m.str();
+      bag.write("/sequencer/capture_log", ros::Time(receive + 0.002), log);
+    }
+    if (!args.quiet && (i + 1 == frames.size() || (i + 1) % 50 == 0)) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::fprintf(stderr, "make_sim_bag: %zu/%zu images, %.1f s\n", i + 1, frames.size(), el);
+    }
+  }
+  writeJointStatesUntil(t_last);
+  bag.close();
+  if (!args.quiet)
+    std::fprintf(stderr, "make_sim_bag: wrote %s: %zu images, %u joint states, %.1f s of data\n", args.output.c_str(),
+                 frames.size(), js_seq, t_last - args.start_time);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args args = parseArgs(argc, argv);
+  try {
+    return run(args);
+  } catch (const rig_sim::SimWorldError& e) {
+    std::fprintf(stderr, "make_sim_bag: sim world: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "make_sim_bag: %s\n", e.what());
+    return 1;
+  }
+}
