@@ -1,0 +1,300 @@
+// Unit tests of the ROS-free positioning library on synthetic data with known truth.
+#include "multicam_positioning/calibration_file.h"
+#include "multicam_positioning/control_field_calibration.h"
+#include "multicam_positioning/multi_camera_pnp.h"
+#include "multicam_positioning/targets.h"
+
+#include <turntable_calibration_core/pose.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+using namespace multicam_positioning;
+using turntable_calibration::poseFromRpy;
+using turntable_calibration::rotationVector;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+CameraIntrinsics intrinsics(double fx, double cx) {
+  CameraIntrinsics K;
+  K.width = 1920;
+  K.height = 1080;
+  K.fx = fx;
+  K.fy = fx + 0.8;
+  K.cx = cx;
+  K.cy = 540.3;
+  K.dist = {-0.41, 0.24, 6e-4, -4e-4, -0.05};
+  return K;
+}
+
+// A two-camera rig like the paper's (camera 1 turned 31° about y, ~88 mm to the side) in a field
+// of points 1.5-5 m in front of it.
+struct Scene {
+  std::vector<CameraIntrinsics> K{intrinsics(1254.3, 963.2), intrinsics(1256.8, 957.4)};
+  std::vector<Eigen::Isometry3d> T_R_C{Eigen::Isometry3d::Identity(),
+                                       poseFromRpy(Eigen::Vector3d(-0.088, -0.0005, -0.019), 0.2 * kDeg, 31 * kDeg,
+                                                   -0.1 * kDeg)};
+  std::vector<Eigen::Vector3d> points;
+  explicit Scene(unsigned seed = 3, int n = 400) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> x(-3, 3), y(-1.5, 1.5), z(1.5, 5.0);
+    for (int i = 0; i < n; ++i) points.emplace_back(x(rng), y(rng), z(rng));
+  }
+  // Observations of the rig at T_W_R (points given in the rig frame at identity pose are moved).
+  std::vector<CameraObservations> observe(const Eigen::Isometry3d& T_W_R, double noise_px, std::mt19937* rng,
+                                          bool world_points = true) const {
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::vector<CameraObservations> out;
+    for (std::size_t c = 0; c < K.size(); ++c) {
+      CameraObservations o;
+      o.name = "cam" + std::to_string(c);
+      o.intrinsics = K[c];
+      o.T_rig_camera = T_R_C[c];
+      const Eigen::Isometry3d T_C_W = (T_W_R * T_R_C[c]).inverse();
+      for (const auto& p : points) {
+        const Eigen::Vector3d X_W = world_points ? T_W_R * p : p;
+        const Eigen::Vector3d X_C = T_C_W * X_W;
+        if (X_C.z() < 0.5 || std::hypot(X_C.x() / X_C.z(), X_C.y() / X_C.z()) > 0.8) continue;
+        Eigen::Vector2d uv;
+        if (!K[c].project(X_C, &uv) || uv.x() < 0 || uv.y() < 0 || uv.x() > 1919 || uv.y() > 1079) continue;
+        o.world_points.push_back(X_W);
+        o.pixels.push_back(uv + noise_px * Eigen::Vector2d(g(*rng), g(*rng)));
+      }
+      out.push_back(o);
+    }
+    return out;
+  }
+};
+
+Eigen::Matrix<double, 6, 1> poseError(const Eigen::Isometry3d& est, const Eigen::Isometry3d& truth) {
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = est.translation() - truth.translation();
+  e.tail<3>() = rotationVector(est.linear() * truth.linear().transpose());
+  return e;
+}
+
+const Eigen::Isometry3d kTruth = poseFromRpy(Eigen::Vector3d(0.4, -0.2, 0.3), 2 * kDeg, -5 * kDeg, 8 * kDeg);
+
+}  // namespace
+
+TEST(MultiCameraPnp, NoiseFreeRecoveryToNumericalPrecision) {
+  Scene s;
+  std::mt19937 rng(1);
+  const auto obs = s.observe(kTruth, 0.0, &rng);
+  ASSERT_GT(obs[0].pixels.size(), 50u);
+  ASSERT_GT(obs[1].pixels.size(), 50u);
+  const auto r = solveRigPose(obs);
+  const auto e = poseError(r.T_world_rig, kTruth);
+  EXPECT_LT(e.head<3>().norm(), 1e-9);
+  EXPECT_LT(e.tail<3>().norm(), 1e-10);
+  EXPECT_LT(r.rms_px, 1e-6);
+  EXPECT_EQ(r.num_points, static_cast<int>(obs[0].pixels.size() + obs[1].pixels.size()));
+}
+
+TEST(MultiCameraPnp, ErrorsConsistentWithCovariance) {
+  Scene s;
+  std::mt19937 rng(7);
+  const double sigma = 0.1;
+  PnpOptions o;
+  o.pixel_sigma = sigma;
+  o.robust_loss = "none";
+  double chi2 = 0.0;
+  const int trials = 60;
+  for (int t = 0; t < trials; ++t) {
+    const auto r = solveRigPose(s.observe(kTruth, sigma, &rng), o);
+    const auto e = poseError(r.T_world_rig, kTruth);
+    chi2 += e.dot(r.covariance.ldlt().solve(e));
+  }
+  chi2 /= trials;  // expected 6 (the dimension)
+  EXPECT_GT(chi2, 4.0);
+  EXPECT_LT(chi2, 8.5);
+}
+
+TEST(MultiCameraPnp, RobustLossResistsGrossOutliers) {
+  Scene s;
+  std::mt19937 rng(11);
+  auto obs = s.observe(kTruth, 0.1, &rng);
+  for (auto& c : obs)
+    for (std::size_t i = 0; i < c.pixels.size(); i += 10) c.pixels[i] += Eigen::Vector2d(25.0, -18.0);
+  PnpOptions robust;
+  robust.robust_loss = "cauchy";
+  robust.robust_scale_px = 0.5;
+  PnpOptions plain = robust;
+  plain.robust_loss = "none";
+  const auto er = poseError(solveRigPose(obs, robust).T_world_rig, kTruth);
+  const auto ep = poseError(solveRigPose(obs, plain).T_world_rig, kTruth);
+  EXPECT_LT(er.head<3>().norm(), 0.5e-3);
+  EXPECT_GT(ep.head<3>().norm(), 2.0 * er.head<3>().norm());
+}
+
+TEST(MultiCameraPnp, JointSolveBeatsEitherCameraAlone) {
+  // Each camera alone has a poorly determined depth; together they constrain it better.
+  Scene s;
+  std::mt19937 rng(5);
+  const auto obs = s.observe(kTruth, 0.1, &rng);
+  const auto joint = solveRigPose(obs);
+  const auto single = solveRigPose({obs[0]});
+  const double tj = joint.covariance.topLeftCorner<3, 3>().trace();
+  const double ts = single.covariance.topLeftCorner<3, 3>().trace();
+  EXPECT_LT(tj, ts);
+}
+
+TEST(MultiCameraPnp, StartsFromTheCameraThatSeesEnough) {
+  Scene s;
+  std::mt19937 rng(2);
+  auto obs = s.observe(kTruth, 0.0, &rng);
+  obs[0].pixels.resize(2);
+  obs[0].world_points.resize(2);
+  const auto r = solveRigPose(obs);
+  EXPECT_EQ(r.initial_camera, 1);
+  EXPECT_LT(poseError(r.T_world_rig, kTruth).norm(), 1e-8);
+}
+
+TEST(MultiCameraPnp, TooFewTargetsIsATypedError) {
+  Scene s;
+  std::mt19937 rng(2);
+  auto obs = s.observe(kTruth, 0.0, &rng);
+  for (auto& c : obs) {
+    c.pixels.resize(3);
+    c.world_points.resize(3);
+  }
+  try {
+    solveRigPose(obs);
+    FAIL() << "expected InsufficientTargets";
+  } catch (const InsufficientTargets& e) {
+    EXPECT_NE(std::string(e.what()).find("cam0: 3, cam1: 3"), std::string::npos) << e.what();
+  }
+  for (auto& c : obs) {
+    c.pixels.clear();
+    c.world_points.clear();
+  }
+  EXPECT_THROW(solveRigPose(obs), InsufficientTargets);
+  EXPECT_THROW(solveRigPose({}), InvalidInput);
+  obs = s.observe(kTruth, 0.0, &rng);
+  obs[1].pixels.pop_back();
+  EXPECT_THROW(solveRigPose(obs), InvalidInput);
+  obs = s.observe(kTruth, 0.0, &rng);
+  obs[0].pixels[0].x() = std::nan("");
+  EXPECT_THROW(solveRigPose(obs), InvalidInput);
+}
+
+TEST(MultiCameraPnp, DegenerateTargetsAreRefused) {
+  // Five points on one line cannot fix the rotation about that line.
+  Scene s;
+  std::vector<CameraObservations> obs(1);
+  obs[0].name = "cam0";
+  obs[0].intrinsics = s.K[0];
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d X(-0.5 + 0.15 * i, 0.1, 3.0);
+    Eigen::Vector2d uv;
+    s.K[0].project(X, &uv);
+    obs[0].world_points.push_back(X);
+    obs[0].pixels.push_back(uv);
+  }
+  EXPECT_THROW(solveRigPose(obs), turntable_calibration::CalibrationError);
+}
+
+TEST(ControlFieldCalibration, RecoversTheExtrinsicsOverSeveralPoses) {
+  Scene s(4, 600);
+  std::mt19937 rng(9);
+  std::vector<ControlFieldView> views;
+  for (int v = 0; v < 6; ++v) {
+    const Eigen::Isometry3d T = poseFromRpy(Eigen::Vector3d(0.1 * v, 0.05, -0.2), 0, (3.0 * v - 8) * kDeg, 0);
+    views.push_back({s.observe(T, 0.0, &rng)});
+  }
+  const auto cal = calibrateFromControlField(views, PnpOptions(), 3);
+  ASSERT_EQ(cal.cameras.size(), 2u);
+  EXPECT_EQ(cal.platform_frame, "cam0");
+  EXPECT_EQ(cal.method, "control_field");
+  EXPECT_TRUE(cal.cameras[0].T_platform_camera.isApprox(Eigen::Isometry3d::Identity()));
+  EXPECT_LT(poseError(cal.cameras[1].T_platform_camera, s.T_R_C[1]).norm(), 1e-8);
+  EXPECT_EQ(cal.cameras[1].num_views, 6);
+  EXPECT_LT(cal.cameras[1].translation_spread_m.norm(), 1e-8);
+  // With noise the spread is reported and the mean is close.
+  views.clear();
+  for (int v = 0; v < 6; ++v) {
+    const Eigen::Isometry3d T = poseFromRpy(Eigen::Vector3d(0.1 * v, 0.05, -0.2), 0, (3.0 * v - 8) * kDeg, 0);
+    views.push_back({s.observe(T, 0.1, &rng)});
+  }
+  const auto noisy = calibrateFromControlField(views);
+  EXPECT_LT(poseError(noisy.cameras[1].T_platform_camera, s.T_R_C[1]).head<3>().norm(), 2e-3);
+  EXPECT_GT(noisy.cameras[1].translation_spread_m.norm(), 1e-6);
+  EXPECT_THROW(calibrateFromControlField(views, PnpOptions(), 7), InsufficientTargets);
+  EXPECT_THROW(calibrateFromControlField({}), InsufficientTargets);
+}
+
+TEST(CalibrationFile, RoundTripAndCameraToCamera) {
+  Scene s;
+  RigCalibration c;
+  c.platform_frame = "cam0";
+  c.method = "control_field";
+  for (int i = 0; i < 2; ++i) {
+    CalibratedCamera cc;
+    cc.name = "cam" + std::to_string(i);
+    cc.intrinsics = s.K[i];
+    cc.T_platform_camera = s.T_R_C[i];
+    c.cameras.push_back(cc);
+  }
+  const auto back = readCalibrationString(calibrationToYaml(c, "# test\n"));
+  EXPECT_EQ(back.platform_frame, "cam0");
+  EXPECT_EQ(back.method, "control_field");
+  ASSERT_EQ(back.cameras.size(), 2u);
+  EXPECT_DOUBLE_EQ(back.cameras[1].intrinsics.fx, s.K[1].fx);
+  EXPECT_DOUBLE_EQ(back.cameras[1].intrinsics.dist[4], s.K[1].dist[4]);
+  EXPECT_LT(poseError(back.cameraToCamera("cam0", "cam1"), s.T_R_C[1]).norm(), 1e-10);
+  EXPECT_THROW(back.cameraToCamera("cam0", "cam7"), InvalidInput);
+  // The turntable calibration's layout (extra keys ignored).
+  const std::string turntable =
+      "turntable_frame: turntable_platform\ncameras:\n  cam0:\n    image_width: 1920\n    image_height: 1080\n"
+      "    camera_matrix: [1200, 0, 960, 0, 1200, 540, 0, 0, 1]\n    distortion_model: plumb_bob\n"
+      "    distortion_coefficients: [0, 0, 0, 0, 0]\n    T_platform_camera: [1,0,0,0.1, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"
+      "    rms_px: 0.1\n";
+  const auto t = readCalibrationString(turntable);
+  EXPECT_EQ(t.platform_frame, "turntable_platform");
+  EXPECT_DOUBLE_EQ(t.cameras[0].T_platform_camera.translation().x(), 0.1);
+  try {
+    readCalibrationString("cameras:\n  cam0:\n    image_width: 1920\n");
+    FAIL();
+  } catch (const TargetFileError& e) {
+    EXPECT_NE(std::string(e.what()).find("cameras.cam0.image_height"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(readCalibrationString(std::string(turntable).replace(turntable.find("1,0,0,0.1"), 9, "2,0,0,0.1")),
+               TargetFileError);
+}
+
+TEST(Targets, LoadsPointsAndBoardsAndNamesBadKeys) {
+  const std::string text =
+      "frame_id: world\ncontrol_points:\n  sigma_m: 0.0001\n  points:\n    - [1, 0.0, 1.0, 2.0]\n"
+      "    - [7, 1.0, 2.0, 3.0]\ncheckerboards:\n  - name: b\n    inner_corners: [9, 6]\n    square_size: 0.05\n"
+      "    T_world_board:\n      translation: [1, 2, 3]\n      rpy_deg: [0, 0, 90]\n";
+  const auto t = loadTargetsFromString(text, "t.yaml");
+  ASSERT_EQ(t.points.size(), 2u);
+  ASSERT_NE(t.point(7), nullptr);
+  EXPECT_DOUBLE_EQ(t.point(7)->position.z(), 3.0);
+  EXPECT_EQ(t.point(2), nullptr);
+  ASSERT_EQ(t.boards.size(), 1u);
+  EXPECT_LT((t.boards[0].corner(1) - Eigen::Vector3d(1, 2.05, 3)).norm(), 1e-12);  // x → y by the yaw
+  const auto back = loadTargetsFromString(targetsToYaml(t));
+  EXPECT_EQ(back.points.size(), 2u);
+  EXPECT_LT((back.boards[0].corner(10) - t.boards[0].corner(10)).norm(), 1e-9);
+  auto expectKey = [](const std::string& y, const std::string& key) {
+    try {
+      loadTargetsFromString(y, "t.yaml");
+      ADD_FAILURE() << "no error for " << y;
+    } catch (const TargetFileError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  expectKey("control_points:\n  points:\n    - [1, 0, 0, 1]\n    - [1, 0, 0, 2]\n", "t.yaml.control_points.points[1]");
+  expectKey("control_points:\n  points:\n    - [1, 0, 0]\n", "t.yaml.control_points.points[0]");
+  expectKey("control_points:\n  points:\n    - [1, 0, .nan, 1]\n", "points[0][2]");
+  expectKey("frame_id: world\n", "no targets");
+  expectKey("checkerboards:\n  - inner_corners: [6, 6]\n    square_size: 0.05\n    T_world_board: {matrix: "
+            "[1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1]}\n",
+            "symmetric");
+  EXPECT_THROW(loadTargets("/nonexistent/targets.yaml"), TargetFileError);
+}

@@ -1,0 +1,571 @@
+// The paper's validation (Xu et al. 2019, §4: Tables 2 and 3) re-run in simulation (issue 6).
+//
+//   rosrun multicam_positioning paper_validation [--sim-world config/sim_world.yaml]
+//       [--config config/validation_sim.yaml] [--grid coverage|paper] [--out DIR]
+//
+// 1. Turntable calibration: the core's calibrate() on simulated corner observations of the sim
+//    world (rig_sim's TRUE projections + Gaussian corner noise, encoder noise on the reported
+//    angles, the true turntable imperfections), over the grid of the config.
+// 2. Control-field calibration (the comparison method): a field of control points in a
+//    5 x 5 x 3 m volume whose catalogue carries 0.1 mm errors; at several rig poses each camera's
+//    pose by PnP, the camera-to-camera extrinsics averaged. It uses the intrinsics of the
+//    turntable calibration, so only the extrinsics differ between the two calibrations.
+// 3. Positioning: the rig on a linear rail, moved 5 times by 200 mm; at every position the
+//    multi-camera PnP against the (erroneous) catalogue with each calibration. Table 3: the
+//    displacement of the rig origin (cam0) from the first position and its error. Then the full
+//    pose error at every position, and a second run in which the rig also turns.
+// Prints the tables; writes the calibrations and the catalogue when --out is given.
+#include "multicam_positioning/calibration_file.h"
+#include "multicam_positioning/control_field_calibration.h"
+#include "multicam_positioning/multi_camera_pnp.h"
+#include "multicam_positioning/targets.h"
+
+#include <rig_sim/sim_world.h>
+#include <turntable_calibration_core/calibration.h>
+#include <turntable_calibration_core/pose.h>
+
+#include <yaml-cpp/yaml.h>
+
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <random>
+#include <string>
+#include <vector>
+
+using namespace multicam_positioning;
+namespace tc = turntable_calibration;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr double kArcsec = kDeg / 3600.0;
+
+struct Config {
+  unsigned seed = 6;
+  std::string grid = "coverage";
+  double step_deg = 3.0, half_outer_deg = 24.0, half_inner_deg = 12.0, margin_px = 10.0, corner_noise_px = 0.07;
+  std::string frame_id = "world";
+  Eigen::Vector3d vmin{-2.5, 0, 0}, vmax{2.5, 5, 3};
+  int num_points = 400;
+  double catalogue_sigma = 1e-4, centre_noise_px = 0.08, min_depth = 1.0, image_margin_px = 5.0;
+  int calibration_poses = 8;
+  double spread_x = 0.6, spread_yaw_deg = 10.0;
+  Eigen::Vector3d rail_origin{-0.5, -0.4, 1.5}, rail_dir{1, 0, 0}, rig_rpy_deg{-90, 0, 0};
+  double step_m = 0.2;
+  int moves = 5;
+  std::vector<double> turn_yaw_deg{0, 4, -3, 6, -5, 8};
+  int trials = 50;
+};
+
+std::vector<double> vec(const YAML::Node& n, std::size_t len, const std::string& key) {
+  if (!n.IsSequence() || (len && n.size() != len))
+    throw std::runtime_error("validation config: " + key + ": expected a list of " + std::to_string(len) + " numbers");
+  std::vector<double> v;
+  for (const auto& x : n) v.push_back(x.as<double>());
+  return v;
+}
+
+Config loadConfig(const std::string& path) {
+  Config c;
+  YAML::Node r;
+  try {
+    r = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+  auto req = [&](const YAML::Node& parent, const std::string& key, const std::string& where) {
+    const YAML::Node n = parent[key];
+    if (!n) throw std::runtime_error(path + ": " + where + key + ": required key is missing");
+    return n;
+  };
+  c.seed = req(r, "seed", "").as<unsigned>();
+  const auto t = req(r, "turntable_calibration", "");
+  c.grid = req(t, "grid", "turntable_calibration.").as<std::string>();
+  c.step_deg = req(t, "step_deg", "turntable_calibration.").as<double>();
+  const auto hr = vec(req(t, "half_range_deg", "turntable_calibration."), 2, "turntable_calibration.half_range_deg");
+  c.half_outer_deg = hr[0];
+  c.half_inner_deg = hr[1];
+  c.margin_px = req(t, "margin_px", "turntable_calibration.").as<double>();
+  c.corner_noise_px = req(t, "corner_noise_px", "turntable_calibration.").as<double>();
+  const auto f = req(r, "control_field", "");
+  const std::string cf = "control_field.";
+  c.frame_id = req(f, "frame_id", cf).as<std::string>();
+  auto v3 = [&](const YAML::Node& n, const std::string& k) {
+    const auto v = vec(n, 3, k);
+    return Eigen::Vector3d(v[0], v[1], v[2]);
+  };
+  c.vmin = v3(req(f, "volume_min", cf), cf + "volume_min");
+  c.vmax = v3(req(f, "volume_max", cf), cf + "volume_max");
+  c.num_points = req(f, "num_points", cf).as<int>();
+  c.catalogue_sigma = req(f, "catalogue_sigma_m", cf).as<double>();
+  c.centre_noise_px = req(f, "centre_noise_px", cf).as<double>();
+  c.min_depth = req(f, "min_depth_m", cf).as<double>();
+  c.image_margin_px = req(f, "image_margin_px", cf).as<double>();
+  c.calibration_poses = req(f, "calibration_poses", cf).as<int>();
+  const auto sp = vec(req(f, "calibration_spread", cf), 2, cf + "calibration_spread");
+  c.spread_x = sp[0];
+  c.spread_yaw_deg = sp[1];
+  const auto rl = req(r, "rail", "");
+  c.rail_origin = v3(req(rl, "origin", "rail."), "rail.origin");
+  c.rail_dir = v3(req(rl, "direction", "rail."), "rail.direction").normalized();
+  c.step_m = req(rl, "step_m", "rail.").as<double>();
+  c.moves = req(rl, "moves", "rail.").as<int>();
+  c.rig_rpy_deg = v3(req(rl, "rig_rpy_deg", "rail."), "rail.rig_rpy_deg");
+  c.turn_yaw_deg = vec(req(rl, "turn_yaw_deg", "rail."), c.moves + 1, "rail.turn_yaw_deg");
+  c.trials = req(rl, "monte_carlo_trials", "rail.").as<int>();
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. The turntable calibration on simulated corners.
+
+double centredOuter(const rig_sim::SimWorld& w, const rig_sim::CameraSpec& cam) {
+  const auto& b = w.board();
+  const Eigen::Vector3d centre_W(0.5 * (b.cols - 1) * b.square_size, 0.5 * (b.rows - 1) * b.square_size, 0.0);
+  double best = 0.0, best_err = 1e300;
+  for (double o = -80.0; o <= 80.0; o += 0.25) {
+    const Eigen::Vector3d X = w.T_camera_board(cam, o * kDeg, 0.0) * centre_W;
+    if (X.z() <= 0.0) continue;
+    const double err = std::abs(X.x() / X.z());
+    if (err < best_err) {
+      best_err = err;
+      best = o * kDeg;
+    }
+  }
+  return best;
+}
+
+struct TurntableRun {
+  tc::CalibrationResult result;
+  std::vector<int> images;  // per camera
+  std::string grid_text;
+};
+
+TurntableRun turntableCalibration(const rig_sim::SimWorld& w, const Config& cfg, std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  TurntableRun run;
+  std::vector<tc::Observation> obs;
+  const double enc = w.turntable().encoder_noise;
+  for (std::size_t c = 0; c < w.cameras().size(); ++c) {
+    const auto& cam = w.cameras()[c];
+    const double oc = centredOuter(w, cam);
+    std::vector<std::pair<double, double>> poses;
+    if (cfg.grid == "paper") {
+      for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) poses.emplace_back(oc + (a - 1.5) * cfg.step_deg * kDeg, (b - 1.5) * cfg.step_deg * kDeg);
+    } else if (cfg.grid == "coverage") {
+      const int na = static_cast<int>(std::floor(cfg.half_outer_deg / cfg.step_deg + 1e-9));
+      const int nb = static_cast<int>(std::floor(cfg.half_inner_deg / cfg.step_deg + 1e-9));
+      for (int a = -na; a <= na; ++a)
+        for (int b = -nb; b <= nb; ++b) poses.emplace_back(oc + a * cfg.step_deg * kDeg, b * cfg.step_deg * kDeg);
+    } else {
+      throw std::runtime_error("turntable_calibration.grid must be coverage or paper, got " + cfg.grid);
+    }
+    int used = 0;
+    for (const auto& [outer, inner] : poses) {
+      const auto proj = w.projectCorners(cam, outer, inner);
+      bool ok = true;
+      for (const auto& p : proj)
+        ok = ok && p.in_image && p.uv.x() >= cfg.margin_px && p.uv.y() >= cfg.margin_px &&
+             p.uv.x() <= cam.intrinsics.width - 1 - cfg.margin_px && p.uv.y() <= cam.intrinsics.height - 1 - cfg.margin_px;
+      if (!ok) continue;
+      tc::Observation o;
+      o.camera = static_cast<int>(c);
+      o.placement = 0;
+      o.outer = outer + enc * g(rng);  // reported encoder angles
+      o.inner = inner + enc * g(rng);
+      o.image_id = cam.name + "_" + std::to_string(used);
+      o.stamp = static_cast<double>(obs.size());
+      for (const auto& p : proj) {
+        o.corners.push_back(p.uv + cfg.corner_noise_px * Eigen::Vector2d(g(rng), g(rng)));
+        o.corner_ids.push_back(p.row * w.board().cols + p.col);
+      }
+      obs.push_back(o);
+      ++used;
+    }
+    run.images.push_back(used);
+    char buf[200];
+    std::snprintf(buf, sizeof(buf), "%s: %d of %zu poses (centre outer %.2f deg)", cam.name.c_str(), used, poses.size(),
+                  oc / kDeg);
+    run.grid_text += std::string(run.grid_text.empty() ? "" : "; ") + buf;
+  }
+  std::vector<tc::CameraSetup> setups;
+  for (const auto& cam : w.cameras()) {
+    tc::CameraSetup s;
+    s.name = cam.name;
+    s.initial = tc::CameraIntrinsics::fromDataSheet(cam.intrinsics.width, cam.intrinsics.height, 3.6e-3, 3e-6);
+    setups.push_back(s);
+  }
+  tc::PlacementSetup pl;
+  pl.board.cols = w.board().cols;
+  pl.board.rows = w.board().rows;
+  pl.board.square_size = w.board().square_size;
+  tc::SolveOptions so;
+  run.result = tc::calibrate(setups, {pl}, obs, so);
+  if (!run.result.usable()) {
+    std::string m = "the turntable calibration is not usable:";
+    for (const auto& e : run.result.errors) m += "\n  " + e;
+    throw std::runtime_error(m);
+  }
+  return run;
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2./3. The control field and the observations of the rig in it.
+
+struct Field {
+  std::vector<Eigen::Vector3d> truth;      // true point positions
+  std::vector<Eigen::Vector3d> catalogue;  // as measured (what the positioning knows)
+};
+
+Field makeField(const Config& cfg, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Field f;
+  for (int i = 0; i < cfg.num_points; ++i) {
+    Eigen::Vector3d p;
+    for (int k = 0; k < 3; ++k) p[k] = cfg.vmin[k] + u(rng) * (cfg.vmax[k] - cfg.vmin[k]);
+    f.truth.push_back(p);
+    f.catalogue.push_back(p + cfg.catalogue_sigma * Eigen::Vector3d(g(rng), g(rng), g(rng)));
+  }
+  return f;
+}
+
+// The true rig: cam0 is the rig frame; T_R_Cn from the true mounts.
+struct TrueRig {
+  std::vector<tc::CameraIntrinsics> K;
+  std::vector<Eigen::Isometry3d> T_R_C;
+  std::vector<std::string> names;
+};
+
+TrueRig trueRig(const rig_sim::SimWorld& w) {
+  TrueRig r;
+  for (const auto& c : w.cameras()) {
+    r.K.push_back(c.intrinsics);
+    r.T_R_C.push_back(w.cameras()[0].T_platform_camera.inverse() * c.T_platform_camera);
+    r.names.push_back(c.name);
+  }
+  return r;
+}
+
+// What each true camera of the rig at the true pose T_W_R sees: the true points through the true
+// lens, target-centre noise, paired with the CATALOGUE coordinates. Intrinsics and extrinsics of
+// the returned observations are those of `cal` (the calibration under test).
+std::vector<CameraObservations> observe(const TrueRig& rig, const Field& f, const Eigen::Isometry3d& T_W_R,
+                                        const Config& cfg, const std::vector<tc::CameraIntrinsics>& cal_K,
+                                        const std::vector<Eigen::Isometry3d>& cal_T_R_C, std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<CameraObservations> out;
+  for (std::size_t c = 0; c < rig.K.size(); ++c) {
+    CameraObservations o;
+    o.name = rig.names[c];
+    o.intrinsics = cal_K[c];
+    o.T_rig_camera = cal_T_R_C[c];
+    const auto& K = rig.K[c];
+    const double rmax = 0.95 * std::min(K.monotonicRadius(), 10.0);
+    const Eigen::Isometry3d T_C_W = (T_W_R * rig.T_R_C[c]).inverse();
+    for (std::size_t i = 0; i < f.truth.size(); ++i) {
+      const Eigen::Vector3d X = T_C_W * f.truth[i];
+      if (X.z() < cfg.min_depth || std::hypot(X.x() / X.z(), X.y() / X.z()) > rmax) continue;
+      Eigen::Vector2d uv;
+      if (!K.project(X, &uv)) continue;
+      const double m = cfg.image_margin_px;
+      if (uv.x() < m || uv.y() < m || uv.x() > K.width - 1 - m || uv.y() > K.height - 1 - m) continue;
+      o.world_points.push_back(f.catalogue[i]);
+      o.pixels.push_back(uv + cfg.centre_noise_px * Eigen::Vector2d(g(rng), g(rng)));
+    }
+    out.push_back(o);
+  }
+  return out;
+}
+
+Eigen::Isometry3d rigPose(const Config& cfg, double along_m, double yaw_deg) {
+  const auto& r = cfg.rig_rpy_deg;
+  Eigen::Isometry3d T = tc::poseFromRpy(cfg.rail_origin + along_m * cfg.rail_dir, r[0] * kDeg, r[1] * kDeg, r[2] * kDeg);
+  T.linear() = Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix() * T.linear();
+  return T;
+}
+
+// Roll, pitch, yaw (deg) of R = Rz(γ)·Ry(β)·Rx(α) (sim_world.yaml's convention), as (α, β, γ).
+Eigen::Vector3d rpyDeg(const Eigen::Matrix3d& R) {
+  const double beta = std::asin(-std::max(-1.0, std::min(1.0, R(2, 0))));
+  const double alpha = std::atan2(R(2, 1), R(2, 2));
+  const double gamma = std::atan2(R(1, 0), R(0, 0));
+  return Eigen::Vector3d(alpha, beta, gamma) / kDeg;
+}
+
+void makeDir(const std::string& d) {
+  std::string cur;
+  for (std::size_t i = 0; i <= d.size(); ++i) {
+    if (i == d.size() || d[i] == '/') {
+      if (!cur.empty()) mkdir(cur.c_str(), 0755);
+    }
+    if (i < d.size()) cur += d[i];
+  }
+}
+
+struct CalibrationUnderTest {
+  std::string name;
+  std::vector<tc::CameraIntrinsics> K;
+  std::vector<Eigen::Isometry3d> T_R_C;
+};
+
+struct RunResult {
+  // per calibration, per position
+  std::vector<std::vector<Eigen::Isometry3d>> est;
+  std::vector<Eigen::Isometry3d> truth;
+  std::vector<std::vector<int>> points;  // per position, per camera
+};
+
+RunResult runRail(const TrueRig& rig, const Field& field, const Config& cfg,
+                  const std::vector<CalibrationUnderTest>& cals, bool turn, std::mt19937& rng, const PnpOptions& po) {
+  RunResult rr;
+  rr.est.resize(cals.size());
+  for (int k = 0; k <= cfg.moves; ++k) {
+    const Eigen::Isometry3d T = rigPose(cfg, k * cfg.step_m, turn ? cfg.turn_yaw_deg[k] : 0.0);
+    rr.truth.push_back(T);
+    // The same images (same noise draw) for every calibration.
+    const std::mt19937 state = rng;
+    for (std::size_t c = 0; c < cals.size(); ++c) {
+      std::mt19937 r = state;
+      const auto obs = observe(rig, field, T, cfg, cals[c].K, cals[c].T_R_C, r);
+      if (c == 0) {
+        std::vector<int> n;
+        for (const auto& o : obs) n.push_back(static_cast<int>(o.pixels.size()));
+        rr.points.push_back(n);
+      }
+      rr.est[c].push_back(solveRigPose(obs, po).T_world_rig);
+      if (c + 1 == cals.size()) rng = r;
+    }
+  }
+  return rr;
+}
+
+double displacementError(const RunResult& rr, std::size_t c, int k, double* measured) {
+  const double d = (rr.est[c][k].translation() - rr.est[c][0].translation()).norm();
+  const double t = (rr.truth[k].translation() - rr.truth[0].translation()).norm();
+  if (measured) *measured = d;
+  return d - t;
+}
+
+void printDisplacementTable(const RunResult& rr, const std::vector<CalibrationUnderTest>& cals) {
+  std::printf("  %-4s %-14s", "No.", "true / mm");
+  for (std::size_t c = 1; c < cals.size(); ++c) std::printf(" %16s %10s", (cals[c].name + " / mm").c_str(), "error / mm");
+  std::printf(" %16s\n", (cals[0].name + " err / mm").c_str());
+  for (std::size_t k = 1; k < rr.truth.size(); ++k) {
+    const double t = (rr.truth[k].translation() - rr.truth[0].translation()).norm();
+    std::printf("  %-4zu %-14.4f", k, 1e3 * t);
+    for (std::size_t c = 1; c < cals.size(); ++c) {
+      double d;
+      const double e = displacementError(rr, c, static_cast<int>(k), &d);
+      std::printf(" %16.4f %10.4f", 1e3 * d, 1e3 * e);
+    }
+    std::printf(" %16.4f\n", 1e3 * displacementError(rr, 0, static_cast<int>(k), nullptr));
+  }
+}
+
+void printPoseErrors(const RunResult& rr, const std::vector<CalibrationUnderTest>& cals) {
+  std::printf("  %-4s %-12s", "pos", "points c0/c1");
+  for (const auto& c : cals) std::printf(" | %-26s", (c.name + ": dp / mm, dR / arcsec").c_str());
+  std::printf("\n");
+  for (std::size_t k = 0; k < rr.truth.size(); ++k) {
+    std::printf("  %-4zu %5d/%-6d", k, rr.points[k][0], rr.points[k].size() > 1 ? rr.points[k][1] : 0);
+    for (std::size_t c = 0; c < cals.size(); ++c) {
+      const Eigen::Isometry3d& E = rr.est[c][k];
+      const double dp = (E.translation() - rr.truth[k].translation()).norm();
+      const double dr = Eigen::AngleAxisd(E.linear() * rr.truth[k].linear().transpose()).angle();
+      std::printf(" | %12.4f %13.2f", 1e3 * dp, dr / kArcsec);
+    }
+    std::printf("\n");
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::runtime_error(a + " needs a value");
+      return argv[++i];
+    };
+    try {
+      if (a == "--sim-world") world_path = next();
+      else if (a == "--config") cfg_path = next();
+      else if (a == "--out") out_dir = next();
+      else if (a == "--grid") grid = next();
+      else if (a == "-h" || a == "--help") {
+        std::printf("usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n");
+        return 0;
+      } else {
+        std::fprintf(stderr, "paper_validation: unknown argument %s (try --help)\n", a.c_str());
+        return 2;
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "paper_validation: %s\n", e.what());
+      return 2;
+    }
+  }
+  try {
+    const rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(world_path);
+    Config cfg = loadConfig(cfg_path);
+    if (!grid.empty()) cfg.grid = grid;
+    if (world.cameras().size() < 2) throw std::runtime_error(world_path + ": the validation needs two cameras");
+    std::mt19937 rng(cfg.seed);
+    std::printf("Paper validation in simulation (Xu et al. 2019, Tables 2 and 3)\n");
+    std::printf("  sim world: %s\n  config:    %s\n\n", world_path.c_str(), cfg_path.c_str());
+
+    // 1. Turntable calibration.
+    const auto t0 = std::chrono::steady_clock::now();
+    const TurntableRun tt = turntableCalibration(world, cfg, rng);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("Turntable calibration (core calibrate(), joint solve, shared board pose, axis error model):\n");
+    if (cfg.grid == "coverage")
+      std::printf("  grid: coverage, %.0f deg lattice, outer +-%.0f deg x inner +-%.0f deg around each camera's centred pose,\n",
+                  cfg.step_deg, cfg.half_outer_deg, cfg.half_inner_deg);
+    else
+      std::printf("  grid: paper, 4x4 poses per camera at %.0f deg,\n", cfg.step_deg);
+    std::printf("        poses with the whole board %.0f px inside the image: %s\n", cfg.margin_px, tt.grid_text.c_str());
+    std::printf("  corners: rig_sim true projections + %.2f px noise; encoder noise %.2f arcsec; rms %.4f px; %.1f s\n\n",
+                cfg.corner_noise_px, world.turntable().encoder_noise / kArcsec, tt.result.rms_px, secs);
+
+    const TrueRig rig = trueRig(world);
+    std::vector<tc::CameraIntrinsics> K_tt;
+    std::vector<Eigen::Isometry3d> T_R_C_tt;
+    for (const auto& c : tt.result.cameras) {
+      K_tt.push_back(c.intrinsics);
+      T_R_C_tt.push_back(tt.result.cameras[0].T_platform_camera.inverse() * c.T_platform_camera);
+    }
+
+    // 2. Control field and its calibration (same intrinsics as the turntable calibration).
+    const Field field = makeField(cfg, rng);
+    std::vector<ControlFieldView> views;
+    for (int v = 0; v < cfg.calibration_poses; ++v) {
+      const double s = cfg.calibration_poses > 1 ? (2.0 * v / (cfg.calibration_poses - 1) - 1.0) : 0.0;
+      const double yaw = cfg.spread_yaw_deg * ((v % 2) ? 1.0 : -1.0) * std::abs(s);
+      const Eigen::Isometry3d T = rigPose(cfg, 0.5 * cfg.moves * cfg.step_m + s * cfg.spread_x, yaw);
+      views.push_back({observe(rig, field, T, cfg, K_tt, std::vector<Eigen::Isometry3d>(rig.K.size(), Eigen::Isometry3d::Identity()), rng)});
+    }
+    PnpOptions po;
+    po.robust_loss = "huber";
+    po.robust_scale_px = 1.0;
+    po.pixel_sigma = cfg.centre_noise_px;
+    const RigCalibration cf = calibrateFromControlField(views, po, 2);
+    std::vector<Eigen::Isometry3d> T_R_C_cf;
+    for (const auto& c : cf.cameras) T_R_C_cf.push_back(c.T_platform_camera);
+    std::printf("Control field: %d points in [%.1f, %.1f] x [%.1f, %.1f] x [%.1f, %.1f] m, catalogue sigma %.2f mm,\n",
+                cfg.num_points, cfg.vmin.x(), cfg.vmax.x(), cfg.vmin.y(), cfg.vmax.y(), cfg.vmin.z(), cfg.vmax.z(),
+                1e3 * cfg.catalogue_sigma);
+    std::printf("  target centres %.2f px noise; control-field calibration from %d rig poses (x +-%.1f m, yaw +-%.0f deg)\n",
+                cfg.centre_noise_px, cf.cameras[1].num_views, cfg.spread_x, cfg.spread_yaw_deg);
+    std::printf("  spread of T_cam0_cam1 over the poses: rotation %.1f arcsec, translation %.3f mm (1-sigma, norm)\n\n",
+                cf.cameras[1].rotation_spread_rad.norm() / kArcsec, 1e3 * cf.cameras[1].translation_spread_m.norm());
+
+    // Table 2.
+    const Eigen::Isometry3d T_true = rig.T_R_C[1], T_cf = T_R_C_cf[1], T_tt = T_R_C_tt[1];
+    const Eigen::Vector3d a_true = rpyDeg(T_true.linear()), a_cf = rpyDeg(T_cf.linear()), a_tt = rpyDeg(T_tt.linear());
+    std::printf("Table 2. Extrinsics RT, camera 2 (cam1) -> camera 1 (cam0): T_cam0_cam1, R = Rz(gamma) Ry(beta) Rx(alpha)\n");
+    std::printf("  %-9s %14s %14s %14s %12s %12s\n", "", "Control field", "Turntable", "Sim truth", "CF error", "TT error");
+    const char* an[3] = {"alpha/deg", "beta/deg", "gamma/deg"};
+    for (int i = 0; i < 3; ++i)
+      std::printf("  %-9s %14.5f %14.5f %14.5f %12.5f %12.5f\n", an[i], a_cf[i], a_tt[i], a_true[i], a_cf[i] - a_true[i],
+                  a_tt[i] - a_true[i]);
+    const char* tn[3] = {"Tx/mm", "Ty/mm", "Tz/mm"};
+    for (int i = 0; i < 3; ++i) {
+      const double c = 1e3 * T_cf.translation()[i], t = 1e3 * T_tt.translation()[i], s = 1e3 * T_true.translation()[i];
+      std::printf("  %-9s %14.4f %14.4f %14.4f %12.4f %12.4f\n", tn[i], c, t, s, c - s, t - s);
+    }
+    const double rot_cf = Eigen::AngleAxisd(T_cf.linear() * T_true.linear().transpose()).angle() / kArcsec;
+    const double rot_tt = Eigen::AngleAxisd(T_tt.linear() * T_true.linear().transpose()).angle() / kArcsec;
+    std::printf("  %-9s %14s %14s %14s %12.2f %12.2f\n", "|dR|/\"", "", "", "", rot_cf, rot_tt);
+    std::printf("  %-9s %14s %14s %14s %12.4f %12.4f\n\n", "|dT|/mm", "", "", "",
+                1e3 * (T_cf.translation() - T_true.translation()).norm(), 1e3 * (T_tt.translation() - T_true.translation()).norm());
+
+    // 3. The rail runs. Calibration 0 is the truth (noise floor), then control field, turntable.
+    const std::vector<CalibrationUnderTest> cals{{"True calib", rig.K, rig.T_R_C},
+                                                 {"Control field", K_tt, T_R_C_cf},
+                                                 {"Turntable", K_tt, T_R_C_tt}};
+    const RunResult run1 = runRail(rig, field, cfg, cals, false, rng, po);
+    std::printf("Table 3. Positioning accuracy: the rig moved %d times by %.0f mm along the rail; displacement of the\n",
+                cfg.moves, 1e3 * cfg.step_m);
+    std::printf("  rig origin (cam0) from the first position, measured with each calibration (one image set per position;\n");
+    std::printf("  last column: with the true calibration, the noise floor of the positioning itself)\n");
+    printDisplacementTable(run1, cals);
+    std::printf("\nFull pose error against the sim truth at every rail position (run 1, rig not turning):\n");
+    printPoseErrors(run1, cals);
+
+    const RunResult run2 = runRail(rig, field, cfg, cals, true, rng, po);
+    std::printf("\nRun 2: the rig also turns between positions (yaw about world z, deg:");
+    for (double y : cfg.turn_yaw_deg) std::printf(" %+.0f", y);
+    std::printf("); origin displacement:\n");
+    printDisplacementTable(run2, cals);
+    std::printf("\nFull pose error, run 2:\n");
+    printPoseErrors(run2, cals);
+
+    // Monte Carlo over the positioning noise (the calibrations fixed).
+    std::printf("\nMonte Carlo: %d repetitions of the positioning image noise (calibrations fixed): max |displacement error| / mm\n",
+                cfg.trials);
+    std::printf("  %-8s %14s %14s %14s\n", "run", "Control field", "Turntable", "True calib");
+    for (int turn = 0; turn < 2; ++turn) {
+      double mx[3] = {0, 0, 0};
+      for (int t = 0; t < cfg.trials; ++t) {
+        const RunResult rr = runRail(rig, field, cfg, cals, turn == 1, rng, po);
+        for (std::size_t c = 0; c < 3; ++c)
+          for (int k = 1; k <= cfg.moves; ++k) mx[c] = std::max(mx[c], std::abs(displacementError(rr, c, k, nullptr)));
+      }
+      std::printf("  %-8s %14.4f %14.4f %14.4f\n", turn ? "turning" : "straight", 1e3 * mx[1], 1e3 * mx[2], 1e3 * mx[0]);
+    }
+
+    double worst_tt = 0.0, worst_cf = 0.0;
+    for (const RunResult* rr : {&run1, &run2})
+      for (int k = 1; k <= cfg.moves; ++k) {
+        worst_cf = std::max(worst_cf, std::abs(displacementError(*rr, 1, k, nullptr)));
+        worst_tt = std::max(worst_tt, std::abs(displacementError(*rr, 2, k, nullptr)));
+      }
+    const bool pass = worst_tt <= 2e-4 && worst_tt < worst_cf;
+    std::printf("\nTarget (issue 6): every turntable displacement error <= 0.2 mm and smaller than the control field's:\n");
+    std::printf("  worst |error| over both runs: turntable %.4f mm, control field %.4f mm -> %s\n", 1e3 * worst_tt,
+                1e3 * worst_cf, pass ? "MET" : "NOT MET");
+
+    if (!out_dir.empty()) {
+      makeDir(out_dir + "/control_field");
+      makeDir(out_dir + "/turntable");
+      writeCalibrationFile(out_dir + "/control_field/calibration.yaml", cf,
+                           "# Control-field calibration (simulated, paper_validation). The platform frame is cam0:\n"
+                           "# T_platform_camera = T_cam0_camN (camera -> cam0, row-major 4x4, metres).\n");
+      RigCalibration ttc;
+      ttc.platform_frame = "turntable_platform";
+      ttc.method = "turntable";
+      for (std::size_t c = 0; c < tt.result.cameras.size(); ++c) {
+        CalibratedCamera cc;
+        cc.name = tt.result.cameras[c].name;
+        cc.intrinsics = K_tt[c];
+        cc.T_platform_camera = tt.result.cameras[c].T_platform_camera;
+        ttc.cameras.push_back(cc);
+      }
+      writeCalibrationFile(out_dir + "/turntable/calibration.yaml", ttc,
+                           "# Turntable calibration (simulated, paper_validation): the contract keys of calibration.yaml.\n");
+      TargetDescription td;
+      td.frame_id = cfg.frame_id;
+      td.point_sigma = cfg.catalogue_sigma;
+      for (std::size_t i = 0; i < field.catalogue.size(); ++i) td.points.push_back({static_cast<int>(i + 1), field.catalogue[i]});
+      std::FILE* f = std::fopen((out_dir + "/control_field_targets.yaml").c_str(), "w");
+      if (f) {
+        const std::string y = targetsToYaml(td, "# Simulated control field (catalogue, as measured): [id, x, y, z] in metres.\n");
+        std::fwrite(y.data(), 1, y.size(), f);
+        std::fclose(f);
+      }
+      std::printf("\nwrote %s/{turntable,control_field}/calibration.yaml and control_field_targets.yaml\n", out_dir.c_str());
+    }
+    return pass ? 0 : 3;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "paper_validation: %s\n", e.what());
+    return 1;
+  }
+}
