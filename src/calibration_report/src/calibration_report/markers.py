@@ -1,0 +1,217 @@
+"""rig_markers: the rig as rviz markers, from a calibration result.
+
+    rosrun calibration_report rig_markers _calibration:=/path/to/result[/calibration.yaml]
+
+Publishes (latched) `~topic` (visualization_msgs/MarkerArray, default /calibration/rig_markers):
+  - ns `frusta`: each camera's field of view as a pyramid of lines in its own optical frame (the
+    frame is the camera's name, e.g. `cam0`), built from its intrinsics and distortion;
+  - ns `camera_labels`: the camera names above the apexes;
+  - ns `board`: every board placement as a checkerboard (triangles) with its outline in
+    `~board_frame` (turntable_base), at T_base_board.
+Reloads calibration.yaml whenever it changes (checked every 1/`~rate` s); a file that disappears or
+is malformed keeps the last good markers and logs why.
+With `~publish_tf` it also broadcasts /tf_static `turntable_platform` -> camN from the file (for
+looking at a result without the calibration node).
+"""
+import math
+import os
+
+import numpy as np
+
+from . import geometry
+from .results import ResultFolder, ResultFolderError
+
+# rviz colours (r, g, b) of the cameras; the report's palette.
+CAMERA_RGB = [(0.12, 0.47, 0.71), (0.17, 0.63, 0.17), (0.58, 0.40, 0.74), (1.0, 0.50, 0.05),
+              (0.55, 0.34, 0.29), (0.09, 0.75, 0.81), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5)]
+
+
+def camera_rgb(i):
+    return CAMERA_RGB[i % len(CAMERA_RGB)]
+
+
+def frustum_segments(camera, depth, per_edge=6):
+    """Line segments (2N x 3, pairs) of a camera's frustum in its optical frame: the four edges from
+    the apex to the image corners and the (curved) image border at z = depth."""
+    apex, outline, corners = geometry.frustum(camera, depth, per_edge)
+    seg = []
+    for c in corners:
+        seg += [apex, c]
+    for a, b in zip(outline[:-1], outline[1:]):
+        seg += [a, b]
+    return np.array(seg)
+
+
+def _quaternion(R):
+    """(x, y, z, w) of a rotation matrix."""
+    w = math.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2.0
+    x = math.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2.0
+    y = math.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2.0
+    z = math.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2.0
+    x = math.copysign(x, R[2, 1] - R[1, 2])
+    y = math.copysign(y, R[0, 2] - R[2, 0])
+    z = math.copysign(z, R[1, 0] - R[0, 1])
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / n, y / n, z / n, w / n
+
+
+def build_markers(result, stamp, frustum_depth=0.15, board_frame="turntable_base", frame_prefix=""):
+    """visualization_msgs/MarkerArray for a ResultFolder (rospy messages; stamp a rospy.Time)."""
+    from geometry_msgs.msg import Point
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    arr = MarkerArray()
+    for i, cam in enumerate(result.cameras):
+        r, g, b = camera_rgb(i)
+        m = Marker()
+        m.header.frame_id = frame_prefix + cam.name
+        m.header.stamp = stamp
+        m.ns, m.id, m.type, m.action = "frusta", i, Marker.LINE_LIST, Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = 0.004
+        m.color = ColorRGBA(r, g, b, 1.0)
+        m.points = [Point(*p) for p in frustum_segments(cam, frustum_depth)]
+        m.frame_locked = True
+        arr.markers.append(m)
+        t = Marker()
+        t.header = m.header
+        t.ns, t.id, t.type, t.action = "camera_labels", i, Marker.TEXT_VIEW_FACING, Marker.ADD
+        t.pose.position.y = -0.02  # optical y is down: above the apex
+        t.pose.orientation.w = 1.0
+        t.scale.z = 0.03
+        t.color = ColorRGBA(r, g, b, 1.0)
+        t.text = cam.name
+        t.frame_locked = True
+        arr.markers.append(t)
+    for j, board in enumerate(result.boards):
+        qx, qy, qz, qw = _quaternion(board.T_base_board[:3, :3])
+        tx, ty, tz = board.T_base_board[:3, 3]
+        m = Marker()
+        m.header.frame_id = board_frame
+        m.header.stamp = stamp
+        m.ns, m.id, m.type, m.action = "board", 2 * j, Marker.TRIANGLE_LIST, Marker.ADD
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = tx, ty, tz
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = qx, qy, qz, qw
+        m.scale.x = m.scale.y = m.scale.z = 1.0
+        m.color = ColorRGBA(1.0, 1.0, 1.0, 1.0)
+        s = board.square_size
+        black, white = ColorRGBA(0.05, 0.05, 0.05, 1.0), ColorRGBA(0.95, 0.95, 0.95, 1.0)
+        # Squares from corner (-1, -1) to (cols, rows): the square whose top-left inner corner is (r, c).
+        for rr in range(-1, board.rows):
+            for cc in range(-1, board.cols):
+                x0, y0, x1, y1 = cc * s, rr * s, (cc + 1) * s, (rr + 1) * s
+                col = black if (rr + cc) % 2 == 0 else white
+                for p in ((x0, y0), (x1, y0), (x1, y1), (x0, y0), (x1, y1), (x0, y1)):
+                    m.points.append(Point(p[0], p[1], 0.0))
+                    m.colors.append(col)
+        arr.markers.append(m)
+        o = Marker()
+        o.header = m.header
+        o.ns, o.id, o.type, o.action = "board", 2 * j + 1, Marker.LINE_STRIP, Marker.ADD
+        o.pose = m.pose
+        o.scale.x = 0.006
+        o.color = ColorRGBA(0.9, 0.1, 0.1, 1.0)
+        o.points = [Point(*p) for p in board.outline()]
+        arr.markers.append(o)
+    return arr
+
+
+def with_deletions(arr, previous):
+    """Adds DELETE markers for the (ns, id, frame) of `previous` that `arr` no longer holds; returns
+    the keys of `arr`. (Not DELETEALL: with a DELETEALL first in the array, rviz 1.14 was seen to
+    draw the board, in the fixed frame, but none of the markers in the camera frames.)"""
+    from visualization_msgs.msg import Marker
+    keys = {(m.ns, m.id): m.header.frame_id for m in arr.markers}
+    for (ns, mid), frame in previous.items():
+        if (ns, mid) not in keys:
+            d = Marker()
+            d.header.frame_id = frame
+            d.ns, d.id, d.action = ns, mid, Marker.DELETE
+            arr.markers.append(d)
+    return keys
+
+
+def static_transforms(result, stamp, frame_prefix=""):
+    """geometry_msgs/TransformStamped turntable_platform -> camN from T_platform_camera."""
+    from geometry_msgs.msg import TransformStamped
+    out = []
+    for cam in result.cameras:
+        t = TransformStamped()
+        t.header.stamp = stamp
+        t.header.frame_id = result.turntable_frame
+        t.child_frame_id = frame_prefix + cam.name
+        T = cam.T_platform_camera
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = T[:3, 3]
+        q = _quaternion(T[:3, :3])
+        t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q
+        out.append(t)
+    return out
+
+
+def resolve_folder(path):
+    """A result folder from a folder or a calibration.yaml path."""
+    path = os.path.abspath(os.path.expanduser(path))
+    return os.path.dirname(path) if path.endswith(".yaml") else path
+
+
+def main():
+    import rospy
+    from visualization_msgs.msg import MarkerArray
+
+    rospy.init_node("rig_markers")
+    path = rospy.get_param("~calibration", "")
+    if not path:
+        rospy.logfatal("parameter ~calibration (%s) is required: a result folder or its calibration.yaml"
+                       % rospy.resolve_name("~calibration"))
+        raise SystemExit(2)
+    folder = resolve_folder(path)
+    depth = float(rospy.get_param("~frustum_depth", 0.15))
+    rate = float(rospy.get_param("~rate", 1.0))
+    board_frame = str(rospy.get_param("~board_frame", "turntable_base"))
+    prefix = str(rospy.get_param("~frame_prefix", ""))
+    publish_tf = bool(rospy.get_param("~publish_tf", False))
+    if not depth > 0 or not rate > 0:
+        rospy.logfatal("parameters ~frustum_depth and ~rate must be positive (got %g, %g)" % (depth, rate))
+        raise SystemExit(2)
+    topic = str(rospy.get_param("~topic", "/calibration/rig_markers"))
+    pub = rospy.Publisher(topic, MarkerArray, queue_size=1, latch=True)
+    tf_pub = None
+    if publish_tf:
+        import tf2_ros
+        tf_pub = tf2_ros.StaticTransformBroadcaster()
+    calib = os.path.join(folder, "calibration.yaml")
+    state = {"mtime": None, "problem": None, "published": {}}
+
+    def check(_event=None):
+        try:
+            st = os.stat(calib)
+            key = (st.st_mtime_ns, st.st_size, st.st_ino)
+        except OSError:
+            key = None
+        if key == state["mtime"]:
+            return
+        try:
+            result = ResultFolder(folder)
+        except (ResultFolderError, OSError, ValueError, TypeError) as e:
+            msg = str(e)
+            if msg != state["problem"]:
+                rospy.logwarn("rig_markers: %s (keeping the last markers)" % msg)
+                state["problem"] = msg
+            state["mtime"] = key
+            return
+        state["mtime"], state["problem"] = key, None
+        now = rospy.Time.now()
+        # Stamp 0: rviz draws the markers at the latest transform of their frame, so the frusta
+        # follow the turntable (a real stamp would be looked up once, before the motion).
+        arr = build_markers(result, rospy.Time(0), depth, board_frame, prefix)
+        state["published"] = with_deletions(arr, state["published"])
+        pub.publish(arr)
+        if tf_pub is not None:
+            tf_pub.sendTransform(static_transforms(result, now, prefix))
+        rospy.loginfo("rig_markers: %d camera frusta and %d board(s) from %s"
+                      % (len(result.cameras), len(result.boards), calib))
+
+    check()
+    rospy.Timer(rospy.Duration(1.0 / rate), check)
+    rospy.spin()
