@@ -268,7 +268,12 @@ def turntable_poses(result, out_dir):
         outer = np.degrees([o["outer"] for o in obs])
         inner = np.degrees([o["inner"] for o in obs])
         rms = np.array([rms_of.get(o["image"], np.nan) for o in obs])
-        sc = ax.scatter(outer, inner, c=rms, cmap="plasma", vmin=vmin, vmax=vmax, s=90, edgecolor="k", lw=0.5, zorder=3)
+        if np.isfinite(rms).any():
+            sc = ax.scatter(outer, inner, c=rms, cmap="plasma", vmin=vmin, vmax=vmax, s=90, edgecolor="k", lw=0.5,
+                            zorder=3)
+        else:  # no residuals (a failed calibration): the poses only
+            ax.scatter(outer, inner, color=camera_colour([c.name for c in result.cameras].index(name)), s=90,
+                       edgecolor="k", lw=0.5, zorder=3)
         bad = np.array([bad_of.get(o["image"], False) for o in obs])
         if bad.any():
             ax.scatter(outer[bad], inner[bad], s=260, facecolor="none", edgecolor=OUTLIER, lw=2, zorder=4,
@@ -285,8 +290,9 @@ def turntable_poses(result, out_dir):
         ax.set_ylabel("inner angle (deg, about platform X)")
         ax.set_title("%s: %d poses" % (name, len(obs)), fontsize=11)
         ax.grid(True, alpha=0.3)
-    cb = fig.colorbar(sc, ax=list(axes[0]), fraction=0.03, pad=0.03)
-    cb.set_label("image RMS (px)")
+    if sc is not None:
+        cb = fig.colorbar(sc, ax=list(axes[0]), fraction=0.03, pad=0.03)
+        cb.set_label("image RMS (px)")
     fig.suptitle("Turntable poses of the capture grid (line: capture order)", fontsize=12)
     return _save(fig, out_dir, "turntable_poses.png")
 

@@ -14,7 +14,8 @@ import sys
 import numpy as np
 
 from . import figures, geometry
-from .results import ResultFolder, ResultFolderError, rotation_angle, rotation_to_rpy
+from .results import (CalibrationFailed, FailedFolder, ResultFolder, ResultFolderError, rotation_angle,
+                      rotation_to_rpy)
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 
@@ -195,15 +196,72 @@ img { max-width: 100%; border: 1px solid #ddd; margin: 6px 0; }
 """
 
 
+def _head(title):
+    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>%s</title><style>%s</style>"
+            "</head><body>" % (html.escape(title), CSS))
+
+
+def _files(directory):
+    out = ["<h2>Files</h2><ul>"]
+    for f in sorted(os.listdir(directory)):
+        if os.path.isfile(os.path.join(directory, f)) and ".previous-" not in f:
+            out.append('<li><a href="../%s">%s</a></li>' % (html.escape(f), html.escape(f)))
+    out.append("</ul></body></html>")
+    return "\n".join(out)
+
+
+def _write(out_dir, parts):
+    path = os.path.join(out_dir, "index.html")
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write("\n".join(parts))
+    os.replace(tmp, path)
+    return path
+
+
+def write_failure_report(folder, out_dir):
+    """The report of a failed calibration: why, and what was observed (poses, coverage)."""
+    parts = [_head("Calibration failed")]
+    add = parts.append
+    add("<h1>Turntable calibration: FAILED</h1>")
+    add("<p>Result folder <code>%s</code>. The solver refused to give a result (%s), so there is no "
+        "calibration.yaml. Below: why, and what the data cover.</p>"
+        % (html.escape(folder.directory), html.escape(os.path.basename(folder.failure.path))))
+    add("<h2>Why</h2>")
+    for e in folder.errors:
+        add('<div class="warning"><b>Error:</b> %s</div>' % html.escape(e))
+    for w in folder.warnings:
+        add('<div class="note"><b>Solver note:</b> %s</div>' % html.escape(w))
+    name = figures.turntable_poses(folder, out_dir)
+    if name:
+        add("<h2>Turntable poses</h2><img src=\"%s\" alt=\"turntable poses\">" % name)
+    for i, cam in enumerate(folder.cameras):
+        name = figures.coverage_map(folder, i, out_dir)
+        if name:
+            add("<h2>Camera %s</h2><img src=\"%s\" alt=\"coverage\">" % (html.escape(cam.name), name))
+    if folder.rejected:
+        add("<h2>Images not used</h2>")
+        add(_table(["camera", "stamp", "reason"], [[r.get("camera", ""), r.get("stamp", ""), r.get("reason", "")]
+                                                   for r in folder.rejected]))
+    add(_files(folder.directory))
+    return _write(out_dir, parts)
+
+
 def write_report(directory, out_dir=None):
-    """Writes the report; returns the path of index.html. Raises ResultFolderError."""
-    result = ResultFolder(directory)
+    """Writes the report; returns the path of index.html. Raises ResultFolderError (not for a failed
+    calibration: that gets a report of its reasons and observations, and CalibrationFailed is
+    not raised)."""
+    try:
+        result = ResultFolder(directory)
+    except CalibrationFailed as failure:
+        folder = FailedFolder(directory, failure)
+        out_dir = out_dir or os.path.join(folder.directory, "report")
+        os.makedirs(out_dir, exist_ok=True)
+        return write_failure_report(folder, out_dir)
     out_dir = out_dir or os.path.join(result.directory, "report")
     os.makedirs(out_dir, exist_ok=True)
-    parts = []
+    parts = [_head("Calibration report")]
     add = parts.append
-    add("<!DOCTYPE html><html><head><meta charset='utf-8'><title>Calibration report</title><style>%s</style>"
-        "</head><body>" % CSS)
     add("<h1>Turntable calibration report</h1>")
     add("<p>Result folder <code>%s</code>, solved %s.</p>" % (html.escape(result.directory), html.escape(result.created)))
     summary = [["cameras", ", ".join(c.name for c in result.cameras)],
@@ -275,17 +333,8 @@ def write_report(directory, out_dir=None):
                          b.num_images, t, rpy])
         add(_table(["board", "size", "images", "T_base_board translation", "rotation"], rows))
 
-    add("<h2>Files</h2><ul>")
-    for f in sorted(os.listdir(result.directory)):
-        if os.path.isfile(os.path.join(result.directory, f)) and ".previous-" not in f:
-            add('<li><a href="../%s">%s</a></li>' % (html.escape(f), html.escape(f)))
-    add("</ul></body></html>")
-    path = os.path.join(out_dir, "index.html")
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write("\n".join(parts))
-    os.replace(tmp, path)
-    return path
+    add(_files(result.directory))
+    return _write(out_dir, parts)
 
 
 def main(argv=None):
@@ -300,5 +349,7 @@ def main(argv=None):
     except ResultFolderError as e:
         print("calibration_report: %s" % e, file=sys.stderr)
         return 1
+    if not os.path.exists(os.path.join(a.directory, "calibration.yaml")):
+        print("calibration_report: the calibration failed; the report says why", file=sys.stderr)
     print(path)
     return 0

@@ -131,6 +131,42 @@ class Relative:
         self.translation_sigma = np.asarray(d.get("translation_sigma_m", [np.nan] * 3), dtype=float)
 
 
+class CalibrationFailed(ResultFolderError):
+    """The folder holds calibration_failed.yaml instead of calibration.yaml."""
+
+    def __init__(self, path, errors, warnings):
+        super().__init__("%s: the calibration failed, no calibration.yaml was written:\n  - %s"
+                         % (path, "\n  - ".join(errors)))
+        self.path, self.errors, self.warnings = path, errors, warnings
+
+
+class ObservedCamera:
+    """A camera known only from observations.yaml (its image size), for a failed calibration."""
+
+    def __init__(self, d, where):
+        self.name = str(_key(d, "name", where))
+        self.width = int(_key(d, "image_width", where))
+        self.height = int(_key(d, "image_height", where))
+
+
+class FailedFolder:
+    """What a failed calibration leaves: the reasons and the observations (no estimates)."""
+
+    def __init__(self, directory, failure):
+        self.directory = os.path.abspath(directory)
+        self.failure = failure
+        self.errors, self.warnings = failure.errors, failure.warnings
+        path = os.path.join(self.directory, "observations.yaml")
+        o = _load(path, required=False) or {}
+        self.cameras = [ObservedCamera(c, "%s: cameras[%d]" % (path, i)) for i, c in enumerate(o.get("cameras") or [])]
+        self.images, self.corners, self.boards, self.turntable = [], np.zeros((0, 7)), [], []
+        ResultFolder._load_observations(self)
+        self.rejected = list(o.get("rejected") or [])
+
+    def camera_corners(self, name):
+        return self.corners
+
+
 class ResultFolder:
     """All of a result folder that the report and the exports use."""
 
@@ -140,8 +176,8 @@ class ResultFolder:
         failed = os.path.join(self.directory, "calibration_failed.yaml")
         if not os.path.exists(self.calibration_path) and os.path.exists(failed):
             f = _load(failed)
-            raise ResultFolderError("%s: the calibration failed, no calibration.yaml was written:\n  - %s"
-                                    % (failed, "\n  - ".join(str(e) for e in f.get("errors", []))))
+            raise CalibrationFailed(failed, [str(e) for e in f.get("errors") or []],
+                                    [str(w) for w in f.get("warnings") or []])
         c = _load(self.calibration_path)
         where = self.calibration_path
         self.raw = c

@@ -1,0 +1,164 @@
+"""The operator's report (issue 7): calibration_report on a real result folder.
+
+The folder comes from the real offline solver (calibrate_bag --observations) on synthetic detections
+of the paper's rig with known truth and one corrupted corner (test/calibration_fixture.py). Needs the
+workspace built and sourced (scripts/env.sh); no ROS master.
+"""
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+import calibration_fixture
+import harness
+
+sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
+
+
+def run(*args, timeout=100):
+    env = harness.ros_env("http://127.0.0.1:1")
+    return subprocess.run(list(args), env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def result_dir(tmp_path_factory):
+    try:
+        return calibration_fixture.make_result_folder(str(tmp_path_factory.mktemp("calib")))
+    except FileNotFoundError as e:
+        pytest.skip(str(e))
+
+
+@pytest.fixture(scope="module")
+def report(result_dir):
+    p = run("rosrun", "calibration_report", "calibration_report", result_dir)
+    assert p.returncode == 0, p.stdout + p.stderr
+    index = os.path.join(result_dir, "report", "index.html")
+    assert p.stdout.strip().endswith(index)
+    with open(index) as f:
+        return f.read()
+
+
+def png_pixels(path):
+    import matplotlib.image
+    return matplotlib.image.imread(path)
+
+
+def test_every_figure_is_written_and_not_blank(result_dir, report):
+    names = re.findall(r'<img src="([^"]+)"', report)
+    expected = {"rig_3d.png", "turntable_poses.png", "image_rms.png"}
+    for cam in ("cam0", "cam1"):
+        expected |= {cam + "_errors.png", cam + "_residual_vectors.png", cam + "_coverage.png"}
+    assert set(names) == expected
+    for n in names:
+        img = png_pixels(os.path.join(result_dir, "report", n))
+        assert img.shape[0] >= 400 and img.shape[1] >= 600, (n, img.shape)
+        rgb = img[..., :3]
+        # Not blank: a good share of the pixels differs from the background, in more than grey.
+        assert (rgb < 0.9).mean() > 0.02, n
+        assert np.ptp(rgb, axis=2).max() > 0.3, n + " has no colour"
+
+
+def test_parameter_table_has_every_parameter_with_its_sigma(result_dir, report):
+    with open(os.path.join(result_dir, "calibration.yaml")) as f:
+        calib = yaml.safe_load(f)
+    text = report
+    row_re = r"<tr><td>%s</td><td>[^<]*</td><td>([^<]*)</td><td>([^<]*)</td></tr>"
+    for cam, c in calib["cameras"].items():
+        section = text.split("<h2>Camera %s</h2>" % cam, 1)[1]
+        for name, e in c["intrinsics"].items():
+            row = re.search(row_re % name, section)
+            assert row, (cam, name)
+            if e.get("unit") == "px":
+                assert row.group(1) == "%.3f px" % e["value"] and row.group(2) == "%.3f px" % e["sigma"]
+        for name, e in c["T_platform_camera_parameters"].items():
+            row = re.search(row_re % name, section)
+            assert row, (cam, name)
+            if e["unit"] == "m":
+                assert row.group(1) == "%.3f mm" % (1e3 * e["value"])
+                assert row.group(2) == "%.3f mm" % (1e3 * e["sigma"])
+    turntable = text.split("<h2>Turntable</h2>", 1)[1]
+    for name in calib["turntable"]:
+        assert re.search(row_re % name, turntable), name
+    assert "cam0 &rarr; cam1" in report
+    # The camera-to-camera distance is the truth's 90.03 mm (fixture: (-88, -0.5, -19) mm).
+    dist = float(re.search(r"</td><td>([0-9.]+) mm</td>", text.split("Camera to camera", 1)[1]).group(1))
+    assert abs(dist - 90.03) < 3.0, dist
+
+
+def test_warnings_in_plain_words(report):
+    text = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", report))
+    # The corrupted corner (fixture: cam0, its 6th image, 7.2 px off) is reported as an outlier.
+    assert "1 corner(s) in 1 image(s) were flagged as outliers" in text
+    # Kalibr cannot hold k3 = -0.05 of this wide lens: the cost is said in pixels.
+    assert re.search(r"cam0: Kalibr&#x27;s camchain.yaml \(radtan model\) has no k3 .* moves the image corners by "
+                     r"[0-9.]+ px", text), text[:3000]
+    # The paper grid (4x4 at 3 deg) leaves the image borders empty.
+    assert re.search(r"cam1: detected corners cover only \d+ % of the image", text)
+
+
+def test_outlier_is_drawn_in_the_error_scatter(result_dir, report):
+    img = png_pixels(os.path.join(result_dir, "report", "cam0_errors.png"))[..., :3]
+    red = (img[..., 0] > 0.75) & (img[..., 1] < 0.3) & (img[..., 2] < 0.3)
+    assert red.sum() > 20  # the red cross of the outlier (and its legend entry)
+    img1 = png_pixels(os.path.join(result_dir, "report", "cam1_errors.png"))[..., :3]
+    red1 = (img1[..., 0] > 0.75) & (img1[..., 1] < 0.3) & (img1[..., 2] < 0.3)
+    assert red1.sum() == 0  # cam1 has none
+
+
+def test_failed_calibration_gets_a_report_of_why(tmp_path):
+    try:
+        res = calibration_fixture.make_result_folder(str(tmp_path), single_axis=True, outliers=())
+    except FileNotFoundError as e:
+        pytest.skip(str(e))
+    except RuntimeError as e:  # calibrate_bag refuses (exit 1) and writes calibration_failed.yaml
+        res = os.path.join(str(tmp_path), "result")
+        assert os.path.exists(os.path.join(res, "calibration_failed.yaml")), str(e)
+    assert not os.path.exists(os.path.join(res, "calibration.yaml"))
+    p = run("rosrun", "calibration_report", "calibration_report", res)
+    assert p.returncode == 0, p.stderr
+    assert "the calibration failed" in p.stderr
+    with open(os.path.join(res, "report", "index.html")) as f:
+        html = f.read()
+    assert "FAILED" in html and "the inner axis never moved" in html
+    assert os.path.exists(os.path.join(res, "report", "turntable_poses.png"))
+    assert os.path.exists(os.path.join(res, "report", "cam0_coverage.png"))
+
+
+def test_not_a_result_folder_fails_naming_the_file(tmp_path):
+    p = run("rosrun", "calibration_report", "calibration_report", str(tmp_path))
+    assert p.returncode == 1
+    assert "calibration.yaml: no such file" in p.stderr
+    (tmp_path / "calibration.yaml").write_text("cameras: {cam0: {image_width: 10}}\n")
+    p = run("rosrun", "calibration_report", "calibration_report", str(tmp_path))
+    assert p.returncode == 1 and "missing key 'image_height'" in p.stderr, p.stderr
+
+
+def test_undistort_inverts_the_distortion():
+    from calibration_report import geometry
+    K = np.array([[1255.3, 0, 962.4], [0, 1254.6, 538.1], [0, 0, 1.0]])
+    dist = np.array([-0.41, 0.24, 3e-4, -2e-4, -0.05])
+    uv = np.array([[0.0, 0.0], [1919.0, 1079.0], [962.4, 538.1], [100.0, 900.0]])
+    xy, ok = geometry.undistort(K, dist, uv)
+    assert ok.all()
+    back = geometry.project(K, dist, np.concatenate([xy, np.ones((4, 1))], axis=1))
+    assert np.abs(back - uv).max() < 1e-6
+
+
+def test_radtan_costs_vanish_without_k3():
+    from calibration_report import report
+    from calibration_report.results import Camera
+    d = {"image_width": 1920, "image_height": 1080, "camera_matrix": [1255.3, 0, 962.4, 0, 1254.6, 538.1, 0, 0, 1],
+         "distortion_model": "plumb_bob", "distortion_coefficients": [-0.41, 0.24, 3e-4, -2e-4, 0.0],
+         "T_platform_camera": np.eye(4).ravel().tolist()}
+    cam = Camera("c", d, "test")
+    c = report.radtan_costs(cam)
+    assert c["drop_image"] < 1e-6 and c["refit_image"] < 1e-6
+    assert report.k3_corner_shift_px(cam) == 0.0
+    d["distortion_coefficients"][4] = -0.05
+    cam = Camera("c", d, "test")
+    c = report.radtan_costs(cam)
+    assert c["drop_image"] > 50 and 0 < c["refit_image"] < c["drop_image"]
