@@ -84,38 +84,50 @@ Args parseArgs(int argc, char** argv) {
   return a;
 }
 
-bool fileExists(const std::string& p) {
-  struct stat st;
-  return stat(p.c_str(), &st) == 0;
-}
-
-// Opens a bag; an unindexed (truncated, e.g. by a killed recorder) bag is reindexed into a
-// temporary copy with `rosbag reindex`, and what is readable is used.
+// Opens a bag; an unindexed bag (the recorder was killed before closing it) or a truncated one
+// (an interrupted copy) is reindexed into a temporary copy with `rosbag reindex`, and what is
+// readable is used.
 std::unique_ptr<rosbag::Bag> openBag(const std::string& path, std::vector<std::string>* temp_files) {
-  if (!fileExists(path)) throw std::runtime_error(path + ": no such file");
+  struct stat st;
+  if (stat(path.c_str(), &st) != 0) throw std::runtime_error(path + ": no such file");
+  if (st.st_size == 0) throw std::runtime_error(path + ": the file is empty (0 bytes), not a bag");
+  {
+    char head[13] = {0};
+    FILE* f = std::fopen(path.c_str(), "rb");
+    const size_t n = f ? std::fread(head, 1, sizeof(head), f) : 0;
+    if (f) std::fclose(f);
+    if (n < sizeof(head) || std::string(head, sizeof(head)) != "#ROSBAG V2.0\n")
+      throw std::runtime_error(path + ": not a ROS bag (format 2.0): its first line is not '#ROSBAG V2.0'");
+  }
   auto bag = std::make_unique<rosbag::Bag>();
+  std::string problem;
   try {
     bag->open(path, rosbag::bagmode::Read);
     return bag;
   } catch (const rosbag::BagUnindexedException&) {
-    std::fprintf(stderr, "%s: the bag is not indexed (the recorder was stopped before closing it); reindexing a copy and using what is readable\n",
-                 path.c_str());
+    problem = "the bag is not indexed (the recorder was stopped before closing it)";
   } catch (const rosbag::BagException& e) {
-    throw std::runtime_error(path + ": not a readable bag: " + e.what());
+    problem = std::string("the bag is truncated or damaged (") + e.what() + ")";
   }
+  std::fprintf(stderr, "%s: %s; reindexing a copy and using what is readable\n", path.c_str(), problem.c_str());
   char dir_tmpl[] = "/tmp/calibrate_bag_XXXXXX";
   if (!mkdtemp(dir_tmpl)) throw std::runtime_error("cannot create a temporary folder");
-  const std::string copy = std::string(dir_tmpl) + "/reindexed.bag";
-  const std::string cmd = "cp '" + path + "' '" + copy + "' && rosbag reindex --output-dir '" + dir_tmpl + "/out' '" +
-                          copy + "' >/dev/null 2>&1";
   temp_files->push_back(dir_tmpl);
-  if (std::system(cmd.c_str()) != 0) throw std::runtime_error(path + ": the bag is truncated and rosbag reindex could not repair it");
+  const std::string dir = dir_tmpl;
+  const std::string copy = dir + "/reindexed.bag";
+  const std::string cmd = "cp '" + path + "' '" + copy + "' && mkdir -p '" + dir + "/out' && rosbag reindex --output-dir '" +
+                          dir + "/out' '" + copy + "' >/dev/null 2>&1";
+  if (std::system(cmd.c_str()) != 0)
+    throw std::runtime_error(path + ": " + problem + ", and rosbag reindex could not repair it");
   bag = std::make_unique<rosbag::Bag>();
   try {
-    bag->open(std::string(dir_tmpl) + "/out/reindexed.bag", rosbag::bagmode::Read);
+    bag->open(dir + "/out/reindexed.bag", rosbag::bagmode::Read);
   } catch (const rosbag::BagException& e) {
     throw std::runtime_error(path + ": unreadable even after reindexing: " + e.what());
   }
+  rosbag::View v(*bag);
+  std::fprintf(stderr, "%s: %u messages readable after reindexing (%.1f s of data); the rest of the file is lost\n",
+               path.c_str(), v.size(), v.size() ? (v.getEndTime() - v.getBeginTime()).toSec() : 0.0);
   return bag;
 }
 
@@ -175,7 +187,12 @@ int run(const Args& args) {
     std::fprintf(stderr, "%zu observations of %zu cameras read from %s\n", data.observations.size(), data.cameras.size(),
                  args.observations.c_str());
   } else {
-    std::vector<std::string> temps;
+    // Reindexed copies of truncated bags, removed on every way out.
+    struct TempDirs : std::vector<std::string> {
+      ~TempDirs() {
+        for (const auto& t : *this) std::system(("rm -rf '" + t + "'").c_str());
+      }
+    } temps;
     std::vector<std::unique_ptr<rosbag::Bag>> bags;
     try {
       for (const auto& b : args.bags) bags.push_back(openBag(b, &temps));
@@ -183,13 +200,22 @@ int run(const Args& args) {
       std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
       return 3;
     }
-    CalibrationSession session(config);
     // Which topics are there?
     std::set<std::string> present;
     for (const auto& b : bags) {
       rosbag::View v(*b);
       for (const auto* c : v.getConnections()) present.insert(c->topic);
     }
+    // A bag of `rosbag record /camN/image_raw/compressed` for a configured /camN/image_raw: use
+    // the compressed sub-topic and say so.
+    for (auto& c : config.cameras) {
+      if (!present.count(c.image_topic) && present.count(c.image_topic + "/compressed")) {
+        std::fprintf(stderr, "%s: %s is not in the bag; using %s/compressed (sensor_msgs/CompressedImage)\n",
+                     c.name.c_str(), c.image_topic.c_str(), c.image_topic.c_str());
+        c.image_topic += "/compressed";
+      }
+    }
+    CalibrationSession session(config);
     std::vector<std::string> missing;
     if (!present.count(config.joint_states_topic)) missing.push_back(config.joint_states_topic + " (turntable joint states)");
     for (const auto& c : config.cameras)
@@ -312,7 +338,6 @@ int run(const Args& args) {
       return 1;
     }
     data = session.prepare();
-    for (const auto& t : temps) std::system(("rm -rf '" + t + "'").c_str());
   }
   if (!data.rejections.empty()) std::fprintf(stderr, "images not used:\n%s", rejectionReport(data).c_str());
   // Observations first: nothing detected is lost whatever happens next.

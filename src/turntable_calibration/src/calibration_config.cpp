@@ -141,7 +141,14 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     cc.name = get<std::string>(n, "name", where, path, "", true);
     cc.image_topic = get<std::string>(n, "image_topic", where, path, "", true);
     if (c.cameraIndex(cc.name) >= 0) fail(where, path + ".name", "camera '" + cc.name + "' appears twice");
-    std::string ns = cc.image_topic.substr(0, cc.image_topic.find_last_of('/'));
+    // The camera's namespace: /cam0/image_raw -> /cam0, also for an image_transport sub-topic
+    // (/cam0/image_raw/compressed -> /cam0).
+    std::string base_topic = cc.image_topic;
+    const std::string compressed = "/compressed";
+    if (base_topic.size() > compressed.size() &&
+        base_topic.compare(base_topic.size() - compressed.size(), compressed.size(), compressed) == 0)
+      base_topic.resize(base_topic.size() - compressed.size());
+    std::string ns = base_topic.substr(0, base_topic.find_last_of('/'));
     cc.camera_info_topic = get<std::string>(n, "camera_info_topic", where, path, ns + "/camera_info");
     try {
       cc.model = cameraModelKindFromString(get<std::string>(n, "model", where, path, "plumb_bob"));

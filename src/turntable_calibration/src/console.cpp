@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -101,7 +102,12 @@ std::string summaryTable(const PreparedData& data, const CalibrationResult& R) {
   if (!R.camera_to_camera.empty()) {
     s << "\ncamera-to-camera (T_from_to; rotation as RPY in degrees, translation in mm; ± 1-sigma):\n";
     for (const auto& rp : R.camera_to_camera) {
-      const Eigen::Vector3d ypr = rp.T_from_to.linear().eulerAngles(2, 1, 0) * 180.0 / M_PI;
+      // R = Rz(yaw)·Ry(pitch)·Rx(roll) with pitch in [-90°, 90°] (Eigen's eulerAngles() puts the
+      // first angle in [0°, 180°], which shows a 31° turn as yaw 180, pitch 149, roll 180).
+      const Eigen::Matrix3d Rm = rp.T_from_to.linear();
+      const Eigen::Vector3d ypr =
+          Eigen::Vector3d(std::atan2(Rm(1, 0), Rm(0, 0)), std::asin(std::clamp(-Rm(2, 0), -1.0, 1.0)),
+                          std::atan2(Rm(2, 1), Rm(2, 2))) * 180.0 / M_PI;
       const Eigen::Vector3d t = rp.T_from_to.translation() * 1e3;
       const double rs = rp.rotation_sigma.norm() * 180.0 / M_PI * 3600.0;
       std::snprintf(line, sizeof(line),

@@ -85,25 +85,33 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
   }
   const cv::Size pattern(board.cols, board.rows);
   const int longer = std::max(gray.cols, gray.rows);
-  const double scale =
+  double scale =
       (options.max_search_dimension > 0 && longer > options.max_search_dimension)
           ? static_cast<double>(longer) / options.max_search_dimension
           : 1.0;
-  cv::Mat search = gray;
-  if (scale > 1.0) cv::resize(gray, search, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
+  // A board too small to be found on the reduced copy is searched for once more at twice its
+  // resolution (the common case, a board that fills a good part of the image, stays fast).
+  std::vector<double> scales{scale};
+  if (scale > 1.5) scales.push_back(std::max(1.0, scale / 2.0));
 
   std::vector<cv::Point2f> corners;
   bool found = false;
-  if (options.use_sector_based) {
-    const int flags = cv::CALIB_CB_NORMALIZE_IMAGE | (scale > 1.0 ? 0 : cv::CALIB_CB_ACCURACY);
-    found = cv::findChessboardCornersSB(search, pattern, corners, flags);
-    if (found) det.method = "sb";
-  }
-  if (!found && options.fallback_classic) {
-    found = cv::findChessboardCorners(
-        search, pattern, corners,
-        cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
-    if (found) det.method = "classic";
+  for (const double sc : scales) {
+    scale = sc;
+    cv::Mat search = gray;
+    if (scale > 1.0) cv::resize(gray, search, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
+    if (options.use_sector_based) {
+      const int flags = cv::CALIB_CB_NORMALIZE_IMAGE | (scale > 1.0 ? 0 : cv::CALIB_CB_ACCURACY);
+      found = cv::findChessboardCornersSB(search, pattern, corners, flags);
+      if (found) det.method = "sb";
+    }
+    if (!found && options.fallback_classic) {
+      found = cv::findChessboardCorners(
+          search, pattern, corners,
+          cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
+      if (found) det.method = "classic";
+    }
+    if (found && static_cast<int>(corners.size()) == board.numCorners()) break;
   }
   if (!found || static_cast<int>(corners.size()) != board.numCorners()) {
     det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
