@@ -32,4 +32,5 @@ rail:                              # the linear rail carrying the rig (Table 3)
   rig_rpy_deg: [-90.0, 0.0, 0.0]   # rig (cam0 optical) orientation: looking along +y, image down = -z
   turn_yaw_deg: [0.0, 4.0, -3.0, 6.0, -5.0, 8.0]  # run 2: rig yaw about world z at each position,
                                    #   about the rig origin (so the origin stays on the rail)
+  frames_per_position: 1           # image sets averaged at each rail position (the pose mean)
   monte_carlo_trials: 50           # repetitions of the positioning noise for the summary line

@@ -60,6 +60,7 @@ struct Config {
   int moves = 5;
   std::vector<double> turn_yaw_deg{0, 4, -3, 6, -5, 8};
   int trials = 50;
+  int frames = 1;
 };
 
 std::vector<double> vec(const YAML::Node& n, std::size_t len, const std::string& key) {
@@ -118,6 +119,8 @@ Config loadConfig(const std::string& path) {
   c.rig_rpy_deg = v3(req(rl, "rig_rpy_deg", "rail."), "rail.rig_rpy_deg");
   c.turn_yaw_deg = vec(req(rl, "turn_yaw_deg", "rail."), c.moves + 1, "rail.turn_yaw_deg");
   c.trials = req(rl, "monte_carlo_trials", "rail.").as<int>();
+  c.frames = req(rl, "frames_per_position", "rail.").as<int>();
+  if (c.frames < 1) throw std::runtime_error(path + ": rail.frames_per_position must be at least 1");
   return c;
 }
 
@@ -329,17 +332,22 @@ RunResult runRail(const TrueRig& rig, const Field& field, const Config& cfg,
   for (int k = 0; k <= cfg.moves; ++k) {
     const Eigen::Isometry3d T = rigPose(cfg, k * cfg.step_m, turn ? cfg.turn_yaw_deg[k] : 0.0);
     rr.truth.push_back(T);
-    // The same images (same noise draw) for every calibration.
+    // The same images (same noise draws) for every calibration; the pose of a position is the
+    // mean of its frames' poses.
     const std::mt19937 state = rng;
     for (std::size_t c = 0; c < cals.size(); ++c) {
       std::mt19937 r = state;
-      const auto obs = observe(rig, field, T, cfg, cals[c].K, cals[c].T_R_C, r);
-      if (c == 0) {
-        std::vector<int> n;
-        for (const auto& o : obs) n.push_back(static_cast<int>(o.pixels.size()));
-        rr.points.push_back(n);
+      std::vector<Eigen::Isometry3d> poses;
+      for (int f = 0; f < cfg.frames; ++f) {
+        const auto obs = observe(rig, field, T, cfg, cals[c].K, cals[c].T_R_C, r);
+        if (c == 0 && f == 0) {
+          std::vector<int> n;
+          for (const auto& o : obs) n.push_back(static_cast<int>(o.pixels.size()));
+          rr.points.push_back(n);
+        }
+        poses.push_back(solveRigPose(obs, po).T_world_rig);
       }
-      rr.est[c].push_back(solveRigPose(obs, po).T_world_rig);
+      rr.est[c].push_back(tc::averagePoses(poses));
       if (c + 1 == cals.size()) rng = r;
     }
   }
@@ -388,7 +396,7 @@ void printPoseErrors(const RunResult& rr, const std::vector<CalibrationUnderTest
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid;
+  std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid, tt_file;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -400,8 +408,10 @@ int main(int argc, char** argv) {
       else if (a == "--config") cfg_path = next();
       else if (a == "--out") out_dir = next();
       else if (a == "--grid") grid = next();
+      else if (a == "--turntable-calibration") tt_file = next();
       else if (a == "-h" || a == "--help") {
-        std::printf("usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n");
+        std::printf("usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n"
+                    "                        [--turntable-calibration calibration.yaml  (use it instead of solving)]\n");
         return 0;
       } else {
         std::fprintf(stderr, "paper_validation: unknown argument %s (try --help)\n", a.c_str());
@@ -421,26 +431,50 @@ int main(int argc, char** argv) {
     std::printf("Paper validation in simulation (Xu et al. 2019, Tables 2 and 3)\n");
     std::printf("  sim world: %s\n  config:    %s\n\n", world_path.c_str(), cfg_path.c_str());
 
-    // 1. Turntable calibration.
-    const auto t0 = std::chrono::steady_clock::now();
-    const TurntableRun tt = turntableCalibration(world, cfg, rng);
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("Turntable calibration (core calibrate(), joint solve, shared board pose, axis error model):\n");
-    if (cfg.grid == "coverage")
-      std::printf("  grid: coverage, %.0f deg lattice, outer +-%.0f deg x inner +-%.0f deg around each camera's centred pose,\n",
-                  cfg.step_deg, cfg.half_outer_deg, cfg.half_inner_deg);
-    else
-      std::printf("  grid: paper, 4x4 poses per camera at %.0f deg,\n", cfg.step_deg);
-    std::printf("        poses with the whole board %.0f px inside the image: %s\n", cfg.margin_px, tt.grid_text.c_str());
-    std::printf("  corners: rig_sim true projections + %.2f px noise; encoder noise %.2f arcsec; rms %.4f px; %.1f s\n\n",
-                cfg.corner_noise_px, world.turntable().encoder_noise / kArcsec, tt.result.rms_px, secs);
-
+    // 1. Turntable calibration (solved here, or read from a calibration.yaml).
     const TrueRig rig = trueRig(world);
     std::vector<tc::CameraIntrinsics> K_tt;
     std::vector<Eigen::Isometry3d> T_R_C_tt;
-    for (const auto& c : tt.result.cameras) {
-      K_tt.push_back(c.intrinsics);
-      T_R_C_tt.push_back(tt.result.cameras[0].T_platform_camera.inverse() * c.T_platform_camera);
+    RigCalibration ttc;
+    ttc.platform_frame = "turntable_platform";
+    ttc.method = "turntable";
+    if (tt_file.empty()) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const TurntableRun tt = turntableCalibration(world, cfg, rng);
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::printf("Turntable calibration (core calibrate(), joint solve, shared board pose, axis error model):\n");
+      if (cfg.grid == "coverage")
+        std::printf("  grid: coverage, %.0f deg lattice, outer +-%.0f deg x inner +-%.0f deg around each camera's centred pose,\n",
+                    cfg.step_deg, cfg.half_outer_deg, cfg.half_inner_deg);
+      else
+        std::printf("  grid: paper, 4x4 poses per camera at %.0f deg,\n", cfg.step_deg);
+      std::printf("        poses with the whole board %.0f px inside the image: %s\n", cfg.margin_px, tt.grid_text.c_str());
+      std::printf("  corners: rig_sim true projections + %.2f px noise; encoder noise %.2f arcsec; rms %.4f px; %.0f s\n"
+                  "  (initial values %.0f s, solve %.0f s, covariance %.0f s)\n",
+                  cfg.corner_noise_px, world.turntable().encoder_noise / kArcsec, tt.result.rms_px, secs,
+                  tt.result.init_seconds, tt.result.solve_seconds, tt.result.covariance_seconds);
+      for (const auto& rp : tt.result.camera_to_camera)
+        std::printf("  reported 1-sigma of T_%s_%s: rotation %.2f %.2f %.2f arcsec, translation %.4f %.4f %.4f mm\n",
+                    rp.from.c_str(), rp.to.c_str(), rp.rotation_sigma[0] / kArcsec, rp.rotation_sigma[1] / kArcsec,
+                    rp.rotation_sigma[2] / kArcsec, 1e3 * rp.translation_sigma[0], 1e3 * rp.translation_sigma[1],
+                    1e3 * rp.translation_sigma[2]);
+      std::printf("\n");
+      for (const auto& c : tt.result.cameras) {
+        CalibratedCamera cc;
+        cc.name = c.name;
+        cc.intrinsics = c.intrinsics;
+        cc.T_platform_camera = c.T_platform_camera;
+        ttc.cameras.push_back(cc);
+      }
+    } else {
+      ttc = readCalibrationFile(tt_file);
+      std::printf("Turntable calibration read from %s (not solved again)\n\n", tt_file.c_str());
+    }
+    for (const auto& name : rig.names) {
+      const auto* c = ttc.camera(name);
+      if (!c) throw std::runtime_error("the turntable calibration has no camera " + name);
+      K_tt.push_back(c->intrinsics);
+      T_R_C_tt.push_back(ttc.cameraToCamera(rig.names[0], name));
     }
 
     // 2. Control field and its calibration (same intrinsics as the turntable calibration).
@@ -494,7 +528,7 @@ int main(int argc, char** argv) {
     const RunResult run1 = runRail(rig, field, cfg, cals, false, rng, po);
     std::printf("Table 3. Positioning accuracy: the rig moved %d times by %.0f mm along the rail; displacement of the\n",
                 cfg.moves, 1e3 * cfg.step_m);
-    std::printf("  rig origin (cam0) from the first position, measured with each calibration (one image set per position;\n");
+    std::printf("  rig origin (cam0) from the first position, measured with each calibration (mean of %d image set(s) per position;\n", cfg.frames);
     std::printf("  last column: with the true calibration, the noise floor of the positioning itself)\n");
     printDisplacementTable(run1, cals);
     std::printf("\nFull pose error against the sim truth at every rail position (run 1, rig not turning):\n");
@@ -539,16 +573,6 @@ int main(int argc, char** argv) {
       writeCalibrationFile(out_dir + "/control_field/calibration.yaml", cf,
                            "# Control-field calibration (simulated, paper_validation). The platform frame is cam0:\n"
                            "# T_platform_camera = T_cam0_camN (camera -> cam0, row-major 4x4, metres).\n");
-      RigCalibration ttc;
-      ttc.platform_frame = "turntable_platform";
-      ttc.method = "turntable";
-      for (std::size_t c = 0; c < tt.result.cameras.size(); ++c) {
-        CalibratedCamera cc;
-        cc.name = tt.result.cameras[c].name;
-        cc.intrinsics = K_tt[c];
-        cc.T_platform_camera = tt.result.cameras[c].T_platform_camera;
-        ttc.cameras.push_back(cc);
-      }
       writeCalibrationFile(out_dir + "/turntable/calibration.yaml", ttc,
                            "# Turntable calibration (simulated, paper_validation): the contract keys of calibration.yaml.\n");
       TargetDescription td;
