@@ -160,8 +160,9 @@ def find_calibrate_bag():
 
 
 def make_result_folder(out_dir, single_axis=False, outliers=((0, 5, 20, (6.0, -4.0)),), noise_px=0.15, k3=-0.05):
-    """Writes the inputs under out_dir/input and the solver's results into out_dir/result; returns
-    the result folder. Raises RuntimeError with the solver's output if it fails."""
+    """Writes the inputs under out_dir/input and the solver's results into out_dir/result (its
+    console output in out_dir/calibrate_bag.log); returns the result folder. Raises RuntimeError
+    with the solver's output if it fails."""
     exe = find_calibrate_bag()
     if exe is None:
         raise FileNotFoundError("calibrate_bag is not built (source the workspace's setup.bash)")
@@ -179,6 +180,8 @@ def make_result_folder(out_dir, single_axis=False, outliers=((0, 5, 20, (6.0, -4
         yaml.safe_dump(config_yaml(rig), f, default_flow_style=None)
     p = subprocess.run([exe, "--observations", obs_path, "--config", cfg_path, "--output", res],
                        capture_output=True, text=True, timeout=110)
+    with open(os.path.join(out_dir, "calibrate_bag.log"), "w") as f:
+        f.write(p.stdout + "\n--- stderr ---\n" + p.stderr)
     if p.returncode != 0:
         raise RuntimeError("calibrate_bag exited %d:\n%s\n%s" % (p.returncode, p.stdout, p.stderr))
     return res
