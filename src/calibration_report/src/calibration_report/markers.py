@@ -160,11 +160,15 @@ def main():
     from visualization_msgs.msg import MarkerArray
 
     rospy.init_node("rig_markers")
+
+    def fail(message):
+        rospy.logfatal(message)
+        rospy.signal_shutdown(message)  # rospy's threads would keep the process alive otherwise
+        raise SystemExit(2)
     path = rospy.get_param("~calibration", "")
     if not path:
-        rospy.logfatal("parameter ~calibration (%s) is required: a result folder or its calibration.yaml"
-                       % rospy.resolve_name("~calibration"))
-        raise SystemExit(2)
+        fail("parameter ~calibration (%s) is required: a result folder or its calibration.yaml"
+             % rospy.resolve_name("~calibration"))
     folder = resolve_folder(path)
     depth = float(rospy.get_param("~frustum_depth", 0.15))
     rate = float(rospy.get_param("~rate", 1.0))
@@ -172,8 +176,7 @@ def main():
     prefix = str(rospy.get_param("~frame_prefix", ""))
     publish_tf = bool(rospy.get_param("~publish_tf", False))
     if not depth > 0 or not rate > 0:
-        rospy.logfatal("parameters ~frustum_depth and ~rate must be positive (got %g, %g)" % (depth, rate))
-        raise SystemExit(2)
+        fail("parameters ~frustum_depth and ~rate must be positive (got %g, %g)" % (depth, rate))
     topic = str(rospy.get_param("~topic", "/calibration/rig_markers"))
     pub = rospy.Publisher(topic, MarkerArray, queue_size=1, latch=True)
     tf_pub = None
