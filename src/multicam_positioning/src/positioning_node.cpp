@@ -70,7 +70,22 @@ void PositioningNode::readParameters() {
   if (!pnh_.getParam("targets", targets_path_) || targets_path_.empty())
     throw std::runtime_error("parameter ~targets (path of the target description YAML) is required");
   targets_ = loadTargets(targets_path_);  // TargetFileError names the key
-  cameras_ = param<std::vector<std::string>>(pnh_, "cameras", {"cam0", "cam1"});
+  cameras_ = {"cam0", "cam1"};
+  if (pnh_.hasParam("cameras") && !pnh_.getParam("cameras", cameras_)) {
+    // Also accepted as one string, "cam0,cam1" or "[cam0, cam1]" (rosrun _cameras:=... gives a string).
+    std::string text;
+    if (!pnh_.getParam("cameras", text)) throw std::runtime_error("parameter ~cameras: expected a list of camera names");
+    cameras_.clear();
+    std::string cur;
+    for (char ch : text + ",") {
+      if (ch == ',' || ch == ' ' || ch == '[' || ch == ']') {
+        if (!cur.empty()) cameras_.push_back(cur);
+        cur.clear();
+      } else {
+        cur += ch;
+      }
+    }
+  }
   if (cameras_.empty()) throw std::runtime_error("parameter ~cameras: the list of camera names is empty");
   rig_frame_ = param<std::string>(pnh_, "rig_frame", cameras_.front());
   world_frame_ = param<std::string>(pnh_, "world_frame", targets_.frame_id);
