@@ -4,7 +4,7 @@ are drawn, follow the turntable, and the debug image is shown.
 A real roscore (test/harness.py), rig_markers on a real solver result (it also broadcasts the static
 turntable_platform -> camN transforms), the test itself standing in for the turntable driver (tf
 turntable_base -> turntable_platform) and for the calibration node's /calibration/debug_image, and
-rviz on a private X server; screenshots with imagemagick's `import -window root`.
+rviz (scripts/open_rviz.sh) on a private X server; screenshots with imagemagick's `import -window root`.
 Needs the workspace built and sourced, Xvfb, imagemagick and rviz.
 """
 import math
@@ -131,7 +131,9 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
     rospy = rospy_client
     stand_in = TurntableStandIn(rospy)
     try:
-        rviz = nodes.rosrun("rviz", "rviz", "rviz", "-d", RVIZ_CONFIG, extra_env={"DISPLAY": xvfb})
+        # The operator's command (rviz only; rig_markers is started below, to see rviz without markers first).
+        rviz = nodes.start("open_rviz", ["bash", os.path.join(harness.ROOT, "scripts", "open_rviz.sh")],
+                           extra_env={"DISPLAY": xvfb})
         # rviz up, before any marker: the grid is drawn, no frustum colour anywhere.
         def grid_drawn():
             assert rviz.alive(), rviz.output()
@@ -194,3 +196,15 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
         harness.wait_for(cam1_gone, 15.0, "rviz to drop cam1's frustum after the reload", period=1.0)
     finally:
         stand_in.close()
+
+
+def test_rviz_config_names_the_contract_topics():
+    import yaml
+    with open(RVIZ_CONFIG) as f:
+        cfg = yaml.safe_load(f)
+    vm = cfg["Visualization Manager"]
+    assert vm["Global Options"]["Fixed Frame"] == "turntable_base"
+    displays = {d["Class"]: d for d in vm["Displays"]}
+    assert displays["rviz/MarkerArray"]["Marker Topic"] == "/calibration/rig_markers"
+    assert displays["rviz/Image"]["Image Topic"] == "/calibration/debug_image"
+    assert displays["rviz/TF"]["Show Names"] is True
