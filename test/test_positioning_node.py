@@ -277,3 +277,73 @@ def test_bad_target_file_names_the_key(rospy_client, nodes, tmp_path):
     harness.wait_for(lambda: not proc.alive(), 20.0, "the node to exit")
     assert proc.proc.returncode == 1
     assert "control_points.points[0]" in proc.output(), proc.output()
+
+
+def render_board(K, T_C_B, cols=9, rows=6, s=0.05, margin=0.03):
+    """A pinhole (no distortion) view of the board: antialiased polygons, then a slight blur."""
+    import cv2
+    img = np.full((1080, 1920), 110, np.uint8)
+
+    def px(x, y):
+        X = T_C_B[:3, :3] @ np.array([x, y, 0.0]) + T_C_B[:3, 3]
+        return [K["fx"] * X[0] / X[2] + K["cx"], K["fy"] * X[1] / X[2] + K["cy"]]
+
+    def poly(pts, value):
+        p = np.round(np.array(pts) * 16.0).astype(np.int32)
+        cv2.fillConvexPoly(img, p, int(value), lineType=cv2.LINE_AA, shift=4)
+
+    x0, y0, x1, y1 = -s - margin, -s - margin, cols * s + margin, rows * s + margin
+    poly([px(x0, y0), px(x1, y0), px(x1, y1), px(x0, y1)], 225)
+    for r in range(-1, rows):
+        for c in range(-1, cols):
+            if (r + c) % 2 == 0:
+                poly([px(c * s, r * s), px((c + 1) * s, r * s), px((c + 1) * s, (r + 1) * s), px(c * s, (r + 1) * s)], 20)
+    return cv2.GaussianBlur(img, (0, 0), 0.7)
+
+
+def test_pose_from_a_checkerboard_image(rospy_client, nodes, tmp_path):
+    rospy = rospy_client
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import Image
+    from std_msgs.msg import String
+    K = dict(K0, dist=[0.0] * 5)
+    lines = ["turntable_frame: turntable_platform", "cameras:", "  cam0:", "    image_width: 1920",
+             "    image_height: 1080",
+             "    camera_matrix: [%r, 0, %r, 0, %r, %r, 0, 0, 1]" % (K["fx"], K["cx"], K["fy"], K["cy"]),
+             "    distortion_model: plumb_bob", "    distortion_coefficients: [0, 0, 0, 0, 0]",
+             "    T_platform_camera: [%s]" % ", ".join(repr(float(v)) for v in T_P_C0.reshape(-1))]
+    (tmp_path / "calibration.yaml").write_text("\n".join(lines) + "\n")
+    T_C_B = pose(rot_y(math.radians(12.0)) @ rot_x(math.radians(-8.0)), [-0.2, -0.125, 1.2])
+    T_W_B = T_W_R @ T_C_B
+    (tmp_path / "targets.yaml").write_text(
+        "frame_id: world\ncheckerboards:\n  - name: board0\n    inner_corners: [9, 6]\n    square_size: 0.05\n"
+        "    T_world_board:\n      matrix: [%s]\n" % ", ".join(repr(float(v)) for v in T_W_B.reshape(-1)))
+    nodes.rosrun("calib_tf_f", "multicam_positioning", "calibration_tf_publisher", "__name:=calib_tf_f",
+                 "_calibration_file:=%s" % (tmp_path / "calibration.yaml"))
+    proc = nodes.rosrun("positioning_f", "multicam_positioning", "positioning_node", "__name:=positioning_f",
+                        "_targets:=%s" % (tmp_path / "targets.yaml"),
+                        "_calibration_file:=%s" % (tmp_path / "calibration.yaml"), "_cameras:=cam0")
+    pose_c = Collector(rospy, "/positioning_f/pose", PoseStamped)
+    status = Collector(rospy, "/positioning_f/status", String)
+    pub = rospy.Publisher("/cam0/image_raw", Image, queue_size=2)
+    harness.wait_for(lambda: pub.get_num_connections() > 0 or not proc.alive(), 20.0, "the node to subscribe")
+    assert proc.alive(), proc.output()
+    img = render_board(K, T_C_B)
+    msg = Image(height=1080, width=1920, encoding="mono8", step=1920, data=img.tobytes())
+    stamp = rospy.Time(5000)
+    deadline = time.time() + 30.0
+    while not pose_c.snapshot() and time.time() < deadline:
+        msg.header.stamp = stamp
+        msg.header.frame_id = "cam0"
+        pub.publish(msg)
+        time.sleep(1.0)
+        stamp = stamp + rospy.Duration(1.0)
+    assert pose_c.snapshot(), "no pose; statuses %r\n%s" % ([m.data for m in status.snapshot()], proc.output())
+    p = pose_c.snapshot()[-1]
+    pos = np.array([p.pose.position.x, p.pose.position.y, p.pose.position.z])
+    assert np.linalg.norm(pos - T_W_R[:3, 3]) < 3e-3, (pos, T_W_R[:3, 3])
+    q = p.pose.orientation
+    R = quat_matrix(q.x, q.y, q.z, q.w)
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R @ T_W_R[:3, :3].T) - 1.0) / 2.0)))
+    assert math.degrees(angle) < 0.1
+    assert any("pose from 54 points" in m.data for m in status.snapshot()), [m.data for m in status.snapshot()]
