@@ -162,3 +162,21 @@ def test_radtan_costs_vanish_without_k3():
     cam = Camera("c", d, "test")
     c = report.radtan_costs(cam)
     assert c["drop_image"] > 50 and 0 < c["refit_image"] < c["drop_image"]
+
+
+def test_many_corners_are_drawn_as_cell_means(result_dir, tmp_path, monkeypatch):
+    """Above MAX_SINGLE_ARROWS corners the vector figure switches to one mean arrow per cell."""
+    from calibration_report import figures
+    from calibration_report.results import ResultFolder
+    result = ResultFolder(result_dir)
+    monkeypatch.setattr(figures, "MAX_SINGLE_ARROWS", 100)
+    name = figures.residual_vectors(result, 0, str(tmp_path))
+    img = png_pixels(os.path.join(str(tmp_path), name))[..., :3]
+    blue = np.abs(img * 255 - np.array([31, 119, 180])).max(axis=2) < 20
+    monkeypatch.setattr(figures, "MAX_SINGLE_ARROWS", 100000)
+    os.makedirs(tmp_path / "single")
+    name = figures.residual_vectors(result, 0, str(tmp_path / "single"))
+    img1 = png_pixels(os.path.join(str(tmp_path / "single"), name))[..., :3]
+    blue1 = np.abs(img1 * 255 - np.array([31, 119, 180])).max(axis=2) < 20
+    # Far fewer arrow pixels for the ~60 cell means than for the ~860 single arrows, but some.
+    assert 200 < blue.sum() < 0.5 * blue1.sum(), (blue.sum(), blue1.sum())

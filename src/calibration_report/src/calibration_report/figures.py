@@ -91,22 +91,48 @@ def error_scatter(result, cam_index, out_dir):
     return _save(fig, out_dir, "%s_errors.png" % cam.name)
 
 
+MAX_SINGLE_ARROWS = 1200
+
+
 def residual_vectors(result, cam_index, out_dir):
-    """Residual vectors drawn over the image frame, magnified, with a scale bar."""
+    """Residual vectors drawn over the image frame, magnified, with a scale bar. With many corners
+    (more than MAX_SINGLE_ARROWS) single arrows would hide each other: then the mean residual of
+    each cell of a grid is drawn, which shows what matters there, a systematic pattern."""
     cam = result.cameras[cam_index]
     rows = result.camera_corners(cam.name)
     if len(rows) == 0:
         return None
     u, v, du, dv, out = rows[:, 2], rows[:, 3], rows[:, 4], rows[:, 5], rows[:, 6] > 0.5
     r = np.hypot(du, dv)
-    typical = np.percentile(r[~out], 95) if (~out).any() else r.max()
-    # Magnify so that a typical (95th percentile) residual is drawn 4 % of the image width long.
-    scale = nice_number(0.04 * cam.width / max(typical, 1e-6))
+    inl = ~out
+    binned = inl.sum() > MAX_SINGLE_ARROWS
+    if binned:
+        nx = 24
+        ny = max(1, int(round(nx * cam.height / cam.width)))
+        ix = np.clip((u[inl] / cam.width * nx).astype(int), 0, nx - 1)
+        iy = np.clip((v[inl] / cam.height * ny).astype(int), 0, ny - 1)
+        cell = iy * nx + ix
+        count = np.bincount(cell, minlength=nx * ny)
+        keep = count >= 3
+        mu = np.bincount(cell, du[inl], nx * ny)[keep] / count[keep]
+        mv = np.bincount(cell, dv[inl], nx * ny)[keep] / count[keep]
+        cells = np.nonzero(keep)[0]
+        au, av = (cells % nx + 0.5) * cam.width / nx, (cells // nx + 0.5) * cam.height / ny
+        typical = np.percentile(np.hypot(mu, mv), 95) if len(mu) else 1.0
+        # the longest usual arrow spans about 80 % of a cell
+        scale = nice_number(0.8 * cam.width / nx / max(typical, 1e-6))
+    else:
+        au, av, mu, mv = u[inl], v[inl], du[inl], dv[inl]
+        typical = np.percentile(r[inl], 95) if inl.any() else r.max()
+        # Magnify so that a typical (95th percentile) residual is drawn 4 % of the image width long.
+        scale = nice_number(0.04 * cam.width / max(typical, 1e-6))
     fig, ax = plt.subplots(figsize=(10.0, 10.0 * cam.height / cam.width + 0.6))
     _image_axes(ax, cam)
-    inl = ~out
-    ax.quiver(u[inl], v[inl], du[inl] * scale, dv[inl] * scale, angles="xy", scale_units="xy", scale=1.0,
-              color=camera_colour(cam_index), width=0.0018, headwidth=3.5, headlength=4)
+    if binned:
+        ax.scatter(u[inl], v[inl], s=1, color="0.8", lw=0, zorder=1)
+    ax.quiver(au, av, mu * scale, mv * scale, angles="xy", scale_units="xy", scale=1.0,
+              color=camera_colour(cam_index), width=0.0025 if binned else 0.0018, headwidth=3.5, headlength=4,
+              zorder=2)
     if out.any():
         # Outlier arrows are shortened to at most 6 % of the image width, their length written beside.
         longest = 0.06 * cam.width
@@ -128,8 +154,9 @@ def residual_vectors(result, cam_index, out_dir):
     ax.plot([x0, x0 + bar_px * scale], [y0, y0], color="k", lw=3, zorder=4)
     ax.text(x0, y0 - 0.015 * cam.height, "%g px error (arrows magnified %g x)" % (bar_px, scale),
             fontsize=9, va="bottom", zorder=4)
-    ax.set_title("%s: residual vectors over the image (projected - detected), magnified %g x" % (cam.name, scale),
-                 fontsize=11)
+    what = ("mean residual of each cell (%d corners; grey dots: the corners)" % inl.sum() if binned
+            else "residual vectors (projected - detected)")
+    ax.set_title("%s: %s, magnified %g x" % (cam.name, what, scale), fontsize=11)
     fig.tight_layout()
     return _save(fig, out_dir, "%s_residual_vectors.png" % cam.name)
 
