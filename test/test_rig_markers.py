@@ -135,3 +135,32 @@ def test_missing_calibration_parameter_stops_the_node(nodes):
     harness.wait_for(lambda: not proc.alive(), 20.0, "rig_markers to exit")
     assert proc.proc.returncode == 2
     assert "parameter ~calibration (/rig_markers_bad/calibration) is required" in proc.output()
+
+
+def test_offline_turntable_pose(rospy_client, nodes, result_dir):
+    import math
+    from tf2_msgs.msg import TFMessage
+    rospy = rospy_client
+    statics = Latest(rospy, "/tf_static", TFMessage)
+    proc = nodes.rosrun("rig_markers_offline", "calibration_report", "rig_markers", "__name:=rig_markers_offline",
+                        "_calibration:=%s" % result_dir, "_publish_tf:=true", "_turntable_pose_deg:=[10.0, -5.0]")
+
+    def base_tf():
+        for msg in statics.all():
+            for t in msg.transforms:
+                if t.child_frame_id == "turntable_platform":
+                    return t
+    harness.wait_for(lambda: base_tf() is not None or not proc.alive(), 30.0, "turntable_base -> turntable_platform")
+    t = base_tf()
+    assert t is not None, proc.output()
+    assert t.header.frame_id == "turntable_base"
+    result = ResultFolder(result_dir)
+    kin = {k: result.turntable_value(k) for k in ("non_orthogonality", "axis_offset", "outer_scale", "inner_scale")}
+    T = geometry.platform_pose(math.radians(10.0), math.radians(-5.0), **kin)
+    np.testing.assert_allclose(quat_to_R(t.transform.rotation), T[:3, :3], atol=1e-9)
+    tr = t.transform.translation
+    np.testing.assert_allclose([tr.x, tr.y, tr.z], T[:3, 3], atol=1e-12)
+    bad = nodes.rosrun("rig_markers_bad2", "calibration_report", "rig_markers", "__name:=rig_markers_bad2",
+                       "_calibration:=%s" % result_dir, "_turntable_pose_deg:=[1.0]", "_publish_tf:=true")
+    harness.wait_for(lambda: not bad.alive(), 20.0, "rig_markers to refuse [1.0]")
+    assert bad.proc.returncode == 2 and "~turntable_pose_deg must be [outer, inner]" in bad.output()

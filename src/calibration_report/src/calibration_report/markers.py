@@ -11,7 +11,9 @@ Publishes (latched) `~topic` (visualization_msgs/MarkerArray, default /calibrati
 Reloads calibration.yaml whenever it changes (checked every 1/`~rate` s); a file that disappears or
 is malformed keeps the last good markers and logs why.
 With `~publish_tf` it also broadcasts /tf_static `turntable_platform` -> camN from the file (for
-looking at a result without the calibration node).
+looking at a result without the calibration node), and with `~turntable_pose_deg: [outer, inner]`
+also `turntable_base` -> `turntable_platform` at those angles (for looking at it without the
+turntable driver: never beside a running driver).
 """
 import math
 import os
@@ -132,20 +134,28 @@ def with_deletions(arr, previous):
     return keys
 
 
-def static_transforms(result, stamp, frame_prefix=""):
-    """geometry_msgs/TransformStamped turntable_platform -> camN from T_platform_camera."""
+def _transform(parent, child, T, stamp):
     from geometry_msgs.msg import TransformStamped
-    out = []
-    for cam in result.cameras:
-        t = TransformStamped()
-        t.header.stamp = stamp
-        t.header.frame_id = result.turntable_frame
-        t.child_frame_id = frame_prefix + cam.name
-        T = cam.T_platform_camera
-        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = T[:3, 3]
-        q = _quaternion(T[:3, :3])
-        t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q
-        out.append(t)
+    t = TransformStamped()
+    t.header.stamp = stamp
+    t.header.frame_id = parent
+    t.child_frame_id = child
+    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = T[:3, 3]
+    q = _quaternion(T[:3, :3])
+    t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q
+    return t
+
+
+def static_transforms(result, stamp, frame_prefix="", turntable_angles=None, base_frame="turntable_base"):
+    """geometry_msgs/TransformStamped turntable_platform -> camN from T_platform_camera; with
+    `turntable_angles` (outer, inner in rad) also base -> platform at those angles, with the
+    calibrated turntable error model (for looking at a result with no turntable driver running)."""
+    out = [_transform(result.turntable_frame, frame_prefix + cam.name, cam.T_platform_camera, stamp)
+           for cam in result.cameras]
+    if turntable_angles is not None:
+        kin = {k: result.turntable_value(k) for k in ("non_orthogonality", "axis_offset", "outer_scale", "inner_scale")}
+        T = geometry.platform_pose(turntable_angles[0], turntable_angles[1], **kin)
+        out.append(_transform(base_frame, result.turntable_frame, T, stamp))
     return out
 
 
@@ -175,6 +185,16 @@ def main():
     board_frame = str(rospy.get_param("~board_frame", "turntable_base"))
     prefix = str(rospy.get_param("~frame_prefix", ""))
     publish_tf = bool(rospy.get_param("~publish_tf", False))
+    angles = rospy.get_param("~turntable_pose_deg", [])
+    try:
+        angles = [math.radians(float(a)) for a in angles] if angles else None
+    except (TypeError, ValueError):
+        angles = "bad"
+    if angles == "bad" or (angles is not None and len(angles) != 2):
+        fail("parameter ~turntable_pose_deg must be [outer, inner] in degrees (got %r)"
+             % rospy.get_param("~turntable_pose_deg"))
+    if angles is not None and not publish_tf:
+        fail("parameter ~turntable_pose_deg needs ~publish_tf: true")
     if not depth > 0 or not rate > 0:
         fail("parameters ~frustum_depth and ~rate must be positive (got %g, %g)" % (depth, rate))
     topic = str(rospy.get_param("~topic", "/calibration/rig_markers"))
@@ -211,7 +231,7 @@ def main():
         state["published"] = with_deletions(arr, state["published"])
         pub.publish(arr)
         if tf_pub is not None:
-            tf_pub.sendTransform(static_transforms(result, now, prefix))
+            tf_pub.sendTransform(static_transforms(result, now, prefix, angles, board_frame))
         rospy.loginfo("rig_markers: %d camera frusta and %d board(s) from %s"
                       % (len(result.cameras), len(result.boards), calib))
 
