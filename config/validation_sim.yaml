@@ -10,6 +10,8 @@ turntable_calibration:             # the calibration under test, by the core's c
   half_range_deg: [24.0, 12.0]     # coverage grid half range (outer, inner) around the centre (deg)
   margin_px: 10.0                  # a pose is used when every board corner is this far inside the image
   corner_noise_px: 0.07            # 1-sigma of a detected checkerboard corner (px, each coordinate)
+  init_with_calibrate_camera: true # initial intrinsics by cv::calibrateCamera (most of the run time;
+                                   #   from the data sheet alone the solve ends in a degenerate minimum)
   # The true encoder noise and turntable imperfections come from sim_world.yaml.
 
 control_field:                     # the large-space control field (paper: 5 x 5 x 3 m, 0.1 mm)
@@ -32,5 +34,5 @@ rail:                              # the linear rail carrying the rig (Table 3)
   rig_rpy_deg: [-90.0, 0.0, 0.0]   # rig (cam0 optical) orientation: looking along +y, image down = -z
   turn_yaw_deg: [0.0, 4.0, -3.0, 6.0, -5.0, 8.0]  # run 2: rig yaw about world z at each position,
                                    #   about the rig origin (so the origin stays on the rail)
-  frames_per_position: 1           # image sets averaged at each rail position (the pose mean)
+  frames_per_position: 10          # image sets averaged at each rail position (mean pose; the rig stands still)
   monte_carlo_trials: 50           # repetitions of the positioning noise for the summary line

@@ -48,6 +48,7 @@ constexpr double kArcsec = kDeg / 3600.0;
 struct Config {
   unsigned seed = 6;
   std::string grid = "coverage";
+  bool init_with_calibrate_camera = true;
   double step_deg = 3.0, half_outer_deg = 24.0, half_inner_deg = 12.0, margin_px = 10.0, corner_noise_px = 0.07;
   std::string frame_id = "world";
   Eigen::Vector3d vmin{-2.5, 0, 0}, vmax{2.5, 5, 3};
@@ -93,6 +94,7 @@ Config loadConfig(const std::string& path) {
   c.half_inner_deg = hr[1];
   c.margin_px = req(t, "margin_px", "turntable_calibration.").as<double>();
   c.corner_noise_px = req(t, "corner_noise_px", "turntable_calibration.").as<double>();
+  c.init_with_calibrate_camera = req(t, "init_with_calibrate_camera", "turntable_calibration.").as<bool>();
   const auto f = req(r, "control_field", "");
   const std::string cf = "control_field.";
   c.frame_id = req(f, "frame_id", cf).as<std::string>();
@@ -209,6 +211,7 @@ TurntableRun turntableCalibration(const rig_sim::SimWorld& w, const Config& cfg,
   pl.board.rows = w.board().rows;
   pl.board.square_size = w.board().square_size;
   tc::SolveOptions so;
+  so.init_with_calibrate_camera = cfg.init_with_calibrate_camera;
   run.result = tc::calibrate(setups, {pl}, obs, so);
   if (!run.result.usable()) {
     std::string m = "the turntable calibration is not usable:";
@@ -422,6 +425,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   try {
     const rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(world_path);
     Config cfg = loadConfig(cfg_path);
@@ -545,15 +549,22 @@ int main(int argc, char** argv) {
     // Monte Carlo over the positioning noise (the calibrations fixed).
     std::printf("\nMonte Carlo: %d repetitions of the positioning image noise (calibrations fixed): max |displacement error| / mm\n",
                 cfg.trials);
-    std::printf("  %-8s %14s %14s %14s\n", "run", "Control field", "Turntable", "True calib");
+    std::printf("  %-8s %22s %22s %22s\n", "run", "Control field max/rms", "Turntable max/rms", "True calib max/rms");
     for (int turn = 0; turn < 2; ++turn) {
-      double mx[3] = {0, 0, 0};
+      double mx[3] = {0, 0, 0}, ss[3] = {0, 0, 0};
+      int n = 0;
       for (int t = 0; t < cfg.trials; ++t) {
         const RunResult rr = runRail(rig, field, cfg, cals, turn == 1, rng, po);
-        for (std::size_t c = 0; c < 3; ++c)
-          for (int k = 1; k <= cfg.moves; ++k) mx[c] = std::max(mx[c], std::abs(displacementError(rr, c, k, nullptr)));
+        for (int k = 1; k <= cfg.moves; ++k, ++n)
+          for (std::size_t c = 0; c < 3; ++c) {
+            const double e = displacementError(rr, c, k, nullptr);
+            mx[c] = std::max(mx[c], std::abs(e));
+            ss[c] += e * e;
+          }
       }
-      std::printf("  %-8s %14.4f %14.4f %14.4f\n", turn ? "turning" : "straight", 1e3 * mx[1], 1e3 * mx[2], 1e3 * mx[0]);
+      std::printf("  %-8s", turn ? "turning" : "straight");
+      for (int c : {1, 2, 0}) std::printf(" %13.4f / %6.4f", 1e3 * mx[c], 1e3 * std::sqrt(ss[c] / std::max(1, n)));
+      std::printf("\n");
     }
 
     double worst_tt = 0.0, worst_cf = 0.0;
