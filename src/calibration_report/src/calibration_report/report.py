@@ -10,6 +10,7 @@ import html
 import math
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -196,6 +197,26 @@ img { max-width: 100%; border: 1px solid #ddd; margin: 6px 0; }
 """
 
 
+class Progress:
+    """One line per figure on stderr (rewritten in place on a terminal): step, elapsed, time left."""
+
+    def __init__(self, total, stream=None):
+        self.total, self.done, self.t0 = total, 0, time.time()
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def step(self, what):
+        self.done += 1
+        el = time.time() - self.t0
+        left = el / self.done * (self.total - self.done)
+        bar = "#" * int(20 * self.done / self.total)
+        line = "report [%-20s] %d/%d %s, %.1f s elapsed, about %.0f s left" % (bar, self.done, self.total, what, el, left)
+        self.stream.write(("\r%-110s" % line) if self.tty else line + "\n")
+        if self.tty and self.done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
 def _head(title):
     return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>%s</title><style>%s</style>"
             "</head><body>" % (html.escape(title), CSS))
@@ -279,15 +300,19 @@ def write_report(directory, out_dir=None):
     for sev, text in warns:
         add('<div class="%s"><b>%s:</b> %s</div>' % (sev, "Warning" if sev == "warning" else "Note", html.escape(text)))
 
+    progress = Progress(3 + 3 * len(result.cameras))
     add("<h2>The rig</h2>")
     name = figures.rig_sketch(result, out_dir)
+    progress.step("rig sketch")
     add('<img src="%s" alt="3D sketch of the rig" width="900">' % name)
     name = figures.turntable_poses(result, out_dir)
+    progress.step("turntable poses")
     if name:
         add('<img src="%s" alt="turntable poses">' % name)
 
     add("<h2>Per image</h2>")
     name = figures.image_rms_bars(result, out_dir)
+    progress.step("RMS per image")
     add('<img src="%s" alt="RMS per image">' % name if name else "<p>No residuals.yaml: no per-image errors.</p>")
 
     for i, cam in enumerate(result.cameras):
@@ -297,6 +322,7 @@ def write_report(directory, out_dir=None):
         add('<div class="figs">')
         for fig in (figures.error_scatter, figures.residual_vectors, figures.coverage_map):
             name = fig(result, i, out_dir)
+            progress.step("%s %s" % (cam.name, fig.__name__.replace("_", " ")))
             if name:
                 add('<img src="%s" alt="%s" %s>' % (name, name, 'width="520"' if fig is figures.error_scatter else ""))
         add("</div>")
