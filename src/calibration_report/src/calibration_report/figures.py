@@ -408,7 +408,8 @@ def rig_sketch(result, out_dir):
         top.plot(ol[:, 0], ol[:, 2], color=col, lw=1.5, label="%s, frustum at zero angles" % cam.name)
         for c in co:
             top.plot([o[0], c[0]], [o[2], c[2]], color=col, lw=1.0)
-        top.annotate(cam.name, (o[0], o[2]), xytext=(-6, -12), textcoords="offset points", fontsize=9, color=col)
+        top.annotate(cam.name, (o[0], o[2]), xytext=(8, -14 - 11 * (i % 3)), textcoords="offset points", fontsize=9,
+                     color=col, bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.8))
         pts.extend([o[None], ol])
         obs = [ob for ob in result.observations if ob["camera"] == cam.name]
         if obs and result.boards:
@@ -417,8 +418,8 @@ def rig_sketch(result, out_dir):
             Tg = geometry.platform_pose(outer, inner, **kin) @ cam.T_platform_camera
             hit = _ray_to_plane(Tg[:3, 3], Tg[:3, 2], result.boards[0].T_base_board)
             if hit is not None and np.linalg.norm(hit - Tg[:3, 3]) < 3 * reach:
-                label = "%s optical axis at its grid centre (%.0f, %.0f) deg" % (cam.name, math.degrees(outer),
-                                                                              math.degrees(inner))
+                label = "%s optical axis at its grid centre (%.0f, %.0f) deg" % (
+                    cam.name, round(math.degrees(outer)) + 0.0, round(math.degrees(inner)) + 0.0)
                 _line3(ax, np.array([Tg[:3, 3], hit]), color=col, lw=1.0, ls="--", label=label)
                 top.plot([Tg[0, 3], hit[0]], [Tg[2, 3], hit[2]], color=col, lw=1.0, ls="--", label=label)
                 pts.append(hit[None])
