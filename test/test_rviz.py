@@ -139,7 +139,7 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
             assert rviz.alive(), rviz.output()
             img, _ = screenshot(xvfb)
             return mask(view_3d(img), (70, 70, 72), 3).sum() > 500
-        harness.wait_for(grid_drawn, 60.0, "rviz to draw its grid", period=1.0)
+        harness.wait_for(grid_drawn, 40.0, "rviz to draw its grid", period=1.0)
         img, _ = screenshot(xvfb)
         assert mask(img, CAM0_RGB).sum() == 0 and mask(img, CAM1_RGB).sum() == 0
 
@@ -152,7 +152,7 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
             img, _ = screenshot(xvfb)
             v = view_3d(img)
             return mask(v, CAM0_RGB).sum() > 300 and mask(v, CAM1_RGB).sum() > 300
-        harness.wait_for(drawn, 40.0, "the frusta in rviz", period=1.0)
+        harness.wait_for(drawn, 30.0, "the frusta in rviz", period=1.0)
         time.sleep(1.0)
         img0, path0 = screenshot(xvfb)
         v0 = view_3d(img0)
