@@ -51,8 +51,11 @@ def xvfb(ros_master):
     proc.stop()
 
 
-def screenshot(display):
-    path = tempfile.mktemp(prefix="rviz_shot_", suffix=".png")
+SHOT_DIR = tempfile.mkdtemp(prefix="rviz_shots_")  # the last screenshots stay here to look at
+
+
+def screenshot(display, name="last"):
+    path = os.path.join(SHOT_DIR, name + ".png")
     # PNG24: a uniform screen would otherwise be written as a grey-scale PNG.
     subprocess.run(["import", "-display", display, "-window", "root", "PNG24:" + path], check=True, timeout=30,
                    capture_output=True)
@@ -154,7 +157,7 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
             return mask(v, CAM0_RGB).sum() > 300 and mask(v, CAM1_RGB).sum() > 300
         harness.wait_for(drawn, 30.0, "the frusta in rviz", period=1.0)
         time.sleep(1.0)
-        img0, path0 = screenshot(xvfb)
+        img0, path0 = screenshot(xvfb, "outer_0deg")
         v0 = view_3d(img0)
         print("screenshot at outer 0 deg: %s" % path0)
         # The board: its squares and its red outline, in the 3D view.
@@ -169,7 +172,7 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
         # The turntable turns: the camera frusta move with turntable_platform, the board stays.
         stand_in.outer = math.radians(-25.0)
         time.sleep(2.0)
-        img1, path1 = screenshot(xvfb)
+        img1, path1 = screenshot(xvfb, "outer_-25deg")
         v1 = view_3d(img1)
         print("screenshot at outer -25 deg: %s" % path1)
         for rgb in (CAM0_RGB, CAM1_RGB):
