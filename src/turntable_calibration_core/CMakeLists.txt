@@ -31,7 +31,11 @@ target_include_directories(${PROJECT_NAME} PUBLIC
 target_link_libraries(${PROJECT_NAME} PUBLIC Ceres::ceres ${OpenCV_LIBS} yaml-cpp)
 target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 
-install(TARGETS ${PROJECT_NAME}
+# Benchmark (prints figures; not a test): rosrun turntable_calibration_core benchmark_core
+add_executable(benchmark_core bench/benchmark_core.cpp)
+target_link_libraries(benchmark_core ${PROJECT_NAME})
+
+install(TARGETS ${PROJECT_NAME} benchmark_core
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -98,7 +98,13 @@ CameraIntrinsics calibrateCameraInit(const CameraSetup& cam, const std::vector<P
                                      const std::vector<const Observation*>& obs) {
   std::vector<std::vector<cv::Point3f>> object;
   std::vector<std::vector<cv::Point2f>> image;
-  for (const auto* o : obs) {
+  // An initial value only: a dozen views spread over the sweep are plenty, and keep
+  // calibrateCamera's dense solve cheap however many images there are.
+  const size_t max_views = 8;
+  std::vector<const Observation*> subset;
+  for (size_t k = 0; k < std::min(max_views, obs.size()); ++k)
+    subset.push_back(obs[k * obs.size() / std::min(max_views, obs.size())]);
+  for (const auto* o : subset) {
     std::vector<cv::Point3f> op;
     std::vector<cv::Point2f> ip;
     for (size_t k = 0; k < o->corners.size(); ++k) {
@@ -128,7 +134,8 @@ CameraIntrinsics calibrateCameraInit(const CameraSetup& cam, const std::vector<P
   std::vector<cv::Mat> rvecs, tvecs;
   double rms = 0.0;
   try {
-    rms = cv::calibrateCamera(object, image, size, K, D, rvecs, tvecs, flags);
+    rms = cv::calibrateCamera(object, image, size, K, D, rvecs, tvecs, flags,
+                              cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 1e-8));
   } catch (const cv::Exception&) {
     return start;
   }
@@ -214,13 +221,32 @@ BuiltProblem buildProblem(Problem& P, const std::vector<CameraSetup>& cameras,
   for (size_t i = 0; i < observations.size(); ++i) {
     const auto& o = observations[i];
     const BoardSpec& board = placements[o.placement].board;
+    double* blocks[4] = {P.intrinsics[o.camera].data(), P.T_P_C[o.camera].data(), P.T_B_W[P.unit_of_obs[i]].data(),
+                         P.turntable.data()};
+    if (!robust) {
+      // One block per image.
+      std::vector<Eigen::Vector2d> uv;
+      std::vector<Eigen::Vector3d> X;
+      for (size_t k = 0; k < o.corners.size(); ++k, ++flat) {
+        if (!use[flat]) continue;
+        uv.push_back(o.corners[k]);
+        X.push_back(board.cornerPosition(o.corner_ids[k]));
+        B.residuals.push_back({static_cast<int>(i), static_cast<int>(k)});
+      }
+      if (uv.empty()) continue;
+      ceres::CostFunction* cost =
+          cameras[o.camera].model == CameraModelKind::kPlumbBob
+              ? ImageReprojectionError<PlumbBobModel>::Create(std::move(uv), std::move(X), o.outer, o.inner)
+              : ImageReprojectionError<PlumbBobSingleFModel>::Create(std::move(uv), std::move(X), o.outer, o.inner);
+      B.problem->AddResidualBlock(cost, nullptr, blocks, 4);
+      continue;
+    }
+    // Robust: one block per corner, so the loss acts on each corner.
     for (size_t k = 0; k < o.corners.size(); ++k, ++flat) {
       if (!use[flat]) continue;
-      ceres::LossFunction* loss = robust ? makeLoss(options.robust_loss, options.robust_scale_px) : nullptr;
       B.problem->AddResidualBlock(
           makeCost(cameras[o.camera].model, o.corners[k], board.cornerPosition(o.corner_ids[k]), o.outer, o.inner),
-          loss, P.intrinsics[o.camera].data(), P.T_P_C[o.camera].data(), P.T_B_W[P.unit_of_obs[i]].data(),
-          P.turntable.data());
+          makeLoss(options.robust_loss, options.robust_scale_px), blocks, 4);
       B.residuals.push_back({static_cast<int>(i), static_cast<int>(k)});
     }
   }
@@ -412,8 +438,8 @@ Eigen::Isometry3d solveBoardPose(const Observation& obs, const BoardSpec& board,
   cv::Mat D(5, 1, CV_64F);
   for (int i = 0; i < 5; ++i) D.at<double>(i) = K.dist[i];
   cv::Mat rvec, tvec;
+  // IPPE is exact for a planar target once the points are undistorted; the joint solve refines.
   bool ok = cv::solvePnP(op, ip, Km, D, rvec, tvec, false, cv::SOLVEPNP_IPPE);
-  if (ok) ok = cv::solvePnP(op, ip, Km, D, rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
   if (!ok) throw SolverFailure("solvePnP failed for '" + obs.image_id + "'");
   const double p[6] = {rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2),
                        tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)};
@@ -626,10 +652,12 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
     // aligned by an SVD (Kabsch). Robust for the small motions of a 3° grid.
     {
       Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-      for (size_t a = 0; a < ids.size(); ++a)
-        for (size_t b = a + 1; b < ids.size(); ++b) {
-          const Eigen::Vector3d vc = rotationVector(T_C_W[ids[a]].linear() * T_C_W[ids[b]].linear().transpose());
-          const Eigen::Vector3d vp = rotationVector(T_B_P[ids[a]].linear().transpose() * T_B_P[ids[b]].linear());
+      std::vector<int> sub;  // at most 40 views: all pairs of them
+      for (size_t k = 0; k < std::min<size_t>(40, ids.size()); ++k) sub.push_back(ids[k * ids.size() / std::min<size_t>(40, ids.size())]);
+      for (size_t a = 0; a < sub.size(); ++a)
+        for (size_t b = a + 1; b < sub.size(); ++b) {
+          const Eigen::Vector3d vc = rotationVector(T_C_W[sub[a]].linear() * T_C_W[sub[b]].linear().transpose());
+          const Eigen::Vector3d vp = rotationVector(T_B_P[sub[a]].linear().transpose() * T_B_P[sub[b]].linear());
           H += vp * vc.transpose();
         }
       Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -721,7 +749,7 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
   const bool robust = options.robust_loss != "none";
   {
     auto B0 = buildProblem(P, cameras, placements, observations, use, options, robust, true);
-    runSolver(*B0.problem, options, 50, false);
+    runSolver(*B0.problem, options, 15, false);
   }
   auto B = buildProblem(P, cameras, placements, observations, use, options, robust, false);
   ceres::Solver::Summary summary = runSolver(*B.problem, options, options.max_iterations, true);

@@ -1,9 +1,13 @@
 // The joint solve on the synthetic paper rig: exact recovery, honest uncertainty, the turntable
 // error model, observability, and bad input.
 #include "synthetic_rig.h"
+#include "turntable_calibration_core/cost_functions.h"
 #include "turntable_calibration_core/exceptions.h"
 
 #include <gtest/gtest.h>
+
+#include <random>
+#include <set>
 
 using namespace turntable_calibration;
 using namespace turntable_calibration::testing;
@@ -56,6 +60,30 @@ TEST(Kinematics, TemplateMatchesIsometry) {
   // Ideal kinematics: RotY(β)·RotX(α).
   const Eigen::Matrix3d R = (Eigen::AngleAxisd(b, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX())).toRotationMatrix();
   EXPECT_LT((platformPose(b, a).linear() - R).norm(), 1e-15);
+}
+
+TEST(CostFunctions, PerImageBlockEqualsPerCornerBlocks) {
+  const auto rig = paperRig();
+  const auto obs = makeObservations(rig, 0.3, 2);
+  const auto& o = obs[20];
+  std::vector<double> intr = PlumbBobModel::toParameters(rig.intrinsics[o.camera]);
+  const Pose6 pc = toPose6(rig.T_P_C[o.camera]), bw = toPose6(rig.T_B_W);
+  double tt[4];
+  rig.turntable.toArray(tt);
+  tt[2] = 3e-4;
+  tt[3] = -2e-4;
+  std::vector<Eigen::Vector3d> X;
+  for (int id : o.corner_ids) X.push_back(rig.board.cornerPosition(id));
+  ImageReprojectionError<PlumbBobModel> all(o.corners, X, o.outer, o.inner);
+  std::vector<double> r_all(2 * o.corners.size());
+  ASSERT_TRUE(all(intr.data(), pc.data(), bw.data(), tt, r_all.data()));
+  for (size_t k = 0; k < o.corners.size(); ++k) {
+    ReprojectionError<PlumbBobModel> one(o.corners[k], X[k], o.outer, o.inner);
+    double r[2];
+    ASSERT_TRUE(one(intr.data(), pc.data(), bw.data(), tt, r));
+    EXPECT_NEAR(r[0], r_all[2 * k], 1e-9);
+    EXPECT_NEAR(r[1], r_all[2 * k + 1], 1e-9);
+  }
 }
 
 TEST(JointSolve, NoiseFreeRecoversEveryParameter) {
@@ -292,4 +320,44 @@ TEST(JointSolve, FoldedDistortionIsRefittedWithK3Held) {
     for (const auto& w : res.warnings) refits += w.find("held at 0") != std::string::npos;
   }
   EXPECT_GT(refits, 0);
+}
+
+TEST(RobustSolve, FalseDetectionsAreListedAndDoNotSpoilTheResult) {
+  // 5 % of the corners moved by 5 to 20 px: the robust solve's camera-to-camera errors stay
+  // within 1.5 times those of the clean data, and the moved corners are listed as outliers.
+  const auto rig = paperRig();
+  SolveOptions robust;
+  robust.robust_loss = "cauchy";
+  robust.robust_scale_px = 0.5;
+  robust.outlier_sigmas = 5.0;
+  double clean2 = 0.0, dirty2 = 0.0;
+  int moved_total = 0, flagged_moved = 0, flagged_clean = 0;
+  for (int seed = 0; seed < 5; ++seed) {
+    const auto obs = makeObservations(rig, 0.1, 500 + seed);
+    auto bad = obs;
+    std::mt19937 rng(900 + seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::set<std::pair<int, int>> moved;
+    for (size_t i = 0; i < bad.size(); ++i)
+      for (size_t k = 0; k < bad[i].corners.size(); ++k)
+        if (u(rng) < 0.05) {
+          const double len = 5.0 + 15.0 * u(rng), ang = 2 * M_PI * u(rng);
+          bad[i].corners[k] += len * Eigen::Vector2d(std::cos(ang), std::sin(ang));
+          moved.insert({static_cast<int>(i), bad[i].corner_ids[k]});
+        }
+    moved_total += static_cast<int>(moved.size());
+    const auto clean = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
+    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), bad, robust);
+    ASSERT_TRUE(res.usable()) << (res.errors.empty() ? "" : res.errors[0]);
+    clean2 += relativeError(clean.camera_to_camera[0], rig, 1).squaredNorm();
+    dirty2 += relativeError(res.camera_to_camera[0], rig, 1).squaredNorm();
+    for (const auto& c : res.corners)
+      if (c.outlier) (moved.count({c.observation, c.corner_id}) ? flagged_moved : flagged_clean)++;
+  }
+  std::cout << "camera-to-camera error RMS: clean " << std::sqrt(clean2 / 5) << ", robust with 5% false corners "
+            << std::sqrt(dirty2 / 5) << "; outliers listed: " << flagged_moved << " of " << moved_total
+            << " moved corners, " << flagged_clean << " good ones\n";
+  EXPECT_LT(std::sqrt(dirty2), 1.5 * std::sqrt(clean2));
+  EXPECT_EQ(flagged_moved, moved_total);
+  EXPECT_LT(flagged_clean, moved_total / 20 + 2);
 }

@@ -7,6 +7,8 @@
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/rotation.h>
 
+#include <vector>
+
 namespace turntable_calibration {
 
 // Reprojection of one board corner seen by one camera at one turntable pose.
@@ -57,6 +59,78 @@ struct ReprojectionError {
 
   Eigen::Vector2d observed_;
   Eigen::Vector3d X_W_;
+  double outer_, inner_;
+};
+
+// All corners of one image in one residual block (same parameters and chain as
+// ReprojectionError): the board-to-camera transform is composed once per image as
+// X_C = A X_W + c, then applied to every corner. Much cheaper than one block per corner; used
+// when no robust loss is wanted (a loss function acts on a whole block, so robust solves use
+// ReprojectionError, one block per corner).
+template <typename Model>
+struct ImageReprojectionError {
+  ImageReprojectionError(std::vector<Eigen::Vector2d> observed, std::vector<Eigen::Vector3d> X_W, double outer,
+                         double inner)
+      : observed_(std::move(observed)), X_W_(std::move(X_W)), outer_(outer), inner_(inner) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, T* residual) const {
+    using std::cos;
+    using std::sin;
+    // R_BW (column-major) and the platform rotation M = RotX(-a) RotZ(-γ) RotY(-b).
+    T R_BW[9];
+    ceres::AngleAxisToRotationMatrix(T_B_W, ceres::ColumnMajorAdapter3x3(R_BW));
+    const T b = T(outer_) * (T(1.0) + turntable[2]);
+    const T a = T(inner_) * (T(1.0) + turntable[3]);
+    const T cb = cos(b), sb = sin(b), cg = cos(turntable[0]), sg = sin(turntable[0]), ca = cos(a), sa = sin(a);
+    const T Ry[3][3] = {{cb, T(0), -sb}, {T(0), T(1), T(0)}, {sb, T(0), cb}};
+    const T Rz[3][3] = {{cg, sg, T(0)}, {-sg, cg, T(0)}, {T(0), T(0), T(1)}};
+    const T Rx[3][3] = {{T(1), T(0), T(0)}, {T(0), ca, sa}, {T(0), -sa, ca}};
+    T XZ[3][3], M[3][3];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        XZ[i][j] = Rx[i][0] * Rz[0][j] + Rx[i][1] * Rz[1][j] + Rx[i][2] * Rz[2][j];
+      }
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) M[i][j] = XZ[i][0] * Ry[0][j] + XZ[i][1] * Ry[1][j] + XZ[i][2] * Ry[2][j];
+    // R_CP = R_PCᵀ.
+    T R_PC[9];
+    ceres::AngleAxisToRotationMatrix(T_P_C, ceres::ColumnMajorAdapter3x3(R_PC));
+    auto rpc = [&](int i, int j) { return R_PC[j * 3 + i]; };   // R_PC(i, j)
+    auto rbw = [&](int i, int j) { return R_BW[j * 3 + i]; };
+    // A = R_PCᵀ M R_BW,  c = R_PCᵀ (M t_BW − XZ (0,0,d) − t_PC).
+    T MR[3][3], A[3][3];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) MR[i][j] = M[i][0] * rbw(0, j) + M[i][1] * rbw(1, j) + M[i][2] * rbw(2, j);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) A[i][j] = rpc(0, i) * MR[0][j] + rpc(1, i) * MR[1][j] + rpc(2, i) * MR[2][j];
+    T v[3];
+    for (int i = 0; i < 3; ++i)
+      v[i] = M[i][0] * T_B_W[3] + M[i][1] * T_B_W[4] + M[i][2] * T_B_W[5] - XZ[i][2] * turntable[1] - T_P_C[3 + i];
+    T c[3];
+    for (int i = 0; i < 3; ++i) c[i] = rpc(0, i) * v[0] + rpc(1, i) * v[1] + rpc(2, i) * v[2];
+    for (size_t k = 0; k < X_W_.size(); ++k) {
+      const double x = X_W_[k].x(), y = X_W_[k].y(), z = X_W_[k].z();
+      T X_C[3];
+      for (int i = 0; i < 3; ++i) X_C[i] = A[i][0] * x + A[i][1] * y + A[i][2] * z + c[i];
+      T uv[2];
+      if (!Model::project(intrinsics, X_C, uv)) return false;
+      residual[2 * k] = uv[0] - T(observed_[k].x());
+      residual[2 * k + 1] = uv[1] - T(observed_[k].y());
+    }
+    return true;
+  }
+
+  static ceres::CostFunction* Create(std::vector<Eigen::Vector2d> observed, std::vector<Eigen::Vector3d> X_W,
+                                     double outer, double inner) {
+    const int n = static_cast<int>(observed.size());
+    return new ceres::AutoDiffCostFunction<ImageReprojectionError, ceres::DYNAMIC, Model::kNumParams, 6, 6,
+                                           TurntableErrorModel::kNumParams>(
+        new ImageReprojectionError(std::move(observed), std::move(X_W), outer, inner), 2 * n);
+  }
+
+  std::vector<Eigen::Vector2d> observed_;
+  std::vector<Eigen::Vector3d> X_W_;
   double outer_, inner_;
 };
 
