@@ -348,7 +348,8 @@ class RenderPool {
     cv_.notify_all();
     for (auto& w : workers_) w.join();
   }
-  // Blocks until frame i is rendered; returns it (encoded as requested) and frees its slot.
+  // Blocks until frame i is rendered; returns it (for --encoding compressed: the PNG/JPEG bytes as
+  // a 1 x N matrix) and frees its slot.
   cv::Mat take(size_t i, std::string* error) {
     std::unique_lock<std::mutex> lk(mutex_);
     cv_.wait(lk, [&] { return done_.count(i) || !error_.empty(); });
@@ -386,6 +387,14 @@ class RenderPool {
         const std::uint64_t base = args_.seed ? args_.seed : world_.seed();
         renderer->setNoiseSeed(base * 1000003ULL + 7919ULL * static_cast<std::uint64_t>(i) + 1);
         img = renderer->renderMono8(f.outer_true, f.inner_true);
+        if (args_.encoding == "compressed") {  // encoded here, in parallel; a 1 x N byte matrix
+          std::vector<uchar> buf;
+          std::vector<int> params;
+          if (args_.compressed_format == "jpeg") params = {cv::IMWRITE_JPEG_QUALITY, args_.jpeg_quality};
+          else params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+          cv::imencode(args_.compressed_format == "jpeg" ? ".jpg" : ".png", img, buf, params);
+          img = cv::Mat(buf, true).reshape(1, 1);
+        }
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lk(mutex_);
         error_ = std::string("rendering ") + f.camera + " failed: " + e.what();
@@ -574,10 +583,7 @@ int run(const Args& args) {
     if (args.encoding == "compressed") {
       sensor_msgs::CompressedImage ci;
       ci.header = h;
-      std::vector<int> params;
-      if (args.compressed_format == "jpeg") params = {cv::IMWRITE_JPEG_QUALITY, args.jpeg_quality};
-      else params = {cv::IMWRITE_PNG_COMPRESSION, 1};
-      cv::imencode(args.compressed_format == "jpeg" ? ".jpg" : ".png", mono, ci.data, params);
+      ci.data.assign(mono.ptr<uchar>(0), mono.ptr<uchar>(0) + mono.total());  // encoded by the pool
       ci.format = "mono8; " + args.compressed_format + " compressed mono8";
       bag.write(ns + "/image_raw/compressed", ros::Time(receive), ci);
     } else {

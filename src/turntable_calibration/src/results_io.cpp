@@ -255,7 +255,7 @@ std::string observationsYaml(const CalibrationConfig& config, const PreparedData
     e << YAML::Key << "image" << YAML::Value << o.image_id;
     e << YAML::Key << "camera" << YAML::Value << data.cameras[o.camera].name;
     e << YAML::Key << "placement" << YAML::Value << data.placements[o.placement].name;
-    e << YAML::Key << "stamp" << YAML::Value << o.stamp;
+    e << YAML::Key << "stamp" << YAML::Value << YAML::DoublePrecision(16) << o.stamp;
     e << YAML::Key << "outer" << YAML::Value << o.outer;
     e << YAML::Key << "inner" << YAML::Value << o.inner;
     e << YAML::Key << "ids" << YAML::Value;
@@ -269,7 +269,7 @@ std::string observationsYaml(const CalibrationConfig& config, const PreparedData
   e << YAML::Key << "rejected" << YAML::Value << YAML::BeginSeq;
   for (const auto& r : data.rejections)
     e << YAML::Flow << YAML::BeginMap << YAML::Key << "camera" << YAML::Value << r.camera << YAML::Key << "stamp"
-      << YAML::Value << r.stamp << YAML::Key << "reason" << YAML::Value << r.reason << YAML::EndMap;
+      << YAML::Value << YAML::DoublePrecision(16) << r.stamp << YAML::Key << "reason" << YAML::Value << r.reason << YAML::EndMap;
   e << YAML::EndSeq;
   e << YAML::EndMap;
   return std::string("# Detections paired with the settled turntable angles (radians); corners as flat [u0, v0, u1, v1, ...]\n") +
@@ -284,7 +284,7 @@ std::string residualsYaml(const PreparedData& data, const CalibrationResult& R) 
   for (const auto& ir : R.images) {
     e << YAML::Flow << YAML::BeginMap << YAML::Key << "image" << YAML::Value << ir.image_id << YAML::Key << "camera"
       << YAML::Value << data.cameras[ir.camera].name << YAML::Key << "placement" << YAML::Value
-      << data.placements[ir.placement].name << YAML::Key << "stamp" << YAML::Value << ir.stamp << YAML::Key << "outer"
+      << data.placements[ir.placement].name << YAML::Key << "stamp" << YAML::Value << YAML::DoublePrecision(16) << ir.stamp << YAML::Key << "outer"
       << YAML::Value << ir.outer << YAML::Key << "inner" << YAML::Value << ir.inner << YAML::Key << "rms_px"
       << YAML::Value << ir.rms_px << YAML::Key << "max_px" << YAML::Value << ir.max_px << YAML::Key << "outlier"
       << YAML::Value << ir.outlier << YAML::EndMap;

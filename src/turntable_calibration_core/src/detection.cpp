@@ -90,7 +90,9 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
           ? static_cast<double>(longer) / options.max_search_dimension
           : 1.0;
   // A board too small to be found on the reduced copy is searched for once more at twice its
-  // resolution (the common case, a board that fills a good part of the image, stays fast).
+  // resolution (the common case, a board that fills a good part of the image, stays fast). The
+  // retry uses the sector-based detector only: the classic one, given a checkerboard of another
+  // size than configured, takes ~20 s on a 1280-px image.
   std::vector<double> scales{scale};
   if (scale > 1.5) scales.push_back(std::max(1.0, scale / 2.0));
 
@@ -105,7 +107,8 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
       found = cv::findChessboardCornersSB(search, pattern, corners, flags);
       if (found) det.method = "sb";
     }
-    if (!found && options.fallback_classic) {
+    const bool retry = sc != scales.front();
+    if (!found && options.fallback_classic && (!retry || !options.use_sector_based)) {
       found = cv::findChessboardCorners(
           search, pattern, corners,
           cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
