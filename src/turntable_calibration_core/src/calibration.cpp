@@ -898,7 +898,8 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
       cov_all.resize(ambient, ambient);
       if (covariance.GetCovarianceMatrix(blocks, cov_all.data())) {
         cov_all = cov_all.transpose().eval();  // row-major into column-major storage
-        cov_all *= R.sigma0_px * R.sigma0_px;
+        const double s = options.covariance_sigma_px > 0 ? options.covariance_sigma_px : R.sigma0_px;
+        cov_all *= s * s;
         have_cov = true;
       }
     }

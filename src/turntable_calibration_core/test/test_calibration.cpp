@@ -361,3 +361,16 @@ TEST(RobustSolve, FalseDetectionsAreListedAndDoNotSpoilTheResult) {
   EXPECT_EQ(flagged_moved, moved_total);
   EXPECT_LT(flagged_clean, moved_total / 20 + 2);
 }
+
+TEST(JointSolve, PredictedSigmasFromExactCornersMatchTheNoisySolve) {
+  // The planner's use: exact corners with an assumed noise give the sigmas a real sweep reports.
+  const auto rig = paperRig();
+  SolveOptions predict;
+  predict.covariance_sigma_px = 0.1;
+  const auto pred = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 1), predict);
+  const auto noisy = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.1, 2));
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(pred.camera_to_camera[0].rotation_sigma[i] / noisy.camera_to_camera[0].rotation_sigma[i], 1.0, 0.15);
+    EXPECT_NEAR(pred.camera_to_camera[0].translation_sigma[i] / noisy.camera_to_camera[0].translation_sigma[i], 1.0, 0.15);
+  }
+}

@@ -72,6 +72,10 @@ struct SolveOptions {
   // constrained by the data.
   double null_space_tolerance = 1e-10;
   bool compute_covariance = true;
+  // Corner noise (px, per coordinate) the covariance is scaled with; 0 = the a-posteriori
+  // residual spread (sigma0). Set it to predict the uncertainty of a planned grid from exact,
+  // noise-free synthetic corners.
+  double covariance_sigma_px = 0.0;
   // A fitted distortion that folds back inside the image is never reported. When this is set,
   // the cameras concerned are solved again with k3 held at 0 (a warning says so and why);
   // otherwise the result carries an error and is not usable.
