@@ -101,6 +101,42 @@ def euler_zyx_deg(R):
     return [math.degrees(yaw), math.degrees(pitch), math.degrees(roll)]
 
 
+def distort(k, x, y):
+    r2 = x * x + y * y
+    rad = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
+    return (x * rad + 2 * k[2] * x * y + k[3] * (r2 + 2 * x * x),
+            y * rad + k[2] * (r2 + 2 * y * y) + 2 * k[3] * x * y)
+
+
+def undistort(k, xd, yd):
+    x, y = xd, yd
+    for _ in range(100):
+        ex, ey = distort(k, x, y)
+        x, y = x - (ex - xd), y - (ey - yd)
+    return x, y
+
+
+def model_error_px(cal_cam, t):
+    """Pixel distance between where the estimated and the true lens model put the same ray, for rays
+    through the true image's corners, edge midpoints and central region (the camera pose cancels:
+    the intrinsics alone are compared)."""
+    K = cal_cam["camera_matrix"]
+    D = cal_cam["distortion_coefficients"]
+    W, H = cal_cam["image_width"], cal_cam["image_height"]
+    pts = {"corners": [(0, 0), (W - 1, 0), (0, H - 1), (W - 1, H - 1)],
+           "edges": [(W / 2, 0), (W / 2, H - 1), (0, H / 2), (W - 1, H / 2)],
+           "centre": [(W / 2 + dx, H / 2 + dy) for dx in (-W / 6, W / 6) for dy in (-H / 6, H / 6)]}
+    out = {}
+    for key, pp in pts.items():
+        e = []
+        for u, v in pp:
+            x, y = undistort(t["dist"], (u - t["cx"]) / t["fx"], (v - t["cy"]) / t["fy"])
+            xd, yd = distort(D, x, y)
+            e.append(math.hypot(K[0] * xd + K[2] - u, K[4] * yd + K[5] - v))
+        out[key] = e
+    return out
+
+
 def report(calib_path, world_path, tf_T=None):
     cal = yaml.safe_load(open(calib_path))
     truth, _ = truth_from_world(world_path)
@@ -124,6 +160,14 @@ def report(calib_path, world_path, tf_T=None):
             err = est[p] - tru[p]
             lines.append("%-5s %-4s %14.6f %14.6f %+11.6f %10.6f %7.2f" % (n, p, est[p], tru[p], err, sig,
                                                                          err / sig if sig and sig == sig else float("nan")))
+    lines.append("\n=== Model error at the image corners and edges (estimate vs truth, px) ===")
+    for n in names:
+        if n not in truth:
+            continue
+        c = cal["cameras"][n]
+        err = model_error_px(c, truth[n])
+        lines.append("%-5s corners: max %.3f px, mean %.3f px; edge midpoints: max %.3f px; centre region: max %.3f px"
+                     % (n, max(err["corners"]), np.mean(err["corners"]), max(err["edges"]), max(err["centre"])))
     lines.append("\n=== Camera-to-camera extrinsics (T_cam0_camN): estimate vs sim truth ===")
     results = []
     for rel in cal.get("camera_to_camera", []):
