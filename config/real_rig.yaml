@@ -1,0 +1,22 @@
+# A real rig for scripts/real_rig.py: which nodes to start and with what. Paths are relative to
+# this file's folder unless absolute.
+master_port: 0                   # roscore port; 0 = a free port (an existing master: set use_master)
+use_master: ""                   # e.g. http://localhost:11311 to join a running master instead
+turntable:
+  config: turntable.yaml         # the driver's configuration (backend serial for a real controller)
+  backend: serial                # serial (ESP301-style controller) or sim
+  port: /dev/ttyUSB0             # serial port of the controller
+cameras:                         # one camera node per entry (rig_camera, opencv backend)
+  - name: cam0                   # camera name = namespace and optical frame
+    device: "0"                  # cv::VideoCapture device: index, file, URL or GStreamer pipeline
+    width: 1920                  # requested resolution
+    height: 1080
+    exposure: -1                 # device exposure; < 0 leaves the device's setting
+  - name: cam1
+    device: "1"
+    width: 1920
+    height: 1080
+    exposure: -1
+calibration: calibration.yaml    # the calibration configuration (board, cameras, solver)
+rig: rig_nominal.yaml            # the nominal rig description the sequencer plans from
+plan: coverage                   # paper or coverage

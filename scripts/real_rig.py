@@ -1,0 +1,109 @@
+#!/usr/bin/python3
+"""The live pipeline on a real rig, launch-free: roscore (or an existing master), the turntable
+driver with the serial backend, one OpenCV camera node per camera, the calibration node and the
+sequencer, from one configuration file (config/real_rig.yaml documents it).
+
+    scripts/real_rig.py --config config/real_rig.yaml --output DIR [--dry-run] [--resume BAG]
+
+The bag of the sweep, the calibration results and the logs of every node go to DIR.
+"""
+import argparse
+import os
+import subprocess
+import sys
+import time
+import xmlrpc.client
+
+import yaml
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import sim_rig  # noqa: E402  (process helpers shared with the simulated rig)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--output", required=True)
+    ap.add_argument("--dry-run", action="store_true", help="print the plan and exit")
+    ap.add_argument("--resume", default="", help="continue the sweep recorded in this bag")
+    ap.add_argument("--solve-timeout", type=float, default=600.0)
+    args = ap.parse_args()
+    cfg_dir = os.path.dirname(os.path.abspath(args.config))
+    try:
+        cfg = yaml.safe_load(open(args.config))
+        rel = lambda p: p if os.path.isabs(p) else os.path.join(cfg_dir, p)  # noqa: E731
+        turntable, cameras = cfg["turntable"], cfg["cameras"]
+        calibration, rig, plan = rel(cfg["calibration"]), rel(cfg["rig"]), cfg.get("plan", "coverage")
+    except (OSError, KeyError, TypeError, yaml.YAMLError) as e:
+        print("real_rig: %s: %s" % (args.config, e), file=sys.stderr)
+        return 2
+    seq_cmd = ["rosrun", "capture_sequencer", "sequencer", "--plan", plan, "--rig", rig]
+    if args.dry_run:
+        return subprocess.call(seq_cmd + ["--dry-run"])
+    os.makedirs(os.path.join(args.output, "logs"), exist_ok=True)
+    env = dict(os.environ)
+    env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin:" + env.get("PATH", "")
+    procs = []
+
+    def start(name, cmd):
+        p = sim_rig.Proc(name, cmd, env, os.path.join(args.output, "logs"))
+        procs.append(p)
+        return p
+    try:
+        if cfg.get("use_master"):
+            env["ROS_MASTER_URI"] = cfg["use_master"]
+        else:
+            port = cfg.get("master_port") or sim_rig.free_port()
+            env["ROS_MASTER_URI"] = "http://127.0.0.1:%d" % port
+            start("roscore", ["roscore", "-p", str(port)])
+        deadline = time.time() + 30
+        while True:
+            try:
+                xmlrpc.client.ServerProxy(env["ROS_MASTER_URI"]).getSystemState("/real_rig")
+                break
+            except OSError:
+                if time.time() > deadline:
+                    print("real_rig: no ROS master at %s" % env["ROS_MASTER_URI"], file=sys.stderr)
+                    return 3
+                time.sleep(0.2)
+        os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
+        start("turntable_driver", ["rosrun", "turntable_driver", "turntable_driver_node",
+                                   "_config:=" + rel(turntable["config"]), "_backend:=" + turntable.get("backend", "serial"),
+                                   "_port:=" + str(turntable.get("port", "/dev/ttyUSB0"))])
+        for c in cameras:
+            cmd = ["rosrun", "rig_camera", "camera_node", "_camera_name:=" + c["name"], "_backend:=opencv",
+                   "_device:=" + str(c["device"])]
+            for k in ("width", "height", "exposure"):
+                if k in c:
+                    cmd.append("_%s:=%s" % (k, c[k]))
+            start("camera_" + c["name"], cmd)
+        calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
+                                           "_config:=" + calibration,
+                                           "_output_dir:=" + os.path.join(args.output, "results")])
+        bag = args.resume or os.path.join(args.output, "sweep.bag")
+        code = subprocess.call(seq_cmd + (["--resume", bag] if args.resume else ["--bag", bag]), env=env)
+        if code != 0:
+            print("real_rig: the sequencer stopped (exit %d); the bag so far is %s" % (code, bag), file=sys.stderr)
+            return code
+        import rospy
+        from turntable_calibration_msgs.msg import CalibrationStatus
+        rospy.init_node("real_rig", anonymous=True, disable_signals=True)
+        status = {}
+        rospy.Subscriber("/calibration/status", CalibrationStatus,
+                         lambda m: status.update(state=m.state, message=m.message))
+        deadline = time.time() + args.solve_timeout
+        while status.get("state") not in ("solved", "failed"):
+            if time.time() > deadline or not calib.alive():
+                print("real_rig: no calibration result:\n" + calib.tail(), file=sys.stderr)
+                return 1
+            time.sleep(0.5)
+        print(status.get("message", ""))
+        print(calib.tail(40))
+        return 0 if status["state"] == "solved" else 1
+    finally:
+        for p in reversed(procs):
+            p.stop()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
