@@ -132,7 +132,8 @@ def opencv_peer(observations_path):
         K0 = np.array(cam["initial_camera_matrix"], dtype=float).reshape(3, 3)
         D0 = np.zeros(5)
         size = (cam["image_width"], cam["image_height"])
-        rms, K, D, rvecs, tvecs = cv2.calibrateCamera(objp, imgp, size, K0, D0, flags=cv2.CALIB_USE_INTRINSIC_GUESS)
+        flags = cv2.CALIB_USE_INTRINSIC_GUESS | (cv2.CALIB_FIX_K3 if "k3" in (cam.get("fixed") or []) else 0)
+        rms, K, D, rvecs, tvecs = cv2.calibrateCamera(objp, imgp, size, K0, D0, flags=flags)
         R_w2c = [cv2.Rodrigues(r)[0] for r in rvecs]
         R_b2w, t_b2w, R_g2c, t_g2c = cv2.calibrateRobotWorldHandEye(R_w2c, list(tvecs), R_b2g, t_b2g)
         T_C_P = np.eye(4)
