@@ -9,8 +9,10 @@ Faults it can be told to produce (methods, or lines on the control socket of the
                       (the controller keeps running meanwhile, as a real one would)
     silent on|off     read commands but answer nothing
     error CODE [N]    the next N (default 1) motion commands fail with error CODE, no motion
-    never_settle on|off  after a move the axis keeps oscillating and MD? never answers 1
+    never_settle on|off  after a move (even one to where the axis already is, e.g. a retry) the
+                      axis keeps oscillating and MD? never answers 1, until never_settle off
     state             one line: JSON of positions, targets, moving flags and counters
+    commands [FROM]   one line: JSON list of every command received (from index FROM), for tests
 """
 import errno
 import json
@@ -43,6 +45,7 @@ class EmulatedAxis:
         self.motor_on = False
         self.profile = rest_profile(t0, 0.0)
         self.max_commanded_velocity = 0.0  # the fastest VA a client ever made a move with
+        self.unsettled = False      # moved while never_settle was on: never reports done
 
     def state(self, t):
         return self.profile.state(t)
@@ -212,7 +215,7 @@ class Esp301Emulator:
         elif name == "TV":
             self._reply("%.6f" % axis.state(t)[1])
         elif name == "MD":
-            done = axis.profile.done(t) and not (self.never_settle and axis.profile.duration > 0)
+            done = axis.profile.done(t) and not (self.never_settle and axis.unsettled)
             self._reply("1" if done else "0")
         elif name in ("PA", "PR"):
             if query or value is None:
@@ -232,6 +235,7 @@ class Esp301Emulator:
                 self._error(axis_n * 100 + 7)
             else:
                 axis.move(t, target)
+                axis.unsettled = self.never_settle
         elif name == "ST":
             axis.stop(t)
         elif name in ("MO", "MF"):
@@ -256,7 +260,7 @@ class Esp301Emulator:
 
     def _position(self, axis, t):
         p, _ = axis.state(t)
-        if self.never_settle and axis.profile.done(t) and axis.profile.duration > 0:
+        if self.never_settle and axis.unsettled and axis.profile.done(t):
             p += NEVER_SETTLE_AMPLITUDE_DEG * math.sin(2 * math.pi * NEVER_SETTLE_FREQUENCY_HZ * (t - axis.profile.t_end))
         return p
 
@@ -268,6 +272,9 @@ class Esp301Emulator:
     def set_never_settle(self, on):
         with self.lock:
             self.never_settle = bool(on)
+            if not on:
+                for a in self.axes.values():
+                    a.unsettled = False
 
     def inject_error(self, code, count=1):
         with self.lock:
@@ -299,6 +306,9 @@ class Esp301Emulator:
                 self.inject_error(int(args[0]), int(args[1]) if len(args) > 1 else 1)
             elif cmd == "state":
                 return "ok " + json.dumps(self.state())
+            elif cmd == "commands":
+                with self.lock:
+                    return "ok " + json.dumps(self.commands[int(args[0]) if args else 0:])
             else:
                 return "error unknown command %r" % cmd
         except (IndexError, ValueError) as e:
