@@ -37,21 +37,29 @@ target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
 target_compile_definitions(render_benchmark PRIVATE
   RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml")
 
+# Camera-to-camera accuracy against the number of board placements (issue 10):
+#   rosrun rig_sim placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI]
+add_executable(placements_benchmark bench/placements_benchmark.cpp)
+target_link_libraries(placements_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
+target_compile_definitions(placements_benchmark PRIVATE
+  RIG_SIM_DEFAULT_PLACEMENTS_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_placements.yaml")
+
 install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS render_benchmark RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS render_benchmark placements_benchmark RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
   find_package(GTest REQUIRED)
-  foreach(t test_sim_world test_renderer)
+  foreach(t test_sim_world test_renderer test_placements)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
     target_compile_definitions(${t} PRIVATE
-      RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml")
+      RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml"
+      RIG_SIM_PLACEMENTS_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_placements.yaml")
     add_test(NAME ${t} COMMAND ${t}
       --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/gtest-${t}.xml)
   endforeach()

@@ -24,11 +24,13 @@ struct PlaneIntersector {
     r20 = R(2, 0); r21 = R(2, 1); r22 = R(2, 2);
     tx = T_W_C.translation().x(); ty = T_W_C.translation().y(); tz = T_W_C.translation().z();
   }
-  // Returns false when the ray misses the plane (parallel, or behind the camera).
-  bool intersect(double x, double y, double* bx, double* by) const {
+  // Returns false when the ray misses the plane (parallel, or behind the camera). *depth: the
+  // ray parameter of the hit (larger = farther along the same ray).
+  bool intersect(double x, double y, double* bx, double* by, double* depth = nullptr) const {
     const double dz = r20 * x + r21 * y + r22;
     const double lambda = -tz / dz;
     if (!(lambda > 0.0) || !std::isfinite(lambda)) return false;
+    if (depth) *depth = lambda;
     *bx = tx + lambda * (r00 * x + r01 * y + r02);
     *by = ty + lambda * (r10 * x + r11 * y + r12);
     return true;
@@ -88,15 +90,53 @@ struct AxisRegions {
   }
 };
 
+// One standing board as a camera sees it in one frame.
+struct BoardView {
+  PlaneIntersector plane;
+  AxisRegions ax, ay;
+  // The region (rx, ry) is on the board (squares or margin), not the background around it.
+  bool covers(int rx, int ry) const { return rx >= -1 && ry >= -1 && rx <= ax.n && ry <= ay.n; }
+};
+
+constexpr int kBoardStride = kAxisStride * kAxisStride;  // region codes per board
+
+// The nearest standing board that a ray hits on its squares or margin: its index (or -1) with
+// the region and the board-plane coordinates of the hit.
+int nearestBoard(const std::vector<BoardView>& views, double x, double y, int* rx, int* ry, double* bx_out,
+                 double* by_out) {
+  int best = -1;
+  double best_depth = 0.0;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    double bx, by, depth;
+    if (!views[k].plane.intersect(x, y, &bx, &by, &depth)) continue;
+    if (best >= 0 && depth >= best_depth) continue;
+    const int ix = views[k].ax(bx), iy = views[k].ay(by);
+    if (!views[k].covers(ix, iy)) continue;
+    best = static_cast<int>(k);
+    best_depth = depth;
+    *rx = ix;
+    *ry = iy;
+    *bx_out = bx;
+    *by_out = by;
+  }
+  return best;
+}
+
 }  // namespace
+
+void Renderer::setUpPlacements(const std::vector<std::string>& names) {
+  world_.setUpPlacements(names);
+  lut_.clear();
+}
 
 float Renderer::regionValue(int code) const {
   if (code == kMissed) return static_cast<float>(camera_.image.background_level);
-  return regionValue(code / kAxisStride - kAxisOffset, code % kAxisStride - kAxisOffset);
+  const int k = code / kBoardStride, c = code % kBoardStride;
+  return regionValue(k, c / kAxisStride - kAxisOffset, c % kAxisStride - kAxisOffset);
 }
 
-float Renderer::regionValue(int rx, int ry) const {
-  const BoardSpec& b = world_.board();
+float Renderer::regionValue(int k, int rx, int ry) const {
+  const BoardSpec& b = world_.placements()[world_.upPlacements()[k]].board;
   const int nx = b.cols + 1, ny = b.rows + 1;  // squares per axis
   if (rx == -2 || ry == -2 || rx == nx + 1 || ry == ny + 1)
     return static_cast<float>(camera_.image.background_level);
@@ -105,13 +145,24 @@ float Renderer::regionValue(int rx, int ry) const {
 }
 
 cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
-  const PlaneIntersector plane(world_.T_camera_board(camera_, outer, inner).inverse());
-  const BoardSpec& b = world_.board();
-  const AxisRegions ax{b.squaresMinX(), b.squaresMaxX(), 1.0 / b.square_size, b.margin, b.cols + 1};
-  const AxisRegions ay{b.squaresMinY(), b.squaresMaxY(), 1.0 / b.square_size, b.margin, b.rows + 1};
+  // Every standing board: a pixel-corner ray takes the nearest board it hits on its squares or
+  // margin; a ray that hits none sees the background.
+  std::vector<BoardView> views;
+  for (const int p : world_.upPlacements()) {
+    const BoardSpec& b = world_.placements()[p].board;
+    views.push_back({PlaneIntersector(world_.T_camera_board(camera_, outer, inner, p).inverse()),
+                     AxisRegions{b.squaresMinX(), b.squaresMaxX(), 1.0 / b.square_size, b.margin, b.cols + 1},
+                     AxisRegions{b.squaresMinY(), b.squaresMaxY(), 1.0 / b.square_size, b.margin, b.rows + 1}});
+  }
   const float background = static_cast<float>(camera_.image.background_level);
+  auto sampleRay = [&](double x, double y) {
+    int rx, ry;
+    double bx, by;
+    const int k = nearestBoard(views, x, y, &rx, &ry, &bx, &by);
+    return k < 0 ? background : regionValue(k, rx, ry);
+  };
 
-  // Pass 1: every pixel corner's ray hits the board plane at (bx, by), in region `code`.
+  // Pass 1: every pixel corner's ray hits a board at (bx, by), in region `code`.
   const int vw = width_ + 1, vh = height_ + 1;
   const std::size_t nv = static_cast<std::size_t>(vw) * vh;
   codes_.resize(nv);  // scratch kept between frames (no reallocation per frame)
@@ -121,9 +172,11 @@ cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
   std::vector<float>& bxs = bxs_;
   std::vector<float>& bys = bys_;
   for (std::size_t k = 0; k < nv; ++k) {
+    int rx, ry;
     double bx, by;
-    if (plane.intersect(ray_x_[k], ray_y_[k], &bx, &by)) {
-      codes[k] = (ax(bx) + kAxisOffset) * kAxisStride + (ay(by) + kAxisOffset);
+    const int b = nearestBoard(views, ray_x_[k], ray_y_[k], &rx, &ry, &bx, &by);
+    if (b >= 0) {
+      codes[k] = b * kBoardStride + (rx + kAxisOffset) * kAxisStride + (ry + kAxisOffset);
       bxs[k] = static_cast<float>(bx);
       bys[k] = static_cast<float>(by);
     } else {
@@ -131,16 +184,18 @@ cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
     }
   }
 
-  // Value of each code: a small table (codes are at most kAxisStride² apart).
-  if (lut_.empty()) {
-    lut_.resize(kAxisStride * kAxisStride);
-    for (int c = 0; c < kAxisStride * kAxisStride; ++c) lut_[c] = regionValue(c);
+  // Value of each code: a small table per standing board.
+  const std::size_t lut_size = views.size() * kBoardStride;
+  if (lut_.size() != lut_size) {
+    lut_.resize(lut_size);
+    for (std::size_t c = 0; c < lut_size; ++c) lut_[c] = regionValue(static_cast<int>(c));
   }
   const std::vector<float>& lut = lut_;
 
   // Pass 2: uniform pixels take their region's value; pixels that straddle an edge are
-  // supersampled S x S. Within one pixel the board coordinates are interpolated bilinearly
-  // between its corners (the perspective map is affine to ~1e-6 px over a pixel).
+  // supersampled S x S. When the four corners are on the same board, its board coordinates are
+  // interpolated bilinearly between the corners (the perspective map is affine to ~1e-6 px over
+  // a pixel); across a board's outline (background, or another board) the rays are sampled.
   const int S = camera_.image.supersampling;
   const float inv_samples = 1.0f / static_cast<float>(S * S);
   cv::Mat out(height_, width_, CV_32F);
@@ -154,9 +209,10 @@ cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
         row[x] = c00 == kMissed ? background : lut[c00];
         continue;
       }
-      if (codes[i00] == kMissed || codes[i10] == kMissed || codes[i01] == kMissed ||
-          codes[i11] == kMissed) {
-        // The plane's horizon crosses the pixel: sample the rays exactly.
+      const int b00 = c00 / kBoardStride;
+      if (c00 == kMissed || codes[i10] == kMissed || codes[i01] == kMissed || codes[i11] == kMissed ||
+          codes[i10] / kBoardStride != b00 || codes[i01] / kBoardStride != b00 ||
+          codes[i11] / kBoardStride != b00) {
         const double rx00 = ray_x_[i00], rx10 = ray_x_[i10], rx01 = ray_x_[i01], rx11 = ray_x_[i11];
         const double ry00 = ray_y_[i00], ry10 = ray_y_[i10], ry01 = ray_y_[i01], ry11 = ray_y_[i11];
         float sum = 0.0f;
@@ -166,15 +222,14 @@ cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
           const double yl = ry00 + fy * (ry01 - ry00), yr = ry10 + fy * (ry11 - ry10);
           for (int i = 0; i < S; ++i) {
             const double fx = (i + 0.5) / S;
-            double bx, by;
-            sum += plane.intersect(xl + fx * (xr - xl), yl + fx * (yr - yl), &bx, &by)
-                       ? regionValue(ax(bx), ay(by))
-                       : background;
+            sum += sampleRay(xl + fx * (xr - xl), yl + fx * (yr - yl));
           }
         }
         row[x] = sum * inv_samples;
         continue;
       }
+      const AxisRegions& ax = views[b00].ax;
+      const AxisRegions& ay = views[b00].ay;
       const double bx00 = bxs[i00], bx10 = bxs[i10], bx01 = bxs[i01], bx11 = bxs[i11];
       const double by00 = bys[i00], by10 = bys[i10], by01 = bys[i01], by11 = bys[i11];
       float sum = 0.0f;
@@ -184,7 +239,7 @@ cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
         const double yl = by00 + fy * (by01 - by00), yr = by10 + fy * (by11 - by10);
         for (int i = 0; i < S; ++i) {
           const double fx = (i + 0.5) / S;
-          sum += regionValue(ax(xl + fx * (xr - xl)), ay(yl + fx * (yr - yl)));
+          sum += regionValue(b00, ax(xl + fx * (xr - xl)), ay(yl + fx * (yr - yl)));
         }
       }
       row[x] = sum * inv_samples;

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -124,8 +125,16 @@ TurntableTruth parseTurntable(const Key& root) {
   return t;
 }
 
-BoardSpec parseBoard(const Key& root) {
-  const Key k = child(root, "board");
+bool validPlacementName(const std::string& n) {
+  if (n.empty() || !std::isalpha(static_cast<unsigned char>(n[0]))) return false;
+  for (char c : n)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
+  return true;
+}
+
+// One board map: inner_corners, square_size, margin (optional when `margin_default` >= 0),
+// T_base_board.
+BoardSpec parseBoardBody(const Key& k, double margin_default) {
   BoardSpec b;
   const Key ic = asList(child(k, "inner_corners"), 2);
   for (int i = 0; i < 2; ++i) {
@@ -135,9 +144,69 @@ BoardSpec parseBoard(const Key& root) {
     (i == 0 ? b.cols : b.rows) = static_cast<int>(n);
   }
   b.square_size = positive(k, "square_size");
-  b.margin = numberInRange(k, "margin", 0.0, 10.0, "in [0, 10] m");
+  const YAML::Node m = k.node["margin"];
+  b.margin = (margin_default >= 0.0 && (!m.IsDefined() || m.IsNull()))
+                 ? margin_default
+                 : numberInRange(k, "margin", 0.0, 10.0, "in [0, 10] m");
   b.T_base_board = pose(k, "T_base_board");
   return b;
+}
+
+bool has(const Key& k, const std::string& name) {
+  if (!k.node.IsMap()) return false;
+  const YAML::Node n = k.node[name];
+  return n.IsDefined() && !n.IsNull();
+}
+
+// `board:` (the single board of the original format, placement "board0" unless it has a name)
+// and/or `placements:` (a list of named boards); `placements_up:` names those standing at the
+// start (default: the first placement).
+void parsePlacements(const Key& root, std::vector<BoardPlacement>* out, std::vector<int>* up) {
+  std::set<std::string> names;
+  auto add = [&](BoardPlacement p, const std::string& key) {
+    if (!validPlacementName(p.name))
+      throw InvalidValueError(key, "placement name '" + p.name +
+                                       "' must start with a letter and hold only letters, digits and '_'");
+    if (!names.insert(p.name).second) throw InvalidValueError(key, "duplicate placement name '" + p.name + "'");
+    out->push_back(std::move(p));
+  };
+  const bool has_list = has(root, "placements");
+  if (has(root, "board") || !has_list) {
+    const Key k = child(root, "board");
+    BoardPlacement p;
+    p.name = has(k, "name") ? asString(child(k, "name")) : "board0";
+    p.board = parseBoardBody(k, -1.0);
+    add(std::move(p), k.path + ".name");
+  }
+  if (has_list) {
+    const Key list = child(root, "placements");
+    if (!list.node.IsSequence() || list.node.size() == 0)
+      throw WrongTypeError(list.path, "expected a non-empty list of board placements");
+    for (std::size_t i = 0; i < list.node.size(); ++i) {
+      const Key k = element(list, i);
+      BoardPlacement p;
+      p.name = asString(child(k, "name"));
+      p.board = parseBoardBody(k, 0.03);
+      add(std::move(p), k.path + ".name");
+    }
+  }
+  up->clear();
+  if (has(root, "placements_up")) {
+    const Key u = child(root, "placements_up");
+    if (!u.node.IsSequence() || u.node.size() == 0)
+      throw WrongTypeError(u.path, "expected a non-empty list of placement names");
+    for (std::size_t i = 0; i < u.node.size(); ++i) {
+      const Key e = element(u, i);
+      const std::string n = asString(e);
+      int idx = -1;
+      for (std::size_t j = 0; j < out->size(); ++j)
+        if ((*out)[j].name == n) idx = static_cast<int>(j);
+      if (idx < 0) throw InvalidValueError(e.path, "no placement named '" + n + "'");
+      if (std::find(up->begin(), up->end(), idx) == up->end()) up->push_back(idx);
+    }
+  } else {
+    up->push_back(0);
+  }
 }
 
 ImageModel parseImageModel(const Key& cam) {
@@ -213,6 +282,8 @@ auto withSource(const std::string& source, F&& f) -> decltype(f()) {
     throw MissingKeyError(source + ": " + e.key(), e.detail());
   } catch (const WrongTypeError& e) {
     throw WrongTypeError(source + ": " + e.key(), e.detail());
+  } catch (const UnknownPlacementError& e) {
+    throw UnknownPlacementError(source + ": " + e.key(), e.detail());
   }
 }
 
@@ -257,7 +328,7 @@ SimWorld SimWorld::loadString(const std::string& yaml_text, const std::string& s
     if (s < 0) throw InvalidValueError(seed.path, "must be a non-negative integer");
     w.seed_ = static_cast<std::uint64_t>(s);
     w.turntable_ = parseTurntable(root);
-    w.board_ = parseBoard(root);
+    parsePlacements(root, &w.placements_, &w.up_);
     const Key cams = child(root, "cameras");
     if (!cams.node.IsSequence() || cams.node.size() == 0)
       throw WrongTypeError(cams.path, "expected a non-empty list of cameras");
@@ -296,29 +367,67 @@ Eigen::Isometry3d SimWorld::T_base_camera(const CameraSpec& camera, double outer
   return T_base_platform(outer, inner) * camera.T_platform_camera;
 }
 
+int SimWorld::placementIndex(const std::string& name) const {
+  for (std::size_t i = 0; i < placements_.size(); ++i)
+    if (placements_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+std::string SimWorld::upPlacementNames() const {
+  std::string s;
+  for (int i : up_) s += (s.empty() ? "" : ",") + placements_[i].name;
+  return s;
+}
+
+void SimWorld::setUpPlacements(const std::vector<std::string>& names) {
+  std::string known;
+  for (const auto& p : placements_) known += (known.empty() ? "" : ", ") + p.name;
+  if (names.empty())
+    throw UnknownPlacementError("placements", "at least one placement must be up (the sim world has: " + known + ")");
+  std::vector<int> up;
+  for (const auto& n : names) {
+    const int i = placementIndex(n);
+    if (i < 0)
+      throw UnknownPlacementError("placements", "no board placement named '" + n + "' (the sim world has: " + known + ")");
+    if (std::find(up.begin(), up.end(), i) == up.end()) up.push_back(i);
+  }
+  up_ = up;
+}
+
 Eigen::Isometry3d SimWorld::T_camera_board(const CameraSpec& camera, double outer,
                                            double inner) const {
-  return T_base_camera(camera, outer, inner).inverse() * board_.T_base_board;
+  return T_camera_board(camera, outer, inner, up_.front());
+}
+
+Eigen::Isometry3d SimWorld::T_camera_board(const CameraSpec& camera, double outer, double inner,
+                                           int placement) const {
+  return T_base_camera(camera, outer, inner).inverse() * placements_.at(placement).board.T_base_board;
 }
 
 std::vector<CornerProjection> SimWorld::projectCorners(const CameraSpec& camera, double outer,
                                                        double inner) const {
-  const Eigen::Isometry3d T_C_W = T_camera_board(camera, outer, inner);
+  return projectCorners(camera, outer, inner, up_.front());
+}
+
+std::vector<CornerProjection> SimWorld::projectCorners(const CameraSpec& camera, double outer,
+                                                       double inner, int placement) const {
+  const BoardSpec& board = placements_.at(placement).board;
+  const Eigen::Isometry3d T_C_W = T_camera_board(camera, outer, inner, placement);
   const auto& in = camera.intrinsics;
   std::vector<CornerProjection> out;
-  out.reserve(board_.numCorners());
-  for (int r = 0; r < board_.rows; ++r) {
-    for (int c = 0; c < board_.cols; ++c) {
+  out.reserve(board.numCorners());
+  for (int r = 0; r < board.rows; ++r) {
+    for (int c = 0; c < board.cols; ++c) {
       CornerProjection p;
       p.row = r;
       p.col = c;
-      p.in_front = in.project(T_C_W * board_.corner(r, c), &p.uv);
+      p.in_front = in.project(T_C_W * board.corner(r, c), &p.uv);
       // A point far outside the image can map back inside through the (polynomial) distortion;
       // require the undistorted ray to be within the image's field too.
       p.in_image = p.in_front && p.uv.x() >= -0.5 && p.uv.y() >= -0.5 &&
                    p.uv.x() <= in.width - 0.5 && p.uv.y() <= in.height - 0.5;
       if (p.in_image) {
-        const Eigen::Vector3d X = T_C_W * board_.corner(r, c);
+        const Eigen::Vector3d X = T_C_W * board.corner(r, c);
         const Eigen::Vector3d ray = in.unproject(p.uv);
         p.in_image = (ray.head<2>() - X.head<2>() / X.z()).norm() < 1e-6;
       }

@@ -13,6 +13,7 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -163,7 +164,11 @@ struct Problem {
   std::vector<int> unit_of_obs;                  // board unit of each observation
   std::vector<int> unit_placement;               // placement of each unit
   std::vector<int> unit_camera;                  // per-camera mode: camera of each unit, else -1
+  std::vector<std::array<double, 1>> scale;       // per placement: relative error of the square size
+  double scale_sigma_ref_px = 0.1;               // the corner noise the scale priors are weighted with
 };
+
+bool scaleEstimated(const PlacementSetup& p) { return p.square_size_sigma > 0.0; }
 
 struct Residual {
   int obs, k;  // observation, index of the corner within it
@@ -207,6 +212,8 @@ struct BuiltProblem {
   std::vector<double*> free_blocks;               // non-constant blocks, in a fixed order
   std::vector<std::vector<int>> free_indices;     // per free block: its free coordinates
   std::vector<std::string> block_names;           // per free block
+  std::vector<ceres::ResidualBlockId> block_ids;  // every residual block ...
+  std::vector<int> block_placement;               // ... and its placement (-1: a scale prior)
 };
 
 BuiltProblem buildProblem(Problem& P, const std::vector<CameraSetup>& cameras,
@@ -221,8 +228,11 @@ BuiltProblem buildProblem(Problem& P, const std::vector<CameraSetup>& cameras,
   for (size_t i = 0; i < observations.size(); ++i) {
     const auto& o = observations[i];
     const BoardSpec& board = placements[o.placement].board;
-    double* blocks[4] = {P.intrinsics[o.camera].data(), P.T_P_C[o.camera].data(), P.T_B_W[P.unit_of_obs[i]].data(),
-                         P.turntable.data()};
+    const bool scaled = scaleEstimated(placements[o.placement]);
+    double* blocks[5] = {P.intrinsics[o.camera].data(), P.T_P_C[o.camera].data(), P.T_B_W[P.unit_of_obs[i]].data(),
+                         P.turntable.data(), P.scale[o.placement].data()};
+    const int nblocks = scaled ? 5 : 4;
+    const bool plumb_bob = cameras[o.camera].model == CameraModelKind::kPlumbBob;
     if (!robust) {
       // One block per image.
       std::vector<Eigen::Vector2d> uv;
@@ -234,19 +244,38 @@ BuiltProblem buildProblem(Problem& P, const std::vector<CameraSetup>& cameras,
         B.residuals.push_back({static_cast<int>(i), static_cast<int>(k)});
       }
       if (uv.empty()) continue;
-      ceres::CostFunction* cost =
-          cameras[o.camera].model == CameraModelKind::kPlumbBob
-              ? ImageReprojectionError<PlumbBobModel>::Create(std::move(uv), std::move(X), o.outer, o.inner)
-              : ImageReprojectionError<PlumbBobSingleFModel>::Create(std::move(uv), std::move(X), o.outer, o.inner);
-      B.problem->AddResidualBlock(cost, nullptr, blocks, 4);
+      const int n = static_cast<int>(uv.size());
+      ceres::CostFunction* cost;
+      if (!scaled)
+        cost = plumb_bob
+                   ? ImageReprojectionError<PlumbBobModel>::Create(std::move(uv), std::move(X), o.outer, o.inner)
+                   : ImageReprojectionError<PlumbBobSingleFModel>::Create(std::move(uv), std::move(X), o.outer, o.inner);
+      else if (plumb_bob)
+        cost = BoardScaled<ImageReprojectionError<PlumbBobModel>>::CreateImage<PlumbBobModel::kNumParams>(
+            ImageReprojectionError<PlumbBobModel>(std::move(uv), std::move(X), o.outer, o.inner), n);
+      else
+        cost = BoardScaled<ImageReprojectionError<PlumbBobSingleFModel>>::CreateImage<PlumbBobSingleFModel::kNumParams>(
+            ImageReprojectionError<PlumbBobSingleFModel>(std::move(uv), std::move(X), o.outer, o.inner), n);
+      B.block_ids.push_back(B.problem->AddResidualBlock(cost, nullptr, blocks, nblocks));
+      B.block_placement.push_back(o.placement);
       continue;
     }
     // Robust: one block per corner, so the loss acts on each corner.
     for (size_t k = 0; k < o.corners.size(); ++k, ++flat) {
       if (!use[flat]) continue;
-      B.problem->AddResidualBlock(
-          makeCost(cameras[o.camera].model, o.corners[k], board.cornerPosition(o.corner_ids[k]), o.outer, o.inner),
-          makeLoss(options.robust_loss, options.robust_scale_px), blocks, 4);
+      const Eigen::Vector3d Xk = board.cornerPosition(o.corner_ids[k]);
+      ceres::CostFunction* cost;
+      if (!scaled)
+        cost = makeCost(cameras[o.camera].model, o.corners[k], Xk, o.outer, o.inner);
+      else if (plumb_bob)
+        cost = BoardScaled<ReprojectionError<PlumbBobModel>>::CreateCorner<PlumbBobModel::kNumParams>(
+            ReprojectionError<PlumbBobModel>(o.corners[k], Xk, o.outer, o.inner));
+      else
+        cost = BoardScaled<ReprojectionError<PlumbBobSingleFModel>>::CreateCorner<PlumbBobSingleFModel::kNumParams>(
+            ReprojectionError<PlumbBobSingleFModel>(o.corners[k], Xk, o.outer, o.inner));
+      B.block_ids.push_back(B.problem->AddResidualBlock(cost, makeLoss(options.robust_loss, options.robust_scale_px),
+                                                        blocks, nblocks));
+      B.block_placement.push_back(o.placement);
       B.residuals.push_back({static_cast<int>(i), static_cast<int>(k)});
     }
   }
@@ -283,6 +312,17 @@ BuiltProblem buildProblem(Problem& P, const std::vector<CameraSetup>& cameras,
     B.free_blocks.push_back(P.T_B_W[u].data());
     B.free_indices.push_back({0, 1, 2, 3, 4, 5});
     B.block_names.push_back("unit" + std::to_string(u));
+  }
+  // Printed scale of the boards: a prior of square_size_sigma, weighted like a reprojection
+  // residual of P.scale_sigma_ref_px (see ScalePrior).
+  for (size_t p = 0; p < placements.size(); ++p) {
+    if (!scaleEstimated(placements[p]) || !B.problem->HasParameterBlock(P.scale[p].data())) continue;
+    B.block_ids.push_back(B.problem->AddResidualBlock(
+        ScalePrior::Create(P.scale_sigma_ref_px / placements[p].square_size_sigma), nullptr, P.scale[p].data()));
+    B.block_placement.push_back(-1);
+    B.free_blocks.push_back(P.scale[p].data());
+    B.free_indices.push_back({0});
+    B.block_names.push_back("scale" + std::to_string(p));
   }
   const auto tfree = turntableFreeIndices(options);
   if (tfree.empty()) {
@@ -346,6 +386,11 @@ std::vector<ParamInfo> blockParamInfo(const std::string& block, const std::vecto
            {"turntable.axis_offset", "offset between the two turntable axes", "m"},
            {"turntable.outer_scale", "scale error of the outer-axis encoder", ""},
            {"turntable.inner_scale", "scale error of the inner-axis encoder", ""}};
+    return out;
+  }
+  if (block.rfind("scale", 0) == 0) {
+    const std::string nm = placements[std::stoi(block.substr(5))].name;
+    out.push_back({nm + ".scale_error", "relative error of the printed square size of board " + nm, ""});
     return out;
   }
   if (block.rfind("unit", 0) == 0) {
@@ -507,6 +552,186 @@ CalibrationResult calibrate(const std::vector<CameraSetup>& cameras, const std::
 }
 
 namespace {
+// Covariance of a few tangent-space columns from a normal matrix N = JᵀJ scaled by sigma² (the
+// corner noise), with the columns `drop` removed first (their parameters taken as known, or
+// gone with the data that constrained them). Returns false when the rest is not of full rank.
+bool marginalCovariance(const Eigen::MatrixXd& N, const std::vector<int>& drop, const std::vector<int>& want,
+                        double sigma, double tolerance, Eigen::MatrixXd* cov) {
+  const int np = static_cast<int>(N.rows());
+  std::vector<int> keep, pos(np, -1);
+  for (int j = 0; j < np; ++j)
+    if (std::find(drop.begin(), drop.end(), j) == drop.end()) { pos[j] = static_cast<int>(keep.size()); keep.push_back(j); }
+  const int nk = static_cast<int>(keep.size());
+  Eigen::MatrixXd M(nk, nk);
+  for (int a = 0; a < nk; ++a)
+    for (int b = 0; b < nk; ++b) M(a, b) = N(keep[a], keep[b]);
+  Eigen::VectorXd D(nk);
+  for (int j = 0; j < nk; ++j) D[j] = M(j, j) > 0 ? 1.0 / std::sqrt(M(j, j)) : 0.0;
+  for (int j = 0; j < nk; ++j)
+    if (D[j] == 0.0) return false;  // a parameter no remaining residual touches
+  const Eigen::MatrixXd Ms = D.asDiagonal() * M * D.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Ms);
+  const double lmax = std::max(es.eigenvalues().maxCoeff(), 1e-300);
+  if (es.eigenvalues().minCoeff() <= tolerance * lmax) return false;
+  const Eigen::MatrixXd inv = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
+                              es.eigenvectors().transpose();
+  cov->setZero(want.size(), want.size());
+  for (size_t a = 0; a < want.size(); ++a)
+    for (size_t b = 0; b < want.size(); ++b) {
+      if (want[a] < 0 || want[b] < 0 || pos[want[a]] < 0 || pos[want[b]] < 0) continue;
+      (*cov)(a, b) = sigma * sigma * D[pos[want[a]]] * inv(pos[want[a]], pos[want[b]]) * D[pos[want[b]]];
+    }
+  return true;
+}
+
+std::string arcsecMm(double rot_rad, double trans_m) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(rot_rad * 206264.806 < 10 ? 2 : 1);
+  s << rot_rad * 206264.806 << " arcsec / ";
+  s.precision(trans_m * 1e3 < 0.1 ? 4 : 3);
+  s << trans_m * 1e3 << " mm";
+  return s.str();
+}
+
+// Fills PlacementResult's c2c sigmas and summary, CalibrationResult::observability_report, and
+// the warning when the printed scale dominates. Works on the normal matrix of the solution: the
+// contribution of one placement is the information of its residual blocks.
+void observabilityReport(CalibrationResult& R, Problem& P, BuiltProblem& B, const Eigen::MatrixXd& N,
+                         const std::vector<std::pair<int, int>>& col_of, const std::vector<CameraSetup>& cameras,
+                         const std::vector<PlacementSetup>& placements, const std::vector<Observation>& observations,
+                         const SolveOptions& options, int deficiency) {
+  const int np = static_cast<int>(N.rows());
+  const int nc = static_cast<int>(cameras.size());
+  const double sigma = options.covariance_sigma_px > 0 ? options.covariance_sigma_px : R.sigma0_px;
+  auto colsOf = [&](const double* blk, int n) {
+    std::vector<int> cols(n, -1);
+    for (int j = 0; j < np; ++j)
+      if (B.free_blocks[col_of[j].first] == blk) cols[col_of[j].second] = j;
+    return cols;
+  };
+  // Root-sum-square camera-to-camera sigmas (first camera → c) from a tangent-space covariance.
+  auto c2cSigmas = [&](const Eigen::MatrixXd& M, const std::vector<int>& drop, std::vector<double>* rot,
+                       std::vector<double>* trans) {
+    rot->clear();
+    trans->clear();
+    for (int c = 1; c < nc; ++c) {
+      std::vector<int> want = colsOf(P.T_P_C[0].data(), 6), wc = colsOf(P.T_P_C[c].data(), 6);
+      want.insert(want.end(), wc.begin(), wc.end());
+      Eigen::MatrixXd cov;
+      if (!(sigma > 0) || !marginalCovariance(M, drop, want, sigma, options.null_space_tolerance, &cov)) {
+        rot->push_back(std::numeric_limits<double>::infinity());
+        trans->push_back(std::numeric_limits<double>::infinity());
+        continue;
+      }
+      const auto rp = relativePose(cameras[0].name, cameras[c].name, P.T_P_C[0], P.T_P_C[c],
+                                   Eigen::Matrix<double, 12, 12>(cov), true);
+      rot->push_back(rp.rotation_sigma.norm());
+      trans->push_back(rp.translation_sigma.norm());
+    }
+  };
+  auto fmtPair = [&](int c) { return cameras[0].name + "→" + cameras[c].name; };
+  const bool reportable = options.shared_board_pose && deficiency == 0 && nc > 1 && sigma > 0;
+
+  std::vector<double> rot_all, trans_all;
+  if (reportable) c2cSigmas(N, {}, &rot_all, &trans_all);
+
+  // Per placement.
+  for (auto& pr : R.placements) {
+    int pl = 0;
+    while (placements[pl].name != pr.name) ++pl;
+    std::map<int, int> images_of_cam;
+    for (size_t i = 0; i < observations.size(); ++i)
+      if (observations[i].placement == pl && observations[i].corners.size() >= 4) ++images_of_cam[observations[i].camera];
+    std::ostringstream s;
+    s << "placement " << pr.name << " (" << pr.board.cols << "x" << pr.board.rows << " corners of "
+      << pr.board.square_size * 1e3 << " mm): " << pr.num_images << " images, " << pr.num_corners << " corners";
+    if (!images_of_cam.empty()) {
+      s << ", from ";
+      bool first = true;
+      for (const auto& [c, n] : images_of_cam) {
+        s << (first ? "" : ", ") << cameras[c].name << " (" << n << ")";
+        first = false;
+      }
+    }
+    if (reportable) {
+      // Without it: its residual blocks leave N, and its board pose (and scale) go with them.
+      Eigen::MatrixXd Np = Eigen::MatrixXd::Zero(np, np);
+      std::vector<ceres::ResidualBlockId> ids;
+      for (size_t b = 0; b < B.block_ids.size(); ++b)
+        if (B.block_placement[b] == pl) ids.push_back(B.block_ids[b]);
+      ceres::Problem::EvaluateOptions eo;
+      eo.parameter_blocks = B.free_blocks;
+      eo.residual_blocks = ids;
+      eo.apply_loss_function = true;
+      ceres::CRSMatrix crs;
+      double cost = 0.0;
+      B.problem->Evaluate(eo, &cost, nullptr, nullptr, &crs);
+      for (int r = 0; r < crs.num_rows; ++r)
+        for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a)
+          for (int b2 = crs.rows[r]; b2 < crs.rows[r + 1]; ++b2)
+            Np(crs.cols[a], crs.cols[b2]) += crs.values[a] * crs.values[b2];
+      std::vector<int> drop;
+      for (int j = 0; j < np; ++j) {
+        const std::string& bn = B.block_names[col_of[j].first];
+        if ((bn.rfind("unit", 0) == 0 && P.unit_placement[std::stoi(bn.substr(4))] == pl) ||
+            bn == "scale" + std::to_string(pl))
+          drop.push_back(j);
+      }
+      std::vector<double> rot_wo, trans_wo;
+      c2cSigmas(N - Np, drop, &rot_wo, &trans_wo);
+      pr.c2c_rotation_sigma = rot_all;
+      pr.c2c_translation_sigma = trans_all;
+      pr.c2c_rotation_sigma_without = rot_wo;
+      pr.c2c_translation_sigma_without = trans_wo;
+      for (int c = 1; c < nc; ++c) {
+        s << "; " << fmtPair(c) << " 1-sigma " << arcsecMm(rot_all[c - 1], trans_all[c - 1]);
+        if (R.placements.size() == 1) {
+          s << " (the only placement: with one board at one place each camera's offset along its optical axis "
+               "trades against its focal length; a second placement at another distance removes that trade)";
+        } else if (!std::isfinite(trans_wo[c - 1])) {
+          s << ", without it undetermined (the other placements do not constrain it)";
+        } else {
+          std::ostringstream f;
+          f.setf(std::ios::fixed);
+          f.precision(1);
+          f << trans_wo[c - 1] / std::max(trans_all[c - 1], 1e-300);
+          s << ", without it " << arcsecMm(rot_wo[c - 1], trans_wo[c - 1]) << " (translation sigma x" << f.str()
+            << ")";
+        }
+      }
+    }
+    if (scaleEstimated(placements[pl]) && std::isfinite(pr.scale_error.sigma))
+      s << "; printed scale error " << pr.scale_error.value << " +- " << pr.scale_error.sigma << " (prior "
+        << placements[pl].square_size_sigma << ")";
+    pr.summary = s.str();
+    R.observability_report.push_back(pr.summary);
+  }
+
+  // The printed scale: the camera-to-camera sigma if every board's scale were exact.
+  if (reportable && std::any_of(placements.begin(), placements.end(), scaleEstimated)) {
+    std::vector<int> drop;
+    for (int j = 0; j < np; ++j)
+      if (B.block_names[col_of[j].first].rfind("scale", 0) == 0) drop.push_back(j);
+    std::vector<double> rot_exact, trans_exact;
+    c2cSigmas(N, drop, &rot_exact, &trans_exact);
+    for (int c = 1; c < nc; ++c) {
+      const double share = 1.0 - std::pow(trans_exact[c - 1] / trans_all[c - 1], 2);
+      std::ostringstream s;
+      s << "printed board scale: " << static_cast<int>(std::round(100.0 * std::max(0.0, share)))
+        << "% of the " << fmtPair(c) << " translation variance comes from the boards' scale uncertainty (1-sigma "
+        << arcsecMm(rot_all[c - 1], trans_all[c - 1]) << "; " << arcsecMm(rot_exact[c - 1], trans_exact[c - 1])
+        << " if the square sizes were exact)";
+      R.observability_report.push_back(s.str());
+      if (share > 0.5)
+        R.warnings.push_back("the printed scale of the boards dominates the " + fmtPair(c) +
+                             " translation uncertainty (" + std::to_string(static_cast<int>(std::round(100 * share))) +
+                             "% of its variance): more images will not help; measure the boards' square size "
+                             "more precisely (square_size_sigma) to do better");
+    }
+  }
+}
+
 CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
                                 const std::vector<Observation>& observations, const SolveOptions& options) {
   const auto t_start = std::chrono::steady_clock::now();
@@ -544,6 +769,8 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
   }
   const int nu = static_cast<int>(P.unit_placement.size());
   P.T_B_W.assign(nu, Pose6{});
+  P.scale.assign(placements.size(), std::array<double, 1>{{0.0}});
+  if (options.covariance_sigma_px > 0) P.scale_sigma_ref_px = options.covariance_sigma_px;
   P.T_P_C.assign(nc, Pose6{});
 
   // Initial intrinsics.
@@ -792,6 +1019,26 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
       cornerResiduals(&res);
     }
   }
+  // ---- Printed-scale priors are weighted with the corner noise (ScalePrior). When it is not
+  // given, the residual spread of the solve is used, and the problem solved again with it.
+  const bool any_scale = std::any_of(placements.begin(), placements.end(), scaleEstimated);
+  if (any_scale && !(options.covariance_sigma_px > 0)) {
+    for (int pass = 0; pass < 3; ++pass) {
+      double s2 = 0.0;
+      int n = 0;
+      for (size_t f = 0; f < total_corners; ++f)
+        if (use[f]) { s2 += res[f].squaredNorm(); n += 2; }
+      const double sigma = std::max(1e-6, std::sqrt(s2 / std::max(1, n)));
+      if (std::abs(sigma / P.scale_sigma_ref_px - 1.0) < 0.05) break;
+      P.scale_sigma_ref_px = sigma;
+      B = buildProblem(P, cameras, placements, observations, use, options, robust && R.num_outliers == 0, false);
+      summary = runSolver(*B.problem, options, options.max_iterations, true);
+      if (!summary.IsSolutionUsable())
+        throw SolverFailure("the solve with the board scale priors did not reach a usable solution: " + summary.message);
+      R.iterations += static_cast<int>(summary.iterations.size());
+      cornerResiduals(&res);
+    }
+  }
   R.solver_report = summary.BriefReport();
   R.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
@@ -973,6 +1220,15 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
       if (P.unit_of_obs[i] == u) { cams.insert(observations[i].camera); ++pr.num_images; }
     pr.cameras.assign(cams.begin(), cams.end());
     pr.pose_parameters = makeEstimates("unit" + std::to_string(u), P.T_B_W[u].data(), 6, {});
+    const int pl = P.unit_placement[u];
+    pr.scale_error = makeEstimates("scale" + std::to_string(pl), P.scale[pl].data(), 1, {}).front();
+    pr.square_size = pr.board.square_size * (1.0 + P.scale[pl][0]);
+    {
+      size_t f = 0;
+      for (size_t i = 0; i < observations.size(); ++i)
+        for (size_t k = 0; k < observations[i].corners.size(); ++k, ++f)
+          if (P.unit_of_obs[i] == u && use[f]) ++pr.num_corners;
+    }
     R.placements.push_back(pr);
   }
   // ---- Turntable.
@@ -1007,6 +1263,9 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
     }
     R.camera_to_camera.push_back(rp);
   }
+
+  // ---- What each placement constrains, and what the boards' printed scale costs.
+  observabilityReport(R, P, B, N, col_of, cameras, placements, observations, options, deficiency);
 
   // ---- Residuals per corner and per image.
   {

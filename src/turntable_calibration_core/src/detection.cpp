@@ -235,4 +235,53 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
   return det;
 }
 
+std::vector<BoardDetection> detectBoards(const cv::Mat& image, const std::vector<BoardSpec>& boards,
+                                         const DetectionOptions& options) {
+  for (size_t i = 0; i < boards.size(); ++i) {
+    boards[i].validate("board " + std::to_string(i));
+    for (size_t j = 0; j < i; ++j)
+      if (std::minmax(boards[i].cols, boards[i].rows) == std::minmax(boards[j].cols, boards[j].rows))
+        throw BoardSizeError("boards " + std::to_string(j) + " and " + std::to_string(i) + " both have " +
+                             std::to_string(boards[i].cols) + " x " + std::to_string(boards[i].rows) +
+                             " inner corners: boards in one view are told apart by their sizes");
+  }
+  std::vector<int> order(boards.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return boards[a].numCorners() > boards[b].numCorners(); });
+  std::vector<BoardDetection> out;
+  cv::Mat work = toGray8(image);
+  if (work.empty()) return out;
+  work = work.clone();
+  uchar median = 128;
+  {
+    cv::Mat small;
+    cv::resize(work, small, cv::Size(), 0.125, 0.125, cv::INTER_AREA);
+    std::vector<uchar> v(small.begin<uchar>(), small.end<uchar>());
+    if (!v.empty()) {
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      median = v[v.size() / 2];
+    }
+  }
+  for (const int b : order) {
+    Detection det = detectCheckerboard(work, boards[b], options);
+    if (!det.found) continue;
+    // Paint the board over: its outline is the corner grid extended by 1.5 squares (the outer
+    // ring of squares and part of the margin), extrapolated with the local square steps.
+    const int C = boards[b].cols, R = boards[b].rows;
+    auto at = [&](int r, int c) { return det.corners[r * C + c]; };
+    auto outer = [&](int r, int c, int dr, int dc) {  // (dr, dc): outward directions
+      const Eigen::Vector2d along_c = at(r, c) - at(r, c - dc);
+      const Eigen::Vector2d along_r = at(r, c) - at(r - dr, c);
+      const Eigen::Vector2d p = at(r, c) + 1.5 * along_c + 1.5 * along_r;
+      return cv::Point(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
+    };
+    const std::vector<cv::Point> poly = {outer(0, 0, -1, -1), outer(0, C - 1, -1, 1), outer(R - 1, C - 1, 1, 1),
+                                         outer(R - 1, 0, 1, -1)};
+    cv::fillConvexPoly(work, poly, cv::Scalar(median), cv::LINE_AA);
+    out.push_back({b, std::move(det)});
+  }
+  return out;
+}
+
 }  // namespace turntable_calibration

@@ -62,4 +62,10 @@ class UnknownCameraError : public SimWorldError {
   using SimWorldError::SimWorldError;
 };
 
+/// A board placement name that the sim world does not have.
+class UnknownPlacementError : public SimWorldError {
+ public:
+  using SimWorldError::SimWorldError;
+};
+
 }  // namespace rig_sim

@@ -1,6 +1,6 @@
 // Renders what a true sim camera sees at a true turntable pose (DESIGN.md §3, issue 3).
 //
-// The scene is the checkerboard of the sim world (black and white squares, white margin) on a grey
+// The scene is the checkerboards of the sim world that are up (SimWorld::upPlacements()) (black and white squares, white margin) on a grey
 // background. Light goes through the TRUE lens (pinhole + plumb_bob distortion) of the camera at
 // its TRUE pose T_B_C(outer, inner) = T_B_P(outer, inner) · T_P_C.
 //
@@ -46,6 +46,10 @@ class Renderer {
   /// The same frame as BGR (CV_8UC3, grey).
   cv::Mat renderBgr8(double outer, double inner);
 
+  /// Puts exactly these board placements of the world up (the board moved, or several boards
+  /// standing at once; the nearest board hides those behind it). Throws UnknownPlacementError.
+  void setUpPlacements(const std::vector<std::string>& names);
+
   /// Restarts the noise generator (the default seed derives from the world's seed and the camera).
   void setNoiseSeed(std::uint64_t seed);
   /// Switches parts of the sensor model off (tests); all on by default.
@@ -53,7 +57,7 @@ class Renderer {
 
  private:
   float regionValue(int code) const;
-  float regionValue(int rx, int ry) const;
+  float regionValue(int board, int rx, int ry) const;  // board: index into the up placements
 
   SimWorld world_;
   CameraSpec camera_;

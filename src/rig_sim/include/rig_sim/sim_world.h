@@ -53,6 +53,14 @@ struct BoardSpec {
   double squaresMaxY() const { return rows * square_size; }
 };
 
+/// One board placement of the sim world: a named board (its own size) at its own true pose.
+/// Several placements describe a board moved between the segments of a sweep (one up at a time)
+/// or several boards standing at once (several up, rendered in the same frame).
+struct BoardPlacement {
+  std::string name;  // as the sequencer's segments / the calibration config's placements
+  BoardSpec board;
+};
+
 /// How the sensor turns light into numbers (all levels in 8-bit digital numbers, DN).
 struct ImageModel {
   double noise_sigma = 1.5;        // DN, additive Gaussian read noise (before quantisation)
@@ -96,7 +104,19 @@ class SimWorld {
 
   std::uint64_t seed() const { return seed_; }
   const TurntableTruth& turntable() const { return turntable_; }
-  const BoardSpec& board() const { return board_; }
+  /// The first placement that is up (the only board of a single-board world).
+  const BoardSpec& board() const { return placements_[up_.front()].board; }
+  /// Every board placement of the world, in file order (`board:` first, then `placements:`).
+  const std::vector<BoardPlacement>& placements() const { return placements_; }
+  /// Index of the placement of that name, -1 if none.
+  int placementIndex(const std::string& name) const;
+  /// Indices of the placements standing now (rendered together), never empty.
+  const std::vector<int>& upPlacements() const { return up_; }
+  /// Names of the placements standing now, comma-separated.
+  std::string upPlacementNames() const;
+  /// Puts exactly these placements up (the board moved, or boards added/removed). Throws
+  /// UnknownPlacementError naming the known placements; an empty list is refused.
+  void setUpPlacements(const std::vector<std::string>& names);
   const std::vector<CameraSpec>& cameras() const { return cameras_; }
   /// The camera of that name; throws UnknownCameraError listing the known names.
   const CameraSpec& camera(const std::string& name) const;
@@ -108,14 +128,21 @@ class SimWorld {
   Eigen::Isometry3d T_base_camera(const CameraSpec& camera, double outer, double inner) const;
   /// True T_C_W (board into camera) at the true joint angles.
   Eigen::Isometry3d T_camera_board(const CameraSpec& camera, double outer, double inner) const;
+  /// True T_C_W of one placement (index into placements()).
+  Eigen::Isometry3d T_camera_board(const CameraSpec& camera, double outer, double inner,
+                                   int placement) const;
   /// True projections of all inner corners, row-major.
   std::vector<CornerProjection> projectCorners(const CameraSpec& camera, double outer,
                                                double inner) const;
+  /// The same for one placement (index into placements()), whether it is up or not.
+  std::vector<CornerProjection> projectCorners(const CameraSpec& camera, double outer,
+                                               double inner, int placement) const;
 
  private:
   std::uint64_t seed_ = 1;
   TurntableTruth turntable_;
-  BoardSpec board_;
+  std::vector<BoardPlacement> placements_;
+  std::vector<int> up_;
   std::vector<CameraSpec> cameras_;
 };
 

@@ -44,6 +44,11 @@ struct CameraSetup {
 struct PlacementSetup {
   std::string name = "board0";
   BoardSpec board;
+  // Relative 1-sigma of the board's printed scale (e.g. 1e-4: 5 µm on a 50 mm square). 0 = the
+  // square size is exact. When > 0 the relative scale error e of this board is estimated with
+  // this prior (square size = board.square_size · (1 + e)), and the result says how much of the
+  // camera-to-camera uncertainty it makes up.
+  double square_size_sigma = 0.0;
 };
 
 struct SolveOptions {
@@ -118,6 +123,18 @@ struct PlacementResult {
   Eigen::Isometry3d T_base_board = Eigen::Isometry3d::Identity();
   std::vector<ParameterEstimate> pose_parameters;
   int num_images = 0;
+  int num_corners = 0;
+  // The relative error e of the printed square size (fixed at 0 unless square_size_sigma > 0) and
+  // the square size it gives, board.square_size · (1 + e).
+  ParameterEstimate scale_error;
+  double square_size = 0.0;
+  // What this placement constrains (shared board pose, problem of full rank, covariance
+  // computed): the camera-to-camera 1-sigma of each camera_to_camera pair (same order), with
+  // every placement and with this one left out (root-sum-square of the three components; rad
+  // and m; +inf when the others leave the transform undetermined).
+  std::vector<double> c2c_rotation_sigma, c2c_translation_sigma;
+  std::vector<double> c2c_rotation_sigma_without, c2c_translation_sigma_without;
+  std::string summary;  // the same in words (also in CalibrationResult::observability_report)
 };
 
 /// Transform between two cameras with its uncertainty. T_from_to maps points from `to`'s frame
@@ -166,6 +183,10 @@ struct CalibrationResult {
   int rank = 0;
   std::vector<std::string> unobservable;  // parameter names
   std::vector<std::string> warnings;      // observability and other warnings in plain words
+  // In plain words: per board placement, its images and cameras and what it brings to the
+  // camera-to-camera uncertainty; with printed-scale priors, the share of the camera-to-camera
+  // translation variance due to the boards' scale (a warning too when it dominates).
+  std::vector<std::string> observability_report;
   std::vector<std::string> errors;        // reasons the result must not be used
   int num_outliers = 0;
   int iterations = 0;

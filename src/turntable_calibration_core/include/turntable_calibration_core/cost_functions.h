@@ -31,7 +31,15 @@ struct ReprojectionError {
   template <typename T>
   bool operator()(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable,
                   T* residual) const {
-    const T X_W[3] = {T(X_W_.x()), T(X_W_.y()), T(X_W_.z())};
+    return evaluate(intrinsics, T_P_C, T_B_W, turntable, T(1.0), residual);
+  }
+
+  // `board_scale` multiplies the board coordinates (1 + the printed scale error, see
+  // BoardScaled below).
+  template <typename T>
+  bool evaluate(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
+                T* residual) const {
+    const T X_W[3] = {board_scale * X_W_.x(), board_scale * X_W_.y(), board_scale * X_W_.z()};
     T X_B[3];
     ceres::AngleAxisRotatePoint(T_B_W, X_W, X_B);
     X_B[0] += T_B_W[3];
@@ -75,6 +83,13 @@ struct ImageReprojectionError {
 
   template <typename T>
   bool operator()(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, T* residual) const {
+    return evaluate(intrinsics, T_P_C, T_B_W, turntable, T(1.0), residual);
+  }
+
+  // `board_scale` multiplies the board coordinates (see BoardScaled below).
+  template <typename T>
+  bool evaluate(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
+                T* residual) const {
     using std::cos;
     using std::sin;
     // R_BW (column-major) and the platform rotation M = RotX(-a) RotZ(-γ) RotY(-b).
@@ -112,7 +127,7 @@ struct ImageReprojectionError {
     for (size_t k = 0; k < X_W_.size(); ++k) {
       const double x = X_W_[k].x(), y = X_W_[k].y(), z = X_W_[k].z();
       T X_C[3];
-      for (int i = 0; i < 3; ++i) X_C[i] = A[i][0] * x + A[i][1] * y + A[i][2] * z + c[i];
+      for (int i = 0; i < 3; ++i) X_C[i] = board_scale * (A[i][0] * x + A[i][1] * y + A[i][2] * z) + c[i];
       T uv[2];
       if (!Model::project(intrinsics, X_C, uv)) return false;
       residual[2 * k] = uv[0] - T(observed_[k].x());
@@ -132,6 +147,53 @@ struct ImageReprojectionError {
   std::vector<Eigen::Vector2d> observed_;
   std::vector<Eigen::Vector3d> X_W_;
   double outer_, inner_;
+};
+
+// A board whose printed scale is a parameter: the same residuals as the wrapped functor
+// (ReprojectionError or ImageReprojectionError) with the board coordinates multiplied by
+// (1 + e), e the relative scale error of the board's square size.
+// Parameter blocks: those of the wrapped functor, then scale [1] = (e).
+template <typename Functor>
+struct BoardScaled {
+  explicit BoardScaled(Functor f) : f_(std::move(f)) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T* scale,
+                  T* residual) const {
+    return f_.evaluate(intrinsics, T_P_C, T_B_W, turntable, T(1.0) + scale[0], residual);
+  }
+
+  /// One corner (ReprojectionError): 2 residuals.
+  template <int kNumIntrinsics>
+  static ceres::CostFunction* CreateCorner(Functor f) {
+    return new ceres::AutoDiffCostFunction<BoardScaled, 2, kNumIntrinsics, 6, 6, TurntableErrorModel::kNumParams, 1>(
+        new BoardScaled(std::move(f)));
+  }
+  /// One image (ImageReprojectionError): 2 residuals per corner.
+  template <int kNumIntrinsics>
+  static ceres::CostFunction* CreateImage(Functor f, int num_corners) {
+    return new ceres::AutoDiffCostFunction<BoardScaled, ceres::DYNAMIC, kNumIntrinsics, 6, 6,
+                                           TurntableErrorModel::kNumParams, 1>(new BoardScaled(std::move(f)),
+                                                                               2 * num_corners);
+  }
+
+  Functor f_;
+};
+
+// Prior on a board's relative scale error e (the printed square size's tolerance):
+// residual = w · e, with w = sigma_ref_px / sigma_e so that, scaled like the reprojection
+// residuals (by sigma_ref_px), the prior has the standard deviation sigma_e.
+struct ScalePrior {
+  explicit ScalePrior(double weight) : weight_(weight) {}
+  template <typename T>
+  bool operator()(const T* scale, T* residual) const {
+    residual[0] = T(weight_) * scale[0];
+    return true;
+  }
+  static ceres::CostFunction* Create(double weight) {
+    return new ceres::AutoDiffCostFunction<ScalePrior, 1, 1>(new ScalePrior(weight));
+  }
+  double weight_;
 };
 
 }  // namespace turntable_calibration

@@ -47,4 +47,20 @@ cv::Mat toGray8(const cv::Mat& image);
 Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
                              const DetectionOptions& options = DetectionOptions());
 
+/// One board found by detectBoards(): which of the given boards, and its detection.
+struct BoardDetection {
+  int board = -1;       // index into the `boards` given
+  Detection detection;  // found == true
+};
+
+/// Several boards in one image, told apart by their sizes (inner corner counts): every board
+/// is searched for with detectCheckerboard(), the one with most corners first; each board found
+/// is painted over (its squares and a margin of half a square, in the image's median grey)
+/// before the smaller sizes are searched, so that a smaller pattern is never looked for inside a
+/// larger board (where detectCheckerboard would refuse it and miss the real one). Boards of
+/// the same inner corner counts cannot be told apart this way: each size is reported once, and
+/// a size given twice throws BoardSizeError. Returns the boards found, in the order searched.
+std::vector<BoardDetection> detectBoards(const cv::Mat& image, const std::vector<BoardSpec>& boards,
+                                         const DetectionOptions& options = DetectionOptions());
+
 }  // namespace turntable_calibration
