@@ -39,3 +39,6 @@ target_link_libraries(make_sim_bag ${catkin_LIBRARIES} ${OpenCV_LIBS} Threads::T
 target_compile_options(make_sim_bag PRIVATE -Wall -Wextra)
 add_dependencies(make_sim_bag ${catkin_EXPORTED_TARGETS})
 install(TARGETS make_sim_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+# The sim operator of multi-placement sweeps: moves the sim board when the sequencer pauses.
+catkin_install_python(PROGRAMS scripts/sim_board_operator DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

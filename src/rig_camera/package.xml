@@ -18,6 +18,8 @@
   <depend>rig_sim</depend>
   <depend>rosbag</depend>
   <depend>std_msgs</depend>
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <depend>libopencv-dev</depend>
   <test_depend>python3-camera-calibration-parsers</test_depend>
   <test_depend>python3-opencv</test_depend>

@@ -76,6 +76,8 @@ CameraNodeParams CameraNode::readParameters(const ros::NodeHandle& pnh) {
     optional(pnh, "true_joint_states_topic", &p.sim.joint_states_topic);
     if (p.sim.joint_states_topic.empty())
       throw ParameterError("parameter " + key(pnh, "true_joint_states_topic") + " must not be empty");
+    optional(pnh, "board_placements_topic", &p.sim.board_placements_topic);
+    optional(pnh, "board_placements_applied_topic", &p.sim.board_placements_applied_topic);
   } else {
     // ~device: an integer index or a string (path, URL, pipeline, or index as text).
     XmlRpc::XmlRpcValue device;

@@ -331,6 +331,7 @@ struct Frame {
   int index = 0;
   std::string camera;
   double outer_true = 0, inner_true = 0;  // controller-space angles at the exposure
+  std::string segment;                    // the pose's segment: the sim placement rendered, if it names one
 };
 
 // Renders frames in worker threads, handed out in order, at most `window` ahead of the writer.
@@ -384,6 +385,10 @@ class RenderPool {
           renderer.reset();
           renderer = std::make_unique<rig_sim::Renderer>(world_, f.camera);
         }
+        // A segment that names a placement of the sim world: that board stands (the operator
+        // moved it there); otherwise the world file's placements_up stand.
+        if (world_.placementIndex(f.segment) >= 0 && renderer->world().upPlacementNames() != f.segment)
+          renderer->setUpPlacements({f.segment});
         const std::uint64_t base = args_.seed ? args_.seed : world_.seed();
         renderer->setNoiseSeed(base * 1000003ULL + 7919ULL * static_cast<std::uint64_t>(i) + 1);
         img = renderer->renderMono8(f.outer_true, f.inner_true);
@@ -465,7 +470,15 @@ void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const s
   f << "board: {inner_corners: [" << b.cols << ", " << b.rows << "], square_size: " << b.square_size << ", T_base_board: [";
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) f << (r || c ? ", " : "") << b.T_base_board.matrix()(r, c);
-  f << "]}\ncameras:\n";
+  f << "]}\nplacements:\n";
+  for (const auto& p : world.placements()) {
+    f << "  - {name: " << p.name << ", inner_corners: [" << p.board.cols << ", " << p.board.rows
+      << "], square_size: " << p.board.square_size << ", T_base_board: [";
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) f << (r || c ? ", " : "") << p.board.T_base_board.matrix()(r, c);
+    f << "]}\n";
+  }
+  f << "cameras:\n";
   for (const auto& c : world.cameras()) {
     const auto& K = c.intrinsics;
     f << "  " << c.name << ":\n";
@@ -511,6 +524,7 @@ int run(const Args& args) {
     Frame f;
     f.index = static_cast<int>(i);
     f.camera = p.camera;
+    f.segment = p.segment;
     double q[2], dq[2];
     traj.state(stamp, q, dq);
     f.outer_true = q[0];

@@ -17,13 +17,47 @@ SimBackend::SimBackend(ros::NodeHandle nh, const SimBackendParams& params) : par
   }
   sub_ = nh.subscribe(params_.joint_states_topic, 10, &SimBackend::onJointState, this,
                       ros::TransportHints().tcpNoDelay());
+  if (!params_.board_placements_topic.empty()) {
+    placements_applied_pub_ = nh.advertise<std_msgs::String>(params_.board_placements_applied_topic, 10, true);
+    placements_sub_ = nh.subscribe(params_.board_placements_topic, 10, &SimBackend::onBoardPlacements, this);
+  }
+}
+
+void SimBackend::onBoardPlacements(const std_msgs::String::ConstPtr& msg) {
+  std::vector<std::string> names;
+  std::stringstream in(msg->data);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (!item.empty()) names.push_back(item);
+  }
+  std_msgs::String ack;
+  try {
+    std::lock_guard<std::mutex> lock(render_mutex_);
+    if (names.empty()) {  // "" = back to the world file's placements_up
+      const auto w = rig_sim::SimWorld::loadFile(params_.sim_world);
+      for (const int i : w.upPlacements()) names.push_back(w.placements()[i].name);
+    }
+    renderer_->setUpPlacements(names);
+    ack.data = params_.sim_camera + ":" + renderer_->world().upPlacementNames();
+    ROS_INFO("sim camera %s: board placement(s) now up: %s", params_.sim_camera.c_str(),
+             renderer_->world().upPlacementNames().c_str());
+  } catch (const rig_sim::SimWorldError& e) {
+    ack.data = params_.sim_camera + ":error: " + e.what();
+    ROS_ERROR("sim camera %s: %s on %s: %s", params_.sim_camera.c_str(), msg->data.c_str(),
+              placements_sub_.getTopic().c_str(), e.what());
+  }
+  placements_applied_pub_.publish(ack);
 }
 
 std::string SimBackend::describe() const {
   const auto& c = renderer_->camera().intrinsics;
   std::ostringstream s;
   s << "sim camera '" << params_.sim_camera << "' of " << params_.sim_world << " (" << c.width
-    << "x" << c.height << "), true angles from " << sub_.getTopic();
+    << "x" << c.height << "), true angles from " << sub_.getTopic() << ", board placement(s) "
+    << renderer_->world().upPlacementNames()
+    << (placements_sub_ ? " following " + placements_sub_.getTopic() : std::string());
   return s.str();
 }
 
@@ -74,6 +108,7 @@ bool SimBackend::grab(cv::Mat* image, std::string* error) {
     outer = outer_;
     inner = inner_;
   }
+  std::lock_guard<std::mutex> lock(render_mutex_);
   *image = renderer_->renderMono8(outer, inner);
   return true;
 }

@@ -38,7 +38,8 @@ struct Design {
   std::vector<std::string> placements;
 };
 
-// The lattice pose (3° steps) that brings the board centre nearest the principal point.
+// The lattice pose (3° steps) that brings the board centre nearest the optical axis (by angle:
+// far off-axis points can map back into the image through the distortion polynomial).
 std::pair<int, int> centredLatticePose(const rig_sim::SimWorld& w, const rig_sim::CameraSpec& cam, int placement) {
   const auto& b = w.placements()[placement].board;
   const Eigen::Vector3d centre_W(0.5 * (b.cols - 1) * b.square_size, 0.5 * (b.rows - 1) * b.square_size, 0.0);
@@ -48,9 +49,7 @@ std::pair<int, int> centredLatticePose(const rig_sim::SimWorld& w, const rig_sim
     for (int i = -20; i <= 20; ++i) {
       const Eigen::Vector3d X = w.T_camera_board(cam, a * 3.0 * kDeg, i * 3.0 * kDeg, placement) * centre_W;
       if (X.z() <= 0) continue;
-      Eigen::Vector2d uv;
-      if (!cam.intrinsics.project(X, &uv)) continue;
-      const double d = (uv - Eigen::Vector2d(cam.intrinsics.cx, cam.intrinsics.cy)).norm();
+      const double d = std::atan2(X.head<2>().norm(), X.z());
       if (d < best) { best = d; arg = {a, i}; }
     }
   return arg;
