@@ -8,5 +8,5 @@ catkin_python_setup()
 
 catkin_package()
 
-catkin_install_python(PROGRAMS scripts/sequencer
+catkin_install_python(PROGRAMS scripts/sequencer scripts/plan_sweep
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -268,7 +268,7 @@ def write_failure_report(folder, out_dir):
     return _write(out_dir, parts)
 
 
-def write_report(directory, out_dir=None):
+def write_report(directory, out_dir=None, predicted=None):
     """Writes the report; returns the path of index.html. Raises ResultFolderError (not for a failed
     calibration: that gets a report of its reasons and observations, and CalibrationFailed is
     not raised)."""
@@ -359,6 +359,14 @@ def write_report(directory, out_dir=None):
                          b.num_images, t, rpy])
         add(_table(["board", "size", "images", "T_base_board translation", "rotation"], rows))
 
+    from . import predicted as predicted_mod
+    ppath = predicted_mod.find_predicted(result.directory, predicted)
+    if ppath:
+        try:
+            add(predicted_mod.section(result, predicted_mod.load_predicted(ppath), ppath))
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            add('<div class="warning"><b>Warning:</b> %s</div>' % html.escape("predicted sigmas not shown: %s" % e))
+
     add(_files(result.directory))
     return _write(out_dir, parts)
 
@@ -369,9 +377,11 @@ def main(argv=None):
                                             "result folder (calibration.yaml, observations.yaml, residuals.yaml).")
     p.add_argument("directory", help="the result folder")
     p.add_argument("--output", help="report folder (default DIR/report)")
+    p.add_argument("--predicted", help="predicted.yaml of the planned sweep (default DIR/predicted.yaml if "
+                                       "present): shown against the obtained sigmas")
     a = p.parse_args(argv)
     try:
-        path = write_report(a.directory, a.output)
+        path = write_report(a.directory, a.output, a.predicted)
     except ResultFolderError as e:
         print("calibration_report: %s" % e, file=sys.stderr)
         return 1

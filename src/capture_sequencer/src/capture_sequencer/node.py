@@ -27,9 +27,22 @@ def build_parser():
         prog="rosrun capture_sequencer sequencer",
         description="Plan the turntable grid, then move / settle / capture at every pose, "
                     "recording the whole run to a bag as it goes.")
-    p.add_argument("--plan", choices=("paper", "coverage"), default="paper",
+    p.add_argument("--plan", choices=("paper", "coverage", "planned"), default="paper",
                    help="paper: 4x4 poses per camera at the step (default); coverage: the lattice "
-                        "that brings the board to every part of each image")
+                        "that brings the board to every part of each image; planned: the fewest poses "
+                        "that reach --target-rotation-arcsec / --target-translation-mm (or the best "
+                        "within --max-poses), from the predicted uncertainty")
+    p.add_argument("--plan-file", help="take the poses from this plan file (plan_sweep --output) instead of --plan")
+    p.add_argument("--target-rotation-arcsec", type=float,
+                   help="--plan planned: camera-to-camera rotation 1-sigma per axis to reach")
+    p.add_argument("--target-translation-mm", type=float,
+                   help="--plan planned: camera-to-camera translation 1-sigma per axis to reach")
+    p.add_argument("--max-poses", type=int, help="--plan planned: pose budget")
+    p.add_argument("--corner-sigma-px", type=float, default=0.05,
+                   help="assumed corner noise for the predicted sigmas (default %(default)s px)")
+    p.add_argument("--predict", action="store_true",
+                   help="print (and write beside the bag as <bag>.predicted.yaml) the predicted 1-sigma of "
+                        "the plan; always on for --plan planned and --plan-file")
     p.add_argument("--rig", required=True, help="nominal rig description (e.g. config/rig_nominal.yaml)")
     p.add_argument("--bag", help="bag to write (must not exist); with --resume the default is "
                                  "<stem>.resumeN.bag beside the resumed bag")
@@ -462,9 +475,21 @@ def main(argv=None):
     try:
         rig = load_rig(args.rig)
         cams = [c for c in args.cameras.split(",") if c] if args.cameras else None
-        plan = make_plan(rig, args.plan, cams)
+        plan_messages = []
+        if args.plan_file:
+            from . import accuracy
+            plan = accuracy.load_plan_file(args.plan_file, rig)
+        elif args.plan == "planned":
+            from . import accuracy
+            ap = accuracy.plan_for_accuracy(rig, args.target_rotation_arcsec, args.target_translation_mm,
+                                            args.max_poses, args.corner_sigma_px, cams, with_advice=args.dry_run)
+            plan, plan_messages = ap.plan, ap.messages
+        else:
+            plan = make_plan(rig, args.plan, cams)
     except (ConfigError, PlanningError) as e:
         return fail(str(e))
+    except Exception as e:  # the predictor (accuracy.PredictorError) or its answer
+        return fail("planned plan: %s" % e)
     if args.limit < 0 or args.retries < 1:
         return fail("--limit must be >= 0 and --retries >= 1")
     for c in (x for x in args.no_trigger.split(",") if x):
@@ -481,8 +506,19 @@ def main(argv=None):
                          for (sg, c) in plan.coverage
                          if any(p.segment == sg and p.camera == c for p in plan.poses())}
 
+    prediction = None
+    if args.predict or args.plan_file or args.plan == "planned":
+        from . import accuracy
+        try:
+            prediction = accuracy.predict_plan(rig, plan, args.corner_sigma_px)
+        except Exception as e:  # predictor missing or failed: say so, the plan itself stands
+            console.say("predicted 1-sigma: not available (%s)" % e)
     if args.dry_run:
         console.say(format_plan(plan, rig))
+        if prediction is not None:
+            console.say(accuracy.format_prediction(prediction, args.corner_sigma_px))
+        for m in plan_messages:
+            console.say(m)
         return EXIT_OK
 
     done, resumed_from = set(), []
@@ -513,6 +549,10 @@ def main(argv=None):
     if rospy is None:
         return fail("rospy cannot be imported (use /usr/bin/python3)")
 
+    if prediction is not None:
+        from . import accuracy
+        accuracy.write_predicted(os.path.splitext(bag_path)[0] + ".predicted.yaml", rig, plan, prediction,
+                                 args.corner_sigma_px)
     rospy.init_node("sequencer")
     seq = Sequencer(args, argv_args, rig, plan, bag_path, done, resumed_from, console)
     code = seq.run()

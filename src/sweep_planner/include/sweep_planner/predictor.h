@@ -1,0 +1,184 @@
+// Predicted uncertainty of a planned turntable sweep (issue 9).
+//
+// From the rig's NOMINAL description (intrinsics incl. distortion if known, T_platform_camera,
+// board placements, turntable error-model flags, assumed corner noise) and a candidate grid of
+// poses (camera, outer, inner, placement), the predictor makes the exact corners each pose would
+// produce (corners in front of the camera, on the board's printed side, inside the image by a
+// margin; by default a pose counts only when the whole board is inside, as the detector needs)
+// and returns the 1-sigma of every camera's intrinsics and of every camera-to-camera transform:
+//
+//   predict()        the calibration core's own solve and covariance (calibrate() with
+//                    SolveOptions::covariance_sigma_px on the exact corners): the reference.
+//   InformationModel the same Jacobians (the core's ImageReprojectionError functor) summed per
+//                    pose into the Fisher information, so that thousands of candidate grids can
+//                    be scored in seconds; selectGrid() uses it (greedy, then pruning).
+//   simulate()       noisy corners from a TRUE rig, solved by the core from data-sheet values:
+//                    obtained errors against the truth, to compare with the prediction.
+#pragma once
+
+#include "turntable_calibration_core/calibration.h"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <string>
+#include <vector>
+
+namespace sweep_planner {
+
+namespace tc = turntable_calibration;
+
+struct RigCamera {
+  std::string name;
+  tc::CameraModelKind model = tc::CameraModelKind::kPlumbBob;
+  tc::CameraIntrinsics intrinsics;             // nominal (or true, for simulate())
+  std::vector<std::string> fixed;              // model parameters held in the solve
+  Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
+};
+
+struct RigPlacement {
+  std::string name = "board0";
+  tc::BoardSpec board;
+  Eigen::Isometry3d T_base_board = Eigen::Isometry3d::Identity();
+};
+
+struct RigDescription {
+  std::vector<RigCamera> cameras;
+  std::vector<RigPlacement> placements;
+  tc::TurntableErrorModel turntable;           // nominal / true error model values
+  bool shared_board_pose = true;
+  bool estimate_non_orthogonality = true;
+  bool estimate_axis_offset = true;
+  bool estimate_outer_scale = false;
+  bool estimate_inner_scale = false;
+  double corner_sigma_px = 0.05;               // assumed corner noise (1-sigma per coordinate)
+  double margin_px = 0.0;                      // corners must lie this far inside the image
+  bool require_full_board = true;              // a pose counts only if every corner is inside
+
+  int cameraIndex(const std::string& name) const;     // throws tc::InvalidInput
+  int placementIndex(const std::string& name) const;  // throws tc::InvalidInput
+};
+
+struct PlannedPose {
+  int camera = 0;
+  int placement = 0;
+  double outer = 0.0, inner = 0.0;  // rad
+};
+
+/// The exact corners a pose would give (empty corners: the pose contributes nothing; `why`
+/// then says why: behind, back side of the board, outside the image).
+tc::Observation exactObservation(const RigDescription& rig, const PlannedPose& pose, std::string* why = nullptr);
+
+/// The sigmas that matter to a user, per camera and per camera pair.
+struct CameraSigmas {
+  std::string name;
+  std::vector<std::string> names;   // model parameter names
+  std::vector<double> sigma;        // NaN: fixed or unobservable
+  int num_images = 0, num_corners = 0;
+};
+struct PairSigmas {
+  std::string from, to;
+  Eigen::Vector3d rotation_sigma = Eigen::Vector3d::Constant(NAN);     // rad, per axis (in `from`)
+  Eigen::Vector3d translation_sigma = Eigen::Vector3d::Constant(NAN);  // m, per axis
+  double rotationMax() const { return rotation_sigma.maxCoeff(); }
+  double translationMax() const { return translation_sigma.maxCoeff(); }
+};
+struct Prediction {
+  std::string method;               // "core" or "information"
+  bool usable = false;              // every parameter constrained
+  std::vector<CameraSigmas> cameras;
+  std::vector<PairSigmas> pairs;    // first camera -> every other camera
+  std::vector<int> corners_per_pose;  // 0 = pose contributes nothing
+  std::vector<std::string> pose_notes;  // why a pose contributes nothing ("" otherwise)
+  int num_images = 0, num_corners = 0;
+  std::vector<std::string> warnings, errors;
+  double seconds = 0.0;
+};
+
+/// The calibration core's own covariance on the exact corners of `poses`.
+Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& poses);
+
+/// Fisher information of candidate poses with the core's cost functor; scores any subset.
+class InformationModel {
+ public:
+  InformationModel(const RigDescription& rig, const std::vector<PlannedPose>& candidates);
+  int numParameters() const { return static_cast<int>(names_.size()); }
+  int numCandidates() const { return static_cast<int>(H_.size()); }
+  int corners(int k) const { return corners_[k]; }
+  const std::string& note(int k) const { return notes_[k]; }
+  /// Information (JᵀJ / σ²) of a subset (indices into the candidates).
+  Eigen::MatrixXd information(const std::vector<int>& subset) const;
+  const Eigen::MatrixXd& candidateInformation(int k) const { return H_[k]; }
+  /// A weak prior (rough knowledge of every parameter) that keeps early greedy steps defined.
+  const Eigen::VectorXd& priorInformation() const { return prior_; }
+  /// Sigmas from an information matrix (pairs and intrinsics); usable=false when singular.
+  Prediction sigmasFrom(const Eigen::MatrixXd& N) const;
+  /// Covariance of the (rotation, translation) of every pair from N (6x6 each); false if singular.
+  bool pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out) const;
+  const std::vector<std::string>& parameterNames() const { return names_; }
+  int numCameras() const { return static_cast<int>(rig_.cameras.size()); }
+  int poseColumn(int camera) const { return pose_col_[camera]; }
+  int cameraOf(int k) const { return cam_of_[k]; }
+  /// d(rotation vector, translation of camera 0 -> camera pair+1)/d(pose6 of camera 0, of it).
+  const Eigen::Matrix<double, 6, 12>& pairJacobian(int pair) const { return Jrel_[pair]; }
+
+ private:
+  RigDescription rig_;
+  std::vector<std::string> names_;
+  std::vector<std::vector<int>> intr_cols_;  // per camera: column per model parameter (-1 fixed)
+  std::vector<int> pose_col_;                // per camera: first of 6 columns
+  std::vector<Eigen::MatrixXd> H_;
+  std::vector<int> corners_;
+  std::vector<std::string> notes_;
+  std::vector<int> cam_of_;
+  Eigen::VectorXd prior_;
+  std::vector<Eigen::Matrix<double, 6, 12>> Jrel_;  // per pair, d(rel rot, rel trans)/d(pose0, posec)
+};
+
+struct SelectionRequest {
+  double target_rotation = 0.0;      // rad, per axis, every pair (0 = none)
+  double target_translation = 0.0;   // m, per axis, every pair (0 = none)
+  int max_poses = 0;                 // 0 = no budget
+  int min_images_per_camera = 3;
+  std::vector<int> initial;          // candidates always kept
+};
+struct Selection {
+  std::vector<int> chosen;           // candidate indices in selection order
+  bool target_met = false;
+  bool reachable = false;            // the target is met with every candidate
+  Prediction best_possible;          // every valid candidate (information)
+  Prediction selected;               // the chosen grid (information)
+  std::vector<std::pair<int, PairSigmas>> history;  // (size, worst pair) after each step
+  double seconds = 0.0;
+};
+
+/// Greedy: adds the candidate that most reduces Σ (σ/target)² over every pair's rotation and
+/// translation axes, until the target is met or the budget used; then removes poses that are not
+/// needed for the target. With no target, the budget alone (normalisation 10 arcsec ≙ 0.1 mm).
+Selection selectGrid(const InformationModel& model, const SelectionRequest& request);
+
+/// One noisy sweep against a truth: errors of each pair and of each camera's intrinsics, with the
+/// solver's reported sigmas.
+struct SimulationRun {
+  unsigned seed = 0;
+  bool ok = false;
+  std::string error;
+  std::vector<Eigen::Matrix<double, 6, 1>> pair_error;  // (rotation vector, translation) per pair
+  std::vector<PairSigmas> pair_sigma;                   // as reported by the core
+  std::vector<std::vector<double>> intrinsic_error;      // per camera, model order
+  std::vector<std::vector<double>> intrinsic_sigma;
+  double rms_px = 0.0;
+};
+struct SimulationRequest {
+  double corner_noise_px = 0.05;
+  double encoder_noise_rad = 0.0;
+  std::vector<unsigned> seeds;
+  // Initial intrinsics of the solve (data sheet); empty = truth without distortion.
+  std::vector<tc::CameraIntrinsics> initial;
+  // Initial camera mounts (nominal); empty = none given (the core's hand-eye).
+  std::vector<Eigen::Isometry3d> initial_mounts;
+};
+std::vector<SimulationRun> simulate(const RigDescription& truth, const std::vector<PlannedPose>& poses,
+                                    const SimulationRequest& request);
+
+}  // namespace sweep_planner

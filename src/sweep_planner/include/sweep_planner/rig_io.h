@@ -1,0 +1,31 @@
+// The JSON (or YAML) request of predict_uncertainty and its JSON answer (README.md: schema).
+#pragma once
+
+#include "sweep_planner/predictor.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <string>
+
+namespace sweep_planner {
+
+struct Request {
+  std::string mode = "predict";   // predict | select | simulate
+  std::string method = "core";    // predict: core | information | both
+  RigDescription rig;             // the nominal rig (simulate: the truth)
+  std::vector<PlannedPose> poses; // the grid (select: the candidates)
+  SelectionRequest select;
+  bool verify = true;             // select: re-predict the chosen grid with the core
+  SimulationRequest simulation;
+};
+
+/// Parses a request; throws turntable_calibration::InvalidInput naming the key.
+Request parseRequest(const YAML::Node& doc);
+Request loadRequest(const std::string& path);
+
+std::string toJson(const Prediction& p, const RigDescription& rig);
+std::string toJson(const Selection& s, const InformationModel& m, const std::vector<PlannedPose>& candidates,
+                    const RigDescription& rig, const Prediction* verified);
+std::string toJson(const std::vector<SimulationRun>& runs, const RigDescription& rig);
+
+}  // namespace sweep_planner

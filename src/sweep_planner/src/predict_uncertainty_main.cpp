@@ -1,0 +1,78 @@
+// predict_uncertainty REQUEST.json [ANSWER.json]
+//
+// Reads a request (JSON or YAML; README.md has the schema) and writes the answer as JSON to
+// ANSWER.json or stdout. Modes: predict (the 1-sigma a grid would give), select (the grid that
+// reaches a target with the fewest poses, or the best within a budget), simulate (noisy sweeps
+// against a truth). Exit codes: 0 done, 2 bad request, 1 other failure.
+#include "sweep_planner/rig_io.h"
+
+#include "turntable_calibration_core/exceptions.h"
+
+#include <fstream>
+#include <iostream>
+
+int main(int argc, char** argv) {
+  using namespace sweep_planner;
+  if (argc < 2 || argc > 3 || std::string(argv[1]) == "--help") {
+    std::cerr << "usage: predict_uncertainty REQUEST.json [ANSWER.json]\n";
+    return 2;
+  }
+  std::string out;
+  try {
+    const Request q = loadRequest(argv[1]);
+    if (q.mode == "predict") {
+      if (q.method == "core") {
+        out = toJson(predict(q.rig, q.poses), q.rig);
+      } else {
+        InformationModel m(q.rig, q.poses);
+        std::vector<int> all(q.poses.size());
+        for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+        Prediction p = m.sigmasFrom(m.information(all));
+        for (size_t k = 0; k < q.poses.size(); ++k) {
+          p.corners_per_pose.push_back(m.corners(static_cast<int>(k)));
+          p.pose_notes.push_back(m.note(static_cast<int>(k)));
+          if (m.corners(static_cast<int>(k)) > 0) { ++p.num_images; p.num_corners += m.corners(static_cast<int>(k)); }
+        }
+        if (q.method == "both") {
+          const Prediction c = predict(q.rig, q.poses);
+          out = "{\"information\": " + toJson(p, q.rig) + ",\n\"core\": " + toJson(c, q.rig) + "}";
+        } else {
+          out = toJson(p, q.rig);
+        }
+      }
+    } else if (q.mode == "select") {
+      InformationModel m(q.rig, q.poses);
+      const Selection s = selectGrid(m, q.select);
+      Prediction verified;
+      if (q.verify && !s.chosen.empty()) {
+        std::vector<PlannedPose> chosen;
+        for (int k : s.chosen) chosen.push_back(q.poses[k]);
+        verified = predict(q.rig, chosen);
+      }
+      out = toJson(s, m, q.poses, q.rig, q.verify && !s.chosen.empty() ? &verified : nullptr);
+    } else {
+      out = toJson(simulate(q.rig, q.poses, q.simulation), q.rig);
+    }
+  } catch (const turntable_calibration::InvalidInput& e) {
+    std::cerr << "predict_uncertainty: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "predict_uncertainty: " << e.what() << "\n";
+    return 1;
+  }
+  if (argc == 3) {
+    const std::string tmp = std::string(argv[2]) + ".tmp";
+    {
+      std::ofstream f(tmp);
+      f << out << "\n";
+      if (!f) {
+        std::cerr << "predict_uncertainty: cannot write " << argv[2] << "\n";
+        return 1;
+      }
+    }
+    std::rename(tmp.c_str(), argv[2]);
+  } else {
+    std::cout << out << std::endl;
+  }
+  return 0;
+}

@@ -1,0 +1,657 @@
+// Predicted uncertainty of a planned sweep: exact corners, the core's covariance, the Fisher
+// information of candidate poses, greedy selection, and noisy simulation (predictor.h).
+#include "sweep_planner/predictor.h"
+
+#include "turntable_calibration_core/cost_functions.h"
+#include "turntable_calibration_core/exceptions.h"
+#include "turntable_calibration_core/pose.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <random>
+
+namespace sweep_planner {
+
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+tc::SolveOptions solveOptions(const RigDescription& rig) {
+  tc::SolveOptions o;
+  o.shared_board_pose = rig.shared_board_pose;
+  o.estimate_non_orthogonality = rig.estimate_non_orthogonality;
+  o.estimate_axis_offset = rig.estimate_axis_offset;
+  o.estimate_outer_scale = rig.estimate_outer_scale;
+  o.estimate_inner_scale = rig.estimate_inner_scale;
+  return o;
+}
+
+std::vector<tc::PlacementSetup> placementSetups(const RigDescription& rig) {
+  std::vector<tc::PlacementSetup> out;
+  for (const auto& p : rig.placements) {
+    tc::PlacementSetup s;
+    s.name = p.name;
+    s.board = p.board;
+    out.push_back(s);
+  }
+  return out;
+}
+
+PairSigmas pairFromCovariance(const std::string& from, const std::string& to, const Eigen::Matrix<double, 6, 6>& C) {
+  PairSigmas s;
+  s.from = from;
+  s.to = to;
+  for (int i = 0; i < 3; ++i) {
+    s.rotation_sigma[i] = std::sqrt(std::max(0.0, C(i, i)));
+    s.translation_sigma[i] = std::sqrt(std::max(0.0, C(3 + i, 3 + i)));
+  }
+  return s;
+}
+
+}  // namespace
+
+int RigDescription::cameraIndex(const std::string& name) const {
+  for (size_t i = 0; i < cameras.size(); ++i)
+    if (cameras[i].name == name) return static_cast<int>(i);
+  throw tc::InvalidInput("unknown camera '" + name + "'");
+}
+
+int RigDescription::placementIndex(const std::string& name) const {
+  for (size_t i = 0; i < placements.size(); ++i)
+    if (placements[i].name == name) return static_cast<int>(i);
+  throw tc::InvalidInput("unknown board placement '" + name + "'");
+}
+
+tc::Observation exactObservation(const RigDescription& rig, const PlannedPose& pose, std::string* why) {
+  if (pose.camera < 0 || pose.camera >= static_cast<int>(rig.cameras.size()) || pose.placement < 0 ||
+      pose.placement >= static_cast<int>(rig.placements.size()))
+    throw tc::InvalidInput("pose with a camera or placement index out of range");
+  const RigCamera& cam = rig.cameras[pose.camera];
+  const RigPlacement& pl = rig.placements[pose.placement];
+  tc::Observation o;
+  o.camera = pose.camera;
+  o.placement = pose.placement;
+  o.outer = pose.outer;
+  o.inner = pose.inner;
+  auto say = [&](const std::string& s) {
+    if (why) *why = s;
+    o.corners.clear();
+    o.corner_ids.clear();
+    return o;
+  };
+  if (why) why->clear();
+  const Eigen::Isometry3d T_B_P = tc::platformPose(pose.outer, pose.inner, rig.turntable);
+  // The board's printed side faces -z of the board frame: the camera must be on that side.
+  const Eigen::Vector3d c_W = pl.T_base_board.inverse() * (T_B_P * cam.T_platform_camera.translation());
+  if (!(c_W.z() < 0.0)) return say("the camera sees the back of the board");
+  const Eigen::Isometry3d T_C_W = cam.T_platform_camera.inverse() * T_B_P.inverse() * pl.T_base_board;
+  const double r_max = cam.intrinsics.monotonicRadius();
+  const double m = rig.margin_px;
+  int outside = 0;
+  for (int id = 0; id < pl.board.numCorners(); ++id) {
+    const Eigen::Vector3d X = T_C_W * pl.board.cornerPosition(id);
+    Eigen::Vector2d uv;
+    bool ok = X.z() > 1e-3 && std::hypot(X.x() / X.z(), X.y() / X.z()) < r_max && cam.intrinsics.project(X, &uv);
+    ok = ok && uv.x() >= m && uv.y() >= m && uv.x() <= cam.intrinsics.width - 1 - m &&
+         uv.y() <= cam.intrinsics.height - 1 - m;
+    if (!ok) {
+      ++outside;
+      continue;
+    }
+    o.corners.push_back(uv);
+    o.corner_ids.push_back(id);
+  }
+  if (outside > 0 && rig.require_full_board)
+    return say(std::to_string(outside) + " of " + std::to_string(pl.board.numCorners()) +
+               " corners outside the image (margin " + std::to_string(static_cast<int>(m)) + " px)");
+  if (o.corners.size() < 4) return say("fewer than 4 corners inside the image");
+  return o;
+}
+
+// ------------------------------------------------------------------ predict (the core)
+
+Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& poses) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Prediction out;
+  out.method = "core";
+  std::vector<tc::CameraSetup> setups;
+  for (const auto& c : rig.cameras) {
+    tc::CameraSetup s;
+    s.name = c.name;
+    s.model = c.model;
+    s.initial = c.intrinsics;
+    s.fixed = c.fixed;
+    s.has_initial_pose = true;
+    s.T_platform_camera = c.T_platform_camera;
+    setups.push_back(s);
+  }
+  std::vector<tc::Observation> obs;
+  // Exact corners, but for a 1e-6 px jitter: perfectly consistent data can make the core's
+  // hand-eye initialisation degenerate (0/0); the jitter changes no sigma (they scale with
+  // covariance_sigma_px, not with the residuals).
+  std::mt19937 rng(12345);
+  std::normal_distribution<double> jitter(0.0, 1e-6);
+  for (size_t k = 0; k < poses.size(); ++k) {
+    std::string why;
+    tc::Observation o = exactObservation(rig, poses[k], &why);
+    for (auto& uv : o.corners) uv += Eigen::Vector2d(jitter(rng), jitter(rng));
+    o.image_id = rig.cameras[poses[k].camera].name + "#" + std::to_string(k);
+    o.stamp = static_cast<double>(k);
+    out.corners_per_pose.push_back(static_cast<int>(o.corners.size()));
+    out.pose_notes.push_back(why);
+    if (!o.corners.empty()) {
+      obs.push_back(o);
+      out.num_corners += static_cast<int>(o.corners.size());
+    }
+  }
+  out.num_images = static_cast<int>(obs.size());
+  tc::SolveOptions opt = solveOptions(rig);
+  opt.init_with_calibrate_camera = false;
+  opt.covariance_sigma_px = rig.corner_sigma_px;
+  opt.refit_folded_with_k3_fixed = false;
+  try {
+    const tc::CalibrationResult r = tc::calibrate(setups, placementSetups(rig), obs, opt);
+    out.usable = r.usable();
+    out.warnings = r.warnings;
+    out.errors = r.errors;
+    for (const auto& c : r.cameras) {
+      CameraSigmas cs;
+      cs.name = c.name;
+      cs.num_images = c.num_images;
+      cs.num_corners = c.num_corners;
+      for (const auto& e : c.intrinsic_parameters) {
+        cs.names.push_back(e.name.substr(e.name.rfind('.') + 1));
+        cs.sigma.push_back(e.sigma);
+      }
+      out.cameras.push_back(cs);
+    }
+    for (const auto& rp : r.camera_to_camera) {
+      PairSigmas p;
+      p.from = rp.from;
+      p.to = rp.to;
+      p.rotation_sigma = rp.rotation_sigma;
+      p.translation_sigma = rp.translation_sigma;
+      out.pairs.push_back(p);
+    }
+  } catch (const std::exception& e) {
+    out.usable = false;
+    out.errors.push_back(e.what());
+  }
+  out.seconds = secondsSince(t0);
+  return out;
+}
+
+// ------------------------------------------------------------- information model
+
+InformationModel::InformationModel(const RigDescription& rig, const std::vector<PlannedPose>& candidates) : rig_(rig) {
+  const int nc = static_cast<int>(rig.cameras.size());
+  if (nc < 1) throw tc::InvalidInput("the rig has no cameras");
+  // Columns: per camera free intrinsics then pose; per board unit a pose; the turntable.
+  intr_cols_.resize(nc);
+  pose_col_.resize(nc);
+  std::vector<double> prior;
+  for (int c = 0; c < nc; ++c) {
+    const auto& cam = rig.cameras[c];
+    const auto pn = tc::parameterNames(cam.model);
+    for (const auto& f : cam.fixed)
+      if (std::find(pn.begin(), pn.end(), f) == pn.end())
+        throw tc::InvalidInput(cam.name + ": unknown fixed parameter '" + f + "'");
+    for (const auto& n : pn) {
+      if (std::find(cam.fixed.begin(), cam.fixed.end(), n) != cam.fixed.end()) {
+        intr_cols_[c].push_back(-1);
+        continue;
+      }
+      intr_cols_[c].push_back(static_cast<int>(names_.size()));
+      names_.push_back(cam.name + "." + n);
+      // Rough knowledge: focal length and principal point to ~50 px, distortion to ~1 / 0.01.
+      const double s = (n[0] == 'f' || n[0] == 'c') ? 50.0 : (n[0] == 'p' ? 0.01 : 1.0);
+      prior.push_back(1.0 / (s * s));
+    }
+    pose_col_[c] = static_cast<int>(names_.size());
+    for (const char* n : {"rx", "ry", "rz", "tx", "ty", "tz"}) {
+      names_.push_back(cam.name + ".T_platform_camera." + n);
+      prior.push_back(n[0] == 'r' ? 1.0 / (0.1 * 0.1) : 1.0 / (0.1 * 0.1));
+    }
+  }
+  const int np_ = static_cast<int>(rig.placements.size());
+  std::vector<int> unit_col(rig.shared_board_pose ? np_ : np_ * nc);
+  for (size_t u = 0; u < unit_col.size(); ++u) {
+    unit_col[u] = static_cast<int>(names_.size());
+    const std::string nm = rig.shared_board_pose ? rig.placements[u].name
+                                                 : rig.placements[u % np_].name + "@" + rig.cameras[u / np_].name;
+    for (const char* n : {"rx", "ry", "rz", "tx", "ty", "tz"}) {
+      names_.push_back(nm + ".T_base_board." + n);
+      prior.push_back(1.0 / (0.1 * 0.1));
+    }
+  }
+  std::vector<int> tt_col(4, -1);
+  const bool tfree[4] = {rig.estimate_non_orthogonality, rig.estimate_axis_offset, rig.estimate_outer_scale,
+                         rig.estimate_inner_scale};
+  const char* tnames[4] = {"non_orthogonality", "axis_offset", "outer_scale", "inner_scale"};
+  const double tprior[4] = {0.01, 0.01, 1e-3, 1e-3};
+  for (int j = 0; j < 4; ++j)
+    if (tfree[j]) {
+      tt_col[j] = static_cast<int>(names_.size());
+      names_.push_back(std::string("turntable.") + tnames[j]);
+      prior.push_back(1.0 / (tprior[j] * tprior[j]));
+    }
+  const int p = static_cast<int>(names_.size());
+  prior_ = Eigen::Map<Eigen::VectorXd>(prior.data(), p);
+
+  std::array<double, 4> tt;
+  rig.turntable.toArray(tt.data());
+  const double w = 1.0 / (rig.corner_sigma_px * rig.corner_sigma_px);
+  for (const auto& pose : candidates) {
+    std::string why;
+    const tc::Observation o = exactObservation(rig, pose, &why);
+    cam_of_.push_back(pose.camera);
+    corners_.push_back(static_cast<int>(o.corners.size()));
+    notes_.push_back(why);
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(p, p);
+    if (!o.corners.empty()) {
+      const auto& cam = rig.cameras[pose.camera];
+      const auto& pl = rig.placements[pose.placement];
+      std::vector<Eigen::Vector3d> X;
+      for (int id : o.corner_ids) X.push_back(pl.board.cornerPosition(id));
+      const int n = static_cast<int>(o.corners.size());
+      std::unique_ptr<ceres::CostFunction> cost(
+          cam.model == tc::CameraModelKind::kPlumbBob
+              ? tc::ImageReprojectionError<tc::PlumbBobModel>::Create(o.corners, X, pose.outer, pose.inner)
+              : tc::ImageReprojectionError<tc::PlumbBobSingleFModel>::Create(o.corners, X, pose.outer, pose.inner));
+      std::vector<double> intr = tc::toParameters(cam.model, cam.intrinsics);
+      const tc::Pose6 tpc = tc::toPose6(cam.T_platform_camera);
+      const tc::Pose6 tbw = tc::toPose6(pl.T_base_board);
+      const int ni = static_cast<int>(intr.size());
+      const double* params[4] = {intr.data(), tpc.data(), tbw.data(), tt.data()};
+      std::vector<double> res(2 * n), j0(2 * n * ni), j1(2 * n * 6), j2(2 * n * 6), j3(2 * n * 4);
+      double* jac[4] = {j0.data(), j1.data(), j2.data(), j3.data()};
+      if (!cost->Evaluate(params, res.data(), jac)) throw tc::SolverFailure("cannot evaluate the cost of a pose");
+      const int u = rig.shared_board_pose ? pose.placement : pose.camera * np_ + pose.placement;
+      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(2 * n, p);
+      for (int r = 0; r < 2 * n; ++r) {
+        for (int j = 0; j < ni; ++j)
+          if (intr_cols_[pose.camera][j] >= 0) J(r, intr_cols_[pose.camera][j]) = j0[r * ni + j];
+        for (int j = 0; j < 6; ++j) {
+          J(r, pose_col_[pose.camera] + j) = j1[r * 6 + j];
+          J(r, unit_col[u] + j) = j2[r * 6 + j];
+        }
+        for (int j = 0; j < 4; ++j)
+          if (tt_col[j] >= 0) J(r, tt_col[j]) = j3[r * 4 + j];
+      }
+      H.noalias() = w * J.transpose() * J;
+    }
+    H_.push_back(std::move(H));
+  }
+
+  // d(relative pose)/d(pose0, posec), numerically, in the core's convention (RelativePose).
+  const tc::Pose6 a = tc::toPose6(rig.cameras[0].T_platform_camera);
+  for (int c = 1; c < nc; ++c) {
+    const tc::Pose6 b = tc::toPose6(rig.cameras[c].T_platform_camera);
+    auto compose = [](const double* pa, const double* pb) { return tc::fromPose6(pa).inverse() * tc::fromPose6(pb); };
+    const Eigen::Isometry3d T0 = compose(a.data(), b.data());
+    Eigen::Matrix<double, 6, 12> J;
+    const double h = 1e-7;
+    for (int j = 0; j < 12; ++j) {
+      double x[12], y[12];
+      for (int i = 0; i < 6; ++i) {
+        x[i] = y[i] = a[i];
+        x[6 + i] = y[6 + i] = b[i];
+      }
+      x[j] += h;
+      y[j] -= h;
+      const Eigen::Isometry3d Tp = compose(x, x + 6), Tm = compose(y, y + 6);
+      J.block<3, 1>(0, j) = (tc::rotationVector(Tp.linear() * T0.linear().transpose()) -
+                             tc::rotationVector(Tm.linear() * T0.linear().transpose())) / (2 * h);
+      J.block<3, 1>(3, j) = (Tp.translation() - Tm.translation()) / (2 * h);
+    }
+    Jrel_.push_back(J);
+  }
+}
+
+Eigen::MatrixXd InformationModel::information(const std::vector<int>& subset) const {
+  const int p = numParameters();
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(p, p);
+  for (int k : subset) N += H_.at(k);
+  return N;
+}
+
+namespace {
+// Columns with information; the rest (an unused placement) take no part.
+std::vector<int> activeColumns(const Eigen::MatrixXd& N) {
+  std::vector<int> a;
+  const double scale = N.diagonal().maxCoeff();
+  for (int j = 0; j < N.rows(); ++j)
+    if (N(j, j) > 1e-300 && N(j, j) > 1e-30 * scale) a.push_back(j);
+  return a;
+}
+
+// Inverse of N restricted to `cols`, or false when N is (numerically) singular there — the same
+// relative-eigenvalue test on the scaled normal matrix as the core.
+bool invertScaled(const Eigen::MatrixXd& N, const std::vector<int>& cols, Eigen::MatrixXd* C) {
+  const int m = static_cast<int>(cols.size());
+  if (m == 0) return false;
+  Eigen::MatrixXd A(m, m);
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < m; ++j) A(i, j) = N(cols[i], cols[j]);
+  Eigen::VectorXd D = A.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd As = D.asDiagonal() * A * D.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As);
+  const double lmax = es.eigenvalues().maxCoeff();
+  if (!(es.eigenvalues().minCoeff() > 1e-10 * lmax)) return false;
+  const Eigen::MatrixXd inv = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
+  *C = D.asDiagonal() * inv * D.asDiagonal();
+  return true;
+}
+}  // namespace
+
+bool InformationModel::pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out) const {
+  const auto cols = activeColumns(N);
+  Eigen::MatrixXd C;
+  out->clear();
+  if (!invertScaled(N, cols, &C)) return false;
+  std::vector<int> pos(N.rows(), -1);
+  for (size_t i = 0; i < cols.size(); ++i) pos[cols[i]] = static_cast<int>(i);
+  for (size_t c = 1; c < rig_.cameras.size(); ++c) {
+    Eigen::Matrix<double, 12, 12> S;
+    for (int i = 0; i < 12; ++i)
+      for (int j = 0; j < 12; ++j) {
+        const int gi = (i < 6 ? pose_col_[0] : pose_col_[c]) + i % 6, gj = (j < 6 ? pose_col_[0] : pose_col_[c]) + j % 6;
+        if (pos[gi] < 0 || pos[gj] < 0) return false;
+        S(i, j) = C(pos[gi], pos[gj]);
+      }
+    out->push_back(Jrel_[c - 1] * S * Jrel_[c - 1].transpose());
+  }
+  return true;
+}
+
+Prediction InformationModel::sigmasFrom(const Eigen::MatrixXd& N) const {
+  Prediction out;
+  out.method = "information";
+  const auto cols = activeColumns(N);
+  Eigen::MatrixXd C;
+  const bool ok = invertScaled(N, cols, &C);
+  std::vector<int> pos(N.rows(), -1);
+  for (size_t i = 0; i < cols.size(); ++i) pos[cols[i]] = static_cast<int>(i);
+  out.usable = ok;
+  for (size_t c = 0; c < rig_.cameras.size(); ++c) {
+    CameraSigmas cs;
+    cs.name = rig_.cameras[c].name;
+    const auto pn = tc::parameterNames(rig_.cameras[c].model);
+    for (size_t j = 0; j < pn.size(); ++j) {
+      cs.names.push_back(pn[j]);
+      const int g = intr_cols_[c][j];
+      cs.sigma.push_back(ok && g >= 0 && pos[g] >= 0 ? std::sqrt(std::max(0.0, C(pos[g], pos[g]))) : NAN);
+      if (g >= 0 && pos[g] < 0) out.usable = false;
+    }
+    out.cameras.push_back(cs);
+  }
+  std::vector<Eigen::Matrix<double, 6, 6>> pc;
+  const bool pok = ok && pairCovariances(N, &pc);
+  for (size_t c = 1; c < rig_.cameras.size(); ++c) {
+    if (pok) {
+      out.pairs.push_back(pairFromCovariance(rig_.cameras[0].name, rig_.cameras[c].name, pc[c - 1]));
+    } else {
+      PairSigmas s;
+      s.from = rig_.cameras[0].name;
+      s.to = rig_.cameras[c].name;
+      out.pairs.push_back(s);
+    }
+  }
+  if (!ok) out.errors.push_back("the grid does not constrain every parameter (the information matrix is singular)");
+  return out;
+}
+
+// ----------------------------------------------------------------------- selection
+
+namespace {
+constexpr double kArcsec = M_PI / (180.0 * 3600.0);
+
+double worstRatio(const Prediction& p, double tr, double tt) {
+  if (!p.usable || p.pairs.empty()) return INFINITY;
+  double w = 0.0;
+  for (const auto& s : p.pairs) {
+    if (!s.rotation_sigma.allFinite() || !s.translation_sigma.allFinite()) return INFINITY;
+    if (tr > 0) w = std::max(w, s.rotationMax() / tr);
+    if (tt > 0) w = std::max(w, s.translationMax() / tt);
+  }
+  return w;
+}
+
+PairSigmas worstPair(const Prediction& p) {
+  PairSigmas w;
+  w.rotation_sigma.setConstant(0.0);
+  w.translation_sigma.setConstant(0.0);
+  for (const auto& s : p.pairs) {
+    w.rotation_sigma = w.rotation_sigma.cwiseMax(s.rotation_sigma);
+    w.translation_sigma = w.translation_sigma.cwiseMax(s.translation_sigma);
+    if (!s.rotation_sigma.allFinite()) w.rotation_sigma.setConstant(NAN);
+    if (!s.translation_sigma.allFinite()) w.translation_sigma.setConstant(NAN);
+  }
+  if (p.pairs.empty() || !p.usable) {
+    w.rotation_sigma.setConstant(NAN);
+    w.translation_sigma.setConstant(NAN);
+  }
+  return w;
+}
+}  // namespace
+
+Selection selectGrid(const InformationModel& model, const SelectionRequest& req) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Selection sel;
+  const int K = model.numCandidates();
+  const bool has_target = req.target_rotation > 0 || req.target_translation > 0;
+  if (!has_target && req.max_poses <= 0)
+    throw tc::InvalidInput("select: give a target (rotation and/or translation) or a pose budget (max_poses)");
+  // Normalisation of the greedy score: the targets, or 10 arcsec ≙ 0.1 mm.
+  const double nr = req.target_rotation > 0 ? req.target_rotation
+                                            : (req.target_translation > 0 ? req.target_translation / 0.1e-3 * 10 * kArcsec
+                                                                          : 10 * kArcsec);
+  const double nt = req.target_translation > 0 ? req.target_translation : nr / (10 * kArcsec) * 0.1e-3;
+  std::vector<int> valid;
+  for (int k = 0; k < K; ++k)
+    if (model.corners(k) > 0) valid.push_back(k);
+  sel.best_possible = model.sigmasFrom(model.information(valid));
+  const double best_ratio = worstRatio(sel.best_possible, req.target_rotation, req.target_translation);
+  sel.reachable = has_target && best_ratio <= 1.0;
+
+  const int p = model.numParameters();
+  Eigen::MatrixXd N = model.priorInformation().asDiagonal();
+  Eigen::MatrixXd Ndata = Eigen::MatrixXd::Zero(p, p);
+  std::vector<char> used(K, 0);
+  for (int k : req.initial) {
+    if (k < 0 || k >= K) throw tc::InvalidInput("select: initial pose index out of range");
+    if (used[k]) continue;
+    used[k] = 1;
+    sel.chosen.push_back(k);
+    N += model.candidateInformation(k);
+    Ndata += model.candidateInformation(k);
+  }
+  const int budget = req.max_poses > 0 ? std::min<int>(req.max_poses, static_cast<int>(valid.size()))
+                                       : static_cast<int>(valid.size());
+  auto met = [&](const Eigen::MatrixXd& Nd) {
+    return has_target && worstRatio(model.sigmasFrom(Nd), req.target_rotation, req.target_translation) <= 1.0;
+  };
+  // The score needs only the camera-pose block of the covariance: solve N X = E for its columns
+  // (Cholesky; the prior keeps N positive definite).
+  const int nc = model.numCameras();
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(p, 6 * nc);
+  for (int c = 0; c < nc; ++c)
+    for (int j = 0; j < 6; ++j) E(model.poseColumn(c) + j, 6 * c + j) = 1.0;
+  auto score = [&](const Eigen::MatrixXd& M) {
+    Eigen::LLT<Eigen::MatrixXd> llt(M);
+    if (llt.info() != Eigen::Success) return static_cast<double>(INFINITY);
+    const Eigen::MatrixXd S = E.transpose() * llt.solve(E);
+    double s = 0.0;
+    for (int c = 1; c < nc; ++c) {
+      Eigen::Matrix<double, 12, 12> S12;
+      S12.block<6, 6>(0, 0) = S.block<6, 6>(0, 0);
+      S12.block<6, 6>(0, 6) = S.block<6, 6>(0, 6 * c);
+      S12.block<6, 6>(6, 0) = S.block<6, 6>(6 * c, 0);
+      S12.block<6, 6>(6, 6) = S.block<6, 6>(6 * c, 6 * c);
+      const Eigen::Matrix<double, 6, 6> C = model.pairJacobian(c - 1) * S12 * model.pairJacobian(c - 1).transpose();
+      for (int i = 0; i < 3; ++i) s += C(i, i) / (nr * nr) + C(3 + i, 3 + i) / (nt * nt);
+    }
+    if (nc == 1) s = S.trace();
+    return s;
+  };
+  auto add = [&](int k) {
+    used[k] = 1;
+    sel.chosen.push_back(k);
+    N += model.candidateInformation(k);
+    Ndata += model.candidateInformation(k);
+  };
+  if (has_target && !sel.reachable && req.max_poses <= 0) {
+    // Not reachable at all: the best there is, every valid candidate.
+    sel.chosen = valid;
+    sel.selected = sel.best_possible;
+    sel.seconds = secondsSince(t0);
+    return sel;
+  }
+  bool done = met(Ndata) || static_cast<int>(sel.chosen.size()) >= budget;
+  while (!done) {
+    int best = -1;
+    double best_s = INFINITY;
+    for (int k : valid) {
+      if (used[k]) continue;
+      const double s = score(N + model.candidateInformation(k));
+      if (s < best_s) { best_s = s; best = k; }
+    }
+    if (best < 0) break;
+    add(best);
+    const Prediction pr = model.sigmasFrom(Ndata);
+    sel.history.emplace_back(static_cast<int>(sel.chosen.size()), worstPair(pr));
+    done = (has_target && worstRatio(pr, req.target_rotation, req.target_translation) <= 1.0) ||
+           static_cast<int>(sel.chosen.size()) >= budget;
+  }
+  // Every camera needs a few images of its own for the solve to start.
+  for (int c = 0; c < nc; ++c) {
+    auto count = [&]() {
+      int n = 0;
+      for (int k : sel.chosen) n += model.cameraOf(k) == c;
+      return n;
+    };
+    while (count() < req.min_images_per_camera) {
+      int best = -1;
+      double best_s = INFINITY;
+      for (int k : valid)
+        if (!used[k] && model.cameraOf(k) == c) {
+          const double s = score(N + model.candidateInformation(k));
+          if (s < best_s) { best_s = s; best = k; }
+        }
+      if (best < 0) break;
+      add(best);
+    }
+  }
+  // Pruning: drop poses the target does not need (the earliest picks lean on the prior).
+  if (has_target && met(Ndata)) {
+    std::vector<int> keep = sel.chosen;
+    for (size_t i = 0; i < keep.size();) {
+      if (std::find(req.initial.begin(), req.initial.end(), keep[i]) != req.initial.end()) { ++i; continue; }
+      int same = 0;
+      for (int k : keep) same += model.cameraOf(k) == model.cameraOf(keep[i]);
+      const Eigen::MatrixXd Nd = Ndata - model.candidateInformation(keep[i]);
+      if (same > req.min_images_per_camera && met(Nd)) {
+        Ndata = Nd;
+        keep.erase(keep.begin() + i);
+      } else {
+        ++i;
+      }
+    }
+    sel.chosen = keep;
+  }
+  sel.selected = model.sigmasFrom(Ndata);
+  sel.target_met = has_target ? worstRatio(sel.selected, req.target_rotation, req.target_translation) <= 1.0 : false;
+  sel.seconds = secondsSince(t0);
+  return sel;
+}
+
+// ----------------------------------------------------------------------- simulation
+
+std::vector<SimulationRun> simulate(const RigDescription& truth, const std::vector<PlannedPose>& poses,
+                                    const SimulationRequest& req) {
+  std::vector<SimulationRun> runs;
+  const int nc = static_cast<int>(truth.cameras.size());
+  std::vector<tc::CameraSetup> setups;
+  for (int c = 0; c < nc; ++c) {
+    tc::CameraSetup s;
+    s.name = truth.cameras[c].name;
+    s.model = truth.cameras[c].model;
+    s.fixed = truth.cameras[c].fixed;
+    if (c < static_cast<int>(req.initial.size())) {
+      s.initial = req.initial[c];
+    } else {
+      s.initial = truth.cameras[c].intrinsics;
+      s.initial.dist = {0, 0, 0, 0, 0};
+    }
+    if (c < static_cast<int>(req.initial_mounts.size())) {
+      s.has_initial_pose = true;
+      s.T_platform_camera = req.initial_mounts[c];
+    }
+    setups.push_back(s);
+  }
+  std::vector<tc::Observation> exact;
+  for (size_t k = 0; k < poses.size(); ++k) {
+    tc::Observation o = exactObservation(truth, poses[k]);
+    o.image_id = truth.cameras[poses[k].camera].name + "#" + std::to_string(k);
+    o.stamp = static_cast<double>(k);
+    if (!o.corners.empty()) exact.push_back(o);
+  }
+  for (unsigned seed : req.seeds) {
+    SimulationRun run;
+    run.seed = seed;
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::vector<tc::Observation> obs = exact;
+    for (auto& o : obs) {
+      for (auto& uv : o.corners) uv += req.corner_noise_px * Eigen::Vector2d(g(rng), g(rng));
+      o.outer += req.encoder_noise_rad * g(rng);
+      o.inner += req.encoder_noise_rad * g(rng);
+    }
+    try {
+      tc::SolveOptions opt = solveOptions(truth);
+      const tc::CalibrationResult r = tc::calibrate(setups, placementSetups(truth), obs, opt);
+      run.ok = r.usable();
+      if (!run.ok && !r.errors.empty()) run.error = r.errors.front();
+      run.rms_px = r.rms_px;
+      for (int c = 1; c < nc && c - 1 < static_cast<int>(r.camera_to_camera.size()); ++c) {
+        const auto& rp = r.camera_to_camera[c - 1];
+        const Eigen::Isometry3d T = truth.cameras[0].T_platform_camera.inverse() * truth.cameras[c].T_platform_camera;
+        Eigen::Matrix<double, 6, 1> e;
+        e.head<3>() = tc::rotationVector(rp.T_from_to.linear() * T.linear().transpose());
+        e.tail<3>() = rp.T_from_to.translation() - T.translation();
+        run.pair_error.push_back(e);
+        PairSigmas s;
+        s.from = rp.from;
+        s.to = rp.to;
+        s.rotation_sigma = rp.rotation_sigma;
+        s.translation_sigma = rp.translation_sigma;
+        run.pair_sigma.push_back(s);
+      }
+      for (int c = 0; c < nc; ++c) {
+        const auto est = tc::toParameters(truth.cameras[c].model, r.cameras[c].intrinsics);
+        const auto tru = tc::toParameters(truth.cameras[c].model, truth.cameras[c].intrinsics);
+        std::vector<double> e(est.size()), s(est.size());
+        for (size_t j = 0; j < est.size(); ++j) {
+          e[j] = est[j] - tru[j];
+          s[j] = j < r.cameras[c].intrinsic_parameters.size() ? r.cameras[c].intrinsic_parameters[j].sigma : NAN;
+        }
+        run.intrinsic_error.push_back(e);
+        run.intrinsic_sigma.push_back(s);
+      }
+    } catch (const std::exception& e) {
+      run.ok = false;
+      run.error = e.what();
+    }
+    runs.push_back(run);
+  }
+  return runs;
+}
+
+}  // namespace sweep_planner

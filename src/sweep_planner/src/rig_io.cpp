@@ -1,0 +1,297 @@
+#include "sweep_planner/rig_io.h"
+
+#include "turntable_calibration_core/exceptions.h"
+
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+namespace sweep_planner {
+
+namespace {
+
+constexpr double kArcsec = M_PI / (180.0 * 3600.0);
+
+[[noreturn]] void bad(const std::string& key, const std::string& what) {
+  throw tc::InvalidInput("request: " + key + ": " + what);
+}
+
+YAML::Node need(const YAML::Node& n, const std::string& key, const std::string& where) {
+  if (!n.IsMap()) bad(where, "expected a mapping");
+  const YAML::Node v = n[key];
+  if (!v) bad(where.empty() ? key : where + "." + key, "missing key");
+  return v;
+}
+
+double num(const YAML::Node& n, const std::string& where) {
+  try {
+    const double v = n.as<double>();
+    if (!std::isfinite(v)) bad(where, "must be finite");
+    return v;
+  } catch (const YAML::Exception&) {
+    bad(where, "expected a number");
+  }
+}
+
+template <typename T>
+T opt(const YAML::Node& n, const std::string& key, const T& def, const std::string& where) {
+  if (!n[key]) return def;
+  try {
+    return n[key].as<T>();
+  } catch (const YAML::Exception&) {
+    bad(where + "." + key, "wrong type");
+  }
+}
+
+Eigen::Isometry3d matrix4(const YAML::Node& n, const std::string& where) {
+  if (!n.IsSequence() || n.size() != 16) bad(where, "expected 16 numbers (row-major 4x4)");
+  Eigen::Matrix4d M;
+  for (int i = 0; i < 16; ++i) M(i / 4, i % 4) = num(n[i], where + "[" + std::to_string(i) + "]");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = M.topLeftCorner<3, 3>();
+  T.translation() = M.topRightCorner<3, 1>();
+  if ((T.linear() * T.linear().transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6)
+    bad(where, "the rotation part is not orthonormal");
+  return T;
+}
+
+tc::CameraIntrinsics intrinsics(const YAML::Node& c, const std::string& where) {
+  tc::CameraIntrinsics K;
+  K.width = need(c, "width", where).as<int>();
+  K.height = need(c, "height", where).as<int>();
+  K.fx = num(need(c, "fx", where), where + ".fx");
+  K.fy = num(need(c, "fy", where), where + ".fy");
+  K.cx = num(need(c, "cx", where), where + ".cx");
+  K.cy = num(need(c, "cy", where), where + ".cy");
+  if (c["distortion"]) {
+    const YAML::Node d = c["distortion"];
+    if (!d.IsSequence() || d.size() != 5) bad(where + ".distortion", "expected [k1, k2, p1, p2, k3]");
+    for (int i = 0; i < 5; ++i) K.dist[i] = num(d[i], where + ".distortion");
+  }
+  if (K.width <= 0 || K.height <= 0 || !(K.fx > 0) || !(K.fy > 0)) bad(where, "image size and focal lengths must be positive");
+  return K;
+}
+
+RigDescription parseRig(const YAML::Node& r, const std::string& where) {
+  RigDescription rig;
+  const YAML::Node cams = need(r, "cameras", where);
+  if (!cams.IsSequence() || cams.size() == 0) bad(where + ".cameras", "expected a non-empty list");
+  for (size_t i = 0; i < cams.size(); ++i) {
+    const std::string w = where + ".cameras[" + std::to_string(i) + "]";
+    RigCamera c;
+    c.name = need(cams[i], "name", w).as<std::string>();
+    c.intrinsics = intrinsics(cams[i], w);
+    c.model = tc::cameraModelKindFromString(opt<std::string>(cams[i], "model", "plumb_bob", w));
+    c.fixed = opt<std::vector<std::string>>(cams[i], "fixed", {}, w);
+    c.T_platform_camera = matrix4(need(cams[i], "T_platform_camera", w), w + ".T_platform_camera");
+    rig.cameras.push_back(c);
+  }
+  const YAML::Node pls = need(r, "placements", where);
+  if (!pls.IsSequence() || pls.size() == 0) bad(where + ".placements", "expected a non-empty list");
+  for (size_t i = 0; i < pls.size(); ++i) {
+    const std::string w = where + ".placements[" + std::to_string(i) + "]";
+    RigPlacement p;
+    p.name = need(pls[i], "name", w).as<std::string>();
+    const YAML::Node ic = need(pls[i], "inner_corners", w);
+    if (!ic.IsSequence() || ic.size() != 2) bad(w + ".inner_corners", "expected [cols, rows]");
+    p.board.cols = ic[0].as<int>();
+    p.board.rows = ic[1].as<int>();
+    p.board.square_size = num(need(pls[i], "square_size", w), w + ".square_size");
+    p.board.validate(w);
+    p.T_base_board = matrix4(need(pls[i], "T_base_board", w), w + ".T_base_board");
+    rig.placements.push_back(p);
+  }
+  if (r["turntable"]) {
+    const YAML::Node t = r["turntable"];
+    const std::string w = where + ".turntable";
+    rig.turntable.non_orthogonality = opt<double>(t, "non_orthogonality", 0.0, w);
+    rig.turntable.axis_offset = opt<double>(t, "axis_offset", 0.0, w);
+    rig.turntable.outer_scale = opt<double>(t, "outer_scale", 0.0, w);
+    rig.turntable.inner_scale = opt<double>(t, "inner_scale", 0.0, w);
+    rig.estimate_non_orthogonality = opt<bool>(t, "estimate_non_orthogonality", true, w);
+    rig.estimate_axis_offset = opt<bool>(t, "estimate_axis_offset", true, w);
+    rig.estimate_outer_scale = opt<bool>(t, "estimate_outer_scale", false, w);
+    rig.estimate_inner_scale = opt<bool>(t, "estimate_inner_scale", false, w);
+  }
+  rig.shared_board_pose = opt<bool>(r, "shared_board_pose", true, where);
+  rig.corner_sigma_px = opt<double>(r, "corner_sigma_px", 0.05, where);
+  rig.margin_px = opt<double>(r, "margin_px", 0.0, where);
+  rig.require_full_board = opt<bool>(r, "require_full_board", true, where);
+  if (!(rig.corner_sigma_px > 0)) bad(where + ".corner_sigma_px", "must be > 0");
+  return rig;
+}
+
+std::vector<PlannedPose> parsePoses(const YAML::Node& n, const RigDescription& rig, const std::string& where) {
+  std::vector<PlannedPose> out;
+  if (!n.IsSequence()) bad(where, "expected a list of {camera, outer, inner, placement}");
+  for (size_t i = 0; i < n.size(); ++i) {
+    const std::string w = where + "[" + std::to_string(i) + "]";
+    PlannedPose p;
+    p.camera = rig.cameraIndex(need(n[i], "camera", w).as<std::string>());
+    p.placement = n[i]["placement"] ? rig.placementIndex(n[i]["placement"].as<std::string>()) : 0;
+    p.outer = num(need(n[i], "outer", w), w + ".outer");
+    p.inner = num(need(n[i], "inner", w), w + ".inner");
+    out.push_back(p);
+  }
+  return out;
+}
+
+// ---- JSON writing
+std::string jnum(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream s;
+  s << std::setprecision(9) << v;
+  return s.str();
+}
+std::string jstr(const std::string& v) {
+  std::string o = "\"";
+  for (char ch : v) {
+    if (ch == '"' || ch == '\\') o += '\\';
+    if (ch == '\n') { o += "\\n"; continue; }
+    o += ch;
+  }
+  return o + "\"";
+}
+std::string jlist(const std::vector<std::string>& v) {
+  std::string o = "[";
+  for (size_t i = 0; i < v.size(); ++i) o += (i ? ", " : "") + jstr(v[i]);
+  return o + "]";
+}
+template <typename V>
+std::string jvec(const V& v, double scale = 1.0) {
+  std::string o = "[";
+  for (int i = 0; i < static_cast<int>(v.size()); ++i) o += (i ? ", " : "") + jnum(v[i] * scale);
+  return o + "]";
+}
+
+std::string pairJson(const PairSigmas& s) {
+  std::ostringstream o;
+  o << "{\"from\": " << jstr(s.from) << ", \"to\": " << jstr(s.to)
+    << ", \"rotation_sigma_arcsec\": " << jvec(s.rotation_sigma, 1.0 / kArcsec)
+    << ", \"translation_sigma_mm\": " << jvec(s.translation_sigma, 1e3)
+    << ", \"rotation_sigma_max_arcsec\": " << jnum(s.rotationMax() / kArcsec)
+    << ", \"translation_sigma_max_mm\": " << jnum(s.translationMax() * 1e3) << "}";
+  return o.str();
+}
+
+std::string predictionBody(const Prediction& p) {
+  std::ostringstream o;
+  o << "\"method\": " << jstr(p.method) << ", \"usable\": " << (p.usable ? "true" : "false")
+    << ", \"num_images\": " << p.num_images << ", \"num_corners\": " << p.num_corners << ", \"seconds\": " << jnum(p.seconds)
+    << ",\n  \"cameras\": [";
+  for (size_t c = 0; c < p.cameras.size(); ++c) {
+    const auto& cs = p.cameras[c];
+    o << (c ? ",\n    " : "\n    ") << "{\"name\": " << jstr(cs.name) << ", \"intrinsics_sigma\": {";
+    for (size_t j = 0; j < cs.names.size(); ++j) o << (j ? ", " : "") << jstr(cs.names[j]) << ": " << jnum(cs.sigma[j]);
+    o << "}}";
+  }
+  o << "],\n  \"camera_to_camera\": [";
+  for (size_t i = 0; i < p.pairs.size(); ++i) o << (i ? ",\n    " : "\n    ") << pairJson(p.pairs[i]);
+  o << "],\n  \"warnings\": " << jlist(p.warnings) << ",\n  \"errors\": " << jlist(p.errors);
+  return o.str();
+}
+
+}  // namespace
+
+Request parseRequest(const YAML::Node& doc) {
+  Request q;
+  if (!doc.IsMap()) bad("(document)", "expected a mapping");
+  q.mode = opt<std::string>(doc, "mode", "predict", "");
+  if (q.mode != "predict" && q.mode != "select" && q.mode != "simulate") bad("mode", "expected predict, select or simulate");
+  q.method = opt<std::string>(doc, "method", "core", "");
+  if (q.method != "core" && q.method != "information" && q.method != "both") bad("method", "expected core, information or both");
+  q.rig = parseRig(need(doc, "rig", ""), "rig");
+  q.poses = parsePoses(need(doc, "poses", ""), q.rig, "poses");
+  if (doc["select"]) {
+    const YAML::Node s = doc["select"];
+    q.select.target_rotation = opt<double>(s, "target_rotation_arcsec", 0.0, "select") * kArcsec;
+    q.select.target_translation = opt<double>(s, "target_translation_mm", 0.0, "select") * 1e-3;
+    q.select.max_poses = opt<int>(s, "max_poses", 0, "select");
+    q.select.min_images_per_camera = opt<int>(s, "min_images_per_camera", 3, "select");
+    q.select.initial = opt<std::vector<int>>(s, "initial", {}, "select");
+    q.verify = opt<bool>(s, "verify", true, "select");
+  }
+  if (doc["simulate"]) {
+    const YAML::Node s = doc["simulate"];
+    q.simulation.corner_noise_px = opt<double>(s, "corner_noise_px", 0.05, "simulate");
+    q.simulation.encoder_noise_rad = opt<double>(s, "encoder_noise_arcsec", 0.0, "simulate") * kArcsec;
+    q.simulation.seeds = opt<std::vector<unsigned>>(s, "seeds", {1}, "simulate");
+    if (s["initial_intrinsics"]) {
+      const YAML::Node ii = s["initial_intrinsics"];
+      for (size_t i = 0; i < ii.size(); ++i)
+        q.simulation.initial.push_back(intrinsics(ii[i], "simulate.initial_intrinsics[" + std::to_string(i) + "]"));
+    }
+    if (s["initial_mounts"]) {
+      const YAML::Node im = s["initial_mounts"];
+      for (size_t i = 0; i < im.size(); ++i)
+        q.simulation.initial_mounts.push_back(matrix4(im[i], "simulate.initial_mounts[" + std::to_string(i) + "]"));
+    }
+  }
+  return q;
+}
+
+Request loadRequest(const std::string& path) {
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw tc::InvalidInput(path + ": cannot read: " + e.what());
+  }
+  return parseRequest(doc);
+}
+
+std::string toJson(const Prediction& p, const RigDescription&) {
+  std::ostringstream o;
+  o << "{" << predictionBody(p) << ",\n  \"corners_per_pose\": " << jvec(p.corners_per_pose) << ",\n  \"pose_notes\": "
+    << jlist(p.pose_notes) << "}";
+  return o.str();
+}
+
+std::string toJson(const Selection& s, const InformationModel& m, const std::vector<PlannedPose>&,
+                   const RigDescription&, const Prediction* verified) {
+  std::ostringstream o;
+  o << "{\"chosen\": " << jvec(s.chosen) << ", \"target_met\": " << (s.target_met ? "true" : "false")
+    << ", \"reachable\": " << (s.reachable ? "true" : "false") << ", \"seconds\": " << jnum(s.seconds)
+    << ",\n \"valid_candidates\": ";
+  int nv = 0;
+  std::vector<int> cpp;
+  for (int k = 0; k < m.numCandidates(); ++k) {
+    nv += m.corners(k) > 0;
+    cpp.push_back(m.corners(k));
+  }
+  o << nv << ", \"corners_per_candidate\": " << jvec(cpp);
+  o << ",\n \"selected\": {" << predictionBody(s.selected) << "}";
+  o << ",\n \"best_possible\": {" << predictionBody(s.best_possible) << "}";
+  if (verified) o << ",\n \"verified\": {" << predictionBody(*verified) << "}";
+  o << ",\n \"history\": [";
+  for (size_t i = 0; i < s.history.size(); ++i)
+    o << (i ? ", " : "") << "[" << s.history[i].first << ", " << jnum(s.history[i].second.rotationMax() / kArcsec) << ", "
+      << jnum(s.history[i].second.translationMax() * 1e3) << "]";
+  o << "]}";
+  return o.str();
+}
+
+std::string toJson(const std::vector<SimulationRun>& runs, const RigDescription& rig) {
+  std::ostringstream o;
+  o << "{\"runs\": [";
+  for (size_t i = 0; i < runs.size(); ++i) {
+    const auto& r = runs[i];
+    o << (i ? ",\n  " : "\n  ") << "{\"seed\": " << r.seed << ", \"ok\": " << (r.ok ? "true" : "false")
+      << ", \"error\": " << jstr(r.error) << ", \"rms_px\": " << jnum(r.rms_px) << ", \"pairs\": [";
+    for (size_t p = 0; p < r.pair_error.size(); ++p) {
+      o << (p ? ", " : "") << "{\"rotation_error_arcsec\": " << jvec(r.pair_error[p].head<3>(), 1.0 / kArcsec)
+        << ", \"translation_error_mm\": " << jvec(r.pair_error[p].tail<3>(), 1e3) << ", \"reported\": "
+        << pairJson(r.pair_sigma[p]) << "}";
+    }
+    o << "], \"cameras\": [";
+    for (size_t c = 0; c < r.intrinsic_error.size(); ++c)
+      o << (c ? ", " : "") << "{\"name\": " << jstr(rig.cameras[c].name) << ", \"intrinsics_error\": "
+        << jvec(r.intrinsic_error[c]) << ", \"intrinsics_sigma\": " << jvec(r.intrinsic_sigma[c]) << "}";
+    o << "]}";
+  }
+  o << "]}";
+  return o.str();
+}
+
+}  // namespace sweep_planner
