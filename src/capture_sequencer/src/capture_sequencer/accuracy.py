@@ -277,8 +277,8 @@ def advise(rig, target_rot, target_trans, sigma, cams, log=None):
         return best, n, len(cand)
 
     d0 = _distance(rig)
-    found = False
-    for scale in (0.85, 0.7, 0.55, 0.45, 0.35):
+    best = None  # (score, distance, rot, trans)
+    for scale in (0.85, 0.7, 0.55, 0.45):
         r = _moved_board(rig, scale)
         t = trial(r)
         if t is None:
@@ -290,11 +290,15 @@ def advise(rig, target_rot, target_trans, sigma, cams, log=None):
             out.append("a closer board: at %.2f m (instead of %.2f m) the target is met with %d poses "
                        "(best possible there %.1f arcsec, %.3f mm with all %d lattice poses)"
                        % (scale * d0, d0, n, br, bt, nc))
-            found = True
+            best = None
             break
-    if not found:
-        out.append("a closer board alone does not reach it: at %.2f m the best is %.1f arcsec, %.3f mm"
-                   % (0.35 * d0, br, bt) if t else "a closer board: no valid poses")
+        sc = max(br / (target_rot or br or 1.0), bt / (target_trans or bt or 1.0))
+        if math.isfinite(sc) and (best is None or sc < best[0]):
+            best = (sc, scale * d0, br, bt)
+    else:
+        if best is not None:
+            out.append("a closer board alone does not reach it: the best distance tried, %.2f m, gives %.1f arcsec, "
+                       "%.3f mm with every lattice pose" % best[1:])
     for scale in (0.6, 1.6):
         r = _with_second_board(rig, scale)
         t = trial(r)
