@@ -325,23 +325,42 @@ std::string writeFileAtomically(const std::string& path, const std::string& cont
     while (off < content.size()) {
       const ssize_t n = ::write(fd, content.data() + off, content.size() - off);
       if (n < 0) {
+        const int err = errno;
         ::close(fd);
-        throw FileFormatError("cannot write " + tmp + ": " + std::strerror(errno));
+        std::remove(tmp.c_str());
+        throw FileFormatError("cannot write " + tmp + ": " + std::strerror(err) + "; " + path + " is unchanged");
       }
       off += static_cast<size_t>(n);
     }
-    ::fsync(fd);
-    ::close(fd);
+    if (::fsync(fd) != 0 || ::close(fd) != 0) {
+      const int err = errno;
+      std::remove(tmp.c_str());
+      throw FileFormatError("cannot write " + tmp + ": " + std::strerror(err) + "; " + path + " is unchanged");
+    }
   }
+  // Keep the previous file under a second name first (a hard link; a copy where the file system
+  // has none), then rename the new one over it: at every instant `path` exists and is complete
+  // (renaming the previous away first would leave a moment without it).
   std::string kept;
   if (keep_previous && exists(path)) {
     kept = previousName(path, utcStamp());
     for (int i = 1; exists(kept); ++i) kept = previousName(path, utcStamp() + "-" + std::to_string(i));
-    if (std::rename(path.c_str(), kept.c_str()) != 0)
-      throw FileFormatError("cannot keep the previous " + path + ": " + std::strerror(errno));
+    if (::link(path.c_str(), kept.c_str()) != 0) {
+      std::ifstream in(path, std::ios::binary);
+      std::stringstream previous;
+      previous << in.rdbuf();
+      if (!in.good() && !in.eof()) {
+        std::remove(tmp.c_str());
+        throw FileFormatError("cannot keep the previous " + path + ": cannot read it");
+      }
+      writeFileAtomically(kept, previous.str(), false);
+    }
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw FileFormatError("cannot move " + tmp + " to " + path + ": " + std::strerror(errno));
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw FileFormatError("cannot move " + tmp + " to " + path + ": " + std::strerror(err));
+  }
   return kept;
 }
 

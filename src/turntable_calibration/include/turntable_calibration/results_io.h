@@ -41,7 +41,8 @@ PreparedData readObservations(const std::string& path);
 double k3CornerShiftPixels(const CameraIntrinsics& K);
 
 /// Writes `content` to `path` atomically (temporary file, fsync, rename). If `path` exists and
-/// `keep_previous` is set, the old file is first renamed beside it; returns that name (or "").
+/// `keep_previous` is set, the old file is first kept beside it (hard link, or copy) under
+/// <name>.previous-<UTC>.<ext>, so `path` is never missing nor partial; returns that name (or "").
 std::string writeFileAtomically(const std::string& path, const std::string& content, bool keep_previous);
 
 }  // namespace turntable_calibration
