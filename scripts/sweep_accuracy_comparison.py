@@ -108,6 +108,9 @@ def main():
                  accuracy.plan_for_accuracy(rig, max_poses=len(coverage_g.poses()), corner_sigma_px=sigma).plan))
     rows.append(("planned, %d poses (= paper size)" % len(paper.poses()),
                  accuracy.plan_for_accuracy(rig, max_poses=len(paper.poses()), corner_sigma_px=sigma).plan))
+    cov_r, cov_t = accuracy._worst(accuracy.predict_plan(rig, coverage, sigma, method="information"))
+    tgt = accuracy.plan_for_accuracy(rig, 1.25 * cov_r, 1.25 * cov_t, corner_sigma_px=sigma, with_advice=False)
+    rows.append(("planned for 1.25x coverage's sigmas (%.1f\", %.3f mm)" % (1.25 * cov_r, 1.25 * cov_t), tgt.plan))
     same = set(p.key for p in planned_all.poses()) == set(p.key for p in coverage.poses())
 
     print("Sweep accuracy: predicted (nominal rig %s, corner noise %.3g px) vs obtained (sim truth %s, %d seeds,"
