@@ -399,7 +399,7 @@ void printPoseErrors(const RunResult& rr, const std::vector<CalibrationUnderTest
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid, tt_file;
+  std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid, tt_file, half_range, trials;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -412,9 +412,12 @@ int main(int argc, char** argv) {
       else if (a == "--out") out_dir = next();
       else if (a == "--grid") grid = next();
       else if (a == "--turntable-calibration") tt_file = next();
+      else if (a == "--half-range-deg") half_range = next();
+      else if (a == "--trials") trials = next();
       else if (a == "-h" || a == "--help") {
         std::printf("usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n"
-                    "                        [--turntable-calibration calibration.yaml  (use it instead of solving)]\n");
+                    "                        [--turntable-calibration calibration.yaml  (use it instead of solving)]\n"
+                    "                        [--half-range-deg OUTER,INNER  (coverage grid)] [--trials N  (Monte Carlo)]\n");
         return 0;
       } else {
         std::fprintf(stderr, "paper_validation: unknown argument %s (try --help)\n", a.c_str());
@@ -430,6 +433,9 @@ int main(int argc, char** argv) {
     const rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(world_path);
     Config cfg = loadConfig(cfg_path);
     if (!grid.empty()) cfg.grid = grid;
+    if (!half_range.empty() && std::sscanf(half_range.c_str(), "%lf,%lf", &cfg.half_outer_deg, &cfg.half_inner_deg) != 2)
+      throw std::runtime_error("--half-range-deg expects OUTER,INNER in degrees, got " + half_range);
+    if (!trials.empty()) cfg.trials = std::stoi(trials);
     if (world.cameras().size() < 2) throw std::runtime_error(world_path + ": the validation needs two cameras");
     std::mt19937 rng(cfg.seed);
     std::printf("Paper validation in simulation (Xu et al. 2019, Tables 2 and 3)\n");
