@@ -553,7 +553,7 @@ int main(int argc, char** argv) {
     printPoseErrors(run2, cals);
 
     // Monte Carlo over the positioning noise (the calibrations fixed).
-    std::printf("\nMonte Carlo: %d repetitions of the positioning image noise (calibrations fixed): max |displacement error| / mm\n",
+    std::printf("\nMonte Carlo: %d repetitions of the positioning image noise (calibrations fixed): |displacement error| max / rms, mm\n",
                 cfg.trials);
     std::printf("  %-8s %22s %22s %22s\n", "run", "Control field max/rms", "Turntable max/rms", "True calib max/rms");
     for (int turn = 0; turn < 2; ++turn) {
@@ -574,15 +574,24 @@ int main(int argc, char** argv) {
     }
 
     double worst_tt = 0.0, worst_cf = 0.0;
-    for (const RunResult* rr : {&run1, &run2})
+    int smaller[2] = {0, 0};
+    const RunResult* runs[2] = {&run1, &run2};
+    for (int r = 0; r < 2; ++r)
       for (int k = 1; k <= cfg.moves; ++k) {
-        worst_cf = std::max(worst_cf, std::abs(displacementError(*rr, 1, k, nullptr)));
-        worst_tt = std::max(worst_tt, std::abs(displacementError(*rr, 2, k, nullptr)));
+        const double ecf = std::abs(displacementError(*runs[r], 1, k, nullptr));
+        const double ett = std::abs(displacementError(*runs[r], 2, k, nullptr));
+        worst_cf = std::max(worst_cf, ecf);
+        worst_tt = std::max(worst_tt, ett);
+        if (ett < ecf) ++smaller[r];
       }
     const bool pass = worst_tt <= 2e-4 && worst_tt < worst_cf;
-    std::printf("\nTarget (issue 6): every turntable displacement error <= 0.2 mm and smaller than the control field's:\n");
-    std::printf("  worst |error| over both runs: turntable %.4f mm, control field %.4f mm -> %s\n", 1e3 * worst_tt,
-                1e3 * worst_cf, pass ? "MET" : "NOT MET");
+    std::printf("\nTarget (issue 6): every turntable displacement error <= 0.2 mm, and smaller than the control field's:\n");
+    std::printf("  worst |error| over both runs: turntable %.4f mm (%s 0.2 mm), control field %.4f mm\n", 1e3 * worst_tt,
+                worst_tt <= 2e-4 ? "<=" : ">", 1e3 * worst_cf);
+    std::printf("  rows where the turntable error is the smaller: straight run %d of %d, turning run %d of %d\n",
+                smaller[0], cfg.moves, smaller[1], cfg.moves);
+    std::printf("  -> %s (criterion: <= 0.2 mm and a smaller worst case than the control field)\n",
+                pass ? "MET" : "NOT MET");
 
     if (!out_dir.empty()) {
       makeDir(out_dir + "/control_field");
