@@ -87,8 +87,8 @@ def render(world, poses_path, bag, truth=None, seed=1):
 def calibrate(bag, config, out):
     r = timed(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", bag, "--config", config, "--output", out])
     rc, so, se = r[:3]
-    m = re.findall(r"detecting \[#+\] (\d+)/(\d+), ([0-9.]+) s elapsed \| (\d+) detection threads", se)
-    detect = float(m[-1][2]) if m else float("nan")
+    m = re.findall(r"detecting \[#+\] \d+/\d+, (?:(\d+) min )?([0-9.]+) s elapsed \| \d+ detection threads", se)
+    detect = 60.0 * float(m[-1][0] or 0) + float(m[-1][1]) if m else float("nan")
     m = re.search(r"solve ([0-9.]+) s", so)
     solve = float(m.group(1)) if m else float("nan")
     return {"rc": rc, "stdout": so, "stderr": se, "wall": r[3], "user": r[4], "sys": r[5], "rss_mb": r[6],
@@ -205,19 +205,29 @@ def main(argv=None):
     del last
 
     # refusal rate of the paper sweep with k3 free
-    refused, reasons = 0, []
+    # How often the paper sweep's k3 folds back: the core refits that camera with k3 held at 0
+    # (a warning in calibration.yaml) or, if that does not help, refuses the result (exit 1).
+    refused, refits, reasons = 0, 0, []
     for seed in range(1, args.seeds + 1):
         b = os.path.join(work, "paper_seed%d.bag" % seed)
         render(world2, pp, b, seed=100 + seed)
-        r = calibrate(b, cfg_free, os.path.join(work, "out_seed%d" % seed))
+        out = os.path.join(work, "out_seed%d" % seed)
+        r = calibrate(b, cfg_free, out)
         if r["rc"] != 0:
             refused += 1
             m = re.search(r"- (cam\d: the fitted distortion folds back \d+ px)", r["stderr"])
             reasons.append(m.group(1) if m else r["stderr"].strip().splitlines()[-1][:120])
+        else:
+            with open(os.path.join(out, "calibration.yaml")) as f:
+                warns = yaml.safe_load(f).get("warnings") or []
+            held = [w.split(" ")[0] for w in warns if "folds back" in w and "held at 0" in w]
+            refits += bool(held)
+            reasons += ["seed %d: %s k3 held" % (seed, ",".join(held))] if held else []
         os.remove(b)
     if args.seeds:
-        print("paper sweep with k3 free: %d of %d seeds refused by the core%s" % (
-            refused, args.seeds, (" (" + "; ".join(reasons) + ")") if reasons else ""))
+        print("paper sweep with k3 free, %d seeds: %d refused by the core, %d with a camera whose k3 folded back "
+              "and was refitted held at 0%s" % (args.seeds, refused, refits,
+                                               (" (" + "; ".join(reasons) + ")") if reasons else ""))
 
     # ---------------------------------------------------------------- 2. scaling
     if args.skip_scaling:
@@ -231,8 +241,8 @@ def main(argv=None):
     cfg8 = write_config(os.path.join(work, "cfg8.yaml"), names8)
     truth8_path = os.path.join(work, "truth8.yaml")
     print("plan: %d poses; bags of %s images picked evenly from it" % (len(plan8), sizes))
-    print("%7s %9s %9s %9s %9s %9s %9s %10s %9s" % ("images", "bag GB", "render s", "wall s", "detect s",
-                                                     "solve s", "ms/image", "peak RSS", "exit"))
+    print("%7s %9s %9s %9s %9s %9s %9s %9s %10s %9s" % ("images", "bag GB", "render s", "wall s", "CPU s", "detect s",
+                                                         "solve s", "ms/image", "peak RSS", "exit"))
     rows = []
     for n in sizes:
         idx = np.unique(np.round(np.linspace(0, len(plan8) - 1, min(n, len(plan8)))).astype(int))
@@ -244,21 +254,23 @@ def main(argv=None):
         out = os.path.join(work, "out_scale%d" % n)
         r = calibrate(b, cfg8, out)
         rows.append((len(idx), r))
-        print("%7d %9.2f %9.1f %9.1f %9.1f %9.1f %9.1f %7.0f MB %9d" % (
-            len(idx), gb, tr, r["wall"], r["detect"], r["solve"], 1000 * r["wall"] / len(idx), r["rss_mb"], r["rc"]))
+        print("%7d %9.2f %9.1f %9.1f %9.1f %9.1f %9.1f %9.1f %7.0f MB %9d   (load %.1f)" % (
+            len(idx), gb, tr, r["wall"], r["user"] + r["sys"], r["detect"], r["solve"], 1000 * r["wall"] / len(idx),
+            r["rss_mb"], r["rc"], os.getloadavg()[0]))
         if r["rc"] != 0:
             print(r["stderr"][-1500:])
         if not args.keep:
             os.remove(b)
     if len(rows) >= 2:
         x = np.array([n for n, _ in rows], dtype=float)
-        y = np.array([r["wall"] for _, r in rows])
         A = np.stack([x, np.ones_like(x)], 1)
-        (k, c), res, _, _ = np.linalg.lstsq(A, y, rcond=None)
-        pred = A @ np.array([k, c])
-        r2 = 1 - np.sum((y - pred) ** 2) / np.sum((y - y.mean()) ** 2)
-        print("linear fit: wall = %.1f ms/image x N + %.1f s (R² %.4f); peak RSS %s MB" % (
-            1000 * k, c, r2, ", ".join("%.0f" % r["rss_mb"] for _, r in rows)))
+        for label, y in (("wall", np.array([r["wall"] for _, r in rows])),
+                         ("CPU", np.array([r["user"] + r["sys"] for _, r in rows]))):
+            (k, c), res, _, _ = np.linalg.lstsq(A, y, rcond=None)
+            pred = A @ np.array([k, c])
+            r2 = 1 - np.sum((y - pred) ** 2) / np.sum((y - y.mean()) ** 2)
+            print("linear fit: %s = %.1f ms/image x N + %.1f s (R² %.4f)" % (label, 1000 * k, c, r2))
+        print("peak RSS %s MB" % ", ".join("%.0f" % r["rss_mb"] for _, r in rows))
     n, r = rows[-1]
     out = os.path.join(work, "out_scale%d" % n)
     if r["rc"] == 0:
