@@ -365,7 +365,11 @@ class Sequencer:
     def wait_operator(self, segment):
         from std_srvs.srv import Trigger, TriggerResponse
         text = "segment %s: %s" % (segment.name, segment.prompt or "place the board for this segment")
-        self.progress(None, "paused", text, durable=True)
+        m = self._progress_msg(None, "paused", text)
+        m.segment = segment.name  # the placement to set up (a sim operator reads it)
+        self.bag.write(bagio.PROGRESS_TOPIC, m, self._now(), durable=True)
+        if not self.rospy.is_shutdown():
+            self.pub_progress.publish(m)
         go = threading.Event()
         srv = self.rospy.Service("~continue", Trigger,
                                  lambda _req: (go.set(), TriggerResponse(success=True, message="continuing"))[1])
