@@ -4,10 +4,14 @@ board:
   inner_corners: [9, 6]          # inner corners [columns, rows]; one even and one odd count
   square_size: 0.05              # side of one square (m)
   name: board0                   # name of this (first) board placement, as the sequencer's segments
+  square_size_sigma: 0.0         # relative 1-sigma of the printed square size (e.g. 1.0e-4); 0 = exact.
+                                 # > 0 estimates each board's scale with this prior
 # placements:                    # further board placements (several boards, or the board moved):
 #   - name: board1               #   name used by the sequencer's plan segments / capture log
 #     inner_corners: [9, 6]      #   defaults to the board above
-#     square_size: 0.05          #   defaults to the board above
+#     square_size: 0.05          #   defaults to the board above (boards of other sizes seen in one
+#                                #   image are told apart by their inner corner counts)
+#     square_size_sigma: 1.0e-4  #   defaults to board.square_size_sigma
 
 turntable:
   joint_states_topic: /turntable/joint_states  # sensor_msgs/JointState of the turntable driver
@@ -52,7 +56,7 @@ solver:
   min_images_per_camera: 3       # a camera with fewer usable images is an error
 
 detection:
-  max_search_dimension: 1000     # search on a copy reduced to this longer side (px), refine at full size
+  max_search_dimension: 640      # search on a copy reduced to this longer side (px), refine at full size
   min_contrast: 20.0             # grey levels: darker or flatter images are refused as too dark
   min_sharpness: 4.0             # grey levels per px at the corners: below this the image is refused as blurred
   fallback_classic: true         # fall back to findChessboardCorners + cornerSubPix

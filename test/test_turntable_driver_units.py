@@ -142,8 +142,10 @@ def test_sim_move_profile_ringing_and_truth():
             done_at = clock.t
         if s.motion_done:
             overshoot = max(overshoot, abs(s.outer - target[0]))
-        assert s.true_outer == pytest.approx(s.outer * (1 + 1e-3), abs=1e-12)
-        assert s.true_inner == pytest.approx(s.inner * (1 - 2e-3), abs=1e-12)
+        # The "true" topic carries the noise-free controller angles; the sim world applies the
+        # encoder scale (rig_sim's T_base_platform), so it is not applied twice.
+        assert s.true_outer == pytest.approx(s.outer, abs=1e-12)
+        assert s.true_inner == pytest.approx(s.inner, abs=1e-12)
     assert peak_v == pytest.approx(vmax, rel=1e-3)
     assert done_at - t0 == pytest.approx(move_duration(target[0], vmax, math.radians(20.0)), abs=0.01)
     assert 5 * ARCSEC < overshoot < 31 * ARCSEC  # it rings after the motion...

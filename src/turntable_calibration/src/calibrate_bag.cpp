@@ -294,7 +294,7 @@ int run(const Args& args) {
     size_t total = 0;
     for (const auto& b : bags) total += rosbag::View(*b, rosbag::TopicQuery(itopics)).size();
     const int threads = args.threads > 0 ? args.threads : config.detection_threads;
-    DetectionPool pool(config.placements[0].board, config.detection, threads);
+    DetectionPool pool(config.placements, config.detection, threads);
     ProgressBar bar("detecting", total);
     size_t read = 0;
     std::map<std::pair<int, long long>, int> seen;

@@ -101,20 +101,24 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
   checkKeys(root, where, "", {"board", "placements", "turntable", "cameras", "pairing", "solver", "detection", "output"});
   // Board(s).
   if (!root["board"]) fail(where, "board", "missing (required)");
-  checkKeys(root["board"], where, "board", {"inner_corners", "square_size", "name"});
+  checkKeys(root["board"], where, "board", {"inner_corners", "square_size", "name", "square_size_sigma"});
   PlacementSetup first;
   first.board = parseBoard(root["board"], where, "board");
   first.name = get<std::string>(root["board"], "name", where, "board", "board0");
+  first.square_size_sigma = getNumber(root["board"], "square_size_sigma", where, "board", 0.0);
+  if (first.square_size_sigma < 0) fail(where, "board.square_size_sigma", "must not be negative");
   c.placements.push_back(first);
   if (root["placements"]) {
     if (!root["placements"].IsSequence()) fail(where, "placements", "must be a list");
     for (size_t i = 0; i < root["placements"].size(); ++i) {
       const std::string path = "placements[" + std::to_string(i) + "]";
       const YAML::Node p = root["placements"][i];
-      checkKeys(p, where, path, {"name", "inner_corners", "square_size"});
+      checkKeys(p, where, path, {"name", "inner_corners", "square_size", "square_size_sigma"});
       PlacementSetup ps;
       ps.name = get<std::string>(p, "name", where, path, "", true);
       ps.board = p["inner_corners"] ? parseBoard(p, where, path) : first.board;
+      ps.square_size_sigma = getNumber(p, "square_size_sigma", where, path, first.square_size_sigma);
+      if (ps.square_size_sigma < 0) fail(where, path + ".square_size_sigma", "must not be negative");
       if (c.placementIndex(ps.name) >= 0) fail(where, path + ".name", "placement '" + ps.name + "' appears twice");
       c.placements.push_back(ps);
     }

@@ -53,7 +53,7 @@ CalibrationNode::CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : nh
   readParameters();
   session_ = std::make_unique<CalibrationSession>(config_);
   dropped_.assign(config_.cameras.size(), 0);
-  pool_ = std::make_unique<DetectionPool>(config_.placements[0].board, config_.detection, threads_, 32);
+  pool_ = std::make_unique<DetectionPool>(config_.placements, config_.detection, threads_, 32);
   if (publish_debug_) {
     debug_pub_ = it_.advertise("calibration/debug_image", 1);
     pool_->on_detection = [this](const DetectionRecord& d, const cv::Mat& img) { debugImage(d, img); };

@@ -12,6 +12,28 @@ namespace turntable_calibration {
 // ------------------------------------------------------------------ DetectionPool
 DetectionPool::DetectionPool(BoardSpec board, DetectionOptions options, int threads, size_t max_queue)
     : board_(board), options_(options) {
+  start(threads, max_queue);
+}
+
+DetectionPool::DetectionPool(const std::vector<PlacementSetup>& placements, DetectionOptions options, int threads,
+                             size_t max_queue)
+    : board_(placements.at(0).board), options_(options) {
+  for (size_t p = 0; p < placements.size(); ++p) {
+    const BoardSpec& b = placements[p].board;
+    size_t k = 0;
+    while (k < sizes_.size() && !(sizes_[k].cols == b.cols && sizes_[k].rows == b.rows)) ++k;
+    if (k == sizes_.size()) {
+      sizes_.push_back(b);
+      placement_of_size_.push_back(static_cast<int>(p));
+    } else {
+      placement_of_size_[k] = -1;  // several placements of this size: the capture log tells
+    }
+  }
+  if (sizes_.size() < 2) sizes_.clear();
+  start(threads, max_queue);
+}
+
+void DetectionPool::start(int threads, size_t max_queue) {
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency());
   max_queue_ = max_queue > 0 ? max_queue : static_cast<size_t>(2 * threads);
   for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { run(); });
@@ -74,21 +96,41 @@ void DetectionPool::run() {
     rec.image_id = job.image_id;
     rec.width = job.image.cols;
     rec.height = job.image.rows;
+    std::vector<DetectionRecord> recs;
     try {
-      const Detection d = detectCheckerboard(job.image, board_, options_);
-      rec.found = d.found;
-      rec.reason = d.reason;
-      rec.corners = d.corners;
-      rec.ids = d.ids;
+      if (sizes_.empty()) {
+        const Detection d = detectCheckerboard(job.image, board_, options_);
+        rec.found = d.found;
+        rec.reason = d.reason;
+        rec.corners = d.corners;
+        rec.ids = d.ids;
+        recs.push_back(rec);
+      } else {
+        for (const auto& bd : detectBoards(job.image, sizes_, options_)) {
+          DetectionRecord r = rec;
+          r.found = true;
+          r.corners = bd.detection.corners;
+          r.ids = bd.detection.ids;
+          r.placement = placement_of_size_[bd.board];
+          r.image_id += "/" + std::to_string(sizes_[bd.board].cols) + "x" + std::to_string(sizes_[bd.board].rows);
+          recs.push_back(r);
+        }
+        if (recs.empty()) {
+          rec.reason = "none of the configured boards found";
+          recs.push_back(rec);
+        }
+      }
     } catch (const std::exception& e) {
       rec.found = false;
       rec.reason = std::string("detection failed: ") + e.what();
+      recs.assign(1, rec);
     }
-    if (on_detection) on_detection(rec, job.image);
+    if (on_detection)
+      for (const auto& r : recs) on_detection(r, job.image);
     job.image.release();  // images are dropped after detection
     {
       std::lock_guard<std::mutex> lk(mutex_);
-      results_.push_back(std::move(rec));
+      for (auto& r : recs) results_.push_back(std::move(r));
       --busy_;
       ++processed_;
     }
@@ -184,9 +226,9 @@ PreparedData CalibrationSession::prepare() const {
       P.rejections.push_back({cam, d.stamp, pr.reason});
       continue;
     }
-    int placement = 0;
+    int placement = d.placement >= 0 ? d.placement : 0;
     auto it = placement_of_.find({d.camera, std::llround(d.stamp * 1e9)});
-    if (it != placement_of_.end()) {
+    if (d.placement < 0 && it != placement_of_.end()) {
       placement = config_.placementIndex(it->second);
       if (placement < 0) {
         P.rejections.push_back({cam, d.stamp, "board placement '" + it->second + "' is not in the configuration"});

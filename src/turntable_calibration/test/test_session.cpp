@@ -9,7 +9,11 @@
 #include <camera_calibration_parsers/parse.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <set>
+
+#include <opencv2/imgproc.hpp>
 #include <cstdio>
 #include <fstream>
 
@@ -123,6 +127,62 @@ TEST(Intrinsics, SourcesInOrder) {
   c = initialIntrinsics(cam, 1920, 1080, nullptr, nullptr, &src);
   EXPECT_NE(src.find("field of view"), std::string::npos);
   EXPECT_NEAR(c.fx, 960.0 / std::tan(30.0 * M_PI / 180.0), 1e-6);
+}
+
+namespace {
+
+// Draws a cols x rows board (black square at inner corner (0,0), board.h) of `sq` px squares with
+// its first inner corner at (x0, y0), into a grey image.
+void drawBoard(cv::Mat& img, int cols, int rows, double sq, double x0, double y0) {
+  cv::rectangle(img, cv::Point2d(x0 - 1.6 * sq, y0 - 1.6 * sq), cv::Point2d(x0 + (cols + 0.6) * sq, y0 + (rows + 0.6) * sq),
+                cv::Scalar(235), cv::FILLED);
+  for (int r = -1; r < rows; ++r)
+    for (int c = -1; c < cols; ++c)
+      if (BoardSpec::isBlackSquare(r, c))
+        cv::rectangle(img, cv::Point2d(x0 + c * sq, y0 + r * sq), cv::Point2d(x0 + (c + 1) * sq - 1, y0 + (r + 1) * sq - 1),
+                      cv::Scalar(25), cv::FILLED);
+}
+
+}  // namespace
+
+TEST(DetectionPool, BoardsOfDifferentSizesInOneImageBecomeTheirPlacements) {
+  cv::Mat img(720, 1280, CV_8U, cv::Scalar(120));
+  drawBoard(img, 9, 6, 50.0, 110.0, 150.0);
+  drawBoard(img, 7, 4, 40.0, 820.0, 300.0);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 0.8);
+  std::vector<PlacementSetup> placements(2);
+  placements[0].name = "big";
+  placements[1].name = "small";
+  placements[1].board.cols = 7;
+  placements[1].board.rows = 4;
+  placements[1].board.square_size = 0.04;
+  DetectionPool pool(placements, DetectionOptions(), 1);
+  pool.submit(0, 10.0, "cam0@10", img);
+  pool.waitIdle();
+  auto recs = pool.takeResults();
+  ASSERT_EQ(recs.size(), 2u);
+  std::sort(recs.begin(), recs.end(), [](const DetectionRecord& a, const DetectionRecord& b) { return a.placement < b.placement; });
+  EXPECT_EQ(recs[0].placement, 0);
+  EXPECT_EQ(recs[0].corners.size(), 54u);
+  EXPECT_EQ(recs[1].placement, 1);
+  EXPECT_EQ(recs[1].corners.size(), 28u);
+  EXPECT_NEAR(recs[0].corners[0].x(), 110.0 - 0.5, 1.0);
+  EXPECT_NEAR(recs[1].corners[0].x(), 820.0 - 0.5, 1.0);
+  // Paired and assigned to their placements.
+  CalibrationConfig cfg = parseCalibrationConfig(R"(
+board: {inner_corners: [9, 6], square_size: 0.05, name: big}
+placements:
+  - {name: small, inner_corners: [7, 4], square_size: 0.04}
+cameras:
+  - {name: cam0, image_topic: /cam0/image_raw}
+)", "test");
+  CalibrationSession session(cfg);
+  for (int i = 0; i <= 200; ++i) session.joints().add(9.0 + 0.01 * i, 0.0, 0.0);
+  for (const auto& r : recs) session.addDetection(r);
+  const auto data = session.prepare();
+  ASSERT_EQ(data.observations.size(), 2u);
+  std::set<int> got{data.observations[0].placement, data.observations[1].placement};
+  EXPECT_EQ(got, (std::set<int>{0, 1}));
 }
 
 int main(int argc, char** argv) {

@@ -33,6 +33,9 @@ struct DetectionRecord {
   std::string reason;
   std::vector<Eigen::Vector2d> corners;
   std::vector<int> ids;
+  // The placement this board is, when its size tells (several boards of different sizes);
+  // -1: from the sequencer's capture log, else the first placement.
+  int placement = -1;
 };
 
 /// Detects boards in worker threads. submit() blocks while the queue is full, so memory stays
@@ -40,6 +43,10 @@ struct DetectionRecord {
 class DetectionPool {
  public:
   DetectionPool(BoardSpec board, DetectionOptions options, int threads, size_t max_queue = 0);
+  /// Several placements: boards of different sizes in one image are told apart by their size
+  /// (detectBoards) and each becomes its own record; placements of one size share the search.
+  DetectionPool(const std::vector<PlacementSetup>& placements, DetectionOptions options, int threads,
+                size_t max_queue = 0);
   ~DetectionPool();
   DetectionPool(const DetectionPool&) = delete;
   DetectionPool& operator=(const DetectionPool&) = delete;
@@ -62,7 +69,10 @@ class DetectionPool {
     cv::Mat image;
   };
   void run();
+  void start(int threads, size_t max_queue);
   BoardSpec board_;
+  std::vector<BoardSpec> sizes_;          // distinct board sizes (more than one: detectBoards)
+  std::vector<int> placement_of_size_;    // the placement of each size, -1 if several share it
   DetectionOptions options_;
   size_t max_queue_;
   std::mutex mutex_;

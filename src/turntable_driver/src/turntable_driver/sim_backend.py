@@ -7,8 +7,9 @@ A·exp(-t/tau)·sin(2·pi·f·t), in the direction of the motion, decays onto th
 Truth and measurement (the sim world's ``turntable:`` section):
     true angle      = q · (1 + scale)             (scale = outer_scale / inner_scale)
     encoder reading = true / (1 + scale) + noise  (noise: Gaussian, encoder_noise_arcsec 1-sigma)
-Axis non-orthogonality and axis offset are properties of the true kinematics that the sim cameras
-apply to the true joint angles; the driver publishes only the angles.
+The "true" topic carries the noise-free controller angles q: the sim world (rig_sim's
+T_base_platform, shared with make_sim_bag) applies the encoder scale, the axis non-orthogonality
+and the axis offset to them, so each is applied exactly once.
 Everything is a pure function of the clock, so it runs under sim time (no wall clock).
 """
 import math
@@ -121,8 +122,8 @@ class SimBackend(Backend):
         t = self.clock()
         q = [axis.state(t) for axis in self.axes]
         meas = [qi + self.rng.gauss(0.0, self.noise) if self.noise > 0 else qi for qi, _ in q]
-        true = [qi * (1.0 + s) for (qi, _), s in zip(q, self.scales)]
-        true_v = [dqi * (1.0 + s) for (_, dqi), s in zip(q, self.scales)]
+        true = [qi for qi, _ in q]
+        true_v = [dqi for _, dqi in q]
         return_done = all(axis.done(t) for axis in self.axes)
         return Sample(t, meas[0], meas[1], q[0][1], q[1][1], return_done,
                       true[0], true[1], true_v[0], true_v[1])
