@@ -37,7 +37,7 @@ def main():
     except (OSError, KeyError, TypeError, yaml.YAMLError) as e:
         print("real_rig: %s: %s" % (args.config, e), file=sys.stderr)
         return 2
-    seq_cmd = ["rosrun", "capture_sequencer", "sequencer", "--plan", plan, "--rig", rig]
+    seq_cmd = ["rosrun", "capture_sequencer", "sequencer", "--plan", plan, "--rig", rig, "--predict"]
     if args.dry_run:
         return subprocess.call(seq_cmd + ["--dry-run"])
     os.makedirs(os.path.join(args.output, "logs"), exist_ok=True)
@@ -99,6 +99,8 @@ def main():
             time.sleep(0.5)
         print(status.get("message", ""))
         print(calib.tail(40))
+        if status["state"] == "solved":
+            sim_rig.finish_results(args.output, os.path.join(args.output, "results"), env)
         return 0 if status["state"] == "solved" else 1
     finally:
         for p in reversed(procs):

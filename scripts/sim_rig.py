@@ -206,6 +206,20 @@ def report(calib_path, world_path, tf_T=None):
     return "\n".join(lines), results
 
 
+def finish_results(output, results_dir, env):
+    """The sequencer's predicted sigmas beside the results, then the report (HTML + PNG)."""
+    import shutil
+    predicted = os.path.join(output, "sweep.predicted.yaml")
+    if os.path.exists(predicted):
+        shutil.copy(predicted, os.path.join(results_dir, "predicted.yaml"))
+    r = subprocess.run(["rosrun", "calibration_report", "calibration_report", results_dir], env=env,
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    if r.returncode == 0:
+        print("[sim_rig] report: %s" % os.path.join(results_dir, "report", "index.html"))
+    else:
+        print("[sim_rig] the report could not be written:\n%s" % r.stdout.decode("utf-8", "replace")[-2000:])
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--plan", default="paper", choices=["paper", "coverage"])
@@ -279,7 +293,7 @@ def main():
             status["state"], status["message"] = m.state, m.message
         rospy.Subscriber("/calibration/status", CalibrationStatus, on_status)
         seq_cmd = ["rosrun", "capture_sequencer", "sequencer", "--plan", args.plan, "--rig", args.rig_config,
-                   "--bag", os.path.join(args.output, "sweep.bag"), "--no-pause"]
+                   "--bag", os.path.join(args.output, "sweep.bag"), "--no-pause", "--predict"]
         if args.limit:
             seq_cmd += ["--limit", str(args.limit)]
         if args.cameras:
@@ -323,6 +337,7 @@ def main():
         with open(os.path.join(args.output, "summary.json"), "w") as f:
             import json
             json.dump(summary, f, indent=1)
+        finish_results(args.output, results_dir, env)
         print("\n[sim_rig] %s plan done in %.1f s; results in %s" % (args.plan, time.time() - t0, results_dir))
         return 0
     finally:

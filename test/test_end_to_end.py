@@ -39,7 +39,8 @@ def test_main_job_calibrates_the_sim_rig(sim_run):
         assert c["distortion_model"] == "plumb_bob" and len(c["distortion_coefficients"]) == 5
     # The reprojection RMS is that of the renderer's corner noise (a few hundredths of a pixel).
     assert cal["rms_px"] < 0.15, cal["rms_px"]
-    for f in ("cam0.yaml", "cam1.yaml", "camchain.yaml", "observations.yaml", "residuals.yaml"):
+    for f in ("cam0.yaml", "cam1.yaml", "camchain.yaml", "observations.yaml", "residuals.yaml", "predicted.yaml",
+              "report/index.html"):
         assert os.path.exists(os.path.join(out, "results", f)), f
 
 
