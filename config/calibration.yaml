@@ -56,7 +56,7 @@ solver:
   min_images_per_camera: 3       # a camera with fewer usable images is an error
 
 detection:
-  max_search_dimension: 640      # search on a copy reduced to this longer side (px), refine at full size
+  max_search_dimension: 480      # search on a copy reduced to this longer side (px), refine at full size
   min_contrast: 20.0             # grey levels: darker or flatter images are refused as too dark
   min_sharpness: 4.0             # grey levels per px at the corners: below this the image is refused as blurred
   fallback_classic: true         # fall back to findChessboardCorners + cornerSubPix

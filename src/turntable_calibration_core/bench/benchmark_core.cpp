@@ -94,21 +94,23 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::atoi(argv[++i]);
   cv::setNumThreads(1);
 
-  // Detection, one core.
-  {
+  // Detection, one core, at the default search size and two others.
+  for (int search : {0, 480, 800}) {
     BoardSpec board;
+    DetectionOptions dopt;
+    if (search > 0) dopt.max_search_dimension = search;
     std::vector<double> t, tc;
     int found = 0;
     for (int r = 0; r < runs * 3; ++r) {
       const cv::Mat img = boardImage(-8.0 + 5.0 * r, -200.0 + 40.0 * r, -80.0 + 20.0 * r, 1 + r);
       const double t0 = now(), c0 = cpu();
-      const auto det = detectCheckerboard(img, board);
+      const auto det = detectCheckerboard(img, board, dopt);
       t.push_back(now() - t0);
       tc.push_back(cpu() - c0);
       found += det.found;
     }
-    std::printf("detection, 1920x1080, one core: median %.1f ms wall, %.1f ms CPU (wall min %.1f, max %.1f) over %zu images, %d found\n",
-                1e3 * median(t), 1e3 * median(tc), 1e3 * *std::min_element(t.begin(), t.end()),
+    std::printf("detection, 1920x1080, one core, search at %d px: median %.1f ms wall, %.1f ms CPU (wall min %.1f, max %.1f) over %zu images, %d found\n",
+                dopt.max_search_dimension, 1e3 * median(t), 1e3 * median(tc), 1e3 * *std::min_element(t.begin(), t.end()),
                 1e3 * *std::max_element(t.begin(), t.end()), t.size(), found);
   }
   auto bench = [&](const char* label, const SyntheticRig& rig, const std::vector<Observation>& obs, SolveOptions opt) {

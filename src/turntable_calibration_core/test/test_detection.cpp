@@ -182,6 +182,7 @@ TEST(IntrinsicCalibration, OpenCvSampleImagesMatchTheReference) {
   DetectionOptions classic;
   classic.use_sector_based = false;
   classic.refine_half_window = 11;
+  classic.max_search_dimension = 0;  // at full resolution, as the reference
   const auto res = calibrateLeftImages(classic);
   ASSERT_TRUE(res.usable()) << (res.errors.empty() ? "" : res.errors[0]);
   const auto& K = res.cameras[0].intrinsics;

@@ -15,8 +15,9 @@ struct DetectionOptions {
   // The search runs on a copy reduced so that its longer side is at most this many pixels;
   // the corners are then refined at full resolution. 0 = search at full resolution. A board not
   // found there is searched for once more at twice that resolution (small or distant boards).
-  // 640 keeps a 1920x1080 frame at ~60 ms for findChessboardCornersSB (1000: ~140 ms).
-  int max_search_dimension = 640;
+  // 480 keeps a 1920x1080 frame at ~37 ms of one core (640: ~60 ms, 1000: ~140 ms); the
+  // corners are refined at full resolution either way.
+  int max_search_dimension = 480;
   bool use_sector_based = true;  // cv::findChessboardCornersSB first
   bool fallback_classic = true;  // then cv::findChessboardCorners + cornerSubPix
   // Half-size of the cornerSubPix window in pixels (0 = from the square size in the image).
