@@ -26,6 +26,8 @@ import numpy as np
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from calib_compare import rotation_vector  # noqa: E402
 
 
 def free_port():
@@ -83,14 +85,6 @@ def truth_from_world(path):
         cams[c["name"]] = {"fx": c["fx"], "fy": c["fy"], "cx": c["cx"], "cy": c["cy"],
                            "dist": c["distortion"], "T": T}
     return cams, w
-
-
-def rotvec(R):
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1) / 2)))
-    if angle < 1e-12:
-        return np.zeros(3)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return v / (2 * math.sin(angle)) * angle
 
 
 def euler_zyx_deg(R):
@@ -176,7 +170,7 @@ def report(calib_path, world_path, tf_T=None):
             continue
         T_est = np.array(rel["T_from_to"]).reshape(4, 4)
         T_true = np.linalg.inv(truth[a]["T"]) @ truth[b]["T"]
-        dR = rotvec(T_est[:3, :3] @ T_true[:3, :3].T)
+        dR = rotation_vector(T_est[:3, :3] @ T_true[:3, :3].T)
         dt = T_est[:3, 3] - T_true[:3, 3]
         rs = np.array(rel["rotation_sigma_rad"])
         ts = np.array(rel["translation_sigma_m"])

@@ -294,24 +294,7 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
   const tc::Pose6 a = tc::toPose6(rig.cameras[0].T_platform_camera);
   for (int c = 1; c < nc; ++c) {
     const tc::Pose6 b = tc::toPose6(rig.cameras[c].T_platform_camera);
-    auto compose = [](const double* pa, const double* pb) { return tc::fromPose6(pa).inverse() * tc::fromPose6(pb); };
-    const Eigen::Isometry3d T0 = compose(a.data(), b.data());
-    Eigen::Matrix<double, 6, 12> J;
-    const double h = 1e-7;
-    for (int j = 0; j < 12; ++j) {
-      double x[12], y[12];
-      for (int i = 0; i < 6; ++i) {
-        x[i] = y[i] = a[i];
-        x[6 + i] = y[6 + i] = b[i];
-      }
-      x[j] += h;
-      y[j] -= h;
-      const Eigen::Isometry3d Tp = compose(x, x + 6), Tm = compose(y, y + 6);
-      J.block<3, 1>(0, j) = (tc::rotationVector(Tp.linear() * T0.linear().transpose()) -
-                             tc::rotationVector(Tm.linear() * T0.linear().transpose())) / (2 * h);
-      J.block<3, 1>(3, j) = (Tp.translation() - Tm.translation()) / (2 * h);
-    }
-    Jrel_.push_back(J);
+    Jrel_.push_back(tc::relativePoseJacobian(a, b));
   }
 }
 

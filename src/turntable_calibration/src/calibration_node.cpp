@@ -201,13 +201,17 @@ void CalibrationNode::collect() {
   for (auto& d : results) session_->addDetection(d);
 }
 
-void CalibrationNode::saveObservations() {
+PreparedData CalibrationNode::prepared() {
   PreparedData data;
   {
     std::lock_guard<std::mutex> lk(mutex_);
     data = session_->prepare();
   }
   mergeLoaded(loaded_, config_, &data);
+  return data;
+}
+
+void CalibrationNode::saveObservations(const PreparedData& data) {
   if (data.observations.size() == saved_observations_) return;
   try {
     writeObservations(output_dir_, config_, data);
@@ -219,22 +223,23 @@ void CalibrationNode::saveObservations() {
 
 void CalibrationNode::statusTimer(const ros::TimerEvent&) {
   collect();
-  if (state_ != "solving") saveObservations();
-  publishStatus();
+  // One pairing pass a tick serves both the saved observations and the status.
+  const PreparedData data = prepared();
+  if (state_ != "solving") saveObservations(data);
+  publishStatus(data);
 }
 
-void CalibrationNode::publishStatus() {
+void CalibrationNode::publishStatus() { publishStatus(prepared()); }
+
+void CalibrationNode::publishStatus(const PreparedData& data) {
   turntable_calibration_msgs::CalibrationStatus st;
   st.header.stamp = ros::Time::now();
-  PreparedData data;
   {
     std::lock_guard<std::mutex> lk(mutex_);
-    data = session_->prepare();
     st.state = state_;
     st.message = message_;
     st.rms_px = last_rms_;
   }
-  mergeLoaded(loaded_, config_, &data);
   for (size_t c = 0; c < config_.cameras.size(); ++c) {
     st.cameras.push_back(config_.cameras[c].name);
     st.images_received.push_back(data.stats[c].images);
@@ -255,12 +260,7 @@ bool CalibrationNode::solve(const std::string& output_dir, std::string* message,
   publishStatus();
   pool_->waitIdle();
   collect();
-  PreparedData data;
-  {
-    std::lock_guard<std::mutex> lk(mutex_);
-    data = session_->prepare();
-  }
-  mergeLoaded(loaded_, config_, &data);
+  PreparedData data = prepared();
   bool ok = false;
   try {
     for (size_t c = 0; c < data.cameras.size(); ++c)

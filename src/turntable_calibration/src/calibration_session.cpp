@@ -207,7 +207,6 @@ PreparedData CalibrationSession::prepare() const {
   for (const auto& d : sorted) {
     auto& st = P.stats[d.camera];
     const std::string& cam = config_.cameras[d.camera].name;
-    if (st.images < static_cast<int>(&d - &sorted[0]) && images_[d.camera] == 0) st.images = 0;
     if (width[d.camera] == 0) { width[d.camera] = d.width; height[d.camera] = d.height; }
     if (d.width != width[d.camera] || d.height != height[d.camera]) {
       P.rejections.push_back({cam, d.stamp, "image size " + std::to_string(d.width) + "x" + std::to_string(d.height) +

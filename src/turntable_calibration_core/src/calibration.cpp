@@ -440,24 +440,8 @@ RelativePose relativePose(const std::string& from, const std::string& to, const 
   rp.from = from;
   rp.to = to;
   rp.observable = observable;
-  auto compose = [](const double* pa, const double* pb) { return fromPose6(pa).inverse() * fromPose6(pb); };
-  const Eigen::Isometry3d T0 = compose(a.data(), b.data());
-  rp.T_from_to = T0;
-  Eigen::Matrix<double, 6, 12> J;
-  const double h = 1e-7;
-  for (int j = 0; j < 12; ++j) {
-    double x[12], y[12];
-    for (int i = 0; i < 6; ++i) {
-      x[i] = y[i] = a[i];
-      x[6 + i] = y[6 + i] = b[i];
-    }
-    x[j] += h;
-    y[j] -= h;
-    const Eigen::Isometry3d Tp = compose(x, x + 6), Tm = compose(y, y + 6);
-    J.block<3, 1>(0, j) = (rotationVector(Tp.linear() * T0.linear().transpose()) -
-                           rotationVector(Tm.linear() * T0.linear().transpose())) / (2 * h);
-    J.block<3, 1>(3, j) = (Tp.translation() - Tm.translation()) / (2 * h);
-  }
+  rp.T_from_to = fromPose6(a).inverse() * fromPose6(b);
+  const Eigen::Matrix<double, 6, 12> J = relativePoseJacobian(a, b);
   rp.covariance = J * cov * J.transpose();
   for (int i = 0; i < 3; ++i) {
     rp.rotation_sigma[i] = std::sqrt(std::max(0.0, rp.covariance(i, i)));
@@ -736,7 +720,7 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
                                 const std::vector<Observation>& observations, const SolveOptions& options) {
   const auto t_start = std::chrono::steady_clock::now();
   validateInput(cameras, placements, observations);
-  makeLoss(options.robust_loss, 1.0);  // validates the name
+  delete makeLoss(options.robust_loss, 1.0);  // throws on an unknown name
   if (options.robust_loss != "none" && !(options.robust_scale_px > 0))
     throw InvalidInput("robust_scale_px must be positive");
   const int nc = static_cast<int>(cameras.size());

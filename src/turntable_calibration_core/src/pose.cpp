@@ -31,6 +31,27 @@ Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R) {
   return aa;
 }
 
+Eigen::Matrix<double, 6, 12> relativePoseJacobian(const Pose6& a, const Pose6& b) {
+  auto compose = [](const double* pa, const double* pb) { return fromPose6(pa).inverse() * fromPose6(pb); };
+  const Eigen::Isometry3d T0 = compose(a.data(), b.data());
+  Eigen::Matrix<double, 6, 12> J;
+  const double h = 1e-7;
+  for (int j = 0; j < 12; ++j) {
+    double x[12], y[12];
+    for (int i = 0; i < 6; ++i) {
+      x[i] = y[i] = a[i];
+      x[6 + i] = y[6 + i] = b[i];
+    }
+    x[j] += h;
+    y[j] -= h;
+    const Eigen::Isometry3d Tp = compose(x, x + 6), Tm = compose(y, y + 6);
+    J.block<3, 1>(0, j) = (rotationVector(Tp.linear() * T0.linear().transpose()) -
+                           rotationVector(Tm.linear() * T0.linear().transpose())) / (2 * h);
+    J.block<3, 1>(3, j) = (Tp.translation() - Tm.translation()) / (2 * h);
+  }
+  return J;
+}
+
 Eigen::Isometry3d averagePoses(const std::vector<Eigen::Isometry3d>& poses) {
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
   if (poses.empty()) return out;

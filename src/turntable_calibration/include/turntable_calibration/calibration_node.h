@@ -47,8 +47,11 @@ class CalibrationNode {
   void broadcast(const CalibrationResult& result);
   void broadcastExisting(const std::string& calibration_yaml);
   void collect();
-  void saveObservations();
+  /// The detections paired with the angles, with the reloaded observations merged in.
+  PreparedData prepared();
+  void saveObservations(const PreparedData& data);
   void publishStatus();
+  void publishStatus(const PreparedData& data);
 
   ros::NodeHandle nh_, pnh_;
   std::string config_path_, output_dir_;

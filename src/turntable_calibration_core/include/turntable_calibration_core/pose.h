@@ -17,6 +17,11 @@ inline Eigen::Isometry3d fromPose6(const Pose6& p) { return fromPose6(p.data());
 /// Rotation vector (axis·angle, rad) of a rotation matrix.
 Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R);
 
+/// Jacobian of the relative pose T_a⁻¹·T_b (a left rotation vector in a's frame, then the
+/// translation) with respect to the 12 parameters (a, b), by central differences. It propagates a
+/// joint covariance of two camera poses to their camera-to-camera transform.
+Eigen::Matrix<double, 6, 12> relativePoseJacobian(const Pose6& a, const Pose6& b);
+
 /// Averages rigid transforms (chordal L2 mean of rotations, mean of translations).
 Eigen::Isometry3d averagePoses(const std::vector<Eigen::Isometry3d>& poses);
 
