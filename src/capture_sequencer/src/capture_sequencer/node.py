@@ -181,6 +181,23 @@ def call_with_timeout(fn, timeout):
     return box["r"]
 
 
+def drain_publishers(publishers, timeout=3.0, grace=0.2):
+    """Waits (bounded) until the messages queued on every connection of `publishers` have been
+    handed to their sockets. rospy sends a queued publisher's messages from a thread of its own,
+    so a node that shuts down right after its last publish can lose it: the calibration node then
+    never hears the sweep's "done" and never solves (seen on a loaded machine)."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        pending = 0
+        for pub in publishers:
+            for conn in list(getattr(pub.impl, "connections", [])):
+                pending += len(getattr(conn, "_queue", ()))
+        if not pending:
+            break
+        time.sleep(0.02)
+    time.sleep(grace)  # the dispatch thread takes the whole queue before it writes it
+
+
 class Sequencer:
     def __init__(self, args, argv_args, rig, plan, bag_path, done_keys, resumed_from, console):
         import rospy
@@ -560,5 +577,6 @@ def main(argv=None):
     rospy.init_node("sequencer")
     seq = Sequencer(args, argv_args, rig, plan, bag_path, done, resumed_from, console)
     code = seq.run()
+    drain_publishers([seq.pub_progress, seq.pub_log, seq.pub_plan])
     rospy.signal_shutdown("sequencer finished")
     return code
