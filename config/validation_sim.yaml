@@ -1,5 +1,5 @@
 # The paper's validation (Xu et al. 2019, Tables 2 and 3) re-run in simulation (issue 6); read by
-# `rosrun multicam_positioning paper_validation` together with config/sim_world.yaml (the true
+# `rosrun calibration_validation paper_validation` together with config/sim_world.yaml (the true
 # cameras, mounts, board and turntable). World frame: z up, metres, radians unless the key says _deg.
 seed: 6                            # random seed of every noise draw of the experiment
 

@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.10)
 project(multicam_positioning)
 
 find_package(catkin REQUIRED COMPONENTS
-  turntable_calibration_core rig_sim roscpp tf2 tf2_ros tf2_eigen geometry_msgs sensor_msgs std_msgs cv_bridge)
+  turntable_calibration_core roscpp tf2 tf2_ros tf2_eigen geometry_msgs sensor_msgs std_msgs cv_bridge)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
@@ -21,12 +21,12 @@ catkin_package(
   DEPENDS OpenCV CERES EIGEN3
 )
 
-# The ROS-free library: targets, multi-camera PnP, control-field calibration, calibration.yaml.
+# The ROS-free library: targets, multi-camera PnP, calibration.yaml. (The control-field calibration
+# and the paper's validation are in calibration_validation.)
 add_library(${PROJECT_NAME}
   src/targets.cpp
   src/multi_camera_pnp.cpp
   src/calibration_file.cpp
-  src/control_field_calibration.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
@@ -40,18 +40,14 @@ target_link_libraries(positioning_node ${PROJECT_NAME} ${catkin_LIBRARIES})
 add_executable(calibration_tf_publisher src/calibration_tf_publisher.cpp)
 target_link_libraries(calibration_tf_publisher ${PROJECT_NAME} ${catkin_LIBRARIES})
 
-# The paper's validation in simulation (DESIGN.md §6.4: a program that prints figures).
-add_executable(paper_validation tools/paper_validation.cpp)
-target_link_libraries(paper_validation ${PROJECT_NAME} ${catkin_LIBRARIES} yaml-cpp)
-target_compile_definitions(paper_validation PRIVATE
-  MP_DEFAULT_SIM_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml"
-  MP_DEFAULT_VALIDATION="${CMAKE_CURRENT_SOURCE_DIR}/../../config/validation_sim.yaml")
+# The paper's validation moved to calibration_validation; the old name forwards to it.
+install(PROGRAMS scripts/paper_validation DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS positioning_node calibration_tf_publisher paper_validation
+install(TARGETS positioning_node calibration_tf_publisher
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 

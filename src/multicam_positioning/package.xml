@@ -4,14 +4,13 @@
   <version>0.1.0</version>
   <description>Positioning of a calibrated multi-camera rig against known targets (a control field of
     3D points and/or checkerboards with known world poses): a ROS-free library (target description,
-    generalised multi-camera PnP with one robust Ceres refinement and covariance, the control-field
-    extrinsic calibration used as the paper's comparison method), the positioning node, and the
-    simulated re-run of the paper's validation (Tables 2 and 3).</description>
+    generalised multi-camera PnP with one robust Ceres refinement and covariance, calibration.yaml)
+    and the positioning node. The control-field calibration and the paper's validation are in
+    calibration_validation.</description>
   <maintainer email="calibration@example.com">Turntable calibration team</maintainer>
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
-  <depend>rig_sim</depend>
   <depend>roscpp</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
@@ -24,5 +23,6 @@
   <depend>libceres-dev</depend>
   <depend>libopencv-dev</depend>
   <depend>yaml-cpp</depend>
+  <exec_depend>rosbash</exec_depend>  <!-- rosrun, for the forwarding scripts/paper_validation -->
   <test_depend>gtest</test_depend>
 </package>

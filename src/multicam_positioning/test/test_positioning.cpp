@@ -1,8 +1,8 @@
 // Unit tests of the ROS-free positioning library on synthetic data with known truth.
 #include "multicam_positioning/calibration_file.h"
-#include "multicam_positioning/control_field_calibration.h"
 #include "multicam_positioning/multi_camera_pnp.h"
 #include "multicam_positioning/targets.h"
+#include "synthetic_rig.h"
 
 #include <turntable_calibration_core/pose.h>
 
@@ -14,72 +14,7 @@
 using namespace multicam_positioning;
 using turntable_calibration::poseFromRpy;
 using turntable_calibration::rotationVector;
-
-namespace {
-
-constexpr double kDeg = M_PI / 180.0;
-
-CameraIntrinsics intrinsics(double fx, double cx) {
-  CameraIntrinsics K;
-  K.width = 1920;
-  K.height = 1080;
-  K.fx = fx;
-  K.fy = fx + 0.8;
-  K.cx = cx;
-  K.cy = 540.3;
-  K.dist = {-0.41, 0.24, 6e-4, -4e-4, -0.05};
-  return K;
-}
-
-// A two-camera rig like the paper's (camera 1 turned 31° about y, ~88 mm to the side) in a field
-// of points 1.5-5 m in front of it.
-struct Scene {
-  std::vector<CameraIntrinsics> K{intrinsics(1254.3, 963.2), intrinsics(1256.8, 957.4)};
-  std::vector<Eigen::Isometry3d> T_R_C{Eigen::Isometry3d::Identity(),
-                                       poseFromRpy(Eigen::Vector3d(-0.088, -0.0005, -0.019), 0.2 * kDeg, 31 * kDeg,
-                                                   -0.1 * kDeg)};
-  std::vector<Eigen::Vector3d> points;
-  explicit Scene(unsigned seed = 3, int n = 400) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> x(-3, 3), y(-1.5, 1.5), z(1.5, 5.0);
-    for (int i = 0; i < n; ++i) points.emplace_back(x(rng), y(rng), z(rng));
-  }
-  // Observations of the rig at T_W_R (points given in the rig frame at identity pose are moved).
-  std::vector<CameraObservations> observe(const Eigen::Isometry3d& T_W_R, double noise_px, std::mt19937* rng,
-                                          bool world_points = true) const {
-    std::normal_distribution<double> g(0.0, 1.0);
-    std::vector<CameraObservations> out;
-    for (std::size_t c = 0; c < K.size(); ++c) {
-      CameraObservations o;
-      o.name = "cam" + std::to_string(c);
-      o.intrinsics = K[c];
-      o.T_rig_camera = T_R_C[c];
-      const Eigen::Isometry3d T_C_W = (T_W_R * T_R_C[c]).inverse();
-      for (const auto& p : points) {
-        const Eigen::Vector3d X_W = world_points ? T_W_R * p : p;
-        const Eigen::Vector3d X_C = T_C_W * X_W;
-        if (X_C.z() < 0.5 || std::hypot(X_C.x() / X_C.z(), X_C.y() / X_C.z()) > 0.8) continue;
-        Eigen::Vector2d uv;
-        if (!K[c].project(X_C, &uv) || uv.x() < 0 || uv.y() < 0 || uv.x() > 1919 || uv.y() > 1079) continue;
-        o.world_points.push_back(X_W);
-        o.pixels.push_back(uv + noise_px * Eigen::Vector2d(g(*rng), g(*rng)));
-      }
-      out.push_back(o);
-    }
-    return out;
-  }
-};
-
-Eigen::Matrix<double, 6, 1> poseError(const Eigen::Isometry3d& est, const Eigen::Isometry3d& truth) {
-  Eigen::Matrix<double, 6, 1> e;
-  e.head<3>() = est.translation() - truth.translation();
-  e.tail<3>() = rotationVector(est.linear() * truth.linear().transpose());
-  return e;
-}
-
-const Eigen::Isometry3d kTruth = poseFromRpy(Eigen::Vector3d(0.4, -0.2, 0.3), 2 * kDeg, -5 * kDeg, 8 * kDeg);
-
-}  // namespace
+using namespace multicam_positioning::test;  // synthetic_rig.h
 
 TEST(MultiCameraPnp, NoiseFreeRecoveryToNumericalPrecision) {
   Scene s;
@@ -196,35 +131,6 @@ TEST(MultiCameraPnp, DegenerateTargetsAreRefused) {
     obs[0].pixels.push_back(uv);
   }
   EXPECT_THROW(solveRigPose(obs), turntable_calibration::CalibrationError);
-}
-
-TEST(ControlFieldCalibration, RecoversTheExtrinsicsOverSeveralPoses) {
-  Scene s(4, 600);
-  std::mt19937 rng(9);
-  std::vector<ControlFieldView> views;
-  for (int v = 0; v < 6; ++v) {
-    const Eigen::Isometry3d T = poseFromRpy(Eigen::Vector3d(0.1 * v, 0.05, -0.2), 0, (3.0 * v - 8) * kDeg, 0);
-    views.push_back({s.observe(T, 0.0, &rng)});
-  }
-  const auto cal = calibrateFromControlField(views, PnpOptions(), 3);
-  ASSERT_EQ(cal.cameras.size(), 2u);
-  EXPECT_EQ(cal.platform_frame, "cam0");
-  EXPECT_EQ(cal.method, "control_field");
-  EXPECT_TRUE(cal.cameras[0].T_platform_camera.isApprox(Eigen::Isometry3d::Identity()));
-  EXPECT_LT(poseError(cal.cameras[1].T_platform_camera, s.T_R_C[1]).norm(), 1e-8);
-  EXPECT_EQ(cal.cameras[1].num_views, 6);
-  EXPECT_LT(cal.cameras[1].translation_spread_m.norm(), 1e-8);
-  // With noise the spread is reported and the mean is close.
-  views.clear();
-  for (int v = 0; v < 6; ++v) {
-    const Eigen::Isometry3d T = poseFromRpy(Eigen::Vector3d(0.1 * v, 0.05, -0.2), 0, (3.0 * v - 8) * kDeg, 0);
-    views.push_back({s.observe(T, 0.1, &rng)});
-  }
-  const auto noisy = calibrateFromControlField(views);
-  EXPECT_LT(poseError(noisy.cameras[1].T_platform_camera, s.T_R_C[1]).head<3>().norm(), 2e-3);
-  EXPECT_GT(noisy.cameras[1].translation_spread_m.norm(), 1e-6);
-  EXPECT_THROW(calibrateFromControlField(views, PnpOptions(), 7), InsufficientTargets);
-  EXPECT_THROW(calibrateFromControlField({}), InsufficientTargets);
 }
 
 TEST(CalibrationFile, RoundTripAndCameraToCamera) {

@@ -1,10 +1,17 @@
-#include "multicam_positioning/control_field_calibration.h"
+#include "calibration_validation/control_field_calibration.h"
 
 #include <turntable_calibration_core/pose.h>
 
 #include <cmath>
 
-namespace multicam_positioning {
+namespace calibration_validation {
+
+using multicam_positioning::CalibratedCamera;
+using multicam_positioning::InsufficientTargets;
+using multicam_positioning::InvalidInput;
+using multicam_positioning::PnpOptions;
+using multicam_positioning::RigCalibration;
+using multicam_positioning::solveCameraPose;
 
 RigCalibration calibrateFromControlField(const std::vector<ControlFieldView>& views, const PnpOptions& options,
                                          int min_views) {
@@ -67,4 +74,4 @@ RigCalibration calibrateFromControlField(const std::vector<ControlFieldView>& vi
   return out;
 }
 
-}  // namespace multicam_positioning
+}  // namespace calibration_validation

@@ -1,6 +1,6 @@
 // The paper's validation (Xu et al. 2019, §4: Tables 2 and 3) re-run in simulation (issue 6).
 //
-//   rosrun multicam_positioning paper_validation [--sim-world config/sim_world.yaml]
+//   rosrun calibration_validation paper_validation [--sim-world config/sim_world.yaml]
 //       [--config config/validation_sim.yaml] [--grid coverage|paper] [--out DIR]
 //
 // 1. Turntable calibration: the core's calibrate() on simulated corner observations of the sim
@@ -15,8 +15,9 @@
 //    displacement of the rig origin (cam0) from the first position and its error. Then the full
 //    pose error at every position, and a second run in which the rig also turns.
 // Prints the tables; writes the calibrations and the catalogue when --out is given.
+#include "calibration_validation/control_field_calibration.h"
+
 #include "multicam_positioning/calibration_file.h"
-#include "multicam_positioning/control_field_calibration.h"
 #include "multicam_positioning/multi_camera_pnp.h"
 #include "multicam_positioning/targets.h"
 
@@ -38,6 +39,7 @@
 #include <vector>
 
 using namespace multicam_positioning;
+using namespace calibration_validation;
 namespace tc = turntable_calibration;
 
 namespace {
