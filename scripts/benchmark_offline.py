@@ -75,7 +75,7 @@ def write_config(path, cameras, fixed=()):
 
 
 def render(world, poses_path, bag, truth=None, seed=1):
-    cmd = ["rosrun", "rig_camera", "make_sim_bag", "--world", world, "--poses", poses_path, "--output", bag,
+    cmd = ["rosrun", "rig_sim", "make_sim_bag", "--world", world, "--poses", poses_path, "--output", bag,
            "--seed", seed, "--quiet"]
     if truth:
         cmd += ["--truth", truth]

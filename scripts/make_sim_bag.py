@@ -6,10 +6,10 @@
 
 The plan comes from capture_sequencer.planning (the sequencer's own planner) on the NOMINAL rig
 (--rig, default config/rig_nominal.yaml); the poses are written to a text file (--poses, default
-<bag>.poses.txt: `camera outer_rad inner_rad segment`), then `rosrun rig_camera make_sim_bag`
+<bag>.poses.txt: `camera outer_rad inner_rad segment`), then `rosrun rig_sim make_sim_bag`
 renders them with the TRUE sim world (--world, default config/sim_world.yaml) into the bag.
 Every option this script does not know (e.g. --encoding, --seed, --camera-info, --truth,
---no-capture-log, --threads, --quiet) goes to make_sim_bag unchanged; see `rosrun rig_camera
+--no-capture-log, --threads, --quiet) goes to make_sim_bag unchanged; see `rosrun rig_sim
 make_sim_bag --help`. Needs the workspace sourced (source install/setup.bash).
 """
 import argparse
@@ -70,7 +70,7 @@ def main(argv=None):
     print("%d poses (%s plan) written to %s" % (len(poses), args.plan, poses_path), file=sys.stderr)
     if args.dry_run:
         return 0
-    cmd = ["rosrun", "rig_camera", "make_sim_bag", "--world", args.world, "--poses", poses_path,
+    cmd = ["rosrun", "rig_sim", "make_sim_bag", "--world", args.world, "--poses", poses_path,
            "--output", args.output, "--plan-kind", args.plan] + rest
     env = dict(os.environ)
     env["PATH"] = "/usr/bin:/bin:" + env.get("PATH", "")

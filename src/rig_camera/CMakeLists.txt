@@ -3,7 +3,7 @@ project(rig_camera)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp sensor_msgs image_transport camera_info_manager cv_bridge turntable_calibration_msgs rig_sim
-  rosbag std_msgs)
+  std_msgs)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(Threads REQUIRED)
 
@@ -32,13 +32,8 @@ add_dependencies(camera_node ${catkin_EXPORTED_TARGETS})
 install(TARGETS camera_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 
-# make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
-add_executable(make_sim_bag src/make_sim_bag.cpp)
-target_include_directories(make_sim_bag PRIVATE ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(make_sim_bag ${catkin_LIBRARIES} ${OpenCV_LIBS} Threads::Threads)
-target_compile_options(make_sim_bag PRIVATE -Wall -Wextra)
-add_dependencies(make_sim_bag ${catkin_EXPORTED_TARGETS})
-install(TARGETS make_sim_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# make_sim_bag moved to rig_sim (`rosrun rig_sim make_sim_bag`); the old name forwards to it.
+install(PROGRAMS scripts/make_sim_bag DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sim operator of multi-placement sweeps: moves the sim board when the sequencer pauses.
 catkin_install_python(PROGRAMS scripts/sim_board_operator DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -16,8 +16,8 @@
   <depend>cv_bridge</depend>
   <depend>turntable_calibration_msgs</depend>
   <depend>rig_sim</depend>
-  <depend>rosbag</depend>
   <depend>std_msgs</depend>
+  <exec_depend>rosbash</exec_depend>  <!-- rosrun, for the forwarding scripts/make_sim_bag -->
   <exec_depend>rospy</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <depend>libopencv-dev</depend>

@@ -34,22 +34,46 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 #   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR]
 add_executable(render_benchmark bench/render_benchmark.cpp)
 target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
+# The default sim worlds of the tools are the installed copies (below): no path into the sources.
+set(RIG_SIM_INSTALLED_CONFIG "${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/config")
 target_compile_definitions(render_benchmark PRIVATE
-  RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml")
+  RIG_SIM_DEFAULT_WORLD="${RIG_SIM_INSTALLED_CONFIG}/sim_world.yaml")
 
 # Camera-to-camera accuracy against the number of board placements (issue 10):
 #   rosrun rig_sim placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI]
 add_executable(placements_benchmark bench/placements_benchmark.cpp)
 target_link_libraries(placements_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
 target_compile_definitions(placements_benchmark PRIVATE
-  RIG_SIM_DEFAULT_PLACEMENTS_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_placements.yaml")
+  RIG_SIM_DEFAULT_PLACEMENTS_WORLD="${RIG_SIM_INSTALLED_CONFIG}/sim_world_placements.yaml")
+
+# make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
+# A tool of this package, not part of the library: it alone links rosbag and the messages, so the
+# library stays ROS-free (`rosrun rig_sim make_sim_bag`; `rosrun rig_camera make_sim_bag` forwards).
+find_package(rosbag REQUIRED)
+find_package(cv_bridge REQUIRED)
+find_package(sensor_msgs REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(turntable_calibration_msgs REQUIRED)
+find_package(Threads REQUIRED)
+add_executable(make_sim_bag tools/make_sim_bag.cpp)
+target_include_directories(make_sim_bag PRIVATE ${rosbag_INCLUDE_DIRS} ${cv_bridge_INCLUDE_DIRS}
+  ${sensor_msgs_INCLUDE_DIRS} ${std_msgs_INCLUDE_DIRS} ${turntable_calibration_msgs_INCLUDE_DIRS})
+target_link_libraries(make_sim_bag ${PROJECT_NAME} ${rosbag_LIBRARIES} ${cv_bridge_LIBRARIES} ${OpenCV_LIBS}
+  Threads::Threads)
+target_compile_options(make_sim_bag PRIVATE -Wall -Wextra)
+add_dependencies(make_sim_bag ${turntable_calibration_msgs_EXPORTED_TARGETS})
 
 install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS render_benchmark placements_benchmark RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS render_benchmark placements_benchmark make_sim_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+# The sim world files (they stay in config/ at the repository root), for the tools' defaults and
+# for other packages' tools (share/rig_sim/config/).
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml
+              ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_placements.yaml
+        DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/config)
 
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.

@@ -1,7 +1,7 @@
 // make_sim_bag: writes the bag a sequencer run on the simulated rig would record, without a ROS
 // master, nodes or real time (issue 5: test and benchmark input for calibrate_bag).
 //
-//   rosrun rig_camera make_sim_bag --world config/sim_world.yaml --poses FILE --output BAG
+//   rosrun rig_sim make_sim_bag --world config/sim_world.yaml --poses FILE --output BAG
 //       [--encoding mono8|mono16|bgr8|rgb8|bayer_rggb8|compressed] [--seed N] [--truth FILE] ...
 //
 // Poses file: one capture per line, `camera outer_rad inner_rad [segment] [moving]` ('#' starts a
