@@ -17,6 +17,6 @@ cameras:                         # one camera node per entry (rig_camera, opencv
     width: 1920
     height: 1080
     exposure: -1
-calibration: calibration.yaml    # the calibration configuration (board, cameras, solver)
+calibration: solver.yaml         # the solver configuration (board, cameras, solver)
 rig: rig_nominal.yaml            # the nominal rig description the sequencer plans from
 plan: coverage                   # paper or coverage

@@ -28,7 +28,7 @@ def main():
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--every", type=int, default=1, help="keep every N-th pose of the plan")
     ap.add_argument("--world", default=os.path.join(ROOT, "config", "sim_world.yaml"))
-    ap.add_argument("--config", default=os.path.join(ROOT, "config", "calibration.yaml"))
+    ap.add_argument("--config", default=os.path.join(ROOT, "config", "solver.yaml"))
     ap.add_argument("--workdir", default="")
     args = ap.parse_args()
     work = args.workdir or tempfile.mkdtemp(prefix="seed_study_")

@@ -223,7 +223,7 @@ def main():
     ap.add_argument("--sim-world", default=os.path.join(ROOT, "config", "sim_world.yaml"))
     ap.add_argument("--rig-config", default=os.path.join(ROOT, "config", "rig_nominal.yaml"))
     ap.add_argument("--turntable-config", default=os.path.join(ROOT, "config", "turntable.yaml"))
-    ap.add_argument("--calibration-config", default=os.path.join(ROOT, "config", "calibration.yaml"))
+    ap.add_argument("--calibration-config", default=os.path.join(ROOT, "config", "solver.yaml"))
     ap.add_argument("--solve-timeout", type=float, default=120.0)
     args = ap.parse_args()
 

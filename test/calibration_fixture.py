@@ -171,7 +171,7 @@ def make_result_folder(out_dir, single_axis=False, outliers=((0, 5, 20, (6.0, -4
     res = os.path.join(out_dir, "result")
     os.makedirs(inp, exist_ok=True)
     obs_path = os.path.join(inp, "observations.yaml")
-    cfg_path = os.path.join(inp, "calibration.yaml")
+    cfg_path = os.path.join(inp, "solver.yaml")
     with open(obs_path, "w") as f:
         yaml.safe_dump(observations_yaml(rig, rig.observations(noise_px=noise_px, single_axis=single_axis,
                                                                 outliers=outliers)), f,

@@ -4,6 +4,7 @@ Used by the pytest suites under test/. No roslaunch: each node is a plain proces
 master's URI in its environment; its output goes to a log file that a failing test prints.
 """
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -107,3 +108,23 @@ def wait_for(predicate, timeout, what, period=0.05):
             return
         time.sleep(period)
     raise AssertionError("timed out after %.1f s waiting for %s" % (timeout, what))
+
+
+def require_built(*packages):
+    """Fails (never skips) when a package is not built and sourced: a missing build product must not
+    let a broken build report green."""
+    missing = [p for p in packages
+               if subprocess.run(["rospack", "find", p], capture_output=True).returncode != 0]
+    if missing:
+        import pytest
+        pytest.fail("build product missing: package(s) %s not in the sourced workspace (build with "
+                    "scripts/setup.sh, then source scripts/env.sh)" % ", ".join(missing), pytrace=False)
+
+
+def require_programs(*programs):
+    """Fails (never skips) when a program of scripts/debian-packages.txt is not installed."""
+    missing = [p for p in programs if shutil.which(p) is None]
+    if missing:
+        import pytest
+        pytest.fail("missing program(s) %s: they come from scripts/debian-packages.txt (scripts/setup.sh "
+                    "installs them)" % ", ".join(missing), pytrace=False)

@@ -55,8 +55,7 @@ def write_config(path, square="0.05", corners="[9, 6]"):
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
-    if run(["rospack", "find", "rig_camera"])[0] != 0:
-        pytest.skip("rig_camera is not built")
+    harness.require_built("rig_sim", "turntable_calibration")   # make_sim_bag, calibrate_bag
     d = tmp_path_factory.mktemp("bad_input")
     bag = d / "paper.bag"
     rc, so, se = run([PY, os.path.join(ROOT, "scripts", "make_sim_bag.py"), "--plan", "paper", "--output", bag,

@@ -4,7 +4,7 @@
     /usr/bin/python3 -m pytest -p no:cacheprovider test/test_calibrate_bag.py
 
 Each bag is rendered by rig_sim at the TRUE turntable pose (scripts/make_sim_bag.py plans it with
-capture_sequencer.planning, `rosrun rig_camera make_sim_bag` renders it); the results are compared
+capture_sequencer.planning, `rosrun rig_sim make_sim_bag` renders it); the results are compared
 with the sim world's truth. Configs that must succeed on the paper's 4x4 sweep hold k3 fixed: the
 sweep leaves k3 so loose that the core may (rightly) refuse a distortion that folds back.
 """
@@ -66,8 +66,8 @@ def write_config(path, cameras=("cam0", "cam1"), fixed=("k3",), board=(9, 6), ex
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
     """The paper's sweep (32 images, mono8, sequencer layout) and the truth."""
-    rc, _, _ = run(["rospack", "find", "rig_camera"])
-    assert rc == 0, "rig_camera is not in the sourced workspace: build it and source install/setup.bash"
+    rc, _, _ = run(["rospack", "find", "rig_sim"])
+    assert rc == 0, "rig_sim (make_sim_bag) is not in the sourced workspace: build it and source install/setup.bash"
     d = tmp_path_factory.mktemp("calibrate_bag")
     make_bag(d / "paper.bag", "--truth", d / "truth.yaml", "--seed", 11)
     return {"dir": d, "bag": d / "paper.bag", "truth": calib_compare.load_truth(str(d / "truth.yaml")),
@@ -258,7 +258,7 @@ def mixed(sim):
     path = d / "mixed.poses.txt"
     path.write_text("\n".join(lines) + "\n")
     bag = d / "mixed.bag"
-    rc, so, se = run(["rosrun", "rig_camera", "make_sim_bag", "--world", os.path.join(ROOT, "config", "sim_world.yaml"),
+    rc, so, se = run(["rosrun", "rig_sim", "make_sim_bag", "--world", os.path.join(ROOT, "config", "sim_world.yaml"),
                       "--poses", str(path), "--output", str(bag), "--seed", 11, "--quiet"])
     assert rc == 0, se
     out = d / "out_mixed"
@@ -298,7 +298,7 @@ def few(sim):
     lines = [p for p in poses if p.startswith("cam0")][::4] + [p for p in poses if p.startswith("cam1")][:2]
     (d / "few.poses.txt").write_text("\n".join(lines) + "\n")
     bag = d / "few.bag"
-    rc, so, se = run(["rosrun", "rig_camera", "make_sim_bag", "--world", os.path.join(ROOT, "config", "sim_world.yaml"),
+    rc, so, se = run(["rosrun", "rig_sim", "make_sim_bag", "--world", os.path.join(ROOT, "config", "sim_world.yaml"),
                       "--poses", str(d / "few.poses.txt"), "--output", str(bag), "--seed", 12, "--quiet"])
     assert rc == 0, se
     return bag
@@ -340,4 +340,29 @@ def test_config_with_unknown_or_missing_key_is_named(sim, tmp_path, mutation, ke
     rc, so, se = calibrate(["--bag", sim["bag"], "--config", tmp_path / "bad.yaml", "--output", tmp_path / "o"], timeout=30)
     assert rc == 2, se
     assert key in se, se
+    assert not (tmp_path / "o").exists()
+
+
+def test_solver_config_under_its_old_name_works_with_a_deprecation_note(sim, paper_result, tmp_path):
+    """config/solver.yaml was config/calibration.yaml: a solver configuration of that name still works."""
+    assert paper_result["rc"] == 0, paper_result["stderr"][-3000:]
+    old = tmp_path / "calibration.yaml"
+    old.write_text(open(sim["config"]).read())
+    rc, so, se = calibrate(["--observations", paper_result["out"] / "observations.yaml", "--config", old,
+                            "--output", tmp_path / "o"])
+    assert rc == 0, se
+    assert "%s: config/calibration.yaml is now config/solver.yaml; the old name is deprecated" % old in se, se
+    assert (tmp_path / "o" / "calibration.yaml").is_file()
+    rc, so, se = calibrate(["--observations", paper_result["out"] / "observations.yaml", "--config", sim["config"],
+                            "--output", tmp_path / "o2"])
+    assert rc == 0 and "deprecated" not in se, se
+
+
+def test_a_result_file_passed_as_the_solver_config_is_refused(sim, paper_result, tmp_path):
+    assert paper_result["rc"] == 0, paper_result["stderr"][-3000:]
+    result = paper_result["out"] / "calibration.yaml"
+    rc, so, se = calibrate(["--bag", sim["bag"], "--config", result, "--output", tmp_path / "o"], timeout=30)
+    assert rc == 2, se
+    assert "%s: this is a calibration result" % result in se, se
+    assert "not a solver configuration" in se and "config/solver.yaml" in se, se
     assert not (tmp_path / "o").exists()

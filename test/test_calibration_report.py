@@ -29,7 +29,7 @@ def result_dir(tmp_path_factory):
     try:
         return calibration_fixture.make_result_folder(str(tmp_path_factory.mktemp("calib")))
     except FileNotFoundError as e:
-        pytest.skip(str(e))
+        pytest.fail("build product missing: %s" % e, pytrace=False)
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,7 @@ def test_failed_calibration_gets_a_report_of_why(tmp_path):
     try:
         res = calibration_fixture.make_result_folder(str(tmp_path), single_axis=True, outliers=())
     except FileNotFoundError as e:
-        pytest.skip(str(e))
+        pytest.fail("build product missing: %s" % e, pytrace=False)
     except RuntimeError as e:  # calibrate_bag refuses (exit 1) and writes calibration_failed.yaml
         res = os.path.join(str(tmp_path), "result")
         assert os.path.exists(os.path.join(res, "calibration_failed.yaml")), str(e)

@@ -315,8 +315,9 @@ def test_opencv_backend_video_file_mono(rospy_client, nodes, tmp_path):
     rospy = rospy_client
     path = str(tmp_path / "clip.avi")
     writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (320, 240))
-    if not writer.isOpened():
-        pytest.skip("this OpenCV cannot write MJPG video")
+    # OpenCV's own MJPEG-in-AVI writer is built into every OpenCV 4 (no codec library needed), so a
+    # writer that does not open is a broken installation: fail, never skip.
+    assert writer.isOpened(), "cv2.VideoWriter cannot write MJPG .avi (OpenCV's built-in MJPEG encoder)"
     for i in range(4):
         writer.write(np.full((240, 320, 3), 50 * i, np.uint8))
     writer.release()

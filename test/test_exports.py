@@ -30,7 +30,7 @@ def result_dir(tmp_path_factory):
     try:
         return calibration_fixture.make_result_folder(str(tmp_path_factory.mktemp("exports")))
     except FileNotFoundError as e:
-        pytest.skip(str(e))
+        pytest.fail("build product missing: %s" % e, pytrace=False)
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +144,7 @@ def test_no_k3_warning_when_k3_is_negligible(tmp_path):
     try:
         res = calibration_fixture.make_result_folder(str(tmp_path), k3=0.0, outliers=())
     except FileNotFoundError as e:
-        pytest.skip(str(e))
+        pytest.fail("build product missing: %s" % e, pytrace=False)
     with open(os.path.join(str(tmp_path), "calibrate_bag.log")) as f:
         log = f.read()
     with open(os.path.join(res, "calibration.yaml")) as f:

@@ -41,9 +41,9 @@ def test_two_placements_in_one_bag_are_solved_jointly(tmp_path):
                     for j in (-1, 0, 1):
                         f.write("%s %.9f %.9f %s\n" % (cam, math.radians(centre + 3.0 * i), math.radians(3.0 * j), seg))
     bag = tmp_path / "two.bag"
-    subprocess.run(["rosrun", "rig_camera", "make_sim_bag", "--world", WORLD, "--poses", str(poses), "--output",
+    subprocess.run(["rosrun", "rig_sim", "make_sim_bag", "--world", WORLD, "--poses", str(poses), "--output",
                     str(bag), "--seed", "5", "--quiet"], env=env(), check=True, timeout=300)
-    cfg = tmp_path / "calibration.yaml"
+    cfg = tmp_path / "solver.yaml"
     cfg.write_text(CONFIG)
     out = tmp_path / "out"
     r = subprocess.run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", str(bag), "--config", str(cfg),

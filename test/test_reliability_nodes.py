@@ -27,16 +27,16 @@ import test_sequencer as seq  # noqa: E402
 
 PY = "/usr/bin/python3"
 WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
-CALIB_CONFIG = os.path.join(ROOT, "config", "calibration.yaml")
+CALIB_CONFIG = os.path.join(ROOT, "config", "solver.yaml")
 
 
-def _have(package):
-    return subprocess.run(["rospack", "find", package], capture_output=True).returncode == 0
+@pytest.fixture(scope="module")
+def built_nodes():
+    harness.require_built("turntable_driver", "rig_camera", "turntable_calibration")
 
 
-needs_nodes = pytest.mark.skipif(not (_have("turntable_driver") and _have("rig_camera")
-                                      and _have("turntable_calibration")),
-                                 reason="turntable_driver, rig_camera and turntable_calibration must be built")
+# A missing build product fails the test (never skips it).
+needs_nodes = pytest.mark.usefixtures("built_nodes")
 
 
 # -- a camera node killed mid-sweep -------------------------------------------------------------
@@ -93,8 +93,7 @@ def test_camera_killed_mid_sweep_and_restarted(nodes, rospy_client, tmp_path):
 
 @pytest.fixture(scope="module")
 def paper_bag(tmp_path_factory):
-    if not _have("rig_camera"):
-        pytest.skip("rig_camera is not built")
+    harness.require_built("rig_sim")   # make_sim_bag
     d = tmp_path_factory.mktemp("reliability_bag")
     bag = d / "paper.bag"
     env = harness.ros_env("http://127.0.0.1:1")   # no master needed

@@ -24,7 +24,7 @@ def result_dir(tmp_path_factory):
     try:
         return calibration_fixture.make_result_folder(str(tmp_path_factory.mktemp("markers")), outliers=())
     except FileNotFoundError as e:
-        pytest.skip(str(e))
+        pytest.fail("build product missing: %s" % e, pytrace=False)
 
 
 class Latest:

@@ -9,7 +9,6 @@ Needs the workspace built and sourced, Xvfb, imagemagick and rviz.
 """
 import math
 import os
-import shutil
 import subprocess
 import tempfile
 import threading
@@ -29,8 +28,13 @@ BOARD_OUTLINE_RGB = (230, 26, 26)
 BOARD_BLACK, BOARD_WHITE = (12, 12, 12), (242, 242, 242)
 DEBUG_RGB = (255, 0, 255)  # what this test draws as "detected corners" on its debug image
 
-pytestmark = pytest.mark.skipif(not (shutil.which("Xvfb") and shutil.which("import") and shutil.which("rviz")),
-                                reason="needs Xvfb, imagemagick and rviz")
+# Xvfb, imagemagick and rviz are in scripts/debian-packages.txt: missing, the tests fail (never skip).
+pytestmark = pytest.mark.usefixtures("x_programs")
+
+
+@pytest.fixture(scope="module")
+def x_programs():
+    harness.require_programs("Xvfb", "import", "rviz")
 
 
 def free_display():
@@ -130,7 +134,7 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
     try:
         result = calibration_fixture.make_result_folder(str(tmp_path / "calib"))
     except FileNotFoundError as e:
-        pytest.skip(str(e))
+        pytest.fail("build product missing: %s" % e, pytrace=False)
     rospy = rospy_client
     stand_in = TurntableStandIn(rospy)
     try:

@@ -253,10 +253,6 @@ def test_no_turntable_server_exits_non_zero(nodes, tmp_path):
     assert "/turntable/move is not available" in out
 
 
-def _have(package):
-    return subprocess.run(["rospack", "find", package], capture_output=True).returncode == 0
-
-
 def _start_driver(nodes, rospy_client):
     drv = nodes.rosrun("turntable_driver", "turntable_driver", "turntable_driver_node",
                        "_config:=%s" % os.path.join(ROOT, "config", "turntable.yaml"),
@@ -269,11 +265,11 @@ def _start_driver(nodes, rospy_client):
     return drv
 
 
-@pytest.mark.skipif(not _have("turntable_driver"), reason="turntable_driver is not in the workspace")
 def test_short_grid_with_real_sim_driver(nodes, rospy_client, tmp_path):
     """The real sim turntable driver (settle supervision, soft limits) with fake cameras: the
     recorded settled angles are the driver's measurements, near the planned ones."""
     import math
+    harness.require_built("turntable_driver")
     _start_driver(nodes, rospy_client)
     start_fakes(nodes, rospy_client, "--no-turntable")
     bag = str(tmp_path / "run.bag")
@@ -290,11 +286,10 @@ def test_short_grid_with_real_sim_driver(nodes, rospy_client, tmp_path):
     assert topics["/turntable/joint_states"] > 50
 
 
-@pytest.mark.skipif(not (_have("turntable_driver") and _have("rig_camera")),
-                    reason="the sim turntable driver and the sim camera node are not both in the workspace")
 def test_short_grid_with_real_sim_nodes(nodes, rospy_client, tmp_path):
     """The real sim turntable driver and the real sim cameras (rendered frames): a short grid of
     each camera; every logged capture pairs with a recorded image of that stamp."""
+    harness.require_built("turntable_driver", "rig_camera")
     _start_driver(nodes, rospy_client)
     world = os.path.join(ROOT, "config", "sim_world.yaml")
     for cam in ("cam0", "cam1"):

@@ -47,6 +47,8 @@ install(TARGETS ${PROJECT_NAME} calibrate_bag calibration_node
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+# The solver configuration (it stays in config/ at the repository root), for an installed workspace.
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../../config/solver.yaml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/config)
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_turntable_calibration test/test_session.cpp)

@@ -176,6 +176,7 @@ int run(const Args& args) {
     std::fprintf(stderr, "calibrate_bag: configuration error: %s\n", e.what());
     return 2;
   }
+  for (const auto& w : config.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   PreparedData data;
   if (!args.observations.empty()) {
     try {

@@ -5,6 +5,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -75,6 +76,19 @@ BoardSpec parseBoard(const YAML::Node& n, const std::string& where, const std::s
   return b;
 }
 
+// calibration.yaml is the name of the solver's RESULT; a result passed as the configuration
+// (--config / ~config) is refused in words instead of as an unknown key.
+void refuseResultFile(const YAML::Node& root, const std::string& where) {
+  if (!root.IsMap()) return;
+  const bool result = (root["cameras"] && root["cameras"].IsMap()) || root["turntable_frame"] ||
+                      root["camera_to_camera"];
+  if (result)
+    throw FileFormatError(where +
+                          ": this is a calibration result (cameras with camera_matrix and T_platform_camera, as "
+                          "calibrate_bag and the calibration node write calibration.yaml), not a solver "
+                          "configuration: pass the solver configuration, e.g. config/solver.yaml");
+}
+
 }  // namespace
 
 int CalibrationConfig::cameraIndex(const std::string& name) const {
@@ -97,6 +111,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     throw FileFormatError(where + ": not valid YAML: " + e.what());
   }
   if (!root || root.IsNull()) throw FileFormatError(where + ": empty configuration");
+  refuseResultFile(root, where);
   CalibrationConfig c;
   checkKeys(root, where, "", {"board", "placements", "turntable", "cameras", "pairing", "solver", "detection", "output"});
   // Board(s).
@@ -223,7 +238,10 @@ CalibrationConfig loadCalibrationConfig(const std::string& path) {
   if (!f) throw FileFormatError(path + ": cannot be read");
   std::stringstream ss;
   ss << f.rdbuf();
-  return parseCalibrationConfig(ss.str(), path);
+  CalibrationConfig c = parseCalibrationConfig(ss.str(), path);
+  if (std::filesystem::path(path).filename() == "calibration.yaml")
+    c.warnings.push_back(path + ": " + kDeprecatedConfigName);
+  return c;
 }
 
 }  // namespace turntable_calibration

@@ -95,7 +95,7 @@ CalibrationNode::~CalibrationNode() {
 
 void CalibrationNode::readParameters() {
   if (!pnh_.getParam("config", config_path_)) {
-    ROS_FATAL("parameter ~config (the calibration configuration YAML, e.g. config/calibration.yaml) is required");
+    ROS_FATAL("parameter ~config (the solver configuration YAML, e.g. config/solver.yaml) is required");
     throw std::runtime_error("missing parameter ~config");
   }
   try {
@@ -104,6 +104,7 @@ void CalibrationNode::readParameters() {
     ROS_FATAL("~config: %s", e.what());
     throw;
   }
+  for (const auto& w : config_.warnings) ROS_WARN("~config: %s", w.c_str());
   std::string home = std::getenv("ROS_HOME") ? std::getenv("ROS_HOME") : std::string(std::getenv("HOME") ? std::getenv("HOME") : "/tmp") + "/.ros";
   pnh_.param<std::string>("output_dir", output_dir_, home + "/turntable_calibration");
   pnh_.param("auto_solve", auto_solve_, true);

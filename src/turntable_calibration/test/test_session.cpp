@@ -94,6 +94,44 @@ TEST(Config, ErrorsNameTheKey) {
               "solver.robust_loss");
 }
 
+TEST(Config, OldFileNameIsReadWithADeprecationNote) {
+  char tmpl[] = "/tmp/tc_config_XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const std::string text =
+      "board: {inner_corners: [9, 6], square_size: 0.05}\ncameras:\n  - {name: cam0, image_topic: /cam0/image_raw}\n";
+  for (const std::string name : {"calibration.yaml", "solver.yaml"}) {
+    std::ofstream(dir + "/" + name) << text;
+    const auto c = loadCalibrationConfig(dir + "/" + name);
+    ASSERT_EQ(c.cameras.size(), 1u) << name;
+    if (name == "solver.yaml") {
+      EXPECT_TRUE(c.warnings.empty());
+    } else {
+      ASSERT_EQ(c.warnings.size(), 1u);
+      EXPECT_EQ(c.warnings[0], dir + "/calibration.yaml: config/calibration.yaml is now config/solver.yaml; "
+                                     "the old name is deprecated");
+    }
+  }
+}
+
+TEST(Config, AResultFileIsRefusedAsTheSolverConfig) {
+  // calibration.yaml as the solver writes it (results_io), and the control-field calibration's.
+  const std::string result =
+      "turntable_frame: turntable_platform\ncameras:\n  cam0:\n    image_width: 1920\n    image_height: 1080\n"
+      "    camera_matrix: [1200, 0, 960, 0, 1200, 540, 0, 0, 1]\n    distortion_model: plumb_bob\n"
+      "    distortion_coefficients: [0, 0, 0, 0, 0]\n    T_platform_camera: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n";
+  for (const std::string& text : {result, result.substr(result.find("cameras:"))}) {
+    try {
+      parseCalibrationConfig(text, "out/calibration.yaml");
+      FAIL() << "accepted a result file as the solver configuration";
+    } catch (const FileFormatError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("out/calibration.yaml: this is a calibration result"), std::string::npos) << what;
+      EXPECT_NE(what.find("not a solver configuration"), std::string::npos) << what;
+      EXPECT_NE(what.find("config/solver.yaml"), std::string::npos) << what;
+    }
+  }
+}
+
 TEST(ResultsIo, AtomicWriteKeepsThePrevious) {
   char tmpl[] = "/tmp/tc_results_XXXXXX";
   const std::string dir = mkdtemp(tmpl);
