@@ -248,6 +248,27 @@ def test_calibration_node_with_a_wrong_type_exits_naming_the_key(nodes, rospy_cl
     assert "board.square_size" in p.output(), p.output()
 
 
+def test_calibration_node_reads_the_old_config_name_and_refuses_a_result_file(nodes, rospy_client, sim, tmp_path):
+    old = write_config(tmp_path / "calibration.yaml")   # solver keys under the old name: works, warns
+    p = nodes.rosrun("calibration_node_old", "turntable_calibration", "calibration_node",
+                     "__name:=calibration_node_old", "_config:=" + old, "_output_dir:=" + str(tmp_path / "o"),
+                     extra_env={"ROSCONSOLE_STDOUT_LINE_BUFFERED": "1"})
+    rospy_client.wait_for_service("/calibration/solve", timeout=30.0)
+    harness.wait_for(lambda: "deprecated" in p.output() or not p.alive(), 10.0, "the deprecation warning")
+    assert p.alive(), p.output()
+    assert "config/calibration.yaml is now config/solver.yaml; the old name is deprecated" in p.output(), p.output()
+    p.stop()
+    result = tmp_path / "result" / "calibration.yaml"   # a result file as ~config: refused in words
+    result.parent.mkdir()
+    result.write_text("turntable_frame: turntable_platform\ncameras:\n  cam0:\n    image_width: 1920\n"
+                      "    image_height: 1080\n    camera_matrix: [1200, 0, 960, 0, 1200, 540, 0, 0, 1]\n")
+    p = nodes.rosrun("calibration_node_result", "turntable_calibration", "calibration_node",
+                     "__name:=calibration_node_result", "_config:=" + str(result), "_output_dir:=" + str(tmp_path / "o2"))
+    harness.wait_for(lambda: not p.alive(), 30.0, "the node to refuse the result file")
+    assert p.proc.returncode != 0
+    assert "this is a calibration result" in p.output() and "config/solver.yaml" in p.output(), p.output()
+
+
 def test_sequencer_refuses_a_grid_beyond_the_soft_limits(ros_master, tmp_path):
     rig = os.path.join(ROOT, "config", "rig_nominal.yaml")
     data = yaml.safe_load(open(rig))
