@@ -8,7 +8,7 @@ errors and the reported 1-sigma, and checks the tf lookup cam0 -> cam1 against c
 
     scripts/sim_rig.py [--plan paper|coverage] [--output DIR] [--limit N]
 
-With --rig-config/--turntable-config/--calibration-config the same runs on other files; the real
+With --rig-config/--turntable-config/--solver-config the same runs on other files; the real
 rig has scripts/real_rig.py.
 """
 import argparse
@@ -223,7 +223,9 @@ def main():
     ap.add_argument("--sim-world", default=os.path.join(ROOT, "config", "sim_world.yaml"))
     ap.add_argument("--rig-config", default=os.path.join(ROOT, "config", "rig_nominal.yaml"))
     ap.add_argument("--turntable-config", default=os.path.join(ROOT, "config", "turntable.yaml"))
-    ap.add_argument("--calibration-config", default=os.path.join(ROOT, "config", "solver.yaml"))
+    ap.add_argument("--solver-config", "--calibration-config", dest="calibration_config", metavar="FILE",
+                    default=os.path.join(ROOT, "config", "solver.yaml"),
+                    help="the calibration node's solver configuration (--calibration-config: its old name)")
     ap.add_argument("--solve-timeout", type=float, default=120.0)
     args = ap.parse_args()
 
