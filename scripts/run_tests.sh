@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The test command (README): installs what is missing, builds, and runs every test:
 #   1. the C++ unit tests (gtest via colcon test / ctest), no ROS master;
-#   2. the launch-free pytest suites in test/ (nodes with a real roscore on a free port,
+#   2. the ROS-free Python unit tests of the packages (src/*/test/test_*.py, against the installed
+#      workspace: no sys.path patching);
+#   3. the launch-free pytest suites in test/ (nodes with a real roscore on a free port,
 #      and the end-to-end simulated rig).
 # Extra arguments go to pytest (e.g. -k driver).
 set -euo pipefail
@@ -17,9 +19,23 @@ colcon --log-base "${ROOT}/log" test --base-paths "${ROOT}/src" \
   --event-handlers console_cohesion- summary+ --ctest-args --output-on-failure
 colcon test-result --test-result-base "${ROOT}/build" --verbose
 
-echo "[tests] node and end-to-end tests (pytest, real roscore)"
+echo "[tests] package unit tests (pytest, installed packages)"
+mapfile -t PKG_TEST_DIRS < <(for d in "${ROOT}"/src/*/test; do
+  if compgen -G "${d}/test_*.py" >/dev/null; then echo "${d}"; fi
+done)
 set +e
+pkg_code=0
+if [ "${#PKG_TEST_DIRS[@]}" -gt 0 ]; then
+  # Run from a neutral folder so that only the installed modules are importable.
+  (cd /tmp && /usr/bin/python3 -m pytest -p no:cacheprovider --import-mode=importlib -v \
+    "${PKG_TEST_DIRS[@]}" "$@")
+  pkg_code=$?
+  if [ ${pkg_code} -eq 5 ]; then pkg_code=0; fi  # a -k filter selected none of them
+fi
+
+echo "[tests] node and end-to-end tests (pytest, real roscore)"
 /usr/bin/python3 -m pytest -p no:cacheprovider -v "${ROOT}/test" "$@"
 code=$?
 set -e
+if [ ${code} -eq 0 ]; then code=${pkg_code}; fi
 exit ${code}

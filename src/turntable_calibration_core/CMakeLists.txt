@@ -44,6 +44,8 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_calibration test/test_calibration.cpp test/main.cpp)
   target_link_libraries(test_calibration ${PROJECT_NAME})
+  catkin_add_gtest(test_camera_model test/test_camera_model.cpp test/main.cpp)
+  target_link_libraries(test_camera_model ${PROJECT_NAME})
   catkin_add_gtest(test_placements test/test_placements.cpp test/main.cpp)
   target_link_libraries(test_placements ${PROJECT_NAME})
   catkin_add_gtest(test_detection test/test_detection.cpp test/main.cpp)

@@ -2,6 +2,8 @@
 
 #include "turntable_calibration_core/exceptions.h"
 
+#include <ceres/jet.h>
+
 #include <algorithm>
 #include <limits>
 
@@ -44,27 +46,45 @@ bool CameraIntrinsics::project(const Eigen::Vector3d& X_C, Eigen::Vector2d* uv) 
   return PlumbBobModel::project(p, X_C.data(), uv->data());
 }
 
-Eigen::Vector3d CameraIntrinsics::unproject(const Eigen::Vector2d& uv) const {
+Eigen::Vector3d CameraIntrinsics::unproject(const Eigen::Vector2d& uv, bool* converged) const {
   const double xd = (uv.x() - cx) / fx;
   const double yd = (uv.y() - cy) / fy;
-  // Gauss-Newton on the distortion with a numeric 2x2 Jacobian; converges in a few steps for any
-  // lens whose distortion is monotonic over the image.
-  double x = xd, y = yd;
-  for (int it = 0; it < 50; ++it) {
+  auto residual = [&](double x, double y, double* rx, double* ry) {
     double ex, ey;
     distortPlumbBob(dist[0], dist[1], dist[2], dist[3], dist[4], x, y, &ex, &ey);
-    const double rx = ex - xd, ry = ey - yd;
-    if (rx * rx + ry * ry < 1e-28) break;
+    *rx = ex - xd;
+    *ry = ey - yd;
+    return *rx * *rx + *ry * *ry;
+  };
+  // Damped Gauss-Newton on the distortion with a numeric 2x2 Jacobian: a full step that does not
+  // reduce the error is halved (up to 8 times), so the iteration cannot run away across a fold near
+  // the corners of a strong barrel lens.
+  double x = xd, y = yd, rx, ry;
+  double err = residual(x, y, &rx, &ry);
+  for (int it = 0; it < 50 && std::isfinite(err); ++it) {
+    if (err < 1e-28) break;
     const double h = 1e-7;
     double ax, ay, bx, by;
-    distortPlumbBob(dist[0], dist[1], dist[2], dist[3], dist[4], x + h, y, &ax, &ay);
-    distortPlumbBob(dist[0], dist[1], dist[2], dist[3], dist[4], x, y + h, &bx, &by);
-    const double j00 = (ax - ex) / h, j10 = (ay - ey) / h, j01 = (bx - ex) / h, j11 = (by - ey) / h;
+    residual(x + h, y, &ax, &ay);
+    residual(x, y + h, &bx, &by);
+    const double j00 = (ax - rx) / h, j10 = (ay - ry) / h, j01 = (bx - rx) / h, j11 = (by - ry) / h;
     const double det = j00 * j11 - j01 * j10;
     if (std::abs(det) < 1e-12) break;
-    x -= (j11 * rx - j01 * ry) / det;
-    y -= (-j10 * rx + j00 * ry) / det;
+    const double dx = (j11 * rx - j01 * ry) / det;
+    const double dy = (-j10 * rx + j00 * ry) / det;
+    double scale = 1.0, tx = x - dx, ty = y - dy, trx, try_;
+    double trial = residual(tx, ty, &trx, &try_);
+    for (int k = 0; k < 8 && !(trial <= err); ++k) {
+      scale *= 0.5;
+      tx = x - scale * dx;
+      ty = y - scale * dy;
+      trial = residual(tx, ty, &trx, &try_);
+    }
+    if (!(trial <= err)) break;  // no step reduces the error: the best point is reached
+    x = tx; y = ty; rx = trx; ry = try_;
+    err = trial;
   }
+  if (converged) *converged = std::isfinite(err) && std::sqrt(err) * std::max(fx, fy) < 1e-3;
   return Eigen::Vector3d(x, y, 1.0);
 }
 
@@ -146,6 +166,38 @@ void fromParameters(CameraModelKind k, const double* p, CameraIntrinsics* c) {
     PlumbBobModel::fromParameters(p, c);
   else
     PlumbBobSingleFModel::fromParameters(p, c);
+}
+
+namespace {
+
+template <typename Model>
+bool projectWithJacobiansT(const CameraIntrinsics& c, const Eigen::Vector3d& X_C, Eigen::Vector2d* uv,
+                           Eigen::Matrix<double, 2, 3>* J_point, Eigen::MatrixXd* J_params) {
+  constexpr int kP = Model::kNumParams;
+  using Jet = ceres::Jet<double, 3 + kP>;
+  const std::vector<double> p = Model::toParameters(c);
+  Jet X[3], q[kP], out[2];
+  for (int i = 0; i < 3; ++i) X[i] = Jet(X_C[i], i);
+  for (int i = 0; i < kP; ++i) q[i] = Jet(p[i], 3 + i);
+  if (!Model::project(q, X, out)) return false;
+  if (uv) *uv = Eigen::Vector2d(out[0].a, out[1].a);
+  if (J_point)
+    for (int r = 0; r < 2; ++r) J_point->row(r) = out[r].v.template head<3>().transpose();
+  if (J_params) {
+    J_params->resize(2, kP);
+    for (int r = 0; r < 2; ++r) J_params->row(r) = out[r].v.template tail<kP>().transpose();
+  }
+  return true;
+}
+
+}  // namespace
+
+bool projectWithJacobians(const CameraIntrinsics& c, CameraModelKind k, const Eigen::Vector3d& X_C,
+                          Eigen::Vector2d* uv, Eigen::Matrix<double, 2, 3>* J_point,
+                          Eigen::MatrixXd* J_params) {
+  if (k == CameraModelKind::kPlumbBob)
+    return projectWithJacobiansT<PlumbBobModel>(c, X_C, uv, J_point, J_params);
+  return projectWithJacobiansT<PlumbBobSingleFModel>(c, X_C, uv, J_point, J_params);
 }
 
 }  // namespace turntable_calibration

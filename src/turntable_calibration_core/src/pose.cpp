@@ -4,6 +4,9 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
+#include <cmath>
+
 namespace turntable_calibration {
 
 Pose6 toPose6(const Eigen::Isometry3d& T) {
@@ -82,6 +85,13 @@ Eigen::Isometry3d poseFromRpy(const Eigen::Vector3d& t, double roll, double pitc
                    .toRotationMatrix();
   T.translation() = t;
   return T;
+}
+
+Eigen::Vector3d rpyFromRotation(const Eigen::Matrix3d& R) {
+  const double pitch = std::asin(std::max(-1.0, std::min(1.0, -R(2, 0))));
+  const double roll = std::atan2(R(2, 1), R(2, 2));
+  const double yaw = std::atan2(R(1, 0), R(0, 0));
+  return Eigen::Vector3d(roll, pitch, yaw);
 }
 
 }  // namespace turntable_calibration

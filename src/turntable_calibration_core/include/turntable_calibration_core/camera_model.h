@@ -50,8 +50,12 @@ struct CameraIntrinsics {
 
   /// Projects a point in the optical frame. Returns false if the point is behind the camera.
   bool project(const Eigen::Vector3d& X_C, Eigen::Vector2d* uv) const;
-  /// The normalised, undistorted coordinates (x, y, 1) of a pixel (iterative inverse).
-  Eigen::Vector3d unproject(const Eigen::Vector2d& uv) const;
+  /// The normalised, undistorted coordinates (x, y, 1) of a pixel: damped Gauss-Newton on the
+  /// forward model (a step that does not reduce the error is halved), robust for strong barrel
+  /// lenses near the image corners, where a plain fixed-point or Gauss-Newton iteration diverges.
+  /// `converged` (optional) is set when the ray reprojects to within 1e-3 px of the pixel; it is
+  /// false where the distortion folds back before the pixel (no ray maps there) or on NaN input.
+  Eigen::Vector3d unproject(const Eigen::Vector2d& uv, bool* converged = nullptr) const;
 
   /// Largest undistorted normalised radius up to which the radial mapping r -> r (1 + k1 r² + ...)
   /// is strictly increasing (infinity when it never turns back).
@@ -132,5 +136,13 @@ int numParameters(CameraModelKind k);
 std::vector<std::string> parameterNames(CameraModelKind k);
 std::vector<double> toParameters(CameraModelKind k, const CameraIntrinsics& c);
 void fromParameters(CameraModelKind k, const double* p, CameraIntrinsics* c);
+
+/// Projects X_C with the Jacobians of the pixel (Ceres autodiff of the model policy above):
+/// `J_point` = d(u, v)/d(X_C) (2 x 3), `J_params` = d(u, v)/d(parameters of model `k`, in the order
+/// of parameterNames(k)) (2 x numParameters(k)). Either Jacobian may be null. Returns false (and
+/// leaves the outputs unset) when the point is not in front of the camera.
+bool projectWithJacobians(const CameraIntrinsics& c, CameraModelKind k, const Eigen::Vector3d& X_C,
+                          Eigen::Vector2d* uv, Eigen::Matrix<double, 2, 3>* J_point,
+                          Eigen::MatrixXd* J_params);
 
 }  // namespace turntable_calibration

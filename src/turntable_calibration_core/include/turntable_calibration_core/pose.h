@@ -28,4 +28,8 @@ Eigen::Isometry3d averagePoses(const std::vector<Eigen::Isometry3d>& poses);
 /// T = Trans(t) · RotZ(yaw) · RotY(pitch) · RotX(roll), angles in radians.
 Eigen::Isometry3d poseFromRpy(const Eigen::Vector3d& t, double roll, double pitch, double yaw);
 
+/// The inverse of poseFromRpy's rotation: (roll, pitch, yaw) in radians with
+/// R = RotZ(yaw) · RotY(pitch) · RotX(roll), pitch in [-pi/2, pi/2], roll and yaw in (-pi, pi].
+Eigen::Vector3d rpyFromRotation(const Eigen::Matrix3d& R);
+
 }  // namespace turntable_calibration

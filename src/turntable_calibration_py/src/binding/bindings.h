@@ -1,0 +1,13 @@
+// The binding's parts: one bind_<concept>(m) per file, called from module.cpp.
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace turntable_calibration_py {
+
+void bind_exceptions(pybind11::module_& m);  // module.cpp
+void bind_camera(pybind11::module_& m);      // bind_camera.cpp: CameraIntrinsics, Jacobians
+void bind_kinematics(pybind11::module_& m);  // bind_kinematics.cpp: TurntableErrorModel, platformPose
+void bind_pose(pybind11::module_& m);        // bind_pose.cpp: poses and rotations
+
+}  // namespace turntable_calibration_py
