@@ -27,6 +27,7 @@ import tempfile
 import time
 
 import numpy as np
+import turntable_calibration_py as tcp
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -96,16 +97,6 @@ def calibrate(bag, config, out):
 
 
 # ------------------------------------------------------------------------ the OpenCV-only peer
-def rot_y(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rot_x(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
 def opencv_peer(observations_path):
     """cv2.calibrateCamera per camera, cv2.calibrateRobotWorldHandEye (platform = gripper, board =
     world, ideal kinematics RotY(outer)·RotX(inner)), composition. Returns the calibration in
@@ -126,7 +117,7 @@ def opencv_peer(observations_path):
             ids = np.asarray(o["ids"], dtype=int)
             objp.append(np.stack([(ids % cols) * s, (ids // cols) * s, np.zeros(len(ids))], 1).astype(np.float32))
             imgp.append(np.asarray(o["corners"], dtype=np.float32).reshape(-1, 1, 2))
-            R_BP = rot_y(o["outer"]) @ rot_x(o["inner"])
+            R_BP = tcp.platformPose(o["outer"], o["inner"])[:3, :3]
             R_b2g.append(R_BP.T)            # T_P_B: base -> gripper (platform)
             t_b2g.append(np.zeros((3, 1)))  # ideal table: the axes meet at the base origin
         K0 = np.array(cam["initial_camera_matrix"], dtype=float).reshape(3, 3)

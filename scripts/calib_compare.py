@@ -13,6 +13,7 @@ import math
 import sys
 
 import numpy as np
+import turntable_calibration_py as tcp
 import yaml
 
 ARCSEC = math.pi / (180.0 * 3600.0)
@@ -25,19 +26,9 @@ def mat4(v):
     return a.reshape(4, 4)
 
 
-def rotation_angle(R):
-    """Angle of a rotation matrix, rad."""
-    c = (np.trace(R) - 1.0) / 2.0
-    return math.acos(max(-1.0, min(1.0, c)))
-
-
 def rotation_vector(R):
-    """Axis-angle vector of a (small or not) rotation matrix, rad."""
-    a = rotation_angle(R)
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if a < 1e-12:
-        return 0.5 * w
-    return a / (2.0 * math.sin(a)) * w
+    """Axis-angle vector of a (small or not) rotation matrix, rad (the core's rotationVector)."""
+    return tcp.rotationVector(np.asarray(R, dtype=float))
 
 
 def load_truth(path):

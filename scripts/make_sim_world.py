@@ -16,26 +16,20 @@ import os
 import sys
 
 import numpy as np
+import turntable_calibration_py as tcp
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def rpy_from_matrix(R):
-    """[roll, pitch, yaw] in degrees with R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
-    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    return [math.degrees(roll), math.degrees(pitch), math.degrees(yaw)]
+    """[roll, pitch, yaw] in degrees with R = Rz(yaw)·Ry(pitch)·Rx(roll) (the core's rpyFromRotation)."""
+    return [math.degrees(a) for a in tcp.rpyFromRotation(R)]
 
 
-def rot(axis, a):
-    c, s = math.cos(a), math.sin(a)
-    if axis == "x":
-        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-    if axis == "y":
-        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+def rot_rpy(roll, pitch, yaw):
+    """R = Rz(yaw)·Ry(pitch)·Rx(roll), radians (the core's poseFromRpy)."""
+    return tcp.poseFromRpy([0.0, 0.0, 0.0], roll, pitch, yaw)[:3, :3]
 
 
 def flow(v):
@@ -83,9 +77,9 @@ def main(argv=None):
         hr = math.radians(h)
         r = args.radius_mm * 1e-3
         t_nom = np.array([r * math.sin(hr), 0.0, r * math.cos(hr) - r])
-        R_nom = rot("y", hr)
-        dR = rot("z", math.radians(rng.normal(0, 0.3))) @ rot("y", math.radians(rng.normal(0, 0.5))) @ \
-            rot("x", math.radians(rng.normal(0, 0.3)))
+        R_nom = rot_rpy(0.0, hr, 0.0)
+        dz, dy, dx = (math.radians(rng.normal(0, s)) for s in (0.3, 0.5, 0.3))
+        dR = rot_rpy(dx, dy, dz)
         R_true = R_nom @ dR
         t_true = t_nom + rng.normal(0, 0.003, 3)
         fx = f_nom * (1.045 + rng.normal(0, 0.01))

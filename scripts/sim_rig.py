@@ -26,8 +26,7 @@ import numpy as np
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-from calib_compare import rotation_vector  # noqa: E402
+import turntable_calibration_py as tcp  # noqa: E402
 
 
 def free_port():
@@ -67,47 +66,21 @@ class Proc:
             return ""
 
 
-def rot_rpy(rpy_deg):
-    r, p, y = [math.radians(a) for a in rpy_deg]
-    Rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
-    Ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
-    Rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
-
-
 def truth_from_world(path):
     w = yaml.safe_load(open(path))
     cams = {}
     for c in w["cameras"]:
-        T = np.eye(4)
-        T[:3, :3] = rot_rpy(c["T_platform_camera"]["rpy_deg"])
-        T[:3, 3] = c["T_platform_camera"]["translation"]
+        roll, pitch, yaw = [math.radians(a) for a in c["T_platform_camera"]["rpy_deg"]]
+        T = tcp.poseFromRpy(c["T_platform_camera"]["translation"], roll, pitch, yaw)
         cams[c["name"]] = {"fx": c["fx"], "fy": c["fy"], "cx": c["cx"], "cy": c["cy"],
                            "dist": c["distortion"], "T": T}
     return cams, w
 
 
 def euler_zyx_deg(R):
-    """Yaw, pitch, roll (deg) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    pitch = math.asin(-max(-1.0, min(1.0, R[2, 0])))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
+    """Yaw, pitch, roll (deg) of R = Rz(yaw) Ry(pitch) Rx(roll) (the core's rpyFromRotation)."""
+    roll, pitch, yaw = tcp.rpyFromRotation(R)
     return [math.degrees(yaw), math.degrees(pitch), math.degrees(roll)]
-
-
-def distort(k, x, y):
-    r2 = x * x + y * y
-    rad = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
-    return (x * rad + 2 * k[2] * x * y + k[3] * (r2 + 2 * x * x),
-            y * rad + k[2] * (r2 + 2 * y * y) + 2 * k[3] * x * y)
-
-
-def undistort(k, xd, yd):
-    x, y = xd, yd
-    for _ in range(100):
-        ex, ey = distort(k, x, y)
-        x, y = x - (ex - xd), y - (ey - yd)
-    return x, y
 
 
 def model_error_px(cal_cam, t):
@@ -120,14 +93,14 @@ def model_error_px(cal_cam, t):
     pts = {"corners": [(0, 0), (W - 1, 0), (0, H - 1), (W - 1, H - 1)],
            "edges": [(W / 2, 0), (W / 2, H - 1), (0, H / 2), (W - 1, H / 2)],
            "centre": [(W / 2 + dx, H / 2 + dy) for dx in (-W / 6, W / 6) for dy in (-H / 6, H / 6)]}
+    est = tcp.CameraIntrinsics(width=W, height=H, fx=K[0], fy=K[4], cx=K[2], cy=K[5], dist=D)
+    true = tcp.CameraIntrinsics(width=W, height=H, fx=t["fx"], fy=t["fy"], cx=t["cx"], cy=t["cy"], dist=t["dist"])
     out = {}
     for key, pp in pts.items():
-        e = []
-        for u, v in pp:
-            x, y = undistort(t["dist"], (u - t["cx"]) / t["fx"], (v - t["cy"]) / t["fy"])
-            xd, yd = distort(D, x, y)
-            e.append(math.hypot(K[0] * xd + K[2] - u, K[4] * yd + K[5] - v))
-        out[key] = e
+        uv = np.array(pp, dtype=float)
+        rays, _ = true.unproject(uv)
+        est_uv, _ = est.project(rays)
+        out[key] = [float(e) for e in np.linalg.norm(est_uv - uv, axis=1)]
     return out
 
 
@@ -170,7 +143,7 @@ def report(calib_path, world_path, tf_T=None):
             continue
         T_est = np.array(rel["T_from_to"]).reshape(4, 4)
         T_true = np.linalg.inv(truth[a]["T"]) @ truth[b]["T"]
-        dR = rotation_vector(T_est[:3, :3] @ T_true[:3, :3].T)
+        dR = tcp.rotationVector(T_est[:3, :3] @ T_true[:3, :3].T)
         dt = T_est[:3, 3] - T_true[:3, 3]
         rs = np.array(rel["rotation_sigma_rad"])
         ts = np.array(rel["translation_sigma_m"])

@@ -21,56 +21,16 @@ import subprocess
 import sys
 
 import numpy as np
+import turntable_calibration_py as tcp
 import yaml
 
 DEG = math.pi / 180.0
 ARCSEC = DEG / 3600.0
 
 
-def rot_x(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def rot_y(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rot_z(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
 def pose(t, roll, pitch, yaw):
-    """4x4 from translation and roll/pitch/yaw (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    T = np.eye(4)
-    T[:3, :3] = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
-    T[:3, 3] = t
-    return T
-
-
-def platform_pose(outer, inner, gamma, d):
-    """T_B_P = RotY(outer) . [RotZ(gamma) | (0,0,d)] . RotX(inner)."""
-    Ry, Rx, E = np.eye(4), np.eye(4), np.eye(4)
-    Ry[:3, :3] = rot_y(outer)
-    Rx[:3, :3] = rot_x(inner)
-    E[:3, :3] = rot_z(gamma)
-    E[2, 3] = d
-    return Ry @ E @ Rx
-
-
-def project(K, dist, X_C):
-    """plumb_bob projection of Nx3 camera-frame points (same formula as OpenCV)."""
-    fx, fy, cx, cy = K
-    k1, k2, p1, p2, k3 = dist
-    x = X_C[:, 0] / X_C[:, 2]
-    y = X_C[:, 1] / X_C[:, 2]
-    r2 = x * x + y * y
-    radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 ** 3
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return np.stack([fx * xd + cx, fy * yd + cy], axis=1)
+    """4x4 from translation and roll/pitch/yaw (R = Rz(yaw) Ry(pitch) Rx(roll), the core's poseFromRpy)."""
+    return tcp.poseFromRpy(np.asarray(t, dtype=float), roll, pitch, yaw)
 
 
 class PaperRig:
@@ -100,16 +60,20 @@ class PaperRig:
         """Detections per camera and pose; `outliers`: (camera, image index, corner id, shift px)."""
         rng = np.random.default_rng(seed)
         ids, X_W = self.board_points()
+        kinematics = tcp.TurntableErrorModel(non_orthogonality=self.gamma, axis_offset=self.axis_offset)
+        cameras = [tcp.CameraIntrinsics(width=self.width, height=self.height, fx=K[0], fy=K[1], cx=K[2], cy=K[3],
+                                        dist=dist) for K, dist in self.intrinsics]
         out = []
-        for c, (K, dist) in enumerate(self.intrinsics):
+        for c in range(len(self.intrinsics)):
             for a in range(n_outer):
                 for b in range(1 if single_axis else n_inner):
                     outer = self.centres[c][0] + (a - 0.5 * (n_outer - 1)) * step
                     inner = self.centres[c][1] + (0.0 if single_axis else (b - 0.5 * (n_inner - 1)) * step)
-                    T_B_P = platform_pose(outer, inner, self.gamma, self.axis_offset)
+                    T_B_P = tcp.platformPose(outer, inner, kinematics)
                     T_C_W = np.linalg.inv(self.T_P_C[c]) @ np.linalg.inv(T_B_P) @ self.T_B_W
                     X_C = (T_C_W @ X_W.T).T[:, :3]
-                    uv = project(K, dist, X_C) + noise_px * rng.standard_normal((len(ids), 2))
+                    uv, _ = cameras[c].project(X_C)
+                    uv = uv + noise_px * rng.standard_normal((len(ids), 2))
                     inside = ((X_C[:, 2] > 0) & (uv[:, 0] >= 0) & (uv[:, 1] >= 0)
                               & (uv[:, 0] <= self.width - 1) & (uv[:, 1] <= self.height - 1))
                     index = sum(1 for o in out if o["camera"] == "cam%d" % c)

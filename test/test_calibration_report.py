@@ -137,15 +137,21 @@ def test_not_a_result_folder_fails_naming_the_file(tmp_path):
     assert p.returncode == 1 and "missing key 'image_height'" in p.stderr, p.stderr
 
 
-def test_undistort_inverts_the_distortion():
+def test_frustum_reaches_the_image_border():
+    """The frustum outline (the core's unproject of the border) lands on the image border, checked
+    with an independent oracle: OpenCV's projectPoints."""
+    import cv2
     from calibration_report import geometry
-    K = np.array([[1255.3, 0, 962.4], [0, 1254.6, 538.1], [0, 0, 1.0]])
-    dist = np.array([-0.41, 0.24, 3e-4, -2e-4, -0.05])
-    uv = np.array([[0.0, 0.0], [1919.0, 1079.0], [962.4, 538.1], [100.0, 900.0]])
-    xy, ok = geometry.undistort(K, dist, uv)
-    assert ok.all()
-    back = geometry.project(K, dist, np.concatenate([xy, np.ones((4, 1))], axis=1))
-    assert np.abs(back - uv).max() < 1e-6
+    from calibration_report.results import Camera
+    d = {"image_width": 1920, "image_height": 1080, "camera_matrix": [1255.3, 0, 962.4, 0, 1254.6, 538.1, 0, 0, 1],
+         "distortion_model": "plumb_bob", "distortion_coefficients": [-0.41, 0.24, 3e-4, -2e-4, -0.05],
+         "T_platform_camera": np.eye(4).ravel().tolist()}
+    cam = Camera("c", d, "test")
+    apex, outline, corners = geometry.frustum(cam, 0.5, per_edge=6)
+    assert outline.shape == (25, 3) and np.allclose(outline[:, 2], 0.5) and np.allclose(apex, 0.0)
+    uv, _ = cv2.projectPoints(outline.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), cam.K, cam.dist)
+    np.testing.assert_allclose(uv.reshape(-1, 2), geometry.image_border(1920, 1080, 6), atol=1e-6)
+    np.testing.assert_allclose(corners, outline[[0, 6, 12, 18]])
 
 
 def test_radtan_costs_vanish_without_k3():

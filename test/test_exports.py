@@ -21,7 +21,8 @@ import calibration_fixture
 import harness
 
 sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
-from calibration_report import geometry, report  # noqa: E402
+from calibration_report import report  # noqa: E402
+import turntable_calibration_py as tcp  # noqa: E402
 from calibration_report.results import ResultFolder  # noqa: E402
 
 
@@ -188,5 +189,6 @@ def test_opencv_filestorage_export_read_by_opencv(result_dir, calib):
         # The export is usable as is: projecting with it matches the plumb_bob model of calibration.yaml.
         pts = np.array([[0.1, -0.05, 1.0], [-0.3, 0.2, 1.2]])
         uv, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), K, D)
-        np.testing.assert_allclose(uv.reshape(-1, 2), geometry.project(K, D.ravel(), pts), atol=1e-6)
+        model = tcp.CameraIntrinsics.fromK(matrix(c["camera_matrix"], 3, 3), c["distortion_coefficients"])
+        np.testing.assert_allclose(uv.reshape(-1, 2), model.project(pts)[0], atol=1e-6)
     fs.release()

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+import turntable_calibration_py as tcp
 
 import harness
 
@@ -19,37 +20,21 @@ K0 = dict(fx=1254.3, fy=1255.1, cx=963.2, cy=538.7, dist=[-0.41, 0.24, 0.0006, -
 K1 = dict(fx=1256.8, fy=1256.1, cx=957.4, cy=542.0, dist=[-0.405, 0.236, -0.0005, 0.0007, -0.048])
 
 
-def rot_y(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rot_x(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def rot_z(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def pose(R, t):
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = t
-    return T
+def pose(t, roll=0.0, pitch=0.0, yaw=0.0):
+    """4x4 from a translation and roll/pitch/yaw (rad), R = Rz(yaw)·Ry(pitch)·Rx(roll) (the core's)."""
+    return tcp.poseFromRpy(np.asarray(t, dtype=float), roll, pitch, yaw)
 
 
 # Calibration on the platform: cam0 a little off the platform origin, cam1 turned 31 deg about y.
-T_P_C0 = pose(rot_x(0.01), [0.032, -0.018, 0.045])
-T_C0_C1 = pose(rot_y(math.radians(31.0)), [-0.088, -0.0005, -0.019])
+T_P_C0 = pose([0.032, -0.018, 0.045], roll=0.01)
+T_C0_C1 = pose([-0.088, -0.0005, -0.019], pitch=math.radians(31.0))
 T_P_C1 = T_P_C0 @ T_C0_C1
 # The true rig (cam0) pose in the world: looking along +y, image down = -z, a few degrees of yaw.
-T_W_R = pose(rot_z(math.radians(5.0)) @ rot_x(math.radians(-90.0)), [0.3, -0.4, 1.5])
+T_W_R = pose([0.3, -0.4, 1.5], roll=math.radians(-90.0), yaw=math.radians(5.0))
 
 
-def quat_matrix(x, y, z, w):
+def oracle_quaternion_matrix(x, y, z, w):
+    """Independent oracle: the rotation matrix of a unit quaternion, written out."""
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
@@ -195,8 +180,8 @@ def test_pose_from_control_points_with_tf_calibration(rospy_client, nodes, files
     pos = np.array([p.pose.position.x, p.pose.position.y, p.pose.position.z])
     assert np.linalg.norm(pos - T_W_R[:3, 3]) < 1e-3, (pos, T_W_R[:3, 3])
     q = p.pose.orientation
-    R = quat_matrix(q.x, q.y, q.z, q.w)
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(R @ T_W_R[:3, :3].T) - 1.0) / 2.0)))
+    R = oracle_quaternion_matrix(q.x, q.y, q.z, q.w)
+    angle = float(np.linalg.norm(tcp.rotationVector(R @ T_W_R[:3, :3].T)))
     assert math.degrees(angle) * 3600.0 < 20.0, angle
     c = cov_c.snapshot()[-1]
     cov = np.array(c.pose.covariance).reshape(6, 6)
@@ -313,7 +298,7 @@ def test_pose_from_a_checkerboard_image(rospy_client, nodes, tmp_path):
              "    distortion_model: plumb_bob", "    distortion_coefficients: [0, 0, 0, 0, 0]",
              "    T_platform_camera: [%s]" % ", ".join(repr(float(v)) for v in T_P_C0.reshape(-1))]
     (tmp_path / "calibration.yaml").write_text("\n".join(lines) + "\n")
-    T_C_B = pose(rot_y(math.radians(12.0)) @ rot_x(math.radians(-8.0)), [-0.2, -0.125, 1.2])
+    T_C_B = pose([-0.2, -0.125, 1.2], roll=math.radians(-8.0), pitch=math.radians(12.0))
     T_W_B = T_W_R @ T_C_B
     (tmp_path / "targets.yaml").write_text(
         "frame_id: world\ncheckerboards:\n  - name: board0\n    inner_corners: [9, 6]\n    square_size: 0.05\n"
@@ -343,7 +328,7 @@ def test_pose_from_a_checkerboard_image(rospy_client, nodes, tmp_path):
     pos = np.array([p.pose.position.x, p.pose.position.y, p.pose.position.z])
     assert np.linalg.norm(pos - T_W_R[:3, 3]) < 3e-3, (pos, T_W_R[:3, 3])
     q = p.pose.orientation
-    R = quat_matrix(q.x, q.y, q.z, q.w)
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(R @ T_W_R[:3, :3].T) - 1.0) / 2.0)))
+    R = oracle_quaternion_matrix(q.x, q.y, q.z, q.w)
+    angle = float(np.linalg.norm(tcp.rotationVector(R @ T_W_R[:3, :3].T)))
     assert math.degrees(angle) < 0.1
     assert any("pose from 54 points" in m.data for m in status.snapshot()), [m.data for m in status.snapshot()]

@@ -3,6 +3,7 @@ far corners project back onto the image corners), every marker is in the right f
 transforms equal calibration.yaml's T_platform_camera, a changed calibration.yaml is reloaded, a
 broken one keeps the last markers, and a missing parameter stops the node with its name.
 """
+import math
 import os
 import sys
 import threading
@@ -15,8 +16,26 @@ import calibration_fixture
 import harness
 
 sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
-from calibration_report import geometry  # noqa: E402
 from calibration_report.results import ResultFolder  # noqa: E402
+
+
+def oracle_project_plumb_bob(K, dist, X_C):
+    """Independent oracle: OpenCV's projectPoints with identity extrinsics."""
+    import cv2
+    uv, _ = cv2.projectPoints(np.asarray(X_C, float).reshape(-1, 1, 3), np.zeros(3), np.zeros(3),
+                              np.asarray(K, float), np.asarray(dist, float))
+    return uv.reshape(-1, 2)
+
+
+def oracle_platform_pose(outer, inner, non_orthogonality, axis_offset, outer_scale, inner_scale):
+    """Independent oracle: DESIGN.md §2 written out, RotY(outer') . [RotZ(g) | (0, 0, d)] . RotX(inner')."""
+    b, a, g = outer * (1 + outer_scale), inner * (1 + inner_scale), non_orthogonality
+    Ry, E, Rx = np.eye(4), np.eye(4), np.eye(4)
+    Ry[:3, :3] = [[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]]
+    E[:3, :3] = [[math.cos(g), -math.sin(g), 0], [math.sin(g), math.cos(g), 0], [0, 0, 1]]
+    E[2, 3] = axis_offset
+    Rx[:3, :3] = [[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]]
+    return Ry @ E @ Rx
 
 
 @pytest.fixture(scope="module")
@@ -76,11 +95,11 @@ def test_markers_tf_and_reload(rospy_client, nodes, result_dir, tmp_path):
         apex, far = P[0:8:2], P[1:8:2]
         np.testing.assert_allclose(apex, 0.0)
         np.testing.assert_allclose(far[:, 2], 0.2)
-        uv = geometry.project(cam.K, cam.dist, far)
+        uv = oracle_project_plumb_bob(cam.K, cam.dist, far)
         corners = np.array([[0, 0], [cam.width - 1, 0], [cam.width - 1, cam.height - 1], [0, cam.height - 1]])
         np.testing.assert_allclose(uv, corners, atol=1e-3)
         # The border is the image border: every far point projects onto it.
-        border = geometry.project(cam.K, cam.dist, P[P[:, 2] > 0.1])
+        border = oracle_project_plumb_bob(cam.K, cam.dist, P[P[:, 2] > 0.1])
         on_edge = (np.minimum(np.abs(border[:, 0]), np.abs(border[:, 0] - (cam.width - 1))) < 1e-3) | \
                   (np.minimum(np.abs(border[:, 1]), np.abs(border[:, 1] - (cam.height - 1))) < 1e-3)
         assert on_edge.all()
@@ -138,7 +157,6 @@ def test_missing_calibration_parameter_stops_the_node(nodes):
 
 
 def test_offline_turntable_pose(rospy_client, nodes, result_dir):
-    import math
     from tf2_msgs.msg import TFMessage
     rospy = rospy_client
     statics = Latest(rospy, "/tf_static", TFMessage)
@@ -156,7 +174,7 @@ def test_offline_turntable_pose(rospy_client, nodes, result_dir):
     assert t.header.frame_id == "turntable_base"
     result = ResultFolder(result_dir)
     kin = {k: result.turntable_value(k) for k in ("non_orthogonality", "axis_offset", "outer_scale", "inner_scale")}
-    T = geometry.platform_pose(math.radians(10.0), math.radians(-5.0), **kin)
+    T = oracle_platform_pose(math.radians(10.0), math.radians(-5.0), **kin)
     np.testing.assert_allclose(quat_to_R(t.transform.rotation), T[:3, :3], atol=1e-9)
     tr = t.transform.translation
     np.testing.assert_allclose([tr.x, tr.y, tr.z], T[:3, 3], atol=1e-12)

@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import pytest
+import turntable_calibration_py as tcp
 
 import calibration_fixture
 import harness
@@ -115,8 +116,8 @@ class TurntableStandIn:
             t = TransformStamped()
             t.header.stamp = self.rospy.Time.now()
             t.header.frame_id, t.child_frame_id = "turntable_base", "turntable_platform"
-            t.transform.rotation.y = math.sin(self.outer / 2)
-            t.transform.rotation.w = math.cos(self.outer / 2)
+            q = tcp.quaternionFromRotation(tcp.platformPose(self.outer, 0.0)[:3, :3])
+            t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q
             self.tf.sendTransform(t)
             time.sleep(0.05)
 

@@ -17,6 +17,13 @@ import yaml
 
 import harness
 
+
+def oracle_platform_quaternion(outer, inner):
+    """Independent oracle: q_Y(outer) * q_X(inner) (x, y, z, w) written out from half angles."""
+    half_o, half_i = outer / 2, inner / 2
+    return (math.cos(half_o) * math.sin(half_i), math.sin(half_o) * math.cos(half_i),
+            -math.sin(half_o) * math.sin(half_i), math.cos(half_o) * math.cos(half_i))
+
 ROOT = harness.ROOT
 CONFIG = os.path.join(ROOT, "config", "turntable.yaml")
 SIM_WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
@@ -201,10 +208,7 @@ def test_move_succeeds_with_feedback_and_tf_follows(nodes, rospy_client):
         listener.unregister()
     q = tf.transform.rotation
     o, i = rec.last().position
-    half_o, half_i = o / 2, i / 2
-    expected = (math.cos(half_o) * math.sin(half_i), math.sin(half_o) * math.cos(half_i),
-                -math.sin(half_o) * math.sin(half_i), math.cos(half_o) * math.cos(half_i))
-    assert (q.x, q.y, q.z, q.w) == pytest.approx(expected, abs=1e-4)
+    assert (q.x, q.y, q.z, q.w) == pytest.approx(oracle_platform_quaternion(o, i), abs=1e-4)
     assert tf.transform.translation.x == 0.0
     rec.close()
 

@@ -242,6 +242,21 @@ def test_platform_quaternion_is_rot_y_times_rot_x(outer, inner):
             assert got[r] == pytest.approx(expected[r], abs=1e-12)
 
 
+def oracle_platform_quaternion_half_angles(outer, inner):
+    """The closed form the driver published before it used the core: q_Y(outer) * q_X(inner)."""
+    cb, sb = math.cos(0.5 * outer), math.sin(0.5 * outer)
+    ca, sa = math.cos(0.5 * inner), math.sin(0.5 * inner)
+    return (cb * sa, sb * ca, -sb * sa, cb * ca)
+
+
+def test_platform_quaternion_output_is_unchanged():
+    # Over the travel (|angle| < 180 deg) the tf the driver publishes is the same numbers as before.
+    for outer in [-3.1, -1.2, -0.05, 0.0, 0.3, 1.5, 3.1]:
+        for inner in [-3.1, -0.7, 0.0, 0.4, 2.0, 3.1]:
+            assert platform_quaternion(outer, inner) == pytest.approx(
+                oracle_platform_quaternion_half_angles(outer, inner), abs=1e-15)
+
+
 # -- ESP301 serial backend against the emulator ---------------------------------------------------
 
 @pytest.fixture

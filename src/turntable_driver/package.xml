@@ -23,6 +23,7 @@
   <exec_depend>turntable_calibration_msgs</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>turntable_calibration_py</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 </package>

@@ -213,3 +213,20 @@ def test_relative_pose_jacobian_shape_and_translation_block():
     assert J.shape == (6, 12)
     # T_a^-1 T_b translation = R_a^T (t_b - t_a): d/dt_b = R_a^T.
     np.testing.assert_allclose(J[3:, 9:], cv2.Rodrigues(a[:3])[0].T, atol=1e-6)
+
+
+def oracle_quaternion_matrix(x, y, z, w):
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def test_quaternions():
+    for rvec in ([0.2, -0.5, 0.9], [0.0, 0.0, 0.0], [3.0, 0.1, 0.0], [0.0, -3.1, 0.0]):
+        R = cv2.Rodrigues(np.array(rvec))[0]
+        q = tcp.quaternionFromRotation(R)
+        assert q[3] >= 0.0 and abs(np.linalg.norm(q) - 1.0) < 1e-15
+        np.testing.assert_allclose(oracle_quaternion_matrix(*q), R, atol=1e-15)
+        np.testing.assert_allclose(tcp.rotationFromQuaternion(2.0 * q), R, atol=1e-15)
+    with pytest.raises(tcp.InvalidInput):
+        tcp.rotationFromQuaternion([0.0, 0.0, 0.0, 0.0])

@@ -10,6 +10,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
+import turntable_calibration_py as tcp  # noqa: E402
+
 from . import geometry  # noqa: E402
 
 DPI = 100
@@ -361,20 +363,21 @@ def rig_sketch(result, out_dir):
     frustum at zero angles (solid), its optical axis at the centre of its capture grid (dashed, to
     the board), and the boards."""
     tt = {e.name: e.value for e in result.turntable if e.observable}
-    kin = dict(non_orthogonality=tt.get("non_orthogonality", 0.0), axis_offset=tt.get("axis_offset", 0.0),
-               outer_scale=tt.get("outer_scale", 0.0), inner_scale=tt.get("inner_scale", 0.0))
+    kin = tcp.TurntableErrorModel(non_orthogonality=tt.get("non_orthogonality", 0.0),
+                                  axis_offset=tt.get("axis_offset", 0.0),
+                                  outer_scale=tt.get("outer_scale", 0.0), inner_scale=tt.get("inner_scale", 0.0))
     fig = plt.figure(figsize=(14, 7))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     top = fig.add_subplot(1, 2, 2)
     pts = [np.zeros((1, 3))]
     reach = max([np.linalg.norm(b.T_base_board[:3, 3]) for b in result.boards] or [0.5])
     for b in result.boards:
-        o = geometry.transform(b.T_base_board, b.outline())
+        o = tcp.transformPoints(b.T_base_board, b.outline())
         s = b.square_size
         for i in range(-1, b.cols + 1):
-            _line3(ax, geometry.transform(b.T_base_board, [[i * s, -s, 0], [i * s, b.rows * s, 0]]), color="0.65", lw=0.5)
+            _line3(ax, tcp.transformPoints(b.T_base_board, [[i * s, -s, 0], [i * s, b.rows * s, 0]]), color="0.65", lw=0.5)
         for j in range(-1, b.rows + 1):
-            _line3(ax, geometry.transform(b.T_base_board, [[-s, j * s, 0], [b.cols * s, j * s, 0]]), color="0.65", lw=0.5)
+            _line3(ax, tcp.transformPoints(b.T_base_board, [[-s, j * s, 0], [b.cols * s, j * s, 0]]), color="0.65", lw=0.5)
         _line3(ax, o, color="k", lw=2.0)
         q = _up(o[3:4])[0]
         ax.text(q[0], q[1], q[2], " board %s" % b.name, fontsize=9)
@@ -383,7 +386,7 @@ def rig_sketch(result, out_dir):
                      textcoords="offset points", ha="center", fontsize=9)
         pts.append(o)
     axis_len = 0.2 * reach
-    T0 = geometry.platform_pose(0.0, 0.0, **kin)
+    T0 = tcp.platformPose(0.0, 0.0, kin)
     outer_axis = np.array([[0, -axis_len, 0], [0, axis_len, 0]])
     inner_axis = np.array([T0[:3, 3] - axis_len * T0[:3, 0], T0[:3, 3] + axis_len * T0[:3, 0]])
     _line3(ax, outer_axis, color="#555555", lw=3, label="outer axis (base Y)")
@@ -396,8 +399,8 @@ def rig_sketch(result, out_dir):
         col = camera_colour(i)
         T_B_C = T0 @ cam.T_platform_camera
         apex, outline, corners = geometry.frustum(cam, depth)
-        o = geometry.transform(T_B_C, apex)[0]
-        ol, co = geometry.transform(T_B_C, outline), geometry.transform(T_B_C, corners)
+        o = tcp.transformPoints(T_B_C, apex[None])[0]
+        ol, co = tcp.transformPoints(T_B_C, outline), tcp.transformPoints(T_B_C, corners)
         _line3(ax, ol, color=col, lw=1.8, label="%s, frustum at zero angles" % cam.name)
         for c in co:
             _line3(ax, np.array([o, c]), color=col, lw=1.2)
@@ -415,7 +418,7 @@ def rig_sketch(result, out_dir):
         if obs and result.boards:
             outer = float(np.mean([ob["outer"] for ob in obs]))
             inner = float(np.mean([ob["inner"] for ob in obs]))
-            Tg = geometry.platform_pose(outer, inner, **kin) @ cam.T_platform_camera
+            Tg = tcp.platformPose(outer, inner, kin) @ cam.T_platform_camera
             hit = _ray_to_plane(Tg[:3, 3], Tg[:3, 2], result.boards[0].T_base_board)
             if hit is not None and np.linalg.norm(hit - Tg[:3, 3]) < 3 * reach:
                 label = "%s optical axis at its grid centre (%.0f, %.0f) deg" % (

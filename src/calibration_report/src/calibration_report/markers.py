@@ -19,6 +19,7 @@ import math
 import os
 
 import numpy as np
+import turntable_calibration_py as tcp
 
 from . import geometry
 from .results import ResultFolder, ResultFolderError
@@ -153,8 +154,9 @@ def static_transforms(result, stamp, frame_prefix="", turntable_angles=None, bas
     out = [_transform(result.turntable_frame, frame_prefix + cam.name, cam.T_platform_camera, stamp)
            for cam in result.cameras]
     if turntable_angles is not None:
-        kin = {k: result.turntable_value(k) for k in ("non_orthogonality", "axis_offset", "outer_scale", "inner_scale")}
-        T = geometry.platform_pose(turntable_angles[0], turntable_angles[1], **kin)
+        kin = tcp.TurntableErrorModel(**{k: result.turntable_value(k) for k in (
+            "non_orthogonality", "axis_offset", "outer_scale", "inner_scale")})
+        T = tcp.platformPose(turntable_angles[0], turntable_angles[1], kin)
         out.append(_transform(base_frame, result.turntable_frame, T, stamp))
     return out
 

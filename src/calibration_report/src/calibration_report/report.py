@@ -13,6 +13,7 @@ import sys
 import time
 
 import numpy as np
+import turntable_calibration_py as tcp
 
 from . import figures, geometry
 from .results import (CalibrationFailed, FailedFolder, ResultFolder, ResultFolderError, rotation_angle,
@@ -57,8 +58,8 @@ def k3_corner_shift_px(camera):
     same measure as results_io's warning)."""
     corners = np.array([[0.0, 0.0], [camera.width - 1.0, 0.0], [0.0, camera.height - 1.0],
                         [camera.width - 1.0, camera.height - 1.0]])
-    xy, _ = geometry.undistort(camera.K, camera.dist, corners)
-    r = np.linalg.norm(xy, axis=1)
+    rays, _ = geometry.intrinsics(camera).unproject(corners)
+    r = np.linalg.norm(rays[:, :2], axis=1)
     return float(np.max(abs(camera.dist[4]) * r ** 7 * max(camera.fx, camera.fy)))
 
 
@@ -69,34 +70,35 @@ def radtan_costs(camera, observed_uv=None):
       refit_image / refit_observed: largest error of the best radtan fit (k1, k2, p1, p2 refitted
         to the full model over the image, fx..cy kept), i.e. what a radtan calibration could reach;
       refit: the refitted [k1, k2, p1, p2]."""
+    cam = geometry.intrinsics(camera)
     gu, gv = np.meshgrid(np.linspace(0, camera.width - 1, 41), np.linspace(0, camera.height - 1, 24))
     grid = np.stack([gu.ravel(), gv.ravel()], axis=1)
-    xy, ok = geometry.undistort(camera.K, camera.dist, grid)
-    xy, grid = xy[ok], grid[ok]
-    d_no_k3 = camera.dist.copy()
-    d_no_k3[4] = 0.0
+    rays, ok = cam.unproject(grid)
+    rays, grid = rays[ok], grid[ok]
 
-    def err(dist, pts_xy, pts_uv):
-        X = np.concatenate([pts_xy, np.ones((len(pts_xy), 1))], axis=1)
-        return np.linalg.norm(geometry.project(camera.K, dist, X) - pts_uv, axis=1)
+    def with_dist(dist):
+        return tcp.CameraIntrinsics(width=cam.width, height=cam.height, fx=cam.fx, fy=cam.fy, cx=cam.cx,
+                                    cy=cam.cy, dist=dist)
 
-    x, y = xy[:, 0], xy[:, 1]
-    r2 = x * x + y * y
-    target = np.stack([(grid[:, 0] - camera.cx) / camera.fx, (grid[:, 1] - camera.cy) / camera.fy], axis=1)
-    A = np.zeros((2 * len(x), 4))
-    A[0::2] = np.stack([x * r2, x * r2 * r2, 2 * x * y, r2 + 2 * x * x], axis=1) * camera.fx
-    A[1::2] = np.stack([y * r2, y * r2 * r2, r2 + 2 * y * y, 2 * x * y], axis=1) * camera.fy
-    b = np.zeros(2 * len(x))
-    b[0::2] = (target[:, 0] - x) * camera.fx
-    b[1::2] = (target[:, 1] - y) * camera.fy
+    def err(model, pts_rays, pts_uv):
+        return np.linalg.norm(model.project(pts_rays)[0] - pts_uv, axis=1)
+
+    no_k3 = with_dist(list(camera.dist[:4]) + [0.0])
+    # The pixel is linear in (k1, k2, p1, p2): the core's Jacobian columns are the least-squares
+    # design matrix, the pinhole pixel the offset.
+    _, _, _, J_params = cam.projectJacobians(rays)
+    names = tcp.parameterNames("plumb_bob")
+    cols = [names.index(n) for n in ("k1", "k2", "p1", "p2")]
+    A = J_params[:, :, cols].reshape(-1, 4)
+    b = (grid - with_dist([0.0] * 5).project(rays)[0]).reshape(-1)
     k = np.linalg.lstsq(A, b, rcond=None)[0]
-    d_refit = np.array([k[0], k[1], k[2], k[3], 0.0])
-    out = {"drop_image": float(err(d_no_k3, xy, grid).max()), "refit_image": float(err(d_refit, xy, grid).max()),
+    refit = with_dist([k[0], k[1], k[2], k[3], 0.0])
+    out = {"drop_image": float(err(no_k3, rays, grid).max()), "refit_image": float(err(refit, rays, grid).max()),
            "refit": [float(v) for v in k], "drop_observed": None, "refit_observed": None}
     if observed_uv is not None and len(observed_uv):
-        oxy, ook = geometry.undistort(camera.K, camera.dist, observed_uv)
-        out["drop_observed"] = float(err(d_no_k3, oxy[ook], observed_uv[ook]).max())
-        out["refit_observed"] = float(err(d_refit, oxy[ook], observed_uv[ook]).max())
+        orays, ook = cam.unproject(observed_uv)
+        out["drop_observed"] = float(err(no_k3, orays[ook], observed_uv[ook]).max())
+        out["refit_observed"] = float(err(refit, orays[ook], observed_uv[ook]).max())
     return out
 
 

@@ -7,10 +7,10 @@
 
 Everything is plain numpy; no ROS. Errors are ResultFolderError with the file and key named.
 """
-import math
 import os
 
 import numpy as np
+import turntable_calibration_py as tcp
 import yaml
 
 
@@ -276,12 +276,11 @@ class ResultFolder:
 
 
 def rotation_to_rpy(R):
-    """roll, pitch, yaw (rad) with R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    return roll, pitch, yaw
+    """roll, pitch, yaw (rad) with R = Rz(yaw) Ry(pitch) Rx(roll) (the core's rpyFromRotation)."""
+    roll, pitch, yaw = tcp.rpyFromRotation(np.asarray(R, dtype=float))
+    return float(roll), float(pitch), float(yaw)
 
 
 def rotation_angle(R):
-    return math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0)))
+    """Angle of a rotation matrix, rad (norm of the core's rotation vector)."""
+    return float(np.linalg.norm(tcp.rotationVector(np.asarray(R, dtype=float))))

@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
+import turntable_calibration_py as tcp
 
-from .rig import Rig, rot_x, rot_y
+from .rig import Rig
 
 
 class PlanningError(ValueError):
@@ -87,22 +88,20 @@ class Plan:
 
 
 def platform_rotation(outer, inner):
-    return rot_y(outer) @ rot_x(inner)
+    """R_B_P of the ideal table, RotY(outer)·RotX(inner) (the core's platformPose)."""
+    return tcp.platformPose(outer, inner)[:3, :3]
 
 
 def project(rig, camera, placement, outer, inner, points=None):
-    """Pixel coordinates (N, 2) and depths (N,) of board points (default: the inner corners)."""
+    """Pixel coordinates (N, 2) and depths (N,) of board points (default: the inner corners), with
+    the core's model (nominal intrinsics, ideal kinematics); a point behind the camera gets NaN."""
     cam = rig.cameras[camera]
     X_W = rig.board_points() if points is None else np.atleast_2d(points)
-    T_B_W = placement.T_base_board
-    X_B = X_W @ T_B_W[:3, :3].T + T_B_W[:3, 3]
-    X_P = X_B @ platform_rotation(outer, inner)          # R_B_P⁻¹ X_B (row vectors)
-    R_P_C, t_P_C = cam.T_platform_camera[:3, :3], cam.T_platform_camera[:3, 3]
-    X_C = (X_P - t_P_C) @ R_P_C                          # R_P_C⁻¹ (X_P - t)
-    z = X_C[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uv = np.stack([cam.f_px * X_C[:, 0] / z + cam.cx, cam.f_px * X_C[:, 1] / z + cam.cy], axis=1)
-    return uv, z
+    X_B = tcp.transformPoints(placement.T_base_board, X_W)
+    X_P = tcp.baseToPlatform(X_B, outer, inner)
+    X_C = tcp.transformPoints(tcp.inversePose(cam.T_platform_camera), X_P)
+    uv, _ = cam.intrinsics().project(X_C)
+    return uv, X_C[:, 2]
 
 
 def board_fully_visible(rig, camera, placement, outer, inner, margin=None):

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
+import turntable_calibration_py as tcp
 import yaml
 
 
@@ -16,28 +17,11 @@ class ConfigError(ValueError):
     """The rig description is invalid; the message names the file and the key."""
 
 
-def rot_x(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]], dtype=float)
-
-
-def rot_y(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], dtype=float)
-
-
-def rot_z(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], dtype=float)
-
-
 def transform(translation, rpy_deg):
-    """4x4 homogeneous transform from a translation and [roll, pitch, yaw] in degrees (Rz·Ry·Rx)."""
+    """4x4 homogeneous transform from a translation and [roll, pitch, yaw] in degrees:
+    R = Rz(yaw)·Ry(pitch)·Rx(roll) (the core's poseFromRpy)."""
     r, p, y = (math.radians(v) for v in rpy_deg)
-    T = np.eye(4)
-    T[:3, :3] = rot_z(y) @ rot_y(p) @ rot_x(r)
-    T[:3, 3] = np.asarray(translation, dtype=float)
-    return T
+    return tcp.poseFromRpy(np.asarray(translation, dtype=float), r, p, y)
 
 
 @dataclass
@@ -57,6 +41,12 @@ class CameraNominal:
     @property
     def cx(self):
         return (self.width - 1) / 2.0
+
+    def intrinsics(self):
+        """The nominal model as the core's CameraIntrinsics: data-sheet focal length, principal
+        point at the image centre, no distortion."""
+        return tcp.CameraIntrinsics.fromDataSheet(self.width, self.height, self.focal_length_mm * 1e-3,
+                                                  self.pixel_size_um * 1e-6)
 
     @property
     def cy(self):

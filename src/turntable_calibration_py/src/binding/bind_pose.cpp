@@ -57,6 +57,21 @@ void bind_pose(py::module_& m) {
         [](const Eigen::Matrix3d& R) -> Eigen::Vector3d { return tc::rpyFromRotation(R); }, py::arg("R"),
         "(roll, pitch, yaw) in radians of R = RotZ(yaw) . RotY(pitch) . RotX(roll), the inverse of "
         "poseFromRpy's rotation; pitch in [-pi/2, pi/2].");
+  m.def("quaternionFromRotation",
+        [](const Eigen::Matrix3d& R) -> Eigen::Vector4d {
+          Eigen::Quaterniond q(R);
+          q.normalize();
+          if (q.w() < 0.0) q.coeffs() *= -1.0;
+          return q.coeffs();  // Eigen's order: x, y, z, w
+        },
+        py::arg("R"), "Unit quaternion (x, y, z, w) of a rotation matrix (Eigen), w >= 0 (the tf / "
+        "geometry_msgs order).");
+  m.def("rotationFromQuaternion",
+        [](const Eigen::Vector4d& xyzw) -> Eigen::Matrix3d {
+          if (!(xyzw.norm() > 0.0)) throw tc::InvalidInput("rotationFromQuaternion: a zero or NaN quaternion");
+          return Eigen::Quaterniond(xyzw[3], xyzw[0], xyzw[1], xyzw[2]).normalized().toRotationMatrix();
+        },
+        py::arg("q"), "3x3 rotation matrix of a quaternion (x, y, z, w), normalised first.");
   m.def("averagePoses",
         [](const std::vector<Eigen::Matrix4d>& Ts) -> Eigen::Matrix4d {
           std::vector<Eigen::Isometry3d> v;
