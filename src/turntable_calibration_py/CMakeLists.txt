@@ -6,7 +6,7 @@ project(turntable_calibration_py)
 # (catkin_python_setup), so `import turntable_calibration_py as tcp` works after
 # `source install/setup.bash` with Debian's /usr/bin/python3.
 find_package(catkin REQUIRED COMPONENTS turntable_calibration_core)
-find_package(Python3 REQUIRED COMPONENTS Interpreter Development)
+# pybind11 builds for catkin's PYTHON_EXECUTABLE (Debian's /usr/bin/python3, first on PATH in scripts/).
 find_package(pybind11 REQUIRED)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)

@@ -1,5 +1,7 @@
 #include "rig_sim/sim_world.h"
 
+#include "turntable_calibration_core/pose.h"
+
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -107,11 +109,10 @@ Eigen::Isometry3d pose(const Key& parent, const std::string& name) {
   const Key k = child(parent, name);
   const Key t = asList(child(k, "translation"), 3);
   const Key r = asList(child(k, "rpy_deg"), 3);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int i = 0; i < 3; ++i) T.translation()[i] = asDouble(element(t, i));
-  T.linear() = rotationFromRpy(asDouble(element(r, 0)) * kDeg, asDouble(element(r, 1)) * kDeg,
-                               asDouble(element(r, 2)) * kDeg);
-  return T;
+  const Eigen::Vector3d translation(asDouble(element(t, 0)), asDouble(element(t, 1)), asDouble(element(t, 2)));
+  // rpy_deg = [roll, pitch, yaw]: R = Rz(yaw) · Ry(pitch) · Rx(roll), the core's poseFromRpy.
+  return turntable_calibration::poseFromRpy(translation, asDouble(element(r, 0)) * kDeg,
+                                            asDouble(element(r, 1)) * kDeg, asDouble(element(r, 2)) * kDeg);
 }
 
 TurntableTruth parseTurntable(const Key& root) {
@@ -288,13 +289,6 @@ auto withSource(const std::string& source, F&& f) -> decltype(f()) {
 }
 
 }  // namespace
-
-Eigen::Matrix3d rotationFromRpy(double roll, double pitch, double yaw) {
-  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-      .toRotationMatrix();
-}
 
 std::vector<Eigen::Vector3d> BoardSpec::corners() const {
   std::vector<Eigen::Vector3d> out;

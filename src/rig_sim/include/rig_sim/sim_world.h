@@ -27,9 +27,6 @@
 
 namespace rig_sim {
 
-/// Rotation from roll, pitch, yaw in radians: Rz(yaw) · Ry(pitch) · Rx(roll).
-Eigen::Matrix3d rotationFromRpy(double roll, double pitch, double yaw);
-
 /// The planar checkerboard.
 struct BoardSpec {
   int cols = 9;               // inner corners along board x
