@@ -48,12 +48,12 @@ def _start_camera(nodes, cam, k):
 
 @needs_nodes
 def test_camera_killed_mid_sweep_and_restarted(nodes, rospy_client, tmp_path):
-    from turntable_calibration_msgs.msg import SequencerProgress
+    from turntable_calibration_msgs.msg import CaptureRecord
     seq._start_driver(nodes, rospy_client)
     cam = _start_camera(nodes, "cam1", 1)
     rospy_client.wait_for_service("/cam1/capture", timeout=60.0)
     logged = []
-    sub = rospy_client.Subscriber("/sequencer/capture_log", SequencerProgress, lambda m: logged.append(m.pose_index))
+    sub = rospy_client.Subscriber("/sequencer/capture_log", CaptureRecord, lambda m: logged.append(m.pose_index))
     bag = str(tmp_path / "run.bag")
     n = 5
     p = nodes.master.rosrun("sequencer", "capture_sequencer", "sequencer", "--rig", seq.RIG, "--bag", bag,

@@ -94,13 +94,13 @@ FAULTS = {
 
 @pytest.mark.parametrize("fault", sorted(FAULTS))
 def test_sequencer_stops_cleanly_on_controller_fault_and_resumes(nodes, rospy_client, tmp_path, fault):
-    from turntable_calibration_msgs.msg import SequencerProgress
+    from turntable_calibration_msgs.msg import CaptureRecord
     inject, clear, needle = FAULTS[fault]
     rig = drv.SerialRig(nodes, rospy_client)
     try:
         seq.start_fakes(nodes, rospy_client, "--no-turntable")
         logged = []
-        sub = rospy_client.Subscriber("/sequencer/capture_log", SequencerProgress,
+        sub = rospy_client.Subscriber("/sequencer/capture_log", CaptureRecord,
                                       lambda m: logged.append(m.pose_index))
         bag = str(tmp_path / "run.bag")
         args = ["--rig", seq.RIG, "--bag", bag, "--limit", str(POSES), "--retries", "2", "--retry-delay", "0.5",

@@ -56,10 +56,11 @@ def read_bag(path):
         for topic, msg, t in bag.read_messages():
             topics[topic] = topics.get(topic, 0) + 1
             if topic == "/sequencer/capture_log":
-                d = json.loads(msg.message)
-                d.update(pose_index=msg.pose_index, camera=msg.camera, segment=msg.segment,
-                         outer=msg.outer, inner=msg.inner, stamp=msg.header.stamp.to_nsec(), state=msg.state)
-                logs.append(d)
+                assert msg._type == "turntable_calibration_msgs/CaptureRecord", msg._type
+                logs.append(dict(key=msg.key, pose_id=msg.pose_id, attempts=msg.attempts, pose_index=msg.pose_index,
+                                 camera=msg.camera, segment=msg.segment, outer=msg.outer, inner=msg.inner,
+                                 stamp=msg.header.stamp.to_nsec(), image_seq=msg.image_seq,
+                                 frame_id=msg.header.frame_id))
             elif topic == "/sequencer/plan":
                 plan = json.loads(msg.data)
             elif topic == "/sequencer/progress":
@@ -112,12 +113,17 @@ def test_short_grid_with_fakes_records_everything(nodes, rospy_client, tmp_path)
     assert len(logs) == 20
     assert [l["pose_index"] for l in logs] == list(range(1, 21))
     assert set(l["camera"] for l in logs) == {"cam0", "cam1"}   # 16 cam0 poses, then cam1
-    assert all(l["segment"] == "board0" and l["state"] == "captured" for l in logs)
+    assert all(l["segment"] == "board0" and l["frame_id"] == l["camera"] for l in logs)
     for cam in ("cam0", "cam1"):
         stamps = set(image_stamps(bag, cam))
         for l in logs:
             if l["camera"] == cam:
-                assert l["stamp"] in stamps and l["image_stamp_ns"] == l["stamp"]
+                assert l["stamp"] in stamps
+    # the typed log reads back through bagio as the old JSON log did
+    from capture_sequencer import bagio
+    _, records, reindexed = bagio.read_capture_log(bag)
+    assert not reindexed and [r["key"] for r in records] == [l["key"] for l in logs]
+    assert all(r["image_stamp_ns"] == l["stamp"] and r["triggered"] for r, l in zip(records, logs))
     for t in ("/turntable/joint_states", "/cam0/image_raw", "/cam0/camera_info", "/cam1/image_raw",
               "/sequencer/progress", "/sequencer/capture_log", "/sequencer/plan"):
         assert topics.get(t, 0) > 0, (t, topics)
@@ -156,9 +162,9 @@ def test_failing_camera_is_retried_then_succeeds(nodes, rospy_client, tmp_path):
 
 
 def test_kill_mid_run_then_resume_without_recapturing(nodes, rospy_client, tmp_path):
-    from turntable_calibration_msgs.msg import SequencerProgress
+    from turntable_calibration_msgs.msg import CaptureRecord
     logged = []
-    sub = rospy_client.Subscriber("/sequencer/capture_log", SequencerProgress, lambda m: logged.append(m.pose_index))
+    sub = rospy_client.Subscriber("/sequencer/capture_log", CaptureRecord, lambda m: logged.append(m.pose_index))
     tags = tmp_path / "tags.txt"
     start_fakes(nodes, rospy_client, "--move-time", "0.3", "--tag-log", str(tags))
     bag = str(tmp_path / "run.bag")
@@ -202,9 +208,9 @@ def test_kill_mid_run_then_resume_without_recapturing(nodes, rospy_client, tmp_p
 
 
 def test_ctrl_c_closes_the_bag_and_prints_the_resume_command(nodes, rospy_client, tmp_path):
-    from turntable_calibration_msgs.msg import SequencerProgress
+    from turntable_calibration_msgs.msg import CaptureRecord
     logged = []
-    sub = rospy_client.Subscriber("/sequencer/capture_log", SequencerProgress, lambda m: logged.append(m.pose_index))
+    sub = rospy_client.Subscriber("/sequencer/capture_log", CaptureRecord, lambda m: logged.append(m.pose_index))
     start_fakes(nodes, rospy_client, "--move-time", "0.3")
     bag = str(tmp_path / "run.bag")
     p = nodes.master.rosrun("sequencer", "capture_sequencer", "sequencer", "--rig", RIG, "--bag", bag)

@@ -7,6 +7,7 @@ find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
 find_package(yaml-cpp REQUIRED)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -42,7 +43,7 @@ target_link_libraries(calibration_tf_publisher ${PROJECT_NAME} ${catkin_LIBRARIE
 
 # The paper's validation in simulation (DESIGN.md §6.4: a program that prints figures).
 add_executable(paper_validation tools/paper_validation.cpp)
-target_link_libraries(paper_validation ${PROJECT_NAME} ${catkin_LIBRARIES} yaml-cpp)
+target_link_libraries(paper_validation ${PROJECT_NAME} ${catkin_LIBRARIES} yaml-cpp Boost::program_options)
 target_compile_definitions(paper_validation PRIVATE
   MP_DEFAULT_SIM_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml"
   MP_DEFAULT_VALIDATION="${CMAKE_CURRENT_SOURCE_DIR}/../../config/validation_sim.yaml")

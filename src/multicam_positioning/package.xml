@@ -24,5 +24,6 @@
   <depend>libceres-dev</depend>
   <depend>libopencv-dev</depend>
   <depend>yaml-cpp</depend>
+  <depend>boost</depend>
   <test_depend>gtest</test_depend>
 </package>

@@ -6,6 +6,7 @@ find_package(catkin REQUIRED COMPONENTS
   rosbag std_msgs)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(Threads REQUIRED)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -35,7 +36,7 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 # make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
 add_executable(make_sim_bag src/make_sim_bag.cpp)
 target_include_directories(make_sim_bag PRIVATE ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(make_sim_bag ${catkin_LIBRARIES} ${OpenCV_LIBS} Threads::Threads)
+target_link_libraries(make_sim_bag ${catkin_LIBRARIES} ${OpenCV_LIBS} Threads::Threads Boost::program_options)
 target_compile_options(make_sim_bag PRIVATE -Wall -Wextra)
 add_dependencies(make_sim_bag ${catkin_EXPORTED_TARGETS})
 install(TARGETS make_sim_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -18,6 +18,7 @@
   <depend>rig_sim</depend>
   <depend>rosbag</depend>
   <depend>std_msgs</depend>
+  <depend>boost</depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <depend>libopencv-dev</depend>

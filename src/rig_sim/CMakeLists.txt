@@ -6,6 +6,7 @@ find_package(catkin REQUIRED COMPONENTS turntable_calibration_core)
 find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(yaml-cpp REQUIRED)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -33,14 +34,14 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 # Benchmark (DESIGN.md §6.4: a program that prints figures, not a timed test):
 #   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR]
 add_executable(render_benchmark bench/render_benchmark.cpp)
-target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
+target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
 target_compile_definitions(render_benchmark PRIVATE
   RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml")
 
 # Camera-to-camera accuracy against the number of board placements (issue 10):
 #   rosrun rig_sim placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI]
 add_executable(placements_benchmark bench/placements_benchmark.cpp)
-target_link_libraries(placements_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
+target_link_libraries(placements_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
 target_compile_definitions(placements_benchmark PRIVATE
   RIG_SIM_DEFAULT_PLACEMENTS_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_placements.yaml")
 

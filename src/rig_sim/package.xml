@@ -12,5 +12,6 @@
   <depend>eigen</depend>
   <depend>libopencv-dev</depend>
   <depend>yaml-cpp</depend>
+  <depend>boost</depend>
   <test_depend>gtest</test_depend>
 </package>

@@ -7,6 +7,7 @@ find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -28,7 +29,7 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 
 # predict_uncertainty IN.json [OUT.json]: see README.md for the schema.
 add_executable(predict_uncertainty src/predict_uncertainty_main.cpp)
-target_link_libraries(predict_uncertainty ${PROJECT_NAME})
+target_link_libraries(predict_uncertainty ${PROJECT_NAME} Boost::program_options)
 
 install(TARGETS ${PROJECT_NAME} predict_uncertainty
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

@@ -13,5 +13,6 @@
   <depend>eigen</depend>
   <depend>libceres-dev</depend>
   <depend>yaml-cpp</depend>
+  <depend>boost</depend>
   <test_depend>gtest</test_depend>
 </package>

@@ -9,22 +9,26 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 find_package(catkin REQUIRED COMPONENTS
   turntable_calibration_core turntable_calibration_msgs roscpp rosbag sensor_msgs geometry_msgs std_msgs
-  visualization_msgs cv_bridge image_transport tf2 tf2_ros tf2_eigen camera_calibration_parsers)
+  visualization_msgs cv_bridge image_transport tf2 tf2_ros tf2_eigen camera_calibration_parsers topic_tools)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(yaml-cpp REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${PROJECT_NAME}
-  CATKIN_DEPENDS turntable_calibration_core turntable_calibration_msgs roscpp rosbag sensor_msgs cv_bridge
+  CATKIN_DEPENDS turntable_calibration_core turntable_calibration_msgs roscpp rosbag sensor_msgs cv_bridge topic_tools
 )
 
 include_directories(include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 
-# Shared by the node and the offline tool: configuration, detection pool, pairing, result files.
+# Shared by the node and the offline tool: configuration, message adapter, detection pool,
+# pairing, result files, damaged-bag repair.
 add_library(${PROJECT_NAME}
+  src/message_adapter.cpp
+  src/bag_repair.cpp
   src/joint_state_buffer.cpp
   src/calibration_config.cpp
   src/calibration_session.cpp
@@ -33,10 +37,13 @@ add_library(${PROJECT_NAME}
 )
 add_dependencies(${PROJECT_NAME} ${catkin_EXPORTED_TARGETS})
 target_link_libraries(${PROJECT_NAME} ${catkin_LIBRARIES} ${OpenCV_LIBS} yaml-cpp Ceres::ceres Threads::Threads)
+# Where reindex_bag is installed (bag_repair.cpp looks beside the executable first).
+target_compile_definitions(${PROJECT_NAME} PRIVATE
+  TC_LIBEXEC_DIR="${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
 
 add_executable(calibrate_bag src/calibrate_bag.cpp)
 add_dependencies(calibrate_bag ${catkin_EXPORTED_TARGETS})
-target_link_libraries(calibrate_bag ${PROJECT_NAME} ${catkin_LIBRARIES})
+target_link_libraries(calibrate_bag ${PROJECT_NAME} ${catkin_LIBRARIES} Boost::program_options)
 
 add_executable(calibration_node src/calibration_node.cpp)
 add_dependencies(calibration_node ${catkin_EXPORTED_TARGETS})
@@ -47,8 +54,12 @@ install(TARGETS ${PROJECT_NAME} calibrate_bag calibration_node
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+# The one reindex of damaged bags (calibrate_bag and the capture sequencer's --resume run it).
+catkin_install_python(PROGRAMS scripts/reindex_bag DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_turntable_calibration test/test_session.cpp)
   target_link_libraries(test_turntable_calibration ${PROJECT_NAME} ${catkin_LIBRARIES})
+  catkin_add_gtest(test_message_adapter test/test_message_adapter.cpp)
+  target_link_libraries(test_message_adapter ${PROJECT_NAME} ${catkin_LIBRARIES})
 endif()

@@ -22,4 +22,6 @@
   <depend>tf2_eigen</depend>
   <depend>camera_calibration_parsers</depend>
   <depend>yaml-cpp</depend>
+  <depend>topic_tools</depend>
+  <depend>boost</depend>
 </package>

@@ -7,6 +7,7 @@ find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
 find_package(yaml-cpp REQUIRED)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -33,7 +34,7 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 
 # Benchmark (prints figures; not a test): rosrun turntable_calibration_core benchmark_core
 add_executable(benchmark_core bench/benchmark_core.cpp)
-target_link_libraries(benchmark_core ${PROJECT_NAME})
+target_link_libraries(benchmark_core ${PROJECT_NAME} Boost::program_options)
 
 install(TARGETS ${PROJECT_NAME} benchmark_core
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

@@ -20,6 +20,7 @@
 #include "multicam_positioning/multi_camera_pnp.h"
 #include "multicam_positioning/targets.h"
 
+#include <boost/program_options.hpp>
 #include <rig_sim/sim_world.h>
 #include <turntable_calibration_core/calibration.h>
 #include <turntable_calibration_core/pose.h>
@@ -400,32 +401,40 @@ void printPoseErrors(const RunResult& rr, const std::vector<CalibrationUnderTest
 
 int main(int argc, char** argv) {
   std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid, tt_file, half_range, trials;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::runtime_error(a + " needs a value");
-      return argv[++i];
-    };
+  {
+    namespace po = boost::program_options;
+    po::options_description opts(
+        "usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n"
+        "                        [--turntable-calibration calibration.yaml] [--half-range-deg OUTER,INNER] [--trials N]\n"
+        "The paper's Tables 2 and 3 in simulation.\n\noptions");
+    opts.add_options()
+        ("sim-world", po::value<std::string>(&world_path), "the sim world YAML")
+        ("config", po::value<std::string>(&cfg_path), "the validation configuration YAML")
+        ("out", po::value<std::string>(&out_dir), "folder for the result files")
+        ("grid", po::value<std::string>(&grid), "coverage or paper (default: the configuration's)")
+        ("turntable-calibration", po::value<std::string>(&tt_file), "a calibration.yaml to use instead of solving")
+        ("half-range-deg", po::value<std::string>(&half_range), "OUTER,INNER half ranges of the coverage grid, deg")
+        ("trials", po::value<std::string>(&trials), "Monte Carlo trials")
+        ("help,h", "this help");
+    po::variables_map vm;
     try {
-      if (a == "--sim-world") world_path = next();
-      else if (a == "--config") cfg_path = next();
-      else if (a == "--out") out_dir = next();
-      else if (a == "--grid") grid = next();
-      else if (a == "--turntable-calibration") tt_file = next();
-      else if (a == "--half-range-deg") half_range = next();
-      else if (a == "--trials") trials = next();
-      else if (a == "-h" || a == "--help") {
-        std::printf("usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n"
-                    "                        [--turntable-calibration calibration.yaml  (use it instead of solving)]\n"
-                    "                        [--half-range-deg OUTER,INNER  (coverage grid)] [--trials N  (Monte Carlo)]\n");
-        return 0;
-      } else {
-        std::fprintf(stderr, "paper_validation: unknown argument %s (try --help)\n", a.c_str());
-        return 2;
+      po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
+      po::notify(vm);
+      if (!trials.empty()) {
+        std::size_t used = 0;
+        const int n = std::stoi(trials, &used);
+        if (used != trials.size() || n < 0) throw std::invalid_argument("");
       }
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "paper_validation: %s\n", e.what());
+    } catch (const po::error& e) {
+      std::fprintf(stderr, "paper_validation: %s (try --help)\n", e.what());
       return 2;
+    } catch (const std::logic_error&) {
+      std::fprintf(stderr, "paper_validation: --trials: '%s' is not a number of trials\n", trials.c_str());
+      return 2;
+    }
+    if (vm.count("help")) {
+      std::cout << opts << "\n";
+      return 0;
     }
   }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);

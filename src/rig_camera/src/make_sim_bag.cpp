@@ -20,16 +20,18 @@
 //   /camN/camera_info        same stamp; K from the data sheet (--focal-length-mm / --pixel-size-um),
 //                            all zeros (--camera-info zeros) or not written (none)
 //   /sequencer/plan          std_msgs/String JSON, once (omitted with --no-capture-log)
-//   /sequencer/capture_log   turntable_calibration_msgs/SequencerProgress, state "captured",
-//                            header.stamp = the image stamp, segment = placement (see the
-//                            capture_sequencer README); omitted with --no-capture-log
+//   /sequencer/capture_log   turntable_calibration_msgs/CaptureRecord, header.stamp = the image
+//                            stamp, segment = placement (see the capture_sequencer README);
+//                            omitted with --no-capture-log
 // Bag (receive) time = stamp + a small transport latency, as `rosbag record` would store it.
 // Frames are rendered in worker threads (one rig_sim::Renderer per thread); the output is the same
 // whatever the number of threads (the image noise is seeded per image).
 #include <rig_sim/renderer.h>
 #include <rig_sim/sim_world.h>
 
-#include <turntable_calibration_msgs/SequencerProgress.h>
+#include <turntable_calibration_msgs/CaptureRecord.h>
+
+#include <boost/program_options.hpp>
 
 #include <cv_bridge/cv_bridge.h>
 #include <opencv2/imgcodecs.hpp>
@@ -49,6 +51,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -84,79 +87,69 @@ struct Args {
   bool quiet = false;
 };
 
-[[noreturn]] void usage(int code) {
-  std::fprintf(code ? stderr : stdout,
-               "usage: make_sim_bag --world SIM_WORLD.yaml --poses FILE --output BAG [options]\n"
-               "  --encoding E          mono8 (default), mono16, bgr8, rgb8, bayer_rggb8, compressed\n"
-               "  --compressed-format F png (default) or jpeg (with --encoding compressed)\n"
-               "  --camera-info M       nominal (data-sheet K, default), zeros, none\n"
-               "  --focal-length-mm F   data-sheet focal length for the nominal K (3.6)\n"
-               "  --pixel-size-um P     data-sheet pixel pitch for the nominal K (3.0)\n"
-               "  --seed N              noise seed (default: the sim world's seed)\n"
-               "  --truth FILE          also write the true intrinsics and mounts (YAML)\n"
-               "  --no-capture-log      no /sequencer/plan or /sequencer/capture_log (a plain `rosbag record`)\n"
-               "  --plan-kind NAME      plan kind recorded in /sequencer/plan (custom)\n"
-               "  --rate HZ             joint state rate (100)\n"
-               "  --start-time S        first stamp, seconds since the epoch (1700000000)\n"
-               "  --settle S            wait after a move before the exposure (0.5)\n"
-               "  --hold S              still time after the exposure (0.1)\n"
-               "  --max-velocity-deg V  per-axis velocity limit, deg/s (10)\n"
-               "  --acceleration-deg A  per-axis acceleration, deg/s^2 (20)\n"
-               "  --threads N           render threads (0 = all cores)\n"
-               "  --quiet               no progress output\n"
-               "Poses file: `camera outer_rad inner_rad [segment] [moving]` per line, '#' comments.\n");
-  std::exit(code);
-}
+namespace po = boost::program_options;
 
+// Exits 0 after --help, 2 on an unknown option, a bad value or a missing one.
 Args parseArgs(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "make_sim_bag: %s needs a value\n", k.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    auto number = [&]() -> double {
-      const std::string v = value();
-      char* end = nullptr;
-      const double d = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !std::isfinite(d)) {
-        std::fprintf(stderr, "make_sim_bag: %s: '%s' is not a number\n", k.c_str(), v.c_str());
-        std::exit(2);
-      }
-      return d;
-    };
-    if (k == "--world") a.world = value();
-    else if (k == "--poses") a.poses = value();
-    else if (k == "--output") a.output = value();
-    else if (k == "--truth") a.truth = value();
-    else if (k == "--encoding") a.encoding = value();
-    else if (k == "--compressed-format") a.compressed_format = value();
-    else if (k == "--camera-info") a.camera_info = value();
-    else if (k == "--focal-length-mm") a.focal_length_mm = number();
-    else if (k == "--pixel-size-um") a.pixel_size_um = number();
-    else if (k == "--seed") a.seed = static_cast<std::uint64_t>(number());
-    else if (k == "--no-capture-log") a.capture_log = false;
-    else if (k == "--plan-kind") a.plan_kind = value();
-    else if (k == "--rate") a.rate = number();
-    else if (k == "--start-time") a.start_time = number();
-    else if (k == "--settle") a.settle = number();
-    else if (k == "--hold") a.hold = number();
-    else if (k == "--max-velocity-deg") a.max_velocity_deg = number();
-    else if (k == "--acceleration-deg") a.acceleration_deg = number();
-    else if (k == "--threads") a.threads = static_cast<int>(number());
-    else if (k == "--jpeg-quality") a.jpeg_quality = static_cast<int>(number());
-    else if (k == "--quiet") a.quiet = true;
-    else if (k == "-h" || k == "--help") usage(0);
-    else {
-      std::fprintf(stderr, "make_sim_bag: unknown argument '%s'\n", k.c_str());
-      usage(2);
+  double seed = 0;
+  po::options_description opts(
+      "usage: make_sim_bag --world SIM_WORLD.yaml --poses FILE --output BAG [options]\n"
+      "Poses file: `camera outer_rad inner_rad [segment] [moving]` per line, '#' comments.\n\noptions");
+  opts.add_options()
+      ("world", po::value<std::string>(&a.world), "the sim world YAML (required)")
+      ("poses", po::value<std::string>(&a.poses), "the poses file (required)")
+      ("output", po::value<std::string>(&a.output), "the bag to write (required)")
+      ("encoding", po::value<std::string>(&a.encoding), "mono8 (default), mono16, bgr8, rgb8, bayer_rggb8, compressed")
+      ("compressed-format", po::value<std::string>(&a.compressed_format), "png (default) or jpeg (with --encoding compressed)")
+      ("jpeg-quality", po::value<int>(&a.jpeg_quality), "JPEG quality (95)")
+      ("camera-info", po::value<std::string>(&a.camera_info), "nominal (data-sheet K, default), zeros, none")
+      ("focal-length-mm", po::value<double>(&a.focal_length_mm), "data-sheet focal length for the nominal K (3.6)")
+      ("pixel-size-um", po::value<double>(&a.pixel_size_um), "data-sheet pixel pitch for the nominal K (3.0)")
+      ("seed", po::value<double>(&seed), "noise seed (default: the sim world's seed)")
+      ("truth", po::value<std::string>(&a.truth), "also write the true intrinsics and mounts (YAML)")
+      ("no-capture-log", "no /sequencer/plan or /sequencer/capture_log (a plain `rosbag record`)")
+      ("plan-kind", po::value<std::string>(&a.plan_kind), "plan kind recorded in /sequencer/plan (custom)")
+      ("rate", po::value<double>(&a.rate), "joint state rate, Hz (100)")
+      ("start-time", po::value<double>(&a.start_time), "first stamp, seconds since the epoch (1700000000)")
+      ("settle", po::value<double>(&a.settle), "wait after a move before the exposure, s (0.5)")
+      ("hold", po::value<double>(&a.hold), "still time after the exposure, s (0.1)")
+      ("max-velocity-deg", po::value<double>(&a.max_velocity_deg), "per-axis velocity limit, deg/s (10)")
+      ("acceleration-deg", po::value<double>(&a.acceleration_deg), "per-axis acceleration, deg/s^2 (20)")
+      ("threads", po::value<int>(&a.threads), "render threads (0 = all cores)")
+      ("quiet", "no progress output")
+      ("help,h", "this help");
+  po::variables_map vm;
+  try {
+    po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::fprintf(stderr, "make_sim_bag: %s (try --help)\n", e.what());
+    std::exit(2);
+  }
+  if (vm.count("help")) {
+    std::cout << opts << "\n";
+    std::exit(0);
+  }
+  a.capture_log = !vm.count("no-capture-log");
+  a.quiet = vm.count("quiet") > 0;
+  for (const double v : {a.focal_length_mm, a.pixel_size_um, seed, a.rate, a.start_time, a.settle, a.hold,
+                         a.max_velocity_deg, a.acceleration_deg}) {
+    if (!std::isfinite(v)) {
+      std::fprintf(stderr, "make_sim_bag: a numeric option is not finite\n");
+      std::exit(2);
     }
   }
-  if (a.world.empty() || a.poses.empty() || a.output.empty()) usage(2);
+  if (seed < 0) {
+    std::fprintf(stderr, "make_sim_bag: --seed must not be negative\n");
+    std::exit(2);
+  }
+  a.seed = static_cast<std::uint64_t>(seed);
+  if (a.world.empty() || a.poses.empty() || a.output.empty()) {
+    std::fprintf(stderr, "make_sim_bag: --world, --poses and --output are required\n");
+    std::cerr << opts << "\n";
+    std::exit(2);
+  }
   const std::vector<std::string> encodings{"mono8", "mono16", "bgr8", "rgb8", "bayer_rggb8", "compressed"};
   if (std::find(encodings.begin(), encodings.end(), a.encoding) == encodings.end()) {
     std::fprintf(stderr, "make_sim_bag: --encoding: '%s' is not one of mono8, mono16, bgr8, rgb8, bayer_rggb8, compressed\n",
@@ -629,32 +622,33 @@ int run(const Args& args) {
     }
     if (args.capture_log) {
       const PoseLine& p = poses[i];
-      turntable_calibration_msgs::SequencerProgress log;
+      turntable_calibration_msgs::CaptureRecord log;
       log.header.stamp = ros::Time(stamp);
       log.header.frame_id = p.camera;
+      log.camera = p.camera;
+      log.segment = p.segment;
       log.pose_index = static_cast<int>(i) + 1;
       log.pose_count = static_cast<int>(poses.size());
-      log.camera = p.camera;
-      log.outer = p.outer;
-      log.inner = p.inner;
-      log.segment = p.segment;
-      log.elapsed = stamp - args.start_time;
-      log.remaining = (caps.back().stamp - stamp);
-      log.state = "captured";
       char key[160];
       std::snprintf(key, sizeof(key), "%s/%s/%+.4f/%+.4f", p.segment.c_str(), p.camera.c_str(), p.outer * 180 / M_PI,
                     p.inner * 180 / M_PI);
       char pose_id[128];
       std::snprintf(pose_id, sizeof(pose_id), "%s/%s/%04d", p.segment.c_str(), p.camera.c_str(), static_cast<int>(i) + 1);
+      log.key = key;
+      log.pose_id = pose_id;
+      log.plan_digest = "sim";
+      log.outer = p.outer;
+      log.inner = p.inner;
       double q[2], dq[2];
       traj.state(caps[i].settle_stamp, q, dq);
-      std::ostringstream m;
-      m << "{\"format\": 1, \"key\": \"" << jsonEscape(key) << "\", \"pose_id\": \"" << jsonEscape(pose_id)
-        << "\", \"plan_digest\": \"sim\", \"image_seq\": " << h.seq << ", \"image_stamp_ns\": " << h.stamp.toNSec()
-        << ", \"triggered\": true, \"measured_outer\": " << fmt("%.12g", q[0]) << ", \"measured_inner\": "
-        << fmt("%.12g", q[1]) << ", \"settle_stamp_ns\": " << ros::Time(caps[i].settle_stamp).toNSec()
-        << ", \"attempts\": 1}";
-      log.message = m.str();
+      log.measured_outer = q[0];
+      log.measured_inner = q[1];
+      log.settle_stamp = ros::Time(caps[i].settle_stamp);
+      log.image_seq = h.seq;
+      log.triggered = true;
+      log.attempts = 1;
+      log.elapsed = stamp - args.start_time;
+      log.remaining = (caps.back().stamp - stamp);
       bag.write("/sequencer/capture_log", ros::Time(receive + 0.002), log);
     }
     if (!args.quiet && (i + 1 == frames.size() || (i + 1) % 50 == 0)) {

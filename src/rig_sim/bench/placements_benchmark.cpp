@@ -15,6 +15,7 @@
 #include "turntable_calibration_core/calibration.h"
 #include "turntable_calibration_core/pose.h"
 
+#include <boost/program_options.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -63,21 +64,42 @@ int main(int argc, char** argv) {
   double noise_px = 0.05, scale_sigma = 0.0;
   bool encoder_noise = false;
   std::vector<Design> designs;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) { std::cerr << a << " needs a value\n"; std::exit(2); }
-      return argv[++i];
-    };
-    if (a == "--seeds") seeds = std::stoi(next());
-    else if (a == "--noise") noise_px = std::stod(next());
-    else if (a == "--scale-sigma") scale_sigma = std::stod(next());
-    else if (a == "--encoder-noise") encoder_noise = true;
-    else if (a == "--grid") {
-      const std::string g = next();
-      if (std::sscanf(g.c_str(), "%dx%d", &n_outer, &n_inner) != 2) { std::cerr << "--grid OxI, e.g. 7x5\n"; return 2; }
-    } else if (a == "--design") {
-      const std::string d = next();
+  {
+    namespace po = boost::program_options;
+    std::string grid;
+    std::vector<std::string> design_args;
+    po::options_description opts(
+        "usage: placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI] "
+        "[--design name=p1+p2]... [--scale-sigma S] [--encoder-noise]\n\noptions");
+    opts.add_options()
+        ("world", po::value<std::string>(&world_path), "the sim world (also the positional argument)")
+        ("seeds", po::value<int>(&seeds), "noise seeds per design (10)")
+        ("noise", po::value<double>(&noise_px), "corner noise, px (0.05)")
+        ("scale-sigma", po::value<double>(&scale_sigma), "encoder scale error sigma (0)")
+        ("encoder-noise", "add the sim world's encoder noise")
+        ("grid", po::value<std::string>(&grid), "OxI poses per camera, e.g. 7x5")
+        ("design", po::value<std::vector<std::string>>(&design_args)->composing(), "name=p1+p2 (repeat)")
+        ("help,h", "this help");
+    po::positional_options_description pos;
+    pos.add("world", 1);
+    po::variables_map vm;
+    try {
+      po::store(po::command_line_parser(argc, argv).options(opts).positional(pos).run(), vm);
+      po::notify(vm);
+    } catch (const po::error& e) {
+      std::cerr << "placements_benchmark: " << e.what() << " (try --help)\n";
+      return 2;
+    }
+    if (vm.count("help")) {
+      std::cout << opts << "\n";
+      return 0;
+    }
+    encoder_noise = vm.count("encoder-noise") > 0;
+    if (!grid.empty() && std::sscanf(grid.c_str(), "%dx%d", &n_outer, &n_inner) != 2) {
+      std::cerr << "--grid OxI, e.g. 7x5\n";
+      return 2;
+    }
+    for (const auto& d : design_args) {
       const auto eq = d.find('=');
       if (eq == std::string::npos) { std::cerr << "--design name=p1+p2\n"; return 2; }
       Design ds{d.substr(0, eq), {}};
@@ -85,12 +107,7 @@ int main(int argc, char** argv) {
       std::string p;
       while (std::getline(ss, p, '+')) ds.placements.push_back(p);
       designs.push_back(ds);
-    } else if (a == "-h" || a == "--help") {
-      std::cout << "usage: placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI] "
-                   "[--design name=p1+p2]... [--scale-sigma S] [--encoder-noise]\n";
-      return 0;
-    } else if (!a.empty() && a[0] != '-') world_path = a;
-    else { std::cerr << "unknown option " << a << "\n"; return 2; }
+    }
   }
   if (designs.empty())
     designs = {{"one", {"mid"}}, {"two", {"near", "far"}}, {"four", {"near_left", "near_right", "far_left", "far_right"}}};

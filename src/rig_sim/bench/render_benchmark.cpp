@@ -4,6 +4,8 @@
 #include "../test/corner_check.h"
 #include "rig_sim/renderer.h"
 
+#include <boost/program_options.hpp>
+#include <iostream>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -21,10 +23,28 @@ static double msSince(Clock::time_point t0) {
 int main(int argc, char** argv) {
   std::string world_path = RIG_SIM_DEFAULT_WORLD, png_dir;
   int frames = 10;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--png") && i + 1 < argc) png_dir = argv[++i];
-    else world_path = argv[i];
+  {
+    namespace po = boost::program_options;
+    po::options_description opts("usage: render_benchmark [sim_world.yaml] [--frames N] [--png DIR]\n\noptions");
+    opts.add_options()
+        ("world", po::value<std::string>(&world_path), "the sim world (also the positional argument)")
+        ("frames", po::value<int>(&frames), "frames per pose (10)")
+        ("png", po::value<std::string>(&png_dir), "write the frames as PNG into DIR")
+        ("help,h", "this help");
+    po::positional_options_description pos;
+    pos.add("world", 1);
+    po::variables_map vm;
+    try {
+      po::store(po::command_line_parser(argc, argv).options(opts).positional(pos).run(), vm);
+      po::notify(vm);
+    } catch (const po::error& e) {
+      std::fprintf(stderr, "render_benchmark: %s (try --help)\n", e.what());
+      return 2;
+    }
+    if (vm.count("help")) {
+      std::cout << opts << "\n";
+      return 0;
+    }
   }
   cv::setNumThreads(1);
   try {

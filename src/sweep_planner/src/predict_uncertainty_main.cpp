@@ -8,18 +8,45 @@
 
 #include "turntable_calibration_core/exceptions.h"
 
+#include <boost/program_options.hpp>
+
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 
 int main(int argc, char** argv) {
   using namespace sweep_planner;
-  if (argc < 2 || argc > 3 || std::string(argv[1]) == "--help") {
-    std::cerr << "usage: predict_uncertainty REQUEST.json [ANSWER.json]\n";
+  namespace po = boost::program_options;
+  std::string request_path, answer_path;
+  po::options_description opts(
+      "usage: predict_uncertainty REQUEST.json [ANSWER.json]\n"
+      "Answers a request (JSON or YAML; README.md has the schema) as JSON in ANSWER.json or on stdout.\n"
+      "Modes: predict, select, simulate. Exit codes: 0 done, 2 bad request or arguments, 1 other failure.\n\noptions");
+  opts.add_options()
+      ("request", po::value<std::string>(&request_path), "the request file (also the first positional argument)")
+      ("answer", po::value<std::string>(&answer_path), "where the answer goes (also the second; default: stdout)")
+      ("help,h", "this help");
+  po::positional_options_description pos;
+  pos.add("request", 1).add("answer", 1);
+  po::variables_map vm;
+  try {
+    po::store(po::command_line_parser(argc, argv).options(opts).positional(pos).run(), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::cerr << "predict_uncertainty: " << e.what() << " (try --help)\n";
+    return 2;
+  }
+  if (vm.count("help")) {
+    std::cout << opts << "\n";
+    return 0;
+  }
+  if (request_path.empty()) {
+    std::cerr << "predict_uncertainty: a request file is required\n" << opts << "\n";
     return 2;
   }
   std::string out;
   try {
-    const Request q = loadRequest(argv[1]);
+    const Request q = loadRequest(request_path);
     if (q.mode == "predict") {
       if (q.method == "core") {
         out = toJson(predict(q.rig, q.poses), q.rig);
@@ -60,17 +87,17 @@ int main(int argc, char** argv) {
     std::cerr << "predict_uncertainty: " << e.what() << "\n";
     return 1;
   }
-  if (argc == 3) {
-    const std::string tmp = std::string(argv[2]) + ".tmp";
+  if (!answer_path.empty()) {
+    const std::string tmp = answer_path + ".tmp";
     {
       std::ofstream f(tmp);
       f << out << "\n";
       if (!f) {
-        std::cerr << "predict_uncertainty: cannot write " << argv[2] << "\n";
+        std::cerr << "predict_uncertainty: cannot write " << answer_path << "\n";
         return 1;
       }
     }
-    std::rename(tmp.c_str(), argv[2]);
+    std::rename(tmp.c_str(), answer_path.c_str());
   } else {
     std::cout << out << std::endl;
   }

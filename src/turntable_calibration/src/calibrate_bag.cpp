@@ -5,33 +5,29 @@
 //
 // Exit codes: 0 calibrated; 1 cannot calibrate (reason printed); 2 bad arguments or configuration;
 // 3 unreadable bag.
+#include "turntable_calibration/bag_repair.h"
 #include "turntable_calibration/calibration_config.h"
 #include "turntable_calibration/calibration_session.h"
 #include "turntable_calibration/console.h"
+#include "turntable_calibration/message_adapter.h"
 #include "turntable_calibration/results_io.h"
 
 #include <turntable_calibration_core/exceptions.h>
-#include <turntable_calibration_msgs/SequencerProgress.h>
 
-#include <cv_bridge/cv_bridge.h>
-#include <opencv2/imgcodecs.hpp>
+#include <boost/program_options.hpp>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
-#include <sensor_msgs/CompressedImage.h>
-#include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
-#include <sensor_msgs/image_encodings.h>
 
-#include <sys/stat.h>
-#include <unistd.h>
-
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -39,127 +35,72 @@ using namespace turntable_calibration;
 
 namespace {
 
+namespace po = boost::program_options;
+
 struct Args {
   std::vector<std::string> bags;
   std::string config, output, observations;
   int threads = 0;
 };
 
-void usage(FILE* f) {
-  std::fprintf(f,
-               "usage: calibrate_bag --bag FILE [--bag FILE ...] --config FILE --output DIR [--threads N]\n"
-               "       calibrate_bag --observations FILE --config FILE --output DIR\n"
-               "Calibrates the turntable rig offline from bags (sequencer bags or plain `rosbag record` of the\n"
-               "joint states and the images); writes calibration.yaml, camera_info YAMLs, a Kalibr camchain and\n"
-               "the observations into DIR. No ROS master is needed.\n");
-}
-
+// Exits 0 after --help, 2 on an unknown option, a bad value or a missing one.
 Args parseArgs(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "calibrate_bag: %s needs a value\n", k.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (k == "--bag") a.bags.push_back(value());
-    else if (k == "--config") a.config = value();
-    else if (k == "--output") a.output = value();
-    else if (k == "--observations") a.observations = value();
-    else if (k == "--threads") a.threads = std::atoi(value().c_str());
-    else if (k == "-h" || k == "--help") { usage(stdout); std::exit(0); }
-    else {
-      std::fprintf(stderr, "calibrate_bag: unknown argument '%s'\n", k.c_str());
-      usage(stderr);
-      std::exit(2);
-    }
+  po::options_description opts(
+      "usage: calibrate_bag --bag FILE [--bag FILE ...] --config FILE --output DIR [--threads N]\n"
+      "       calibrate_bag --observations FILE --config FILE --output DIR\n"
+      "Calibrates the turntable rig offline from bags (sequencer bags or plain `rosbag record` of the\n"
+      "joint states and the images); writes calibration.yaml, camera_info YAMLs, a Kalibr camchain and\n"
+      "the observations into DIR. No ROS master is needed.\n\noptions");
+  opts.add_options()
+      ("bag", po::value<std::vector<std::string>>(&a.bags)->composing(), "a bag to read (repeat for several)")
+      ("observations", po::value<std::string>(&a.observations), "solve again from a saved observations.yaml instead")
+      ("config", po::value<std::string>(&a.config), "the calibration configuration YAML (required)")
+      ("output", po::value<std::string>(&a.output), "the folder the results go to (required)")
+      ("threads", po::value<int>(&a.threads), "detection threads (default: the configuration's detection_threads)")
+      ("help,h", "this help");
+  po::variables_map vm;
+  try {
+    po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
+    po::notify(vm);
+  } catch (const po::error& e) {
+    std::fprintf(stderr, "calibrate_bag: %s (try --help)\n", e.what());
+    std::exit(2);
+  }
+  if (vm.count("help")) {
+    std::cout << opts << "\n";
+    std::exit(0);
   }
   if ((a.bags.empty() && a.observations.empty()) || a.config.empty() || a.output.empty()) {
-    usage(stderr);
+    std::fprintf(stderr, "calibrate_bag: --config, --output and --bag or --observations are required\n");
+    std::cerr << opts << "\n";
+    std::exit(2);
+  }
+  if (a.threads < 0) {
+    std::fprintf(stderr, "calibrate_bag: --threads must not be negative (0: the configuration's)\n");
     std::exit(2);
   }
   return a;
 }
 
 // Opens a bag; an unindexed bag (the recorder was killed before closing it) or a truncated one
-// (an interrupted copy) is reindexed into a temporary copy with `rosbag reindex`, and what is
-// readable is used.
-std::unique_ptr<rosbag::Bag> openBag(const std::string& path, std::vector<std::string>* temp_files) {
-  struct stat st;
-  if (stat(path.c_str(), &st) != 0) throw std::runtime_error(path + ": no such file");
-  if (st.st_size == 0) throw std::runtime_error(path + ": the file is empty (0 bytes), not a bag");
-  {
-    char head[13] = {0};
-    FILE* f = std::fopen(path.c_str(), "rb");
-    const size_t n = f ? std::fread(head, 1, sizeof(head), f) : 0;
-    if (f) std::fclose(f);
-    if (n < sizeof(head) || std::string(head, sizeof(head)) != "#ROSBAG V2.0\n")
-      throw std::runtime_error(path + ": not a ROS bag (format 2.0): its first line is not '#ROSBAG V2.0'");
+// (an interrupted copy) is reindexed into a temporary copy by reindex_bag, and what is readable
+// is used.
+std::unique_ptr<ReadableBag> openBag(const std::string& path) {
+  auto bag = std::make_unique<ReadableBag>(path);
+  if (!bag->problem().empty()) {
+    std::fprintf(stderr, "%s: %s; reindexed a copy and using what is readable\n", path.c_str(), bag->problem().c_str());
+    rosbag::View v(bag->bag());
+    std::fprintf(stderr, "%s: %u messages readable after reindexing (%.1f s of data); the rest of the file is lost\n",
+                 path.c_str(), v.size(), v.size() ? (v.getEndTime() - v.getBeginTime()).toSec() : 0.0);
   }
-  auto bag = std::make_unique<rosbag::Bag>();
-  std::string problem;
-  try {
-    bag->open(path, rosbag::bagmode::Read);
-    return bag;
-  } catch (const rosbag::BagUnindexedException&) {
-    problem = "the bag is not indexed (the recorder was stopped before closing it)";
-  } catch (const rosbag::BagException& e) {
-    problem = std::string("the bag is truncated or damaged (") + e.what() + ")";
-  }
-  std::fprintf(stderr, "%s: %s; reindexing a copy and using what is readable\n", path.c_str(), problem.c_str());
-  char dir_tmpl[] = "/tmp/calibrate_bag_XXXXXX";
-  if (!mkdtemp(dir_tmpl)) throw std::runtime_error("cannot create a temporary folder");
-  temp_files->push_back(dir_tmpl);
-  const std::string dir = dir_tmpl;
-  const std::string copy = dir + "/reindexed.bag";
-  const std::string cmd = "cp '" + path + "' '" + copy + "' && mkdir -p '" + dir + "/out' && rosbag reindex --output-dir '" +
-                          dir + "/out' '" + copy + "' >/dev/null 2>&1";
-  if (std::system(cmd.c_str()) != 0)
-    throw std::runtime_error(path + ": " + problem + ", and rosbag reindex could not repair it");
-  bag = std::make_unique<rosbag::Bag>();
-  try {
-    bag->open(dir + "/out/reindexed.bag", rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error(path + ": unreadable even after reindexing: " + e.what());
-  }
-  rosbag::View v(*bag);
-  std::fprintf(stderr, "%s: %u messages readable after reindexing (%.1f s of data); the rest of the file is lost\n",
-               path.c_str(), v.size(), v.size() ? (v.getEndTime() - v.getBeginTime()).toSec() : 0.0);
   return bag;
 }
 
-cv::Mat decodeImage(const rosbag::MessageInstance& m, double* stamp, std::string* error) {
-  try {
-    if (auto img = m.instantiate<sensor_msgs::Image>()) {
-      *stamp = img->header.stamp.toSec();
-      const std::string& enc = img->encoding;
-      if (enc == sensor_msgs::image_encodings::MONO16 || enc == sensor_msgs::image_encodings::TYPE_16UC1)
-        return cv_bridge::toCvCopy(img)->image;  // toGray8 scales 16-bit
-      if (sensor_msgs::image_encodings::isBayer(enc) || sensor_msgs::image_encodings::isColor(enc) ||
-          enc == sensor_msgs::image_encodings::MONO8 || enc == sensor_msgs::image_encodings::TYPE_8UC1)
-        return cv_bridge::toCvCopy(img, sensor_msgs::image_encodings::MONO8)->image;
-      return cv_bridge::toCvCopy(img)->image;
-    }
-    if (auto ci = m.instantiate<sensor_msgs::CompressedImage>()) {
-      *stamp = ci->header.stamp.toSec();
-      cv::Mat img = cv::imdecode(ci->data, cv::IMREAD_GRAYSCALE);
-      if (img.empty()) *error = "compressed image could not be decoded (format '" + ci->format + "')";
-      return img;
-    }
-    *error = "unsupported message type " + m.getDataType();
-  } catch (const std::exception& e) {
-    *error = std::string("image could not be converted: ") + e.what();
-  }
-  return cv::Mat();
-}
-
-std::string describeBag(const std::vector<std::unique_ptr<rosbag::Bag>>& bags) {
+std::string describeBag(const std::vector<std::unique_ptr<ReadableBag>>& bags) {
   std::map<std::string, std::pair<std::string, size_t>> topics;
   for (const auto& b : bags) {
-    rosbag::View v(*b);
+    rosbag::View v(b->bag());
     for (const auto* c : v.getConnections()) topics[c->topic].first = c->datatype;
     for (const auto& m : v) ++topics[m.getTopic()].second;
   }
@@ -187,15 +128,10 @@ int run(const Args& args) {
     std::fprintf(stderr, "%zu observations of %zu cameras read from %s\n", data.observations.size(), data.cameras.size(),
                  args.observations.c_str());
   } else {
-    // Reindexed copies of truncated bags, removed on every way out.
-    struct TempDirs : std::vector<std::string> {
-      ~TempDirs() {
-        for (const auto& t : *this) std::system(("rm -rf '" + t + "'").c_str());
-      }
-    } temps;
-    std::vector<std::unique_ptr<rosbag::Bag>> bags;
+    // Reindexed copies of damaged bags are removed with the ReadableBag, on every way out.
+    std::vector<std::unique_ptr<ReadableBag>> bags;
     try {
-      for (const auto& b : args.bags) bags.push_back(openBag(b, &temps));
+      for (const auto& b : args.bags) bags.push_back(openBag(b));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
       return 3;
@@ -203,7 +139,7 @@ int run(const Args& args) {
     // Which topics are there?
     std::set<std::string> present;
     for (const auto& b : bags) {
-      rosbag::View v(*b);
+      rosbag::View v(b->bag());
       for (const auto* c : v.getConnections()) present.insert(c->topic);
     }
     // A bag of `rosbag record /camN/image_raw/compressed` for a configured /camN/image_raw: use
@@ -238,35 +174,25 @@ int run(const Args& args) {
     for (const auto& b : bags) {
       std::vector<std::string> topics{config.joint_states_topic, config.capture_log_topic};
       for (const auto& c : config.cameras) topics.push_back(c.camera_info_topic);
-      rosbag::View v(*b, rosbag::TopicQuery(topics));
+      rosbag::View v(b->bag(), rosbag::TopicQuery(topics));
       for (const auto& m : v) {
         if (m.getTopic() == config.joint_states_topic) {
-          auto js = m.instantiate<sensor_msgs::JointState>();
-          if (!js) continue;
-          int io = -1, ii = -1;
-          for (size_t k = 0; k < js->name.size(); ++k) {
-            if (js->name[k] == config.outer_joint) io = static_cast<int>(k);
-            if (js->name[k] == config.inner_joint) ii = static_cast<int>(k);
-          }
-          if (io < 0 || ii < 0 || js->position.size() < js->name.size()) {
+          auto msg = m.instantiate<sensor_msgs::JointState>();
+          if (!msg) continue;
+          std::string problem;
+          auto js = decodeJointState(*msg, config.outer_joint, config.inner_joint, &problem);
+          if (!js) {
             ++bad_joint_msgs;
-            if (joint_problem.empty()) {
-              joint_problem = "joint states without '" + config.outer_joint + "' and '" + config.inner_joint + "' (names:";
-              for (const auto& n : js->name) joint_problem += " " + n;
-              joint_problem += ")";
-            }
+            if (joint_problem.empty()) joint_problem = problem;
             continue;
           }
-          double t = js->header.stamp.toSec();
-          if (t == 0.0) { ++zero_stamps; t = m.getTime().toSec(); }
-          const double vo = js->velocity.size() > static_cast<size_t>(io) ? js->velocity[io] : 0.0;
-          const double vi = js->velocity.size() > static_cast<size_t>(ii) ? js->velocity[ii] : 0.0;
-          session.joints().add(t, js->position[io], js->position[ii], vo, vi);
+          if (js->stamp == 0.0) { ++zero_stamps; js->stamp = m.getTime().toSec(); }
+          session.joints().add(js->stamp, js->outer, js->inner, js->outer_velocity, js->inner_velocity);
         } else if (m.getTopic() == config.capture_log_topic) {
-          auto p = m.instantiate<turntable_calibration_msgs::SequencerProgress>();
-          if (!p || p->state != "captured") continue;
-          const int c = config.cameraIndex(p->camera);
-          if (c >= 0 && !p->segment.empty()) session.setPlacement(c, p->header.stamp.toSec(), p->segment);
+          const auto e = decodeMessageCaptureRecord(m);  // CaptureRecord, or the old SequencerProgress
+          if (!e) continue;
+          const int c = config.cameraIndex(e->camera);
+          if (c >= 0 && !e->segment.empty()) session.setPlacement(c, e->image_stamp, e->segment);
         } else {
           auto ci = m.instantiate<sensor_msgs::CameraInfo>();
           if (!ci) continue;
@@ -292,7 +218,7 @@ int run(const Args& args) {
     std::vector<std::string> itopics;
     for (const auto& c : config.cameras) itopics.push_back(c.image_topic);
     size_t total = 0;
-    for (const auto& b : bags) total += rosbag::View(*b, rosbag::TopicQuery(itopics)).size();
+    for (const auto& b : bags) total += rosbag::View(b->bag(), rosbag::TopicQuery(itopics)).size();
     const int threads = args.threads > 0 ? args.threads : config.detection_threads;
     DetectionPool pool(config.placements, config.detection, threads);
     ProgressBar bar("detecting", total);
@@ -300,13 +226,12 @@ int run(const Args& args) {
     std::map<std::pair<int, long long>, int> seen;
     int duplicate_images = 0;
     for (const auto& b : bags) {
-      rosbag::View v(*b, rosbag::TopicQuery(itopics));
+      rosbag::View v(b->bag(), rosbag::TopicQuery(itopics));
       for (const auto& m : v) {
         const int c = image_topic[m.getTopic()];
         session.countImage(c);
-        double stamp = 0.0;
-        std::string error;
-        cv::Mat img = decodeImage(m, &stamp, &error);
+        DecodedImage decoded = decodeMessageImage(m);  // the adapter the node uses too
+        double stamp = decoded.stamp;
         if (stamp == 0.0) stamp = m.getTime().toSec();
         ++read;
         if (++seen[{c, std::llround(stamp * 1e9)}] > 1) {
@@ -314,16 +239,16 @@ int run(const Args& args) {
           bar.update(read);
           continue;
         }
-        if (img.empty()) {
+        if (decoded.gray.empty()) {
           DetectionRecord d;
           d.camera = c;
           d.stamp = stamp;
-          d.reason = error.empty() ? "empty image" : error;
+          d.reason = m.getTopic() + ": " + decoded.error;
           session.addDetection(d);
         } else {
           char id[128];
           std::snprintf(id, sizeof(id), "%s@%.6f", config.cameras[c].name.c_str(), stamp);
-          pool.submit(c, stamp, id, std::move(img));
+          pool.submit(c, stamp, id, std::move(decoded.gray));
         }
         for (auto& d : pool.takeResults()) session.addDetection(d);
         bar.update(read, std::to_string(pool.processed()) + " detected");

@@ -1,6 +1,7 @@
 #include "turntable_calibration/calibration_node.h"
 
 #include "turntable_calibration/console.h"
+#include "turntable_calibration/message_adapter.h"
 #include "turntable_calibration/results_io.h"
 
 #include <turntable_calibration_core/detection.h>
@@ -53,6 +54,10 @@ CalibrationNode::CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : nh
   readParameters();
   session_ = std::make_unique<CalibrationSession>(config_);
   dropped_.assign(config_.cameras.size(), 0);
+  undecodable_.assign(config_.cameras.size(), 0);
+  raw_seen_.reset(new std::atomic<bool>[config_.cameras.size()]);
+  compressed_announced_.reset(new std::atomic<bool>[config_.cameras.size()]);
+  for (size_t c = 0; c < config_.cameras.size(); ++c) raw_seen_[c] = compressed_announced_[c] = false;
   pool_ = std::make_unique<DetectionPool>(config_.placements, config_.detection, threads_, 32);
   if (publish_debug_) {
     debug_pub_ = it_.advertise("calibration/debug_image", 1);
@@ -70,16 +75,17 @@ CalibrationNode::CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : nh
   if (fileExists(output_dir_ + "/calibration.yaml")) broadcastExisting(output_dir_ + "/calibration.yaml");
 
   joint_sub_ = nh_.subscribe(config_.joint_states_topic, 1000, &CalibrationNode::jointStateCallback, this);
+  subscribeImages();
   for (size_t c = 0; c < config_.cameras.size(); ++c) {
     const int ci = static_cast<int>(c);
-    image_subs_.push_back(it_.subscribe(config_.cameras[c].image_topic, 10,
-                                        [this, ci](const sensor_msgs::ImageConstPtr& m) { imageCallback(ci, m); }));
     info_subs_.push_back(nh_.subscribe<sensor_msgs::CameraInfo>(
         config_.cameras[c].camera_info_topic, 2,
         [this, ci](const sensor_msgs::CameraInfo::ConstPtr& m) { cameraInfoCallback(ci, m); }));
   }
   progress_sub_ = nh_.subscribe("/sequencer/progress", 10, &CalibrationNode::progressCallback, this);
-  log_sub_ = nh_.subscribe(config_.capture_log_topic, 100, &CalibrationNode::captureLogCallback, this);
+  // CaptureRecord, or the SequencerProgress of an older sequencer / bag: the adapter reads both.
+  log_sub_ = nh_.subscribe<topic_tools::ShapeShifter>(config_.capture_log_topic, 100,
+                                                      &CalibrationNode::captureLogCallback, this);
   status_pub_ = nh_.advertise<turntable_calibration_msgs::CalibrationStatus>("calibration/status", 1, true);
   solve_srv_ = nh_.advertiseService("calibration/solve", &CalibrationNode::solveService, this);
   status_timer_ = nh_.createTimer(ros::Duration(1.0), &CalibrationNode::statusTimer, this);
@@ -110,6 +116,16 @@ void CalibrationNode::readParameters() {
   pnh_.param("resume", resume_, true);
   pnh_.param("publish_debug_image", publish_debug_, true);
   pnh_.param("detection_threads", threads_, config_.detection_threads);
+  // image_transport's parameter name. Debian packages no compressed image_transport plugin, so the
+  // node does not go through image_transport: it reads sensor_msgs/CompressedImage itself.
+  pnh_.param<std::string>("image_transport", image_transport_, "auto");
+  if (image_transport_ != "auto" && image_transport_ != "raw" && image_transport_ != "compressed") {
+    ROS_FATAL("parameter ~image_transport: '%s' is not supported: use raw (the configured image topics), "
+              "compressed (<image_topic>/compressed, sensor_msgs/CompressedImage) or auto (the default: raw, and "
+              "<image_topic>/compressed while the raw topic has no publisher)",
+              image_transport_.c_str());
+    throw std::runtime_error("unsupported ~image_transport '" + image_transport_ + "'");
+  }
   if (output_dir_.empty()) {
     ROS_FATAL("parameter ~output_dir must not be empty");
     throw std::runtime_error("empty ~output_dir");
@@ -117,45 +133,76 @@ void CalibrationNode::readParameters() {
 }
 
 void CalibrationNode::jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg) {
-  int io = -1, ii = -1;
-  for (size_t k = 0; k < msg->name.size(); ++k) {
-    if (msg->name[k] == config_.outer_joint) io = static_cast<int>(k);
-    if (msg->name[k] == config_.inner_joint) ii = static_cast<int>(k);
-  }
-  if (io < 0 || ii < 0 || msg->position.size() < msg->name.size()) {
-    ROS_WARN_THROTTLE(10.0, "%s: joint states without '%s' and '%s'; ignored", config_.joint_states_topic.c_str(),
-                      config_.outer_joint.c_str(), config_.inner_joint.c_str());
+  std::string problem;
+  const auto js = decodeJointState(*msg, config_.outer_joint, config_.inner_joint, &problem);
+  if (!js) {
+    ROS_WARN_THROTTLE(10.0, "%s: %s; ignored", config_.joint_states_topic.c_str(), problem.c_str());
     return;
   }
-  const double vo = msg->velocity.size() > static_cast<size_t>(io) ? msg->velocity[io] : 0.0;
-  const double vi = msg->velocity.size() > static_cast<size_t>(ii) ? msg->velocity[ii] : 0.0;
   std::lock_guard<std::mutex> lk(mutex_);
-  if (!session_->joints().add(msg->header.stamp.toSec(), msg->position[io], msg->position[ii], vo, vi))
+  if (!session_->joints().add(js->stamp, js->outer, js->inner, js->outer_velocity, js->inner_velocity))
     ROS_WARN_THROTTLE(10.0, "%s: joint state with a duplicate stamp or NaN/inf angles ignored", config_.joint_states_topic.c_str());
 }
 
-void CalibrationNode::imageCallback(int camera, const sensor_msgs::ImageConstPtr& msg) {
-  cv::Mat gray;
-  try {
-    const std::string& enc = msg->encoding;
-    if (enc == sensor_msgs::image_encodings::MONO16) gray = toGray8(cv_bridge::toCvShare(msg)->image);
-    else gray = cv_bridge::toCvCopy(msg, sensor_msgs::image_encodings::MONO8)->image;
-  } catch (const std::exception& e) {
-    ROS_WARN_THROTTLE(5.0, "%s: image with encoding '%s' cannot be converted: %s", config_.cameras[camera].image_topic.c_str(),
-                      msg->encoding.c_str(), e.what());
+void CalibrationNode::subscribeImages() {
+  for (size_t c = 0; c < config_.cameras.size(); ++c) {
+    const int ci = static_cast<int>(c);
+    const std::string& topic = config_.cameras[c].image_topic;
+    if (image_transport_ != "compressed")
+      image_subs_.push_back(nh_.subscribe<topic_tools::ShapeShifter>(
+          topic, 10, [this, ci](const topic_tools::ShapeShifter::ConstPtr& m) { imageCallback(ci, false, m); }));
+    if (image_transport_ != "raw")
+      compressed_subs_.push_back(nh_.subscribe<topic_tools::ShapeShifter>(
+          topic + "/compressed", 10,
+          [this, ci](const topic_tools::ShapeShifter::ConstPtr& m) { imageCallback(ci, true, m); }));
+  }
+  ROS_INFO("images: %s", image_transport_ == "raw"          ? "the configured topics"
+                         : image_transport_ == "compressed" ? "<image_topic>/compressed (sensor_msgs/CompressedImage)"
+                                                            : "the configured topics, or <image_topic>/compressed "
+                                                              "while the topic has no publisher");
+}
+
+void CalibrationNode::imageCallback(int camera, bool compressed_topic, const topic_tools::ShapeShifter::ConstPtr& msg) {
+  const std::string& name = config_.cameras[camera].name;
+  const std::string topic = config_.cameras[camera].image_topic + (compressed_topic ? "/compressed" : "");
+  if (image_transport_ == "auto") {
+    if (!compressed_topic) {
+      raw_seen_[camera] = true;
+    } else {
+      // The raw topic wins when it is there (a camera publishing both sends each frame twice).
+      if (raw_seen_[camera] || image_subs_[camera].getNumPublishers() > 0) return;
+      if (!compressed_announced_[camera].exchange(true))
+        ROS_INFO("%s: %s has no publisher; using %s (%s)", name.c_str(), config_.cameras[camera].image_topic.c_str(),
+                 topic.c_str(), msg->getDataType().c_str());
+    }
+  }
+  const DecodedImage d = decodeMessageImage(*msg);
+  if (d.gray.empty()) {
+    int n;
+    {
+      std::lock_guard<std::mutex> lk(mutex_);
+      session_->countImage(camera);
+      DetectionRecord r;
+      r.camera = camera;
+      r.stamp = d.stamp;
+      r.reason = topic + ": " + d.error;
+      session_->addDetection(r);
+      n = ++undecodable_[camera];
+    }
+    ROS_WARN_THROTTLE(5.0, "%s: %s; image at %.3f not used (%d such image(s) of %s so far)", topic.c_str(),
+                      d.error.c_str(), d.stamp, n, name.c_str());
     return;
   }
   {
     std::lock_guard<std::mutex> lk(mutex_);
     session_->countImage(camera);
   }
-  const double stamp = msg->header.stamp.toSec();
   char id[128];
-  std::snprintf(id, sizeof(id), "%s@%.6f", config_.cameras[camera].name.c_str(), stamp);
-  if (!pool_->trySubmit(camera, stamp, id, gray)) {
+  std::snprintf(id, sizeof(id), "%s@%.6f", name.c_str(), d.stamp);
+  if (!pool_->trySubmit(camera, d.stamp, id, d.gray)) {
     std::lock_guard<std::mutex> lk(mutex_);
     ++dropped_[camera];
-    ROS_WARN_THROTTLE(2.0, "%s: detection is behind (queue full); image at %.3f skipped", config_.cameras[camera].name.c_str(), stamp);
+    ROS_WARN_THROTTLE(2.0, "%s: detection is behind (queue full); image at %.3f skipped", name.c_str(), d.stamp);
   }
 }
 
@@ -166,12 +213,13 @@ void CalibrationNode::cameraInfoCallback(int camera, const sensor_msgs::CameraIn
   session_->addCameraInfo(camera, msg->width, msg->height, K, msg->D);
 }
 
-void CalibrationNode::captureLogCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg) {
-  if (msg->state != "captured") return;
-  const int c = config_.cameraIndex(msg->camera);
-  if (c < 0 || msg->segment.empty()) return;
+void CalibrationNode::captureLogCallback(const topic_tools::ShapeShifter::ConstPtr& msg) {
+  const auto e = decodeMessageCaptureRecord(*msg);
+  if (!e) return;
+  const int c = config_.cameraIndex(e->camera);
+  if (c < 0 || e->segment.empty()) return;
   std::lock_guard<std::mutex> lk(mutex_);
-  session_->setPlacement(c, msg->header.stamp.toSec(), msg->segment);
+  session_->setPlacement(c, e->image_stamp, e->segment);
 }
 
 void CalibrationNode::progressCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg) {

@@ -207,6 +207,11 @@ PreparedData CalibrationSession::prepare() const {
   for (const auto& d : sorted) {
     auto& st = P.stats[d.camera];
     const std::string& cam = config_.cameras[d.camera].name;
+    if (!d.found && d.width == 0) {  // never decoded (the message adapter says why): no size to compare
+      ++st.no_board;
+      P.rejections.push_back({cam, d.stamp, d.reason});
+      continue;
+    }
     if (width[d.camera] == 0) { width[d.camera] = d.width; height[d.camera] = d.height; }
     if (d.width != width[d.camera] || d.height != height[d.camera]) {
       P.rejections.push_back({cam, d.stamp, "image size " + std::to_string(d.width) + "x" + std::to_string(d.height) +

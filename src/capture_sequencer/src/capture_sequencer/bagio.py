@@ -4,17 +4,20 @@ Layout (see the package README): every recorded topic keeps its name; the sequen
   /sequencer/plan         std_msgs/String, JSON, once at the start (the plan, the rig, the arguments,
                           and for a resumed run the bags and pose keys it continues from)
   /sequencer/progress     turntable_calibration_msgs/SequencerProgress, each state change
-  /sequencer/capture_log  turntable_calibration_msgs/SequencerProgress with state "captured", one per
-                          confirmed capture; header.stamp = the image stamp, message = JSON details
+  /sequencer/capture_log  turntable_calibration_msgs/CaptureRecord, one per confirmed capture;
+                          header.stamp = the image stamp. Bags written before CaptureRecord hold
+                          SequencerProgress with state "captured" and the details as JSON in
+                          `message`: capture_record() reads both.
 
 Durability: chunks are small, and after every confirmed capture (and once a second) the open chunk
 is closed and the file flushed, so a kill loses at most the last second of joint states; the bag is
-then unindexed, and read_resume_state() reindexes it (keeping a copy <bag>.orig.bag, like
-`rosbag reindex`).
+then unindexed, and read_resume_state() reindexes it with turntable_calibration's reindex_bag (the
+suite's one reindex; the original is kept as <bag>.orig.bag, like `rosbag reindex`).
 """
 import json
 import os
 import shutil
+import subprocess
 import threading
 
 import rosbag
@@ -22,7 +25,8 @@ import rosbag
 PLAN_TOPIC = "/sequencer/plan"
 PROGRESS_TOPIC = "/sequencer/progress"
 CAPTURE_LOG_TOPIC = "/sequencer/capture_log"
-LOG_FORMAT = 1
+LOG_FORMAT = 1            # of the /sequencer/plan record
+OLD_LOG_TYPE = "turntable_calibration_msgs/SequencerProgress"
 
 
 class ResumeError(RuntimeError):
@@ -72,38 +76,77 @@ class BagRecorder:
                 self._bag.close()
 
 
+def reindex_helper():
+    """The path of turntable_calibration's reindex_bag (the one reindex of damaged bags)."""
+    import roslib.packages
+    try:
+        path = roslib.packages.find_node("turntable_calibration", "reindex_bag")
+    except Exception as e:  # noqa: BLE001 - rospkg raises assorted errors for a missing package
+        raise ResumeError("the reindex helper turntable_calibration/reindex_bag cannot be found: %s" % e)
+    if not path:
+        raise ResumeError("the reindex helper turntable_calibration/reindex_bag is not installed")
+    return path[0]
+
+
+def reindex_copy(damaged, repaired):
+    """Runs `reindex_bag DAMAGED REPAIRED` (argv, no shell); DAMAGED is not modified."""
+    p = subprocess.run([reindex_helper(), damaged, repaired], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       text=True)
+    if p.returncode != 0:
+        raise ResumeError(p.stderr.strip() or "reindex_bag failed with exit code %d" % p.returncode)
+
+
 def _open_readable(path):
-    """Opens a bag for reading; reindexes it in place first if a kill left it unindexed."""
+    """Opens a bag for reading. A damaged one (unindexed: a kill; truncated: an interrupted copy) is
+    moved to <stem>.orig.bag and its reindexed copy takes its place."""
     if not os.path.isfile(path):
         raise ResumeError("%s: no such bag" % path)
     if os.path.getsize(path) == 0:
         raise ResumeError("%s: the bag is empty (0 bytes)" % path)
+    with open(path, "rb") as f:
+        if f.read(13) != b"#ROSBAG V2.0\n":
+            raise ResumeError("%s: not a ROS bag (format 2.0): its first line is not '#ROSBAG V2.0'" % path)
     try:
         return rosbag.Bag(path, "r"), False
-    except rosbag.ROSBagUnindexedException:
+    except Exception:  # noqa: BLE001 - unindexed, truncated: rosbag raises assorted errors
         pass
-    except rosbag.ROSBagException as e:
-        raise ResumeError("%s: not a readable bag: %s" % (path, e))
-    except Exception as e:  # noqa: BLE001 - rosbag raises assorted errors on corrupt files
-        raise ResumeError("%s: not a readable bag: %s" % (path, e))
     backup = os.path.splitext(path)[0] + ".orig.bag"
     if not os.path.exists(backup):
         shutil.copyfile(path, backup)
     try:
-        with rosbag.Bag(path, "a", allow_unindexed=True) as b:
-            for _ in b.reindex():
-                pass
+        reindex_copy(backup, path)
         return rosbag.Bag(path, "r"), True
     except Exception as e:  # noqa: BLE001
-        raise ResumeError("%s: unindexed and could not be reindexed: %s (original kept as %s)"
-                          % (path, e, backup))
+        raise ResumeError("%s: damaged and could not be reindexed: %s (original kept as %s)" % (path, e, backup))
+
+
+def capture_record(msg):
+    """The dict of one capture-log message: a CaptureRecord, or the old SequencerProgress with
+    state "captured" and JSON details (None for its other states). Keys: pose_index, pose_count,
+    camera, segment, outer, inner (planned), image_stamp (s), image_stamp_ns, key, pose_id,
+    plan_digest, image_seq, triggered, measured_outer, measured_inner, settle_stamp_ns, attempts."""
+    if msg._type == OLD_LOG_TYPE:
+        if msg.state != "captured":
+            return None
+        try:
+            rec = json.loads(msg.message) if msg.message else {}
+        except ValueError:
+            rec = {}
+    else:
+        rec = {"key": msg.key, "pose_id": msg.pose_id, "plan_digest": msg.plan_digest,
+               "image_seq": msg.image_seq, "image_stamp_ns": msg.header.stamp.to_nsec(),
+               "triggered": msg.triggered, "measured_outer": msg.measured_outer,
+               "measured_inner": msg.measured_inner, "settle_stamp_ns": msg.settle_stamp.to_nsec(),
+               "attempts": msg.attempts}
+    rec.update({"pose_index": msg.pose_index, "pose_count": msg.pose_count, "camera": msg.camera,
+                "segment": msg.segment, "outer": msg.outer, "inner": msg.inner,
+                "image_stamp": msg.header.stamp.to_sec()})
+    return rec
 
 
 def read_capture_log(path):
-    """(plan record dict or None, [capture record dicts], reindexed?) of a sequencer bag.
-
-    Each capture record holds the typed fields of the capture_log message (pose_index, camera,
-    segment, outer, inner, image_stamp) merged with its JSON details."""
+    """(plan record dict or None, [capture record dicts], reindexed?) of a sequencer bag; the
+    records as capture_record() gives them."""
     bag, reindexed = _open_readable(path)
     plan, captures = None, []
     try:
@@ -113,15 +156,10 @@ def read_capture_log(path):
                     plan = json.loads(msg.data)
                 except ValueError as e:
                     raise ResumeError("%s: %s is not valid JSON: %s" % (path, PLAN_TOPIC, e))
-            elif topic == CAPTURE_LOG_TOPIC and msg.state == "captured":
-                try:
-                    rec = json.loads(msg.message) if msg.message else {}
-                except ValueError:
-                    rec = {}
-                rec.update({"pose_index": msg.pose_index, "camera": msg.camera, "segment": msg.segment,
-                            "outer": msg.outer, "inner": msg.inner,
-                            "image_stamp": msg.header.stamp.to_sec()})
-                captures.append(rec)
+            elif topic == CAPTURE_LOG_TOPIC:
+                rec = capture_record(msg)
+                if rec is not None:
+                    captures.append(rec)
     finally:
         bag.close()
     return plan, captures, reindexed

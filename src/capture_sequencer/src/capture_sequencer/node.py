@@ -186,7 +186,7 @@ class Sequencer:
         import rospy
         from sensor_msgs.msg import CameraInfo, Image, JointState
         from std_msgs.msg import String
-        from turntable_calibration_msgs.msg import SequencerProgress
+        from turntable_calibration_msgs.msg import CaptureRecord, SequencerProgress
         self.rospy = rospy
         self.args, self.argv_args = args, argv_args
         self.rig, self.plan = rig, plan
@@ -197,13 +197,14 @@ class Sequencer:
         self.poses = plan.poses()
         self.todo = [p for p in self.poses if p.key not in self.done_keys]
         self.SequencerProgress = SequencerProgress
+        self.CaptureRecord = CaptureRecord
         self.t0 = time.time()
         self.captured_now = 0
         self.pose_times = []
 
         self.bag = bagio.BagRecorder(bag_path)
         self.pub_progress = rospy.Publisher("~progress", SequencerProgress, queue_size=10, latch=True)
-        self.pub_log = rospy.Publisher("~capture_log", SequencerProgress, queue_size=100, latch=True)
+        self.pub_log = rospy.Publisher("~capture_log", CaptureRecord, queue_size=100, latch=True)
         self.pub_plan = rospy.Publisher("~plan", String, queue_size=1, latch=True)
 
         self.watch = {c: ImageWatch() for c in rig.cameras}
@@ -449,13 +450,17 @@ class Sequencer:
             self.bag.close()
 
     def _log_capture(self, pose, stamp, seq, triggered, result, attempts):
-        details = {"format": bagio.LOG_FORMAT, "key": pose.key, "pose_id": pose.pose_id,
-                   "plan_digest": self.plan.digest(), "image_seq": int(seq),
-                   "image_stamp_ns": int(stamp.to_nsec()), "triggered": triggered,
-                   "measured_outer": result.outer, "measured_inner": result.inner,
-                   "settle_stamp_ns": int(result.stamp.to_nsec()), "attempts": attempts}
-        m = self._progress_msg(pose, "captured", json.dumps(details), stamp=stamp)
+        p = self._progress_msg(pose, "captured", "", stamp=stamp)
+        m = self.CaptureRecord()
+        m.header.stamp = stamp
         m.header.frame_id = pose.camera
+        m.camera, m.segment, m.pose_index, m.pose_count = pose.camera, pose.segment, pose.index + 1, len(self.poses)
+        m.key, m.pose_id, m.plan_digest = pose.key, pose.pose_id, self.plan.digest()
+        m.outer, m.inner = pose.outer, pose.inner
+        m.measured_outer, m.measured_inner = result.outer, result.inner
+        m.settle_stamp = result.stamp
+        m.image_seq, m.triggered, m.attempts = int(seq), bool(triggered), int(attempts)
+        m.elapsed, m.remaining = p.elapsed, p.remaining
         self.bag.write(bagio.CAPTURE_LOG_TOPIC, m, self._now(stamp), durable=True)
         if not self.rospy.is_shutdown():
             self.pub_log.publish(m)

@@ -14,9 +14,11 @@
 #include <image_transport/image_transport.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
-#include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 #include <tf2_ros/static_transform_broadcaster.h>
+#include <topic_tools/shape_shifter.h>
+
+#include <atomic>
 
 #include <memory>
 #include <mutex>
@@ -34,10 +36,13 @@ class CalibrationNode {
  private:
   void readParameters();
   void jointStateCallback(const sensor_msgs::JointState::ConstPtr& msg);
-  void imageCallback(int camera, const sensor_msgs::ImageConstPtr& msg);
+  /// Images of either type (the message adapter decodes them), from the configured topic or,
+  /// when that has no publisher, from <topic>/compressed.
+  void imageCallback(int camera, bool compressed_topic, const topic_tools::ShapeShifter::ConstPtr& msg);
+  void subscribeImages();
   void cameraInfoCallback(int camera, const sensor_msgs::CameraInfo::ConstPtr& msg);
   void progressCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg);
-  void captureLogCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg);
+  void captureLogCallback(const topic_tools::ShapeShifter::ConstPtr& msg);
   bool solveService(turntable_calibration_msgs::Solve::Request& req, turntable_calibration_msgs::Solve::Response& res);
   void statusTimer(const ros::TimerEvent&);
   void debugImage(const DetectionRecord& d, const cv::Mat& image);
@@ -55,6 +60,7 @@ class CalibrationNode {
 
   ros::NodeHandle nh_, pnh_;
   std::string config_path_, output_dir_;
+  std::string image_transport_ = "auto";  // ~image_transport: auto, raw or compressed
   bool auto_solve_ = true, resume_ = true, publish_debug_ = true;
   int threads_ = 0;
   CalibrationConfig config_;
@@ -64,6 +70,8 @@ class CalibrationNode {
   std::mutex mutex_;     // guards session_ and the counters
   std::mutex solve_mutex_;
   std::vector<int> dropped_;
+  std::vector<int> undecodable_;              // per camera: images the adapter could not decode
+  std::unique_ptr<std::atomic<bool>[]> raw_seen_, compressed_announced_;
   std::string state_ = "collecting", message_;
   double last_rms_ = 0.0;
   bool solved_for_done_ = false;
@@ -71,7 +79,7 @@ class CalibrationNode {
 
   image_transport::ImageTransport it_;
   ros::Subscriber joint_sub_, progress_sub_, log_sub_;
-  std::vector<image_transport::Subscriber> image_subs_;
+  std::vector<ros::Subscriber> image_subs_, compressed_subs_;
   std::vector<ros::Subscriber> info_subs_;
   ros::Publisher status_pub_;
   image_transport::Publisher debug_pub_;
