@@ -57,10 +57,10 @@ def read_bag(path):
             topics[topic] = topics.get(topic, 0) + 1
             if topic == "/sequencer/capture_log":
                 assert msg._type == "turntable_calibration_msgs/CaptureRecord", msg._type
-                logs.append(dict(key=msg.key, pose_id=msg.pose_id, attempts=msg.attempts, pose_index=msg.pose_index,
-                                 camera=msg.camera, segment=msg.segment, outer=msg.outer, inner=msg.inner,
-                                 stamp=msg.header.stamp.to_nsec(), image_seq=msg.image_seq,
-                                 frame_id=msg.header.frame_id))
+                from capture_sequencer import bagio
+                d = bagio.capture_record(msg)
+                d.update(stamp=msg.header.stamp.to_nsec(), frame_id=msg.header.frame_id)
+                logs.append(d)
             elif topic == "/sequencer/plan":
                 plan = json.loads(msg.data)
             elif topic == "/sequencer/progress":
