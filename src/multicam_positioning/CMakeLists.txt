@@ -8,6 +8,8 @@ find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
 find_package(yaml-cpp REQUIRED)
 find_package(Boost REQUIRED COMPONENTS program_options)
+# The node only: the calibration's ROS message adapter (images in every encoding).
+find_package(turntable_calibration REQUIRED)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -37,7 +39,8 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 
 # The node (thin over the library) and the static tf publisher of a calibration.yaml.
 add_executable(positioning_node src/positioning_node.cpp src/positioning_node_main.cpp)
-target_link_libraries(positioning_node ${PROJECT_NAME} ${catkin_LIBRARIES})
+target_include_directories(positioning_node SYSTEM PRIVATE ${turntable_calibration_INCLUDE_DIRS})
+target_link_libraries(positioning_node ${PROJECT_NAME} ${catkin_LIBRARIES} ${turntable_calibration_LIBRARIES})
 add_executable(calibration_tf_publisher src/calibration_tf_publisher.cpp)
 target_link_libraries(calibration_tf_publisher ${PROJECT_NAME} ${catkin_LIBRARIES})
 

@@ -12,6 +12,7 @@
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
   <depend>rig_sim</depend>
+  <depend>turntable_calibration</depend>  <!-- the positioning node's image decoding -->
   <depend>roscpp</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>

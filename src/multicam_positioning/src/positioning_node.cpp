@@ -1,8 +1,8 @@
 #include "multicam_positioning/positioning_node.h"
 
+#include <turntable_calibration/message_adapter.h>
 #include <turntable_calibration_core/detection.h>
 
-#include <cv_bridge/cv_bridge.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <std_msgs/String.h>
@@ -166,12 +166,10 @@ void PositioningNode::imageCallback(const sensor_msgs::ImageConstPtr& msg, int c
   Set& set = setFor(msg->header.stamp);
   const ros::Time key = set.stamp;
   Correspondences& c = set.cameras[camera];
-  cv::Mat gray;
-  try {
-    gray = turntable_calibration::toGray8(cv_bridge::toCvShare(msg)->image);
-  } catch (const std::exception& e) {
-    setStatus("warn", cameras_[camera] + ": cannot convert the image (" + msg->encoding + "): " + e.what());
-  }
+  // The calibration's message adapter: the same encodings as the calibration node and calibrate_bag.
+  const turntable_calibration::DecodedImage decoded = turntable_calibration::decodeImage(*msg);
+  const cv::Mat& gray = decoded.gray;
+  if (gray.empty()) setStatus("warn", cameras_[camera] + ": cannot convert the image: " + decoded.error);
   if (!gray.empty()) {
     for (const auto& b : targets_.boards) {
       const auto d = turntable_calibration::detectCheckerboard(gray, b.board);
