@@ -9,6 +9,7 @@ find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core calib3d)
 find_package(yaml-cpp REQUIRED)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -36,7 +37,7 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 # package's config/validation_sim.yaml.
 get_filename_component(RIG_SIM_SHARE_DIR "${rig_sim_DIR}/.." ABSOLUTE)
 add_executable(paper_validation tools/paper_validation.cpp)
-target_link_libraries(paper_validation ${PROJECT_NAME} ${catkin_LIBRARIES} yaml-cpp)
+target_link_libraries(paper_validation ${PROJECT_NAME} ${catkin_LIBRARIES} yaml-cpp Boost::program_options)
 target_compile_options(paper_validation PRIVATE -Wall -Wextra)
 target_compile_definitions(paper_validation PRIVATE
   MP_DEFAULT_SIM_WORLD="${RIG_SIM_SHARE_DIR}/config/sim_world.yaml"

@@ -11,6 +11,7 @@
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
+  <depend>turntable_calibration</depend>  <!-- the positioning node's image decoding -->
   <depend>roscpp</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>

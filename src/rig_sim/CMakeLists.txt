@@ -6,6 +6,7 @@ find_package(catkin REQUIRED COMPONENTS turntable_calibration_core)
 find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(yaml-cpp REQUIRED)
+find_package(Boost REQUIRED COMPONENTS program_options)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -33,7 +34,7 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 # Benchmark (DESIGN.md §6.4: a program that prints figures, not a timed test):
 #   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR]
 add_executable(render_benchmark bench/render_benchmark.cpp)
-target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
+target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
 # The default sim worlds of the tools are the installed copies (below): no path into the sources.
 set(RIG_SIM_INSTALLED_CONFIG "${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/config")
 target_compile_definitions(render_benchmark PRIVATE
@@ -42,7 +43,7 @@ target_compile_definitions(render_benchmark PRIVATE
 # Camera-to-camera accuracy against the number of board placements (issue 10):
 #   rosrun rig_sim placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI]
 add_executable(placements_benchmark bench/placements_benchmark.cpp)
-target_link_libraries(placements_benchmark ${PROJECT_NAME} ${OpenCV_LIBS})
+target_link_libraries(placements_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
 target_compile_definitions(placements_benchmark PRIVATE
   RIG_SIM_DEFAULT_PLACEMENTS_WORLD="${RIG_SIM_INSTALLED_CONFIG}/sim_world_placements.yaml")
 
@@ -59,7 +60,7 @@ add_executable(make_sim_bag tools/make_sim_bag.cpp)
 target_include_directories(make_sim_bag PRIVATE ${rosbag_INCLUDE_DIRS} ${cv_bridge_INCLUDE_DIRS}
   ${sensor_msgs_INCLUDE_DIRS} ${std_msgs_INCLUDE_DIRS} ${turntable_calibration_msgs_INCLUDE_DIRS})
 target_link_libraries(make_sim_bag ${PROJECT_NAME} ${rosbag_LIBRARIES} ${cv_bridge_LIBRARIES} ${OpenCV_LIBS}
-  Threads::Threads)
+  Threads::Threads Boost::program_options)
 target_compile_options(make_sim_bag PRIVATE -Wall -Wextra)
 add_dependencies(make_sim_bag ${turntable_calibration_msgs_EXPORTED_TARGETS})
 

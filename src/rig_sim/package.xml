@@ -24,5 +24,6 @@
   <exec_depend>std_msgs</exec_depend>
   <build_depend>turntable_calibration_msgs</build_depend>
   <exec_depend>turntable_calibration_msgs</exec_depend>
+  <depend>boost</depend>
   <test_depend>gtest</test_depend>
 </package>
