@@ -79,7 +79,7 @@ def bags(tmp_path_factory):
                     for j in (-1, 0, 1):
                         f.write("%s %.9f %.9f %s\n" % (cam, math.radians(centre + 3.0 * i), math.radians(3.0 * j), seg))
     new = d / "typed.bag"
-    rc, so, se = run(["rosrun", "rig_camera", "make_sim_bag", "--world", WORLD, "--poses", poses, "--output", new,
+    rc, so, se = run(["rosrun", "rig_sim", "make_sim_bag", "--world", WORLD, "--poses", poses, "--output", new,
                       "--seed", "7", "--quiet"])
     assert rc == 0, se
     (d / "config.yaml").write_text(CONFIG)
@@ -158,7 +158,7 @@ def test_damaged_bag_under_a_quoted_path_is_reindexed_by_the_one_helper(bags, tm
 
 def test_tools_list_their_flags_and_refuse_bad_ones(tmp_path):
     tools = [("turntable_calibration", "calibrate_bag", ["--bag", "--config", "--output", "--observations", "--threads"]),
-             ("rig_camera", "make_sim_bag", ["--world", "--poses", "--output", "--encoding", "--no-capture-log"]),
+             ("rig_sim", "make_sim_bag", ["--world", "--poses", "--output", "--encoding", "--no-capture-log"]),
              ("sweep_planner", "predict_uncertainty", ["--request", "--answer"]),
              ("multicam_positioning", "paper_validation", ["--sim-world", "--grid", "--trials"])]
     for pkg, tool, flags in tools:
@@ -171,7 +171,7 @@ def test_tools_list_their_flags_and_refuse_bad_ones(tmp_path):
     rc, so, se = run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", "x.bag", "--config", "c.yaml",
                       "--output", tmp_path / "o", "--threads", "many"], timeout=60)
     assert rc == 2 and "--threads" in se, se
-    rc, so, se = run(["rosrun", "rig_camera", "make_sim_bag", "--world", "w", "--poses", "p", "--output", "o",
+    rc, so, se = run(["rosrun", "rig_sim", "make_sim_bag", "--world", "w", "--poses", "p", "--output", "o",
                       "--rate", "fast"], timeout=60)
     assert rc == 2 and "--rate" in se, se
     rc, so, se = run(["rosrun", "multicam_positioning", "paper_validation", "--trials", "x"], timeout=60)
