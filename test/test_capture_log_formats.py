@@ -160,7 +160,7 @@ def test_tools_list_their_flags_and_refuse_bad_ones(tmp_path):
     tools = [("turntable_calibration", "calibrate_bag", ["--bag", "--config", "--output", "--observations", "--threads"]),
              ("rig_sim", "make_sim_bag", ["--world", "--poses", "--output", "--encoding", "--no-capture-log"]),
              ("sweep_planner", "predict_uncertainty", ["--request", "--answer"]),
-             ("multicam_positioning", "paper_validation", ["--sim-world", "--grid", "--trials"])]
+             ("calibration_validation", "paper_validation", ["--sim-world", "--grid", "--trials"])]
     for pkg, tool, flags in tools:
         rc, so, se = run(["rosrun", pkg, tool, "--help"], timeout=60)
         assert rc == 0, (tool, se)
@@ -174,5 +174,5 @@ def test_tools_list_their_flags_and_refuse_bad_ones(tmp_path):
     rc, so, se = run(["rosrun", "rig_sim", "make_sim_bag", "--world", "w", "--poses", "p", "--output", "o",
                       "--rate", "fast"], timeout=60)
     assert rc == 2 and "--rate" in se, se
-    rc, so, se = run(["rosrun", "multicam_positioning", "paper_validation", "--trials", "x"], timeout=60)
+    rc, so, se = run(["rosrun", "calibration_validation", "paper_validation", "--trials", "x"], timeout=60)
     assert rc == 2 and "--trials" in se, se
