@@ -25,6 +25,7 @@ add_library(${PROJECT_NAME}
   src/pose.cpp
   src/detection.cpp
   src/calibration.cpp
+  src/visibility.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
@@ -48,5 +49,7 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_placements ${PROJECT_NAME})
   catkin_add_gtest(test_detection test/test_detection.cpp test/main.cpp)
   target_link_libraries(test_detection ${PROJECT_NAME})
+  catkin_add_gtest(test_visibility test/test_visibility.cpp test/main.cpp)
+  target_link_libraries(test_visibility ${PROJECT_NAME})
   target_compile_definitions(test_detection PRIVATE TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
 endif()
