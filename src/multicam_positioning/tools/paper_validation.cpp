@@ -23,6 +23,7 @@
 #include <rig_sim/sim_world.h>
 #include <turntable_calibration_core/calibration.h>
 #include <turntable_calibration_core/pose.h>
+#include <turntable_calibration_core/visibility.h>
 
 #include <yaml-cpp/yaml.h>
 
@@ -129,20 +130,22 @@ Config loadConfig(const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 // 1. The turntable calibration on simulated corners.
 
+tc::BoardSpec coreBoard(const rig_sim::BoardSpec& b) {
+  tc::BoardSpec out;
+  out.cols = b.cols;
+  out.rows = b.rows;
+  out.square_size = b.square_size;
+  return out;
+}
+
+// The outer angle (inner 0) that brings the board centre onto the principal point's column in the
+// TRUE world (the core's centred pose), on a 0.25° lattice (the angles the grid is laid around).
 double centredOuter(const rig_sim::SimWorld& w, const rig_sim::CameraSpec& cam) {
-  const auto& b = w.board();
-  const Eigen::Vector3d centre_W(0.5 * (b.cols - 1) * b.square_size, 0.5 * (b.rows - 1) * b.square_size, 0.0);
-  double best = 0.0, best_err = 1e300;
-  for (double o = -80.0; o <= 80.0; o += 0.25) {
-    const Eigen::Vector3d X = w.T_camera_board(cam, o * kDeg, 0.0) * centre_W;
-    if (X.z() <= 0.0) continue;
-    const double err = std::abs(X.x() / X.z());
-    if (err < best_err) {
-      best_err = err;
-      best = o * kDeg;
-    }
-  }
-  return best;
+  const tc::BoardSpec b = coreBoard(w.board());
+  const double o = tc::centredOuter(cam.T_platform_camera, w.board().T_base_board, tc::boardCentre(b), 0.0,
+                                    w.turntable().error_model);
+  const double lattice = 0.25 * kDeg;
+  return std::round(o / lattice) * lattice;
 }
 
 struct TurntableRun {
@@ -173,12 +176,12 @@ TurntableRun turntableCalibration(const rig_sim::SimWorld& w, const Config& cfg,
     }
     int used = 0;
     for (const auto& [outer, inner] : poses) {
-      const auto proj = w.projectCorners(cam, outer, inner);
-      bool ok = true;
-      for (const auto& p : proj)
-        ok = ok && p.in_image && p.uv.x() >= cfg.margin_px && p.uv.y() >= cfg.margin_px &&
-             p.uv.x() <= cam.intrinsics.width - 1 - cfg.margin_px && p.uv.y() <= cam.intrinsics.height - 1 - cfg.margin_px;
-      if (!ok) continue;
+      // The one visibility rule (the core's), on the true world: the whole board by the margin.
+      tc::VisibilityOptions vo;
+      vo.margin_px = cfg.margin_px;
+      const tc::BoardView v =
+          tc::boardView(cam.intrinsics, coreBoard(w.board()), w.T_camera_board(cam, outer, inner), vo);
+      if (!v.visible) continue;
       tc::Observation o;
       o.camera = static_cast<int>(c);
       o.placement = 0;
@@ -186,9 +189,9 @@ TurntableRun turntableCalibration(const rig_sim::SimWorld& w, const Config& cfg,
       o.inner = inner + enc * g(rng);
       o.image_id = cam.name + "_" + std::to_string(used);
       o.stamp = static_cast<double>(obs.size());
-      for (const auto& p : proj) {
-        o.corners.push_back(p.uv + cfg.corner_noise_px * Eigen::Vector2d(g(rng), g(rng)));
-        o.corner_ids.push_back(p.row * w.board().cols + p.col);
+      for (size_t i = 0; i < v.pixels.size(); ++i) {
+        o.corners.push_back(v.pixels[i] + cfg.corner_noise_px * Eigen::Vector2d(g(rng), g(rng)));
+        o.corner_ids.push_back(v.corner_ids[i]);
       }
       obs.push_back(o);
       ++used;

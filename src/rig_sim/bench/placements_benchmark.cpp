@@ -14,6 +14,7 @@
 #include "rig_sim/sim_world.h"
 #include "turntable_calibration_core/calibration.h"
 #include "turntable_calibration_core/pose.h"
+#include "turntable_calibration_core/visibility.h"
 
 #include <chrono>
 #include <cmath>
@@ -38,21 +39,23 @@ struct Design {
   std::vector<std::string> placements;
 };
 
-// The lattice pose (3° steps) that brings the board centre nearest the optical axis (by angle:
-// far off-axis points can map back into the image through the distortion polynomial).
+tc::BoardSpec coreBoard(const rig_sim::BoardSpec& b) {
+  tc::BoardSpec out;
+  out.cols = b.cols;
+  out.rows = b.rows;
+  out.square_size = b.square_size;
+  return out;
+}
+
+// The lattice pose (3° steps) nearest the pose that centres the board in the camera (the core's
+// centred pose, then its nearest lattice pose by angle off the optical axis), as lattice indices.
 std::pair<int, int> centredLatticePose(const rig_sim::SimWorld& w, const rig_sim::CameraSpec& cam, int placement) {
   const auto& b = w.placements()[placement].board;
-  const Eigen::Vector3d centre_W(0.5 * (b.cols - 1) * b.square_size, 0.5 * (b.rows - 1) * b.square_size, 0.0);
-  double best = 1e18;
-  std::pair<int, int> arg{0, 0};
-  for (int a = -30; a <= 30; ++a)
-    for (int i = -20; i <= 20; ++i) {
-      const Eigen::Vector3d X = w.T_camera_board(cam, a * 3.0 * kDeg, i * 3.0 * kDeg, placement) * centre_W;
-      if (X.z() <= 0) continue;
-      const double d = std::atan2(X.head<2>().norm(), X.z());
-      if (d < best) { best = d; arg = {a, i}; }
-    }
-  return arg;
+  const Eigen::Vector3d centre_W = tc::boardCentre(coreBoard(b));
+  const auto& e = w.turntable().error_model;
+  const tc::TurntableAngles c = tc::centredPose(cam.T_platform_camera, b.T_base_board, centre_W, e);
+  const tc::TurntableAngles l = tc::nearestLatticePose(c, 3.0 * kDeg, cam.T_platform_camera, b.T_base_board, centre_W, e);
+  return {static_cast<int>(std::lround(l.outer / (3.0 * kDeg))), static_cast<int>(std::lround(l.inner / (3.0 * kDeg)))};
 }
 
 }  // namespace
@@ -146,12 +149,19 @@ int main(int argc, char** argv) {
                 o.outer = outer + enc * g(rng);
                 o.inner = inner + enc * g(rng);
                 o.image_id = setups[k].name + "/" + cams[ci].name + "/" + std::to_string(obs.size());
-                for (const auto& p : w.projectCorners(cams[ci], outer, inner, pidx[k])) {
-                  if (!p.in_image) continue;
-                  o.corners.push_back(p.uv + noise_px * Eigen::Vector2d(g(rng), g(rng)));
-                  o.corner_ids.push_back(p.row * setups[k].board.cols + p.col);
+                // The core's visibility rule on the truth: the pixel area (margin -0.5 px), partial
+                // boards of at least 8 corners.
+                tc::VisibilityOptions vo;
+                vo.margin_px = -0.5;
+                vo.require_full_board = false;
+                vo.min_corners = 8;
+                const tc::BoardView v = tc::boardView(cams[ci].intrinsics, coreBoard(w.placements()[pidx[k]].board),
+                                                      w.T_camera_board(cams[ci], outer, inner, pidx[k]), vo);
+                for (size_t i = 0; i < v.pixels.size(); ++i) {
+                  o.corners.push_back(v.pixels[i] + noise_px * Eigen::Vector2d(g(rng), g(rng)));
+                  o.corner_ids.push_back(v.corner_ids[i]);
                 }
-                if (o.corners.size() >= 8) obs.push_back(o);
+                if (v.visible) obs.push_back(o);
               }
           }
         std::vector<tc::CameraSetup> cs;

@@ -1,5 +1,7 @@
 #include "rig_sim/sim_world.h"
 
+#include "turntable_calibration_core/visibility.h"
+
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -414,6 +416,7 @@ std::vector<CornerProjection> SimWorld::projectCorners(const CameraSpec& camera,
   const BoardSpec& board = placements_.at(placement).board;
   const Eigen::Isometry3d T_C_W = T_camera_board(camera, outer, inner, placement);
   const auto& in = camera.intrinsics;
+  const double fold_radius = in.monotonicRadius();
   std::vector<CornerProjection> out;
   out.reserve(board.numCorners());
   for (int r = 0; r < board.rows; ++r) {
@@ -421,16 +424,13 @@ std::vector<CornerProjection> SimWorld::projectCorners(const CameraSpec& camera,
       CornerProjection p;
       p.row = r;
       p.col = c;
-      p.in_front = in.project(T_C_W * board.corner(r, c), &p.uv);
-      // A point far outside the image can map back inside through the (polynomial) distortion;
-      // require the undistorted ray to be within the image's field too.
-      p.in_image = p.in_front && p.uv.x() >= -0.5 && p.uv.y() >= -0.5 &&
-                   p.uv.x() <= in.width - 0.5 && p.uv.y() <= in.height - 0.5;
-      if (p.in_image) {
-        const Eigen::Vector3d X = T_C_W * board.corner(r, c);
-        const Eigen::Vector3d ray = in.unproject(p.uv);
-        p.in_image = (ray.head<2>() - X.head<2>() / X.z()).norm() < 1e-6;
-      }
+      const Eigen::Vector3d X = T_C_W * board.corner(r, c);
+      p.in_front = in.project(X, &p.uv);
+      // The core's visibility rule (visibility.h) with the pixel area as the image (margin -0.5
+      // px) and no board-side test: a point far outside the image that maps back inside through
+      // the polynomial distortion (beyond the fold-back radius) is not in the image.
+      p.in_image = turntable_calibration::cornerVisibility(in, X, -0.5, 0.0, fold_radius, nullptr) ==
+                   turntable_calibration::CornerVisibility::kVisible;
       out.push_back(p);
     }
   }

@@ -19,40 +19,7 @@ int main(int argc, char** argv) {
   }
   std::string out;
   try {
-    const Request q = loadRequest(argv[1]);
-    if (q.mode == "predict") {
-      if (q.method == "core") {
-        out = toJson(predict(q.rig, q.poses), q.rig);
-      } else {
-        InformationModel m(q.rig, q.poses);
-        std::vector<int> all(q.poses.size());
-        for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-        Prediction p = m.sigmasFrom(m.information(all));
-        for (size_t k = 0; k < q.poses.size(); ++k) {
-          p.corners_per_pose.push_back(m.corners(static_cast<int>(k)));
-          p.pose_notes.push_back(m.note(static_cast<int>(k)));
-          if (m.corners(static_cast<int>(k)) > 0) { ++p.num_images; p.num_corners += m.corners(static_cast<int>(k)); }
-        }
-        if (q.method == "both") {
-          const Prediction c = predict(q.rig, q.poses);
-          out = "{\"information\": " + toJson(p, q.rig) + ",\n\"core\": " + toJson(c, q.rig) + "}";
-        } else {
-          out = toJson(p, q.rig);
-        }
-      }
-    } else if (q.mode == "select") {
-      InformationModel m(q.rig, q.poses);
-      const Selection s = selectGrid(m, q.select);
-      Prediction verified;
-      if (q.verify && !s.chosen.empty()) {
-        std::vector<PlannedPose> chosen;
-        for (int k : s.chosen) chosen.push_back(q.poses[k]);
-        verified = predict(q.rig, chosen);
-      }
-      out = toJson(s, m, q.poses, q.rig, q.verify && !s.chosen.empty() ? &verified : nullptr);
-    } else {
-      out = toJson(simulate(q.rig, q.poses, q.simulation), q.rig);
-    }
+    out = answerRequest(loadRequest(argv[1]));  // the same code as the Python binding's
   } catch (const turntable_calibration::InvalidInput& e) {
     std::cerr << "predict_uncertainty: " << e.what() << "\n";
     return 2;

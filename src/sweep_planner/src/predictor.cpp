@@ -5,6 +5,7 @@
 #include "turntable_calibration_core/cost_functions.h"
 #include "turntable_calibration_core/exceptions.h"
 #include "turntable_calibration_core/pose.h"
+#include "turntable_calibration_core/visibility.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -80,38 +81,21 @@ tc::Observation exactObservation(const RigDescription& rig, const PlannedPose& p
   o.placement = pose.placement;
   o.outer = pose.outer;
   o.inner = pose.inner;
-  auto say = [&](const std::string& s) {
-    if (why) *why = s;
-    o.corners.clear();
-    o.corner_ids.clear();
-    return o;
-  };
   if (why) why->clear();
-  const Eigen::Isometry3d T_B_P = tc::platformPose(pose.outer, pose.inner, rig.turntable);
-  // The board's printed side faces -z of the board frame: the camera must be on that side.
-  const Eigen::Vector3d c_W = pl.T_base_board.inverse() * (T_B_P * cam.T_platform_camera.translation());
-  if (!(c_W.z() < 0.0)) return say("the camera sees the back of the board");
-  const Eigen::Isometry3d T_C_W = cam.T_platform_camera.inverse() * T_B_P.inverse() * pl.T_base_board;
-  const double r_max = cam.intrinsics.monotonicRadius();
-  const double m = rig.margin_px;
-  int outside = 0;
-  for (int id = 0; id < pl.board.numCorners(); ++id) {
-    const Eigen::Vector3d X = T_C_W * pl.board.cornerPosition(id);
-    Eigen::Vector2d uv;
-    bool ok = X.z() > 1e-3 && std::hypot(X.x() / X.z(), X.y() / X.z()) < r_max && cam.intrinsics.project(X, &uv);
-    ok = ok && uv.x() >= m && uv.y() >= m && uv.x() <= cam.intrinsics.width - 1 - m &&
-         uv.y() <= cam.intrinsics.height - 1 - m;
-    if (!ok) {
-      ++outside;
-      continue;
-    }
-    o.corners.push_back(uv);
-    o.corner_ids.push_back(id);
+  // The one visibility rule (the core's visibility.h), with the nominal kinematics incl. the error
+  // model and the camera's full lens model.
+  tc::VisibilityOptions vo;
+  vo.margin_px = rig.margin_px;
+  vo.require_full_board = rig.require_full_board;
+  const tc::BoardView v =
+      tc::boardView(cam.intrinsics, cam.T_platform_camera, pl.board, pl.T_base_board, pose.outer, pose.inner,
+                    rig.turntable, vo);
+  if (!v.visible) {
+    if (why) *why = v.reason;
+    return o;
   }
-  if (outside > 0 && rig.require_full_board)
-    return say(std::to_string(outside) + " of " + std::to_string(pl.board.numCorners()) +
-               " corners outside the image (margin " + std::to_string(static_cast<int>(m)) + " px)");
-  if (o.corners.size() < 4) return say("fewer than 4 corners inside the image");
+  o.corners = v.pixels;
+  o.corner_ids = v.corner_ids;
   return o;
 }
 

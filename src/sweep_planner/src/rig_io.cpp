@@ -241,6 +241,52 @@ Request loadRequest(const std::string& path) {
   return parseRequest(doc);
 }
 
+Request parseRequestText(const std::string& text, const std::string& source) {
+  YAML::Node doc;
+  try {
+    doc = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw tc::InvalidInput(source + ": cannot parse: " + e.what());
+  }
+  return parseRequest(doc);
+}
+
+std::string answerRequest(const Request& q) {
+  if (q.mode == "predict") {
+    if (q.method == "core") return toJson(predict(q.rig, q.poses), q.rig);
+    InformationModel m(q.rig, q.poses);
+    std::vector<int> all(q.poses.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    Prediction p = m.sigmasFrom(m.information(all));
+    for (size_t k = 0; k < q.poses.size(); ++k) {
+      p.corners_per_pose.push_back(m.corners(static_cast<int>(k)));
+      p.pose_notes.push_back(m.note(static_cast<int>(k)));
+      if (m.corners(static_cast<int>(k)) > 0) {
+        ++p.num_images;
+        p.num_corners += m.corners(static_cast<int>(k));
+      }
+    }
+    if (q.method == "both") {
+      const Prediction c = predict(q.rig, q.poses);
+      return "{\"information\": " + toJson(p, q.rig) + ",\n\"core\": " + toJson(c, q.rig) + "}";
+    }
+    return toJson(p, q.rig);
+  }
+  if (q.mode == "select") {
+    InformationModel m(q.rig, q.poses);
+    const Selection s = selectGrid(m, q.select);
+    Prediction verified;
+    const bool verify = q.verify && !s.chosen.empty();
+    if (verify) {
+      std::vector<PlannedPose> chosen;
+      for (int k : s.chosen) chosen.push_back(q.poses[k]);
+      verified = predict(q.rig, chosen);
+    }
+    return toJson(s, m, q.poses, q.rig, verify ? &verified : nullptr);
+  }
+  return toJson(simulate(q.rig, q.poses, q.simulation), q.rig);
+}
+
 std::string toJson(const Prediction& p, const RigDescription&) {
   std::ostringstream o;
   o << "{" << predictionBody(p) << ",\n  \"corners_per_pose\": " << jvec(p.corners_per_pose) << ",\n  \"pose_notes\": "

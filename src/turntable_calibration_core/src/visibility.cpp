@@ -70,11 +70,22 @@ BoardView boardView(const CameraIntrinsics& K, const BoardSpec& board, const Eig
   }
   const int lost = v.num_behind + v.num_fold_back + v.num_outside;
   if (lost > 0 && options.require_full_board) {
-    v.reason = std::to_string(lost) + " of " + std::to_string(n) + " corners outside the image (margin " +
-               std::to_string(static_cast<int>(options.margin_px)) + " px)";
-    if (v.num_behind > 0 || v.num_fold_back > 0)
-      v.reason += ": " + std::to_string(v.num_behind) + " behind the camera, " + std::to_string(v.num_fold_back) +
-                  " beyond the distortion's fold-back radius";
+    const std::string of = std::to_string(lost) + " of " + std::to_string(n) + " corners ";
+    const std::string margin = " (margin " + std::to_string(static_cast<int>(options.margin_px)) + " px)";
+    if (lost == v.num_outside) {
+      v.reason = of + "outside the image" + margin;
+    } else {
+      v.reason = of + "not visible" + margin + ":";
+      const char* sep = " ";
+      auto part = [&](int k, const char* what) {
+        if (k == 0) return;
+        v.reason += sep + std::to_string(k) + " " + what;
+        sep = ", ";
+      };
+      part(v.num_outside, "outside the image");
+      part(v.num_behind, "behind the camera");
+      part(v.num_fold_back, "beyond the distortion's fold-back radius");
+    }
     return v;
   }
   if (static_cast<int>(v.corner_ids.size()) < options.min_corners) {

@@ -22,6 +22,13 @@ struct Request {
 /// Parses a request; throws turntable_calibration::InvalidInput naming the key.
 Request parseRequest(const YAML::Node& doc);
 Request loadRequest(const std::string& path);
+/// Parses a request from JSON or YAML text (`source` names it in error messages).
+Request parseRequestText(const std::string& text, const std::string& source = "request");
+
+/// Runs a request (predict, select or simulate) and returns its JSON answer: the one entry point of
+/// the predict_uncertainty CLI and of the Python binding (turntable_calibration_py.predictUncertainty).
+/// Throws turntable_calibration::InvalidInput for a bad request, other core errors otherwise.
+std::string answerRequest(const Request& q);
 
 std::string toJson(const Prediction& p, const RigDescription& rig);
 std::string toJson(const Selection& s, const InformationModel& m, const std::vector<PlannedPose>& candidates,
