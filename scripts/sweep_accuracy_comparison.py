@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Planned grid against the paper's plan and the coverage plan (issue 9): prints figures.
 
-    source install/setup.bash   # sweep_planner's predict_uncertainty and capture_sequencer
+    source install/setup.bash   # the core's binding (the predictor in-process) and capture_sequencer
     /usr/bin/python3 scripts/sweep_accuracy_comparison.py [--rig config/rig_nominal.yaml]
         [--world config/sim_world.yaml] [--seeds 10] [--noise-px 0.05]
 
@@ -63,7 +63,7 @@ def evaluate(rig, world, plan, seeds, noise):
     req = {"mode": "simulate", "rig": truth_request(world, noise), "poses": poses,
            "simulate": {"corner_noise_px": noise, "encoder_noise_arcsec": world["turntable"]["encoder_noise_arcsec"],
                         "seeds": list(seeds), "initial_intrinsics": initial}}
-    ans = accuracy.run_predictor(req, timeout=1200)
+    ans = accuracy.run_predictor(req)
     rot, tr, srot, str_, failed = [], [], [], [], 0
     for r in ans["runs"]:
         if not r["ok"] or not r["pairs"]:

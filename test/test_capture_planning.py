@@ -5,6 +5,7 @@ import os
 import sys
 
 import pytest
+import turntable_calibration_py as tcp
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -41,10 +42,12 @@ def test_centred_pose_puts_board_centre_on_principal_point(rig):
     pl = rig.placements[0]
     for cam in rig.cameras:
         b, a = P.centred_pose(rig, cam, pl)
-        uv, z = P.project(rig, cam, pl, b, a, rig.board_centre())
+        T_C_W = tcp.cameraFromBoard(rig.cameras[cam].T_platform_camera, pl.T_base_board, b, a)
+        X = T_C_W[:3, :3] @ rig.board_centre() + T_C_W[:3, 3]
+        uv, ok = P.core_camera(rig, cam).project(X)
         c = rig.cameras[cam]
-        assert z[0] > 0
-        assert abs(uv[0, 0] - c.cx) < 1e-3 and abs(uv[0, 1] - c.cy) < 1e-3
+        assert ok and X[2] > 0
+        assert abs(uv[0] - c.cx) < 1e-3 and abs(uv[1] - c.cy) < 1e-3
     # cam0 looks along +Z at a board on +Z: no rotation needed; cam1 (turned +31° about y) needs a
     # negative outer angle
     assert P.centred_pose(rig, "cam0", pl) == pytest.approx((0.0, 0.0), abs=1e-9)

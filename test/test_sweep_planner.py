@@ -1,6 +1,6 @@
 """Planning the sweep for accuracy (issue 9): the predictor through the planner, the sequencer's dry
 run, plan files, and the report's predicted-against-obtained table. ROS-free (no roscore); needs
-sweep_planner's predict_uncertainty built and the workspace sourced (CMAKE_PREFIX_PATH)."""
+the core's binding turntable_calibration_py (the predictor in-process) built and the workspace sourced."""
 import json
 import math
 import os
@@ -26,7 +26,7 @@ RIG = os.path.join(ROOT, "config", "rig_nominal.yaml")
 
 @pytest.fixture(scope="module")
 def rig():
-    accuracy.find_predictor()  # fails loudly (no skip) when sweep_planner is not built and sourced
+    import turntable_calibration_py  # noqa: F401  fails loudly (no skip) when the binding is not built and sourced
     return load_rig(RIG)
 
 

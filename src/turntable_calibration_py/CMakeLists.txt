@@ -5,12 +5,14 @@ project(turntable_calibration_py)
 # `turntable_calibration_py._core`, installed inside the Python package of the same name
 # (catkin_python_setup), so `import turntable_calibration_py as tcp` works after
 # `source install/setup.bash` with Debian's /usr/bin/python3.
-find_package(catkin REQUIRED COMPONENTS turntable_calibration_core)
+# sweep_planner: the uncertainty predictor (bind_prediction.cpp), a library over the core.
+find_package(catkin REQUIRED COMPONENTS turntable_calibration_core sweep_planner)
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development)
 find_package(pybind11 REQUIRED)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core)
+find_package(yaml-cpp REQUIRED)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -27,7 +29,7 @@ file(GLOB BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/bind
 pybind11_add_module(_core ${BINDING_SOURCES})
 target_include_directories(_core PRIVATE ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS}
   ${CMAKE_CURRENT_SOURCE_DIR}/src/binding)
-target_link_libraries(_core PRIVATE ${catkin_LIBRARIES} Ceres::ceres)
+target_link_libraries(_core PRIVATE ${catkin_LIBRARIES} Ceres::ceres yaml-cpp)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 # The core library lives in the install's lib/ (merged install): find it from the module's folder.
 set_target_properties(_core PROPERTIES

@@ -1,7 +1,7 @@
 """Plan the sweep for accuracy (issue 9): predicted uncertainty before the first capture.
 
-The numbers come from the C++ predictor (sweep_planner's predict_uncertainty), which runs the
-calibration core's own covariance on the exact corners a grid would produce with the NOMINAL rig
+The numbers come from the C++ predictor (sweep_planner, run in-process through the core's binding
+turntable_calibration_py.predictUncertainty), which runs the calibration core's own covariance on the exact corners a grid would produce with the NOMINAL rig
 (config/rig_nominal.yaml: data-sheet intrinsics, rough mounts, the board's rough pose), an assumed
 corner noise, and the same visibility rule as the plans here (every inner corner inside the image by
 planning.margin_px, board facing the camera, within the soft limits).
@@ -18,8 +18,6 @@ import copy
 import json
 import math
 import os
-import subprocess
-import tempfile
 
 import numpy as np
 import yaml
@@ -34,41 +32,20 @@ class PredictorError(RuntimeError):
     """The predictor is missing or failed; the message says what to do."""
 
 
-def find_predictor():
-    """Path of predict_uncertainty: $SWEEP_PREDICTOR, else lib/sweep_planner/ under a prefix of
-    $CMAKE_PREFIX_PATH (a sourced workspace), else the PATH."""
-    env = os.environ.get("SWEEP_PREDICTOR")
-    if env:
-        if os.access(env, os.X_OK):
-            return env
-        raise PredictorError("SWEEP_PREDICTOR=%s is not an executable" % env)
-    for prefix in os.environ.get("CMAKE_PREFIX_PATH", "").split(os.pathsep):
-        for sub in ("lib/sweep_planner", "bin"):
-            p = os.path.join(prefix, sub, "predict_uncertainty")
-            if prefix and os.access(p, os.X_OK):
-                return p
-    for d in os.environ.get("PATH", "").split(os.pathsep):
-        p = os.path.join(d, "predict_uncertainty")
-        if d and os.access(p, os.X_OK):
-            return p
-    raise PredictorError("predict_uncertainty (package sweep_planner) not found: build it "
-                         "(colcon build --packages-up-to sweep_planner) and source the workspace's "
-                         "setup.bash, or set SWEEP_PREDICTOR")
-
-
-def run_predictor(request, timeout=600):
-    """Runs the predictor on a request dict; returns its JSON answer as a dict."""
-    exe = find_predictor()
-    with tempfile.TemporaryDirectory(prefix="sweep_") as d:
-        qin, qout = os.path.join(d, "request.json"), os.path.join(d, "answer.json")
-        with open(qin, "w") as f:
-            json.dump(request, f)
-        r = subprocess.run([exe, qin, qout], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           universal_newlines=True, timeout=timeout)
-        if r.returncode != 0:
-            raise PredictorError("predict_uncertainty failed (exit %d): %s" % (r.returncode, r.stderr.strip()))
-        with open(qout) as f:
-            return json.load(f)
+def run_predictor(request):
+    """Runs the predictor on a request dict in-process (the calibration core's binding,
+    turntable_calibration_py.predictUncertainty: the code of sweep_planner's predict_uncertainty);
+    returns its JSON answer as a dict."""
+    try:
+        import turntable_calibration_py as tcp
+    except ImportError as e:
+        raise PredictorError("the predictor's binding turntable_calibration_py cannot be imported (%s): build it "
+                             "(colcon build --packages-up-to turntable_calibration_py) and source the workspace's "
+                             "setup.bash" % e)
+    try:
+        return json.loads(tcp.predictUncertainty(json.dumps(request)))
+    except tcp.CalibrationError as e:
+        raise PredictorError("the predictor failed: %s" % e)
 
 
 # ---------------------------------------------------------------------------------------------

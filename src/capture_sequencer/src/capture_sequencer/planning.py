@@ -1,10 +1,10 @@
-"""Grid planning for the capture sequencer. ROS-free (numpy only).
+"""Grid planning for the capture sequencer. ROS-free.
 
-Model (DESIGN.md §2): T_B_P(β, α) = RotY(β) · RotX(α) with β the outer and α the inner angle.
-A board corner X_W is seen by camera n at
-    X_C = T_P_C⁻¹ · T_B_P(β, α)⁻¹ · T_B_W · X_W,   u = f·x/z + cx,  v = f·y/z + cy
-with the NOMINAL pinhole model (data-sheet focal length / pixel size, principal point at the image
-centre, no distortion) and the nominal mounts from the rig description.
+What a camera sees at a turntable pose, and the pose that centres the board in it, come from the
+calibration core through its binding (turntable_calibration_py: visibility.h's boardView and
+centredPose, the one rule the predictor and the sim use too), with the NOMINAL rig: data-sheet
+focal length / pixel size, principal point at the image centre, no distortion, the nominal mounts
+and board placements, the ideal turntable.
 
 Two plans:
   paper     per camera and placement an n_outer x n_inner grid at the lattice step, centred on the
@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
+import turntable_calibration_py as tcp
 
-from .rig import Rig, rot_x, rot_y
+from .rig import Rig
 
 
 class PlanningError(ValueError):
@@ -83,45 +84,38 @@ class Plan:
 
 
 # ---------------------------------------------------------------------------------------------
-# Projection with the nominal model
+# What the nominal camera sees (the core's visibility rule, through the binding)
 
 
-def platform_rotation(outer, inner):
-    return rot_y(outer) @ rot_x(inner)
+def core_camera(rig, camera):
+    """The nominal camera as the core's CameraIntrinsics (data sheet, no distortion)."""
+    c = rig.cameras[camera]
+    return tcp.CameraIntrinsics(width=c.width, height=c.height, fx=c.f_px, fy=c.f_px, cx=c.cx, cy=c.cy,
+                                dist=[0.0] * 5)
 
 
-def project(rig, camera, placement, outer, inner, points=None):
-    """Pixel coordinates (N, 2) and depths (N,) of board points (default: the inner corners)."""
-    cam = rig.cameras[camera]
-    X_W = rig.board_points() if points is None else np.atleast_2d(points)
-    T_B_W = placement.T_base_board
-    X_B = X_W @ T_B_W[:3, :3].T + T_B_W[:3, 3]
-    X_P = X_B @ platform_rotation(outer, inner)          # R_B_P⁻¹ X_B (row vectors)
-    R_P_C, t_P_C = cam.T_platform_camera[:3, :3], cam.T_platform_camera[:3, 3]
-    X_C = (X_P - t_P_C) @ R_P_C                          # R_P_C⁻¹ (X_P - t)
-    z = X_C[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        uv = np.stack([cam.f_px * X_C[:, 0] / z + cam.cx, cam.f_px * X_C[:, 1] / z + cam.cy], axis=1)
-    return uv, z
+def core_board(rig):
+    return tcp.BoardSpec(cols=rig.corners_cols, rows=rig.corners_rows, square_size=rig.square_size)
+
+
+def board_view(rig, camera, placement, outer, inner, margin=None, full_board=True, min_corners=4):
+    """What the camera sees of the placement's board at (outer, inner) (rad): a tcp.BoardView with
+    visible, corner_ids, pixels (N, 2) and, when not visible, the reason in words."""
+    opts = tcp.VisibilityOptions(margin_px=rig.margin_px if margin is None else margin,
+                                 require_full_board=full_board, min_corners=min_corners)
+    return tcp.boardView(core_camera(rig, camera), rig.cameras[camera].T_platform_camera, core_board(rig),
+                         placement.T_base_board, outer, inner, tcp.TurntableErrorModel(), opts)
 
 
 def board_fully_visible(rig, camera, placement, outer, inner, margin=None):
     """True when every inner corner is in front of the camera and inside the image by the margin,
     and the camera sees the board's front (the side facing the rig)."""
-    cam = rig.cameras[camera]
-    m = rig.margin_px if margin is None else margin
-    uv, z = project(rig, camera, placement, outer, inner)
-    if np.any(z <= 0.01):
-        return False
-    # camera centre in the board frame must be on the side the board faces (board z < 0)
-    T_B_W = placement.T_base_board
-    c_P = cam.T_platform_camera[:3, 3]
-    c_B = platform_rotation(outer, inner) @ c_P
-    c_W = T_B_W[:3, :3].T @ (c_B - T_B_W[:3, 3])
-    if c_W[2] >= 0:
-        return False
-    return bool(np.all(uv[:, 0] >= m) and np.all(uv[:, 0] <= cam.width - 1 - m)
-                and np.all(uv[:, 1] >= m) and np.all(uv[:, 1] <= cam.height - 1 - m))
+    return board_view(rig, camera, placement, outer, inner, margin).visible
+
+
+def corner_pixels(rig, camera, placement, outer, inner):
+    """Pixels (N, 2) of the board corners inside the image (no margin) at (outer, inner)."""
+    return board_view(rig, camera, placement, outer, inner, margin=0.0, full_board=False, min_corners=0).pixels
 
 
 def within_limits(rig, outer, inner, eps=1e-9):
@@ -130,53 +124,13 @@ def within_limits(rig, outer, inner, eps=1e-9):
 
 
 def centred_pose(rig, camera, placement):
-    """(outer, inner) where the board centre projects onto the principal point (Newton's method
-    on the normalised image coordinates, numeric Jacobian)."""
-    cam = rig.cameras[camera]
-    centre = rig.board_centre()
-
-    def residual(x):
-        uv, z = project(rig, camera, placement, x[0], x[1], centre)
-        if z[0] <= 0:
-            return None
-        return np.array([(uv[0, 0] - cam.cx) / cam.f_px, (uv[0, 1] - cam.cy) / cam.f_px])
-
-    best = None
-    for start in ([0.0, 0.0], [math.pi / 2, 0.0], [-math.pi / 2, 0.0], [math.pi, 0.0]):
-        x = np.array(start)
-        for _ in range(50):
-            r = residual(x)
-            if r is None:
-                break
-            if np.linalg.norm(r) < 1e-12:
-                break
-            J = np.zeros((2, 2))
-            h = 1e-6
-            for k in range(2):
-                dx = np.zeros(2)
-                dx[k] = h
-                rk = residual(x + dx)
-                if rk is None:
-                    break
-                J[:, k] = (rk - r) / h
-            try:
-                step = np.linalg.solve(J, -r)
-            except np.linalg.LinAlgError:
-                break
-            n = np.linalg.norm(step)
-            if n > 0.3:
-                step *= 0.3 / n
-            x = x + step
-        r = residual(x)
-        if r is not None and np.linalg.norm(r) < 1e-9:
-            x = np.array([math.remainder(x[0], 2 * math.pi), math.remainder(x[1], 2 * math.pi)])
-            if best is None or abs(x[0]) + abs(x[1]) < abs(best[0]) + abs(best[1]):
-                best = x
-            break
-    if best is None:
+    """(outer, inner) where the board centre projects onto the principal point (the core's
+    centredPose: the board centre on the optical axis)."""
+    try:
+        return tcp.centredPose(rig.cameras[camera].T_platform_camera, placement.T_base_board, rig.board_centre())
+    except tcp.NoCentredPose:
         raise PlanningError("camera %s, placement %s: no turntable pose brings the board centre onto "
                             "the image centre with the nominal rig description" % (camera, placement.name))
-    return float(best[0]), float(best[1])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -191,7 +145,9 @@ def coverage_stats(rig, camera, placement, angles):
     umin = vmin = float("inf")
     umax = vmax = -float("inf")
     for outer, inner in angles:
-        uv, _ = project(rig, camera, placement, outer, inner)
+        uv = corner_pixels(rig, camera, placement, outer, inner)
+        if not len(uv):
+            continue
         ci = np.clip((uv[:, 0] / cam.width * ncol).astype(int), 0, ncol - 1)
         ri = np.clip((uv[:, 1] / cam.height * nrow).astype(int), 0, nrow - 1)
         hit[ri, ci] = True
@@ -205,7 +161,7 @@ def coverage_stats(rig, camera, placement, angles):
 def _cells_of(rig, camera, placement, outer, inner):
     cam = rig.cameras[camera]
     ncol, nrow = rig.coverage_cells
-    uv, _ = project(rig, camera, placement, outer, inner)
+    uv = corner_pixels(rig, camera, placement, outer, inner)
     ci = np.clip((uv[:, 0] / cam.width * ncol).astype(int), 0, ncol - 1)
     ri = np.clip((uv[:, 1] / cam.height * nrow).astype(int), 0, nrow - 1)
     return set(zip(ri.tolist(), ci.tolist()))

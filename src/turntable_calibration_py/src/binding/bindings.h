@@ -9,5 +9,7 @@ void bind_exceptions(pybind11::module_& m);  // module.cpp
 void bind_camera(pybind11::module_& m);      // bind_camera.cpp: CameraIntrinsics, Jacobians
 void bind_kinematics(pybind11::module_& m);  // bind_kinematics.cpp: TurntableErrorModel, platformPose
 void bind_pose(pybind11::module_& m);        // bind_pose.cpp: poses and rotations
+void bind_visibility(pybind11::module_& m);  // bind_visibility.cpp: board, visibility rule, centred pose
+void bind_prediction(pybind11::module_& m);  // bind_prediction.cpp: the uncertainty predictor (sweep_planner)
 
 }  // namespace turntable_calibration_py

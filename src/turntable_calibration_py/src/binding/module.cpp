@@ -28,4 +28,6 @@ PYBIND11_MODULE(_core, m) {
   bind_camera(m);
   bind_kinematics(m);
   bind_pose(m);
+  bind_visibility(m);
+  bind_prediction(m);
 }
