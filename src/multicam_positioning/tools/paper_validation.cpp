@@ -144,8 +144,8 @@ double centredOuter(const rig_sim::SimWorld& w, const rig_sim::CameraSpec& cam) 
   const tc::BoardSpec b = coreBoard(w.board());
   const double o = tc::centredOuter(cam.T_platform_camera, w.board().T_base_board, tc::boardCentre(b), 0.0,
                                     w.turntable().error_model);
-  const double lattice = 0.25 * kDeg;
-  return std::round(o / lattice) * lattice;
+  const double lattice_deg = 0.25;
+  return std::round(o / kDeg / lattice_deg) * lattice_deg * kDeg;
 }
 
 struct TurntableRun {
