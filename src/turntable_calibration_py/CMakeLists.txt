@@ -7,7 +7,7 @@ project(turntable_calibration_py)
 # `source install/setup.bash` with Debian's /usr/bin/python3.
 # sweep_planner: the uncertainty predictor (bind_prediction.cpp), a library over the core.
 find_package(catkin REQUIRED COMPONENTS turntable_calibration_core sweep_planner)
-find_package(Python3 REQUIRED COMPONENTS Interpreter Development)
+# pybind11 builds for catkin's PYTHON_EXECUTABLE (Debian's /usr/bin/python3, first on PATH in scripts/).
 find_package(pybind11 REQUIRED)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)

@@ -89,9 +89,7 @@ class Plan:
 
 def core_camera(rig, camera):
     """The nominal camera as the core's CameraIntrinsics (data sheet, no distortion)."""
-    c = rig.cameras[camera]
-    return tcp.CameraIntrinsics(width=c.width, height=c.height, fx=c.f_px, fy=c.f_px, cx=c.cx, cy=c.cy,
-                                dist=[0.0] * 5)
+    return rig.cameras[camera].intrinsics()
 
 
 def core_board(rig):
