@@ -57,14 +57,14 @@ def test_planning_projection_matches_the_pinhole_oracle():
     pl = rig.placements[0]
     for cam_name, cam in rig.cameras.items():
         for outer, inner in [(0.0, 0.0), (-0.5, 0.05), (0.1, -0.1)]:
-            uv, z = planning.project(rig, cam_name, pl, outer, inner)
+            # every corner in front of the camera (no image bounds): the core's visibility rule
+            view = planning.board_view(rig, cam_name, pl, outer, inner, margin=-1e9, full_board=False, min_corners=0)
             T_B_P = np.eye(4)
             T_B_P[:3, :3] = (oracle_transform_rz_ry_rx([0, 0, 0], [0, math.degrees(outer), 0])[:3, :3]
                              @ oracle_transform_rz_ry_rx([0, 0, 0], [math.degrees(inner), 0, 0])[:3, :3])
             T_C_W = np.linalg.inv(cam.T_platform_camera) @ np.linalg.inv(T_B_P) @ pl.T_base_board
             X = rig.board_points()
             X_C = X @ T_C_W[:3, :3].T + T_C_W[:3, 3]
-            np.testing.assert_allclose(z, X_C[:, 2], atol=1e-12)
-            front = X_C[:, 2] > 0
-            np.testing.assert_allclose(uv[front], oracle_pinhole(cam.f_px, cam.cx, cam.cy, X_C[front]), atol=1e-8)
-            assert np.isnan(uv[~front]).all()
+            front = X_C[:, 2] > 1e-3
+            assert view.corner_ids == [i for i in range(len(X)) if front[i]]
+            np.testing.assert_allclose(view.pixels, oracle_pinhole(cam.f_px, cam.cx, cam.cy, X_C[front]), atol=1e-8)
