@@ -27,7 +27,7 @@ import tempfile
 import time
 
 import numpy as np
-import yaml
+import turntable_calibration_files
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -111,8 +111,8 @@ def opencv_peer(observations_path):
     world, ideal kinematics RotY(outer)·RotX(inner)), composition. Returns the calibration in
     calib_compare's form and the time it took."""
     import cv2
-    with open(observations_path) as f:
-        obs = yaml.safe_load(f)
+    obs = turntable_calibration_files.load_observations(observations_path)
+    obs["observations"] = obs["raw_observations"]
     pl = {p["name"]: p for p in obs["placements"]}
     t0 = time.time()
     cams = {}
@@ -218,8 +218,7 @@ def main(argv=None):
             m = re.search(r"- (cam\d: the fitted distortion folds back \d+ px)", r["stderr"])
             reasons.append(m.group(1) if m else r["stderr"].strip().splitlines()[-1][:120])
         else:
-            with open(os.path.join(out, "calibration.yaml")) as f:
-                warns = yaml.safe_load(f).get("warnings") or []
+            warns = turntable_calibration_files.load_calibration(os.path.join(out, "calibration.yaml")).warnings
             held = [w.split(" ")[0] for w in warns if "folds back" in w and "held at 0" in w]
             refits += bool(held)
             reasons += ["seed %d: %s k3 held" % (seed, ",".join(held))] if held else []

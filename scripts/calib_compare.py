@@ -13,7 +13,7 @@ import math
 import sys
 
 import numpy as np
-import yaml
+import turntable_calibration_files
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 
@@ -40,42 +40,33 @@ def rotation_vector(R):
     return a / (2.0 * math.sin(a)) * w
 
 
+def _camera_dict(cam):
+    return {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "dist": [float(x) for x in cam.dist],
+            "T": np.asarray(cam.T_platform_camera, dtype=float), "width": cam.width, "height": cam.height}
+
+
 def load_truth(path):
-    with open(path) as f:
-        t = yaml.safe_load(f)
-    cams = {}
-    for name, c in t["cameras"].items():
-        K = c["camera_matrix"]
-        cams[name] = {"fx": K[0], "fy": K[4], "cx": K[2], "cy": K[5],
-                      "dist": list(c["distortion_coefficients"]),
-                      "T": mat4(c["T_platform_camera"]),
-                      "width": c["image_width"], "height": c["image_height"]}
-    return {"cameras": cams, "turntable": t.get("turntable", {}), "board": t.get("board", {})}
+    """The sim truth (make_sim_bag --truth), read by turntable_calibration_files."""
+    t = turntable_calibration_files.load_truth(path)
+    return {"cameras": {c.name: _camera_dict(c) for c in t.cameras}, "turntable": t.turntable, "board": t.board}
 
 
 def load_calibration(path):
-    """calibration.yaml -> {cameras: {name: {fx, fy, cx, cy, dist, T, sigma: {...}}}, pairs: [...]}"""
-    with open(path) as f:
-        c = yaml.safe_load(f)
+    """calibration.yaml -> {cameras: {name: {fx, fy, cx, cy, dist, T, sigma: {...}}}, pairs: [...]}
+    (read by turntable_calibration_files: a camera it cannot use is an error, never dropped)."""
+    c = turntable_calibration_files.load_calibration(path)
     cams = {}
-    for name, cc in c["cameras"].items():
-        K = cc["camera_matrix"]
-        sig = {}
-        for k, v in (cc.get("intrinsics") or {}).items():
-            if isinstance(v, dict) and "sigma" in v:
-                sig[k] = float(v["sigma"])
-        for k, v in (cc.get("T_platform_camera_parameters") or {}).items():
-            if isinstance(v, dict) and "sigma" in v:
-                sig["T." + k] = float(v["sigma"])
-        cams[name] = {"fx": K[0], "fy": K[4], "cx": K[2], "cy": K[5],
-                      "dist": list(cc["distortion_coefficients"]), "T": mat4(cc["T_platform_camera"]),
-                      "sigma": sig, "rms_px": cc.get("rms_px"), "num_images": cc.get("num_images")}
-    pairs = []
-    for p in c.get("camera_to_camera") or []:
-        pairs.append({"from": p["from"], "to": p["to"], "T": mat4(p["T_from_to"]),
-                      "rot_sigma": np.asarray(p["rotation_sigma_rad"], dtype=float),
-                      "trans_sigma": np.asarray(p["translation_sigma_m"], dtype=float)})
-    return {"cameras": cams, "pairs": pairs, "raw": c}
+    for cam in c.cameras:
+        sig = {e.name: e.sigma for e in cam.intrinsics if e.sigma is not None}
+        sig.update({"T." + e.name: e.sigma for e in cam.pose_parameters if e.sigma is not None})
+        d = _camera_dict(cam)
+        del d["width"], d["height"]
+        d.update({"sigma": sig, "rms_px": cam.rms_px if cam.rms_px == cam.rms_px else None,
+                  "num_images": c.raw["cameras"][cam.name].get("num_images")})
+        cams[cam.name] = d
+    pairs = [{"from": r.source, "to": r.target, "T": r.T, "rot_sigma": r.rotation_sigma, "trans_sigma": r.translation_sigma}
+             for r in c.relative]
+    return {"cameras": cams, "pairs": pairs, "raw": c.raw}
 
 
 def relative(T_a, T_b):

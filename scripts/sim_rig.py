@@ -23,6 +23,7 @@ import time
 import xmlrpc.client
 
 import numpy as np
+import turntable_calibration_files
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -132,7 +133,7 @@ def model_error_px(cal_cam, t):
 
 
 def report(calib_path, world_path, tf_T=None):
-    cal = yaml.safe_load(open(calib_path))
+    cal = turntable_calibration_files.load_calibration(calib_path).raw  # every camera, or an error
     truth, _ = truth_from_world(world_path)
     lines = []
     ARC = 180 / math.pi * 3600

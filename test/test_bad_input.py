@@ -16,6 +16,7 @@ import sys
 
 import numpy as np
 import pytest
+import turntable_calibration_files
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -163,7 +164,7 @@ def bad(sim):
 
 
 def _rejected(bad):
-    obs = yaml.safe_load(open(str(bad["out"] / "observations.yaml")))
+    obs = turntable_calibration_files.load_observations(str(bad["out"] / "observations.yaml"))
     return obs, {(r["camera"], round(r["stamp"], 3)): r["reason"] for r in obs["rejected"]}
 
 
@@ -221,7 +222,7 @@ def test_camera_that_never_sees_the_board(sim, tmp_path):
     assert rc == 1, se
     assert "cam1" in se and ("no usable image" in se or "0 usable image" in se), se
     assert "16 image(s) of cam1" in se, se               # each listed with its reason
-    obs = yaml.safe_load(open(str(tmp_path / "o" / "observations.yaml")))
+    obs = turntable_calibration_files.load_observations(str(tmp_path / "o" / "observations.yaml"))
     assert len(obs["observations"]) == 16                 # cam0's detections are kept, not lost
     assert not (tmp_path / "o" / "calibration.yaml").exists()
 

@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 import pytest
+import turntable_calibration_files
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -149,7 +150,7 @@ def test_each_image_encoding(sim, encoding, tmp_path):
     assert rc == 0, se[-3000:]
     if encoding == "compressed":
         assert "using /cam0/image_raw/compressed" in se
-    obs = yaml.safe_load(open(out / "observations.yaml"))
+    obs = turntable_calibration_files.load_observations(str(out / "observations.yaml"))
     assert len(obs["observations"]) == 16 and not obs["rejected"]
     assert all(c["initial_source"] == "camera_info" for c in obs["cameras"])
     err = calib_compare.compare(calib_compare.load_calibration(str(out / "calibration.yaml")), sim["truth"])
@@ -211,7 +212,7 @@ def test_truncated_and_unindexed_bags_use_what_is_readable(sim, tmp_path):
         rc, so, se = calibrate(["--bag", tmp_path / name, "--config", sim["config"], "--output", out])
         assert what in se and "using what is readable" in se and "messages readable after reindexing" in se, se
         assert rc == 0, se[-3000:]
-        obs = yaml.safe_load(open(out / "observations.yaml"))
+        obs = turntable_calibration_files.load_observations(str(out / "observations.yaml"))
         assert 16 < len(obs["observations"]) < 32  # all of cam0, part of cam1
     assert not any(n.startswith("calibrate_bag_") for n in os.listdir("/tmp")
                    if os.path.getmtime(os.path.join("/tmp", n)) > os.path.getmtime(tmp_path / "unindexed.bag"))
@@ -268,7 +269,7 @@ def mixed(sim):
 
 def test_images_without_board_are_counted_and_listed(mixed):
     assert mixed["rc"] == 0, mixed["stderr"][-3000:]
-    obs = yaml.safe_load(open(mixed["out"] / "observations.yaml"))
+    obs = turntable_calibration_files.load_observations(str(mixed["out"] / "observations.yaml"))
     noboard = [r for r in obs["rejected"] if "moved" not in r["reason"]]
     assert len(noboard) == 3 and all(r["camera"] == "cam0" for r in noboard), obs["rejected"]
     cam0 = [c for c in obs["cameras"] if c["name"] == "cam0"][0]
@@ -280,7 +281,7 @@ def test_images_without_board_are_counted_and_listed(mixed):
 
 
 def test_images_taken_while_moving_are_rejected(mixed):
-    obs = yaml.safe_load(open(mixed["out"] / "observations.yaml"))
+    obs = turntable_calibration_files.load_observations(str(mixed["out"] / "observations.yaml"))
     moving = [r for r in obs["rejected"] if "moved" in r["reason"]]
     assert sorted(r["camera"] for r in moving) == ["cam0", "cam1"], obs["rejected"]
     assert all(c["stats"]["rejected_moving"] == 1 for c in obs["cameras"])
@@ -317,7 +318,7 @@ def test_wrong_board_size_in_config(sim, few, tmp_path):
                             "--output", tmp_path / "o"])
     assert rc == 1
     assert "no image with a detected board" in se, se
-    obs = yaml.safe_load(open(tmp_path / "o" / "observations.yaml"))
+    obs = turntable_calibration_files.load_observations(str(tmp_path / "o" / "observations.yaml"))
     assert not obs["observations"]
     rej = obs["rejected"]
     assert sorted(r["camera"] for r in rej) == ["cam0"] * 4 + ["cam1"] * 2, rej

@@ -150,7 +150,7 @@ def test_undistort_inverts_the_distortion():
 
 def test_radtan_costs_vanish_without_k3():
     from calibration_report import report
-    from calibration_report.results import Camera
+    from turntable_calibration_files import Camera
     d = {"image_width": 1920, "image_height": 1080, "camera_matrix": [1255.3, 0, 962.4, 0, 1254.6, 538.1, 0, 0, 1],
          "distortion_model": "plumb_bob", "distortion_coefficients": [-0.41, 0.24, 3e-4, -2e-4, 0.0],
          "T_platform_camera": np.eye(4).ravel().tolist()}
@@ -167,7 +167,7 @@ def test_radtan_costs_vanish_without_k3():
 def test_many_corners_are_drawn_as_cell_means(result_dir, tmp_path, monkeypatch):
     """Above MAX_SINGLE_ARROWS corners the vector figure switches to one mean arrow per cell."""
     from calibration_report import figures
-    from calibration_report.results import ResultFolder
+    from turntable_calibration_files import ResultFolder
     result = ResultFolder(result_dir)
     monkeypatch.setattr(figures, "MAX_SINGLE_ARROWS", 100)
     name = figures.residual_vectors(result, 0, str(tmp_path))

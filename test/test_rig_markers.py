@@ -16,7 +16,7 @@ import harness
 
 sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
 from calibration_report import geometry  # noqa: E402
-from calibration_report.results import ResultFolder  # noqa: E402
+from turntable_calibration_files import ResultFolder  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -157,7 +157,7 @@ def _result_folder(d):
 
 def test_report_section_predicted_against_obtained(tmp_path):
     from calibration_report import predicted as P
-    from calibration_report.results import ResultFolder
+    from turntable_calibration_files import ResultFolder
     d = _result_folder(str(tmp_path / "result"))
     doc = {"plan": {"kind": "planned", "num_poses": 40}, "corner_sigma_px": 0.05,
            "cameras": {"cam0": {"intrinsics_sigma": {"fx": 0.25, "cx": 0.1}}},

@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.10)
 project(multicam_positioning)
 
 find_package(catkin REQUIRED COMPONENTS
-  turntable_calibration_core rig_sim roscpp tf2 tf2_ros tf2_eigen geometry_msgs sensor_msgs std_msgs cv_bridge)
+  turntable_calibration_core turntable_calibration_io turntable_calibration rig_sim roscpp tf2 tf2_ros tf2_eigen geometry_msgs sensor_msgs std_msgs cv_bridge)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
@@ -17,7 +17,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${PROJECT_NAME}
-  CATKIN_DEPENDS turntable_calibration_core
+  CATKIN_DEPENDS turntable_calibration_core turntable_calibration_io
   DEPENDS OpenCV CERES EIGEN3
 )
 
@@ -25,7 +25,6 @@ catkin_package(
 add_library(${PROJECT_NAME}
   src/targets.cpp
   src/multi_camera_pnp.cpp
-  src/calibration_file.cpp
   src/control_field_calibration.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC

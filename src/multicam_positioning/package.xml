@@ -11,6 +11,8 @@
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
+  <depend>turntable_calibration_io</depend>
+  <depend>turntable_calibration</depend>
   <depend>rig_sim</depend>
   <depend>roscpp</depend>
   <depend>tf2</depend>

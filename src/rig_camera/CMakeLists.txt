@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.10)
 project(rig_camera)
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp sensor_msgs image_transport camera_info_manager cv_bridge turntable_calibration_msgs rig_sim
+  roscpp sensor_msgs image_transport camera_info_manager cv_bridge turntable_calibration_msgs rig_sim turntable_calibration_io
   rosbag std_msgs)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(Threads REQUIRED)

@@ -16,6 +16,7 @@
   <depend>cv_bridge</depend>
   <depend>turntable_calibration_msgs</depend>
   <depend>rig_sim</depend>
+  <depend>turntable_calibration_io</depend>
   <depend>rosbag</depend>
   <depend>std_msgs</depend>
   <exec_depend>rospy</exec_depend>

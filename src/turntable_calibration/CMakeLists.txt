@@ -8,7 +8,7 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 find_package(catkin REQUIRED COMPONENTS
-  turntable_calibration_core turntable_calibration_msgs roscpp rosbag sensor_msgs geometry_msgs std_msgs
+  turntable_calibration_core turntable_calibration_io turntable_calibration_msgs roscpp rosbag sensor_msgs geometry_msgs std_msgs
   visualization_msgs cv_bridge image_transport tf2 tf2_ros tf2_eigen camera_calibration_parsers)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(yaml-cpp REQUIRED)
@@ -18,7 +18,7 @@ find_package(Threads REQUIRED)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${PROJECT_NAME}
-  CATKIN_DEPENDS turntable_calibration_core turntable_calibration_msgs roscpp rosbag sensor_msgs cv_bridge
+  CATKIN_DEPENDS turntable_calibration_core turntable_calibration_io turntable_calibration_msgs tf2_ros geometry_msgs roscpp rosbag sensor_msgs cv_bridge
 )
 
 include_directories(include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
@@ -29,6 +29,7 @@ add_library(${PROJECT_NAME}
   src/calibration_config.cpp
   src/calibration_session.cpp
   src/results_io.cpp
+  src/calibration_tf.cpp
   src/console.cpp
 )
 add_dependencies(${PROJECT_NAME} ${catkin_EXPORTED_TARGETS})
@@ -42,7 +43,12 @@ add_executable(calibration_node src/calibration_node.cpp)
 add_dependencies(calibration_node ${catkin_EXPORTED_TARGETS})
 target_link_libraries(calibration_node ${PROJECT_NAME} ${catkin_LIBRARIES})
 
-install(TARGETS ${PROJECT_NAME} calibrate_bag calibration_node
+# The one /tf_static publisher of a result file (also `rosrun multicam_positioning calibration_tf_publisher`).
+add_executable(calibration_tf_publisher src/calibration_tf_publisher_main.cpp)
+add_dependencies(calibration_tf_publisher ${catkin_EXPORTED_TARGETS})
+target_link_libraries(calibration_tf_publisher ${PROJECT_NAME} ${catkin_LIBRARIES})
+
+install(TARGETS ${PROJECT_NAME} calibrate_bag calibration_node calibration_tf_publisher
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

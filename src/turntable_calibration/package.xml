@@ -8,6 +8,7 @@
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
+  <depend>turntable_calibration_io</depend>
   <depend>turntable_calibration_msgs</depend>
   <depend>roscpp</depend>
   <depend>rosbag</depend>

@@ -1,6 +1,6 @@
 #include "multicam_positioning/targets.h"
 
-#include "yaml_keys.h"
+#include <turntable_calibration_core/yaml_keys.h>
 
 #include <turntable_calibration_core/pose.h>
 
@@ -10,7 +10,7 @@
 
 namespace multicam_positioning {
 
-using namespace yaml_keys;
+using namespace turntable_calibration::yaml_keys;
 
 const ControlPoint* TargetDescription::point(int id) const {
   const auto it = by_id_.find(id);
@@ -35,12 +35,7 @@ Eigen::Isometry3d poseKey(const Key& k) {
 }  // namespace
 
 TargetDescription loadTargetsFromString(const std::string& yaml_text, const std::string& source) {
-  Key root;
-  try {
-    root = {YAML::Load(yaml_text), source};
-  } catch (const YAML::Exception& e) {
-    throw TargetFileError(source + ": not valid YAML: " + e.what());
-  }
+  const Key root = parse(yaml_text, source, &raiseAs<TargetFileError>);
   if (!root.node.IsMap()) throw TargetFileError(source + ": expected a map at the top level");
   TargetDescription t;
   if (has(root, "frame_id")) t.frame_id = text(child(root, "frame_id"));

@@ -28,6 +28,7 @@
 // whatever the number of threads (the image noise is seeded per image).
 #include <rig_sim/renderer.h>
 #include <rig_sim/sim_world.h>
+#include <turntable_calibration_io/sim_truth.h>
 
 #include <turntable_calibration_msgs/SequencerProgress.h>
 
@@ -458,39 +459,31 @@ std::string fmt(const char* f, double v) {
 }
 
 void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const std::string& world_path) {
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error(path + ": cannot be written");
-  f.precision(17);
-  f << "# The sim world's truth (written by make_sim_bag from " << world_path << ")\n";
-  const auto& em = world.turntable().error_model;
-  f << "turntable: {non_orthogonality_rad: " << em.non_orthogonality << ", axis_offset_m: " << em.axis_offset
-    << ", outer_scale: " << em.outer_scale << ", inner_scale: " << em.inner_scale
-    << ", encoder_noise_rad: " << world.turntable().encoder_noise << "}\n";
-  const auto& b = world.board();
-  f << "board: {inner_corners: [" << b.cols << ", " << b.rows << "], square_size: " << b.square_size << ", T_base_board: [";
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) f << (r || c ? ", " : "") << b.T_base_board.matrix()(r, c);
-  f << "]}\nplacements:\n";
-  for (const auto& p : world.placements()) {
-    f << "  - {name: " << p.name << ", inner_corners: [" << p.board.cols << ", " << p.board.rows
-      << "], square_size: " << p.board.square_size << ", T_base_board: [";
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) f << (r || c ? ", " : "") << p.board.T_base_board.matrix()(r, c);
-    f << "]}\n";
-  }
-  f << "cameras:\n";
+  // Written by the result-file library: the cameras with calibration.yaml's contract keys.
+  namespace tc = turntable_calibration;
+  tc::SimTruth t;
+  t.source = world_path;
+  t.turntable = world.turntable().error_model;
+  t.encoder_noise_rad = world.turntable().encoder_noise;
+  auto board = [](const std::string& name, const rig_sim::BoardSpec& b) {
+    tc::SimTruthBoard out;
+    out.name = name;
+    out.board.cols = b.cols;
+    out.board.rows = b.rows;
+    out.board.square_size = b.square_size;
+    out.T_base_board = b.T_base_board;
+    return out;
+  };
+  t.board = board("", world.board());
+  for (const auto& p : world.placements()) t.placements.push_back(board(p.name, p.board));
   for (const auto& c : world.cameras()) {
-    const auto& K = c.intrinsics;
-    f << "  " << c.name << ":\n";
-    f << "    image_width: " << K.width << "\n    image_height: " << K.height << "\n";
-    f << "    camera_matrix: [" << K.fx << ", 0, " << K.cx << ", 0, " << K.fy << ", " << K.cy << ", 0, 0, 1]\n";
-    f << "    distortion_coefficients: [" << K.dist[0] << ", " << K.dist[1] << ", " << K.dist[2] << ", " << K.dist[3]
-      << ", " << K.dist[4] << "]\n";
-    f << "    T_platform_camera: [";
-    for (int r = 0; r < 4; ++r)
-      for (int q = 0; q < 4; ++q) f << (r || q ? ", " : "") << c.T_platform_camera.matrix()(r, q);
-    f << "]\n";
+    tc::CalibrationFileCamera cc;
+    cc.name = c.name;
+    cc.intrinsics = c.intrinsics;
+    cc.T_platform_camera = c.T_platform_camera;
+    t.rig.cameras.push_back(cc);
   }
+  tc::writeSimTruthFile(path, t);
 }
 
 int run(const Args& args) {

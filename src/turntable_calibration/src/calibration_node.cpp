@@ -1,5 +1,6 @@
 #include "turntable_calibration/calibration_node.h"
 
+#include "turntable_calibration/calibration_tf.h"
 #include "turntable_calibration/console.h"
 #include "turntable_calibration/results_io.h"
 
@@ -299,40 +300,22 @@ bool CalibrationNode::solve(const std::string& output_dir, std::string* message,
 }
 
 void CalibrationNode::broadcast(const CalibrationResult& result) {
-  std::vector<geometry_msgs::TransformStamped> tfs;
-  const ros::Time now = ros::Time::now();
-  for (const auto& c : result.cameras) {
-    geometry_msgs::TransformStamped t = tf2::eigenToTransform(c.T_platform_camera);
-    t.header.stamp = now;
-    t.header.frame_id = config_.turntable_frame;
-    t.child_frame_id = c.name;
-    tfs.push_back(t);
-  }
+  CalibrationTfOptions options;
+  options.parent_frame = config_.turntable_frame;
+  ResultFileContext context;
+  context.turntable_frame = config_.turntable_frame;
+  const auto tfs = calibrationTransforms(toCalibrationFile(result, context), options, ros::Time::now());
   static_broadcaster_.sendTransform(tfs);
   ROS_INFO("broadcast %zu camera transform(s) %s -> camN on /tf_static", tfs.size(), config_.turntable_frame.c_str());
 }
 
 void CalibrationNode::broadcastExisting(const std::string& path) {
+  // The whole file or nothing: a camera that cannot be read is named with its key, never dropped.
   try {
-    const YAML::Node root = YAML::LoadFile(path);
-    const std::string frame = root["turntable_frame"] ? root["turntable_frame"].as<std::string>() : config_.turntable_frame;
-    std::vector<geometry_msgs::TransformStamped> tfs;
-    for (const auto& kv : root["cameras"]) {
-      const auto m = kv.second["T_platform_camera"].as<std::vector<double>>();
-      if (m.size() != 16) continue;
-      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m[4 * r + c];
-      geometry_msgs::TransformStamped t = tf2::eigenToTransform(T);
-      t.header.stamp = ros::Time::now();
-      t.header.frame_id = frame;
-      t.child_frame_id = kv.first.as<std::string>();
-      tfs.push_back(t);
-    }
-    static_broadcaster_.sendTransform(tfs);
-    ROS_INFO("broadcast the existing calibration %s (%zu camera(s)) on /tf_static", path.c_str(), tfs.size());
+    const CalibrationFile file = publishCalibrationFile(static_broadcaster_, path);
+    ROS_INFO("broadcast the existing calibration %s (%zu camera(s)) on /tf_static", path.c_str(), file.cameras.size());
   } catch (const std::exception& e) {
-    ROS_WARN("could not broadcast the existing calibration %s: %s", path.c_str(), e.what());
+    ROS_ERROR("refusing to broadcast the existing calibration (no camera of it is on /tf_static): %s", e.what());
   }
 }
 

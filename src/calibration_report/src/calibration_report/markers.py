@@ -13,7 +13,9 @@ is malformed keeps the last good markers and logs why.
 With `~publish_tf` it also broadcasts /tf_static `turntable_platform` -> camN from the file (for
 looking at a result without the calibration node), and with `~turntable_pose_deg: [outer, inner]`
 also `turntable_base` -> `turntable_platform` at those angles (for looking at it without the
-turntable driver: never beside a running driver).
+turntable driver: never beside a running driver). The transforms are published by the one
+publisher of a result file, `rosrun turntable_calibration calibration_tf_publisher`, started here
+as a child process (node `<this node>_tf`, same folder, prefix, angles and rate).
 """
 import math
 import os
@@ -134,29 +136,24 @@ def with_deletions(arr, previous):
     return keys
 
 
-def _transform(parent, child, T, stamp):
-    from geometry_msgs.msg import TransformStamped
-    t = TransformStamped()
-    t.header.stamp = stamp
-    t.header.frame_id = parent
-    t.child_frame_id = child
-    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = T[:3, 3]
-    q = _quaternion(T[:3, :3])
-    t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q
-    return t
+def tf_publisher_command(node_name, calibration_yaml, frame_prefix="", turntable_angles_deg=None,
+                         base_frame="turntable_base", rate=1.0):
+    """The calibration_tf_publisher command that publishes what ~publish_tf asks for."""
+    cmd = ["rosrun", "turntable_calibration", "calibration_tf_publisher", "__name:=%s_tf" % node_name,
+           "_calibration_file:=%s" % calibration_yaml, "_use_file_frame:=true", "_frame_prefix:=%s" % frame_prefix,
+           "_base_frame:=%s" % base_frame, "_rate:=%r" % float(rate)]
+    if turntable_angles_deg is not None:
+        cmd.append("_turntable_pose_deg:=[%r, %r]" % tuple(float(a) for a in turntable_angles_deg))
+    return cmd
 
 
-def static_transforms(result, stamp, frame_prefix="", turntable_angles=None, base_frame="turntable_base"):
-    """geometry_msgs/TransformStamped turntable_platform -> camN from T_platform_camera; with
-    `turntable_angles` (outer, inner in rad) also base -> platform at those angles, with the
-    calibrated turntable error model (for looking at a result with no turntable driver running)."""
-    out = [_transform(result.turntable_frame, frame_prefix + cam.name, cam.T_platform_camera, stamp)
-           for cam in result.cameras]
-    if turntable_angles is not None:
-        kin = {k: result.turntable_value(k) for k in ("non_orthogonality", "axis_offset", "outer_scale", "inner_scale")}
-        T = geometry.platform_pose(turntable_angles[0], turntable_angles[1], **kin)
-        out.append(_transform(base_frame, result.turntable_frame, T, stamp))
-    return out
+def _die_with_parent(sig):
+    """In a child process: receive `sig` when the parent dies (Linux prctl PR_SET_PDEATHSIG)."""
+    import ctypes
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(sig))
+    except OSError:
+        pass
 
 
 def resolve_folder(path):
@@ -199,12 +196,18 @@ def main():
         fail("parameters ~frustum_depth and ~rate must be positive (got %g, %g)" % (depth, rate))
     topic = str(rospy.get_param("~topic", "/calibration/rig_markers"))
     pub = rospy.Publisher(topic, MarkerArray, queue_size=1, latch=True)
-    tf_pub = None
-    if publish_tf:
-        import tf2_ros
-        tf_pub = tf2_ros.StaticTransformBroadcaster()
     calib = os.path.join(folder, "calibration.yaml")
-    state = {"mtime": None, "problem": None, "published": {}}
+    state = {"mtime": None, "problem": None, "published": {}, "tf": None}
+
+    def start_tf_publisher():
+        # The one /tf_static publisher of a result file (it reloads the file itself).
+        import signal
+        import subprocess
+        node = rospy.get_name().rsplit("/", 1)[-1]
+        deg = [math.degrees(a) for a in angles] if angles is not None else None
+        cmd = tf_publisher_command(node, calib, prefix, deg, board_frame, rate)
+        state["tf"] = subprocess.Popen(cmd, preexec_fn=lambda: _die_with_parent(signal.SIGTERM))
+        rospy.on_shutdown(lambda: state["tf"].poll() is None and state["tf"].terminate())
 
     def check(_event=None):
         try:
@@ -224,14 +227,13 @@ def main():
             state["mtime"] = key
             return
         state["mtime"], state["problem"] = key, None
-        now = rospy.Time.now()
         # Stamp 0: rviz draws the markers at the latest transform of their frame, so the frusta
         # follow the turntable (a real stamp would be looked up once, before the motion).
         arr = build_markers(result, rospy.Time(0), depth, board_frame, prefix)
         state["published"] = with_deletions(arr, state["published"])
         pub.publish(arr)
-        if tf_pub is not None:
-            tf_pub.sendTransform(static_transforms(result, now, prefix, angles, board_frame))
+        if publish_tf and state["tf"] is None:
+            start_tf_publisher()
         rospy.loginfo("rig_markers: %d camera frusta and %d board(s) from %s"
                       % (len(result.cameras), len(result.boards), calib))
 

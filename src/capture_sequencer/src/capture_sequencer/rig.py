@@ -10,6 +10,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 import yaml
+from turntable_calibration_files import yaml_keys
 
 
 class ConfigError(ValueError):
@@ -99,58 +100,11 @@ class Rig:
                          (self.corners_rows - 1) * self.square_size / 2.0, 0.0])
 
 
-class _Checker:
+class _Checker(yaml_keys.Checker):
+    """The one key-path validator (turntable_calibration_files.yaml_keys) plus the rig's own types."""
+
     def __init__(self, source):
-        self.source = source
-
-    def fail(self, path, what):
-        raise ConfigError("%s: %s: %s" % (self.source, path, what))
-
-    def mapping(self, value, path, required, optional=()):
-        if not isinstance(value, dict):
-            self.fail(path, "expected a mapping, got %s" % type(value).__name__)
-        unknown = sorted(set(value) - set(required) - set(optional))
-        if unknown:
-            self.fail(path + "." + str(unknown[0]) if path else str(unknown[0]),
-                      "unknown key (known here: %s)" % ", ".join(list(required) + list(optional)))
-        for key in required:
-            if key not in value:
-                self.fail(path + "." + key if path else key, "missing key")
-        return value
-
-    def number(self, value, path, positive=False):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(path, "expected a number, got %r" % (value,))
-        v = float(value)
-        if not math.isfinite(v):
-            self.fail(path, "must be finite, got %r" % (value,))
-        if positive and v <= 0:
-            self.fail(path, "must be > 0, got %r" % (value,))
-        return v
-
-    def integer(self, value, path, minimum=1):
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(path, "expected an integer, got %r" % (value,))
-        if value < minimum:
-            self.fail(path, "must be >= %d, got %r" % (minimum, value))
-        return value
-
-    def vector(self, value, path, n, kind="number"):
-        if not isinstance(value, (list, tuple)) or len(value) != n:
-            self.fail(path, "expected a list of %d %ss, got %r" % (n, kind, value))
-        if kind == "integer":
-            return [self.integer(v, "%s[%d]" % (path, i)) for i, v in enumerate(value)]
-        return [self.number(v, "%s[%d]" % (path, i)) for i, v in enumerate(value)]
-
-    def boolean(self, value, path):
-        if not isinstance(value, bool):
-            self.fail(path, "expected true or false, got %r" % (value,))
-        return value
-
-    def string(self, value, path):
-        if not isinstance(value, str):
-            self.fail(path, "expected a string, got %r" % (value,))
-        return value
+        super().__init__(source, ConfigError)
 
     def pose(self, value, path):
         self.mapping(value, path, ("translation_m", "rpy_deg"))

@@ -6,6 +6,7 @@
 #include "turntable_calibration/joint_state_buffer.h"
 
 #include <turntable_calibration_core/calibration.h>
+#include <turntable_calibration_io/observations_file.h>
 
 #include <opencv2/core.hpp>
 
@@ -85,30 +86,8 @@ class DetectionPool {
   std::atomic<size_t> processed_{0};
 };
 
-struct CameraStats {
-  int images = 0;            // received
-  int detected = 0;          // board found
-  int no_board = 0;          // board not found (reasons in `failures`)
-  int rejected_moving = 0;   // taken while the turntable moved
-  int unpaired = 0;          // no joint state near the stamp
-  int used = 0;              // in the solve
-};
-
-struct Rejection {
-  std::string camera;
-  double stamp;
-  std::string reason;
-};
-
-/// Inputs of one solve, ready for the core (and for observations.yaml).
-struct PreparedData {
-  std::vector<CameraSetup> cameras;
-  std::vector<PlacementSetup> placements;
-  std::vector<Observation> observations;
-  std::vector<CameraStats> stats;
-  std::vector<Rejection> rejections;     // every image not used, with why
-  std::vector<std::string> intrinsics_source;  // per camera: where the initial intrinsics came from
-};
+// CameraStats, Rejection and PreparedData (the content of observations.yaml) are defined by the
+// result-file library: turntable_calibration_io/observations_file.h.
 
 class CalibrationSession {
  public:

@@ -9,11 +9,19 @@
 //   residuals.yaml          per image and per corner residuals (for the report)
 // Every file is written to a temporary name and renamed into place; an existing result is kept
 // beside it as <name>.previous-<UTC time>.<ext>, never silently replaced.
+//
+// The files' formats are owned by the ROS-free library turntable_calibration_io (calibration_file.h,
+// observations_file.h, exports.h, atomic_file.h); this layer adds the configuration (frame, image
+// topics) and the camera_info export through camera_calibration_parsers.
 #pragma once
 
 #include "turntable_calibration/calibration_session.h"
 
 #include <turntable_calibration_core/calibration.h>
+#include <turntable_calibration_io/atomic_file.h>
+#include <turntable_calibration_io/calibration_file.h>
+#include <turntable_calibration_io/exports.h>
+#include <turntable_calibration_io/observations_file.h>
 
 #include <string>
 #include <vector>
@@ -37,12 +45,12 @@ std::string writeObservations(const std::string& dir, const CalibrationConfig& c
 /// Reads observations.yaml back into PreparedData (cameras, placements, observations).
 PreparedData readObservations(const std::string& path);
 
-/// How far Kalibr's radtan model (no k3) would move the image corners for these intrinsics, px.
-double k3CornerShiftPixels(const CameraIntrinsics& K);
+/// The context of a result file from the configuration (turntable frame, image topics).
+ResultFileContext resultFileContext(const CalibrationConfig& config, const PreparedData& data);
 
-/// Writes `content` to `path` atomically (temporary file, fsync, rename). If `path` exists and
-/// `keep_previous` is set, the old file is first kept beside it (hard link, or copy) under
-/// <name>.previous-<UTC>.<ext>, so `path` is never missing nor partial; returns that name (or "").
-std::string writeFileAtomically(const std::string& path, const std::string& content, bool keep_previous);
+/// The ROS camera_info YAML of one camera (camera_calibration_parsers' format).
+std::string cameraInfoYaml(const CameraResult& camera);
+
+// writeFileAtomically, k3CornerShiftPixels: turntable_calibration_io (included above).
 
 }  // namespace turntable_calibration

@@ -1,0 +1,16 @@
+"""The calibration result files, read in Python (the C++ twin: turntable_calibration_io).
+
+    from turntable_calibration_files import ResultFolder, load_calibration, load_observations, load_truth
+
+- ResultFolder(DIR): calibration.yaml (contract + extensions), observations.yaml, residuals.yaml;
+  CalibrationFailed / FailedFolder for a folder with calibration_failed.yaml;
+- load_calibration(path): one calibration.yaml (the same Camera objects, every camera or an error);
+- load_observations(path): observations.yaml as a dict with numpy corners;
+- load_truth(path): the sim truth written by `make_sim_bag --truth`;
+- yaml_keys: the key-path validator (Checker) every Python config reader uses.
+Errors are ResultFolderError (a ValueError) naming the file and the key.
+"""
+from .results import (Board, Camera, CalibrationFailed, CalibrationFile, Estimate, FailedFolder,  # noqa: F401
+                      ObservedCamera, Relative, ResultFolder, ResultFolderError, Truth, load_calibration,
+                      load_observations, load_truth)
+from . import yaml_keys  # noqa: F401

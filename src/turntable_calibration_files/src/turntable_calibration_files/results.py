@@ -1,0 +1,347 @@
+"""Reading a calibration result folder (what turntable_calibration_io writes, C++).
+
+    calibration.yaml    the contract (per camera image size, camera_matrix, plumb_bob
+                        distortion_coefficients, T_platform_camera camera -> platform) + extensions
+    observations.yaml   detections paired with the turntable angles (optional for the report)
+    residuals.yaml      per image and per corner residuals (optional for the report)
+
+Everything is plain numpy; no ROS. Errors are ResultFolderError with the file and key named.
+"""
+import os
+
+import numpy as np
+import yaml
+
+
+class ResultFolderError(Exception):
+    """A result file is missing or malformed; the message names the file and the key."""
+
+
+def _load(path, required=True):
+    if not os.path.exists(path):
+        if required:
+            raise ResultFolderError("%s: no such file (is this a calibration result folder?)" % path)
+        return None
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except yaml.YAMLError as e:
+        raise ResultFolderError("%s: not valid YAML: %s" % (path, e))
+    if not isinstance(data, dict):
+        raise ResultFolderError("%s: expected a mapping at the top level" % path)
+    return data
+
+
+def _key(d, key, where):
+    if not isinstance(d, dict) or key not in d:
+        raise ResultFolderError("%s: missing key '%s'" % (where, key))
+    return d[key]
+
+
+def _matrix(value, n, m, where):
+    a = np.asarray(value, dtype=float)
+    if a.size != n * m:
+        raise ResultFolderError("%s: expected %d numbers, got %d" % (where, n * m, a.size))
+    return a.reshape(n, m)
+
+
+class Estimate:
+    """One estimated parameter: value (None if unobservable), 1-sigma (None if unknown), unit."""
+
+    def __init__(self, name, d, where):
+        if not isinstance(d, dict) or "value" not in d:
+            raise ResultFolderError("%s: expected {value, sigma, ...}" % where)
+        self.name = name
+        self.observable = d["value"] != "unobservable"
+        self.value = float(d["value"]) if self.observable else None
+        self.sigma = float(d["sigma"]) if d.get("sigma") is not None else None
+        self.fixed = bool(d.get("fixed", False))
+        self.unit = str(d.get("unit", ""))
+
+
+def _estimates(d, where):
+    if d is None:
+        return []
+    if not isinstance(d, dict):
+        raise ResultFolderError("%s: expected a mapping of parameters" % where)
+    return [Estimate(k, v, "%s.%s" % (where, k)) for k, v in d.items()]
+
+
+class Camera:
+    def __init__(self, name, d, where):
+        self.name = name
+        self.width = int(_key(d, "image_width", where))
+        self.height = int(_key(d, "image_height", where))
+        self.K = _matrix(_key(d, "camera_matrix", where), 3, 3, where + ".camera_matrix")
+        self.distortion_model = str(_key(d, "distortion_model", where))
+        self.dist = np.asarray(_key(d, "distortion_coefficients", where), dtype=float)
+        if self.distortion_model != "plumb_bob" or self.dist.size != 5:
+            raise ResultFolderError("%s: expected plumb_bob with 5 distortion_coefficients" % where)
+        self.T_platform_camera = _matrix(_key(d, "T_platform_camera", where), 4, 4, where + ".T_platform_camera")
+        self.model = str(d.get("model", "plumb_bob"))
+        self.image_topic = str(d.get("image_topic", "/%s/image_raw" % name))
+        self.rms_px = float(d.get("rms_px", float("nan")))
+        self.num_images = int(d.get("num_images", 0))
+        self.num_corners = int(d.get("num_corners", 0))
+        self.intrinsics = _estimates(d.get("intrinsics"), where + ".intrinsics")
+        self.pose_parameters = _estimates(d.get("T_platform_camera_parameters"),
+                                          where + ".T_platform_camera_parameters")
+
+    @property
+    def fx(self):
+        return self.K[0, 0]
+
+    @property
+    def fy(self):
+        return self.K[1, 1]
+
+    @property
+    def cx(self):
+        return self.K[0, 2]
+
+    @property
+    def cy(self):
+        return self.K[1, 2]
+
+
+class Board:
+    def __init__(self, d, where):
+        self.name = str(_key(d, "name", where))
+        cols_rows = _key(d, "inner_corners", where)
+        self.cols, self.rows = int(cols_rows[0]), int(cols_rows[1])
+        self.square_size = float(_key(d, "square_size", where))
+        self.T_base_board = _matrix(_key(d, "T_base_board", where), 4, 4, where + ".T_base_board")
+        self.camera = d.get("camera")
+        self.num_images = int(d.get("num_images", 0))
+
+    def outline(self):
+        """The board's outer edge (one square beyond the inner corners) in board coordinates, 5x3 closed."""
+        s = self.square_size
+        x0, y0, x1, y1 = -s, -s, self.cols * s, self.rows * s
+        return np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0], [x0, y0, 0]], dtype=float)
+
+
+class Relative:
+    def __init__(self, d, where):
+        self.source = str(_key(d, "from", where))
+        self.target = str(_key(d, "to", where))
+        self.T = _matrix(_key(d, "T_from_to", where), 4, 4, where + ".T_from_to")
+        self.rotation_sigma = np.asarray(d.get("rotation_sigma_rad", [np.nan] * 3), dtype=float)
+        self.translation_sigma = np.asarray(d.get("translation_sigma_m", [np.nan] * 3), dtype=float)
+
+
+class CalibrationFailed(ResultFolderError):
+    """The folder holds calibration_failed.yaml instead of calibration.yaml."""
+
+    def __init__(self, path, errors, warnings):
+        super().__init__("%s: the calibration failed, no calibration.yaml was written:\n  - %s"
+                         % (path, "\n  - ".join(errors)))
+        self.path, self.errors, self.warnings = path, errors, warnings
+
+
+class ObservedCamera:
+    """A camera known only from observations.yaml (its image size), for a failed calibration."""
+
+    def __init__(self, d, where):
+        self.name = str(_key(d, "name", where))
+        self.width = int(_key(d, "image_width", where))
+        self.height = int(_key(d, "image_height", where))
+
+
+class FailedFolder:
+    """What a failed calibration leaves: the reasons and the observations (no estimates)."""
+
+    def __init__(self, directory, failure):
+        self.directory = os.path.abspath(directory)
+        self.failure = failure
+        self.errors, self.warnings = failure.errors, failure.warnings
+        path = os.path.join(self.directory, "observations.yaml")
+        o = load_observations(path, required=False) or {}
+        self.cameras = [ObservedCamera(c, "%s: cameras[%d]" % (path, i)) for i, c in enumerate(o.get("cameras") or [])]
+        self.images, self.corners, self.boards, self.turntable = [], np.zeros((0, 7)), [], []
+        self.observations = o.get("observations") or []
+        self.rejected = list(o.get("rejected") or [])
+
+    def camera_corners(self, name):
+        return self.corners
+
+
+class CalibrationFile:
+    """One calibration.yaml: every camera read (a camera that cannot be used is an error naming the
+    file, the camera and the key, never dropped), boards, camera_to_camera, turntable, statistics."""
+
+    def __init__(self, path):
+        self.calibration_path = path
+        c = _load(path)
+        where = path
+        self.raw = c
+        self.turntable_frame = str(c.get("turntable_frame", "turntable_platform"))
+        self.method = str(c.get("method", ""))
+        cams = _key(c, "cameras", where)
+        if not isinstance(cams, dict) or not cams:
+            raise ResultFolderError("%s: cameras: expected a non-empty mapping" % where)
+        self.cameras = [Camera(n, d, "%s: cameras.%s" % (where, n)) for n, d in cams.items()]
+        self.boards = [Board(b, "%s: boards[%d]" % (where, i)) for i, b in enumerate(c.get("boards") or [])]
+        self.relative = [Relative(r, "%s: camera_to_camera[%d]" % (where, i))
+                         for i, r in enumerate(c.get("camera_to_camera") or [])]
+        self.turntable = _estimates(c.get("turntable"), where + ": turntable")
+        self.rms_px = float(c.get("rms_px", float("nan")))
+        self.sigma0_px = float(c.get("sigma0_px", float("nan")))
+        self.rank = c.get("rank")
+        self.num_parameters = c.get("num_parameters")
+        self.num_residuals = c.get("num_residuals")
+        self.num_outliers = int(c.get("num_outliers", 0) or 0)
+        self.num_observations = c.get("num_observations")
+        self.warnings = [str(w) for w in (c.get("warnings") or [])]
+        self.created = str(c.get("created", ""))
+
+    def camera(self, name):
+        for c in self.cameras:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def turntable_value(self, name, default=0.0):
+        for e in self.turntable:
+            if e.name == name and e.observable:
+                return e.value
+        return default
+
+
+def load_calibration(path):
+    """A calibration.yaml (a file, or the result folder holding it) -> CalibrationFile."""
+    if os.path.isdir(path):
+        path = os.path.join(path, "calibration.yaml")
+    return CalibrationFile(path)
+
+
+def parse_observations(o, path):
+    """The observations of an observations.yaml mapping: dicts with numpy ids and corners (N x 2)."""
+    out = []
+    for i, ob in enumerate(o.get("observations") or []):
+        where = "%s: observations[%d]" % (path, i)
+        ids = np.asarray(_key(ob, "ids", where), dtype=int)
+        corners = np.asarray(_key(ob, "corners", where), dtype=float)
+        if corners.size != 2 * ids.size:
+            raise ResultFolderError("%s: corners and ids differ in length" % where)
+        out.append({
+            "image": str(_key(ob, "image", where)), "camera": str(_key(ob, "camera", where)),
+            "placement": str(ob.get("placement", "")), "stamp": float(ob.get("stamp", 0.0)),
+            "outer": float(_key(ob, "outer", where)), "inner": float(_key(ob, "inner", where)),
+            "ids": ids, "corners": corners.reshape(-1, 2)})
+    return out
+
+
+def load_observations(path, required=True):
+    """observations.yaml -> its mapping, with "observations" parsed (parse_observations) and the
+    raw list kept as "raw_observations"; None when absent and not required."""
+    o = _load(path, required=required)
+    if o is None:
+        return None
+    if o.get("format", 1) != 1:
+        raise ResultFolderError("%s: format: expected 1, got %r" % (path, o.get("format")))
+    for k in ("cameras", "placements"):
+        if not isinstance(o.get(k) or [], list):
+            raise ResultFolderError("%s: %s: expected a list" % (path, k))
+    o["raw_observations"] = list(o.get("observations") or [])
+    o["observations"] = parse_observations(o, path)
+    return o
+
+
+class Truth:
+    """The sim truth written by `make_sim_bag --truth FILE`: cameras (the contract keys of
+    calibration.yaml, read by Camera), turntable, board, placements (raw mappings)."""
+
+    def __init__(self, path):
+        t = _load(path)
+        cams = _key(t, "cameras", path)
+        if not isinstance(cams, dict) or not cams:
+            raise ResultFolderError("%s: cameras: expected a non-empty mapping" % path)
+        d = {n: dict(c, distortion_model=c.get("distortion_model", "plumb_bob")) for n, c in cams.items()}
+        self.cameras = [Camera(n, c, "%s: cameras.%s" % (path, n)) for n, c in d.items()]
+        self.turntable = t.get("turntable", {}) or {}
+        self.board = t.get("board", {}) or {}
+        self.placements = list(t.get("placements") or [])
+        self.raw = t
+
+
+def load_truth(path):
+    return Truth(path)
+
+
+class ResultFolder:
+    """All of a result folder that the report and the exports use."""
+
+    def __init__(self, directory):
+        self.directory = os.path.abspath(directory)
+        self.calibration_path = os.path.join(self.directory, "calibration.yaml")
+        failed = os.path.join(self.directory, "calibration_failed.yaml")
+        if not os.path.exists(self.calibration_path) and os.path.exists(failed):
+            f = _load(failed)
+            raise CalibrationFailed(failed, [str(e) for e in f.get("errors") or []],
+                                    [str(w) for w in f.get("warnings") or []])
+        self._calibration = CalibrationFile(self.calibration_path)
+        for k in ("raw", "turntable_frame", "method", "cameras", "boards", "relative", "turntable", "rms_px",
+                  "sigma0_px", "rank", "num_parameters", "num_residuals", "num_outliers", "num_observations",
+                  "warnings", "created"):
+            setattr(self, k, getattr(self._calibration, k))
+        self._load_observations()
+        self._load_residuals()
+
+    def camera(self, name):
+        for c in self.cameras:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def turntable_value(self, name, default=0.0):
+        for e in self.turntable:
+            if e.name == name and e.observable:
+                return e.value
+        return default
+
+    # -- observations.yaml: list of dicts with numpy corners (N x 2) and ids
+    def _load_observations(self):
+        o = load_observations(os.path.join(self.directory, "observations.yaml"), required=False)
+        self.observations = o["observations"] if o is not None else []
+
+    # -- residuals.yaml: images (list of dicts), corners (N x 7 array)
+    def _load_residuals(self):
+        path = os.path.join(self.directory, "residuals.yaml")
+        r = _load(path, required=False)
+        self.images = []
+        self.corners = np.zeros((0, 7))
+        self.corner_camera = np.zeros(0, dtype=object)
+        if r is None:
+            return
+        self.images = [dict(im) for im in (r.get("images") or [])]
+        for i, im in enumerate(self.images):
+            for k in ("image", "camera", "rms_px"):
+                _key(im, k, "%s: images[%d]" % (path, i))
+        rows = r.get("corners") or []
+        if rows:
+            a = np.asarray(rows, dtype=float)
+            if a.ndim != 2 or a.shape[1] != 7:
+                raise ResultFolderError("%s: corners: expected rows [obs, id, u, v, du, dv, outlier]" % path)
+            self.corners = a
+        # Camera of each corner: through its observation's index (residuals refer to observations.yaml).
+        cam = np.empty(len(self.corners), dtype=object)
+        if self.observations:
+            obs_cam = [o["camera"] for o in self.observations]
+            for j, k in enumerate(self.corners[:, 0].astype(int)):
+                if not 0 <= k < len(obs_cam):
+                    raise ResultFolderError("%s: corners[%d] refers to observation %d of %d"
+                                            % (path, j, k, len(obs_cam)))
+                cam[j] = obs_cam[k]
+        elif len(self.cameras) == 1:
+            cam[:] = self.cameras[0].name
+        self.corner_camera = cam
+
+    def camera_corners(self, name):
+        """Residual rows [obs, id, u, v, du, dv, outlier] of one camera."""
+        if len(self.corners) == 0:
+            return self.corners
+        return self.corners[self.corner_camera == name]
+
+    def camera_images(self, name):
+        return [im for im in self.images if im["camera"] == name]

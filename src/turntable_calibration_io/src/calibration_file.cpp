@@ -1,0 +1,272 @@
+#include "turntable_calibration_io/calibration_file.h"
+
+#include "emit.h"
+#include "turntable_calibration_io/atomic_file.h"
+
+#include <turntable_calibration_core/exceptions.h>
+
+#include <cmath>
+
+namespace turntable_calibration {
+
+using namespace yaml_keys;
+
+namespace {
+
+bool finite(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
+
+bool rigid(const Eigen::Isometry3d& T) {
+  const Eigen::Matrix3d R = T.linear();
+  return finite(T) && (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() <= 1e-6 && R.determinant() > 0.0;
+}
+
+// What a reader would refuse, refused before anything is written.
+void validate(const CalibrationFile& c, const std::string& what) {
+  if (c.cameras.empty()) throw InvalidInput(what + ": no camera to write");
+  if (c.platform_frame.empty()) throw InvalidInput(what + ": turntable_frame is empty");
+  for (const auto& cc : c.cameras) {
+    const std::string w = what + ": camera '" + cc.name + "'";
+    if (cc.name.empty()) throw InvalidInput(what + ": a camera without a name");
+    const auto& K = cc.intrinsics;
+    if (!K.isFinite() || !(K.fx > 0.0) || !(K.fy > 0.0) || K.width <= 0 || K.height <= 0)
+      throw InvalidInput(w + ": intrinsics not finite, or non-positive image size or focal length");
+    if (!rigid(cc.T_platform_camera)) throw InvalidInput(w + ": T_platform_camera is not a finite rigid transform");
+  }
+}
+
+// The contract keys of one camera (the one place they are written).
+void emitContractCamera(YAML::Emitter& e, const CalibrationFileCamera& c) {
+  const auto& K = c.intrinsics;
+  e << YAML::Key << "image_width" << YAML::Value << K.width;
+  e << YAML::Key << "image_height" << YAML::Value << K.height;
+  e << YAML::Key << "camera_matrix" << YAML::Value;
+  emit::seq(e, std::vector<double>{K.fx, 0.0, K.cx, 0.0, K.fy, K.cy, 0.0, 0.0, 1.0});
+  e << YAML::Key << "distortion_model" << YAML::Value << "plumb_bob";
+  e << YAML::Key << "distortion_coefficients" << YAML::Value;
+  emit::seq(e, std::vector<double>(K.dist.begin(), K.dist.end()));
+  e << YAML::Key << "T_platform_camera" << YAML::Value;
+  emit::matrix4(e, c.T_platform_camera);
+}
+
+void emitEstimate(YAML::Emitter& e, const ParameterEstimate& p) {
+  e << YAML::Key << p.name.substr(p.name.find_last_of('.') + 1) << YAML::Value << YAML::Flow << YAML::BeginMap;
+  if (p.observable) {
+    e << YAML::Key << "value" << YAML::Value << p.value;
+    if (std::isfinite(p.sigma)) e << YAML::Key << "sigma" << YAML::Value << p.sigma;
+  } else {
+    e << YAML::Key << "value" << YAML::Value << "unobservable";
+  }
+  if (p.fixed) e << YAML::Key << "fixed" << YAML::Value << true;
+  if (!p.unit.empty()) e << YAML::Key << "unit" << YAML::Value << p.unit;
+  e << YAML::EndMap;
+}
+
+std::string topicOf(const ResultFileContext& ctx, const std::string& name) {
+  const auto it = ctx.image_topics.find(name);
+  return it != ctx.image_topics.end() ? it->second : "/" + name + "/image_raw";
+}
+
+}  // namespace
+
+const CalibrationFileCamera* CalibrationFile::camera(const std::string& name) const {
+  for (const auto& c : cameras)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+Eigen::Isometry3d CalibrationFile::cameraToCamera(const std::string& from, const std::string& to) const {
+  const auto* a = camera(from);
+  const auto* b = camera(to);
+  if (!a || !b) throw InvalidInput("calibration has no camera '" + std::string(a ? to : from) + "'");
+  return a->T_platform_camera.inverse() * b->T_platform_camera;
+}
+
+CalibrationFile parseCalibrationYaml(const std::string& text_in, const std::string& source, RaiseFn raise) {
+  const Key root = parse(text_in, source, raise);
+  if (!root.node.IsMap()) root.fail(KeyError::kWrongType, "expected a map at the top level");
+  CalibrationFile c;
+  c.platform_frame = yaml_keys::text(root, "turntable_frame", c.platform_frame);
+  c.method = yaml_keys::text(root, "method", "");
+  const Key cams = child(root, "cameras");
+  if (!cams.node.IsMap() || cams.node.size() == 0) cams.fail(KeyError::kWrongType, "expected a map of cameras");
+  for (const auto& [name, k] : entries(cams)) {
+    CalibrationFileCamera cc;
+    cc.name = name;
+    auto& K = cc.intrinsics;
+    K.width = integer(child(k, "image_width"));
+    K.height = integer(child(k, "image_height"));
+    const auto m = numbers(child(k, "camera_matrix"), 9);
+    K.fx = m[0];
+    K.cx = m[2];
+    K.fy = m[4];
+    K.cy = m[5];
+    if (has(k, "distortion_model")) {
+      const Key dm = child(k, "distortion_model");
+      const std::string model = text(dm);
+      if (model != "plumb_bob") dm.fail("only plumb_bob is supported, got '" + model + "'");
+    }
+    const auto d = numbers(child(k, "distortion_coefficients"), 5);
+    for (int i = 0; i < 5; ++i) K.dist[i] = d[i];
+    if (!(K.fx > 0.0) || !(K.fy > 0.0) || K.width <= 0 || K.height <= 0)
+      k.fail("image size and focal lengths must be positive");
+    cc.T_platform_camera = rigidMatrix(child(k, "T_platform_camera"));
+    if (has(k, "model")) {
+      const Key mk = child(k, "model");
+      try {
+        cc.model = cameraModelKindFromString(text(mk));
+      } catch (const CalibrationError& e) {
+        mk.fail(e.what());
+      }
+    }
+    cc.image_topic = yaml_keys::text(k, "image_topic", "");
+    cc.num_views = yaml_keys::integer(k, "num_views", 0);
+    if (has(k, "rotation_spread_rad")) {
+      const auto v = numbers(child(k, "rotation_spread_rad"), 3);
+      cc.rotation_spread_rad = Eigen::Vector3d(v[0], v[1], v[2]);
+    }
+    if (has(k, "translation_spread_m")) {
+      const auto v = numbers(child(k, "translation_spread_m"), 3);
+      cc.translation_spread_m = Eigen::Vector3d(v[0], v[1], v[2]);
+    }
+    c.cameras.push_back(cc);
+  }
+  if (has(root, "turntable")) {
+    const Key t = map(child(root, "turntable"));
+    auto part = [&](const char* name, double* v) {
+      if (!has(t, name)) return;
+      const Key p = map(child(t, name));
+      const Key value = child(p, "value");
+      if (value.node.IsScalar() && value.node.Scalar() == "unobservable") return;
+      *v = number(value);
+    };
+    part("non_orthogonality", &c.turntable.non_orthogonality);
+    part("axis_offset", &c.turntable.axis_offset);
+    part("outer_scale", &c.turntable.outer_scale);
+    part("inner_scale", &c.turntable.inner_scale);
+  }
+  return c;
+}
+
+CalibrationFile readCalibrationFile(const std::string& path, RaiseFn raise) {
+  return parseCalibrationYaml(yaml_keys::readText(path, "the calibration file", raise), path, raise);
+}
+
+std::string calibrationFileYaml(const CalibrationFile& c, const std::string& header_comment, int precision) {
+  validate(c, "calibration file");
+  YAML::Emitter e;
+  e.SetDoublePrecision(precision);
+  e << YAML::BeginMap;
+  e << YAML::Key << "turntable_frame" << YAML::Value << c.platform_frame;
+  if (!c.method.empty()) e << YAML::Key << "method" << YAML::Value << c.method;
+  e << YAML::Key << "cameras" << YAML::Value << YAML::BeginMap;
+  for (const auto& cc : c.cameras) {
+    e << YAML::Key << cc.name << YAML::Value << YAML::BeginMap;
+    emitContractCamera(e, cc);
+    if (cc.num_views > 0) {
+      e << YAML::Key << "num_views" << YAML::Value << cc.num_views;
+      e << YAML::Key << "rotation_spread_rad" << YAML::Value;
+      emit::seq(e, std::vector<double>{cc.rotation_spread_rad.x(), cc.rotation_spread_rad.y(), cc.rotation_spread_rad.z()});
+      e << YAML::Key << "translation_spread_m" << YAML::Value;
+      emit::seq(e, std::vector<double>{cc.translation_spread_m.x(), cc.translation_spread_m.y(),
+                                       cc.translation_spread_m.z()});
+    }
+    e << YAML::EndMap;
+  }
+  e << YAML::EndMap << YAML::EndMap;
+  return header_comment + e.c_str() + "\n";
+}
+
+void writeCalibrationFile(const std::string& path, const CalibrationFile& c, const std::string& header_comment) {
+  writeFileAtomically(path, calibrationFileYaml(c, header_comment), false);
+}
+
+CalibrationFile toCalibrationFile(const CalibrationResult& R, const ResultFileContext& ctx) {
+  CalibrationFile f;
+  f.platform_frame = ctx.turntable_frame;
+  for (const auto& c : R.cameras) {
+    CalibrationFileCamera cc;
+    cc.name = c.name;
+    cc.model = c.model;
+    cc.intrinsics = c.intrinsics;
+    cc.T_platform_camera = c.T_platform_camera;
+    cc.image_topic = topicOf(ctx, c.name);
+    f.cameras.push_back(cc);
+  }
+  return f;
+}
+
+std::string calibrationResultYaml(const CalibrationResult& R, const ResultFileContext& ctx) {
+  const CalibrationFile contract = toCalibrationFile(R, ctx);
+  validate(contract, "calibration.yaml");
+  YAML::Emitter e;
+  e.SetDoublePrecision(12);
+  e << YAML::BeginMap;
+  e << YAML::Key << "turntable_frame" << YAML::Value << ctx.turntable_frame;
+  e << YAML::Key << "cameras" << YAML::Value << YAML::BeginMap;
+  for (size_t i = 0; i < R.cameras.size(); ++i) {
+    const auto& c = R.cameras[i];
+    e << YAML::Key << c.name << YAML::Value << YAML::BeginMap;
+    emitContractCamera(e, contract.cameras[i]);
+    // Extensions (the keys above are the contract).
+    e << YAML::Key << "model" << YAML::Value << toString(c.model);
+    e << YAML::Key << "image_topic" << YAML::Value << contract.cameras[i].image_topic;
+    e << YAML::Key << "rms_px" << YAML::Value << c.rms_px;
+    e << YAML::Key << "num_images" << YAML::Value << c.num_images;
+    e << YAML::Key << "num_corners" << YAML::Value << c.num_corners;
+    e << YAML::Key << "intrinsics" << YAML::Value << YAML::BeginMap;
+    for (const auto& p : c.intrinsic_parameters) emitEstimate(e, p);
+    e << YAML::EndMap;
+    e << YAML::Key << "T_platform_camera_parameters" << YAML::Value << YAML::BeginMap;
+    for (const auto& p : c.pose_parameters) emitEstimate(e, p);
+    e << YAML::EndMap;
+    e << YAML::EndMap;
+  }
+  e << YAML::EndMap;
+  e << YAML::Key << "camera_to_camera" << YAML::Value << YAML::BeginSeq;
+  for (const auto& rp : R.camera_to_camera) {
+    e << YAML::BeginMap;
+    e << YAML::Key << "from" << YAML::Value << rp.from << YAML::Key << "to" << YAML::Value << rp.to;
+    e << YAML::Key << "T_from_to" << YAML::Value;
+    emit::matrix4(e, rp.T_from_to);
+    e << YAML::Key << "rotation_sigma_rad" << YAML::Value;
+    emit::seq(e, std::vector<double>{rp.rotation_sigma[0], rp.rotation_sigma[1], rp.rotation_sigma[2]});
+    e << YAML::Key << "translation_sigma_m" << YAML::Value;
+    emit::seq(e, std::vector<double>{rp.translation_sigma[0], rp.translation_sigma[1], rp.translation_sigma[2]});
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
+  e << YAML::Key << "turntable" << YAML::Value << YAML::BeginMap;
+  for (const auto& p : R.turntable_parameters) emitEstimate(e, p);
+  e << YAML::EndMap;
+  e << YAML::Key << "boards" << YAML::Value << YAML::BeginSeq;
+  for (const auto& p : R.placements) {
+    e << YAML::BeginMap;
+    e << YAML::Key << "name" << YAML::Value << p.name;
+    if (p.camera >= 0) e << YAML::Key << "camera" << YAML::Value << R.cameras.at(p.camera).name;
+    e << YAML::Key << "inner_corners" << YAML::Value;
+    emit::seq(e, std::vector<int>{p.board.cols, p.board.rows});
+    e << YAML::Key << "square_size" << YAML::Value << p.board.square_size;
+    e << YAML::Key << "num_images" << YAML::Value << p.num_images;
+    e << YAML::Key << "T_base_board" << YAML::Value;
+    emit::matrix4(e, p.T_base_board);
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
+  e << YAML::Key << "rms_px" << YAML::Value << R.rms_px;
+  e << YAML::Key << "sigma0_px" << YAML::Value << R.sigma0_px;
+  e << YAML::Key << "num_observations" << YAML::Value << ctx.num_observations;
+  e << YAML::Key << "num_residuals" << YAML::Value << R.num_residuals;
+  e << YAML::Key << "num_parameters" << YAML::Value << R.num_parameters;
+  e << YAML::Key << "rank" << YAML::Value << R.rank;
+  e << YAML::Key << "num_outliers" << YAML::Value << R.num_outliers;
+  e << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
+  for (const auto& w : R.warnings) e << w;
+  e << YAML::EndSeq;
+  e << YAML::Key << "created" << YAML::Value << (ctx.created.empty() ? isoTimeUtc() : ctx.created);
+  e << YAML::EndMap;
+  return std::string("# Turntable multi-camera calibration. T_platform_camera maps points from the camera's optical\n"
+                     "# frame to the platform frame (row-major 4x4, metres). Sigmas are 1-sigma.\n") +
+         e.c_str() + "\n";
+}
+
+}  // namespace turntable_calibration

@@ -1,0 +1,167 @@
+#include "turntable_calibration_io/observations_file.h"
+
+#include "emit.h"
+#include "turntable_calibration_io/atomic_file.h"
+
+#include <turntable_calibration_core/exceptions.h>
+#include <turntable_calibration_core/yaml_keys.h>
+
+#include <map>
+
+namespace turntable_calibration {
+
+using namespace yaml_keys;
+
+std::string observationsYaml(const PreparedData& data, const std::string& turntable_frame) {
+  for (size_t k = 0; k < data.observations.size(); ++k) {
+    const auto& o = data.observations[k];
+    if (o.camera < 0 || o.camera >= static_cast<int>(data.cameras.size()) || o.placement < 0 ||
+        o.placement >= static_cast<int>(data.placements.size()))
+      throw InvalidInput("observations[" + std::to_string(k) + "] (" + o.image_id +
+                         "): camera or placement index out of range");
+    if (o.corners.size() != o.corner_ids.size())
+      throw InvalidInput("observations[" + std::to_string(k) + "] (" + o.image_id + "): corners and ids differ in length");
+  }
+  YAML::Emitter e;
+  e.SetDoublePrecision(10);
+  e << YAML::BeginMap;
+  e << YAML::Key << "format" << YAML::Value << 1;
+  e << YAML::Key << "turntable_frame" << YAML::Value << turntable_frame;
+  e << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
+  for (size_t c = 0; c < data.cameras.size(); ++c) {
+    const auto& s = data.cameras[c];
+    const auto& K = s.initial;
+    e << YAML::BeginMap;
+    e << YAML::Key << "name" << YAML::Value << s.name;
+    e << YAML::Key << "model" << YAML::Value << toString(s.model);
+    e << YAML::Key << "image_width" << YAML::Value << K.width;
+    e << YAML::Key << "image_height" << YAML::Value << K.height;
+    e << YAML::Key << "initial_camera_matrix" << YAML::Value;
+    emit::seq(e, std::vector<double>{K.fx, 0.0, K.cx, 0.0, K.fy, K.cy, 0.0, 0.0, 1.0});
+    e << YAML::Key << "initial_distortion" << YAML::Value;
+    emit::seq(e, std::vector<double>(K.dist.begin(), K.dist.end()));
+    e << YAML::Key << "fixed" << YAML::Value;
+    emit::seq(e, s.fixed);
+    if (c < data.intrinsics_source.size()) e << YAML::Key << "initial_source" << YAML::Value << data.intrinsics_source[c];
+    if (c < data.stats.size()) {
+      const auto& st = data.stats[c];
+      e << YAML::Key << "stats" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "images" << YAML::Value
+        << st.images << YAML::Key << "detected" << YAML::Value << st.detected << YAML::Key << "no_board" << YAML::Value
+        << st.no_board << YAML::Key << "rejected_moving" << YAML::Value << st.rejected_moving << YAML::Key
+        << "unpaired" << YAML::Value << st.unpaired << YAML::Key << "used" << YAML::Value << st.used << YAML::EndMap;
+    }
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
+  e << YAML::Key << "placements" << YAML::Value << YAML::BeginSeq;
+  for (const auto& p : data.placements) {
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << p.name << YAML::Key << "inner_corners"
+      << YAML::Value << YAML::Flow << YAML::BeginSeq << p.board.cols << p.board.rows << YAML::EndSeq << YAML::Key
+      << "square_size" << YAML::Value << p.board.square_size << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
+  e << YAML::Key << "observations" << YAML::Value << YAML::BeginSeq;
+  for (const auto& o : data.observations) {
+    e << YAML::BeginMap;
+    e << YAML::Key << "image" << YAML::Value << o.image_id;
+    e << YAML::Key << "camera" << YAML::Value << data.cameras[o.camera].name;
+    e << YAML::Key << "placement" << YAML::Value << data.placements[o.placement].name;
+    e << YAML::Key << "stamp" << YAML::Value << YAML::DoublePrecision(16) << o.stamp;
+    e << YAML::Key << "outer" << YAML::Value << o.outer;
+    e << YAML::Key << "inner" << YAML::Value << o.inner;
+    e << YAML::Key << "ids" << YAML::Value;
+    emit::seq(e, o.corner_ids);
+    e << YAML::Key << "corners" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const auto& p : o.corners) e << p.x() << p.y();
+    e << YAML::EndSeq;
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
+  e << YAML::Key << "rejected" << YAML::Value << YAML::BeginSeq;
+  for (const auto& r : data.rejections)
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "camera" << YAML::Value << r.camera << YAML::Key << "stamp"
+      << YAML::Value << YAML::DoublePrecision(16) << r.stamp << YAML::Key << "reason" << YAML::Value << r.reason << YAML::EndMap;
+  e << YAML::EndSeq;
+  e << YAML::EndMap;
+  return std::string("# Detections paired with the settled turntable angles (radians); corners as flat [u0, v0, u1, v1, ...]\n") +
+         e.c_str() + "\n";
+}
+
+PreparedData parseObservationsYaml(const std::string& text_in, const std::string& source) {
+  const Key root = parse(text_in, source);
+  if (!root.node.IsMap()) root.fail(KeyError::kWrongType, "expected a map at the top level (a malformed observations file)");
+  {
+    const Key f = child(root, "format");
+    if (integer(f) != 1) f.fail("expected 1 (this observations file is of another format)");
+  }
+  PreparedData P;
+  std::map<std::string, int> cam_index, placement_index;
+  const Key cams = sequence(child(root, "cameras"));
+  for (std::size_t i = 0; i < cams.node.size(); ++i) {
+    const Key c = element(cams, i);
+    CameraSetup s;
+    s.name = text(child(c, "name"));
+    {
+      const Key mk = child(c, "model");
+      try {
+        s.model = cameraModelKindFromString(text(mk));
+      } catch (const CalibrationError& e) {
+        mk.fail(e.what());
+      }
+    }
+    s.initial.width = integer(child(c, "image_width"));
+    s.initial.height = integer(child(c, "image_height"));
+    const auto K = numbers(child(c, "initial_camera_matrix"), 9);
+    const auto D = numbers(child(c, "initial_distortion"), 5);
+    s.initial.fx = K[0]; s.initial.cx = K[2]; s.initial.fy = K[4]; s.initial.cy = K[5];
+    for (int j = 0; j < 5; ++j) s.initial.dist[j] = D[j];
+    if (has(c, "fixed")) s.fixed = texts(child(c, "fixed"));
+    if (cam_index.count(s.name)) child(c, "name").fail("camera " + s.name + " is listed twice");
+    cam_index[s.name] = static_cast<int>(P.cameras.size());
+    P.cameras.push_back(s);
+    P.intrinsics_source.push_back(yaml_keys::text(c, "initial_source", "observations file"));
+    P.stats.emplace_back();
+  }
+  const Key pls = sequence(child(root, "placements"));
+  for (std::size_t i = 0; i < pls.node.size(); ++i) {
+    const Key p = element(pls, i);
+    PlacementSetup ps;
+    ps.name = text(child(p, "name"));
+    const auto ic = integers(child(p, "inner_corners"), 2);
+    ps.board.cols = ic[0];
+    ps.board.rows = ic[1];
+    ps.board.square_size = number(child(p, "square_size"));
+    if (placement_index.count(ps.name)) child(p, "name").fail("placement " + ps.name + " is listed twice");
+    placement_index[ps.name] = static_cast<int>(P.placements.size());
+    P.placements.push_back(ps);
+  }
+  const Key obs = sequence(child(root, "observations"));
+  for (std::size_t k = 0; k < obs.node.size(); ++k) {
+    const Key o = element(obs, k);
+    Observation ob;
+    ob.image_id = text(child(o, "image"));
+    const Key ck = child(o, "camera"), pk = child(o, "placement");
+    const std::string cam = text(ck), pl = text(pk);
+    if (!cam_index.count(cam)) ck.fail("unknown camera " + cam);
+    if (!placement_index.count(pl)) pk.fail("unknown placement " + pl);
+    ob.camera = cam_index[cam];
+    ob.placement = placement_index[pl];
+    ob.stamp = number(child(o, "stamp"));
+    ob.outer = number(child(o, "outer"));
+    ob.inner = number(child(o, "inner"));
+    ob.corner_ids = integers(child(o, "ids"));
+    const Key ck2 = child(o, "corners");
+    const auto flat = numbers(ck2);
+    if (flat.size() != 2 * ob.corner_ids.size()) ck2.fail("corners and ids differ in length");
+    for (size_t i = 0; i < ob.corner_ids.size(); ++i) ob.corners.emplace_back(flat[2 * i], flat[2 * i + 1]);
+    ++P.stats[ob.camera].used;
+    P.observations.push_back(ob);
+  }
+  return P;
+}
+
+PreparedData readObservationsFile(const std::string& path) {
+  return parseObservationsYaml(yaml_keys::readText(path, "the observations file"), path);
+}
+
+}  // namespace turntable_calibration

@@ -1,0 +1,49 @@
+#include "turntable_calibration_io/sim_truth.h"
+
+#include "emit.h"
+#include "turntable_calibration_io/atomic_file.h"
+
+namespace turntable_calibration {
+
+namespace {
+
+void emitBoard(YAML::Emitter& e, const SimTruthBoard& b, bool with_name) {
+  e << YAML::Flow << YAML::BeginMap;
+  if (with_name) e << YAML::Key << "name" << YAML::Value << b.name;
+  e << YAML::Key << "inner_corners" << YAML::Value;
+  emit::seq(e, std::vector<int>{b.board.cols, b.board.rows});
+  e << YAML::Key << "square_size" << YAML::Value << b.board.square_size;
+  e << YAML::Key << "T_base_board" << YAML::Value;
+  emit::matrix4(e, b.T_base_board);
+  e << YAML::EndMap;
+}
+
+}  // namespace
+
+std::string simTruthYaml(const SimTruth& t) {
+  YAML::Emitter e;
+  e.SetDoublePrecision(17);
+  e << YAML::BeginMap;
+  e << YAML::Key << "turntable" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  e << YAML::Key << "non_orthogonality_rad" << YAML::Value << t.turntable.non_orthogonality;
+  e << YAML::Key << "axis_offset_m" << YAML::Value << t.turntable.axis_offset;
+  e << YAML::Key << "outer_scale" << YAML::Value << t.turntable.outer_scale;
+  e << YAML::Key << "inner_scale" << YAML::Value << t.turntable.inner_scale;
+  e << YAML::Key << "encoder_noise_rad" << YAML::Value << t.encoder_noise_rad;
+  e << YAML::EndMap;
+  e << YAML::Key << "board" << YAML::Value;
+  emitBoard(e, t.board, false);
+  e << YAML::Key << "placements" << YAML::Value << YAML::BeginSeq;
+  for (const auto& p : t.placements) emitBoard(e, p, true);
+  e << YAML::EndSeq;
+  e << YAML::EndMap;
+  // The cameras: the calibration.yaml writer itself (contract keys, exact doubles).
+  return "# The sim world's truth (written by make_sim_bag from " + t.source + ")\n" + std::string(e.c_str()) + "\n" +
+         calibrationFileYaml(t.rig, "", 17);
+}
+
+void writeSimTruthFile(const std::string& path, const SimTruth& truth) {
+  writeFileAtomically(path, simTruthYaml(truth), false);
+}
+
+}  // namespace turntable_calibration

@@ -1,0 +1,240 @@
+// The result-file library: round trips, refusal of a camera that cannot be used, atomic writes
+// (a process killed half-way through a write leaves the previous file whole).
+#include <turntable_calibration_io/atomic_file.h>
+#include <turntable_calibration_io/calibration_file.h>
+#include <turntable_calibration_io/exports.h>
+#include <turntable_calibration_io/observations_file.h>
+
+#include <turntable_calibration_core/exceptions.h>
+#include <turntable_calibration_core/pose.h>
+
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+using namespace turntable_calibration;
+
+namespace {
+
+std::string tempDir() {
+  char tmpl[] = "/tmp/test_result_files_XXXXXX";
+  const char* d = ::mkdtemp(tmpl);
+  if (!d) throw std::runtime_error("mkdtemp failed");
+  return d;
+}
+
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  std::string l;
+  while (std::getline(ss, l)) out.push_back(l);
+  return out;
+}
+
+CalibrationFile twoCameras() {
+  CalibrationFile f;
+  for (int i = 0; i < 2; ++i) {
+    CalibrationFileCamera c;
+    c.name = "cam" + std::to_string(i);
+    c.intrinsics.width = 1920;
+    c.intrinsics.height = 1080;
+    c.intrinsics.fx = 1400.125 + i;
+    c.intrinsics.fy = 1399.5;
+    c.intrinsics.cx = 959.25;
+    c.intrinsics.cy = 541.0;
+    c.intrinsics.dist = {-0.1, 0.05, 1e-4, -2e-4, 0.001};
+    c.T_platform_camera = poseFromRpy(Eigen::Vector3d(0.1 * i, -0.05, 0.2), 0.1, 0.2 * i, -0.3);
+    f.cameras.push_back(c);
+  }
+  return f;
+}
+
+}  // namespace
+
+// calibration.yaml as written by main (turntable_calibration's results_io before this library,
+// paper sweep, seed 11): every contract key reads back, and written again gives the very same
+// lines for the contract keys (the extensions are not part of CalibrationFile; the full writer,
+// calibrationResultYaml, is the same emitter as before, key for key).
+TEST(CalibrationFile, ReadsTheFileOfMainAndWritesItsContractLinesByteForByte) {
+  const std::string path = std::string(TEST_DATA_DIR) + "/calibration_main.yaml";
+  const CalibrationFile f = readCalibrationFile(path);
+  ASSERT_EQ(f.cameras.size(), 2u);
+  EXPECT_EQ(f.platform_frame, "turntable_platform");
+  EXPECT_EQ(f.cameras[0].name, "cam0");
+  EXPECT_EQ(f.cameras[1].image_topic, "/cam1/image_raw");
+  EXPECT_NE(f.turntable.non_orthogonality, 0.0);
+  const std::vector<std::string> original = lines(readFileText(path));
+  const std::vector<std::string> again = lines(calibrationFileYaml(f));
+  int compared = 0;
+  for (const std::string key : {"image_width:", "image_height:", "camera_matrix:", "distortion_model:",
+                                "distortion_coefficients:", "T_platform_camera:", "turntable_frame:"}) {
+    std::vector<std::string> a, b;
+    for (const auto& l : original)
+      if (l.find(key) != std::string::npos && l.find(key) == l.find_first_not_of(' ')) a.push_back(l);
+    for (const auto& l : again)
+      if (l.find(key) != std::string::npos && l.find(key) == l.find_first_not_of(' ')) b.push_back(l);
+    EXPECT_EQ(a, b) << key;
+    compared += static_cast<int>(a.size());
+  }
+  EXPECT_EQ(compared, 2 * 6 + 1);
+  // And a second round trip is the identity on the whole text.
+  EXPECT_EQ(calibrationFileYaml(parseCalibrationYaml(calibrationFileYaml(f))), calibrationFileYaml(f));
+}
+
+TEST(CalibrationFile, RoundTripKeepsEveryNumber) {
+  CalibrationFile f = twoCameras();
+  f.method = "control_field";
+  f.cameras[1].num_views = 6;
+  f.cameras[1].rotation_spread_rad = Eigen::Vector3d(1e-5, 2e-5, 3e-5);
+  const CalibrationFile b = parseCalibrationYaml(calibrationFileYaml(f, "# test\n", 17));
+  ASSERT_EQ(b.cameras.size(), 2u);
+  EXPECT_EQ(b.method, "control_field");
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(b.cameras[i].intrinsics.fx, f.cameras[i].intrinsics.fx);
+    EXPECT_EQ(b.cameras[i].intrinsics.dist, f.cameras[i].intrinsics.dist);
+    EXPECT_LT((b.cameras[i].T_platform_camera.matrix() - f.cameras[i].T_platform_camera.matrix()).norm(), 1e-15);
+  }
+  EXPECT_EQ(b.cameras[1].num_views, 6);
+  EXPECT_EQ(b.cameras[1].rotation_spread_rad, f.cameras[1].rotation_spread_rad);
+}
+
+TEST(CalibrationFile, RefusesABadCameraNamingItAndTheKey) {
+  const std::string good = calibrationFileYaml(twoCameras());
+  auto expectRefused = [&](const std::string& text, const std::string& want) {
+    try {
+      parseCalibrationYaml(text, "DIR/calibration.yaml");
+      ADD_FAILURE() << "accepted a bad camera, expected: " << want;
+    } catch (const FileFormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+    }
+  };
+  // cam1's T_platform_camera cut to 12 numbers: refused, not dropped.
+  std::string bad = good;
+  const auto at = bad.rfind("T_platform_camera: [");
+  const auto end = bad.find(']', at);
+  std::string m = bad.substr(at, end - at);
+  for (int i = 0; i < 4; ++i) m = m.substr(0, m.rfind(','));
+  bad.replace(at, end - at, m);
+  expectRefused(bad, "DIR/calibration.yaml.cameras.cam1.T_platform_camera: expected 16 values, got 12");
+  expectRefused(std::string(good).replace(good.find("image_width: 1920"), 17, "image_width: wide"),
+                "DIR/calibration.yaml.cameras.cam0.image_width: expected a number, got 'wide'");
+  expectRefused(std::string(good).replace(good.rfind("distortion_model: plumb_bob"), 27, "distortion_model: fisheye"),
+                "cameras.cam1.distortion_model: only plumb_bob is supported");
+  expectRefused("turntable_frame: x\n", "DIR/calibration.yaml.cameras: required key is missing");
+  expectRefused("[1, 2", "DIR/calibration.yaml: not valid YAML");
+  EXPECT_THROW(readCalibrationFile("/nonexistent/calibration.yaml"), FileFormatError);
+  // The writer refuses what the reader would refuse.
+  CalibrationFile f = twoCameras();
+  f.cameras[1].T_platform_camera.linear() *= 2.0;
+  EXPECT_THROW(calibrationFileYaml(f), InvalidInput);
+  f = twoCameras();
+  f.cameras[0].intrinsics.fx = std::nan("");
+  EXPECT_THROW(calibrationFileYaml(f), InvalidInput);
+  EXPECT_THROW(calibrationFileYaml(CalibrationFile()), InvalidInput);
+}
+
+TEST(ObservationsFile, RoundTripAndErrorsNameTheKey) {
+  PreparedData d;
+  CameraSetup s;
+  s.name = "cam0";
+  s.initial = twoCameras().cameras[0].intrinsics;
+  s.fixed = {"k3"};
+  d.cameras.push_back(s);
+  d.stats.emplace_back();
+  d.intrinsics_source.push_back("data sheet");
+  d.placements.emplace_back();
+  d.placements[0].board.cols = 9;
+  d.placements[0].board.rows = 6;
+  d.placements[0].board.square_size = 0.05;
+  Observation o;
+  o.image_id = "cam0@12.5";
+  o.stamp = 1700000000.123456;
+  o.outer = 0.05;
+  o.inner = -0.02;
+  o.corner_ids = {0, 1};
+  o.corners = {Eigen::Vector2d(10.25, 20.5), Eigen::Vector2d(30.125, 40.0)};
+  d.observations.push_back(o);
+  d.rejections.push_back({"cam0", 13.0, "no board"});
+  const std::string text = observationsYaml(d, "turntable_platform");
+  const PreparedData b = parseObservationsYaml(text);
+  ASSERT_EQ(b.observations.size(), 1u);
+  EXPECT_EQ(b.observations[0].stamp, o.stamp);
+  EXPECT_EQ(b.observations[0].corners[1], o.corners[1]);
+  EXPECT_EQ(b.cameras[0].fixed, s.fixed);
+  EXPECT_EQ(b.intrinsics_source[0], "data sheet");
+  EXPECT_EQ(b.stats[0].used, 1);
+  // Placements and observations are written back byte for byte (stats and rejections are not read).
+  const std::string again = observationsYaml(b, "turntable_platform");
+  auto part = [](const std::string& t) { return t.substr(t.find("placements:"), t.find("rejected:") - t.find("placements:")); };
+  EXPECT_EQ(part(again), part(text));
+  try {
+    parseObservationsYaml(std::string(text).replace(text.find("camera: cam0"), 12, "camera: cam9"), "obs.yaml");
+    ADD_FAILURE();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("obs.yaml.observations[0].camera: unknown camera cam9"), std::string::npos)
+        << e.what();
+  }
+  d.observations[0].corners.pop_back();
+  EXPECT_THROW(observationsYaml(d, "turntable_platform"), InvalidInput);
+}
+
+TEST(AtomicFile, KeepsThePreviousAndNeverLeavesAPartialFile) {
+  const std::string dir = tempDir();
+  const std::string p = dir + "/calibration.yaml";
+  EXPECT_EQ(writeFileAtomically(p, "first\n", true), "");
+  const std::string kept = writeFileAtomically(p, "second\n", true);
+  ASSERT_FALSE(kept.empty());
+  EXPECT_EQ(readFileText(kept), "first\n");
+  EXPECT_EQ(readFileText(p), "second\n");
+  EXPECT_THROW(writeFileAtomically(dir + "/no/such/folder/x.yaml", "x", false), FileFormatError);
+  EXPECT_EQ(readFileText(p), "second\n");
+}
+
+// A process killed half-way through writing (the LD_PRELOAD shim of test/fault_injection, the one
+// the node's crash test uses): calibration.yaml is still the previous, complete file.
+TEST(AtomicFile, ACrashWhileWritingLeavesThePreviousFile) {
+  const std::string dir = tempDir();
+  const std::string so = dir + "/crash_on_write.so";
+  const std::string cc = "cc -shared -fPIC -o " + so + " " CRASH_SHIM_SOURCE " -ldl";
+  ASSERT_EQ(std::system(cc.c_str()), 0) << cc;
+  const std::string p = dir + "/calibration.yaml";
+  writeFileAtomically(p, "previous: complete\n", false);
+  for (const char* mode : {"write", "rename"}) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      ::setenv("LD_PRELOAD", so.c_str(), 1);
+      ::setenv("TC_CRASH_FILE", "calibration.yaml", 1);
+      ::setenv("TC_CRASH_AT", mode, 1);
+      ::setenv("TC_IO_CRASH_CHILD", p.c_str(), 1);
+      char self[4096];
+      const ssize_t n = ::readlink("/proc/self/exe", self, sizeof(self) - 1);
+      if (n <= 0) ::_exit(99);
+      self[n] = 0;
+      ::execl(self, self, static_cast<char*>(nullptr));
+      ::_exit(98);
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status)) << mode;
+    EXPECT_EQ(WEXITSTATUS(status), 86) << mode << ": the shim did not kill the writer";
+    EXPECT_EQ(readFileText(p), "previous: complete\n") << mode;
+  }
+}
+
+int main(int argc, char** argv) {
+  if (const char* target = std::getenv("TC_IO_CRASH_CHILD")) {
+    // The child of the crash test: write a long new file over `target` (the shim kills it).
+    writeFileAtomically(target, std::string(100000, 'x') + "\n", true);
+    return 0;
+  }
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
