@@ -4,6 +4,7 @@
 
 #include <ros/ros.h>
 #include <tf2_eigen/tf2_eigen.h>
+#include <yaml-cpp/yaml.h>
 
 #include <sys/stat.h>
 
@@ -76,8 +77,16 @@ int calibrationTfPublisherMain(int argc, char** argv) {
   }
   if (pnh.hasParam("turntable_pose_deg")) {
     std::vector<double> deg;
-    if (!pnh.getParam("turntable_pose_deg", deg) || deg.size() != 2 || !std::isfinite(deg[0]) ||
-        !std::isfinite(deg[1])) {
+    std::string text;
+    // roscpp reads `_turntable_pose_deg:=[10, -5]` on the command line as the string "[10, -5]".
+    if (!pnh.getParam("turntable_pose_deg", deg) && pnh.getParam("turntable_pose_deg", text)) {
+      try {
+        deg = YAML::Load(text).as<std::vector<double>>();
+      } catch (const YAML::Exception&) {
+        deg.clear();
+      }
+    }
+    if (deg.size() != 2 || !std::isfinite(deg[0]) || !std::isfinite(deg[1])) {
       ROS_FATAL("parameter ~turntable_pose_deg must be [outer, inner] in degrees");
       return 1;
     }
