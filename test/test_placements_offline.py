@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import numpy as np
+import turntable_calibration_files
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -50,17 +51,17 @@ def test_two_placements_in_one_bag_are_solved_jointly(tmp_path):
                         "--output", str(out)], env=env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=300)
     text = r.stdout.decode("utf-8", "replace")
     assert r.returncode == 0, text[-3000:]
-    cal = yaml.safe_load(open(out / "calibration.yaml"))
-    names = sorted(b["name"] for b in cal["boards"])
-    assert names == ["far", "near"], cal["boards"]
-    for b in cal["boards"]:
-        assert b["num_images"] == 30, b
+    cal = turntable_calibration_files.load_calibration(str(out / "calibration.yaml"))
+    names = sorted(b.name for b in cal.boards)
+    assert names == ["far", "near"], names
+    for b in cal.boards:
+        assert b.num_images == 30, (b.name, b.num_images)
     # Board poses against the truth: the near board 0.6 m away, the far one 1.2 m.
     world = yaml.safe_load(open(WORLD))
     truth = {p["name"]: p["T_base_board"]["translation"] for p in world["placements"]}
-    for b in cal["boards"]:
-        t = np.array(b["T_base_board"]).reshape(4, 4)[:3, 3]
-        assert np.linalg.norm(t - np.array(truth[b["name"]])) < 2e-3, (b["name"], t, truth[b["name"]])
+    for b in cal.boards:
+        t = b.T_base_board[:3, 3]
+        assert np.linalg.norm(t - np.array(truth[b.name])) < 2e-3, (b.name, t, truth[b.name])
     _, rel = sim_rig.report(str(out / "calibration.yaml"), WORLD)
     a, b, T, dR, dt, rs, ts = rel[0]
     for i in range(3):

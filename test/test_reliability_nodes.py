@@ -255,3 +255,33 @@ def test_calibration_node_restart_reloads_and_solves_the_same_and_results_are_at
     assert_same_solution(tmp_path / "first.yaml", out / "calibration.yaml")
     kept = sorted(glob.glob(str(out / "calibration.previous-*.yaml")))
     assert any(open(k, "rb").read() == second for k in kept), "the result before the crashes was not kept"
+
+
+@needs_nodes
+def test_calibration_node_refuses_an_existing_calibration_with_a_bad_camera(nodes, rospy_client, tmp_path):
+    """Defect fixed (issue 13): at start-up the node broadcast the cameras of calibration.yaml it
+    could parse and silently dropped the others. Now the file is refused whole, with an error naming
+    the camera and the key, and a good file puts every camera on /tf_static."""
+    from tf2_msgs.msg import TFMessage
+    rospy = rospy_client
+    good = yaml.safe_load(open(os.path.join(ROOT, "src", "turntable_calibration_io", "test", "data",
+                                            "calibration_main.yaml")))
+    bad = dict(good, cameras=dict(good["cameras"]))
+    bad["cameras"]["cam1"] = dict(good["cameras"]["cam1"], T_platform_camera=good["cameras"]["cam1"]["T_platform_camera"][:12])
+    out = tmp_path / "results"
+    out.mkdir()
+    yaml.safe_dump(bad, open(out / "calibration.yaml", "w"))
+    seen = []
+    sub = rospy.Subscriber("/tf_static", TFMessage, lambda m: seen.extend(t.child_frame_id for t in m.transforms))
+    try:
+        a = _start_calibration(nodes, rospy, out, 1)
+        harness.wait_for(lambda: "refusing to broadcast" in a.output(), 10.0, "the refusal:\n" + a.output())
+        assert "cameras.cam1.T_platform_camera: expected 16 values, got 12" in a.output(), a.output()
+        time.sleep(1.0)
+        assert not seen, "a camera of a refused file went out on /tf_static: %s" % seen
+        _kill(a)
+        yaml.safe_dump(good, open(out / "calibration.yaml", "w"))
+        b = _start_calibration(nodes, rospy, out, 2)
+        harness.wait_for(lambda: {"cam0", "cam1"} <= set(seen), 10.0, "both cameras on /tf_static:\n" + b.output())
+    finally:
+        sub.unregister()

@@ -35,7 +35,7 @@ Eigen::Isometry3d poseKey(const Key& k) {
 }  // namespace
 
 TargetDescription loadTargetsFromString(const std::string& yaml_text, const std::string& source) {
-  const Key root = parse(yaml_text, source, &raiseAs<TargetFileError>);
+  const Key root = parse(yaml_text, source, &raiseAs<TargetFileError>, ".");
   if (!root.node.IsMap()) throw TargetFileError(source + ": expected a map at the top level");
   TargetDescription t;
   if (has(root, "frame_id")) t.frame_id = text(child(root, "frame_id"));

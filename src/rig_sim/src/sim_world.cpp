@@ -1,5 +1,6 @@
 #include "rig_sim/sim_world.h"
 
+#include <turntable_calibration_core/yaml_keys.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -14,44 +15,24 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kArcsec = kDeg / 3600.0;
 
-// A YAML node together with its key path, so that every error names the key.
-struct Key {
-  YAML::Node node;
-  std::string path;
-};
+// A YAML node with its key path: the core's key-path validator (yaml_keys.h), raising the sim
+// world's typed errors (MissingKeyError, WrongTypeError, InvalidValueError) with the key path.
+namespace yk = turntable_calibration::yaml_keys;
+using yk::Key;
+using yk::child;
+using yk::element;
+using yk::describe;
+using yk::has;
 
-std::string describe(const YAML::Node& n) {
-  if (n.IsScalar()) return "'" + n.Scalar() + "'";
-  if (n.IsSequence()) return "a list";
-  if (n.IsMap()) return "a map";
-  return "null";
-}
-
-Key child(const Key& parent, const std::string& name) {
-  const std::string path = parent.path.empty() ? name : parent.path + "." + name;
-  if (!parent.node.IsMap())
-    throw WrongTypeError(parent.path, "expected a map with key '" + name + "', got " +
-                                          describe(parent.node));
-  const YAML::Node n = parent.node[name];
-  if (!n.IsDefined() || n.IsNull()) throw MissingKeyError(path, "required key is missing");
-  return {n, path};
-}
-
-Key element(const Key& list, std::size_t i) {
-  return {list.node[i], list.path + "[" + std::to_string(i) + "]"};
-}
-
-double asDouble(const Key& k) {
-  if (!k.node.IsScalar()) throw WrongTypeError(k.path, "expected a number, got " + describe(k.node));
-  double v = 0.0;
-  try {
-    v = k.node.as<double>();
-  } catch (const YAML::Exception&) {
-    throw WrongTypeError(k.path, "expected a number, got " + describe(k.node));
+[[noreturn]] void raiseSimWorld(yk::KeyError kind, const std::string& path, const std::string& what) {
+  switch (kind) {
+    case yk::KeyError::kMissing: throw MissingKeyError(path, what);
+    case yk::KeyError::kInvalidValue: throw InvalidValueError(path, what);
+    default: throw WrongTypeError(path, what);
   }
-  if (!std::isfinite(v)) throw InvalidValueError(k.path, "not a finite number (" + k.node.Scalar() + ")");
-  return v;
 }
+
+double asDouble(const Key& k) { return yk::number(k); }
 
 long long asInteger(const Key& k) {
   if (!k.node.IsScalar())
@@ -63,10 +44,7 @@ long long asInteger(const Key& k) {
   }
 }
 
-std::string asString(const Key& k) {
-  if (!k.node.IsScalar()) throw WrongTypeError(k.path, "expected a string, got " + describe(k.node));
-  return k.node.Scalar();
-}
+std::string asString(const Key& k) { return yk::text(k); }
 
 Key asList(const Key& k, std::size_t expected_size) {
   if (!k.node.IsSequence())
@@ -152,11 +130,6 @@ BoardSpec parseBoardBody(const Key& k, double margin_default) {
   return b;
 }
 
-bool has(const Key& k, const std::string& name) {
-  if (!k.node.IsMap()) return false;
-  const YAML::Node n = k.node[name];
-  return n.IsDefined() && !n.IsNull();
-}
 
 // `board:` (the single board of the original format, placement "board0" unless it has a name)
 // and/or `placements:` (a list of named boards); `placements_up:` names those standing at the
@@ -320,7 +293,7 @@ SimWorld SimWorld::loadString(const std::string& yaml_text, const std::string& s
     throw SimWorldFileError(source, std::string("not valid YAML: ") + e.what());
   }
   return withSource(source, [&]() {
-    const Key root{root_node, ""};
+    const Key root = yk::root(root_node, "", &raiseSimWorld);
     if (!root_node.IsMap()) throw WrongTypeError("(top level)", "expected a map of sections");
     SimWorld w;
     const Key seed = child(root, "seed");

@@ -1,6 +1,7 @@
 #include "turntable_calibration/calibration_config.h"
 
 #include <turntable_calibration_core/exceptions.h>
+#include <turntable_calibration_core/yaml_keys.h>
 
 #include <yaml-cpp/yaml.h>
 
@@ -13,44 +14,46 @@ namespace turntable_calibration {
 
 namespace {
 
+// Every read goes through the core's key-path validator (yaml_keys.h): "<file>: <key.path>: <what>".
+namespace yk = yaml_keys;
+
 [[noreturn]] void fail(const std::string& where, const std::string& key, const std::string& what) {
-  throw FileFormatError(where + ": " + key + ": " + what);
+  yk::at(YAML::Node(), where, key).fail(what);
 }
 
 void checkKeys(const YAML::Node& n, const std::string& where, const std::string& path,
                const std::set<std::string>& known) {
   if (!n.IsMap()) fail(where, path.empty() ? "top level" : path, "must be a mapping");
-  for (const auto& kv : n) {
-    const std::string k = kv.first.as<std::string>();
-    if (!known.count(k)) {
-      std::string list;
-      for (const auto& s : known) list += (list.empty() ? "" : ", ") + s;
-      fail(where, path.empty() ? k : path + "." + k, "unknown key (known here: " + list + ")");
-    }
-  }
+  yk::onlyKeys(yk::at(n, where, path), known);
 }
+
+template <typename T>
+T read(const yk::Key& k);
+template <>
+std::string read<std::string>(const yk::Key& k) { return yk::text(k); }
+template <>
+bool read<bool>(const yk::Key& k) { return yk::boolean(k); }
+template <>
+int read<int>(const yk::Key& k) { return yk::integer(k); }
+template <>
+double read<double>(const yk::Key& k) { return yk::number(k); }
+template <>
+std::vector<std::string> read<std::vector<std::string>>(const yk::Key& k) { return yk::texts(k); }
 
 template <typename T>
 T get(const YAML::Node& n, const std::string& key, const std::string& where, const std::string& path, const T& dflt,
       bool required = false) {
-  const std::string full = path.empty() ? key : path + "." + key;
   if (!n[key]) {
-    if (required) fail(where, full, "missing (required)");
+    if (required) fail(where, path.empty() ? key : path + "." + key, "missing (required)");
     return dflt;
   }
-  try {
-    return n[key].as<T>();
-  } catch (const YAML::Exception&) {
-    fail(where, full, "has the wrong type");
-  }
+  return read<T>(yk::child(yk::at(n, where, path), key));
 }
 
 double getNumber(const YAML::Node& n, const std::string& key, const std::string& where, const std::string& path,
                  double dflt, bool positive = false, bool required = false) {
   const double v = get<double>(n, key, where, path, dflt, required);
-  const std::string full = path.empty() ? key : path + "." + key;
-  if (!std::isfinite(v)) fail(where, full, "must be a finite number");
-  if (positive && !(v > 0)) fail(where, full, "must be positive");
+  if (positive && !(v > 0)) fail(where, path.empty() ? key : path + "." + key, "must be positive");
   return v;
 }
 
@@ -90,12 +93,7 @@ int CalibrationConfig::placementIndex(const std::string& name) const {
 }
 
 CalibrationConfig parseCalibrationConfig(const std::string& text, const std::string& where) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw FileFormatError(where + ": not valid YAML: " + e.what());
-  }
+  const YAML::Node root = yk::parse(text, where).node;
   if (!root || root.IsNull()) throw FileFormatError(where + ": empty configuration");
   CalibrationConfig c;
   checkKeys(root, where, "", {"board", "placements", "turntable", "cameras", "pairing", "solver", "detection", "output"});
@@ -219,11 +217,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
 }
 
 CalibrationConfig loadCalibrationConfig(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw FileFormatError(path + ": cannot be read");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parseCalibrationConfig(ss.str(), path);
+  return parseCalibrationConfig(yaml_keys::readText(path, "the calibration configuration"), path);
 }
 
 }  // namespace turntable_calibration

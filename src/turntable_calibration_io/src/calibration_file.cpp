@@ -81,8 +81,9 @@ Eigen::Isometry3d CalibrationFile::cameraToCamera(const std::string& from, const
   return a->T_platform_camera.inverse() * b->T_platform_camera;
 }
 
-CalibrationFile parseCalibrationYaml(const std::string& text_in, const std::string& source, RaiseFn raise) {
-  const Key root = parse(text_in, source, raise);
+CalibrationFile parseCalibrationYaml(const std::string& text_in, const std::string& source, RaiseFn raise,
+                                     const std::string& sep) {
+  const Key root = parse(text_in, source, raise, sep);
   if (!root.node.IsMap()) root.fail(KeyError::kWrongType, "expected a map at the top level");
   CalibrationFile c;
   c.platform_frame = yaml_keys::text(root, "turntable_frame", c.platform_frame);
@@ -147,8 +148,8 @@ CalibrationFile parseCalibrationYaml(const std::string& text_in, const std::stri
   return c;
 }
 
-CalibrationFile readCalibrationFile(const std::string& path, RaiseFn raise) {
-  return parseCalibrationYaml(yaml_keys::readText(path, "the calibration file", raise), path, raise);
+CalibrationFile readCalibrationFile(const std::string& path, RaiseFn raise, const std::string& sep) {
+  return parseCalibrationYaml(yaml_keys::readText(path, "the calibration file", raise), path, raise, sep);
 }
 
 std::string calibrationFileYaml(const CalibrationFile& c, const std::string& header_comment, int precision) {

@@ -122,12 +122,12 @@ TEST(CalibrationFile, RefusesABadCameraNamingItAndTheKey) {
   std::string m = bad.substr(at, end - at);
   for (int i = 0; i < 4; ++i) m = m.substr(0, m.rfind(','));
   bad.replace(at, end - at, m);
-  expectRefused(bad, "DIR/calibration.yaml.cameras.cam1.T_platform_camera: expected 16 values, got 12");
+  expectRefused(bad, "DIR/calibration.yaml: cameras.cam1.T_platform_camera: expected 16 values, got 12");
   expectRefused(std::string(good).replace(good.find("image_width: 1920"), 17, "image_width: wide"),
-                "DIR/calibration.yaml.cameras.cam0.image_width: expected a number, got 'wide'");
+                "DIR/calibration.yaml: cameras.cam0.image_width: expected a number, got 'wide'");
   expectRefused(std::string(good).replace(good.rfind("distortion_model: plumb_bob"), 27, "distortion_model: fisheye"),
                 "cameras.cam1.distortion_model: only plumb_bob is supported");
-  expectRefused("turntable_frame: x\n", "DIR/calibration.yaml.cameras: required key is missing");
+  expectRefused("turntable_frame: x\n", "DIR/calibration.yaml: cameras: required key is missing");
   expectRefused("[1, 2", "DIR/calibration.yaml: not valid YAML");
   EXPECT_THROW(readCalibrationFile("/nonexistent/calibration.yaml"), FileFormatError);
   // The writer refuses what the reader would refuse.
@@ -178,7 +178,7 @@ TEST(ObservationsFile, RoundTripAndErrorsNameTheKey) {
     parseObservationsYaml(std::string(text).replace(text.find("camera: cam0"), 12, "camera: cam9"), "obs.yaml");
     ADD_FAILURE();
   } catch (const FileFormatError& e) {
-    EXPECT_NE(std::string(e.what()).find("obs.yaml.observations[0].camera: unknown camera cam9"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("obs.yaml: observations[0].camera: unknown camera cam9"), std::string::npos)
         << e.what();
   }
   d.observations[0].corners.pop_back();

@@ -1,7 +1,9 @@
 // The one YAML key-path validator of the C++ packages: a YAML node together with its key path
 // ("calibration.yaml: cameras.cam0.camera_matrix"), required / optional keys, typed reads and
 // unknown-key checks, each error naming the file and the key path:
-//   "<source>.cameras.cam0.image_width: expected a number, got 'abc'"
+//   "<source>: cameras.cam0.image_width: expected a number, got 'abc'"
+// (a package whose messages have always read "<source>.cameras.cam0..." passes "." as the
+// separator after the source to root()/parse()).
 //
 // Every package reads its YAML through these helpers; a package with its own typed errors passes
 // its raise function to root() (the children inherit it), so `catch (const TargetFileError&)`
@@ -39,8 +41,10 @@ template <class E>
 
 struct Key {
   YAML::Node node;
-  std::string path;
+  std::string path;  // "<source>: a.b[2].c" (what the messages say)
   RaiseFn raise = &raiseAs<FileFormatError>;
+  std::string sep = ": ";  // between the source and the first key
+  bool top = false;        // the document itself (its path is the source)
 
   [[noreturn]] void fail(KeyError kind, const std::string& what) const {
     raise(kind, path, what);
@@ -49,17 +53,28 @@ struct Key {
   [[noreturn]] void fail(const std::string& what) const { fail(KeyError::kInvalidValue, what); }
 };
 
-/// The top level of a document; its children's paths are "<source>.<key>" ("<key>" when empty).
-inline Key root(const YAML::Node& node, const std::string& source, RaiseFn raise = &raiseAs<FileFormatError>) {
-  return Key{node, source, raise};
+/// The top level of a document; its children's paths are "<source><sep><key>" ("<key>" when the
+/// source is empty).
+inline Key root(const YAML::Node& node, const std::string& source, RaiseFn raise = &raiseAs<FileFormatError>,
+                const std::string& sep = ": ") {
+  return Key{node, source, raise, sep, true};
+}
+
+/// A node at a known key path below a source ("<source><sep><key_path>"; the source itself when
+/// key_path is empty), for code that walks the document itself.
+inline Key at(const YAML::Node& node, const std::string& source, const std::string& key_path,
+              RaiseFn raise = &raiseAs<FileFormatError>, const std::string& sep = ": ") {
+  if (key_path.empty()) return root(node, source, raise, sep);
+  return Key{node, source.empty() ? key_path : source + sep + key_path, raise, sep, false};
 }
 
 /// Parses YAML text (a syntax error is raised as KeyError::kSyntax: "<source>: not valid YAML: ...").
-inline Key parse(const std::string& text, const std::string& source, RaiseFn raise = &raiseAs<FileFormatError>) {
+inline Key parse(const std::string& text, const std::string& source, RaiseFn raise = &raiseAs<FileFormatError>,
+                 const std::string& sep = ": ") {
   try {
-    return Key{YAML::Load(text), source, raise};
+    return root(YAML::Load(text), source, raise, sep);
   } catch (const YAML::Exception& e) {
-    Key{YAML::Node(), source, raise}.fail(KeyError::kSyntax, std::string("not valid YAML: ") + e.what());
+    root(YAML::Node(), source, raise, sep).fail(KeyError::kSyntax, std::string("not valid YAML: ") + e.what());
   }
 }
 
@@ -67,7 +82,7 @@ inline Key parse(const std::string& text, const std::string& source, RaiseFn rai
 inline std::string readText(const std::string& path, const std::string& what = "the file",
                             RaiseFn raise = &raiseAs<FileFormatError>) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) Key{YAML::Node(), path, raise}.fail(KeyError::kMissing, "cannot open " + what);
+  if (!f) root(YAML::Node(), path, raise).fail(KeyError::kMissing, "cannot open " + what);
   std::stringstream ss;
   ss << f.rdbuf();
   return ss.str();
@@ -81,7 +96,12 @@ inline std::string describe(const YAML::Node& n) {
 }
 
 inline std::string childPath(const Key& parent, const std::string& name) {
-  return parent.path.empty() ? name : parent.path + "." + name;
+  if (parent.path.empty()) return name;
+  return parent.path + (parent.top ? parent.sep : std::string(".")) + name;
+}
+
+inline Key childKey(const Key& parent, const YAML::Node& n, const std::string& path) {
+  return Key{n, path, parent.raise, parent.sep, false};
 }
 
 inline bool has(const Key& parent, const std::string& name) {
@@ -99,13 +119,13 @@ inline Key child(const Key& parent, const std::string& name) {
   if (!parent.node.IsMap())
     parent.fail(KeyError::kWrongType, "expected a map with key '" + name + "', got " + describe(parent.node));
   const YAML::Node n = parent.node[name];
-  Key k{n, childPath(parent, name), parent.raise};
+  Key k = childKey(parent, n, childPath(parent, name));
   if (!n.IsDefined() || n.IsNull()) k.fail(KeyError::kMissing, "required key is missing");
   return k;
 }
 
 inline Key element(const Key& list, std::size_t i) {
-  return Key{list.node[i], list.path + "[" + std::to_string(i) + "]", list.raise};
+  return childKey(list, list.node[i], list.path + "[" + std::to_string(i) + "]");
 }
 
 /// A list (of `expected` elements when non-zero).
@@ -122,7 +142,7 @@ inline std::vector<std::pair<std::string, Key>> entries(const Key& k) {
   map(k);
   std::vector<std::pair<std::string, Key>> out;
   for (auto it = k.node.begin(); it != k.node.end(); ++it)
-    out.emplace_back(it->first.Scalar(), Key{it->second, childPath(k, it->first.Scalar()), k.raise});
+    out.emplace_back(it->first.Scalar(), childKey(k, it->second, childPath(k, it->first.Scalar())));
   return out;
 }
 
@@ -134,7 +154,7 @@ inline void onlyKeys(const Key& k, const std::set<std::string>& known) {
     if (known.count(name)) continue;
     std::string list;
     for (const auto& s : known) list += (list.empty() ? "" : ", ") + s;
-    Key{it->second, childPath(k, name), k.raise}.fail(KeyError::kUnknownKey, "unknown key (known here: " + list + ")");
+    childKey(k, it->second, childPath(k, name)).fail(KeyError::kUnknownKey, "unknown key (known here: " + list + ")");
   }
 }
 

@@ -56,13 +56,15 @@ struct CalibrationFile {
 /// Reads the contract keys of a calibration.yaml (extra keys are ignored). A camera that cannot be
 /// used (a key missing or of the wrong type, a non-rigid T_platform_camera, a distortion model
 /// other than plumb_bob, non-positive focal lengths) is refused: the error names the file, the
-/// camera and the key ("DIR/calibration.yaml.cameras.cam1.T_platform_camera: expected 16 values,
+/// camera and the key ("DIR/calibration.yaml: cameras.cam1.T_platform_camera: expected 16 values,
 /// got 12"); a camera is never dropped. `raise` chooses the exception type (default
-/// FileFormatError).
+/// FileFormatError), `sep` what separates the file from the key path.
 CalibrationFile readCalibrationFile(const std::string& path,
-                                    yaml_keys::RaiseFn raise = &yaml_keys::raiseAs<FileFormatError>);
+                                    yaml_keys::RaiseFn raise = &yaml_keys::raiseAs<FileFormatError>,
+                                    const std::string& sep = ": ");
 CalibrationFile parseCalibrationYaml(const std::string& text, const std::string& source = "<string>",
-                                     yaml_keys::RaiseFn raise = &yaml_keys::raiseAs<FileFormatError>);
+                                     yaml_keys::RaiseFn raise = &yaml_keys::raiseAs<FileFormatError>,
+                                     const std::string& sep = ": ");
 
 /// The contract keys (plus model/image_topic when set, method and spreads when set) as YAML text.
 /// `precision`: significant digits of the numbers. Throws InvalidInput for a camera that could not
