@@ -19,17 +19,23 @@ class Checker:
     def fail(self, path, what):
         raise self.error("%s: %s: %s" % (self.source, path, what))
 
+    # The two messages of mapping() (a package with its own wording overrides them).
+    def missing(self, path):
+        self.fail(path, "missing key")
+
+    def unknown(self, path, known):
+        self.fail(path, "unknown key (known here: %s)" % ", ".join(known))
+
     def mapping(self, value, path, required, optional=()):
         """A mapping with exactly the required keys and some of the optional ones."""
         if not isinstance(value, dict):
             self.fail(path, "expected a mapping, got %s" % type(value).__name__)
         unknown = sorted(set(value) - set(required) - set(optional), key=str)
         if unknown:
-            self.fail(path + "." + str(unknown[0]) if path else str(unknown[0]),
-                      "unknown key (known here: %s)" % ", ".join(list(required) + list(optional)))
+            self.unknown(path + "." + str(unknown[0]) if path else str(unknown[0]), list(required) + list(optional))
         for key in required:
             if key not in value:
-                self.fail(path + "." + key if path else key, "missing key")
+                self.missing(path + "." + key if path else key)
         return value
 
     def number(self, value, path, positive=False):

@@ -7,6 +7,7 @@ values out of range are all errors. Units are in the key names (deg, arcsec, s, 
 import math
 
 import yaml
+from turntable_calibration_files import yaml_keys
 
 from .backend import AxisLimits, TurntableError
 
@@ -72,47 +73,49 @@ SCHEMA = {
 }
 
 
-def _convert(key, typ, value):
-    if isinstance(value, bool):
-        raise ConfigError("config key '%s': expected %s, got a boolean (%r)" % (key, typ.__name__, value))
+class _Checker(yaml_keys.Checker):
+    """The one key-path validator (turntable_calibration_files.yaml_keys) in the driver's wording
+    ("config key 'a.b': ...", "missing config key 'a.b'", "unknown config key 'a.c'")."""
+
+    def __init__(self):
+        super().__init__("", ConfigError)
+
+    def fail(self, path, what):
+        raise ConfigError("config key '%s': %s" % (path or "<root>", what))
+
+    def missing(self, path):
+        raise ConfigError("missing config key '%s'" % path)
+
+    def unknown(self, path, known):
+        raise ConfigError("unknown config key '%s' (known keys here: %s)" % (path, ", ".join(sorted(known))))
+
+
+def _convert(ck, key, typ, value):
     if typ is float:
-        if not isinstance(value, (int, float)):
-            raise ConfigError("config key '%s': expected a number, got %r" % (key, value))
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError("config key '%s': must be finite, got %r" % (key, value))
-        return value
+        return ck.number(value, key)
     if typ is int:
-        if not isinstance(value, int):
-            raise ConfigError("config key '%s': expected an integer, got %r" % (key, value))
-        return value
+        return ck.integer(value, key, minimum=None)
     if typ is str:
-        if not isinstance(value, str) or not value:
-            raise ConfigError("config key '%s': expected a non-empty string, got %r" % (key, value))
+        if not ck.string(value, key):
+            ck.fail(key, "expected a non-empty string, got %r" % (value,))
         return value
     raise AssertionError(typ)
 
 
-def _walk(schema, data, prefix):
-    if not isinstance(data, dict):
-        raise ConfigError("config key '%s': expected a mapping, got %r" % (prefix or "<root>", data))
-    unknown = sorted(set(data) - set(schema))
-    if unknown:
-        raise ConfigError("unknown config key '%s%s' (known keys here: %s)"
-                          % (prefix + "." if prefix else "", unknown[0], ", ".join(sorted(schema))))
+def _walk(schema, data, prefix, ck=None):
+    ck = ck or _Checker()
+    ck.mapping(data, prefix, required=tuple(schema))
     out = {}
     for name, spec in schema.items():
         key = prefix + "." + name if prefix else name
-        if name not in data:
-            raise ConfigError("missing config key '%s'" % key)
         if isinstance(spec, dict):
-            out[name] = _walk(spec, data[name], key)
+            out[name] = _walk(spec, data[name], key, ck)
         else:
             typ, check = spec
-            value = _convert(key, typ, data[name])
+            value = _convert(ck, key, typ, data[name])
             problem = check(value) if check else None
             if problem:
-                raise ConfigError("config key '%s': %s, got %r" % (key, problem, value))
+                ck.fail(key, "%s, got %r" % (problem, value))
             out[name] = value
     return out
 
@@ -189,7 +192,7 @@ def load_sim_world(path):
     for key in SIM_WORLD_KEYS:
         if key not in section:
             raise ConfigError("sim world file '%s': missing key 'turntable.%s'" % (path, key))
-        world[key] = _convert("turntable." + key, float, section[key])
+        world[key] = _convert(_Checker(), "turntable." + key, float, section[key])
     if world["encoder_noise_arcsec"] < 0:
         raise ConfigError("sim world file '%s': key 'turntable.encoder_noise_arcsec' must be >= 0" % path)
     for key in ("outer_scale", "inner_scale"):
