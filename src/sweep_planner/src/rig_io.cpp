@@ -1,6 +1,7 @@
 #include "sweep_planner/rig_io.h"
 
 #include "turntable_calibration_core/exceptions.h"
+#include "turntable_calibration_core/yaml_keys.h"
 
 #include <cmath>
 #include <fstream>
@@ -13,35 +14,52 @@ namespace {
 
 constexpr double kArcsec = M_PI / (180.0 * 3600.0);
 
-[[noreturn]] void bad(const std::string& key, const std::string& what) {
-  throw tc::InvalidInput("request: " + key + ": " + what);
+// Every read goes through the core's key-path validator (yaml_keys.h): "request: <key.path>: <what>",
+// InvalidInput.
+namespace yk = tc::yaml_keys;
+
+yk::Key at(const YAML::Node& n, const std::string& where) {
+  return yk::at(n, "request", where, &yk::raiseAs<tc::InvalidInput>);
 }
+
+[[noreturn]] void bad(const std::string& key, const std::string& what) { at(YAML::Node(), key).fail(what); }
 
 YAML::Node need(const YAML::Node& n, const std::string& key, const std::string& where) {
   if (!n.IsMap()) bad(where, "expected a mapping");
-  const YAML::Node v = n[key];
-  if (!v) bad(where.empty() ? key : where + "." + key, "missing key");
-  return v;
+  return yk::child(at(n, where), key).node;
 }
 
-double num(const YAML::Node& n, const std::string& where) {
-  try {
-    const double v = n.as<double>();
-    if (!std::isfinite(v)) bad(where, "must be finite");
-    return v;
-  } catch (const YAML::Exception&) {
-    bad(where, "expected a number");
+double num(const YAML::Node& n, const std::string& where) { return yk::number(at(n, where)); }
+
+template <typename T>
+T read(const yk::Key& k);
+template <>
+double read<double>(const yk::Key& k) { return yk::number(k); }
+template <>
+bool read<bool>(const yk::Key& k) { return yk::boolean(k); }
+template <>
+int read<int>(const yk::Key& k) { return yk::integer(k); }
+template <>
+std::string read<std::string>(const yk::Key& k) { return yk::text(k); }
+template <>
+std::vector<std::string> read<std::vector<std::string>>(const yk::Key& k) { return yk::texts(k); }
+template <>
+std::vector<int> read<std::vector<int>>(const yk::Key& k) { return yk::integers(k); }
+template <>
+std::vector<unsigned> read<std::vector<unsigned>>(const yk::Key& k) {
+  std::vector<unsigned> out;
+  const auto v = yk::integers(k);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (v[i] < 0) yk::element(k, i).fail("must not be negative");
+    out.push_back(static_cast<unsigned>(v[i]));
   }
+  return out;
 }
 
 template <typename T>
 T opt(const YAML::Node& n, const std::string& key, const T& def, const std::string& where) {
-  if (!n[key]) return def;
-  try {
-    return n[key].as<T>();
-  } catch (const YAML::Exception&) {
-    bad(where + "." + key, "wrong type");
-  }
+  const yk::Key parent = at(n, where);
+  return yk::has(parent, key) ? read<T>(yk::child(parent, key)) : def;
 }
 
 Eigen::Isometry3d matrix4(const YAML::Node& n, const std::string& where) {
