@@ -23,6 +23,7 @@
 #include <rig_sim/sim_world.h>
 #include <turntable_calibration_core/calibration.h>
 #include <turntable_calibration_core/pose.h>
+#include <turntable_calibration_core/yaml_keys.h>
 
 #include <yaml-cpp/yaml.h>
 
@@ -64,65 +65,56 @@ struct Config {
   int frames = 1;
 };
 
-std::vector<double> vec(const YAML::Node& n, std::size_t len, const std::string& key) {
-  if (!n.IsSequence() || (len && n.size() != len))
-    throw std::runtime_error("validation config: " + key + ": expected a list of " + std::to_string(len) + " numbers");
-  std::vector<double> v;
-  for (const auto& x : n) v.push_back(x.as<double>());
-  return v;
-}
-
+// Read through the core's key-path validator: "<file>: <key.path>: <what>".
 Config loadConfig(const std::string& path) {
-  Config c;
-  YAML::Node r;
-  try {
-    r = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": " + e.what());
-  }
-  auto req = [&](const YAML::Node& parent, const std::string& key, const std::string& where) {
-    const YAML::Node n = parent[key];
-    if (!n) throw std::runtime_error(path + ": " + where + key + ": required key is missing");
-    return n;
-  };
-  c.seed = req(r, "seed", "").as<unsigned>();
-  const auto t = req(r, "turntable_calibration", "");
-  c.grid = req(t, "grid", "turntable_calibration.").as<std::string>();
-  c.step_deg = req(t, "step_deg", "turntable_calibration.").as<double>();
-  const auto hr = vec(req(t, "half_range_deg", "turntable_calibration."), 2, "turntable_calibration.half_range_deg");
-  c.half_outer_deg = hr[0];
-  c.half_inner_deg = hr[1];
-  c.margin_px = req(t, "margin_px", "turntable_calibration.").as<double>();
-  c.corner_noise_px = req(t, "corner_noise_px", "turntable_calibration.").as<double>();
-  c.init_with_calibrate_camera = req(t, "init_with_calibrate_camera", "turntable_calibration.").as<bool>();
-  const auto f = req(r, "control_field", "");
-  const std::string cf = "control_field.";
-  c.frame_id = req(f, "frame_id", cf).as<std::string>();
-  auto v3 = [&](const YAML::Node& n, const std::string& k) {
-    const auto v = vec(n, 3, k);
+  namespace yk = turntable_calibration::yaml_keys;
+  const auto raise = &yk::raiseAs<std::runtime_error>;
+  const yk::Key r = yk::parse(yk::readText(path, "the validation config", raise), path, raise);
+  using yk::child;
+  auto v3 = [](const yk::Key& k) {
+    const auto v = yk::numbers(k, 3);
     return Eigen::Vector3d(v[0], v[1], v[2]);
   };
-  c.vmin = v3(req(f, "volume_min", cf), cf + "volume_min");
-  c.vmax = v3(req(f, "volume_max", cf), cf + "volume_max");
-  c.num_points = req(f, "num_points", cf).as<int>();
-  c.catalogue_sigma = req(f, "catalogue_sigma_m", cf).as<double>();
-  c.centre_noise_px = req(f, "centre_noise_px", cf).as<double>();
-  c.min_depth = req(f, "min_depth_m", cf).as<double>();
-  c.image_margin_px = req(f, "image_margin_px", cf).as<double>();
-  c.calibration_poses = req(f, "calibration_poses", cf).as<int>();
-  const auto sp = vec(req(f, "calibration_spread", cf), 2, cf + "calibration_spread");
+  Config c;
+  {
+    const yk::Key seed = child(r, "seed");
+    const int s = yk::integer(seed);
+    if (s < 0) seed.fail("must not be negative");
+    c.seed = static_cast<unsigned>(s);
+  }
+  const yk::Key t = child(r, "turntable_calibration");
+  c.grid = yk::text(child(t, "grid"));
+  c.step_deg = yk::number(child(t, "step_deg"));
+  const auto hr = yk::numbers(child(t, "half_range_deg"), 2);
+  c.half_outer_deg = hr[0];
+  c.half_inner_deg = hr[1];
+  c.margin_px = yk::number(child(t, "margin_px"));
+  c.corner_noise_px = yk::number(child(t, "corner_noise_px"));
+  c.init_with_calibrate_camera = yk::boolean(child(t, "init_with_calibrate_camera"));
+  const yk::Key f = child(r, "control_field");
+  c.frame_id = yk::text(child(f, "frame_id"));
+  c.vmin = v3(child(f, "volume_min"));
+  c.vmax = v3(child(f, "volume_max"));
+  c.num_points = yk::integer(child(f, "num_points"));
+  c.catalogue_sigma = yk::number(child(f, "catalogue_sigma_m"));
+  c.centre_noise_px = yk::number(child(f, "centre_noise_px"));
+  c.min_depth = yk::number(child(f, "min_depth_m"));
+  c.image_margin_px = yk::number(child(f, "image_margin_px"));
+  c.calibration_poses = yk::integer(child(f, "calibration_poses"));
+  const auto sp = yk::numbers(child(f, "calibration_spread"), 2);
   c.spread_x = sp[0];
   c.spread_yaw_deg = sp[1];
-  const auto rl = req(r, "rail", "");
-  c.rail_origin = v3(req(rl, "origin", "rail."), "rail.origin");
-  c.rail_dir = v3(req(rl, "direction", "rail."), "rail.direction").normalized();
-  c.step_m = req(rl, "step_m", "rail.").as<double>();
-  c.moves = req(rl, "moves", "rail.").as<int>();
-  c.rig_rpy_deg = v3(req(rl, "rig_rpy_deg", "rail."), "rail.rig_rpy_deg");
-  c.turn_yaw_deg = vec(req(rl, "turn_yaw_deg", "rail."), c.moves + 1, "rail.turn_yaw_deg");
-  c.trials = req(rl, "monte_carlo_trials", "rail.").as<int>();
-  c.frames = req(rl, "frames_per_position", "rail.").as<int>();
-  if (c.frames < 1) throw std::runtime_error(path + ": rail.frames_per_position must be at least 1");
+  const yk::Key rl = child(r, "rail");
+  c.rail_origin = v3(child(rl, "origin"));
+  c.rail_dir = v3(child(rl, "direction")).normalized();
+  c.step_m = yk::number(child(rl, "step_m"));
+  c.moves = yk::integer(child(rl, "moves"));
+  c.rig_rpy_deg = v3(child(rl, "rig_rpy_deg"));
+  c.turn_yaw_deg = yk::numbers(child(rl, "turn_yaw_deg"), static_cast<std::size_t>(c.moves + 1));
+  c.trials = yk::integer(child(rl, "monte_carlo_trials"));
+  const yk::Key fr = child(rl, "frames_per_position");
+  c.frames = yk::integer(fr);
+  if (c.frames < 1) fr.fail("must be at least 1");
   return c;
 }
 
