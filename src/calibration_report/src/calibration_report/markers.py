@@ -19,6 +19,7 @@ as a child process (node `<this node>_tf`, same folder, prefix, angles and rate)
 """
 import math
 import os
+import time
 
 import numpy as np
 
@@ -199,6 +200,23 @@ def main():
     calib = os.path.join(folder, "calibration.yaml")
     state = {"mtime": None, "problem": None, "published": {}, "tf": None}
 
+    tf_seen = {"frames": set()}
+
+    def wait_for_frames(frames, timeout):
+        """Until every frame is on /tf_static (from the publisher started here) or the timeout."""
+        from tf2_msgs.msg import TFMessage
+        if state.get("tf_sub") is None:
+            def seen(msg):
+                if msg._connection_header.get("callerid", "").endswith(rospy.get_name() + "_tf"):
+                    tf_seen["frames"] = {t.child_frame_id for t in msg.transforms}
+            state["tf_sub"] = rospy.Subscriber("/tf_static", TFMessage, seen)
+        deadline = time.time() + timeout
+        while time.time() < deadline and not rospy.is_shutdown():
+            if set(frames) <= tf_seen["frames"]:
+                return True
+            time.sleep(0.05)
+        return False
+
     def start_tf_publisher():
         # The one /tf_static publisher of a result file (it reloads the file itself).
         import signal
@@ -231,9 +249,18 @@ def main():
         # follow the turntable (a real stamp would be looked up once, before the motion).
         arr = build_markers(result, rospy.Time(0), depth, board_frame, prefix)
         state["published"] = with_deletions(arr, state["published"])
+        if publish_tf:
+            # rviz drops markers whose frame it cannot transform yet: the camera frames go out first.
+            frames = [prefix + c.name for c in result.cameras]
+            if state["tf"] is None:
+                start_tf_publisher()
+            if not wait_for_frames(frames, 15.0):
+                rospy.logwarn("rig_markers: calibration_tf_publisher has not published %s yet" % ", ".join(frames))
         pub.publish(arr)
-        if publish_tf and state["tf"] is None:
-            start_tf_publisher()
+        if publish_tf:
+            # Once more when every subscriber (rviz) surely has the new transforms too: a marker
+            # that reached rviz before its frame is dropped, not drawn later.
+            rospy.Timer(rospy.Duration(1.0), lambda _e: pub.publish(arr), oneshot=True)
         rospy.loginfo("rig_markers: %d camera frusta and %d board(s) from %s"
                       % (len(result.cameras), len(result.boards), calib))
 
