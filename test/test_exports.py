@@ -23,7 +23,7 @@ import harness
 sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
 from calibration_report import report  # noqa: E402
 import turntable_calibration_py as tcp  # noqa: E402
-from calibration_report.results import ResultFolder  # noqa: E402
+from turntable_calibration_files import ResultFolder  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ import calibration_fixture
 import harness
 
 sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
-from calibration_report.results import ResultFolder  # noqa: E402
+from turntable_calibration_files import ResultFolder  # noqa: E402
 
 
 def oracle_project_plumb_bob(K, dist, X_C):

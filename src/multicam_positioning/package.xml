@@ -11,7 +11,8 @@
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
-  <depend>turntable_calibration</depend>  <!-- the positioning node's image decoding -->
+  <depend>turntable_calibration_io</depend>
+  <depend>turntable_calibration</depend>  <!-- the positioning node's image decoding, the tf publisher of a result file -->
   <depend>roscpp</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>

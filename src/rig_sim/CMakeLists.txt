@@ -55,11 +55,13 @@ find_package(cv_bridge REQUIRED)
 find_package(sensor_msgs REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(turntable_calibration_msgs REQUIRED)
+find_package(turntable_calibration_io REQUIRED)  # the sim truth file
 find_package(Threads REQUIRED)
 add_executable(make_sim_bag tools/make_sim_bag.cpp)
 target_include_directories(make_sim_bag PRIVATE ${rosbag_INCLUDE_DIRS} ${cv_bridge_INCLUDE_DIRS}
-  ${sensor_msgs_INCLUDE_DIRS} ${std_msgs_INCLUDE_DIRS} ${turntable_calibration_msgs_INCLUDE_DIRS})
-target_link_libraries(make_sim_bag ${PROJECT_NAME} ${rosbag_LIBRARIES} ${cv_bridge_LIBRARIES} ${OpenCV_LIBS}
+  ${sensor_msgs_INCLUDE_DIRS} ${std_msgs_INCLUDE_DIRS} ${turntable_calibration_msgs_INCLUDE_DIRS}
+  ${turntable_calibration_io_INCLUDE_DIRS})
+target_link_libraries(make_sim_bag ${PROJECT_NAME} ${turntable_calibration_io_LIBRARIES} ${rosbag_LIBRARIES} ${cv_bridge_LIBRARIES} ${OpenCV_LIBS}
   Threads::Threads Boost::program_options)
 target_compile_options(make_sim_bag PRIVATE -Wall -Wextra)
 add_dependencies(make_sim_bag ${turntable_calibration_msgs_EXPORTED_TARGETS})

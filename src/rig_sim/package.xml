@@ -23,6 +23,8 @@
   <build_depend>std_msgs</build_depend>
   <exec_depend>std_msgs</exec_depend>
   <build_depend>turntable_calibration_msgs</build_depend>
+  <build_depend>turntable_calibration_io</build_depend>
+  <exec_depend>turntable_calibration_io</exec_depend>
   <exec_depend>turntable_calibration_msgs</exec_depend>
   <depend>boost</depend>
   <test_depend>gtest</test_depend>
