@@ -25,6 +25,15 @@ add_library(${PROJECT_NAME}
   src/pose.cpp
   src/detection.cpp
   src/calibration.cpp
+  src/validation.cpp
+  src/initialisation.cpp
+  src/hand_eye.cpp
+  src/parameter_layout.cpp
+  src/problem.cpp
+  src/solve_passes.cpp
+  src/observability.cpp
+  src/covariance.cpp
+  src/result_assembly.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})

@@ -1,0 +1,125 @@
+// Problem building (problem.h): residual blocks per image or per corner, printed-scale priors,
+// held parameters, on the parameter layout.
+#include "turntable_calibration_core/problem.h"
+
+#include "turntable_calibration_core/cost_functions.h"
+#include "turntable_calibration_core/exceptions.h"
+
+#include <ceres/loss_function.h>
+#include <ceres/manifold.h>
+
+#include <algorithm>
+
+namespace turntable_calibration {
+
+namespace {
+
+template <typename Model>
+ceres::CostFunction* imageCost(std::vector<Eigen::Vector2d> uv, std::vector<Eigen::Vector3d> X, double outer,
+                               double inner, bool scaled) {
+  const int n = static_cast<int>(uv.size());
+  if (!scaled) return ImageReprojectionError<Model>::Create(std::move(uv), std::move(X), outer, inner);
+  return BoardScaled<ImageReprojectionError<Model>>::template CreateImage<Model::kNumParams>(
+      ImageReprojectionError<Model>(std::move(uv), std::move(X), outer, inner), n);
+}
+
+template <typename Model>
+ceres::CostFunction* cornerCost(const Eigen::Vector2d& uv, const Eigen::Vector3d& X, double outer, double inner,
+                                bool scaled) {
+  if (!scaled) return ReprojectionError<Model>::Create(uv, X, outer, inner);
+  return BoardScaled<ReprojectionError<Model>>::template CreateCorner<Model::kNumParams>(
+      ReprojectionError<Model>(uv, X, outer, inner));
+}
+
+std::vector<int> complement(const std::vector<int>& free, int n) {
+  std::vector<int> held;
+  for (int j = 0; j < n; ++j)
+    if (!std::binary_search(free.begin(), free.end(), j)) held.push_back(j);
+  return held;
+}
+
+}  // namespace
+
+ceres::LossFunction* makeLoss(const std::string& name, double scale) {
+  if (name == "none" || name.empty()) return nullptr;
+  if (name == "huber") return new ceres::HuberLoss(scale);
+  if (name == "cauchy") return new ceres::CauchyLoss(scale);
+  throw InvalidInput("unknown robust_loss '" + name + "' (known: none, huber, cauchy)");
+}
+
+BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& cameras,
+                          const std::vector<PlacementSetup>& placements,
+                          const std::vector<Observation>& observations, const BoardUnits& units,
+                          const std::vector<char>& use, const SolveOptions& options,
+                          const ProblemOptions& po) {
+  BuiltProblem B;
+  ceres::Problem::Options cpo;
+  cpo.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  B.problem = std::make_unique<ceres::Problem>(cpo);
+  std::vector<char> observation_used(observations.size(), 0);
+  size_t flat = 0;
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const auto& o = observations[i];
+    const BoardSpec& board = placements[o.placement].board;
+    const bool scaled = scaleEstimated(placements[o.placement]);
+    double* blocks[5] = {P.data(BlockKind::kIntrinsics, o.camera), P.data(BlockKind::kCameraPose, o.camera),
+                         P.data(BlockKind::kBoardPose, units.of_observation[i]), P.data(BlockKind::kTurntable),
+                         P.data(BlockKind::kBoardScale, o.placement)};
+    const int nblocks = scaled ? 5 : 4;
+    const bool plumb_bob = cameras[o.camera].model == CameraModelKind::kPlumbBob;
+    if (!po.robust) {
+      // One block per image.
+      std::vector<Eigen::Vector2d> uv;
+      std::vector<Eigen::Vector3d> X;
+      for (size_t k = 0; k < o.corners.size(); ++k, ++flat) {
+        if (!use[flat]) continue;
+        uv.push_back(o.corners[k]);
+        X.push_back(board.cornerPosition(o.corner_ids[k]));
+      }
+      if (uv.empty()) continue;
+      ceres::CostFunction* cost =
+          plumb_bob ? imageCost<PlumbBobModel>(std::move(uv), std::move(X), o.outer, o.inner, scaled)
+                    : imageCost<PlumbBobSingleFModel>(std::move(uv), std::move(X), o.outer, o.inner, scaled);
+      B.block_ids.push_back(B.problem->AddResidualBlock(cost, nullptr, blocks, nblocks));
+      B.block_placement.push_back(o.placement);
+      B.block_observation.push_back(static_cast<int>(i));
+      observation_used[i] = 1;
+      continue;
+    }
+    // Robust: one block per corner, so the loss acts on each corner.
+    for (size_t k = 0; k < o.corners.size(); ++k, ++flat) {
+      if (!use[flat]) continue;
+      const Eigen::Vector3d Xk = board.cornerPosition(o.corner_ids[k]);
+      ceres::CostFunction* cost = plumb_bob ? cornerCost<PlumbBobModel>(o.corners[k], Xk, o.outer, o.inner, scaled)
+                                            : cornerCost<PlumbBobSingleFModel>(o.corners[k], Xk, o.outer, o.inner, scaled);
+      B.block_ids.push_back(B.problem->AddResidualBlock(cost, makeLoss(options.robust_loss, options.robust_scale_px),
+                                                        blocks, nblocks));
+      B.block_placement.push_back(o.placement);
+      B.block_observation.push_back(static_cast<int>(i));
+      observation_used[i] = 1;
+    }
+  }
+  B.layout = std::make_unique<ParameterLayout>(cameras, placements, observations, units, observation_used, options,
+                                               po.intrinsics_constant);
+  for (const LayoutBlock& blk : B.layout->blocks()) {
+    double* data = P.data(blk.kind, blk.index);
+    if (blk.kind == BlockKind::kBoardScale) {
+      // Printed scale of the board: a prior of square_size_sigma, weighted like a reprojection
+      // residual of scale_sigma_ref_px (see ScalePrior).
+      B.block_ids.push_back(B.problem->AddResidualBlock(
+          ScalePrior::Create(po.scale_sigma_ref_px / placements[blk.index].square_size_sigma), nullptr, data));
+      B.block_placement.push_back(-1);
+      B.block_observation.push_back(-1);
+    }
+    if (blk.free.empty()) {
+      B.problem->SetParameterBlockConstant(data);
+      continue;
+    }
+    if (static_cast<int>(blk.free.size()) < blk.size)
+      B.problem->SetManifold(data, new ceres::SubsetManifold(blk.size, complement(blk.free, blk.size)));
+    B.free_blocks.push_back(data);
+  }
+  return B;
+}
+
+}  // namespace turntable_calibration

@@ -1,0 +1,183 @@
+// Result assembly of calibrate(): every estimate with its 1-sigma from the ambient covariance (a
+// held or unobservable parameter carries no sigma, and an unobservable one is an error), the
+// camera-to-camera transforms, and the residuals per corner and per image.
+#include "calibration_internal.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+
+namespace turntable_calibration {
+namespace detail {
+
+void assembleResult(const ParameterValues& P, const BuiltProblem& B, const std::vector<char>& use,
+                    const Eigen::MatrixXd& cov_all, bool have_cov,
+                    const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
+                    const std::vector<Observation>& observations, const SolveOptions& options, CalibrationResult* R) {
+  const int nc = static_cast<int>(cameras.size());
+  const BoardUnits& units = B.layout->units();
+  const int nu = units.size();
+  const ParameterLayout& layout = *B.layout;
+  auto ambientIndex = [&](BlockKind kind, int index) {
+    const LayoutBlock* b = layout.block(kind, index);
+    return b ? b->ambient_offset : -1;
+  };
+  auto isUnobservable = [&](const std::string& name) {
+    return std::find(R->unobservable.begin(), R->unobservable.end(), name) != R->unobservable.end();
+  };
+  auto makeEstimates = [&](BlockKind kind, int index, int n, const std::vector<int>& fixed_idx) {
+    std::vector<ParameterEstimate> out;
+    const double* blk = P.data(kind, index);
+    const auto info = layout.info(kind, index);
+    const int off = ambientIndex(kind, index);
+    for (int j = 0; j < n; ++j) {
+      ParameterEstimate e;
+      e.name = info[j].name;
+      e.description = info[j].description;
+      e.unit = info[j].unit;
+      e.value = blk[j];
+      e.fixed = off < 0 || std::binary_search(fixed_idx.begin(), fixed_idx.end(), j);
+      e.observable = e.fixed || !isUnobservable(e.name);
+      if (!e.fixed && e.observable && have_cov) e.sigma = std::sqrt(std::max(0.0, cov_all(off + j, off + j)));
+      out.push_back(e);
+    }
+    return out;
+  };
+
+  // ---- Cameras.
+  for (int c = 0; c < nc; ++c) {
+    CameraResult cr;
+    cr.name = cameras[c].name;
+    cr.model = cameras[c].model;
+    cr.intrinsics = cameras[c].initial;
+    fromParameters(cr.model, P.intrinsics[c].data(), &cr.intrinsics);
+    cr.T_platform_camera = fromPose6(P.T_P_C[c]);
+    const int n = numParameters(cr.model);
+    cr.intrinsic_parameters = makeEstimates(BlockKind::kIntrinsics, c, n, intrinsicsFixedIndices(cameras[c]));
+    cr.pose_parameters = makeEstimates(BlockKind::kCameraPose, c, 6, {});
+    cr.intrinsics_covariance = Eigen::MatrixXd::Zero(n, n);
+    const int oi = ambientIndex(BlockKind::kIntrinsics, c), op = ambientIndex(BlockKind::kCameraPose, c);
+    if (have_cov && oi >= 0) cr.intrinsics_covariance = cov_all.block(oi, oi, n, n);
+    if (have_cov && op >= 0) cr.pose_covariance = cov_all.block<6, 6>(op, op);
+    cr.distortion_monotonic = cr.intrinsics.isDistortionMonotonicInImage();
+    if (!cr.distortion_monotonic)
+      R->errors.push_back(cr.name + ": the fitted distortion folds back " + fmt(cr.intrinsics.foldBackRadiusPixels(), 0) +
+                         " px from the principal point, inside its " + std::to_string(cr.intrinsics.width) + "x" +
+                         std::to_string(cr.intrinsics.height) + " image, which no real lens does: the image corners "
+                         "were not observed well enough. Add views that bring the board into the image corners, "
+                         "or hold k3 fixed.");
+    for (const auto& e : cr.intrinsic_parameters)
+      if (!e.observable) R->errors.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
+    for (const auto& e : cr.pose_parameters)
+      if (!e.observable) R->errors.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
+    R->cameras.push_back(cr);
+  }
+  // ---- Board units.
+  for (int u = 0; u < nu; ++u) {
+    PlacementResult pr;
+    pr.name = placements[units.placement[u]].name;
+    pr.board = placements[units.placement[u]].board;
+    pr.camera = units.camera[u];
+    pr.T_base_board = fromPose6(P.T_B_W[u]);
+    std::set<int> cams;
+    for (size_t i = 0; i < observations.size(); ++i)
+      if (units.of_observation[i] == u) { cams.insert(observations[i].camera); ++pr.num_images; }
+    pr.cameras.assign(cams.begin(), cams.end());
+    pr.pose_parameters = makeEstimates(BlockKind::kBoardPose, u, 6, {});
+    const int pl = units.placement[u];
+    pr.scale_error = makeEstimates(BlockKind::kBoardScale, pl, 1, {}).front();
+    pr.square_size = pr.board.square_size * (1.0 + P.scale[pl][0]);
+    {
+      size_t f = 0;
+      for (size_t i = 0; i < observations.size(); ++i)
+        for (size_t k = 0; k < observations[i].corners.size(); ++k, ++f)
+          if (units.of_observation[i] == u && use[f]) ++pr.num_corners;
+    }
+    R->placements.push_back(pr);
+  }
+  // ---- Turntable.
+  R->turntable = TurntableErrorModel::fromArray(P.turntable.data());
+  {
+    const auto tfree = turntableFreeIndices(options);
+    std::vector<int> tfixed;
+    for (int j = 0; j < TurntableErrorModel::kNumParams; ++j)
+      if (std::find(tfree.begin(), tfree.end(), j) == tfree.end()) tfixed.push_back(j);
+    R->turntable_parameters = makeEstimates(BlockKind::kTurntable, 0, TurntableErrorModel::kNumParams, tfixed);
+    for (const auto& e : R->turntable_parameters)
+      if (!e.fixed && !e.observable)
+        R->warnings.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
+  }
+  // ---- Camera-to-camera transforms.
+  for (int c = 1; c < nc; ++c) {
+    Eigen::Matrix<double, 12, 12> cov = Eigen::Matrix<double, 12, 12>::Zero();
+    const int o0 = ambientIndex(BlockKind::kCameraPose, 0), o1 = ambientIndex(BlockKind::kCameraPose, c);
+    if (have_cov && o0 >= 0 && o1 >= 0) {
+      cov.block<6, 6>(0, 0) = cov_all.block<6, 6>(o0, o0);
+      cov.block<6, 6>(6, 6) = cov_all.block<6, 6>(o1, o1);
+      cov.block<6, 6>(0, 6) = cov_all.block<6, 6>(o0, o1);
+      cov.block<6, 6>(6, 0) = cov_all.block<6, 6>(o1, o0);
+    }
+    bool observable = true;
+    for (const auto* cr : {&R->cameras[0], &R->cameras[c]})
+      for (const auto& e : cr->pose_parameters) observable = observable && e.observable;
+    auto rp = relativePose(cameras[0].name, cameras[c].name, P.T_P_C[0], P.T_P_C[c], cov, observable);
+    if (!have_cov || !observable) {
+      rp.rotation_sigma.setConstant(std::numeric_limits<double>::quiet_NaN());
+      rp.translation_sigma.setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+    R->camera_to_camera.push_back(rp);
+  }
+}
+
+void assembleResiduals(const SolveOutcome& S, const std::vector<Observation>& observations, CalibrationResult* R) {
+  const int nc = static_cast<int>(R->cameras.size());
+  {
+    size_t f = 0;
+    std::vector<double> image_rms;
+    for (size_t i = 0; i < observations.size(); ++i) {
+      const auto& o = observations[i];
+      ImageResidual ir;
+      ir.image_id = o.image_id;
+      ir.observation = static_cast<int>(i);
+      ir.camera = o.camera;
+      ir.placement = o.placement;
+      ir.stamp = o.stamp;
+      ir.outer = o.outer;
+      ir.inner = o.inner;
+      double s2 = 0.0;
+      for (size_t k = 0; k < o.corners.size(); ++k, ++f) {
+        CornerResidual cr;
+        cr.observation = static_cast<int>(i);
+        cr.corner_id = o.corner_ids[k];
+        cr.observed = o.corners[k];
+        cr.residual = S.res[f];
+        cr.outlier = S.outlier[f];
+        R->corners.push_back(cr);
+        if (!S.use[f]) continue;
+        s2 += S.res[f].squaredNorm();
+        ++ir.num_corners;
+        ir.max_px = std::max(ir.max_px, S.res[f].norm());
+      }
+      ir.rms_px = ir.num_corners ? std::sqrt(s2 / ir.num_corners) : 0.0;
+      image_rms.push_back(ir.rms_px);
+      R->images.push_back(ir);
+    }
+    std::vector<double> sorted = image_rms;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double med = sorted[sorted.size() / 2];
+    for (auto& ir : R->images) ir.outlier = ir.rms_px > 3.0 * med && ir.rms_px > 3.0 * R->sigma0_px * std::sqrt(2.0);
+    for (int c = 0; c < nc; ++c) {
+      double s2 = 0.0;
+      int n = 0, images = 0;
+      for (const auto& ir : R->images)
+        if (ir.camera == c) { s2 += ir.rms_px * ir.rms_px * ir.num_corners; n += ir.num_corners; ++images; }
+      R->cameras[c].num_images = images;
+      R->cameras[c].num_corners = n;
+      R->cameras[c].rms_px = n ? std::sqrt(s2 / n) : 0.0;
+    }
+  }
+}
+
+}  // namespace detail
+}  // namespace turntable_calibration
