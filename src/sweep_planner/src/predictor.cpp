@@ -2,12 +2,13 @@
 // information of candidate poses, greedy selection, and noisy simulation (predictor.h).
 #include "sweep_planner/predictor.h"
 
-#include "turntable_calibration_core/cost_functions.h"
+#include "turntable_calibration_core/covariance.h"
 #include "turntable_calibration_core/exceptions.h"
+#include "turntable_calibration_core/parameter_layout.h"
 #include "turntable_calibration_core/pose.h"
+#include "turntable_calibration_core/problem.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <chrono>
@@ -42,6 +43,22 @@ std::vector<tc::PlacementSetup> placementSetups(const RigDescription& rig) {
     out.push_back(s);
   }
   return out;
+}
+
+// The rig's cameras as the core's setups, started from the nominal values.
+std::vector<tc::CameraSetup> cameraSetups(const RigDescription& rig) {
+  std::vector<tc::CameraSetup> setups;
+  for (const auto& c : rig.cameras) {
+    tc::CameraSetup s;
+    s.name = c.name;
+    s.model = c.model;
+    s.initial = c.intrinsics;
+    s.fixed = c.fixed;
+    s.has_initial_pose = true;
+    s.T_platform_camera = c.T_platform_camera;
+    setups.push_back(s);
+  }
+  return setups;
 }
 
 PairSigmas pairFromCovariance(const std::string& from, const std::string& to, const Eigen::Matrix<double, 6, 6>& C) {
@@ -121,17 +138,7 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
   const auto t0 = std::chrono::steady_clock::now();
   Prediction out;
   out.method = "core";
-  std::vector<tc::CameraSetup> setups;
-  for (const auto& c : rig.cameras) {
-    tc::CameraSetup s;
-    s.name = c.name;
-    s.model = c.model;
-    s.initial = c.intrinsics;
-    s.fixed = c.fixed;
-    s.has_initial_pose = true;
-    s.T_platform_camera = c.T_platform_camera;
-    setups.push_back(s);
-  }
+  const std::vector<tc::CameraSetup> setups = cameraSetups(rig);
   std::vector<tc::Observation> obs;
   // Exact corners, but for a 1e-6 px jitter: perfectly consistent data can make the core's
   // hand-eye initialisation degenerate (0/0); the jitter changes no sigma (they scale with
@@ -193,101 +200,70 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
 InformationModel::InformationModel(const RigDescription& rig, const std::vector<PlannedPose>& candidates) : rig_(rig) {
   const int nc = static_cast<int>(rig.cameras.size());
   if (nc < 1) throw tc::InvalidInput("the rig has no cameras");
-  // Columns: per camera free intrinsics then pose; per board unit a pose; the turntable.
-  intr_cols_.resize(nc);
-  pose_col_.resize(nc);
-  std::vector<double> prior;
-  for (int c = 0; c < nc; ++c) {
-    const auto& cam = rig.cameras[c];
-    const auto pn = tc::parameterNames(cam.model);
-    for (const auto& f : cam.fixed)
-      if (std::find(pn.begin(), pn.end(), f) == pn.end())
-        throw tc::InvalidInput(cam.name + ": unknown fixed parameter '" + f + "'");
-    for (const auto& n : pn) {
-      if (std::find(cam.fixed.begin(), cam.fixed.end(), n) != cam.fixed.end()) {
-        intr_cols_[c].push_back(-1);
-        continue;
-      }
-      intr_cols_[c].push_back(static_cast<int>(names_.size()));
-      names_.push_back(cam.name + "." + n);
-      // Rough knowledge: focal length and principal point to ~50 px, distortion to ~1 / 0.01.
-      const double s = (n[0] == 'f' || n[0] == 'c') ? 50.0 : (n[0] == 'p' ? 0.01 : 1.0);
-      prior.push_back(1.0 / (s * s));
-    }
-    pose_col_[c] = static_cast<int>(names_.size());
-    for (const char* n : {"rx", "ry", "rz", "tx", "ty", "tz"}) {
-      names_.push_back(cam.name + ".T_platform_camera." + n);
-      prior.push_back(n[0] == 'r' ? 1.0 / (0.1 * 0.1) : 1.0 / (0.1 * 0.1));
-    }
-  }
-  const int np_ = static_cast<int>(rig.placements.size());
-  std::vector<int> unit_col(rig.shared_board_pose ? np_ : np_ * nc);
-  for (size_t u = 0; u < unit_col.size(); ++u) {
-    unit_col[u] = static_cast<int>(names_.size());
-    const std::string nm = rig.shared_board_pose ? rig.placements[u].name
-                                                 : rig.placements[u % np_].name + "@" + rig.cameras[u / np_].name;
-    for (const char* n : {"rx", "ry", "rz", "tx", "ty", "tz"}) {
-      names_.push_back(nm + ".T_base_board." + n);
-      prior.push_back(1.0 / (0.1 * 0.1));
-    }
-  }
-  std::vector<int> tt_col(4, -1);
-  const bool tfree[4] = {rig.estimate_non_orthogonality, rig.estimate_axis_offset, rig.estimate_outer_scale,
-                         rig.estimate_inner_scale};
-  const char* tnames[4] = {"non_orthogonality", "axis_offset", "outer_scale", "inner_scale"};
-  const double tprior[4] = {0.01, 0.01, 1e-3, 1e-3};
-  for (int j = 0; j < 4; ++j)
-    if (tfree[j]) {
-      tt_col[j] = static_cast<int>(names_.size());
-      names_.push_back(std::string("turntable.") + tnames[j]);
-      prior.push_back(1.0 / (tprior[j] * tprior[j]));
-    }
-  const int p = static_cast<int>(names_.size());
-  prior_ = Eigen::Map<Eigen::VectorXd>(prior.data(), p);
-
-  std::array<double, 4> tt;
-  rig.turntable.toArray(tt.data());
-  const double w = 1.0 / (rig.corner_sigma_px * rig.corner_sigma_px);
+  // The exact corners of every candidate, in the core's problem at the nominal values: the
+  // Jacobian of each candidate's residual block in the core's parameter layout.
+  std::vector<tc::Observation> obs;
   for (const auto& pose : candidates) {
     std::string why;
-    const tc::Observation o = exactObservation(rig, pose, &why);
+    obs.push_back(exactObservation(rig, pose, &why));
     cam_of_.push_back(pose.camera);
-    corners_.push_back(static_cast<int>(o.corners.size()));
+    corners_.push_back(static_cast<int>(obs.back().corners.size()));
     notes_.push_back(why);
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(p, p);
-    if (!o.corners.empty()) {
-      const auto& cam = rig.cameras[pose.camera];
-      const auto& pl = rig.placements[pose.placement];
-      std::vector<Eigen::Vector3d> X;
-      for (int id : o.corner_ids) X.push_back(pl.board.cornerPosition(id));
-      const int n = static_cast<int>(o.corners.size());
-      std::unique_ptr<ceres::CostFunction> cost(
-          cam.model == tc::CameraModelKind::kPlumbBob
-              ? tc::ImageReprojectionError<tc::PlumbBobModel>::Create(o.corners, X, pose.outer, pose.inner)
-              : tc::ImageReprojectionError<tc::PlumbBobSingleFModel>::Create(o.corners, X, pose.outer, pose.inner));
-      std::vector<double> intr = tc::toParameters(cam.model, cam.intrinsics);
-      const tc::Pose6 tpc = tc::toPose6(cam.T_platform_camera);
-      const tc::Pose6 tbw = tc::toPose6(pl.T_base_board);
-      const int ni = static_cast<int>(intr.size());
-      const double* params[4] = {intr.data(), tpc.data(), tbw.data(), tt.data()};
-      std::vector<double> res(2 * n), j0(2 * n * ni), j1(2 * n * 6), j2(2 * n * 6), j3(2 * n * 4);
-      double* jac[4] = {j0.data(), j1.data(), j2.data(), j3.data()};
-      if (!cost->Evaluate(params, res.data(), jac)) throw tc::SolverFailure("cannot evaluate the cost of a pose");
-      const int u = rig.shared_board_pose ? pose.placement : pose.camera * np_ + pose.placement;
-      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(2 * n, p);
-      for (int r = 0; r < 2 * n; ++r) {
-        for (int j = 0; j < ni; ++j)
-          if (intr_cols_[pose.camera][j] >= 0) J(r, intr_cols_[pose.camera][j]) = j0[r * ni + j];
-        for (int j = 0; j < 6; ++j) {
-          J(r, pose_col_[pose.camera] + j) = j1[r * 6 + j];
-          J(r, unit_col[u] + j) = j2[r * 6 + j];
-        }
-        for (int j = 0; j < 4; ++j)
-          if (tt_col[j] >= 0) J(r, tt_col[j]) = j3[r * 4 + j];
-      }
-      H.noalias() = w * J.transpose() * J;
+  }
+  const std::vector<tc::CameraSetup> setups = cameraSetups(rig);
+  const std::vector<tc::PlacementSetup> placements = placementSetups(rig);
+  const tc::BoardUnits units = tc::BoardUnits::assign(obs, rig.shared_board_pose);
+  tc::ParameterValues values;
+  for (const auto& c : rig.cameras) {
+    values.intrinsics.push_back(tc::toParameters(c.model, c.intrinsics));
+    values.T_P_C.push_back(tc::toPose6(c.T_platform_camera));
+  }
+  for (int u = 0; u < units.size(); ++u) values.T_B_W.push_back(tc::toPose6(rig.placements[units.placement[u]].T_base_board));
+  values.scale.assign(placements.size(), std::array<double, 1>{{0.0}});
+  rig.turntable.toArray(values.turntable.data());
+  size_t total = 0;
+  for (const auto& o : obs) total += o.corners.size();
+  const std::vector<char> use(total, 1);
+  tc::BuiltProblem B =
+      tc::buildProblem(values, setups, placements, obs, units, use, solveOptions(rig), tc::ProblemOptions());
+  const tc::ParameterLayout& layout = *B.layout;
+
+  // Columns: the layout's; a weak prior per column (rough knowledge of every parameter).
+  const int p = layout.numColumns();
+  for (int j = 0; j < p; ++j) names_.push_back(layout.columnInfo(j).name);
+  intr_cols_.resize(nc);
+  pose_col_.resize(nc);
+  for (int c = 0; c < nc; ++c) {
+    intr_cols_[c] = layout.columns(tc::BlockKind::kIntrinsics, c, tc::numParameters(rig.cameras[c].model));
+    pose_col_[c] = layout.column(tc::BlockKind::kCameraPose, c, 0);
+  }
+  prior_.resize(p);
+  for (int j = 0; j < p; ++j) {
+    const tc::LayoutBlock& blk = layout.blocks()[layout.columnBlock(j).first];
+    const int coord = layout.columnBlock(j).second;
+    double s = 0.1;  // poses: 0.1 rad, 0.1 m
+    if (blk.kind == tc::BlockKind::kIntrinsics) {
+      // Focal length and principal point to ~50 px, distortion to ~1 / 0.01.
+      const std::string n = tc::parameterNames(rig.cameras[blk.index].model)[coord];
+      s = (n[0] == 'f' || n[0] == 'c') ? 50.0 : (n[0] == 'p' ? 0.01 : 1.0);
+    } else if (blk.kind == tc::BlockKind::kTurntable) {
+      using E = tc::TurntableErrorModel;
+      s = (coord == E::kNonOrthogonality || coord == E::kAxisOffset) ? 0.01 : 1e-3;
     }
-    H_.push_back(std::move(H));
+    prior_[j] = 1.0 / (s * s);
+  }
+
+  // Information of each candidate: JᵀJ / σ² of its residual block (the core's normal matrix).
+  std::vector<int> block_of(candidates.size(), -1);
+  for (size_t b = 0; b < B.block_ids.size(); ++b)
+    if (B.block_observation[b] >= 0) block_of[B.block_observation[b]] = static_cast<int>(b);
+  const double w = 1.0 / (rig.corner_sigma_px * rig.corner_sigma_px);
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    if (block_of[k] < 0) {
+      H_.push_back(Eigen::MatrixXd::Zero(p, p));
+      continue;
+    }
+    H_.push_back(w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]}));
   }
 
   // d(relative pose)/d(pose0, posec), numerically, in the core's convention (RelativePose).
@@ -306,6 +282,9 @@ Eigen::MatrixXd InformationModel::information(const std::vector<int>& subset) co
 }
 
 namespace {
+// The core's default: a relative eigenvalue of the scaled normal matrix below it is unconstrained.
+const double kNullSpaceTolerance = tc::SolveOptions().null_space_tolerance;
+
 // Columns with information; the rest (an unused placement) take no part.
 std::vector<int> activeColumns(const Eigen::MatrixXd& N) {
   std::vector<int> a;
@@ -315,33 +294,17 @@ std::vector<int> activeColumns(const Eigen::MatrixXd& N) {
   return a;
 }
 
-// Inverse of N restricted to `cols`, or false when N is (numerically) singular there — the same
-// relative-eigenvalue test on the scaled normal matrix as the core.
-bool invertScaled(const Eigen::MatrixXd& N, const std::vector<int>& cols, Eigen::MatrixXd* C) {
-  const int m = static_cast<int>(cols.size());
-  if (m == 0) return false;
-  Eigen::MatrixXd A(m, m);
-  for (int i = 0; i < m; ++i)
-    for (int j = 0; j < m; ++j) A(i, j) = N(cols[i], cols[j]);
-  Eigen::VectorXd D = A.diagonal().cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd As = D.asDiagonal() * A * D.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As);
-  const double lmax = es.eigenvalues().maxCoeff();
-  if (!(es.eigenvalues().minCoeff() > 1e-10 * lmax)) return false;
-  const Eigen::MatrixXd inv = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
-  *C = D.asDiagonal() * inv * D.asDiagonal();
-  return true;
-}
 }  // namespace
 
 bool InformationModel::pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out) const {
   const auto cols = activeColumns(N);
   Eigen::MatrixXd C;
   out->clear();
-  if (!invertScaled(N, cols, &C)) return false;
+  if (!tc::scaledInverse(N, cols, kNullSpaceTolerance, &C)) return false;
   std::vector<int> pos(N.rows(), -1);
   for (size_t i = 0; i < cols.size(); ++i) pos[cols[i]] = static_cast<int>(i);
   for (size_t c = 1; c < rig_.cameras.size(); ++c) {
+    if (pose_col_[0] < 0 || pose_col_[c] < 0) return false;  // a camera no candidate shows the board
     Eigen::Matrix<double, 12, 12> S;
     for (int i = 0; i < 12; ++i)
       for (int j = 0; j < 12; ++j) {
@@ -359,7 +322,7 @@ Prediction InformationModel::sigmasFrom(const Eigen::MatrixXd& N) const {
   out.method = "information";
   const auto cols = activeColumns(N);
   Eigen::MatrixXd C;
-  const bool ok = invertScaled(N, cols, &C);
+  const bool ok = tc::scaledInverse(N, cols, kNullSpaceTolerance, &C);
   std::vector<int> pos(N.rows(), -1);
   for (size_t i = 0; i < cols.size(); ++i) pos[cols[i]] = static_cast<int>(i);
   out.usable = ok;
@@ -373,6 +336,7 @@ Prediction InformationModel::sigmasFrom(const Eigen::MatrixXd& N) const {
       cs.sigma.push_back(ok && g >= 0 && pos[g] >= 0 ? std::sqrt(std::max(0.0, C(pos[g], pos[g]))) : NAN);
       if (g >= 0 && pos[g] < 0) out.usable = false;
     }
+    if (pose_col_[c] < 0) out.usable = false;  // no candidate shows this camera the board
     out.cameras.push_back(cs);
   }
   std::vector<Eigen::Matrix<double, 6, 6>> pc;
@@ -466,7 +430,8 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
   const int nc = model.numCameras();
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(p, 6 * nc);
   for (int c = 0; c < nc; ++c)
-    for (int j = 0; j < 6; ++j) E(model.poseColumn(c) + j, 6 * c + j) = 1.0;
+    if (model.poseColumn(c) >= 0)  // else no candidate shows this camera the board
+      for (int j = 0; j < 6; ++j) E(model.poseColumn(c) + j, 6 * c + j) = 1.0;
   auto score = [&](const Eigen::MatrixXd& M) {
     Eigen::LLT<Eigen::MatrixXd> llt(M);
     if (llt.info() != Eigen::Success) return static_cast<double>(INFINITY);

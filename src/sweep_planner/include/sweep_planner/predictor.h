@@ -9,9 +9,11 @@
 //
 //   predict()        the calibration core's own solve and covariance (calibrate() with
 //                    SolveOptions::covariance_sigma_px on the exact corners): the reference.
-//   InformationModel the same Jacobians (the core's ImageReprojectionError functor) summed per
-//                    pose into the Fisher information, so that thousands of candidate grids can
-//                    be scored in seconds; selectGrid() uses it (greedy, then pruning).
+//   InformationModel the same Jacobians (the core's problem, problem.h, at the nominal values) in
+//                    the core's parameter layout (parameter_layout.h), summed per pose into the
+//                    Fisher information with the core's normal matrix and scaled-eigen inverse
+//                    (covariance.h), so that thousands of candidate grids can be scored in
+//                    seconds; selectGrid() uses it (greedy, then pruning).
 //   simulate()       noisy corners from a TRUE rig, solved by the core from data-sheet values:
 //                    obtained errors against the truth, to compare with the prediction.
 #pragma once
@@ -115,8 +117,10 @@ class InformationModel {
   Prediction sigmasFrom(const Eigen::MatrixXd& N) const;
   /// Covariance of the (rotation, translation) of every pair from N (6x6 each); false if singular.
   bool pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out) const;
+  /// Names of the columns: the core's parameter layout (parameter_layout.h).
   const std::vector<std::string>& parameterNames() const { return names_; }
   int numCameras() const { return static_cast<int>(rig_.cameras.size()); }
+  /// First of the camera's 6 pose columns; -1 when no candidate shows it the board.
   int poseColumn(int camera) const { return pose_col_[camera]; }
   int cameraOf(int k) const { return cam_of_[k]; }
   /// d(rotation vector, translation of camera 0 -> camera pair+1)/d(pose6 of camera 0, of it).
@@ -125,7 +129,7 @@ class InformationModel {
  private:
   RigDescription rig_;
   std::vector<std::string> names_;
-  std::vector<std::vector<int>> intr_cols_;  // per camera: column per model parameter (-1 fixed)
+  std::vector<std::vector<int>> intr_cols_;  // per camera: column per model parameter (-1 held)
   std::vector<int> pose_col_;                // per camera: first of 6 columns
   std::vector<Eigen::MatrixXd> H_;
   std::vector<int> corners_;
