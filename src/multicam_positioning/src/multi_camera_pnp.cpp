@@ -1,5 +1,6 @@
 #include "multicam_positioning/multi_camera_pnp.h"
 
+#include <turntable_calibration_core/covariance.h>
 #include <turntable_calibration_core/pose.h>
 
 #include <ceres/ceres.h>
@@ -264,12 +265,7 @@ RigPoseResult solveRigPose(const std::vector<CameraObservations>& cams_in, const
   std::vector<double> r;
   ceres::CRSMatrix J;
   plain.Evaluate(ceres::Problem::EvaluateOptions(), &cost, &r, nullptr, &J);
-  Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
-  for (int row = 0; row < J.num_rows; ++row) {
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-    for (int k = J.rows[row]; k < J.rows[row + 1]; ++k) g[J.cols[k]] = J.values[k];
-    JtJ += g * g.transpose();
-  }
+  const Eigen::Matrix<double, 6, 6> JtJ = turntable_calibration::normalMatrix(J);
   res.num_points = m;
   double ss = 0.0;
   std::size_t off = 0;

@@ -11,17 +11,34 @@
 
 namespace turntable_calibration {
 
+// The chain board → camera of both functors below (the kinematics are kinematics.h's):
+//   X_B = T_B_W X_W;  X_P = T_B_P(β, α)⁻¹ X_B (baseToPlatform);  X_C = T_P_C⁻¹ X_P = R_PCᵀ (X_P − t_PC).
+template <typename T>
+inline void boardToCamera(const T* T_P_C, const T* T_B_W, const T* turntable, const T& outer, const T& inner,
+                          const T* X_W, T* X_C) {
+  T X_B[3];
+  ceres::AngleAxisRotatePoint(T_B_W, X_W, X_B);
+  X_B[0] += T_B_W[3];
+  X_B[1] += T_B_W[4];
+  X_B[2] += T_B_W[5];
+  T X_P[3];
+  baseToPlatform(turntable, outer, inner, X_B, X_P);
+  const T d[3] = {X_P[0] - T_P_C[3], X_P[1] - T_P_C[4], X_P[2] - T_P_C[5]};
+  const T aa_inv[3] = {-T_P_C[0], -T_P_C[1], -T_P_C[2]};
+  ceres::AngleAxisRotatePoint(aa_inv, d, X_C);
+}
+
 // Reprojection of one board corner seen by one camera at one turntable pose.
 //
 // Parameter blocks (angle-axis rotations, metres):
 //   intrinsics  [Model::kNumParams]          camera model parameters (see camera_model.h)
 //   T_P_C       [6] = (aa_PC, t_PC)          camera → platform:  X_P = R_PC X_C + t_PC
 //   T_B_W       [6] = (aa_BW, t_BW)          board → base:       X_B = R_BW X_W + t_BW
-//   turntable   [4] = (γ, d, s_outer, s_inner)  error model (kinematics.h)
+//   turntable   [TurntableErrorModel::kNumParams] = (γ, d, s_outer, s_inner) in
+//               TurntableErrorModel::Index order   error model (kinematics.h)
 // Fixed data: the corner X_W on the board, the encoder angles (β, α) at the exposure, the observed
 // pixel (u, v).
-// Chain: X_B = T_B_W X_W;  X_P = T_B_P(β, α)⁻¹ X_B;  X_C = T_P_C⁻¹ X_P = R_PCᵀ (X_P − t_PC);
-// residual = π(X_C) − (u, v) in pixels.
+// Chain: boardToCamera above; residual = π(X_C) − (u, v) in pixels.
 template <typename Model>
 struct ReprojectionError {
   ReprojectionError(const Eigen::Vector2d& observed, const Eigen::Vector3d& X_W, double outer,
@@ -40,17 +57,8 @@ struct ReprojectionError {
   bool evaluate(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
                 T* residual) const {
     const T X_W[3] = {board_scale * X_W_.x(), board_scale * X_W_.y(), board_scale * X_W_.z()};
-    T X_B[3];
-    ceres::AngleAxisRotatePoint(T_B_W, X_W, X_B);
-    X_B[0] += T_B_W[3];
-    X_B[1] += T_B_W[4];
-    X_B[2] += T_B_W[5];
-    T X_P[3];
-    baseToPlatform(turntable, T(outer_), T(inner_), X_B, X_P);
-    const T d[3] = {X_P[0] - T_P_C[3], X_P[1] - T_P_C[4], X_P[2] - T_P_C[5]};
-    const T aa_inv[3] = {-T_P_C[0], -T_P_C[1], -T_P_C[2]};
     T X_C[3];
-    ceres::AngleAxisRotatePoint(aa_inv, d, X_C);
+    boardToCamera(T_P_C, T_B_W, turntable, T(outer_), T(inner_), X_W, X_C);
     T uv[2];
     if (!Model::project(intrinsics, X_C, uv)) return false;
     residual[0] = uv[0] - T(observed_.x());
@@ -72,7 +80,7 @@ struct ReprojectionError {
 
 // All corners of one image in one residual block (same parameters and chain as
 // ReprojectionError): the board-to-camera transform is composed once per image as
-// X_C = A X_W + c, then applied to every corner. Much cheaper than one block per corner; used
+// X_C = A X_W + c (from boardToCamera), then applied to every corner. Much cheaper than one block per corner; used
 // when no robust loss is wanted (a loss function acts on a whole block, so robust solves use
 // ReprojectionError, one block per corner).
 template <typename Model>
@@ -90,40 +98,19 @@ struct ImageReprojectionError {
   template <typename T>
   bool evaluate(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
                 T* residual) const {
-    using std::cos;
-    using std::sin;
-    // R_BW (column-major) and the platform rotation M = RotX(-a) RotZ(-γ) RotY(-b).
-    T R_BW[9];
-    ceres::AngleAxisToRotationMatrix(T_B_W, ceres::ColumnMajorAdapter3x3(R_BW));
-    const T b = T(outer_) * (T(1.0) + turntable[2]);
-    const T a = T(inner_) * (T(1.0) + turntable[3]);
-    const T cb = cos(b), sb = sin(b), cg = cos(turntable[0]), sg = sin(turntable[0]), ca = cos(a), sa = sin(a);
-    const T Ry[3][3] = {{cb, T(0), -sb}, {T(0), T(1), T(0)}, {sb, T(0), cb}};
-    const T Rz[3][3] = {{cg, sg, T(0)}, {-sg, cg, T(0)}, {T(0), T(0), T(1)}};
-    const T Rx[3][3] = {{T(1), T(0), T(0)}, {T(0), ca, sa}, {T(0), -sa, ca}};
-    T XZ[3][3], M[3][3];
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        XZ[i][j] = Rx[i][0] * Rz[0][j] + Rx[i][1] * Rz[1][j] + Rx[i][2] * Rz[2][j];
-      }
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) M[i][j] = XZ[i][0] * Ry[0][j] + XZ[i][1] * Ry[1][j] + XZ[i][2] * Ry[2][j];
-    // R_CP = R_PCᵀ.
-    T R_PC[9];
-    ceres::AngleAxisToRotationMatrix(T_P_C, ceres::ColumnMajorAdapter3x3(R_PC));
-    auto rpc = [&](int i, int j) { return R_PC[j * 3 + i]; };   // R_PC(i, j)
-    auto rbw = [&](int i, int j) { return R_BW[j * 3 + i]; };
-    // A = R_PCᵀ M R_BW,  c = R_PCᵀ (M t_BW − XZ (0,0,d) − t_PC).
-    T MR[3][3], A[3][3];
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) MR[i][j] = M[i][0] * rbw(0, j) + M[i][1] * rbw(1, j) + M[i][2] * rbw(2, j);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) A[i][j] = rpc(0, i) * MR[0][j] + rpc(1, i) * MR[1][j] + rpc(2, i) * MR[2][j];
-    T v[3];
-    for (int i = 0; i < 3; ++i)
-      v[i] = M[i][0] * T_B_W[3] + M[i][1] * T_B_W[4] + M[i][2] * T_B_W[5] - XZ[i][2] * turntable[1] - T_P_C[3 + i];
+    // The chain is affine in X_W: X_C = A X_W + c, with c the image of the board origin and
+    // A's columns the images of the board axes less c (boardToCamera, so kinematics.h's).
+    const T origin[3] = {T(0.0), T(0.0), T(0.0)};
     T c[3];
-    for (int i = 0; i < 3; ++i) c[i] = rpc(0, i) * v[0] + rpc(1, i) * v[1] + rpc(2, i) * v[2];
+    boardToCamera(T_P_C, T_B_W, turntable, T(outer_), T(inner_), origin, c);
+    T A[3][3];
+    for (int j = 0; j < 3; ++j) {
+      T axis[3] = {T(0.0), T(0.0), T(0.0)};
+      axis[j] = T(1.0);
+      T X[3];
+      boardToCamera(T_P_C, T_B_W, turntable, T(outer_), T(inner_), axis, X);
+      for (int i = 0; i < 3; ++i) A[i][j] = X[i] - c[i];
+    }
     for (size_t k = 0; k < X_W_.size(); ++k) {
       const double x = X_W_[k].x(), y = X_W_[k].y(), z = X_W_[k].z();
       T X_C[3];

@@ -33,31 +33,39 @@ struct TurntableErrorModel {
   double inner_scale = 0.0;        // relative encoder scale error of the inner axis
 
   void toArray(double* p) const {
-    p[0] = non_orthogonality; p[1] = axis_offset; p[2] = outer_scale; p[3] = inner_scale;
+    p[kNonOrthogonality] = non_orthogonality;
+    p[kAxisOffset] = axis_offset;
+    p[kOuterScale] = outer_scale;
+    p[kInnerScale] = inner_scale;
   }
   static TurntableErrorModel fromArray(const double* p) {
     TurntableErrorModel m;
-    m.non_orthogonality = p[0]; m.axis_offset = p[1]; m.outer_scale = p[2]; m.inner_scale = p[3];
+    m.non_orthogonality = p[kNonOrthogonality];
+    m.axis_offset = p[kAxisOffset];
+    m.outer_scale = p[kOuterScale];
+    m.inner_scale = p[kInnerScale];
     return m;
   }
 };
 
 /// Maps a point from the base frame into the platform frame: X_P = T_B_P(β, α)⁻¹ · X_B, with the
-/// error model parameters `e` = [γ, d, s_outer, s_inner]. Templated for autodiff.
+/// error model parameters `e` in TurntableErrorModel::Index order [γ, d, s_outer, s_inner].
+/// Templated for autodiff.
 template <typename T>
 inline void baseToPlatform(const T* e, const T& outer, const T& inner, const T* X_B, T* X_P) {
   using std::cos;
   using std::sin;
-  const T b = outer * (T(1.0) + e[2]);
-  const T a = inner * (T(1.0) + e[3]);
+  using E = TurntableErrorModel;
+  const T b = outer * (T(1.0) + e[E::kOuterScale]);
+  const T a = inner * (T(1.0) + e[E::kInnerScale]);
   // RotY(-b) X_B
   const T cb = cos(b), sb = sin(b);
   const T x1 = cb * X_B[0] - sb * X_B[2];
   const T y1 = X_B[1];
   const T z1 = sb * X_B[0] + cb * X_B[2];
   // E⁻¹: subtract (0, 0, d), then RotZ(-γ)
-  const T cg = cos(e[0]), sg = sin(e[0]);
-  const T z2 = z1 - e[1];
+  const T cg = cos(e[E::kNonOrthogonality]), sg = sin(e[E::kNonOrthogonality]);
+  const T z2 = z1 - e[E::kAxisOffset];
   const T x2 = cg * x1 + sg * y1;
   const T y2 = -sg * x1 + cg * y1;
   // RotX(-a)
