@@ -23,6 +23,7 @@ catkin_package(
 add_library(${PROJECT_NAME}
   src/sim_world.cpp
   src/renderer.cpp
+  src/synthetic_observations.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR}
@@ -54,7 +55,7 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
   find_package(GTest REQUIRED)
-  foreach(t test_sim_world test_renderer test_placements)
+  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
     target_compile_definitions(${t} PRIVATE

@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.10)
 project(sweep_planner)
 
 # Predicted uncertainty of a planned sweep (issue 9): ROS-free C++ over turntable_calibration_core.
-find_package(catkin REQUIRED COMPONENTS turntable_calibration_core)
+find_package(catkin REQUIRED COMPONENTS turntable_calibration_core rig_sim)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -17,7 +17,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${PROJECT_NAME}
-  CATKIN_DEPENDS turntable_calibration_core
+  CATKIN_DEPENDS turntable_calibration_core rig_sim
 )
 
 add_library(${PROJECT_NAME} src/predictor.cpp src/rig_io.cpp)

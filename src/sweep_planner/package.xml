@@ -10,6 +10,7 @@
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
+  <depend>rig_sim</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>
   <depend>yaml-cpp</depend>

@@ -1,5 +1,5 @@
 // Camera-to-camera accuracy against the number of board placements (issue 10), on the sim world:
-// corners are the sim truth's projections plus Gaussian noise, the joint solve runs per noise
+// corners are the sim truth's projections plus Gaussian noise (rig_sim/synthetic_observations.h), the joint solve runs per noise
 // seed, and the obtained errors (against the sim truth) are printed beside the reported sigmas.
 //
 //   rosrun rig_sim placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI]
@@ -12,6 +12,7 @@
 // translation figures are root-sum-squares of the three components; "err" is the RMS over the
 // seeds of the obtained error, "sigma" the mean reported 1-sigma (a-posteriori, sigma0-scaled).
 #include "rig_sim/sim_world.h"
+#include "rig_sim/synthetic_observations.h"
 #include "turntable_calibration_core/calibration.h"
 #include "turntable_calibration_core/pose.h"
 
@@ -120,8 +121,6 @@ int main(int argc, char** argv) {
       int n_images = 0, ok = 0;
       double secs = 0;
       for (int seed = 1; seed <= seeds; ++seed) {
-        std::mt19937 rng(1000u * seed + 17u);
-        std::normal_distribution<double> g(0.0, 1.0);
         std::vector<tc::PlacementSetup> setups;
         for (int p : pidx) {
           tc::PlacementSetup s;
@@ -132,6 +131,7 @@ int main(int argc, char** argv) {
           s.square_size_sigma = scale_sigma;
           setups.push_back(s);
         }
+        // The sim truth's corners at the true angles, then the suite's noise (synthetic_observations.h).
         std::vector<tc::Observation> obs;
         for (size_t k = 0; k < pidx.size(); ++k)
           for (size_t ci = 0; ci < cams.size(); ++ci) {
@@ -140,20 +140,16 @@ int main(int argc, char** argv) {
               for (int b = 0; b < n_inner; ++b) {
                 const double outer = (centre.first + a - (n_outer - 1) / 2) * 3.0 * kDeg;
                 const double inner = (centre.second + b - (n_inner - 1) / 2) * 3.0 * kDeg;
-                tc::Observation o;
-                o.camera = static_cast<int>(ci);
-                o.placement = static_cast<int>(k);
-                o.outer = outer + enc * g(rng);
-                o.inner = inner + enc * g(rng);
+                tc::Observation o = rig_sim::exactSimObservation(w, static_cast<int>(ci), pidx[k], outer, inner);
+                o.placement = static_cast<int>(k);  // index into this design's setups
                 o.image_id = setups[k].name + "/" + cams[ci].name + "/" + std::to_string(obs.size());
-                for (const auto& p : w.projectCorners(cams[ci], outer, inner, pidx[k])) {
-                  if (!p.in_image) continue;
-                  o.corners.push_back(p.uv + noise_px * Eigen::Vector2d(g(rng), g(rng)));
-                  o.corner_ids.push_back(p.row * setups[k].board.cols + p.col);
-                }
                 if (o.corners.size() >= 8) obs.push_back(o);
               }
           }
+        rig_sim::ObservationNoise noise;
+        noise.corner_px = noise_px;
+        noise.encoder_rad = enc;
+        obs = rig_sim::NoisyObservations(noise, 1000u * seed + 17u)(obs);
         std::vector<tc::CameraSetup> cs;
         for (const auto& cam : cams) {
           tc::CameraSetup s;

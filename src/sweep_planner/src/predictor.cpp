@@ -2,6 +2,8 @@
 // information of candidate poses, greedy selection, and noisy simulation (predictor.h).
 #include "sweep_planner/predictor.h"
 
+#include "rig_sim/synthetic_observations.h"
+
 #include "turntable_calibration_core/covariance.h"
 #include "turntable_calibration_core/exceptions.h"
 #include "turntable_calibration_core/parameter_layout.h"
@@ -551,17 +553,14 @@ std::vector<SimulationRun> simulate(const RigDescription& truth, const std::vect
     o.stamp = static_cast<double>(k);
     if (!o.corners.empty()) exact.push_back(o);
   }
+  rig_sim::ObservationNoise noise;
+  noise.corner_px = req.corner_noise_px;
+  noise.encoder_rad = req.encoder_noise_rad;
   for (unsigned seed : req.seeds) {
     SimulationRun run;
     run.seed = seed;
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> g(0.0, 1.0);
-    std::vector<tc::Observation> obs = exact;
-    for (auto& o : obs) {
-      for (auto& uv : o.corners) uv += req.corner_noise_px * Eigen::Vector2d(g(rng), g(rng));
-      o.outer += req.encoder_noise_rad * g(rng);
-      o.inner += req.encoder_noise_rad * g(rng);
-    }
+    // The suite's generator of noisy observations (rig_sim/synthetic_observations.h).
+    const std::vector<tc::Observation> obs = rig_sim::NoisyObservations(noise, seed)(exact);
     try {
       tc::SolveOptions opt = solveOptions(truth);
       const tc::CalibrationResult r = tc::calibrate(setups, placementSetups(truth), obs, opt);

@@ -82,7 +82,7 @@ std::vector<Observation> ringRig(int n_cams, int per_cam, SyntheticRig* rig, uns
     rig->centres.push_back({-yaw, 0.0});
   }
   const int side = static_cast<int>(std::round(std::sqrt(per_cam)));
-  auto obs = makeObservations(*rig, 0.1, seed, side, per_cam / side);
+  auto obs = testOnlyObservations(*rig, 0.1, seed, side, per_cam / side);
   return obs;
 }
 
@@ -142,7 +142,7 @@ int main(int argc, char** argv) {
   two.num_threads = 2;
   {
     const auto rig = paperRig();
-    const auto obs = makeObservations(rig, 0.1, 11);
+    const auto obs = testOnlyObservations(rig, 0.1, 11);
     bench("paper rig solve (1 thread)", rig, obs, one);
     bench("paper rig solve (2 threads)", rig, obs, two);
   }

@@ -2,6 +2,10 @@
 // strong barrel distortion, the second camera turned 31° about its y axis and ~88 mm from the
 // first, a 9x6 board of 50 mm squares 0.9 m in front of the turntable, 4x4 poses per camera at
 // 3° steps. Corners are exact projections of the truth (plus optional Gaussian noise).
+//
+// A TEST-ONLY generator of synthetic observations (testOnlyObservations): the suite's generator
+// is rig_sim's (rig_sim/synthetic_observations.h), but the core's own gtests and benchmark cannot
+// depend on rig_sim, which depends on the core.
 #pragma once
 
 #include "turntable_calibration_core/calibration.h"
@@ -52,9 +56,9 @@ inline SyntheticRig paperRig(double k3 = -0.05) {
   return r;
 }
 
-/// 4x4 (or n x m) poses per camera at `step` around its centre; `inner_moves = false` gives the
+/// Test-only: 4x4 (or n x m) poses per camera at `step` around its centre; n_inner = 1 gives the
 /// single-axis grid (inner angle constant).
-inline std::vector<Observation> makeObservations(const SyntheticRig& rig, double noise_px, unsigned seed,
+inline std::vector<Observation> testOnlyObservations(const SyntheticRig& rig, double noise_px, unsigned seed,
                                                  int n_outer = 4, int n_inner = 4, double step = 3.0 * kDeg) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, 1.0);

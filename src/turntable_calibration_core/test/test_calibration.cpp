@@ -64,7 +64,7 @@ TEST(Kinematics, TemplateMatchesIsometry) {
 
 TEST(CostFunctions, PerImageBlockEqualsPerCornerBlocks) {
   const auto rig = paperRig();
-  const auto obs = makeObservations(rig, 0.3, 2);
+  const auto obs = testOnlyObservations(rig, 0.3, 2);
   const auto& o = obs[20];
   std::vector<double> intr = PlumbBobModel::toParameters(rig.intrinsics[o.camera]);
   const Pose6 pc = toPose6(rig.T_P_C[o.camera]), bw = toPose6(rig.T_B_W);
@@ -88,7 +88,7 @@ TEST(CostFunctions, PerImageBlockEqualsPerCornerBlocks) {
 
 TEST(JointSolve, NoiseFreeRecoversEveryParameter) {
   const auto rig = paperRig();
-  const auto obs = makeObservations(rig, 0.0, 1);
+  const auto obs = testOnlyObservations(rig, 0.0, 1);
   ASSERT_EQ(obs.size(), 32u);
   const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
   ASSERT_TRUE(res.usable()) << (res.errors.empty() ? "" : res.errors[0]);
@@ -122,7 +122,7 @@ TEST(JointSolve, ReportedSigmasAreHonest) {
   const int seeds = 20;
   int folded = 0;
   for (int seed = 0; seed < seeds; ++seed) {
-    const auto obs = makeObservations(rig, 0.1, 100 + seed);
+    const auto obs = testOnlyObservations(rig, 0.1, 100 + seed);
     SolveOptions refuse;
     refuse.refit_folded_with_k3_fixed = false;
     const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs, refuse);
@@ -164,7 +164,7 @@ TEST(JointSolve, ErrorModelRecoversAxisImperfectionsAndIdealModelIsBiased) {
   auto rig = paperRig();
   rig.turntable.non_orthogonality = 20.0 * kArcsec;
   rig.turntable.axis_offset = 0.0002;
-  const auto obs = makeObservations(rig, 0.0, 3);
+  const auto obs = testOnlyObservations(rig, 0.0, 3);
   const auto with = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
   ASSERT_TRUE(with.usable());
   EXPECT_NEAR(with.turntable.non_orthogonality / kArcsec, 20.0, 1e-3);
@@ -185,7 +185,7 @@ TEST(JointSolve, ErrorModelRecoversAxisImperfectionsAndIdealModelIsBiased) {
   EXPECT_LT(without.rms_px, 0.05); // ... which hides in the residuals
 
   // With noise the error model's estimates are consistent with their sigmas.
-  const auto noisy = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.1, 4));
+  const auto noisy = calibrate(dataSheetSetups(rig), onePlacement(rig), testOnlyObservations(rig, 0.1, 4));
   const auto& g = noisy.turntable_parameters[TurntableErrorModel::kNonOrthogonality];
   const auto& d = noisy.turntable_parameters[TurntableErrorModel::kAxisOffset];
   EXPECT_LT(std::abs(g.value - 20.0 * kArcsec), 4.0 * g.sigma);
@@ -194,7 +194,7 @@ TEST(JointSolve, ErrorModelRecoversAxisImperfectionsAndIdealModelIsBiased) {
 
 TEST(JointSolve, SingleAxisGridIsReportedUnobservable) {
   const auto rig = paperRig();
-  const auto obs = makeObservations(rig, 0.0, 5, 6, 1);  // inner angle never changes
+  const auto obs = testOnlyObservations(rig, 0.0, 5, 6, 1);  // inner angle never changes
   const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
   EXPECT_FALSE(res.usable());
   EXPECT_LT(res.rank, res.num_parameters);
@@ -212,7 +212,7 @@ TEST(JointSolve, PerCameraBoardPosesAsInThePaper) {
   const auto rig = paperRig();
   SolveOptions o;
   o.shared_board_pose = false;
-  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 6), o);
+  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), testOnlyObservations(rig, 0.0, 6), o);
   ASSERT_TRUE(res.usable());
   EXPECT_EQ(res.placements.size(), 2u);
   EXPECT_LT(relativeError(res.camera_to_camera[0], rig, 1).norm(), 1e-8);
@@ -223,7 +223,7 @@ TEST(JointSolve, SingleFocalLengthModel) {
   for (auto& K : rig.intrinsics) K.fy = K.fx;
   auto setups = dataSheetSetups(rig);
   for (auto& s : setups) s.model = CameraModelKind::kPlumbBobSingleF;
-  const auto res = calibrate(setups, onePlacement(rig), makeObservations(rig, 0.0, 7));
+  const auto res = calibrate(setups, onePlacement(rig), testOnlyObservations(rig, 0.0, 7));
   ASSERT_TRUE(res.usable());
   EXPECT_NEAR(res.cameras[0].intrinsics.fx, rig.intrinsics[0].fx, 1e-5);
   EXPECT_EQ(res.cameras[0].intrinsic_parameters.size(), 8u);
@@ -234,7 +234,7 @@ TEST(JointSolve, FixedParametersStayFixed) {
   auto setups = dataSheetSetups(rig);
   setups[0].initial.dist[4] = rig.intrinsics[0].dist[4];
   setups[0].fixed = {"k3", "p1"};
-  const auto res = calibrate(setups, onePlacement(rig), makeObservations(rig, 0.0, 8));
+  const auto res = calibrate(setups, onePlacement(rig), testOnlyObservations(rig, 0.0, 8));
   EXPECT_EQ(res.cameras[0].intrinsics.dist[4], rig.intrinsics[0].dist[4]);
   EXPECT_EQ(res.cameras[0].intrinsics.dist[2], 0.0);
   EXPECT_TRUE(res.cameras[0].intrinsic_parameters[8].fixed);
@@ -246,7 +246,7 @@ TEST(JointSolve, RefusesDistortionThatFoldsBackInTheImage) {
   const auto rig = paperRig(-0.09);
   SolveOptions refuse;
   refuse.refit_folded_with_k3_fixed = false;
-  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 9), refuse);
+  const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), testOnlyObservations(rig, 0.0, 9), refuse);
   EXPECT_FALSE(res.usable());
   ASSERT_FALSE(res.errors.empty());
   EXPECT_NE(res.errors[0].find("folds back"), std::string::npos) << res.errors[0];
@@ -259,7 +259,7 @@ TEST(BadInput, NoObservations) {
 
 TEST(BadInput, NaNAndInfiniteAngles) {
   const auto rig = paperRig();
-  auto obs = makeObservations(rig, 0.0, 1);
+  auto obs = testOnlyObservations(rig, 0.0, 1);
   obs[3].outer = std::numeric_limits<double>::quiet_NaN();
   try {
     calibrate(dataSheetSetups(rig), onePlacement(rig), obs);
@@ -277,7 +277,7 @@ TEST(BadInput, NaNAndInfiniteAngles) {
 
 TEST(BadInput, WrongBoardSize) {
   const auto rig = paperRig();
-  const auto obs = makeObservations(rig, 0.0, 1);
+  const auto obs = testOnlyObservations(rig, 0.0, 1);
   auto placements = onePlacement(rig);
   placements[0].board.cols = 7;  // the images show 9x6
   EXPECT_THROW(calibrate(dataSheetSetups(rig), placements, obs), BoardSizeError);
@@ -287,7 +287,7 @@ TEST(BadInput, WrongBoardSize) {
 
 TEST(BadInput, CameraWithTooFewImages) {
   const auto rig = paperRig();
-  auto obs = makeObservations(rig, 0.0, 1);
+  auto obs = testOnlyObservations(rig, 0.0, 1);
   obs.erase(std::remove_if(obs.begin(), obs.end(), [](const Observation& o) { return o.camera == 1 && o.image_id != "cam1_0_0"; }),
             obs.end());
   try {
@@ -302,10 +302,10 @@ TEST(BadInput, UnknownFixedParameterAndLoss) {
   const auto rig = paperRig();
   auto setups = dataSheetSetups(rig);
   setups[0].fixed = {"k4"};
-  EXPECT_THROW(calibrate(setups, onePlacement(rig), makeObservations(rig, 0.0, 1)), InvalidInput);
+  EXPECT_THROW(calibrate(setups, onePlacement(rig), testOnlyObservations(rig, 0.0, 1)), InvalidInput);
   SolveOptions o;
   o.robust_loss = "tukey-ish";
-  EXPECT_THROW(calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 1), o), InvalidInput);
+  EXPECT_THROW(calibrate(dataSheetSetups(rig), onePlacement(rig), testOnlyObservations(rig, 0.0, 1), o), InvalidInput);
 }
 
 TEST(JointSolve, FoldedDistortionIsRefittedWithK3Held) {
@@ -314,7 +314,7 @@ TEST(JointSolve, FoldedDistortionIsRefittedWithK3Held) {
   const auto rig = paperRig();
   int refits = 0;
   for (int seed = 0; seed < 6; ++seed) {
-    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.1, 300 + seed));
+    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), testOnlyObservations(rig, 0.1, 300 + seed));
     ASSERT_TRUE(res.usable()) << (res.errors.empty() ? "" : res.errors[0]);
     for (const auto& c : res.cameras) EXPECT_TRUE(c.distortion_monotonic);
     for (const auto& w : res.warnings) refits += w.find("held at 0") != std::string::npos;
@@ -333,7 +333,7 @@ TEST(RobustSolve, FalseDetectionsAreListedAndDoNotSpoilTheResult) {
   double clean2 = 0.0, dirty2 = 0.0;
   int moved_total = 0, flagged_moved = 0, flagged_clean = 0;
   for (int seed = 0; seed < 5; ++seed) {
-    const auto obs = makeObservations(rig, 0.1, 500 + seed);
+    const auto obs = testOnlyObservations(rig, 0.1, 500 + seed);
     auto bad = obs;
     std::mt19937 rng(900 + seed);
     std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -367,8 +367,8 @@ TEST(JointSolve, PredictedSigmasFromExactCornersMatchTheNoisySolve) {
   const auto rig = paperRig();
   SolveOptions predict;
   predict.covariance_sigma_px = 0.1;
-  const auto pred = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.0, 1), predict);
-  const auto noisy = calibrate(dataSheetSetups(rig), onePlacement(rig), makeObservations(rig, 0.1, 2));
+  const auto pred = calibrate(dataSheetSetups(rig), onePlacement(rig), testOnlyObservations(rig, 0.0, 1), predict);
+  const auto noisy = calibrate(dataSheetSetups(rig), onePlacement(rig), testOnlyObservations(rig, 0.1, 2));
   for (int i = 0; i < 3; ++i) {
     EXPECT_NEAR(pred.camera_to_camera[0].rotation_sigma[i] / noisy.camera_to_camera[0].rotation_sigma[i], 1.0, 0.15);
     EXPECT_NEAR(pred.camera_to_camera[0].translation_sigma[i] / noisy.camera_to_camera[0].translation_sigma[i], 1.0, 0.15);

@@ -30,9 +30,10 @@ struct Placement {
   double true_scale = 1.0;  // the printed board is this much larger than setup.board says
 };
 
-// n_outer x n_inner poses at 3° per camera per placement; corners projected from the truth
-// (board coordinates times true_scale) plus noise; corners outside the image dropped.
-std::vector<Observation> observe(const SyntheticRig& rig, const std::vector<Placement>& pls, double noise_px,
+// Test-only generator (as synthetic_rig.h's; the suite's is rig_sim's): n_outer x n_inner poses
+// at 3° per camera per placement; corners projected from the truth (board coordinates times
+// true_scale) plus noise; corners outside the image dropped.
+std::vector<Observation> testOnlyObservations(const SyntheticRig& rig, const std::vector<Placement>& pls, double noise_px,
                                  unsigned seed, int n_outer = 7, int n_inner = 5) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, 1.0);
@@ -91,7 +92,7 @@ double translationError(const CalibrationResult& r, const SyntheticRig& rig) {
 TEST(Placements, TwoBoardsOfDifferentSizesRecoveredExactly) {
   const auto rig = paperRig();
   const std::vector<Placement> pls = {placement("near", 9, 6, 0.05, 0.6), placement("far", 7, 4, 0.08, 1.2)};
-  const auto obs = observe(rig, pls, 0.0, 1);
+  const auto obs = testOnlyObservations(rig, pls, 0.0, 1);
   const auto r = calibrate(dataSheetSetups(rig), setups(pls), obs);
   ASSERT_TRUE(r.usable()) << (r.errors.empty() ? "" : r.errors[0]);
   ASSERT_EQ(r.placements.size(), 2u);
@@ -117,14 +118,14 @@ TEST(Placements, ReportSaysWhatEachPlacementBrings) {
   // One board: the report says it is the only one.
   {
     const std::vector<Placement> one = {placement("board0", 9, 6, 0.05, 0.9)};
-    const auto r = calibrate(dataSheetSetups(rig), setups(one), observe(rig, one, 0.0, 1), o);
+    const auto r = calibrate(dataSheetSetups(rig), setups(one), testOnlyObservations(rig, one, 0.0, 1), o);
     ASSERT_TRUE(r.usable());
     ASSERT_EQ(r.observability_report.size(), 1u);
     EXPECT_NE(r.observability_report[0].find("the only placement"), std::string::npos) << r.observability_report[0];
   }
   const std::vector<Placement> two = {placement("near", 9, 6, 0.05, 0.6), placement("far", 9, 6, 0.05, 1.2)};
-  const auto r1 = calibrate(dataSheetSetups(rig), setups({two[0]}), observe(rig, {two[0]}, 0.0, 1), o);
-  const auto r2 = calibrate(dataSheetSetups(rig), setups(two), observe(rig, two, 0.0, 1), o);
+  const auto r1 = calibrate(dataSheetSetups(rig), setups({two[0]}), testOnlyObservations(rig, {two[0]}, 0.0, 1), o);
+  const auto r2 = calibrate(dataSheetSetups(rig), setups(two), testOnlyObservations(rig, two, 0.0, 1), o);
   ASSERT_TRUE(r1.usable());
   ASSERT_TRUE(r2.usable());
   const double t1 = r1.camera_to_camera[0].translation_sigma.norm();
@@ -141,7 +142,7 @@ TEST(Placements, ReportSaysWhatEachPlacementBrings) {
     EXPECT_NE(p.summary.find("without it"), std::string::npos) << p.summary;
   }
   // Leaving out "near" leaves the one-board design at 1.2 m: the same as solving "far" alone.
-  const auto rfar = calibrate(dataSheetSetups(rig), setups({two[1]}), observe(rig, {two[1]}, 0.0, 1), o);
+  const auto rfar = calibrate(dataSheetSetups(rig), setups({two[1]}), testOnlyObservations(rig, {two[1]}, 0.0, 1), o);
   ASSERT_TRUE(rfar.usable());
   const double tfar = rfar.camera_to_camera[0].translation_sigma.norm();
   EXPECT_NEAR(r2.placements[0].c2c_translation_sigma_without[0], tfar, 0.05 * tfar);
@@ -153,8 +154,8 @@ TEST(Placements, PlacementSeenByOneCameraOnly) {
   // with each board pose constrained by the camera that saw it and the turntable.
   const auto rig = paperRig();
   std::vector<Placement> pls = {placement("left", 9, 6, 0.05, 0.9), placement("right", 7, 4, 0.07, 0.9)};
-  auto obs = observe(rig, {pls[0]}, 0.0, 1);
-  auto obs_b = observe(rig, {pls[1]}, 0.0, 2);
+  auto obs = testOnlyObservations(rig, {pls[0]}, 0.0, 1);
+  auto obs_b = testOnlyObservations(rig, {pls[1]}, 0.0, 2);
   std::vector<Observation> all;
   for (auto& o : obs)
     if (o.camera == 0) all.push_back(o);
@@ -179,7 +180,7 @@ TEST(Placements, PrintedScalePriorIsEstimatedAndReportedWhenItDominates) {
   // A print tolerance of 1e-3 (~90 µm over the 90 mm baseline) dominates the two-depth design's
   // ~0.02 mm.
   for (auto& p : pls) p.setup.square_size_sigma = 1e-3;
-  const auto r = calibrate(dataSheetSetups(rig), setups(pls), observe(rig, pls, 0.0, 1), o);
+  const auto r = calibrate(dataSheetSetups(rig), setups(pls), testOnlyObservations(rig, pls, 0.0, 1), o);
   ASSERT_TRUE(r.usable()) << (r.errors.empty() ? "" : r.errors[0]);
   bool warned = false;
   for (const auto& w : r.warnings) warned = warned || w.find("printed scale of the boards dominates") != std::string::npos;
@@ -198,7 +199,7 @@ TEST(Placements, PrintedScalePriorIsEstimatedAndReportedWhenItDominates) {
   for (auto& p : pls) p.setup.square_size_sigma = 1e-6;
   if (std::getenv("TEST_PLACEMENTS_VERBOSE"))
     for (const auto& l : r.observability_report) std::printf("%s\n", l.c_str());
-  const auto r2 = calibrate(dataSheetSetups(rig), setups(pls), observe(rig, pls, 0.0, 1), o);
+  const auto r2 = calibrate(dataSheetSetups(rig), setups(pls), testOnlyObservations(rig, pls, 0.0, 1), o);
   for (const auto& w : r2.warnings) EXPECT_EQ(w.find("printed scale of the boards dominates"), std::string::npos) << w;
   EXPECT_LT(r2.camera_to_camera[0].translation_sigma.norm(), r.camera_to_camera[0].translation_sigma.norm());
 }
@@ -210,7 +211,7 @@ TEST(Placements, ScaleErrorOfTheBoardsIsCoveredBySigma) {
   const auto rig = paperRig();
   std::vector<Placement> pls = {placement("near", 9, 6, 0.05, 0.6), placement("far", 9, 6, 0.05, 1.2)};
   for (auto& p : pls) p.true_scale = 1.0 + 1e-3;
-  const auto obs = observe(rig, pls, 0.05, 7);
+  const auto obs = testOnlyObservations(rig, pls, 0.05, 7);
   SolveOptions o;
   const auto fixed = calibrate(dataSheetSetups(rig), setups(pls), obs, o);
   for (auto& p : pls) p.setup.square_size_sigma = 1e-3;

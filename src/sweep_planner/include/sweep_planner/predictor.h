@@ -14,7 +14,8 @@
 //                    Fisher information with the core's normal matrix and scaled-eigen inverse
 //                    (covariance.h), so that thousands of candidate grids can be scored in
 //                    seconds; selectGrid() uses it (greedy, then pruning).
-//   simulate()       noisy corners from a TRUE rig, solved by the core from data-sheet values:
+//   simulate()       noisy corners from a TRUE rig (rig_sim's generator, synthetic_observations.h),
+//                    solved by the core from data-sheet values:
 //                    obtained errors against the truth, to compare with the prediction.
 #pragma once
 
