@@ -11,21 +11,37 @@
 
 namespace turntable_calibration {
 
-// The chain board → camera of both functors below (the kinematics are kinematics.h's):
+// The chain board → camera of both functors below, for N points (x, y, z one after the other;
+// the kinematics are kinematics.h's):
 //   X_B = T_B_W X_W;  X_P = T_B_P(β, α)⁻¹ X_B (baseToPlatform);  X_C = T_P_C⁻¹ X_P = R_PCᵀ (X_P − t_PC).
-template <typename T>
+template <int N, typename T>
 inline void boardToCamera(const T* T_P_C, const T* T_B_W, const T* turntable, const T& outer, const T& inner,
                           const T* X_W, T* X_C) {
-  T X_B[3];
-  ceres::AngleAxisRotatePoint(T_B_W, X_W, X_B);
-  X_B[0] += T_B_W[3];
-  X_B[1] += T_B_W[4];
-  X_B[2] += T_B_W[5];
-  T X_P[3];
-  baseToPlatform(turntable, outer, inner, X_B, X_P);
-  const T d[3] = {X_P[0] - T_P_C[3], X_P[1] - T_P_C[4], X_P[2] - T_P_C[5]};
   const T aa_inv[3] = {-T_P_C[0], -T_P_C[1], -T_P_C[2]};
-  ceres::AngleAxisRotatePoint(aa_inv, d, X_C);
+  T X_B[3 * N], X_P[3 * N];
+  if constexpr (N == 1) {
+    ceres::AngleAxisRotatePoint(T_B_W, X_W, X_B);
+  } else {
+    T R_BW[9];
+    ceres::AngleAxisToRotationMatrix(T_B_W, ceres::RowMajorAdapter3x3(R_BW));
+    for (int k = 0; k < N; ++k)
+      for (int i = 0; i < 3; ++i)
+        X_B[3 * k + i] = R_BW[3 * i] * X_W[3 * k] + R_BW[3 * i + 1] * X_W[3 * k + 1] + R_BW[3 * i + 2] * X_W[3 * k + 2];
+  }
+  for (int k = 0; k < N; ++k)
+    for (int i = 0; i < 3; ++i) X_B[3 * k + i] += T_B_W[3 + i];
+  baseToPlatform<N>(turntable, outer, inner, X_B, X_P);
+  for (int k = 0; k < N; ++k)
+    for (int i = 0; i < 3; ++i) X_P[3 * k + i] -= T_P_C[3 + i];
+  if constexpr (N == 1) {
+    ceres::AngleAxisRotatePoint(aa_inv, X_P, X_C);
+  } else {
+    T R_CP[9];
+    ceres::AngleAxisToRotationMatrix(aa_inv, ceres::RowMajorAdapter3x3(R_CP));
+    for (int k = 0; k < N; ++k)
+      for (int i = 0; i < 3; ++i)
+        X_C[3 * k + i] = R_CP[3 * i] * X_P[3 * k] + R_CP[3 * i + 1] * X_P[3 * k + 1] + R_CP[3 * i + 2] * X_P[3 * k + 2];
+  }
 }
 
 // Reprojection of one board corner seen by one camera at one turntable pose.
@@ -58,7 +74,7 @@ struct ReprojectionError {
                 T* residual) const {
     const T X_W[3] = {board_scale * X_W_.x(), board_scale * X_W_.y(), board_scale * X_W_.z()};
     T X_C[3];
-    boardToCamera(T_P_C, T_B_W, turntable, T(outer_), T(inner_), X_W, X_C);
+    boardToCamera<1>(T_P_C, T_B_W, turntable, T(outer_), T(inner_), X_W, X_C);
     T uv[2];
     if (!Model::project(intrinsics, X_C, uv)) return false;
     residual[0] = uv[0] - T(observed_.x());
@@ -100,17 +116,14 @@ struct ImageReprojectionError {
                 T* residual) const {
     // The chain is affine in X_W: X_C = A X_W + c, with c the image of the board origin and
     // A's columns the images of the board axes less c (boardToCamera, so kinematics.h's).
-    const T origin[3] = {T(0.0), T(0.0), T(0.0)};
-    T c[3];
-    boardToCamera(T_P_C, T_B_W, turntable, T(outer_), T(inner_), origin, c);
+    const T X4[12] = {T(0.0), T(0.0), T(0.0), T(1.0), T(0.0), T(0.0),
+                      T(0.0), T(1.0), T(0.0), T(0.0), T(0.0), T(1.0)};
+    T C4[12];
+    boardToCamera<4>(T_P_C, T_B_W, turntable, T(outer_), T(inner_), X4, C4);
+    const T* c = C4;
     T A[3][3];
-    for (int j = 0; j < 3; ++j) {
-      T axis[3] = {T(0.0), T(0.0), T(0.0)};
-      axis[j] = T(1.0);
-      T X[3];
-      boardToCamera(T_P_C, T_B_W, turntable, T(outer_), T(inner_), axis, X);
-      for (int i = 0; i < 3; ++i) A[i][j] = X[i] - c[i];
-    }
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) A[i][j] = C4[3 * (j + 1) + i] - c[i];
     for (size_t k = 0; k < X_W_.size(); ++k) {
       const double x = X_W_[k].x(), y = X_W_[k].y(), z = X_W_[k].z();
       T X_C[3];

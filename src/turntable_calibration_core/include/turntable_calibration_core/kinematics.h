@@ -48,31 +48,40 @@ struct TurntableErrorModel {
   }
 };
 
-/// Maps a point from the base frame into the platform frame: X_P = T_B_P(β, α)⁻¹ · X_B, with the
-/// error model parameters `e` in TurntableErrorModel::Index order [γ, d, s_outer, s_inner].
-/// Templated for autodiff.
-template <typename T>
+/// Maps N points (x, y, z one after the other) from the base frame into the platform frame:
+/// X_P = T_B_P(β, α)⁻¹ · X_B, with the error model parameters `e` in TurntableErrorModel::Index
+/// order [γ, d, s_outer, s_inner]; the trigonometry once for all of them. Templated for autodiff.
+template <int N, typename T>
 inline void baseToPlatform(const T* e, const T& outer, const T& inner, const T* X_B, T* X_P) {
   using std::cos;
   using std::sin;
   using E = TurntableErrorModel;
   const T b = outer * (T(1.0) + e[E::kOuterScale]);
   const T a = inner * (T(1.0) + e[E::kInnerScale]);
-  // RotY(-b) X_B
   const T cb = cos(b), sb = sin(b);
-  const T x1 = cb * X_B[0] - sb * X_B[2];
-  const T y1 = X_B[1];
-  const T z1 = sb * X_B[0] + cb * X_B[2];
-  // E⁻¹: subtract (0, 0, d), then RotZ(-γ)
   const T cg = cos(e[E::kNonOrthogonality]), sg = sin(e[E::kNonOrthogonality]);
-  const T z2 = z1 - e[E::kAxisOffset];
-  const T x2 = cg * x1 + sg * y1;
-  const T y2 = -sg * x1 + cg * y1;
-  // RotX(-a)
   const T ca = cos(a), sa = sin(a);
-  X_P[0] = x2;
-  X_P[1] = ca * y2 + sa * z2;
-  X_P[2] = -sa * y2 + ca * z2;
+  for (int k = 0; k < N; ++k) {
+    const T* X = X_B + 3 * k;
+    // RotY(-b) X_B
+    const T x1 = cb * X[0] - sb * X[2];
+    const T y1 = X[1];
+    const T z1 = sb * X[0] + cb * X[2];
+    // E⁻¹: subtract (0, 0, d), then RotZ(-γ)
+    const T z2 = z1 - e[E::kAxisOffset];
+    const T x2 = cg * x1 + sg * y1;
+    const T y2 = -sg * x1 + cg * y1;
+    // RotX(-a)
+    X_P[3 * k] = x2;
+    X_P[3 * k + 1] = ca * y2 + sa * z2;
+    X_P[3 * k + 2] = -sa * y2 + ca * z2;
+  }
+}
+
+/// One point: X_P = T_B_P(β, α)⁻¹ · X_B (see above).
+template <typename T>
+inline void baseToPlatform(const T* e, const T& outer, const T& inner, const T* X_B, T* X_P) {
+  baseToPlatform<1>(e, outer, inner, X_B, X_P);
 }
 
 /// T_B_P(β, α) for the given error model (identity error model = ideal kinematics).
