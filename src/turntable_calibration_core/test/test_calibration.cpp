@@ -2,10 +2,13 @@
 // error model, observability, and bad input.
 #include "synthetic_rig.h"
 #include "turntable_calibration_core/cost_functions.h"
+#include "turntable_calibration_core/covariance.h"
 #include "turntable_calibration_core/exceptions.h"
+#include "turntable_calibration_core/parameter_layout.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <set>
 
@@ -373,4 +376,78 @@ TEST(JointSolve, PredictedSigmasFromExactCornersMatchTheNoisySolve) {
     EXPECT_NEAR(pred.camera_to_camera[0].rotation_sigma[i] / noisy.camera_to_camera[0].rotation_sigma[i], 1.0, 0.15);
     EXPECT_NEAR(pred.camera_to_camera[0].translation_sigma[i] / noisy.camera_to_camera[0].translation_sigma[i], 1.0, 0.15);
   }
+}
+
+TEST(ParameterLayout, ColumnsAreTheFreeParametersOfTheSolve) {
+  // The layout's columns are the solve's free parameters, named as its estimates; held
+  // intrinsics and turntable coordinates not estimated have no column.
+  const auto rig = paperRig();
+  auto setups = dataSheetSetups(rig);
+  setups[0].fixed = {"k3", "p1"};
+  const auto obs = testOnlyObservations(rig, 0.1, 21);
+  SolveOptions o;
+  o.estimate_inner_scale = true;
+  o.refit_folded_with_k3_fixed = false;  // the setups as given
+  const auto res = calibrate(setups, onePlacement(rig), obs, o);
+  const BoardUnits units = BoardUnits::assign(obs, o.shared_board_pose);
+  const ParameterLayout layout(setups, onePlacement(rig), obs, units, std::vector<char>(obs.size(), 1), o);
+  ASSERT_EQ(layout.numColumns(), res.num_parameters);
+  std::vector<std::string> free_names;
+  for (const auto& p : res.allParameters())
+    if (!p.fixed) free_names.push_back(p.name);
+  std::vector<std::string> columns;
+  for (int j = 0; j < layout.numColumns(); ++j) columns.push_back(layout.columnInfo(j).name);
+  std::sort(free_names.begin(), free_names.end());
+  std::sort(columns.begin(), columns.end());
+  EXPECT_EQ(columns, free_names);
+  EXPECT_EQ(layout.column(BlockKind::kIntrinsics, 0, 8), -1);  // k3 held
+  EXPECT_EQ(layout.column(BlockKind::kIntrinsics, 0, 6), -1);  // p1 held
+  EXPECT_GE(layout.column(BlockKind::kIntrinsics, 1, 8), 0);
+  using E = TurntableErrorModel;
+  EXPECT_EQ(layout.column(BlockKind::kTurntable, 0, E::kOuterScale), -1);
+  const int ci = layout.column(BlockKind::kTurntable, 0, E::kInnerScale);
+  ASSERT_GE(ci, 0);
+  EXPECT_EQ(layout.columnInfo(ci).name, "turntable.inner_scale");
+  EXPECT_EQ(layout.columnInfo(layout.column(BlockKind::kTurntable, 0, E::kNonOrthogonality)).name,
+            "turntable.non_orthogonality");
+  // Pose columns are 6 consecutive ones.
+  const int p1 = layout.column(BlockKind::kCameraPose, 1, 0);
+  for (int j = 0; j < 6; ++j) EXPECT_EQ(layout.column(BlockKind::kCameraPose, 1, j), p1 + j);
+}
+
+TEST(Covariance, NormalMatrixAndScaledInverse) {
+  // JᵀJ from a compressed-row Jacobian equals the dense product; the scaled-eigen inverse
+  // equals the plain inverse of a well-conditioned matrix and refuses a singular one.
+  std::mt19937 rng(4);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(20, 5);
+  ceres::CRSMatrix crs;
+  crs.num_rows = 20;
+  crs.num_cols = 5;
+  crs.rows.push_back(0);
+  for (int r = 0; r < 20; ++r) {
+    for (int c = 0; c < 5; ++c) {
+      if ((r + c) % 3 == 0) continue;  // sparse
+      J(r, c) = g(rng) * std::pow(10.0, c - 2);
+      crs.cols.push_back(c);
+      crs.values.push_back(J(r, c));
+    }
+    crs.rows.push_back(static_cast<int>(crs.cols.size()));
+  }
+  const Eigen::MatrixXd N = normalMatrix(crs);
+  EXPECT_LT((N - J.transpose() * J).norm(), 1e-12 * N.norm());
+  Eigen::MatrixXd inv;
+  ASSERT_TRUE(scaledInverse(N, {0, 1, 2, 3, 4}, 1e-10, &inv));
+  EXPECT_LT((inv * N - Eigen::MatrixXd::Identity(5, 5)).norm(), 1e-9);
+  Eigen::MatrixXd S = N;
+  S.col(4) = S.col(3);
+  S.row(4) = S.row(3);
+  EXPECT_FALSE(scaledInverse(S, {0, 1, 2, 3, 4}, 1e-10, &inv));
+  EXPECT_TRUE(scaledInverse(S, {0, 1, 2, 3}, 1e-10, &inv));
+  Eigen::MatrixXd cov;
+  ASSERT_TRUE(marginalCovariance(N, {4}, {1, -1, 2}, 0.5, 1e-10, &cov));
+  EXPECT_DOUBLE_EQ(cov(1, 1), 0.0);
+  Eigen::MatrixXd inv4;
+  ASSERT_TRUE(scaledInverse(N, {0, 1, 2, 3}, 1e-10, &inv4));
+  EXPECT_NEAR(cov(0, 2), 0.25 * inv4(1, 2), 1e-12 * std::abs(inv4(1, 2)));
 }
