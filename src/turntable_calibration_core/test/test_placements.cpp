@@ -5,8 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdio>
-#include <cstdlib>
 #include <random>
 
 using namespace turntable_calibration;
@@ -197,8 +195,6 @@ TEST(Placements, PrintedScalePriorIsEstimatedAndReportedWhenItDominates) {
   }
   // A tolerance 1000x smaller does not dominate.
   for (auto& p : pls) p.setup.square_size_sigma = 1e-6;
-  if (std::getenv("TEST_PLACEMENTS_VERBOSE"))
-    for (const auto& l : r.observability_report) std::printf("%s\n", l.c_str());
   const auto r2 = calibrate(dataSheetSetups(rig), setups(pls), testOnlyObservations(rig, pls, 0.0, 1), o);
   for (const auto& w : r2.warnings) EXPECT_EQ(w.find("printed scale of the boards dominates"), std::string::npos) << w;
   EXPECT_LT(r2.camera_to_camera[0].translation_sigma.norm(), r.camera_to_camera[0].translation_sigma.norm());
