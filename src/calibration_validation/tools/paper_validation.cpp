@@ -23,6 +23,7 @@
 
 #include <boost/program_options.hpp>
 #include <rig_sim/sim_world.h>
+#include <rig_sim/synthetic_observations.h>
 #include <turntable_calibration_core/calibration.h>
 #include <turntable_calibration_core/pose.h>
 #include <turntable_calibration_core/visibility.h>
@@ -125,18 +126,10 @@ Config loadConfig(const std::string& path) {
 // ---------------------------------------------------------------------------------------------
 // 1. The turntable calibration on simulated corners.
 
-tc::BoardSpec coreBoard(const rig_sim::BoardSpec& b) {
-  tc::BoardSpec out;
-  out.cols = b.cols;
-  out.rows = b.rows;
-  out.square_size = b.square_size;
-  return out;
-}
-
 // The outer angle (inner 0) that brings the board centre onto the principal point's column in the
 // TRUE world (the core's centred pose), on a 0.25° lattice (the angles the grid is laid around).
 double centredOuter(const rig_sim::SimWorld& w, const rig_sim::CameraSpec& cam) {
-  const tc::BoardSpec b = coreBoard(w.board());
+  const tc::BoardSpec b = w.board().core();
   const double o = tc::centredOuter(cam.T_platform_camera, w.board().T_base_board, tc::boardCentre(b), 0.0,
                                     w.turntable().error_model);
   const double lattice_deg = 0.25;
@@ -150,10 +143,13 @@ struct TurntableRun {
 };
 
 TurntableRun turntableCalibration(const rig_sim::SimWorld& w, const Config& cfg, std::mt19937& rng) {
-  std::normal_distribution<double> g(0.0, 1.0);
   TurntableRun run;
   std::vector<tc::Observation> obs;
-  const double enc = w.turntable().encoder_noise;
+  // The suite's one generator of noisy observations (rig_sim), seeded from this run's stream.
+  rig_sim::ObservationNoise noise;
+  noise.corner_px = cfg.corner_noise_px;
+  noise.encoder_rad = w.turntable().encoder_noise;
+  rig_sim::NoisyObservations noisy(noise, static_cast<unsigned>(rng()));
   for (std::size_t c = 0; c < w.cameras().size(); ++c) {
     const auto& cam = w.cameras()[c];
     const double oc = centredOuter(w, cam);
@@ -175,20 +171,18 @@ TurntableRun turntableCalibration(const rig_sim::SimWorld& w, const Config& cfg,
       tc::VisibilityOptions vo;
       vo.margin_px = cfg.margin_px;
       const tc::BoardView v =
-          tc::boardView(cam.intrinsics, coreBoard(w.board()), w.T_camera_board(cam, outer, inner), vo);
+          tc::boardView(cam.intrinsics, w.board().core(), w.T_camera_board(cam, outer, inner), vo);
       if (!v.visible) continue;
-      tc::Observation o;
+      tc::Observation o;  // exact: the visible corners at the true angles
       o.camera = static_cast<int>(c);
       o.placement = 0;
-      o.outer = outer + enc * g(rng);  // reported encoder angles
-      o.inner = inner + enc * g(rng);
+      o.outer = outer;
+      o.inner = inner;
       o.image_id = cam.name + "_" + std::to_string(used);
       o.stamp = static_cast<double>(obs.size());
-      for (size_t i = 0; i < v.pixels.size(); ++i) {
-        o.corners.push_back(v.pixels[i] + cfg.corner_noise_px * Eigen::Vector2d(g(rng), g(rng)));
-        o.corner_ids.push_back(v.corner_ids[i]);
-      }
-      obs.push_back(o);
+      o.corners = v.pixels;
+      o.corner_ids = v.corner_ids;
+      obs.push_back(noisy(o));  // corner noise, then the reported encoder angles
       ++used;
     }
     run.images.push_back(used);
@@ -205,9 +199,7 @@ TurntableRun turntableCalibration(const rig_sim::SimWorld& w, const Config& cfg,
     setups.push_back(s);
   }
   tc::PlacementSetup pl;
-  pl.board.cols = w.board().cols;
-  pl.board.rows = w.board().rows;
-  pl.board.square_size = w.board().square_size;
+  pl.board = w.board().core();
   tc::SolveOptions so;
   so.init_with_calibrate_camera = cfg.init_with_calibrate_camera;
   run.result = tc::calibrate(setups, {pl}, obs, so);

@@ -41,19 +41,11 @@ struct Design {
   std::vector<std::string> placements;
 };
 
-tc::BoardSpec coreBoard(const rig_sim::BoardSpec& b) {
-  tc::BoardSpec out;
-  out.cols = b.cols;
-  out.rows = b.rows;
-  out.square_size = b.square_size;
-  return out;
-}
-
 // The lattice pose (3° steps) nearest the pose that centres the board in the camera (the core's
 // centred pose, then its nearest lattice pose by angle off the optical axis), as lattice indices.
 std::pair<int, int> centredLatticePose(const rig_sim::SimWorld& w, const rig_sim::CameraSpec& cam, int placement) {
   const auto& b = w.placements()[placement].board;
-  const Eigen::Vector3d centre_W = tc::boardCentre(coreBoard(b));
+  const Eigen::Vector3d centre_W = tc::boardCentre(b.core());
   const auto& e = w.turntable().error_model;
   const tc::TurntableAngles c = tc::centredPose(cam.T_platform_camera, b.T_base_board, centre_W, e);
   const tc::TurntableAngles l = tc::nearestLatticePose(c, 3.0 * kDeg, cam.T_platform_camera, b.T_base_board, centre_W, e);
@@ -145,9 +137,7 @@ int main(int argc, char** argv) {
         for (int p : pidx) {
           tc::PlacementSetup s;
           s.name = w.placements()[p].name;
-          s.board.cols = w.placements()[p].board.cols;
-          s.board.rows = w.placements()[p].board.rows;
-          s.board.square_size = w.placements()[p].board.square_size;
+          s.board = w.placements()[p].board.core();
           s.square_size_sigma = scale_sigma;
           setups.push_back(s);
         }

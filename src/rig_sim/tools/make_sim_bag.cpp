@@ -461,9 +461,7 @@ void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const s
   auto board = [](const std::string& name, const rig_sim::BoardSpec& b) {
     tc::SimTruthBoard out;
     out.name = name;
-    out.board.cols = b.cols;
-    out.board.rows = b.rows;
-    out.board.square_size = b.square_size;
+    out.board = b.core();
     out.T_base_board = b.T_base_board;
     return out;
   };

@@ -15,6 +15,7 @@
 #pragma once
 
 #include "rig_sim/errors.h"
+#include "turntable_calibration_core/board.h"
 #include "turntable_calibration_core/camera_model.h"
 #include "turntable_calibration_core/kinematics.h"
 
@@ -48,6 +49,14 @@ struct BoardSpec {
   double squaresMaxX() const { return cols * square_size; }
   double squaresMinY() const { return -square_size; }
   double squaresMaxY() const { return rows * square_size; }
+  /// The same board as the calibration core describes it (corner layout and ids; no pose or margin).
+  turntable_calibration::BoardSpec core() const {
+    turntable_calibration::BoardSpec b;
+    b.cols = cols;
+    b.rows = rows;
+    b.square_size = square_size;
+    return b;
+  }
 };
 
 /// One board placement of the sim world: a named board (its own size) at its own true pose.

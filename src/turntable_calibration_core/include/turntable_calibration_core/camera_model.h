@@ -32,6 +32,21 @@ inline void distortPlumbBob(const T& k1, const T& k2, const T& p1, const T& p2, 
   *yd = y * radial + p1 * (r2 + T(2.0) * y * y) + T(2.0) * p2 * xy;
 }
 
+/// The pinhole projection through plumb_bob distortion (the one written-out projection; both
+/// models below call it). `dist` = [k1, k2, p1, p2, k3]. False when the point is not in front.
+template <typename T>
+inline bool projectPinholePlumbBob(const T& fx, const T& fy, const T& cx, const T& cy, const T* dist,
+                                   const T* X_C, T* uv) {
+  if (!(X_C[2] > T(0.0))) return false;
+  const T x = X_C[0] / X_C[2];
+  const T y = X_C[1] / X_C[2];
+  T xd, yd;
+  distortPlumbBob(dist[0], dist[1], dist[2], dist[3], dist[4], x, y, &xd, &yd);
+  uv[0] = fx * xd + cx;
+  uv[1] = fy * yd + cy;
+  return true;
+}
+
 /// Camera intrinsics in plain numbers, independent of the model used to estimate them.
 struct CameraIntrinsics {
   int width = 0;
@@ -79,14 +94,7 @@ struct PlumbBobModel {
   }
   template <typename T>
   static bool project(const T* p, const T* X_C, T* uv) {
-    if (!(X_C[2] > T(0.0))) return false;
-    const T x = X_C[0] / X_C[2];
-    const T y = X_C[1] / X_C[2];
-    T xd, yd;
-    distortPlumbBob(p[4], p[5], p[6], p[7], p[8], x, y, &xd, &yd);
-    uv[0] = p[0] * xd + p[2];
-    uv[1] = p[1] * yd + p[3];
-    return true;
+    return projectPinholePlumbBob(p[0], p[1], p[2], p[3], p + 4, X_C, uv);
   }
   static std::vector<double> toParameters(const CameraIntrinsics& c) {
     return {c.fx, c.fy, c.cx, c.cy, c.dist[0], c.dist[1], c.dist[2], c.dist[3], c.dist[4]};
@@ -108,14 +116,7 @@ struct PlumbBobSingleFModel {
   }
   template <typename T>
   static bool project(const T* p, const T* X_C, T* uv) {
-    if (!(X_C[2] > T(0.0))) return false;
-    const T x = X_C[0] / X_C[2];
-    const T y = X_C[1] / X_C[2];
-    T xd, yd;
-    distortPlumbBob(p[3], p[4], p[5], p[6], p[7], x, y, &xd, &yd);
-    uv[0] = p[0] * xd + p[1];
-    uv[1] = p[0] * yd + p[2];
-    return true;
+    return projectPinholePlumbBob(p[0], p[0], p[1], p[2], p + 3, X_C, uv);
   }
   static std::vector<double> toParameters(const CameraIntrinsics& c) {
     return {0.5 * (c.fx + c.fy), c.cx, c.cy, c.dist[0], c.dist[1], c.dist[2], c.dist[3],
