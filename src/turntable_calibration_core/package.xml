@@ -11,6 +11,6 @@
   <depend>libceres-dev</depend>
   <depend>libopencv-dev</depend>
   <depend>yaml-cpp</depend>
-  <depend>boost</depend>  <!-- program_options: the benchmark CLI -->
+  <depend>boost</depend>  <!-- program_options: command_line.h, the tools' CLI -->
   <test_depend>gtest</test_depend>
 </package>

@@ -25,6 +25,7 @@
 #include <rig_sim/sim_world.h>
 #include <rig_sim/synthetic_observations.h>
 #include <turntable_calibration_core/calibration.h>
+#include <turntable_calibration_core/command_line.h>
 #include <turntable_calibration_core/pose.h>
 #include <turntable_calibration_core/visibility.h>
 #include <turntable_calibration_core/yaml_keys.h>
@@ -405,25 +406,16 @@ int main(int argc, char** argv) {
         ("half-range-deg", po::value<std::string>(&half_range), "OUTER,INNER half ranges of the coverage grid, deg")
         ("trials", po::value<std::string>(&trials), "Monte Carlo trials")
         ("help,h", "this help");
-    po::variables_map vm;
+    tc::parseCommandLine("paper_validation", opts, argc, argv);
     try {
-      po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
-      po::notify(vm);
       if (!trials.empty()) {
         std::size_t used = 0;
         const int n = std::stoi(trials, &used);
         if (used != trials.size() || n < 0) throw std::invalid_argument("");
       }
-    } catch (const po::error& e) {
-      std::fprintf(stderr, "paper_validation: %s (try --help)\n", e.what());
-      return 2;
     } catch (const std::logic_error&) {
       std::fprintf(stderr, "paper_validation: --trials: '%s' is not a number of trials\n", trials.c_str());
       return 2;
-    }
-    if (vm.count("help")) {
-      std::cout << opts << "\n";
-      return 0;
     }
   }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);

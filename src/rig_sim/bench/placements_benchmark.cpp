@@ -17,6 +17,8 @@
 #include "turntable_calibration_core/pose.h"
 #include "turntable_calibration_core/visibility.h"
 
+#include <turntable_calibration_core/command_line.h>
+
 #include <boost/program_options.hpp>
 #include <chrono>
 #include <cmath>
@@ -78,18 +80,7 @@ int main(int argc, char** argv) {
         ("help,h", "this help");
     po::positional_options_description pos;
     pos.add("world", 1);
-    po::variables_map vm;
-    try {
-      po::store(po::command_line_parser(argc, argv).options(opts).positional(pos).run(), vm);
-      po::notify(vm);
-    } catch (const po::error& e) {
-      std::cerr << "placements_benchmark: " << e.what() << " (try --help)\n";
-      return 2;
-    }
-    if (vm.count("help")) {
-      std::cout << opts << "\n";
-      return 0;
-    }
+    const po::variables_map vm = turntable_calibration::parseCommandLine("placements_benchmark", opts, argc, argv, &pos);
     encoder_noise = vm.count("encoder-noise") > 0;
     if (!grid.empty() && std::sscanf(grid.c_str(), "%dx%d", &n_outer, &n_inner) != 2) {
       std::cerr << "--grid OxI, e.g. 7x5\n";

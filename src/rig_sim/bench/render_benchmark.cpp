@@ -4,6 +4,8 @@
 #include "../test/corner_check.h"
 #include "rig_sim/renderer.h"
 
+#include <turntable_calibration_core/command_line.h>
+
 #include <boost/program_options.hpp>
 #include <iostream>
 #include <opencv2/core/utility.hpp>
@@ -33,18 +35,7 @@ int main(int argc, char** argv) {
         ("help,h", "this help");
     po::positional_options_description pos;
     pos.add("world", 1);
-    po::variables_map vm;
-    try {
-      po::store(po::command_line_parser(argc, argv).options(opts).positional(pos).run(), vm);
-      po::notify(vm);
-    } catch (const po::error& e) {
-      std::fprintf(stderr, "render_benchmark: %s (try --help)\n", e.what());
-      return 2;
-    }
-    if (vm.count("help")) {
-      std::cout << opts << "\n";
-      return 0;
-    }
+    turntable_calibration::parseCommandLine("render_benchmark", opts, argc, argv, &pos);
   }
   cv::setNumThreads(1);
   try {

@@ -32,6 +32,8 @@
 
 #include <turntable_calibration_msgs/CaptureRecord.h>
 
+#include <turntable_calibration_core/command_line.h>
+
 #include <boost/program_options.hpp>
 
 #include <cv_bridge/cv_bridge.h>
@@ -120,18 +122,7 @@ Args parseArgs(int argc, char** argv) {
       ("threads", po::value<int>(&a.threads), "render threads (0 = all cores)")
       ("quiet", "no progress output")
       ("help,h", "this help");
-  po::variables_map vm;
-  try {
-    po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
-    po::notify(vm);
-  } catch (const po::error& e) {
-    std::fprintf(stderr, "make_sim_bag: %s (try --help)\n", e.what());
-    std::exit(2);
-  }
-  if (vm.count("help")) {
-    std::cout << opts << "\n";
-    std::exit(0);
-  }
+  const po::variables_map vm = turntable_calibration::parseCommandLine("make_sim_bag", opts, argc, argv);
   a.capture_log = !vm.count("no-capture-log");
   a.quiet = vm.count("quiet") > 0;
   for (const double v : {a.focal_length_mm, a.pixel_size_um, seed, a.rate, a.start_time, a.settle, a.hold,

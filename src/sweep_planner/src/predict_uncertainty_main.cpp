@@ -8,6 +8,8 @@
 
 #include "turntable_calibration_core/exceptions.h"
 
+#include <turntable_calibration_core/command_line.h>
+
 #include <boost/program_options.hpp>
 
 #include <cstdio>
@@ -28,18 +30,7 @@ int main(int argc, char** argv) {
       ("help,h", "this help");
   po::positional_options_description pos;
   pos.add("request", 1).add("answer", 1);
-  po::variables_map vm;
-  try {
-    po::store(po::command_line_parser(argc, argv).options(opts).positional(pos).run(), vm);
-    po::notify(vm);
-  } catch (const po::error& e) {
-    std::cerr << "predict_uncertainty: " << e.what() << " (try --help)\n";
-    return 2;
-  }
-  if (vm.count("help")) {
-    std::cout << opts << "\n";
-    return 0;
-  }
+  turntable_calibration::parseCommandLine("predict_uncertainty", opts, argc, argv, &pos);
   if (request_path.empty()) {
     std::cerr << "predict_uncertainty: a request file is required\n" << opts << "\n";
     return 2;

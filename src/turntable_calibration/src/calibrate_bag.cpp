@@ -14,6 +14,8 @@
 
 #include <turntable_calibration_core/exceptions.h>
 
+#include <turntable_calibration_core/command_line.h>
+
 #include <boost/program_options.hpp>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -59,18 +61,7 @@ Args parseArgs(int argc, char** argv) {
       ("output", po::value<std::string>(&a.output), "the folder the results go to (required)")
       ("threads", po::value<int>(&a.threads), "detection threads (default: the configuration's detection_threads)")
       ("help,h", "this help");
-  po::variables_map vm;
-  try {
-    po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
-    po::notify(vm);
-  } catch (const po::error& e) {
-    std::fprintf(stderr, "calibrate_bag: %s (try --help)\n", e.what());
-    std::exit(2);
-  }
-  if (vm.count("help")) {
-    std::cout << opts << "\n";
-    std::exit(0);
-  }
+  turntable_calibration::parseCommandLine("calibrate_bag", opts, argc, argv);
   if ((a.bags.empty() && a.observations.empty()) || a.config.empty() || a.output.empty()) {
     std::fprintf(stderr, "calibrate_bag: --config, --output and --bag or --observations are required\n");
     std::cerr << opts << "\n";

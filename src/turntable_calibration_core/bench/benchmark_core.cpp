@@ -6,6 +6,8 @@
 #include "../test/synthetic_rig.h"
 #include "turntable_calibration_core/detection.h"
 
+#include <turntable_calibration_core/command_line.h>
+
 #include <boost/program_options.hpp>
 #include <iostream>
 #include <opencv2/core/utility.hpp>
@@ -96,18 +98,7 @@ int main(int argc, char** argv) {
     namespace po = boost::program_options;
     po::options_description opts("usage: benchmark_core [--runs N]\nPrints the core's timings.\n\noptions");
     opts.add_options()("runs", po::value<int>(&runs), "solve runs per case (7)")("help,h", "this help");
-    po::variables_map vm;
-    try {
-      po::store(po::command_line_parser(argc, argv).options(opts).run(), vm);
-      po::notify(vm);
-    } catch (const po::error& e) {
-      std::fprintf(stderr, "benchmark_core: %s (try --help)\n", e.what());
-      return 2;
-    }
-    if (vm.count("help")) {
-      std::cout << opts << "\n";
-      return 0;
-    }
+    turntable_calibration::parseCommandLine("benchmark_core", opts, argc, argv);
   }
   cv::setNumThreads(1);
 

@@ -13,20 +13,6 @@ namespace tc = turntable_calibration;
 
 namespace turntable_calibration_py {
 
-namespace {
-
-Eigen::Isometry3d toIsometry(const Eigen::Matrix4d& T, const char* what) {
-  if (!T.allFinite()) throw tc::InvalidInput(std::string(what) + ": the 4x4 transform has a NaN");
-  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
-    throw tc::InvalidInput(std::string(what) + ": the last row of a 4x4 transform must be (0, 0, 0, 1)");
-  Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
-  I.linear() = T.topLeftCorner<3, 3>();
-  I.translation() = T.topRightCorner<3, 1>();
-  return I;
-}
-
-}  // namespace
-
 void bind_pose(py::module_& m) {
   m.def("toPose6",
         [](const Eigen::Matrix4d& T) {

@@ -14,22 +14,14 @@
 
 #include <sstream>
 
+#include "numpy_rows.h"
+
 namespace py = pybind11;
 namespace tc = turntable_calibration;
 
 namespace turntable_calibration_py {
 
 namespace {
-
-Eigen::Isometry3d isometry(const Eigen::Matrix4d& T, const char* what) {
-  if (!T.allFinite()) throw tc::InvalidInput(std::string(what) + ": the 4x4 transform has a NaN or infinite entry");
-  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
-    throw tc::InvalidInput(std::string(what) + ": the last row of a 4x4 transform must be (0, 0, 0, 1)");
-  Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
-  I.linear() = T.topLeftCorner<3, 3>();
-  I.translation() = T.topRightCorner<3, 1>();
-  return I;
-}
 
 py::array_t<double> pixelsArray(const std::vector<Eigen::Vector2d>& px) {
   py::array_t<double> a({static_cast<py::ssize_t>(px.size()), py::ssize_t(2)});
@@ -119,8 +111,8 @@ camera by min_depth (m).)doc")
         [](const tc::CameraIntrinsics& K, const Eigen::Matrix4d& T_platform_camera, const tc::BoardSpec& board,
            const Eigen::Matrix4d& T_base_board, double outer, double inner, const tc::TurntableErrorModel& e,
            const tc::VisibilityOptions& o) {
-          return tc::boardView(K, isometry(T_platform_camera, "boardView(T_platform_camera)"), board,
-                               isometry(T_base_board, "boardView(T_base_board)"), outer, inner, e, o);
+          return tc::boardView(K, toIsometry(T_platform_camera, "boardView(T_platform_camera)"), board,
+                               toIsometry(T_base_board, "boardView(T_base_board)"), outer, inner, e, o);
         },
         py::arg("intrinsics"), py::arg("T_platform_camera"), py::arg("board"), py::arg("T_base_board"),
         py::arg("outer"), py::arg("inner"), py::arg("turntable") = tc::TurntableErrorModel(),
@@ -130,15 +122,15 @@ camera by min_depth (m).)doc")
   m.def("boardView",
         [](const tc::CameraIntrinsics& K, const tc::BoardSpec& board, const Eigen::Matrix4d& T_camera_board,
            const tc::VisibilityOptions& o) {
-          return tc::boardView(K, board, isometry(T_camera_board, "boardView(T_camera_board)"), o);
+          return tc::boardView(K, board, toIsometry(T_camera_board, "boardView(T_camera_board)"), o);
         },
         py::arg("intrinsics"), py::arg("board"), py::arg("T_camera_board"),
         py::arg("options") = tc::VisibilityOptions(), "The same rule with the board's pose in the camera given.");
   m.def("cameraFromBoard",
         [](const Eigen::Matrix4d& T_platform_camera, const Eigen::Matrix4d& T_base_board, double outer, double inner,
            const tc::TurntableErrorModel& e) -> Eigen::Matrix4d {
-          return tc::cameraFromBoard(isometry(T_platform_camera, "cameraFromBoard(T_platform_camera)"),
-                                     isometry(T_base_board, "cameraFromBoard(T_base_board)"), outer, inner, e)
+          return tc::cameraFromBoard(toIsometry(T_platform_camera, "cameraFromBoard(T_platform_camera)"),
+                                     toIsometry(T_base_board, "cameraFromBoard(T_base_board)"), outer, inner, e)
               .matrix();
         },
         py::arg("T_platform_camera"), py::arg("T_base_board"), py::arg("outer"), py::arg("inner"),
@@ -148,8 +140,8 @@ camera by min_depth (m).)doc")
   m.def("centredPose",
         [](const Eigen::Matrix4d& T_platform_camera, const Eigen::Matrix4d& T_base_board, const Eigen::Vector3d& X_W,
            const tc::TurntableErrorModel& e) {
-          return angles(tc::centredPose(isometry(T_platform_camera, "centredPose(T_platform_camera)"),
-                                        isometry(T_base_board, "centredPose(T_base_board)"), X_W, e));
+          return angles(tc::centredPose(toIsometry(T_platform_camera, "centredPose(T_platform_camera)"),
+                                        toIsometry(T_base_board, "centredPose(T_base_board)"), X_W, e));
         },
         py::arg("T_platform_camera"), py::arg("T_base_board"), py::arg("point"),
         py::arg("turntable") = tc::TurntableErrorModel(),
@@ -158,8 +150,8 @@ camera by min_depth (m).)doc")
   m.def("centredOuter",
         [](const Eigen::Matrix4d& T_platform_camera, const Eigen::Matrix4d& T_base_board, const Eigen::Vector3d& X_W,
            double inner, const tc::TurntableErrorModel& e) {
-          return tc::centredOuter(isometry(T_platform_camera, "centredOuter(T_platform_camera)"),
-                                  isometry(T_base_board, "centredOuter(T_base_board)"), X_W, inner, e);
+          return tc::centredOuter(toIsometry(T_platform_camera, "centredOuter(T_platform_camera)"),
+                                  toIsometry(T_base_board, "centredOuter(T_base_board)"), X_W, inner, e);
         },
         py::arg("T_platform_camera"), py::arg("T_base_board"), py::arg("point"), py::arg("inner"),
         py::arg("turntable") = tc::TurntableErrorModel(),
@@ -168,8 +160,8 @@ camera by min_depth (m).)doc")
         [](const std::pair<double, double>& centred, double step, const Eigen::Matrix4d& T_platform_camera,
            const Eigen::Matrix4d& T_base_board, const Eigen::Vector3d& X_W, const tc::TurntableErrorModel& e) {
           return angles(tc::nearestLatticePose({centred.first, centred.second}, step,
-                                               isometry(T_platform_camera, "nearestLatticePose(T_platform_camera)"),
-                                               isometry(T_base_board, "nearestLatticePose(T_base_board)"), X_W, e));
+                                               toIsometry(T_platform_camera, "nearestLatticePose(T_platform_camera)"),
+                                               toIsometry(T_base_board, "nearestLatticePose(T_base_board)"), X_W, e));
         },
         py::arg("centred"), py::arg("step"), py::arg("T_platform_camera"), py::arg("T_base_board"), py::arg("point"),
         py::arg("turntable") = tc::TurntableErrorModel(),

@@ -2,6 +2,9 @@
 // shaped like the input (a single row in -> a single row out).
 #pragma once
 
+#include "turntable_calibration_core/exceptions.h"
+
+#include <Eigen/Geometry>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
@@ -9,6 +12,20 @@
 #include <vector>
 
 namespace turntable_calibration_py {
+
+/// A 4x4 rigid transform from Python as an Isometry3d; InvalidInput (naming `what`) when it has a
+/// non-finite entry or its last row is not (0, 0, 0, 1).
+inline Eigen::Isometry3d toIsometry(const Eigen::Matrix4d& T, const char* what) {
+  if (!T.allFinite())
+    throw turntable_calibration::InvalidInput(std::string(what) + ": the 4x4 transform has a NaN or infinite entry");
+  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw turntable_calibration::InvalidInput(std::string(what) +
+                                              ": the last row of a 4x4 transform must be (0, 0, 0, 1)");
+  Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  I.linear() = T.topLeftCorner<3, 3>();
+  I.translation() = T.topRightCorner<3, 1>();
+  return I;
+}
 
 namespace py = pybind11;
 using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
