@@ -59,6 +59,9 @@ find_package(turntable_calibration_msgs REQUIRED)
 find_package(turntable_calibration_io REQUIRED)  # the sim truth file
 find_package(Threads REQUIRED)
 add_executable(make_sim_bag tools/make_sim_bag.cpp)
+# This package's own headers first: the merged install's include/ (where the other packages'
+# headers are) may hold an older copy of them.
+target_include_directories(make_sim_bag BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(make_sim_bag PRIVATE ${rosbag_INCLUDE_DIRS} ${cv_bridge_INCLUDE_DIRS}
   ${sensor_msgs_INCLUDE_DIRS} ${std_msgs_INCLUDE_DIRS} ${turntable_calibration_msgs_INCLUDE_DIRS}
   ${turntable_calibration_io_INCLUDE_DIRS})
