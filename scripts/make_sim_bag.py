@@ -4,7 +4,7 @@
     scripts/make_sim_bag.py --plan paper --output /tmp/paper.bag [--encoding bgr8] [--seed 3]
     scripts/make_sim_bag.py --plan coverage --world W.yaml --rig R.yaml --output big.bag --limit 2000
 
-The plan comes from capture_sequencer.planning (the sequencer's own planner) on the NOMINAL rig
+The plan comes from sweep_planner.planning (the sequencer's own planner) on the NOMINAL rig
 (--rig, default config/rig_nominal.yaml); the poses are written to a text file (--poses, default
 <bag>.poses.txt: `camera outer_rad inner_rad segment`), then `rosrun rig_sim make_sim_bag`
 renders them with the TRUE sim world (--world, default config/sim_world.yaml) into the bag.
@@ -24,8 +24,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def plan_poses(rig_path, kind, cameras=None, step_deg=None, limit=0, every=1):
     """[(camera, outer, inner, segment)] of the sequencer's plan `kind` on the nominal rig."""
-    from capture_sequencer import planning
-    from capture_sequencer.rig import load_rig
+    from sweep_planner import planning
+    from sweep_planner.rig import load_rig
     rig = load_rig(rig_path)
     if step_deg:
         rig = dataclasses.replace(rig, step=math.radians(step_deg))

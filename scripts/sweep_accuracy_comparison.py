@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Planned grid against the paper's plan and the coverage plan (issue 9): prints figures.
 
-    source install/setup.bash   # the core's binding (the predictor in-process) and capture_sequencer
+    source install/setup.bash   # the core's binding (the predictor in-process) and sweep_planner
     /usr/bin/python3 scripts/sweep_accuracy_comparison.py [--rig config/rig_nominal.yaml]
         [--world config/sim_world.yaml] [--seeds 10] [--noise-px 0.05]
 
@@ -26,9 +26,9 @@ import sys
 import numpy as np
 import yaml
 
-from capture_sequencer import accuracy
-from capture_sequencer.planning import make_plan
-from capture_sequencer.rig import load_rig, transform
+from sweep_planner import accuracy
+from sweep_planner.planning import make_plan
+from sweep_planner.rig import load_rig, transform
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ARCSEC = math.pi / (180.0 * 3600.0)

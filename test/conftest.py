@@ -1,10 +1,16 @@
-"""pytest fixtures: one roscore per test session and a rospy client node in this process."""
+"""pytest fixtures: one roscore per test session and a rospy client node in this process.
+
+The suites import the workspace's packages as installed (`source install/setup.bash`), never from
+src/ by path; importable by name here are only this folder's helpers (harness, calibration_fixture,
+sequencer_fakes, the suites' shared helpers) and the offline tools of scripts/ (calib_compare, sim_rig)."""
 import os
 import sys
 
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(1, os.path.join(os.path.dirname(HERE), "scripts"))
 import harness  # noqa: E402
 
 

@@ -19,7 +19,6 @@ import turntable_calibration_files
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
 import calib_compare  # noqa: E402
 
 PY = "/usr/bin/python3"

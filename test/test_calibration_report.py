@@ -7,7 +7,6 @@ workspace built and sourced (scripts/env.sh); no ROS master.
 import os
 import re
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -15,8 +14,6 @@ import yaml
 
 import calibration_fixture
 import harness
-
-sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
 
 
 def run(*args, timeout=100):

@@ -10,7 +10,6 @@ sourced (scripts/env.sh); the camera_info_manager test starts a real roscore.
 """
 import os
 import subprocess
-import sys
 import threading
 
 import numpy as np
@@ -20,10 +19,9 @@ import yaml
 import calibration_fixture
 import harness
 
-sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
-from calibration_report import report  # noqa: E402
-import turntable_calibration_py as tcp  # noqa: E402
-from turntable_calibration_files import ResultFolder  # noqa: E402
+import turntable_calibration_py as tcp
+from calibration_report import report
+from turntable_calibration_files import ResultFolder
 
 
 @pytest.fixture(scope="module")

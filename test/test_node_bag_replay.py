@@ -12,7 +12,6 @@ a message that says which values work.
 """
 import os
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -21,7 +20,6 @@ import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
 import harness  # noqa: E402
 from test_reliability_nodes import assert_same_solution  # noqa: E402
 

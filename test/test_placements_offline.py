@@ -5,14 +5,12 @@ far better constrained than with one placement."""
 import math
 import os
 import subprocess
-import sys
 
 import numpy as np
 import turntable_calibration_files
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
 import sim_rig  # noqa: E402
 
 WORLD = os.path.join(ROOT, "config", "sim_world_placements.yaml")

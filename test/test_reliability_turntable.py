@@ -18,13 +18,11 @@ import os
 import random
 import shlex
 import subprocess
-import sys
 import time
 
 import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 import harness  # noqa: E402
 import test_sequencer as seq  # noqa: E402  (its helpers: fakes, bag reader)
 import test_turntable_driver as drv  # noqa: E402  (its SerialRig: emulator + serial driver)

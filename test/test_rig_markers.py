@@ -5,7 +5,6 @@ broken one keeps the last markers, and a missing parameter stops the node with i
 """
 import math
 import os
-import sys
 import threading
 
 import numpy as np
@@ -15,8 +14,7 @@ import yaml
 import calibration_fixture
 import harness
 
-sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
-from turntable_calibration_files import ResultFolder  # noqa: E402
+from turntable_calibration_files import ResultFolder
 
 
 def oracle_project_plumb_bob(K, dist, X_C):

@@ -8,14 +8,12 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
 import harness  # noqa: E402
 
 RIG = os.path.join(ROOT, "config", "rig_nominal.yaml")

@@ -3,7 +3,8 @@ project(capture_sequencer)
 
 find_package(catkin REQUIRED)
 
-# The Python package src/capture_sequencer (planning is ROS-free; node.py is the rospy node).
+# The Python package src/capture_sequencer: the rospy node (node.py) and its bag (bagio.py); the grids
+# come from sweep_planner. scripts/plan_sweep is the old name of sweep_planner's plan_sweep.
 catkin_python_setup()
 
 catkin_package()

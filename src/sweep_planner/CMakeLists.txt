@@ -1,7 +1,9 @@
 cmake_minimum_required(VERSION 3.10)
 project(sweep_planner)
 
-# Predicted uncertainty of a planned sweep (issue 9): ROS-free C++ over turntable_calibration_core.
+# The sweep planner, ROS-free: the predicted uncertainty of a planned sweep (issue 9), C++ over
+# turntable_calibration_core, and the Python package src/sweep_planner (grid planning, planning for
+# accuracy through the core's binding, the nominal rig, plan_sweep).
 find_package(catkin REQUIRED COMPONENTS turntable_calibration_core)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
@@ -14,6 +16,8 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+catkin_python_setup()
 
 catkin_package(
   INCLUDE_DIRS include
@@ -35,6 +39,7 @@ install(TARGETS ${PROJECT_NAME} predict_uncertainty
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS scripts/plan_sweep DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)

@@ -2,7 +2,9 @@
 <package format="3">
   <name>sweep_planner</name>
   <version>0.1.0</version>
-  <description>Predicted uncertainty of a planned turntable sweep before the first capture:
+  <description>The turntable sweep's grids and their predicted uncertainty before the first capture:
+    the Python package sweep_planner plans the grid (the paper's, a coverage plan, or the fewest
+    poses that reach a requested accuracy: plan_sweep) from a nominal rig description;
     predict_uncertainty runs the calibration core's own covariance on the exact corners a grid
     would produce from the rig's nominal description, selects the grid that reaches a requested
     accuracy with the fewest poses, and simulates noisy sweeps against a truth.</description>
@@ -14,5 +16,12 @@
   <depend>libceres-dev</depend>
   <depend>yaml-cpp</depend>
   <depend>boost</depend>
+  <!-- The Python package runs on the core's binding turntable_calibration_py, which is not declared
+       here: the binding build-depends on this package's predictor library and colcon refuses the
+       cycle. Its users (capture_sequencer, the test suites) exec_depend on the binding. -->
+  <exec_depend>turntable_calibration_files</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>gtest</test_depend>
+  <test_depend>python3-pytest</test_depend>
 </package>

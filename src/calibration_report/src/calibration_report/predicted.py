@@ -1,5 +1,5 @@
 """Predicted against obtained: the 1-sigma the sweep was planned for (predicted.yaml, written by
-capture_sequencer's plan_sweep / sequencer --predict before the first capture) beside the 1-sigma
+sweep_planner's plan_sweep / the sequencer's --predict before the first capture) beside the 1-sigma
 the calibration reports."""
 import html
 import math

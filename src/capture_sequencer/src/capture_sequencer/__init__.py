@@ -1,1 +1,2 @@
-"""Capture sequencer: grid planning (ROS-free) and the sequencer node."""
+"""Capture sequencer: the rospy sequencer node (node.py) and its bag recording (bagio.py). The
+grids it drives and their predicted uncertainty come from sweep_planner (planning, accuracy, rig)."""

@@ -15,9 +15,10 @@ import sys
 import threading
 import time
 
+from sweep_planner.planning import PlanningError, coverage_stats, format_plan, make_plan
+from sweep_planner.rig import ConfigError, load_rig
+
 from . import bagio
-from .planning import PlanningError, coverage_stats, format_plan, make_plan
-from .rig import ConfigError, load_rig
 
 EXIT_OK, EXIT_STOPPED, EXIT_USAGE, EXIT_NO_SERVER, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -503,10 +504,10 @@ def main(argv=None):
         cams = [c for c in args.cameras.split(",") if c] if args.cameras else None
         plan_messages = []
         if args.plan_file:
-            from . import accuracy
+            from sweep_planner import accuracy
             plan = accuracy.load_plan_file(args.plan_file, rig)
         elif args.plan == "planned":
-            from . import accuracy
+            from sweep_planner import accuracy
             ap = accuracy.plan_for_accuracy(rig, args.target_rotation_arcsec, args.target_translation_mm,
                                             args.max_poses, args.corner_sigma_px, cams, with_advice=args.dry_run)
             plan, plan_messages = ap.plan, ap.messages
@@ -534,7 +535,7 @@ def main(argv=None):
 
     prediction = None
     if args.predict or args.plan_file or args.plan == "planned":
-        from . import accuracy
+        from sweep_planner import accuracy
         try:
             prediction = accuracy.predict_plan(rig, plan, args.corner_sigma_px)
         except Exception as e:  # predictor missing or failed: say so, the plan itself stands
@@ -576,7 +577,7 @@ def main(argv=None):
         return fail("rospy cannot be imported (use /usr/bin/python3)")
 
     if prediction is not None:
-        from . import accuracy
+        from sweep_planner import accuracy
         accuracy.write_predicted(os.path.splitext(bag_path)[0] + ".predicted.yaml", rig, plan, prediction,
                                  args.corner_sigma_px)
     rospy.init_node("sequencer")

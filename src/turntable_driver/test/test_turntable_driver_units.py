@@ -1,25 +1,23 @@
 """Unit tests of the turntable driver library without ROS: profiles, config, sim backend, settle
-supervision, kinematics, and the ESP301 serial backend against the pty emulator (in process)."""
+supervision, kinematics, and the ESP301 serial backend against the pty emulator (in process). The
+installed package (`source install/setup.bash` first; scripts/run_tests.sh runs it from /tmp)."""
 import math
 import os
-import sys
 import tempfile
 import time
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "src", "turntable_driver", "src"))
+from turntable_driver import config
+from turntable_driver.backend import AxisLimits, ConnectionLost, GoalRejected, Sample
+from turntable_driver.esp301 import Esp301Backend, Esp301Error, describe_error
+from turntable_driver.esp301_emulator import Esp301Emulator, send_control, serve_control
+from turntable_driver.kinematics import platform_quaternion, platform_rotation
+from turntable_driver.profile import Profile, move_duration
+from turntable_driver.settle import ARCSEC, MoveSupervisor
+from turntable_driver.sim_backend import SimBackend
 
-from turntable_driver import config  # noqa: E402
-from turntable_driver.backend import AxisLimits, ConnectionLost, GoalRejected, Sample  # noqa: E402
-from turntable_driver.esp301 import Esp301Backend, Esp301Error, describe_error  # noqa: E402
-from turntable_driver.esp301_emulator import Esp301Emulator, send_control, serve_control  # noqa: E402
-from turntable_driver.kinematics import platform_quaternion, platform_rotation  # noqa: E402
-from turntable_driver.profile import Profile, move_duration  # noqa: E402
-from turntable_driver.settle import ARCSEC, MoveSupervisor  # noqa: E402
-from turntable_driver.sim_backend import SimBackend  # noqa: E402
-
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))  # the config files
 CONFIG = os.path.join(ROOT, "config", "turntable.yaml")
 SIM_WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
 

@@ -1,12 +1,12 @@
 """plan_sweep: the grid that reaches a requested accuracy with the fewest poses (issue 9).
 
-    rosrun capture_sequencer plan_sweep --rig config/rig_nominal.yaml \\
+    rosrun sweep_planner plan_sweep --rig config/rig_nominal.yaml \\
         --target-rotation-arcsec 10 --target-translation-mm 0.1 [--max-poses N] \\
         [--output plan.yaml] [--predicted predicted.yaml]
 
 Prints the plan, the predicted 1-sigma beside it, and, when the target cannot be met, what would
 meet it (re-predicted). Exit codes: 0 target met (or budget planned), 1 target not met, 2 bad input,
-3 predictor missing or failed.
+3 predictor missing or failed. The old name `rosrun capture_sequencer plan_sweep` runs this same main.
 """
 import argparse
 import sys
@@ -16,8 +16,8 @@ from .planning import PlanningError, format_plan, make_plan
 from .rig import ConfigError, load_rig
 
 
-def build_parser():
-    p = argparse.ArgumentParser(prog="rosrun capture_sequencer plan_sweep", description=__doc__.split("\n")[0])
+def build_parser(prog="rosrun sweep_planner plan_sweep"):
+    p = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
     p.add_argument("--rig", required=True, help="nominal rig description (config/rig_nominal.yaml)")
     p.add_argument("--target-rotation-arcsec", type=float, help="camera-to-camera rotation, 1-sigma per axis")
     p.add_argument("--target-translation-mm", type=float, help="camera-to-camera translation, 1-sigma per axis")
@@ -33,8 +33,8 @@ def build_parser():
     return p
 
 
-def main(argv=None):
-    a = build_parser().parse_args(argv)
+def main(argv=None, prog="rosrun sweep_planner plan_sweep"):
+    a = build_parser(prog).parse_args(argv)
     try:
         rig = load_rig(a.rig)
         cams = [c for c in a.cameras.split(",") if c] if a.cameras else None

@@ -145,7 +145,7 @@ def format_prediction(pred, corner_sigma_px, title="predicted 1-sigma"):
 
 def write_predicted(path, rig, plan, pred, corner_sigma_px, target=None, extra=None):
     """predicted.yaml: what the plan was predicted to give (read by calibration_report)."""
-    doc = {"predicted_by": "capture_sequencer.accuracy (sweep_planner predict_uncertainty, core covariance)",
+    doc = {"predicted_by": "sweep_planner.accuracy (sweep_planner predict_uncertainty, core covariance)",
            "rig": os.path.abspath(rig.source) if rig.source else "",
            "plan": {"kind": plan.kind, "digest": plan.digest(), "num_poses": len(plan.poses())},
            "corner_sigma_px": float(corner_sigma_px),
@@ -376,7 +376,7 @@ def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_S
     if pred is not None:
         doc["predicted"] = {"camera_to_camera": pred.get("camera_to_camera"), "usable": pred.get("usable")}
     with open(path, "w") as f:
-        f.write("# Planned sweep (capture_sequencer plan_sweep); rosrun capture_sequencer sequencer --plan-file %s\n"
+        f.write("# Planned sweep (sweep_planner plan_sweep); rosrun capture_sequencer sequencer --plan-file %s\n"
                 % os.path.basename(path))
         yaml.safe_dump(doc, f, sort_keys=False)
     return path

@@ -1,19 +1,17 @@
-"""Unit tests of the capture sequencer's grid planning (ROS-free; no roscore)."""
+"""Unit tests of sweep_planner's grid planning and rig description (ROS-free; no roscore; the
+installed package: `source install/setup.bash` first)."""
 import copy
 import math
 import os
-import sys
 
 import pytest
 import turntable_calibration_py as tcp
 import yaml
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "src", "capture_sequencer", "src"))
+from sweep_planner import planning as P
+from sweep_planner.rig import ConfigError, load_rig, parse_rig
 
-from capture_sequencer import planning as P  # noqa: E402
-from capture_sequencer.rig import ConfigError, load_rig, parse_rig  # noqa: E402
-
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))  # the config files
 RIG_YAML = os.path.join(ROOT, "config", "rig_nominal.yaml")
 
 

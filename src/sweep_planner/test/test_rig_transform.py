@@ -7,8 +7,8 @@ import os
 import numpy as np
 import pytest
 
-from capture_sequencer import planning
-from capture_sequencer.rig import load_rig, transform
+from sweep_planner import planning
+from sweep_planner.rig import load_rig, transform
 
 CONFIG = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "config")
 
