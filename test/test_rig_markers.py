@@ -118,6 +118,11 @@ def test_markers_tf_and_reload(rospy_client, nodes, result_dir, tmp_path):
         np.testing.assert_allclose([tr.x, tr.y, tr.z], cam.T_platform_camera[:3, 3])
         np.testing.assert_allclose(quat_to_R(t.transform.rotation), cam.T_platform_camera[:3, :3], atol=1e-9)
 
+    # The node sends every array once more a second later (for an rviz that got it before its frames):
+    # that repeat is the same array, and it must be in before counting what the reloads publish.
+    harness.wait_for(lambda: len(arrays.all()) >= 2, 5.0, "the markers once more a second later")
+    assert arrays.all()[1].markers == arr.markers
+
     # A broken file: logged, the last markers stay (nothing new published).
     calib = os.path.join(folder, "calibration.yaml")
     with open(calib) as f:
