@@ -4,7 +4,7 @@
     /usr/bin/python3 -m pytest -p no:cacheprovider test/test_calibrate_bag.py
 
 Each bag is rendered by rig_sim at the TRUE turntable pose (scripts/make_sim_bag.py plans it with
-capture_sequencer.planning, `rosrun rig_sim make_sim_bag` renders it); the results are compared
+sweep_planner.planning, `rosrun rig_sim make_sim_bag` renders it); the results are compared
 with the sim world's truth. Configs that must succeed on the paper's 4x4 sweep hold k3 fixed: the
 sweep leaves k3 so loose that the core may (rightly) refuse a distortion that folds back.
 """
