@@ -18,7 +18,7 @@
   <depend>boost</depend>
   <!-- The Python package runs on the core's binding turntable_calibration_py, which is not declared
        here: the binding build-depends on this package's predictor library and colcon refuses the
-       cycle. Its users (capture_sequencer, the test suites) exec_depend on the binding. -->
+       cycle. Its user capture_sequencer exec_depends on both. -->
   <exec_depend>turntable_calibration_files</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
