@@ -24,7 +24,7 @@ import harness  # noqa: E402
 from test_reliability_nodes import assert_same_solution  # noqa: E402
 
 PY = "/usr/bin/python3"
-CALIB_CONFIG = os.path.join(ROOT, "config", "calibration.yaml")
+CALIB_CONFIG = os.path.join(ROOT, "config", "solver.yaml")
 
 
 def _run(cmd, env, timeout=150):
