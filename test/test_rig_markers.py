@@ -5,7 +5,6 @@ broken one keeps the last markers, and a missing parameter stops the node with i
 """
 import math
 import os
-import sys
 import threading
 
 import numpy as np
@@ -15,8 +14,7 @@ import yaml
 import calibration_fixture
 import harness
 
-sys.path.insert(0, os.path.join(harness.ROOT, "src", "calibration_report", "src"))
-from turntable_calibration_files import ResultFolder  # noqa: E402
+from turntable_calibration_files import ResultFolder
 
 
 def oracle_project_plumb_bob(K, dist, X_C):
@@ -119,6 +117,11 @@ def test_markers_tf_and_reload(rospy_client, nodes, result_dir, tmp_path):
         tr = t.transform.translation
         np.testing.assert_allclose([tr.x, tr.y, tr.z], cam.T_platform_camera[:3, 3])
         np.testing.assert_allclose(quat_to_R(t.transform.rotation), cam.T_platform_camera[:3, :3], atol=1e-9)
+
+    # The node sends every array once more a second later (for an rviz that got it before its frames):
+    # that repeat is the same array, and it must be in before counting what the reloads publish.
+    harness.wait_for(lambda: len(arrays.all()) >= 2, 5.0, "the markers once more a second later")
+    assert arrays.all()[1].markers == arr.markers
 
     # A broken file: logged, the last markers stay (nothing new published).
     calib = os.path.join(folder, "calibration.yaml")
