@@ -82,7 +82,7 @@ WrittenFiles writeResults(const std::string& dir, const CalibrationConfig& confi
                                                             {"camchain.yaml", camchainYaml(R, ctx.image_topics)}};
   for (const auto& c : R.cameras) {
     files.emplace_back(c.name + ".yaml", cameraInfoYaml(c));
-    const double shift = k3CornerShiftPixels(c.intrinsics);
+    const double shift = c.intrinsics.k3CornerShiftPixels();
     if (shift > 0.1) {
       char buf[256];
       std::snprintf(buf, sizeof(buf),

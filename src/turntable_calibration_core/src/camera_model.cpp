@@ -119,6 +119,18 @@ double CameraIntrinsics::foldBackRadiusPixels() const {
   return rd * std::min(fx, fy);
 }
 
+double CameraIntrinsics::k3CornerShiftPixels() const {
+  double worst = 0.0;
+  const double us[2] = {0.0, width - 1.0}, vs[2] = {0.0, height - 1.0};
+  for (double u : us)
+    for (double v : vs) {
+      const Eigen::Vector3d ray = unproject(Eigen::Vector2d(u, v));
+      const double r2 = ray.x() * ray.x() + ray.y() * ray.y();
+      worst = std::max(worst, std::abs(dist[4]) * r2 * r2 * r2 * std::sqrt(r2) * std::max(fx, fy));
+    }
+  return worst;
+}
+
 bool CameraIntrinsics::isDistortionMonotonicInImage() const {
   const double r_fold = monotonicRadius();
   if (!std::isfinite(r_fold)) return true;

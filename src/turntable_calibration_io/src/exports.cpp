@@ -71,17 +71,4 @@ std::string residualsYaml(const PreparedData& data, const CalibrationResult& R) 
          e.c_str() + "\n";
 }
 
-double k3CornerShiftPixels(const CameraIntrinsics& K) {
-  // Radial term k3·r⁶ at the farthest image corner, in pixels (normalised radius from unproject).
-  double worst = 0.0;
-  const double us[2] = {0.0, K.width - 1.0}, vs[2] = {0.0, K.height - 1.0};
-  for (double u : us)
-    for (double v : vs) {
-      const Eigen::Vector3d ray = K.unproject(Eigen::Vector2d(u, v));
-      const double r2 = ray.x() * ray.x() + ray.y() * ray.y();
-      worst = std::max(worst, std::abs(K.dist[4]) * r2 * r2 * r2 * std::sqrt(r2) * std::max(K.fx, K.fy));
-    }
-  return worst;
-}
-
 }  // namespace turntable_calibration

@@ -230,3 +230,15 @@ def test_quaternions():
         np.testing.assert_allclose(tcp.rotationFromQuaternion(2.0 * q), R, atol=1e-15)
     with pytest.raises(tcp.InvalidInput):
         tcp.rotationFromQuaternion([0.0, 0.0, 0.0, 0.0])
+
+
+def test_k3_corner_shift_is_the_k3_term_at_the_farthest_corner():
+    cam = camera()
+    corners = np.array([[0.0, 0.0], [cam.width - 1.0, 0.0], [0.0, cam.height - 1.0],
+                        [cam.width - 1.0, cam.height - 1.0]])
+    r = np.linalg.norm(oracle_undistort_plumb_bob(cam.K, cam.dist, corners), axis=1)
+    expected = abs(cam.dist[4]) * np.max(r) ** 7 * max(cam.fx, cam.fy)
+    assert expected > 1.0  # the lens of camera() has a k3 that matters at the corners
+    assert cam.k3CornerShiftPixels() == pytest.approx(expected, rel=1e-6)
+    no_k3 = camera(dist=[cam.dist[0], cam.dist[1], cam.dist[2], cam.dist[3], 0.0])
+    assert no_k3.k3CornerShiftPixels() == 0.0

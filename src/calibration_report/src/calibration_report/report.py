@@ -55,12 +55,8 @@ def format_estimate(e):
 
 def k3_corner_shift_px(camera):
     """How far dropping k3 (Kalibr's radtan has none) moves the farthest image corner, px (the
-    same measure as results_io's warning)."""
-    corners = np.array([[0.0, 0.0], [camera.width - 1.0, 0.0], [0.0, camera.height - 1.0],
-                        [camera.width - 1.0, camera.height - 1.0]])
-    rays, _ = geometry.intrinsics(camera).unproject(corners)
-    r = np.linalg.norm(rays[:, :2], axis=1)
-    return float(np.max(abs(camera.dist[4]) * r ** 7 * max(camera.fx, camera.fy)))
+    core's measure, the same as results_io's warning)."""
+    return float(geometry.intrinsics(camera).k3CornerShiftPixels())
 
 
 def radtan_costs(camera, observed_uv=None):

@@ -51,6 +51,7 @@ ResultFileContext resultFileContext(const CalibrationConfig& config, const Prepa
 /// The ROS camera_info YAML of one camera (camera_calibration_parsers' format).
 std::string cameraInfoYaml(const CameraResult& camera);
 
-// writeFileAtomically, k3CornerShiftPixels: turntable_calibration_io (included above).
+// writeFileAtomically: turntable_calibration_io (included above); the k3 shift: the core's
+// CameraIntrinsics::k3CornerShiftPixels.
 
 }  // namespace turntable_calibration

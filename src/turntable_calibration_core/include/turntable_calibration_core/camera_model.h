@@ -81,6 +81,9 @@ struct CameraIntrinsics {
   /// The radius (pixels from the principal point) at which the distortion folds back, or
   /// infinity.
   double foldBackRadiusPixels() const;
+  /// How far dropping k3 (e.g. for Kalibr's radtan model, which has none) moves the farthest image
+  /// corner, px: the radial term |k3|·r⁷·max(fx, fy) at the image corners' normalised radius.
+  double k3CornerShiftPixels() const;
 };
 
 /// Pinhole + plumb_bob with separate focal lengths.

@@ -20,7 +20,4 @@ std::string camchainYaml(const CalibrationResult& result, const std::map<std::st
 /// outlier}], corners [[observation, corner_id, u, v, du, dv, outlier]].
 std::string residualsYaml(const PreparedData& data, const CalibrationResult& result);
 
-/// How far Kalibr's radtan model (no k3) would move the image corners for these intrinsics, px.
-double k3CornerShiftPixels(const CameraIntrinsics& K);
-
 }  // namespace turntable_calibration

@@ -164,6 +164,8 @@ in gives a single row (and a plain bool) out.)doc")
            "True when the distortion does not fold back inside the image.")
       .def("foldBackRadiusPixels", &tc::CameraIntrinsics::foldBackRadiusPixels,
            "Radius (px from the principal point) at which the distortion folds back, or inf.")
+      .def("k3CornerShiftPixels", &tc::CameraIntrinsics::k3CornerShiftPixels,
+           "How far dropping k3 (Kalibr's radtan has none) moves the farthest image corner, px.")
       .def("__repr__", [](const tc::CameraIntrinsics& c) {
         std::ostringstream s;
         s.precision(17);
