@@ -364,7 +364,10 @@ def test_serial_unplugged_line_then_reconnect_stops_motion(emulator):
     s1 = wait_sample(b, lambda s: s.motion_done, 3.0)  # reconnection stopped the axes
     time.sleep(0.3)
     s2 = b.sample()
-    assert s2.outer == s1.outer and math.degrees(s2.outer) < 29.0
+    # One sample reads the position (TP?) a moment before the done flag (MD?): the first "done"
+    # sample may still hold the last microradians of the braking ramp, so the axes count as
+    # stopped when they stay within 1e-6 rad (0.2 arcsec) and far short of the 30 deg target.
+    assert abs(s2.outer - s1.outer) < 1e-6 and math.degrees(s2.outer) < 29.0
 
 
 def test_serial_never_settling_controller(emulator):
