@@ -289,16 +289,10 @@ class ResultFolder:
         self._load_residuals()
 
     def camera(self, name):
-        for c in self.cameras:
-            if c.name == name:
-                return c
-        raise KeyError(name)
+        return self._calibration.camera(name)
 
     def turntable_value(self, name, default=0.0):
-        for e in self.turntable:
-            if e.name == name and e.observable:
-                return e.value
-        return default
+        return self._calibration.turntable_value(name, default)
 
     # -- observations.yaml: list of dicts with numpy corners (N x 2) and ids
     def _load_observations(self):
