@@ -22,16 +22,6 @@ import yaml
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def rpy_from_matrix(R):
-    """[roll, pitch, yaw] in degrees with R = Rz(yaw)·Ry(pitch)·Rx(roll) (the core's rpyFromRotation)."""
-    return [math.degrees(a) for a in tcp.rpyFromRotation(R)]
-
-
-def rot_rpy(roll, pitch, yaw):
-    """R = Rz(yaw)·Ry(pitch)·Rx(roll), radians (the core's poseFromRpy)."""
-    return tcp.poseFromRpy([0.0, 0.0, 0.0], roll, pitch, yaw)[:3, :3]
-
-
 def flow(v):
     return "[" + ", ".join("%.6f" % x if isinstance(x, float) else str(x) for x in v) + "]"
 
@@ -77,9 +67,9 @@ def main(argv=None):
         hr = math.radians(h)
         r = args.radius_mm * 1e-3
         t_nom = np.array([r * math.sin(hr), 0.0, r * math.cos(hr) - r])
-        R_nom = rot_rpy(0.0, hr, 0.0)
+        R_nom = tcp.poseFromRpy([0.0, 0.0, 0.0], 0.0, hr, 0.0)[:3, :3]
         dz, dy, dx = (math.radians(rng.normal(0, s)) for s in (0.3, 0.5, 0.3))
-        dR = rot_rpy(dx, dy, dz)
+        dR = tcp.poseFromRpy([0.0, 0.0, 0.0], dx, dy, dz)[:3, :3]
         R_true = R_nom @ dR
         t_true = t_nom + rng.normal(0, 0.003, 3)
         fx = f_nom * (1.045 + rng.normal(0, 0.01))
@@ -95,7 +85,7 @@ def main(argv=None):
             "    distortion: %s" % flow(dist),
             "    T_platform_camera:",
             "      translation: %s" % flow([float(x) for x in t_true]),
-            "      rpy_deg: %s" % flow(rpy_from_matrix(R_true)),
+            "      rpy_deg: %s" % flow([math.degrees(a) for a in tcp.rpyFromRotation(R_true)]),
             "    image:"]
         for k, v in image.items():
             world_lines.append("      %s: %s" % (k, v))
