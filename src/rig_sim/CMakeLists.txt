@@ -37,22 +37,25 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 add_executable(render_benchmark bench/render_benchmark.cpp)
 target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
 # The default sim worlds of the tools are the installed copies (below): no path into the sources.
+# Both folders are compiled into one generated file (build_paths/), not into -D definitions, so
+# that a build of another checkout of the same code hits ccache for every other file.
 set(RIG_SIM_INSTALLED_CONFIG "${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/config")
-target_compile_definitions(render_benchmark PRIVATE
-  RIG_SIM_DEFAULT_WORLD="${RIG_SIM_INSTALLED_CONFIG}/sim_world.yaml")
+get_filename_component(RIG_SIM_SOURCE_CONFIG "${CMAKE_CURRENT_SOURCE_DIR}/../../config" ABSOLUTE)
+configure_file(build_paths/build_paths.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/build_paths.cpp @ONLY)
+add_library(rig_sim_build_paths STATIC ${CMAKE_CURRENT_BINARY_DIR}/build_paths.cpp)
+target_include_directories(rig_sim_build_paths PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/build_paths)
+target_link_libraries(render_benchmark rig_sim_build_paths)
 
 # Camera-to-camera accuracy against the number of board placements (issue 10):
 #   rosrun rig_sim placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI]
 add_executable(placements_benchmark bench/placements_benchmark.cpp)
 target_link_libraries(placements_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
-target_compile_definitions(placements_benchmark PRIVATE
-  RIG_SIM_DEFAULT_PLACEMENTS_WORLD="${RIG_SIM_INSTALLED_CONFIG}/sim_world_placements.yaml")
+target_link_libraries(placements_benchmark rig_sim_build_paths)
 
 # target_coverage_study (issue 15): the paper grid alone and with a near, overfilling ChArUco board.
 add_executable(target_coverage_study bench/target_coverage_study.cpp)
 target_link_libraries(target_coverage_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
-target_compile_definitions(target_coverage_study PRIVATE
-  RIG_SIM_CHARUCO_WORLD="${RIG_SIM_INSTALLED_CONFIG}/sim_world_charuco.yaml")
+target_link_libraries(target_coverage_study rig_sim_build_paths)
 
 # make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
 # A tool of this package, not part of the library: it alone links rosbag and the messages, so the
@@ -88,8 +91,7 @@ add_executable(verification_study bench/verification_study.cpp)
 target_include_directories(verification_study BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(verification_study PRIVATE ${turntable_calibration_io_INCLUDE_DIRS})
 target_link_libraries(verification_study ${PROJECT_NAME} ${turntable_calibration_io_LIBRARIES} Boost::program_options)
-target_compile_definitions(verification_study PRIVATE
-  RIG_SIM_DEFAULT_WORLD="${RIG_SIM_INSTALLED_CONFIG}/sim_world.yaml")
+target_link_libraries(verification_study rig_sim_build_paths)
 
 install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -111,10 +113,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
-    target_compile_definitions(${t} PRIVATE
-      RIG_SIM_DEFAULT_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml"
-      RIG_SIM_PLACEMENTS_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_placements.yaml"
-      RIG_SIM_FISHEYE_WORLD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_fisheye.yaml")
+    target_link_libraries(${t} rig_sim_build_paths)
     add_test(NAME ${t} COMMAND ${t}
       --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/gtest-${t}.xml)
   endforeach()

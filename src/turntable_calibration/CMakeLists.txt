@@ -42,9 +42,10 @@ add_library(${PROJECT_NAME}
 )
 add_dependencies(${PROJECT_NAME} ${catkin_EXPORTED_TARGETS})
 target_link_libraries(${PROJECT_NAME} ${catkin_LIBRARIES} ${OpenCV_LIBS} yaml-cpp Ceres::ceres Threads::Threads)
-# Where reindex_bag is installed (bag_repair.cpp looks beside the executable first).
-target_compile_definitions(${PROJECT_NAME} PRIVATE
-  TC_LIBEXEC_DIR="${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
+# Where reindex_bag is installed (bag_repair.cpp looks beside the executable first). On that file
+# only: an absolute path on every file's compile line makes ccache miss them all in another checkout.
+set_source_files_properties(src/bag_repair.cpp PROPERTIES
+  COMPILE_DEFINITIONS TC_LIBEXEC_DIR="${CMAKE_INSTALL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
 
 add_executable(calibrate_bag src/calibrate_bag.cpp)
 add_dependencies(calibrate_bag ${catkin_EXPORTED_TARGETS})

@@ -79,5 +79,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_standstill ${PROJECT_NAME})
   catkin_add_gtest(test_verification test/test_verification.cpp test/main.cpp)
   target_link_libraries(test_verification ${PROJECT_NAME})
-  target_compile_definitions(test_detection PRIVATE TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
+  # On the one file that reads it: an absolute path on a compile line makes ccache miss in another
+  # checkout, so test/main.cpp (shared by every test) keeps a line without it.
+  set_source_files_properties(test/test_detection.cpp PROPERTIES
+    COMPILE_DEFINITIONS TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
 endif()

@@ -30,6 +30,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "build_paths.h"
 
 namespace tc = turntable_calibration;
 
@@ -46,7 +47,7 @@ struct Design {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string world_path = RIG_SIM_DEFAULT_PLACEMENTS_WORLD;
+  std::string world_path = rig_sim::build_paths::installedConfig("sim_world_placements.yaml");
   int seeds = 10, n_outer = 7, n_inner = 5;
   double noise_px = 0.05, scale_sigma = 0.0;
   bool encoder_noise = false;

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include "build_paths.h"
 
 using Clock = std::chrono::steady_clock;
 
@@ -23,7 +24,7 @@ static double msSince(Clock::time_point t0) {
 }
 
 int main(int argc, char** argv) {
-  std::string world_path = RIG_SIM_DEFAULT_WORLD, png_dir;
+  std::string world_path = rig_sim::build_paths::installedConfig("sim_world.yaml"), png_dir;
   int frames = 10;
   {
     namespace po = boost::program_options;

@@ -25,6 +25,7 @@
 #include <iostream>
 #include <string>
 #include <vector>
+#include "build_paths.h"
 
 namespace tc = turntable_calibration;
 
@@ -63,7 +64,7 @@ LensError lensError(const tc::CameraIntrinsics& truth, const tc::CameraIntrinsic
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string world_path = RIG_SIM_CHARUCO_WORLD, near_name = "near_charuco";
+  std::string world_path = rig_sim::build_paths::installedConfig("sim_world_charuco.yaml"), near_name = "near_charuco";
   int seeds = 3, n_outer = 4, n_inner = 4, m_outer = 2, m_inner = 2;
   double noise_px = 0.05;
   {

@@ -44,6 +44,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "build_paths.h"
 
 namespace tc = turntable_calibration;
 
@@ -117,7 +118,7 @@ struct Tally {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string world_path = RIG_SIM_DEFAULT_WORLD, poses_path, calibration_path, calibrate_grid;
+  std::string world_path = rig_sim::build_paths::installedConfig("sim_world.yaml"), poses_path, calibration_path, calibrate_grid;
   int seeds = 100;
   bool fixed_calibration = false, model_exact = false;
   double noise = 0.05, alpha = 0.01, power = 0.95;

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <fstream>
 #include <sstream>
+#include "build_paths.h"
 
 using rig_sim::Renderer;
 using rig_sim::SimWorld;
@@ -21,7 +22,7 @@ namespace {
 // The default sim world with its board replaced by `board_yaml` (a board map without pose),
 // its centre `distance` m in front of the turntable.
 SimWorld worldWith(const std::string& board_yaml, double distance, double width, double height) {
-  std::ifstream in(RIG_SIM_DEFAULT_WORLD);
+  std::ifstream in(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   std::stringstream ss;
   ss << in.rdbuf();
   YAML::Node root = YAML::Load(ss.str());

@@ -7,6 +7,7 @@
 
 #include <fstream>
 #include <sstream>
+#include "build_paths.h"
 
 using rig_sim::Renderer;
 using rig_sim::SimWorld;
@@ -22,7 +23,7 @@ std::string fileText(const std::string& path) {
 
 // The default world plus a smaller 7x4 board of 40 mm squares beside the 9x6 one, both up.
 SimWorld twoBoardsWorld() {
-  std::string text = fileText(RIG_SIM_DEFAULT_WORLD);
+  std::string text = fileText(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   text += R"(
 placements:
   - name: small
@@ -43,7 +44,7 @@ double maxError(const turntable_calibration::Detection& d, const std::vector<rig
 }  // namespace
 
 TEST(SimPlacements, LoadsPlacementsBesideTheBoard) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_PLACEMENTS_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world_placements.yaml"));
   ASSERT_EQ(w.placements().size(), 7u);
   EXPECT_EQ(w.upPlacementNames(), "near");
   EXPECT_EQ(w.placementIndex("far_left"), 5);
@@ -55,14 +56,14 @@ TEST(SimPlacements, LoadsPlacementsBesideTheBoard) {
     EXPECT_LT((c - Eigen::Vector3d(0, 0, d)).norm(), 1e-4) << name;
   }
   // The single-board file still loads as one placement, board0.
-  const SimWorld one = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld one = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   ASSERT_EQ(one.placements().size(), 1u);
   EXPECT_EQ(one.placements()[0].name, "board0");
   EXPECT_EQ(&one.board(), &one.placements()[0].board);
 }
 
 TEST(SimPlacements, BadPlacementKeysAreNamed) {
-  const std::string base = fileText(RIG_SIM_DEFAULT_WORLD);
+  const std::string base = fileText(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   try {
     SimWorld::loadString(base + "\nplacements_up: [nowhere]\n", "w");
     FAIL() << "unknown placements_up accepted";
@@ -76,7 +77,7 @@ TEST(SimPlacements, BadPlacementKeysAreNamed) {
   } catch (const rig_sim::InvalidValueError& e) {
     EXPECT_NE(std::string(e.what()).find("duplicate placement name"), std::string::npos) << e.what();
   }
-  SimWorld w = SimWorld::loadFile(RIG_SIM_PLACEMENTS_WORLD);
+  SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world_placements.yaml"));
   EXPECT_THROW(w.setUpPlacements({"near", "moon"}), rig_sim::UnknownPlacementError);
   EXPECT_THROW(w.setUpPlacements({}), rig_sim::UnknownPlacementError);
   EXPECT_EQ(w.upPlacementNames(), "near");  // unchanged after a refused change
@@ -85,7 +86,7 @@ TEST(SimPlacements, BadPlacementKeysAreNamed) {
 }
 
 TEST(SimPlacements, MovingTheBoardChangesTheFrame) {
-  SimWorld w = SimWorld::loadFile(RIG_SIM_PLACEMENTS_WORLD);
+  SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world_placements.yaml"));
   Renderer r(w, "cam0");
   r.setSensorEffects(false, false, false);
   const cv::Mat near = r.renderMono8(0.0, 0.0);
@@ -129,7 +130,7 @@ TEST(SimPlacements, TwoBoardsInOneViewAreToldApartBySize) {
 }
 
 TEST(SimPlacements, NearerBoardHidesTheOneBehind) {
-  std::string text = fileText(RIG_SIM_DEFAULT_WORLD);
+  std::string text = fileText(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   text += R"(
 placements:
   - name: front

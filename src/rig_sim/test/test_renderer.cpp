@@ -7,6 +7,7 @@
 
 #include <memory>
 #include <map>
+#include "build_paths.h"
 
 using rig_sim::Renderer;
 using rig_sim::SimWorld;
@@ -16,7 +17,7 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 const SimWorld& world() {
-  static const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  static const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   return w;
 }
 
@@ -143,7 +144,7 @@ TEST(Renderer, CornerCheckCanFail) {
 // it through the core's camera model, and the project's detector finds the strongly distorted
 // board from the image centre out to the image corners, its corners on the true projections.
 TEST(Renderer, FisheyeBoardIsDetectedOutToTheImageCorners) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_FISHEYE_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world_fisheye.yaml"));
   Renderer r(w, "cam2");
   const auto& K = r.camera().intrinsics;
   ASSERT_EQ(K.distortion_model, turntable_calibration::DistortionModel::kEquidistant);

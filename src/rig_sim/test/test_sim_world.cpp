@@ -8,6 +8,7 @@
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include "build_paths.h"
 
 using rig_sim::SimWorld;
 
@@ -15,7 +16,7 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-YAML::Node defaultYaml() { return YAML::LoadFile(RIG_SIM_DEFAULT_WORLD); }
+YAML::Node defaultYaml() { return YAML::LoadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml")); }
 
 std::string dump(const YAML::Node& n) {
   YAML::Emitter e;
@@ -42,7 +43,7 @@ void expectError(const std::function<void(YAML::Node&)>& edit, const std::string
 }  // namespace
 
 TEST(SimWorld, LoadsTheDefaultFile) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   ASSERT_EQ(w.cameras().size(), 2u);
   EXPECT_EQ(w.cameras()[0].name, "cam0");
   EXPECT_EQ(w.cameras()[1].name, "cam1");
@@ -70,7 +71,7 @@ TEST(SimWorld, LoadsTheDefaultFile) {
 }
 
 TEST(SimWorld, SecondCameraMountRelativeToTheFirst) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   const Eigen::Isometry3d T_C0_C1 =
       w.cameras()[0].T_platform_camera.inverse() * w.cameras()[1].T_platform_camera;
   const Eigen::AngleAxisd aa(T_C0_C1.linear());
@@ -86,7 +87,7 @@ TEST(SimWorld, SecondCameraMountRelativeToTheFirst) {
 }
 
 TEST(SimWorld, TruePosesUseTheCoreKinematicsWithTheTrueErrors) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   const double outer = 4.5 * kDeg, inner = -3.0 * kDeg;
   const Eigen::Isometry3d T = w.T_base_platform(outer, inner);
   const Eigen::Isometry3d expected =
@@ -110,7 +111,7 @@ TEST(SimWorld, TruePosesUseTheCoreKinematicsWithTheTrueErrors) {
 }
 
 TEST(SimWorld, BothCamerasSeeTheWholeBoardAtTheirPoses) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   for (double da : {-4.5, 0.0, 4.5}) {
     for (double db : {-4.5, 0.0, 4.5}) {
       for (const auto& p : w.projectCorners(w.camera("cam0"), da * kDeg, db * kDeg))
@@ -127,7 +128,7 @@ TEST(SimWorld, RefusesThePapersFoldingDistortion) {
       [](YAML::Node& n) { n["cameras"][1]["distortion"][4] = -0.09; }, "cameras[1].distortion",
       "folds back");
   // The core agrees on the radius.
-  turntable_calibration::CameraIntrinsics c = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD).cameras()[0].intrinsics;
+  turntable_calibration::CameraIntrinsics c = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml")).cameras()[0].intrinsics;
   c.dist = {{-0.41, 0.24, 0.0, 0.0, -0.09}};
   EXPECT_FALSE(c.isDistortionMonotonicInImage());
   EXPECT_NEAR(c.foldBackRadiusPixels(), 960.0, 40.0);
@@ -185,7 +186,7 @@ TEST(SimWorld, NonFiniteAndOutOfRangeValuesAreNamed) {
 TEST(SimWorld, FileAndCameraLookupErrors) {
   EXPECT_THROW(SimWorld::loadFile("/nonexistent/sim_world.yaml"), rig_sim::SimWorldFileError);
   EXPECT_THROW(SimWorld::loadString("board: [unclosed", "bad.yaml"), rig_sim::SimWorldFileError);
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   try {
     w.camera("cam7");
     FAIL();
@@ -197,7 +198,7 @@ TEST(SimWorld, FileAndCameraLookupErrors) {
 }
 
 TEST(SimWorld, ACameraKnockedOrRefocusedSinceTheCalibration) {
-  const SimWorld base = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld base = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   // The file's `change` key and changeCamera() give the same camera: T_P_C · Exp(ω, v), f + df.
   YAML::Node n = defaultYaml();
   YAML::Node ch;
@@ -234,7 +235,7 @@ TEST(SimWorld, ACameraKnockedOrRefocusedSinceTheCalibration) {
 // Any camera can have any lens model (issue 16): the fisheye world's cam2 is equidistant with a
 // >= 150° diagonal; the model's coefficient count and name are checked by key.
 TEST(SimWorld, LensModelsPerCamera) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_FISHEYE_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world_fisheye.yaml"));
   ASSERT_EQ(w.cameras().size(), 3u);
   using turntable_calibration::DistortionModel;
   EXPECT_EQ(w.cameras()[0].intrinsics.distortion_model, DistortionModel::kPlumbBob);

@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include <cmath>
+#include "build_paths.h"
 
 using rig_sim::NoisyObservations;
 using rig_sim::ObservationNoise;
@@ -26,7 +27,7 @@ std::vector<tc::Observation> grid(const SimWorld& w) {
 }  // namespace
 
 TEST(SyntheticObservations, ExactObservationIsTheSimWorldsProjection) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   const auto o = rig_sim::exactSimObservation(w, 0, 0, 0.0, 0.0);
   EXPECT_EQ(o.camera, 0);
   EXPECT_EQ(o.placement, 0);
@@ -44,7 +45,7 @@ TEST(SyntheticObservations, ExactObservationIsTheSimWorldsProjection) {
 }
 
 TEST(SyntheticObservations, NoiseHasTheGivenSpreadAndKeepsTheTrueCorners) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   const auto exact = grid(w);
   // Without noise: unchanged.
   const auto same = NoisyObservations(ObservationNoise(), 7)(exact);
@@ -78,7 +79,7 @@ TEST(SyntheticObservations, NoiseHasTheGivenSpreadAndKeepsTheTrueCorners) {
 TEST(SyntheticObservations, DrawsImageAfterImage) {
   // The noise of an image does not depend on the images after it: one at a time or all at
   // once from the same seed give the same sequence.
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_DEFAULT_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
   const auto exact = grid(w);
   ObservationNoise n;
   n.corner_px = 0.1;
@@ -98,7 +99,7 @@ TEST(SyntheticObservations, DrawsImageAfterImage) {
 // own model: the fisheye's intrinsics and its camera-to-camera transform recover the sim truth
 // within their reported uncertainty (0.1 px corner noise, 1 arcsec encoder noise).
 TEST(SyntheticObservations, FisheyeWorldRecoversEachCamerasModel) {
-  const SimWorld w = SimWorld::loadFile(RIG_SIM_FISHEYE_WORLD);
+  const SimWorld w = SimWorld::loadFile(rig_sim::build_paths::sourceConfig("sim_world_fisheye.yaml"));
   const auto& board = w.placements()[0];
   std::vector<tc::Observation> exact;
   for (size_t c = 0; c < w.cameras().size(); ++c) {
