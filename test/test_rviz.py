@@ -160,7 +160,9 @@ def test_rviz_draws_the_rig_and_follows_the_turntable(rospy_client, nodes, xvfb,
             img, _ = screenshot(xvfb)
             v = view_3d(img)
             return mask(v, CAM0_RGB).sum() > 300 and mask(v, CAM1_RGB).sum() > 300
-        harness.wait_for(drawn, 30.0, "the frusta in rviz", period=1.0)
+        # rig_markers' start (rospy, the binding, the result file) and rviz's next frame: seconds when
+        # idle, up to about 30 s on a loaded 2-core machine (seen once in the suite); 60 s is a wait
+        harness.wait_for(drawn, 60.0, "the frusta in rviz", period=1.0)
         time.sleep(1.0)
         img0, path0 = screenshot(xvfb, "outer_0deg")
         v0 = view_3d(img0)
