@@ -71,3 +71,22 @@ def _clear_parameters(master):
                 api.deleteParam(name)
             except rosgraph.masterapi.Error:
                 pass
+
+
+@pytest.fixture(scope="session")
+def small_plan_main_job(tmp_path_factory):
+    """The main job on one host (scripts/sim_rig.py, its own roscore) driving harness.small_plan_file's
+    18 poses, run once per session: test_entry_point_plans checks the plan file's path through it, and
+    the two-hosts test compares its own run of the same plan against this one-host result."""
+    import subprocess
+    base = tmp_path_factory.mktemp("small_plan_main_job")
+    plan_file = str(base / "small_plan.yaml")
+    poses = harness.small_plan_file(plan_file)
+    out = str(base / "run")
+    harness.require_built("capture_sequencer", "turntable_calibration", "turntable_driver", "rig_camera")
+    proc = subprocess.run(["/usr/bin/python3", os.path.join(harness.ROOT, "scripts", "sim_rig.py"),
+                           "--plan-file", plan_file, "--output", out],
+                          env=harness.ros_env("http://127.0.0.1:1"), cwd="/", stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=300)
+    return {"plan_file": plan_file, "poses": poses, "out": out, "returncode": proc.returncode,
+            "stdout": proc.stdout}

@@ -21,14 +21,12 @@ def run(cmd, timeout):
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout)
 
 
-def test_main_job_runs_a_plan_file_end_to_end(tmp_path):
-    harness.require_built("capture_sequencer", "turntable_calibration", "turntable_driver", "rig_camera")
-    plan_file = str(tmp_path / "small_plan.yaml")
-    poses = harness.small_plan_file(plan_file)
+def test_main_job_runs_a_plan_file_end_to_end(small_plan_main_job):
+    job = small_plan_main_job  # conftest: sim_rig.py --plan-file (18 poses), run once per session
+    plan_file, poses, out = job["plan_file"], job["poses"], job["out"]
     assert len(poses) == 18
-    out = str(tmp_path / "run")
-    r = run([SIM_RIG, "--plan-file", plan_file, "--output", out], timeout=300)
-    assert r.returncode == 0, r.stdout[-4000:]
+    assert job["returncode"] == 0, job["stdout"][-4000:]
+    printout = job["stdout"]
     # the sequencer drove exactly the file's poses
     from capture_sequencer import bagio
     rec, captures, _ = bagio.read_capture_log(os.path.join(out, "sweep.bag"))
@@ -40,9 +38,9 @@ def test_main_job_runs_a_plan_file_end_to_end(tmp_path):
                                      round(math.radians(p["inner_deg"]), 6)) for p in poses)
     assert len(captures) == 18
     # printed against the truth, with the plan and its predicted 1-sigma beside the reported one
-    assert "=== Camera-to-camera extrinsics (T_cam0_camN): estimate vs sim truth ===" in r.stdout
-    assert "=== The plan ===" in r.stdout and "file plan: 18 poses (cam0 9, cam1 9), 18 captured" in r.stdout
-    assert "cam0 -> cam1" in r.stdout.split("=== The plan ===")[1]
+    assert "=== Camera-to-camera extrinsics (T_cam0_camN): estimate vs sim truth ===" in printout
+    assert "=== The plan ===" in printout and "file plan: 18 poses (cam0 9, cam1 9), 18 captured" in printout
+    assert "cam0 -> cam1" in printout.split("=== The plan ===")[1]
     s = json.load(open(os.path.join(out, "summary.json")))
     assert s["plan"] == "plan file " + plan_file and s["plan_arguments"][:2] == ["--plan-file", plan_file]
     rel = s["camera_to_camera"][0]

@@ -20,6 +20,10 @@ import harness
 ROOT = harness.ROOT
 HERE = os.path.dirname(os.path.abspath(__file__))
 PY = "/usr/bin/python3"
+# Two hosts against one, the same plan: |difference| of each cam0 -> cam1 parameter, in its 1-sigma.
+# Two runs of one plan differ by the sim turntable's settle (a few microradians, so corners move up
+# to ~0.08 px): measured 0.05-0.09 sigma in rotation and 0.26-0.51 sigma in translation.
+TWO_HOSTS_AGREEMENT = 1.5
 RIG = os.path.join(ROOT, "config", "rig_nominal.yaml")
 SIM_WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
 SOLVER = os.path.join(ROOT, "config", "solver.yaml")
@@ -248,10 +252,11 @@ def camera_netns():
         subprocess.run(["ip", "netns", "del", name], capture_output=True)
 
 
-def test_two_hosts_cameras_in_their_own_network_namespace(camera_netns, tmp_path):
+def test_two_hosts_cameras_in_their_own_network_namespace(camera_netns, small_plan_main_job, tmp_path):
     """The main job with the camera nodes in a network namespace of their own (a veth pair, their
-    own ROS_IP): the images cross a real network interface; the calibration matches the sim truth
-    as the one-host run does (test_end_to_end), and the clocks (one kernel clock) read near zero."""
+    own ROS_IP): the images cross a real network interface; the calibration is the one-host run's of
+    the same plan (conftest's small_plan_main_job) and matches the sim truth, and the clocks (one
+    kernel clock) read near zero."""
     import json
     name, host_if, host_ip, ns_ip = camera_netns
     out = str(tmp_path / "two_hosts")
@@ -259,8 +264,7 @@ def test_two_hosts_cameras_in_their_own_network_namespace(camera_netns, tmp_path
     env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin:" + env.get("PATH", "")
     # the paper's poses thinned to 3x3 per camera (18): the network path is the point here, the
     # accuracy of the full sweep is test_end_to_end's
-    plan_file = str(tmp_path / "small_plan.yaml")
-    harness.small_plan_file(plan_file)
+    plan_file = small_plan_main_job["plan_file"]
     proc = subprocess.run([PY, os.path.join(ROOT, "scripts", "sim_rig.py"), "--plan-file", plan_file, "--output", out,
                            "--camera-netns", name, "--host-ip", host_ip, "--netns-ip", ns_ip],
                           env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=480)
@@ -272,6 +276,21 @@ def test_two_hosts_cameras_in_their_own_network_namespace(camera_netns, tmp_path
         assert abs(rel["rotation_error_rad"][i]) < 3.5 * rel["rotation_sigma_rad"][i], (i, rel)
         assert abs(rel["translation_error_m"][i]) < 3.5 * rel["translation_sigma_m"][i], (i, rel)
     assert max(rel["translation_sigma_m"]) < 5e-3
+    # the same result as one host: the same images paired with the same settled poses (the sim's
+    # noise follows each camera's sequence of exposures; the settle differs by microradians), and
+    # estimates that differ by less than the run-to-run spread
+    assert small_plan_main_job["returncode"] == 0, small_plan_main_job["stdout"][-4000:]
+    here = yaml.safe_load(open(os.path.join(out, "results", "observations.yaml")))["observations"]
+    there = yaml.safe_load(open(os.path.join(small_plan_main_job["out"], "results", "observations.yaml")))["observations"]
+    assert len(here) == len(there) == 18
+    for a, b in zip(here, there):
+        assert a["camera"] == b["camera"] and a["ids"] == b["ids"], (a["image"], b["image"])
+        assert abs(a["outer"] - b["outer"]) < 2e-5 and abs(a["inner"] - b["inner"]) < 2e-5, (a["image"], b["image"])
+        assert max(abs(u - v) for u, v in zip(a["corners"], b["corners"])) < 0.25, (a["image"], b["image"])
+    one = json.load(open(os.path.join(small_plan_main_job["out"], "summary.json")))["camera_to_camera"][0]
+    for key, sigma in (("rotation_error_rad", "rotation_sigma_rad"), ("translation_error_m", "translation_sigma_m")):
+        for i in range(3):
+            assert abs(rel[key][i] - one[key][i]) < TWO_HOSTS_AGREEMENT * one[sigma][i], (key, i, rel, one)
     cal = yaml.safe_load(open(os.path.join(out, "results", "calibration.yaml")))
     assert cal["rms_px"] < 0.15
     # the images crossed the veth pair: 36 rendered 1920x1080 frames at least, byte for byte
