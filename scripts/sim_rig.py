@@ -8,6 +8,16 @@ errors and the reported 1-sigma, and checks the tf lookup cam0 -> cam1 against c
 
     scripts/sim_rig.py [--plan paper|coverage|planned] [--max-poses N | --target-rotation-arcsec A
                        --target-translation-mm T] [--plan-file FILE] [--output DIR] [--limit N]
+                       [--board charuco | --near-placement NAME [--near-grid OxI] [--near-step-deg D]]
+
+--board charuco (issue 15): the sim world config/sim_world_charuco.yaml, and after the plan's poses
+on the checkerboard a second segment on its near, A0-size ChArUco board (placement near_charuco,
+2x2 poses per camera at 1.5 deg around each camera's centred pose): the sequencer pauses between the
+segments and the sim operator (rig_camera sim_board_operator) puts the near board up; the calibration
+node detects its partial views with ids. --near-placement NAME does the same with any placement of
+the sim world given (--sim-world). The nominal rig (with the near placement added), the plan file
+and the solver configuration (with the near board's keys added from the sim world) are written to
+the output folder.
 
 The plan options are the sequencer's own (capture_sequencer.plan_options), forwarded to it as given.
 
@@ -31,6 +41,9 @@ import yaml
 from capture_sequencer import plan_options
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DEFAULT_WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
+CHARUCO_WORLD = os.path.join(ROOT, "config", "sim_world_charuco.yaml")
+APRILGRID_WORLD = os.path.join(ROOT, "config", "sim_world_aprilgrid.yaml")
 import turntable_calibration_py as tcp  # noqa: E402
 
 
@@ -91,12 +104,13 @@ def euler_zyx_deg(R):
 
 def model_error_px(cal_cam, t):
     """Pixel distance between where the estimated and the true lens model put the same ray, for rays
-    through the true image's corners, edge midpoints and central region (the camera pose cancels:
-    the intrinsics alone are compared)."""
+    through the true image's pixels on a 16-px grid over the whole frame, its corners, edge midpoints
+    and central region (the camera pose cancels: the intrinsics alone are compared)."""
     K = cal_cam["camera_matrix"]
     D = cal_cam["distortion_coefficients"]
     W, H = cal_cam["image_width"], cal_cam["image_height"]
-    pts = {"corners": [(0, 0), (W - 1, 0), (0, H - 1), (W - 1, H - 1)],
+    pts = {"frame": [(u, v) for v in np.arange(0.0, H, 16.0) for u in np.arange(0.0, W, 16.0)],
+           "corners": [(0, 0), (W - 1, 0), (0, H - 1), (W - 1, H - 1)],
            "edges": [(W / 2, 0), (W / 2, H - 1), (0, H / 2), (W - 1, H / 2)],
            "centre": [(W / 2 + dx, H / 2 + dy) for dx in (-W / 6, W / 6) for dy in (-H / 6, H / 6)]}
     est = tcp.CameraIntrinsics(width=W, height=H, fx=K[0], fy=K[4], cx=K[2], cy=K[5], dist=D,
@@ -135,12 +149,16 @@ def report(calib_path, world_path, tf_T=None):
             err = est[p] - tru[p]
             lines.append("%-5s %-4s %14.6f %14.6f %+11.6f %10.6f %7.2f" % (n, p, est[p], tru[p], err, sig,
                                                                          err / sig if sig and sig == sig else float("nan")))
-    lines.append("\n=== Model error at the image corners and edges (estimate vs truth, px) ===")
+    lines.append("\n=== Lens model error over the frame, at the image corners and edges (estimate vs truth, px) ===")
     for n in names:
         if n not in truth:
             continue
         c = cal["cameras"][n]
         err = model_error_px(c, truth[n])
+        k3 = (c.get("intrinsics", {}) or {}).get("k3", {}) or {}
+        lines.append("%-5s over the frame (16-px grid): RMS %.3f px, max %.3f px; k3 %s"
+                     % (n, float(np.sqrt(np.mean(np.square(err["frame"])))), max(err["frame"]),
+                        "HELD at %g" % k3.get("value", 0.0) if k3.get("fixed") else "free"))
         lines.append("%-5s corners: max %.3f px, mean %.3f px; edge midpoints: max %.3f px; centre region: max %.3f px"
                      % (n, max(err["corners"]), np.mean(err["corners"]), max(err["edges"]), max(err["centre"])))
     lines.append("\n=== Camera-to-camera extrinsics (T_cam0_camN): estimate vs sim truth ===")
@@ -242,6 +260,115 @@ def print_verdict(results_dir, report):
     sys.stderr.flush()
     print(verdict.verdict(results_dir).line(report), flush=True)
 
+EXTENDED_BOARD_KEYS = ("type", "kalibr_target", "target_type")
+SIM_ONLY_KEYS = ("T_base_board", "margin")
+
+
+def marker_board(entry):
+    """True when a sim world's board map is not the original checkerboard (core board_yaml.h)."""
+    return any(k in entry for k in EXTENDED_BOARD_KEYS)
+
+
+def solver_config_for_world(args, world, near):
+    """The solver configuration for the sim world's boards: args.calibration_config as is when the first
+    board is a checkerboard and there is no near placement; otherwise a copy in args.output whose
+    `board:` takes the keys of the world's first board when that is a marker board (a Kalibr target
+    file as is) and whose `placements:` gets the near board's keys (as a user copies them from the
+    board's print). Returns its path."""
+    first = world.get("board") or (world.get("placements") or [{}])[0]
+    if not marker_board(first) and not near:
+        return args.calibration_config
+    with open(args.calibration_config) as f:
+        solver = yaml.safe_load(f)
+    base = os.path.dirname(os.path.abspath(args.calibration_config))
+    wbase = os.path.dirname(os.path.abspath(args.sim_world))
+
+    def board_keys(entry, where):
+        out = {k: v for k, v in entry.items() if k not in SIM_ONLY_KEYS}
+        if "kalibr_target" in out:
+            out["kalibr_target"] = os.path.join(where, out["kalibr_target"])
+        return out
+    board = solver.get("board") or {}
+    if marker_board(first):
+        keep = {k: board[k] for k in ("name", "square_size_sigma") if k in board}
+        board = dict(board_keys(first, wbase), **keep)
+    elif "kalibr_target" in board:
+        board["kalibr_target"] = os.path.join(base, board["kalibr_target"])
+    solver["board"] = board
+    if near:
+        wp = {p.get("name"): p for p in world.get("placements") or []}
+        pls = solver.get("placements") or []
+        if not any(p.get("name") == near for p in pls):
+            pls.append(board_keys(wp[near], wbase))
+        solver["placements"] = pls
+    path = os.path.join(args.output, "solver.yaml")
+    with open(path, "w") as f:
+        f.write("# %s with the boards of the sim world %s (scripts/sim_rig.py; the board keys as in the "
+                "sim world)\n" % (args.calibration_config, args.sim_world))
+        yaml.safe_dump(solver, f, sort_keys=False)
+    return path
+
+
+def near_segment_setup(args, world, cams):
+    """--near-placement: the nominal rig with the near placement added (where the operator is asked to
+    put it) and the plan file (the plan's poses, then args.near_grid poses per camera around each
+    camera's centred pose on the near placement, sweep_planner's rule). Written to args.output;
+    returns (rig path, plan path)."""
+    from sweep_planner import accuracy, planning
+    from sweep_planner.rig import load_rig
+    near = args.near_placement
+    wp = {p.get("name"): p for p in world.get("placements") or []}
+    if near not in wp:
+        raise SystemExit("sim_rig: --near-placement %s: no placement of that name in %s (it has: %s)"
+                         % (near, args.sim_world, ", ".join(str(k) for k in wp) or "none"))
+    try:
+        no, ni = [int(x) for x in args.near_grid.lower().split("x")]
+    except ValueError:
+        raise SystemExit("sim_rig: --near-grid expects OxI, e.g. 2x2, got %r" % args.near_grid)
+    if no < 1 or ni < 1 or not args.near_step_deg > 0 or not args.near_distance_m > 0:
+        raise SystemExit("sim_rig: --near-grid needs at least 1x1, --near-step-deg and --near-distance-m > 0")
+    rig0 = load_rig(args.rig_config)
+    if args.plan_file:
+        plan = accuracy.load_plan_file(args.plan_file, rig0)
+    elif args.plan == "planned":
+        plan = accuracy.plan_for_accuracy(rig0, args.target_rotation_arcsec, args.target_translation_mm,
+                                          args.max_poses, args.corner_sigma_px, cams).plan
+    elif args.plan in ("paper", "coverage"):
+        plan = planning.make_plan(rig0, args.plan, cams)
+    else:
+        raise SystemExit("sim_rig: --near-placement takes --plan paper, coverage, planned or --plan-file")
+    with open(args.rig_config) as f:
+        rig_doc = yaml.safe_load(f)
+    if any(p.get("name") == near for p in rig_doc["board"]["placements"]):
+        raise SystemExit("sim_rig: %s already has a placement %s" % (args.rig_config, near))
+    rig_doc["board"]["placements"].append({
+        "name": near, "distance_m": float(args.near_distance_m),
+        "prompt": "put the near board (%s) up, its centre %.2f m in front of the turntable on its axis, "
+                  "facing the rig" % (near, args.near_distance_m)})
+    rig_path = os.path.join(args.output, "rig_nominal.yaml")
+    with open(rig_path, "w") as f:
+        f.write("# %s with the near placement %s (scripts/sim_rig.py --near-placement)\n" % (args.rig_config, near))
+        yaml.safe_dump(rig_doc, f, sort_keys=False)
+    rig1 = load_rig(rig_path)
+    placement = next(p for p in rig1.placements if p.name == near)
+    step = math.radians(args.near_step_deg)
+    chosen = [(p.segment, p.camera, p.grid[0], p.grid[1], p.outer, p.inner) for p in plan.poses()]
+    for cam in cams:
+        bc, ac = planning.centred_pose(rig1, cam, placement)
+        for i in range(no):
+            for j in range(ni):
+                b, a = bc + (i - (no - 1) / 2.0) * step, ac + (j - (ni - 1) / 2.0) * step
+                if not planning.within_limits(rig1, b, a):
+                    raise SystemExit("sim_rig: %s on %s: outer %.2f inner %.2f deg is beyond the soft limits"
+                                     % (cam, near, math.degrees(b), math.degrees(a)))
+                chosen.append((near, cam, i, j, b, a))
+    full = accuracy.plan_from_poses(rig1, plan.kind + "+" + near, chosen)
+    plan_path = os.path.join(args.output, "plan.yaml")
+    accuracy.write_plan_file(plan_path, rig1, full, corner_sigma_px=args.corner_sigma_px,
+                             messages=["the plan's poses, then %s poses per camera on %s at %g deg"
+                                       % (args.near_grid, near, args.near_step_deg)])
+    return rig_path, plan_path
+
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -249,19 +376,38 @@ def main():
     ap.add_argument("--output", default=os.path.join(ROOT, "output", time.strftime("sim_%Y%m%d_%H%M%S")))
     ap.add_argument("--limit", type=int, default=0, help="only the first N poses (short runs)")
     ap.add_argument("--cameras", default="", help="comma-separated subset of the rig's cameras")
-    ap.add_argument("--sim-world", default=os.path.join(ROOT, "config", "sim_world.yaml"))
+    ap.add_argument("--sim-world", default=None, help="the sim world (default config/sim_world.yaml; with "
+                    "--board charuco %s)" % os.path.relpath(CHARUCO_WORLD, ROOT))
     ap.add_argument("--rig-config", default=os.path.join(ROOT, "config", "rig_nominal.yaml"))
     ap.add_argument("--turntable-config", default=os.path.join(ROOT, "config", "turntable.yaml"))
     ap.add_argument("--solver-config", "--calibration-config", dest="calibration_config", metavar="FILE",
                     default=os.path.join(ROOT, "config", "solver.yaml"),
                     help="the calibration node's solver configuration (--calibration-config: its old name)")
     ap.add_argument("--solve-timeout", type=float, default=120.0)
+    ap.add_argument("--board", choices=("checkerboard", "charuco", "aprilgrid"), default="checkerboard",
+                    help="charuco: the sim world %s and a near segment on its A0 ChArUco placement "
+                         "near_charuco; aprilgrid: the sim world %s (a Kalibr AprilGrid target file as "
+                         "is); default: the checkerboard alone" % (os.path.relpath(CHARUCO_WORLD, ROOT),
+                                                                  os.path.relpath(APRILGRID_WORLD, ROOT)))
+    ap.add_argument("--near-placement", metavar="NAME",
+                    help="a second segment on this placement of the sim world (a near board seen in part)")
+    ap.add_argument("--near-grid", default="2x2", metavar="OxI", help="poses per camera on the near placement")
+    ap.add_argument("--near-step-deg", type=float, default=1.5, help="their step (deg)")
+    ap.add_argument("--near-distance-m", type=float, default=0.5,
+                    help="where the operator is asked to put the near board (its centre on the turntable's "
+                         "axis at this distance; the nominal rig's placement)")
     ap.add_argument("--camera-netns", metavar="NAME",
                     help="run the camera nodes in this network namespace (a second host: a veth pair, "
                          "its own ROS_IP); needs --host-ip and --netns-ip, the two ends' addresses")
     ap.add_argument("--host-ip", help="with --camera-netns: this side's address (master, driver, calibration)")
     ap.add_argument("--netns-ip", help="with --camera-netns: the camera namespace's address")
     args = ap.parse_args()
+    if args.board == "charuco":
+        args.sim_world = args.sim_world or CHARUCO_WORLD
+        args.near_placement = args.near_placement or "near_charuco"
+    elif args.board == "aprilgrid":
+        args.sim_world = args.sim_world or APRILGRID_WORLD
+    args.sim_world = os.path.abspath(args.sim_world or DEFAULT_WORLD)
     if args.plan_file:
         if not os.path.isfile(args.plan_file):
             ap.error("--plan-file %s: no such file" % args.plan_file)
@@ -312,6 +458,17 @@ def main():
         cams = [c["name"] for c in world["cameras"]]
         if args.cameras:
             cams = [c for c in cams if c in args.cameras.split(",")]
+        plan_argv = plan_options.plan_argv(args)
+        rig_config = args.rig_config
+        if args.near_placement:
+            rig_config, plan_path = near_segment_setup(args, world, cams)
+            plan_argv = ["--plan-file", plan_path]
+            plan_name += " + %s poses per camera on %s" % (args.near_grid, args.near_placement)
+            print("[sim_rig] near placement %s: nominal rig %s, plan %s"
+                  % (args.near_placement, rig_config, plan_path), flush=True)
+        solver_config = solver_config_for_world(args, world, args.near_placement)
+        if solver_config != args.calibration_config:
+            print("[sim_rig] solver config for the sim world's boards: %s" % solver_config, flush=True)
         start("turntable_driver", ["rosrun", "turntable_driver", "turntable_driver_node",
                                    "_config:=" + args.turntable_config, "_backend:=sim",
                                    "_sim_world:=" + args.sim_world])
@@ -323,7 +480,7 @@ def main():
                 cmd = ["ip", "netns", "exec", args.camera_netns, "env", "ROS_IP=" + args.netns_ip] + cmd
             start("camera_" + c, cmd)
         calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
-                                           "_config:=" + args.calibration_config, "_output_dir:=" + results_dir,
+                                           "_config:=" + solver_config, "_output_dir:=" + results_dir,
                                            "_resume:=false"])
         import rospy
         from turntable_calibration_msgs.msg import CalibrationStatus
@@ -333,15 +490,21 @@ def main():
         def on_status(m):
             status["state"], status["message"] = m.state, m.message
         rospy.Subscriber("/calibration/status", CalibrationStatus, on_status)
-        seq_cmd = ["rosrun", "capture_sequencer", "sequencer"] + plan_options.plan_argv(args) + [
-                   "--rig", args.rig_config,
-                   "--bag", os.path.join(args.output, "sweep.bag"), "--no-pause", "--predict"]
+        seq_cmd = ["rosrun", "capture_sequencer", "sequencer"] + plan_argv + [
+                   "--rig", rig_config, "--bag", os.path.join(args.output, "sweep.bag"), "--predict"]
+        if args.near_placement:   # the sim operator moves the board when the sequencer pauses
+            start("sim_board_operator", ["rosrun", "rig_camera", "sim_board_operator",
+                                         "--cameras", str(len(cams)), "--timeout", "30"])
+        else:
+            seq_cmd.append("--no-pause")
         if args.limit:
             seq_cmd += ["--limit", str(args.limit)]
         if args.cameras:
             seq_cmd += ["--cameras", args.cameras]
         print("[sim_rig] sweep: " + " ".join(seq_cmd), flush=True)
+        t_seq = time.time()
         seq = subprocess.run(seq_cmd, env=env)
+        sweep_s = time.time() - t_seq
         if seq.returncode != 0:
             print("[sim_rig] the sequencer stopped with exit code %d" % seq.returncode, file=sys.stderr)
             return seq.returncode
@@ -375,8 +538,10 @@ def main():
         print(text)
         print(plan_report(os.path.join(args.output, "sweep.bag"), os.path.join(args.output, "sweep.predicted.yaml"),
                           rel))
-        summary = {"plan": plan_name, "plan_arguments": plan_options.plan_argv(args),
-                   "results": results_dir, "seconds": time.time() - t0,
+        print("sweep (turntable) time: %.1f s, the sequencer's run from its start to its last capture (wall clock)"
+              % sweep_s)
+        summary = {"plan": plan_name, "plan_arguments": plan_argv,
+                   "results": results_dir, "seconds": time.time() - t0, "sweep_seconds": sweep_s,
                    "tf_max_difference": None if tf_T is None or not rel else float(np.abs(tf_T - rel[0][2]).max()),
                    "camera_to_camera": [{"from": a, "to": b, "rotation_error_rad": dR.tolist(),
                                          "translation_error_m": dt.tolist(), "rotation_sigma_rad": rs.tolist(),

@@ -154,6 +154,22 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
       c.placements.push_back(ps);
     }
   }
+  // Every image is searched for every board: boards with markers are told apart by their ids, so
+  // two different boards must not share one (the same board moved is one board).
+  for (size_t i = 1; i < c.placements.size(); ++i)
+    for (size_t j = 0; j < i; ++j) {
+      const BoardSpec& a = c.placements[j].board;
+      const BoardSpec& b = c.placements[i].board;
+      if (a.sameBoard(b) || !a.sharesMarkerIds(b)) continue;
+      fail(where, "placements[" + std::to_string(i - 1) + "]",
+           "the markers of placement '" + c.placements[i].name + "' (" + b.describe() + ", ids " +
+               std::to_string(b.firstMarkerId()) + "-" + std::to_string(b.lastMarkerId()) +
+               ") share ids with those of placement '" + c.placements[j].name + "' (" + a.describe() + ", ids " +
+               std::to_string(a.firstMarkerId()) + "-" + std::to_string(a.lastMarkerId()) +
+               "): every image is searched for every board and boards are told apart by their marker ids, so "
+               "a marker could be taken for the other board's; give each ChArUco board its own id range "
+               "(first_marker_id) or a dictionary of its own (two AprilGrids always share tag36h11 ids from 0)");
+    }
   // Turntable.
   if (root["turntable"]) {
     const YAML::Node t = root["turntable"];

@@ -344,3 +344,48 @@ cameras:
     EXPECT_NE(std::string(e.what()).find("unknown dictionary 'DICT_4X4'"), std::string::npos) << e.what();
   }
 }
+
+TEST(Config, MarkerBoardsSharingIdsAreRefusedNamingBoth) {
+  const std::string rest = R"(
+turntable: {joint_states_topic: /turntable/joint_states, outer_joint: turntable_outer, inner_joint: turntable_inner}
+cameras:
+  - {name: cam0, image_topic: /cam0/image_raw}
+)";
+  const std::string near = "type: charuco, squares: [23, 16], square_size: 0.05, marker_size: 0.0375, "
+                           "dictionary: DICT_5X5_1000";
+  // Two ChArUco boards of one dictionary, both from id 0: refused at start, naming both placements.
+  try {
+    parseCalibrationConfig("board: {name: wall, type: charuco, squares: [12, 9], square_size: 0.06, marker_size: 0.045, "
+                           "dictionary: DICT_5X5_1000}\nplacements:\n  - {name: near, " + near + "}\n" + rest,
+                           "cfg.yaml");
+    FAIL() << "two boards sharing marker ids were accepted";
+  } catch (const FileFormatError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("cfg.yaml: placements[0]"), std::string::npos) << w;
+    EXPECT_NE(w.find("'near'"), std::string::npos) << w;
+    EXPECT_NE(w.find("'wall'"), std::string::npos) << w;
+    EXPECT_NE(w.find("ids 0-183"), std::string::npos) << w;  // 23 x 16 squares: 184 markers
+    EXPECT_NE(w.find("ids 0-53"), std::string::npos) << w;   // 12 x 9: 54 markers
+  }
+  // The same board moved (one print) is one board; a second board from id 184 on, another dictionary,
+  // or a checkerboard beside it are told apart.
+  EXPECT_NO_THROW(parseCalibrationConfig("board: {name: a, " + near + "}\nplacements:\n  - {name: b, " + near + "}\n" + rest,
+                                         "cfg.yaml"));
+  EXPECT_NO_THROW(parseCalibrationConfig("board: {name: a, " + near + "}\nplacements:\n  - {name: b, " + near +
+                                             ", first_marker_id: 184}\n" + rest, "cfg.yaml"));
+  EXPECT_NO_THROW(parseCalibrationConfig("board: {name: a, type: charuco, squares: [23, 16], square_size: 0.05, "
+                                         "marker_size: 0.0375, dictionary: DICT_6X6_250}\nplacements:\n  - {name: b, " +
+                                             near + "}\n" + rest, "cfg.yaml"));
+  EXPECT_NO_THROW(parseCalibrationConfig("board: {inner_corners: [9, 6], square_size: 0.05}\nplacements:\n  - {name: b, " +
+                                             near + "}\n" + rest, "cfg.yaml"));
+  // Two AprilGrids (tag36h11 ids from 0) of different sizes.
+  try {
+    parseCalibrationConfig("board: {name: big, type: aprilgrid, tags: [6, 6], tag_size: 0.088, tag_spacing: 0.3}\n"
+                           "placements:\n  - {name: small, type: aprilgrid, tags: [4, 3], tag_size: 0.04, tag_spacing: 0.3}\n" +
+                               rest, "cfg.yaml");
+    FAIL() << "two AprilGrids were accepted";
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("'small'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'big'"), std::string::npos) << e.what();
+  }
+}

@@ -277,12 +277,7 @@ std::vector<BoardDetection> detectBoards(const cv::Mat& image, const std::vector
     for (size_t j = 0; j < i; ++j) {
       if (boards[i].partialViews() || boards[j].partialViews()) {
         // Marker boards are told apart by their marker ids: no id may be on two boards.
-        if (!boards[i].partialViews() || !boards[j].partialViews() ||
-            boards[i].markerDictionary() != boards[j].markerDictionary())
-          continue;
-        const int fi = boards[i].type == BoardType::kCharuco ? boards[i].first_marker_id : 0;
-        const int fj = boards[j].type == BoardType::kCharuco ? boards[j].first_marker_id : 0;
-        if (fi < fj + boards[j].numMarkers() && fj < fi + boards[i].numMarkers())
+        if (boards[i].sharesMarkerIds(boards[j]))
           throw BoardSizeError("boards " + std::to_string(j) + " (" + boards[j].describe() + ") and " +
                                std::to_string(i) + " (" + boards[i].describe() +
                                ") share marker ids: boards in one view are told apart by their marker ids "

@@ -158,6 +158,16 @@ struct BoardSpec {
            first_marker_id == o.first_marker_id && tag_spacing == o.tag_spacing;
   }
 
+  /// The first and last marker id on the board (-1, -2 for a checkerboard).
+  int firstMarkerId() const { return partialViews() ? (type == BoardType::kCharuco ? first_marker_id : 0) : -1; }
+  int lastMarkerId() const { return partialViews() ? firstMarkerId() + numMarkers() - 1 : -2; }
+  /// True when both boards carry markers of one dictionary with ids in common: in one image
+  /// their markers cannot be told apart (boards with ids are told apart by their marker ids).
+  bool sharesMarkerIds(const BoardSpec& o) const {
+    return partialViews() && o.partialViews() && markerDictionary() == o.markerDictionary() &&
+           firstMarkerId() <= o.lastMarkerId() && o.firstMarkerId() <= lastMarkerId();
+  }
+
   /// Throws BoardSizeError naming the problem.
   void validate(const std::string& where = "board") const;
 };
