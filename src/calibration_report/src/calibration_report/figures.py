@@ -409,11 +409,8 @@ def rig_sketch(result, out_dir):
     reach = max([np.linalg.norm(b.T_base_board[:3, 3]) for b in result.boards] or [0.5])
     for b in result.boards:
         o = tcp.transformPoints(b.T_base_board, b.outline())
-        s = b.square_size
-        for i in range(-1, b.cols + 1):
-            _line3(ax, tcp.transformPoints(b.T_base_board, [[i * s, -s, 0], [i * s, b.rows * s, 0]]), color="0.65", lw=0.5)
-        for j in range(-1, b.rows + 1):
-            _line3(ax, tcp.transformPoints(b.T_base_board, [[-s, j * s, 0], [b.cols * s, j * s, 0]]), color="0.65", lw=0.5)
+        for a, e in b.grid_lines():
+            _line3(ax, tcp.transformPoints(b.T_base_board, [a, e]), color="0.65", lw=0.5)
         _line3(ax, o, color="k", lw=2.0)
         q = _up(o[3:4])[0]
         ax.text(q[0], q[1], q[2], " board %s" % b.name, fontsize=9)

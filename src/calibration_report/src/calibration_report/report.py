@@ -374,7 +374,7 @@ def write_report(directory, out_dir=None, predicted=None):
         rows = []
         for b in result.boards:
             t, rpy = _pose_summary(b.T_base_board)
-            rows.append([b.name, "%d x %d inner corners, %.1f mm squares" % (b.cols, b.rows, 1e3 * b.square_size),
+            rows.append([b.name, b.describe(),
                          b.num_images, t, rpy])
         add(_table(["board", "size", "images", "T_base_board translation", "rotation"], rows))
 

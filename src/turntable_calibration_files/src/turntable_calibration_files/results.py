@@ -153,9 +153,33 @@ class Board:
         # checkerboard (no type key), charuco or aprilgrid (the core's board_yaml.h keys)
         self.type = str(d.get("type", "checkerboard"))
         self.tag_spacing = float(d.get("tag_spacing", 0.0))
+        self.marker_size = float(d.get("marker_size", 0.0))
+        self.dictionary = str(d.get("dictionary", ""))
         self.T_base_board = _matrix(_key(d, "T_base_board", where), 4, 4, where + ".T_base_board")
         self.camera = d.get("camera")
         self.num_images = int(d.get("num_images", 0))
+
+    def describe(self):
+        """The board in words, as printed (for reports)."""
+        if self.type == "charuco":
+            return ("ChArUco, %d x %d squares of %.1f mm, %s markers of %.1f mm (%d x %d corners with ids)"
+                    % (self.cols + 1, self.rows + 1, 1e3 * self.square_size, self.dictionary or "?",
+                       1e3 * self.marker_size, self.cols, self.rows))
+        if self.type == "aprilgrid":
+            return ("AprilGrid, %d x %d tag36h11 tags of %.1f mm, spacing %g (%d x %d corners with ids)"
+                    % (self.cols // 2, self.rows // 2, 1e3 * self.square_size, self.tag_spacing, self.cols, self.rows))
+        return "%d x %d inner corners, %.1f mm squares" % (self.cols, self.rows, 1e3 * self.square_size)
+
+    def grid_lines(self):
+        """The printed square grid's lines as [(start, end)] in board coordinates (checkerboard and
+        ChArUco; an AprilGrid has no square grid: none)."""
+        s = self.square_size
+        if self.type == "aprilgrid":
+            return []
+        x0, y0, x1, y1 = self.outline()[0, 0], self.outline()[0, 1], self.outline()[2, 0], self.outline()[2, 1]
+        nx, ny = int(round((x1 - x0) / s)), int(round((y1 - y0) / s))
+        return ([([x0 + i * s, y0, 0.0], [x0 + i * s, y1, 0.0]) for i in range(nx + 1)]
+                + [([x0, y0 + j * s, 0.0], [x1, y0 + j * s, 0.0]) for j in range(ny + 1)])
 
     def outline(self):
         """The board's printed outline (checkerboard: one square beyond the inner corners) in board coordinates, 5x3 closed."""
