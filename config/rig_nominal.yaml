@@ -38,11 +38,6 @@ board:
                                   # = T_base_board of the board's corner (0, 0)
       prompt: ""                  # message shown to the operator before this segment ("" = none;
                                   # the first segment never pauses)
-      # board: {type: charuco, squares: [23, 16], square_size: 0.05, marker_size: 0.0375,
-      #         dictionary: DICT_5X5_1000}   # optional: this placement's own board (the solver's
-      #                             # board keys, core board_yaml.h; or kalibr_target: FILE), e.g. a
-      #                             # near ChArUco that overfills the view: the planner counts its
-      #                             # partial views; distance_m then puts ITS centre on the axis
 
 turntable:
   soft_limits_deg:                # the driver's soft limits; planned poses stay inside them

@@ -341,12 +341,8 @@ def near_segment_setup(args, world, cams):
         rig_doc = yaml.safe_load(f)
     if any(p.get("name") == near for p in rig_doc["board"]["placements"]):
         raise SystemExit("sim_rig: %s already has a placement %s" % (args.rig_config, near))
-    near_board = {k: v for k, v in wp[near].items() if k not in SIM_ONLY_KEYS + ("name",)}
-    if "kalibr_target" in near_board:
-        near_board["kalibr_target"] = os.path.join(os.path.dirname(os.path.abspath(args.sim_world)),
-                                                   near_board["kalibr_target"])
     rig_doc["board"]["placements"].append({
-        "name": near, "distance_m": float(args.near_distance_m), "board": near_board,
+        "name": near, "distance_m": float(args.near_distance_m),
         "prompt": "put the near board (%s) up, its centre %.2f m in front of the turntable on its axis, "
                   "facing the rig" % (near, args.near_distance_m)})
     rig_path = os.path.join(args.output, "rig_nominal.yaml")

@@ -1,6 +1,5 @@
 #include "sweep_planner/rig_io.h"
 
-#include "turntable_calibration_core/board_yaml.h"
 #include "turntable_calibration_core/exceptions.h"
 #include "turntable_calibration_core/yaml_keys.h"
 
@@ -131,16 +130,11 @@ RigDescription parseRig(const YAML::Node& r, const std::string& where) {
     const std::string w = where + ".placements[" + std::to_string(i) + "]";
     RigPlacement p;
     p.name = need(pls[i], "name", w).as<std::string>();
-    if (pls[i].IsMap() && tc::hasExtendedBoardKeys(at(pls[i], w))) {
-      // A ChArUco board or an AprilGrid (the core's board reader; seen in part by the visibility rule).
-      p.board = tc::readBoard(at(pls[i], w));
-    } else {
-      const YAML::Node ic = need(pls[i], "inner_corners", w);
-      if (!ic.IsSequence() || ic.size() != 2) bad(w + ".inner_corners", "expected [cols, rows]");
-      p.board.cols = ic[0].as<int>();
-      p.board.rows = ic[1].as<int>();
-      p.board.square_size = num(need(pls[i], "square_size", w), w + ".square_size");
-    }
+    const YAML::Node ic = need(pls[i], "inner_corners", w);
+    if (!ic.IsSequence() || ic.size() != 2) bad(w + ".inner_corners", "expected [cols, rows]");
+    p.board.cols = ic[0].as<int>();
+    p.board.rows = ic[1].as<int>();
+    p.board.square_size = num(need(pls[i], "square_size", w), w + ".square_size");
     p.board.validate(w);
     p.T_base_board = matrix4(need(pls[i], "T_base_board", w), w + ".T_base_board");
     rig.placements.push_back(p);

@@ -68,10 +68,8 @@ def rig_request(rig, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, cameras=None, dist
         cams.append({"name": n, "width": c.width, "height": c.height, "fx": c.f_px, "fy": c.f_px,
                      "cx": c.cx, "cy": c.cy, "distortion": [float(x) for x in d],
                      "T_platform_camera": _flat(c.T_platform_camera)})
-    pls = [dict({"name": p.name, "T_base_board": _flat(p.T_base_board)},
-                **(p.board_keys if p.board_keys else {"inner_corners": [rig.corners_cols, rig.corners_rows],
-                                                      "square_size": rig.square_size}))
-           for p in rig.placements]
+    pls = [{"name": p.name, "inner_corners": [rig.corners_cols, rig.corners_rows],
+            "square_size": rig.square_size, "T_base_board": _flat(p.T_base_board)} for p in rig.placements]
     return {"cameras": cams, "placements": pls,
             "turntable": {"estimate_non_orthogonality": True, "estimate_axis_offset": True,
                           "estimate_outer_scale": bool(estimate_scales), "estimate_inner_scale": bool(estimate_scales)},

@@ -92,9 +92,8 @@ def core_camera(rig, camera):
     return rig.cameras[camera].intrinsics()
 
 
-def core_board(rig, placement=None):
-    """The board of a placement (its own, e.g. a ChArUco seen in part, or the rig's checkerboard)."""
-    return rig.core_board(placement)
+def core_board(rig):
+    return tcp.BoardSpec(cols=rig.corners_cols, rows=rig.corners_rows, square_size=rig.square_size)
 
 
 def board_view(rig, camera, placement, outer, inner, margin=None, full_board=True, min_corners=4):
@@ -102,7 +101,7 @@ def board_view(rig, camera, placement, outer, inner, margin=None, full_board=Tru
     visible, corner_ids, pixels (N, 2) and, when not visible, the reason in words."""
     opts = tcp.VisibilityOptions(margin_px=rig.margin_px if margin is None else margin,
                                  require_full_board=full_board, min_corners=min_corners)
-    return tcp.boardView(core_camera(rig, camera), rig.cameras[camera].T_platform_camera, core_board(rig, placement),
+    return tcp.boardView(core_camera(rig, camera), rig.cameras[camera].T_platform_camera, core_board(rig),
                          placement.T_base_board, outer, inner, tcp.TurntableErrorModel(), opts)
 
 
@@ -126,8 +125,7 @@ def centred_pose(rig, camera, placement):
     """(outer, inner) where the board centre projects onto the principal point (the core's
     centredPose: the board centre on the optical axis)."""
     try:
-        return tcp.centredPose(rig.cameras[camera].T_platform_camera, placement.T_base_board,
-                               rig.board_centre(placement))
+        return tcp.centredPose(rig.cameras[camera].T_platform_camera, placement.T_base_board, rig.board_centre())
     except tcp.NoCentredPose:
         raise PlanningError("camera %s, placement %s: no turntable pose brings the board centre onto "
                             "the image centre with the nominal rig description" % (camera, placement.name))

@@ -61,8 +61,6 @@ class Placement:
     name: str
     T_base_board: np.ndarray  # 4x4, maps board-frame points into the base frame
     prompt: str = ""
-    board: Optional[object] = None      # its own board (tcp.BoardSpec, e.g. a ChArUco); None: the rig's board
-    board_keys: Optional[dict] = None   # that board's keys as given (board_yaml.h), for the predictor
 
 
 @dataclass
@@ -89,19 +87,9 @@ class Rig:
                for r in range(self.corners_rows) for c in range(self.corners_cols)]
         return np.array(pts, dtype=float)
 
-    def board_centre(self, placement=None):
-        """The centre of the corners of the rig's board, or of the placement's own board."""
-        if placement is not None and placement.board is not None:
-            return np.asarray(tcp.boardCentre(placement.board), dtype=float)
+    def board_centre(self):
         return np.array([(self.corners_cols - 1) * self.square_size / 2.0,
                          (self.corners_rows - 1) * self.square_size / 2.0, 0.0])
-
-    def core_board(self, placement=None):
-        """The board of a placement as the core's BoardSpec (the rig's checkerboard unless the
-        placement has its own board)."""
-        if placement is not None and placement.board is not None:
-            return placement.board
-        return tcp.BoardSpec(cols=self.corners_cols, rows=self.corners_rows, square_size=self.square_size)
 
 
 class _Checker(yaml_keys.Checker):
@@ -172,7 +160,7 @@ def parse_rig(data, source="<rig>", defaults_only=False):
     placements = []
     for i, pl in enumerate(b["placements"]):
         p = "board.placements[%d]" % i
-        ck.mapping(pl, p, ("name",), ("distance_m", "pose", "prompt", "board"))
+        ck.mapping(pl, p, ("name",), ("distance_m", "pose", "prompt"))
         name = ck.string(pl["name"], p + ".name")
         if not name or "/" in name:
             ck.fail(p + ".name", "must be a non-empty name without '/', got %r" % (name,))
@@ -180,25 +168,13 @@ def parse_rig(data, source="<rig>", defaults_only=False):
             ck.fail(p + ".name", "duplicate placement name %r" % name)
         if ("distance_m" in pl) == ("pose" in pl):
             ck.fail(p, "give exactly one of distance_m or pose")
-        own, keys, c = None, None, centre
-        if "board" in pl:  # the placement's own board (a ChArUco, an AprilGrid), seen in part
-            keys = ck.mapping(pl["board"], p + ".board", (), sorted(tcp.boardKeys()))
-            try:
-                own = tcp.readBoardYaml(yaml.safe_dump(keys), source, p + ".board",
-                                        os.path.dirname(os.path.abspath(source)) if os.path.isfile(source) else "")
-            except tcp.CalibrationError as e:
-                raise ConfigError(str(e))
-            if "kalibr_target" in keys:  # the predictor reads it from another folder
-                keys = dict(keys, kalibr_target=os.path.join(os.path.dirname(os.path.abspath(source)),
-                                                             keys["kalibr_target"]))
-            c = np.asarray(tcp.boardCentre(own), dtype=float)
         if "distance_m" in pl:
             d = ck.number(pl["distance_m"], p + ".distance_m", positive=True)
             T = np.eye(4)
-            T[:3, 3] = np.array([0.0, 0.0, d]) - c
+            T[:3, 3] = np.array([0.0, 0.0, d]) - centre
         else:
             T = ck.pose(pl["pose"], p + ".pose")
-        placements.append(Placement(name, T, ck.string(pl.get("prompt", ""), p + ".prompt"), own, keys))
+        placements.append(Placement(name, T, ck.string(pl.get("prompt", ""), p + ".prompt")))
 
     t = ck.mapping(data["turntable"], "turntable", ("soft_limits_deg", "step_deg"))
     lim = ck.mapping(t["soft_limits_deg"], "turntable.soft_limits_deg", ("outer", "inner"))

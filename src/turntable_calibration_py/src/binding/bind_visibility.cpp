@@ -3,7 +3,6 @@
 #include "bindings.h"
 
 #include <turntable_calibration_core/board.h>
-#include <turntable_calibration_core/board_yaml.h>
 #include <turntable_calibration_core/camera_model.h>
 #include <turntable_calibration_core/exceptions.h>
 #include <turntable_calibration_core/kinematics.h>
@@ -156,17 +155,6 @@ camera by min_depth (m).)doc")
         py::arg("T_platform_camera"), py::arg("T_base_board"), py::arg("outer"), py::arg("inner"),
         py::arg("turntable") = tc::TurntableErrorModel(),
         "T_camera_board = T_P_C^-1 . T_B_P(outer, inner)^-1 . T_B_W (4x4).");
-  m.def("readBoardYaml",
-        [](const std::string& text, const std::string& source, const std::string& key_path,
-           const std::string& base_dir) {
-          const tc::yaml_keys::Key k = tc::yaml_keys::parse(text, source);
-          return tc::readBoard(tc::yaml_keys::at(k.node, source, key_path), base_dir);
-        },
-        py::arg("text"), py::arg("source"), py::arg("key_path") = "", py::arg("base_dir") = "",
-        "The board of a YAML board map (the core's one reader, board_yaml.h: type keys or kalibr_target, "
-        "relative to base_dir); FileFormatError names source: key_path.key.");
-  m.def("boardKeys", [] { return std::vector<std::string>(tc::boardKeys().begin(), tc::boardKeys().end()); },
-        "Every key readBoardYaml reads (for a caller's unknown-key check).");
   m.def("boardCentre", &tc::boardCentre, py::arg("board"), "Centre of the inner corners, board frame.");
   m.def("centredPose",
         [](const Eigen::Matrix4d& T_platform_camera, const Eigen::Matrix4d& T_base_board, const Eigen::Vector3d& X_W,
