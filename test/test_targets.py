@@ -136,24 +136,35 @@ def test_calibrate_bag_takes_the_charuco_sweeps_bag(charuco_live):
 
 # ------------------------------------------------------------------ AprilGrid: a Kalibr target YAML as is
 
-def test_kalibr_aprilgrid_target_yaml_as_is_calibrates_the_rendered_rig(tmp_path):
-    """The sim rig rendered with the AprilGrid of config/kalibr_aprilgrid_6x6.yaml (a Kalibr target YAML,
-    the file a Kalibr user has), half the paper's poses; calibrate_bag with `board: {kalibr_target:
-    FILE}` pointing at that file, copied unchanged: every image used, cam0 -> cam1 within its 3 sigma."""
+@pytest.fixture(scope="module")
+def april_bag(tmp_path_factory):
+    """The sim rig rendered with the AprilGrid of config/kalibr_aprilgrid_6x6.yaml, half the paper's poses."""
     harness.require_built("rig_sim", "turntable_calibration")
-    bag = tmp_path / "april.bag"
+    d = tmp_path_factory.mktemp("april")
+    bag = d / "april.bag"
     rc, so = run([PY, os.path.join(ROOT, "scripts", "make_sim_bag.py"), "--plan", "paper", "--every", "2",
-                  "--world", APRILGRID_WORLD, "--output", bag, "--truth", tmp_path / "truth.yaml", "--quiet"])
+                  "--world", APRILGRID_WORLD, "--output", bag, "--truth", d / "truth.yaml", "--quiet"])
     assert rc == 0, so[-3000:]
-    shutil.copy(KALIBR_TARGET, tmp_path / "my_kalibr_target.yaml")
+    return bag
+
+
+def solver_with_board(folder, board):
     with open(os.path.join(ROOT, "config", "solver.yaml")) as f:
         solver = yaml.safe_load(f)
-    solver["board"] = {"kalibr_target": "my_kalibr_target.yaml"}  # relative to the config's folder
-    with open(tmp_path / "solver.yaml", "w") as f:
+    solver["board"] = board
+    with open(folder / "solver.yaml", "w") as f:
         yaml.safe_dump(solver, f)
+    return folder / "solver.yaml"
+
+
+def test_kalibr_aprilgrid_target_yaml_as_is_calibrates_the_rendered_rig(april_bag, tmp_path):
+    """calibrate_bag with `board: {kalibr_target: FILE}` pointing at the Kalibr target YAML the sim
+    rendered, copied unchanged: every image used, Kalibr's corner ids, cam0 -> cam1 within its 3 sigma."""
+    shutil.copy(KALIBR_TARGET, tmp_path / "my_kalibr_target.yaml")
+    config = solver_with_board(tmp_path, {"kalibr_target": "my_kalibr_target.yaml"})  # relative to the config
     out = tmp_path / "out"
-    rc, so = run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", bag, "--config",
-                  tmp_path / "solver.yaml", "--output", out, "--no-report"])
+    rc, so = run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", april_bag, "--config", config,
+                  "--output", out, "--no-report"])
     assert rc == 0, so[-3000:]
     cal = yaml.safe_load(open(out / "calibration.yaml"))
     assert cal["num_observations"] == 16, cal["num_observations"]
@@ -165,3 +176,18 @@ def test_kalibr_aprilgrid_target_yaml_as_is_calibrates_the_rendered_rig(tmp_path
     summary, _, worst = within_3_sigma(out / "calibration.yaml", APRILGRID_WORLD)
     print(summary)
     assert worst < 3.0, summary
+
+
+def test_a_kalibr_target_of_the_wrong_size_uses_nothing_wrongly(april_bag, tmp_path):
+    """The same bag with a Kalibr target YAML one tag column short (5 x 6 instead of 6 x 6): no view
+    is used with wrong ids; the images are refused with a reason that names the board."""
+    with open(KALIBR_TARGET) as f:
+        text = f.read()
+    (tmp_path / "wrong.yaml").write_text(re.sub(r"tagCols: 6", "tagCols: 5", text))
+    config = solver_with_board(tmp_path, {"kalibr_target": "wrong.yaml"})
+    out = tmp_path / "out"
+    rc, so = run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", april_bag, "--config", config,
+                  "--output", out, "--no-report"])
+    assert rc != 0, so[-3000:]
+    assert not (out / "calibration.yaml").exists()
+    assert "aprilgrid 5x6 tag36h11" in so, so[-3000:]

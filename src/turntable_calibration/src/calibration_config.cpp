@@ -161,11 +161,14 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
       const BoardSpec& a = c.placements[j].board;
       const BoardSpec& b = c.placements[i].board;
       if (a.sameBoard(b) || !a.sharesMarkerIds(b)) continue;
+      auto words = [](const BoardSpec& x) {
+        return x.describe() + (x.type == BoardType::kAprilGrid ? " (ids " + std::to_string(x.firstMarkerId()) + ".." +
+                                                                     std::to_string(x.lastMarkerId()) + ")"
+                                                               : std::string());
+      };
       fail(where, "placements[" + std::to_string(i - 1) + "]",
-           "the markers of placement '" + c.placements[i].name + "' (" + b.describe() + ", ids " +
-               std::to_string(b.firstMarkerId()) + "-" + std::to_string(b.lastMarkerId()) +
-               ") share ids with those of placement '" + c.placements[j].name + "' (" + a.describe() + ", ids " +
-               std::to_string(a.firstMarkerId()) + "-" + std::to_string(a.lastMarkerId()) +
+           "the markers of placement '" + c.placements[i].name + "' (" + words(b) +
+               ") share ids with those of placement '" + c.placements[j].name + "' (" + words(a) +
                "): every image is searched for every board and boards are told apart by their marker ids, so "
                "a marker could be taken for the other board's; give each ChArUco board its own id range "
                "(first_marker_id) or a dictionary of its own (two AprilGrids always share tag36h11 ids from 0)");

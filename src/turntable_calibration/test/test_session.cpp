@@ -364,8 +364,8 @@ cameras:
     EXPECT_NE(w.find("cfg.yaml: placements[0]"), std::string::npos) << w;
     EXPECT_NE(w.find("'near'"), std::string::npos) << w;
     EXPECT_NE(w.find("'wall'"), std::string::npos) << w;
-    EXPECT_NE(w.find("ids 0-183"), std::string::npos) << w;  // 23 x 16 squares: 184 markers
-    EXPECT_NE(w.find("ids 0-53"), std::string::npos) << w;   // 12 x 9: 54 markers
+    EXPECT_NE(w.find("ids 0..183"), std::string::npos) << w;  // 23 x 16 squares: 184 markers
+    EXPECT_NE(w.find("ids 0..53"), std::string::npos) << w;   // 12 x 9: 54 markers
   }
   // The same board moved (one print) is one board; a second board from id 184 on, another dictionary,
   // or a checkerboard beside it are told apart.
@@ -387,5 +387,6 @@ cameras:
   } catch (const FileFormatError& e) {
     EXPECT_NE(std::string(e.what()).find("'small'"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("'big'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("(ids 0..11)"), std::string::npos) << e.what();  // 4 x 3 tags
   }
 }
