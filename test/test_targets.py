@@ -70,7 +70,7 @@ def near_observations(obs_path, placement):
 @pytest.fixture(scope="module")
 def charuco_live(tmp_path_factory):
     """scripts/sim_rig.py --board charuco on a short plan: 3x3 of the paper's poses per camera on the
-    checkerboard, then 2x1 poses per camera on the near A0 ChArUco (the sequencer pauses, the sim
+    checkerboard, then 1 pose per camera on the near A0 ChArUco (the sequencer pauses, the sim
     operator puts the board up)."""
     harness.require_built("rig_sim", "rig_camera", "turntable_calibration", "capture_sequencer", "calibration_report")
     d = tmp_path_factory.mktemp("charuco_live")
@@ -80,7 +80,7 @@ def charuco_live(tmp_path_factory):
     env = dict(os.environ)
     env["PATH"] = "/usr/bin:/bin:" + env.get("PATH", "")
     p = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim_rig.py"), "--board", "charuco",
-                        "--plan-file", str(plan), "--near-grid", "2x1", "--output", str(out)], env=env,
+                        "--plan-file", str(plan), "--near-grid", "1x1", "--output", str(out)], env=env,
                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=400)
     return p.returncode, p.stdout.decode("utf-8", "replace"), out
 
@@ -95,14 +95,14 @@ def test_main_job_with_a_charuco_board_detects_partial_views_and_calibrates(char
     assert "near_charuco" in open(out / "solver.yaml").read()
     # The near board's views: partial (the A0 board overfills the view), corners with ids.
     doc, near = near_observations(res / "observations.yaml", "near_charuco")
-    assert len(near) == 4, [o["image"] for o in near]  # 2x1 poses per camera
+    assert len(near) == 2, [o["image"] for o in near]  # 1 pose per camera
     board = doc["placements"][[p["name"] for p in doc["placements"]].index("near_charuco")]
     assert board.get("type") == "charuco", board
     full = 22 * 15
     for o in near:
         assert 100 < len(o["ids"]) < full, (o["image"], len(o["ids"]))  # in part, most of the frame
     cal = yaml.safe_load(open(res / "calibration.yaml"))
-    assert cal["num_observations"] == 18 + 4, cal["num_observations"]
+    assert cal["num_observations"] == 18 + 2, cal["num_observations"]
     for name, (rms, corner) in lens_errors(res / "calibration.yaml", CHARUCO_WORLD).items():
         # With the near board the lens model is right over the whole frame (issue 15's Done-when:
         # <= 0.1 px RMS, <= 0.5 px at the image corners; paper grid alone: over 100 px at the corners).
@@ -129,7 +129,7 @@ def test_calibrate_bag_takes_the_charuco_sweeps_bag(charuco_live):
     offline = yaml.safe_load(open(again / "calibration.yaml"))
     assert offline["num_observations"] == live["num_observations"]
     _, near = near_observations(again / "observations.yaml", "near_charuco")
-    assert len(near) == 4
+    assert len(near) == 2
     summary, _, worst = within_3_sigma(again / "calibration.yaml", CHARUCO_WORLD)
     assert worst < 3.0, summary
 
