@@ -493,6 +493,9 @@ def main():
         seq_cmd = ["rosrun", "capture_sequencer", "sequencer"] + plan_argv + [
                    "--rig", rig_config, "--bag", os.path.join(args.output, "sweep.bag"), "--predict"]
         if args.near_placement:   # the sim operator moves the board when the sequencer pauses
+            # The sim camera renders a board that fills the frame with markers in several seconds
+            # (about 6 s for the A0 ChArUco on a loaded 2-core machine; the capture answers after it).
+            seq_cmd += ["--capture-timeout", "60"]
             start("sim_board_operator", ["rosrun", "rig_camera", "sim_board_operator",
                                          "--cameras", str(len(cams)), "--timeout", "30"])
         else:
