@@ -112,6 +112,8 @@ def test_main_job_with_a_charuco_board_detects_partial_views_and_calibrates(char
     assert worst < 3.0, summary
     # The report draws the partial views (coverage map, residuals) without complaint.
     assert (res / "report" / "index.html").is_file(), text[-3000:]
+    html = open(res / "report" / "index.html").read()
+    assert "ChArUco, 23 x 16 squares of 50.0 mm, DICT_5X5_1000 markers of 37.5 mm" in html  # the boards table
     for f in ("cam0_coverage.png", "cam1_residual_vectors.png", "cam0_errors.png"):
         assert (res / "report" / f).is_file(), f
 
