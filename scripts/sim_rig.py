@@ -295,6 +295,12 @@ def solver_config_for_world(args, world, near):
     elif "kalibr_target" in board:
         board["kalibr_target"] = os.path.join(base, board["kalibr_target"])
     solver["board"] = board
+    # The sim camera stamps its exposure before it renders, and renders a frame full of markers in
+    # seconds (the A0 ChArUco ~6 s, the AprilGrid 0.7-2 s here): delivery that late is the sim's, on
+    # one host with one clock, not a camera clock behind the turntable's.
+    clock = solver.get("clock") or {}
+    clock["max_latency_s"] = max(float(clock.get("max_latency_s", 0.5)), 30.0)
+    solver["clock"] = clock
     if near:
         wp = {p.get("name"): p for p in world.get("placements") or []}
         pls = solver.get("placements") or []
@@ -492,10 +498,12 @@ def main():
         rospy.Subscriber("/calibration/status", CalibrationStatus, on_status)
         seq_cmd = ["rosrun", "capture_sequencer", "sequencer"] + plan_argv + [
                    "--rig", rig_config, "--bag", os.path.join(args.output, "sweep.bag"), "--predict"]
-        if args.near_placement:   # the sim operator moves the board when the sequencer pauses
-            # The sim camera renders a board that fills the frame with markers in several seconds
-            # (about 6 s for the A0 ChArUco on a loaded 2-core machine; the capture answers after it).
+        if solver_config != args.calibration_config:
+            # Marker boards: the sim camera renders a board that fills the frame with markers in
+            # several seconds (about 6 s for the A0 ChArUco, 2 s for the AprilGrid on a loaded 2-core
+            # machine; the capture answers after it).
             seq_cmd += ["--capture-timeout", "60"]
+        if args.near_placement:   # the sim operator moves the board when the sequencer pauses
             start("sim_board_operator", ["rosrun", "rig_camera", "sim_board_operator",
                                          "--cameras", str(len(cams)), "--timeout", "30"])
         else:
