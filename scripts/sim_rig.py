@@ -44,6 +44,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
 CHARUCO_WORLD = os.path.join(ROOT, "config", "sim_world_charuco.yaml")
 APRILGRID_WORLD = os.path.join(ROOT, "config", "sim_world_aprilgrid.yaml")
+CHARUCO_SETTLE_DWELL_S = 0.6
 import turntable_calibration_py as tcp  # noqa: E402
 
 
@@ -402,6 +403,12 @@ def main():
     ap.add_argument("--near-distance-m", type=float, default=0.5,
                     help="where the operator is asked to put the near board (its centre on the turntable's "
                          "axis at this distance; the nominal rig's placement)")
+    ap.add_argument("--settle-dwell-s", type=float, default=None,
+                    help="the turntable's settle dwell (s; config settle.dwell_s) for this run, written into a "
+                         "copy of --turntable-config in the output folder (default: the config's; with "
+                         "--board charuco %g s: the sim turntable's ringing after a move, 30\" decaying with "
+                         "0.15 s, must be down to a tenth of an arcsecond for the near board's corners)"
+                         % CHARUCO_SETTLE_DWELL_S)
     ap.add_argument("--camera-netns", metavar="NAME",
                     help="run the camera nodes in this network namespace (a second host: a veth pair, "
                          "its own ROS_IP); needs --host-ip and --netns-ip, the two ends' addresses")
@@ -411,6 +418,8 @@ def main():
     if args.board == "charuco":
         args.sim_world = args.sim_world or CHARUCO_WORLD
         args.near_placement = args.near_placement or "near_charuco"
+        if args.settle_dwell_s is None:
+            args.settle_dwell_s = CHARUCO_SETTLE_DWELL_S
     elif args.board == "aprilgrid":
         args.sim_world = args.sim_world or APRILGRID_WORLD
     args.sim_world = os.path.abspath(args.sim_world or DEFAULT_WORLD)
@@ -475,8 +484,20 @@ def main():
         solver_config = solver_config_for_world(args, world, args.near_placement)
         if solver_config != args.calibration_config:
             print("[sim_rig] solver config for the sim world's boards: %s" % solver_config, flush=True)
+        turntable_config = args.turntable_config
+        if args.settle_dwell_s is not None:
+            with open(args.turntable_config) as f:
+                tt = yaml.safe_load(f)
+            tt.setdefault("settle", {})["dwell_s"] = float(args.settle_dwell_s)
+            turntable_config = os.path.join(args.output, "turntable.yaml")
+            with open(turntable_config, "w") as f:
+                f.write("# %s with settle.dwell_s %g (scripts/sim_rig.py --settle-dwell-s)\n"
+                        % (args.turntable_config, args.settle_dwell_s))
+                yaml.safe_dump(tt, f, sort_keys=False)
+            print("[sim_rig] turntable config with settle.dwell_s %g s: %s" % (args.settle_dwell_s, turntable_config),
+                  flush=True)
         start("turntable_driver", ["rosrun", "turntable_driver", "turntable_driver_node",
-                                   "_config:=" + args.turntable_config, "_backend:=sim",
+                                   "_config:=" + turntable_config, "_backend:=sim",
                                    "_sim_world:=" + args.sim_world])
         for c in cams:
             cmd = ["rosrun", "rig_camera", "camera_node", "_camera_name:=" + c, "_backend:=sim",
