@@ -15,9 +15,11 @@ on the checkerboard a second segment on its near, A0-size ChArUco board (placeme
 2x2 poses per camera at 1.5 deg around each camera's centred pose): the sequencer pauses between the
 segments and the sim operator (rig_camera sim_board_operator) puts the near board up; the calibration
 node detects its partial views with ids. --near-placement NAME does the same with any placement of
-the sim world given (--sim-world). The nominal rig (with the near placement added), the plan file
-and the solver configuration (with the near board's keys added from the sim world) are written to
-the output folder.
+the sim world given (--sim-world). With --board charuco the driver settles with a 0.6 s dwell
+(--settle-dwell-s). --board aprilgrid: the sim world config/sim_world_aprilgrid.yaml, whose board is
+a Kalibr target YAML as is. The nominal rig (with the near placement added), the plan file, the
+solver configuration (with the sim world's board keys) and the turntable configuration are written
+to the output folder.
 
 The plan options are the sequencer's own (capture_sequencer.plan_options), forwarded to it as given.
 
