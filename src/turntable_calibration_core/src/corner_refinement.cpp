@@ -13,11 +13,13 @@
 //
 // The per-corner 1-sigma is the fit's own: the covariance s² (JᵀJ)⁻¹ of c, with s² the residual
 // variance of the fit (image noise and what the model misses), per coordinate
-// sqrt(trace / 2). Solved by Ceres (Levenberg-Marquardt, analytic Jacobian), every corner of the
-// image an independent block of one problem.
+// sqrt(trace / 2). Solved per corner by Ceres' TinySolver (Levenberg-Marquardt on the dense 9x9
+// normal equations, analytic Jacobian): each corner stops when its own step is small, and the
+// transcendental part of the model (two erf and their derivatives per pixel) is computed once per
+// trial point, shared by the residual and the Jacobian passes at the same parameters.
 #include "turntable_calibration_core/detection.h"
 
-#include <ceres/ceres.h>
+#include <ceres/tiny_solver.h>
 #include <opencv2/imgproc.hpp>
 
 #include <Eigen/Dense>
@@ -49,45 +51,55 @@ inline void erfAndDerivative(double x, double* e, double* de) {
   *de = 1.1283791670955126 * g;
 }
 
-// The junction model's residuals, one per window pixel, with the analytic Jacobian.
-class JunctionCost : public ceres::CostFunction {
+// The junction model's residuals, one per window pixel, with the analytic Jacobian (column-major,
+// as ceres::TinySolver takes it). The erf values and derivatives of the last parameters are kept:
+// TinySolver evaluates the residuals at a trial point and, when it accepts the step, the
+// Jacobian at the same point.
+class JunctionModel {
  public:
-  JunctionCost(const std::vector<float>* dx, const std::vector<float>* dy, const std::vector<float>* v)
-      : dx_(dx), dy_(dy), v_(v) {
-    set_num_residuals(static_cast<int>(v->size()));
-    mutable_parameter_block_sizes()->push_back(kNumModelParams);
-  }
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = kNumModelParams };
 
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const double* p = parameters[0];
+  JunctionModel(const std::vector<float>* dx, const std::vector<float>* dy, const std::vector<float>* v)
+      : dx_(dx), dy_(dy), v_(v), e1_(v->size()), de1_(v->size()), e2_(v->size()), de2_(v->size()) {}
+
+  int NumResiduals() const { return static_cast<int>(v_->size()); }
+
+  bool operator()(const double* p, double* residuals, double* J) const {
     const double c1 = std::cos(p[2]), s1n = std::sin(p[2]), c2 = std::cos(p[3]), s2n = std::sin(p[3]);
     const double n1x = -s1n, n1y = c1, n2x = -s2n, n2y = c2;
     const double sigma = p[4], k = 1.0 / (M_SQRT2 * sigma);  // ±σ: the same model
-    double* J = jacobians && jacobians[0] ? jacobians[0] : nullptr;
     const size_t n = v_->size();
+    // The erf terms depend on the centre, the angles and σ only (p[0..4]).
+    const bool cached = valid_ && std::equal(p, p + 5, last_);
+    if (!cached) {
+      for (size_t i = 0; i < n; ++i) {
+        const double ex = (*dx_)[i] - p[0], ey = (*dy_)[i] - p[1];
+        erfAndDerivative((n1x * ex + n1y * ey) * k, &e1_[i], &de1_[i]);
+        erfAndDerivative((n2x * ex + n2y * ey) * k, &e2_[i], &de2_[i]);
+      }
+      std::copy(p, p + 5, last_);
+      valid_ = true;
+    }
     for (size_t i = 0; i < n; ++i) {
       const double x = (*dx_)[i], y = (*dy_)[i];
-      const double ex = x - p[0], ey = y - p[1];
-      const double u1 = n1x * ex + n1y * ey, u2 = n2x * ex + n2y * ey;
-      double E1, dE1, E2, dE2;
-      erfAndDerivative(u1 * k, &E1, &dE1);
-      erfAndDerivative(u2 * k, &E2, &dE2);
       const double G = 1.0 + p[7] * x + p[8] * y;
-      const double M = p[5] + p[6] * E1 * E2;
+      const double M = p[5] + p[6] * e1_[i] * e2_[i];
       residuals[i] = G * M - (*v_)[i];
       if (!J) continue;
-      double* row = J + i * kNumModelParams;
+      const double ex = x - p[0], ey = y - p[1];
+      const double u1 = n1x * ex + n1y * ey, u2 = n2x * ex + n2y * ey;
       const double gb = G * p[6];
-      const double A1 = gb * dE1 * k * E2, A2 = gb * E1 * dE2 * k;  // ∂r/∂u1, ∂r/∂u2
-      row[0] = -(A1 * n1x + A2 * n2x);
-      row[1] = -(A1 * n1y + A2 * n2y);
-      row[2] = A1 * (-c1 * ex - s1n * ey);
-      row[3] = A2 * (-c2 * ex - s2n * ey);
-      row[4] = -(A1 * u1 + A2 * u2) / sigma;
-      row[5] = G;
-      row[6] = G * E1 * E2;
-      row[7] = x * M;
-      row[8] = y * M;
+      const double A1 = gb * de1_[i] * k * e2_[i], A2 = gb * e1_[i] * de2_[i] * k;  // ∂r/∂u1, ∂r/∂u2
+      J[i] = -(A1 * n1x + A2 * n2x);
+      J[n + i] = -(A1 * n1y + A2 * n2y);
+      J[2 * n + i] = A1 * (-c1 * ex - s1n * ey);
+      J[3 * n + i] = A2 * (-c2 * ex - s2n * ey);
+      J[4 * n + i] = -(A1 * u1 + A2 * u2) / sigma;
+      J[5 * n + i] = G;
+      J[6 * n + i] = G * e1_[i] * e2_[i];
+      J[7 * n + i] = x * M;
+      J[8 * n + i] = y * M;
     }
     return true;
   }
@@ -96,6 +108,9 @@ class JunctionCost : public ceres::CostFunction {
   const std::vector<float>* dx_;
   const std::vector<float>* dy_;
   const std::vector<float>* v_;
+  mutable std::vector<double> e1_, de1_, e2_, de2_;
+  mutable double last_[5] = {0, 0, 0, 0, 0};
+  mutable bool valid_ = false;
 };
 
 // Smallest distance from corner k to its grid neighbours (the local square size in pixels).
@@ -147,17 +162,22 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
   std::vector<cv::Point2f> corners(hints.size());
   for (size_t k = 0; k < hints.size(); ++k) corners[k] = hints[k].uv;
   // Per corner: the window's pixels relative to the start point (grey levels scaled to [0, 1])
-  // and the model's parameters. All corners go into one Ceres problem (independent blocks), so
-  // the solver's set-up is paid once per image.
+  // and the model's parameters, each corner solved on its own.
   struct Window {
     std::vector<float> dx, dy, v;
     double p[kNumModelParams];
     int h = 0;
-    JunctionCost* cost = nullptr;
+    bool fit = false;
   };
   std::vector<Window> win(corners.size());
-  ceres::Problem::Options po;
-  ceres::Problem problem(po);
+  // TinySolver's termination: a step below 1e-6 of the parameters' norm (a few 1e-6 px of the
+  // centre); its function tolerance is absolute, on a cost of about 1e-3 (grey levels in [0, 1]).
+  ceres::TinySolver<JunctionModel> solver;
+  solver.options.max_num_iterations = 30;
+  solver.options.parameter_tolerance = 1e-6;
+  solver.options.function_tolerance = 1e-14;
+  solver.options.gradient_tolerance = 1e-12;
+  Eigen::Matrix<double, kNumModelParams, 1> x;
   for (size_t k = 0; k < corners.size(); ++k) {
     RefinedCorner& rc = out[k];
     Window& w = win[k];
@@ -192,7 +212,10 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
       Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
       Eigen::Vector2d b = Eigen::Vector2d::Zero();
       for (size_t i = 0; i < w.v.size(); ++i) {
-        const double e = std::erf((n1x * w.dx[i] + n1y * w.dy[i]) * k1) * std::erf((n2x * w.dx[i] + n2y * w.dy[i]) * k1);
+        double e1, e2, unused;
+        erfAndDerivative((n1x * w.dx[i] + n1y * w.dy[i]) * k1, &e1, &unused);
+        erfAndDerivative((n2x * w.dx[i] + n2y * w.dy[i]) * k1, &e2, &unused);
+        const double e = e1 * e2;
         const Eigen::Vector2d f(1.0, e);
         A += f * f.transpose();
         b += f * w.v[i];
@@ -205,47 +228,25 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
       p[5] = ab[0];
       p[6] = ab[1];
     }
-    w.cost = new JunctionCost(&w.dx, &w.dy, &w.v);
-    // No bounds (Ceres would add a line search to every step): a centre that leaves the middle
-    // of its window, or a blur of another scale than the window, is refused afterwards. The
-    // model depends on σ only through |σ|.
-    problem.AddResidualBlock(w.cost, nullptr, p);
-  }
-  if (problem.NumResidualBlocks() == 0) return out;
-  ceres::Solver::Options so;
-  // The normal equations are block-diagonal (9x9 per corner): conjugate gradients with the
-  // block-Jacobi preconditioner solve them exactly in one iteration.
-  so.linear_solver_type = ceres::CGNR;
-  so.preconditioner_type = ceres::JACOBI;
-  so.min_linear_solver_iterations = 1;
-  so.max_linear_solver_iterations = 5;
-  // The starts are within a pixel: a few steps reach the minimum; the centres are final when a
-  // step changes the parameters by less than 1e-7 of their norm.
-  so.max_num_iterations = 30;
-  so.logging_type = ceres::SILENT;
-  so.num_threads = 1;
-  so.function_tolerance = 1e-10;
-  so.parameter_tolerance = 1e-7;
-  so.gradient_tolerance = 1e-12;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  if (!summary.IsSolutionUsable()) {
-    for (size_t k = 0; k < out.size(); ++k)
-      if (win[k].cost) out[k].reason = "fit did not converge: " + summary.message;
-    return out;
+    // No bounds: a centre that leaves the middle of its window, or a blur of another scale than
+    // the window, is refused below. The model depends on σ only through |σ|.
+    const JunctionModel model(&w.dx, &w.dy, &w.v);
+    x = Eigen::Map<const Eigen::Matrix<double, kNumModelParams, 1>>(p);
+    solver.Solve(model, &x);
+    std::copy(x.data(), x.data() + kNumModelParams, p);
+    w.fit = solver.summary.status != ceres::TinySolver<JunctionModel>::HIT_MAX_ITERATIONS && x.allFinite();
+    if (!w.fit) rc.reason = "fit did not converge";
   }
   for (size_t k = 0; k < corners.size(); ++k) {
     Window& w = win[k];
     RefinedCorner& rc = out[k];
-    if (!w.cost) continue;
+    if (!w.fit) continue;
     const double* p = w.p;
     const int n = static_cast<int>(w.v.size());
     // Covariance of the centre: s² (JᵀJ)⁻¹ at the solution, s² the fit's residual variance.
     std::vector<double> res(n);
-    Eigen::Matrix<double, Eigen::Dynamic, kNumModelParams, Eigen::RowMajor> J(n, kNumModelParams);
-    const double* params[1] = {p};
-    double* jac[1] = {J.data()};
-    w.cost->Evaluate(params, res.data(), jac);
+    Eigen::Matrix<double, Eigen::Dynamic, kNumModelParams> J(n, kNumModelParams);
+    JunctionModel(&w.dx, &w.dy, &w.v)(p, res.data(), J.data());
     double sse = 0.0;
     for (double r : res) sse += r * r;
     const double s2 = sse / std::max(1, n - kNumModelParams);
