@@ -89,7 +89,7 @@ solver:
   projection_uncertainty_limit_px: 0.1    # warn where the projection's 1-sigma exceeds this (px; 0 = never)
 
 detection:
-  max_search_dimension: 480      # search on a copy reduced to this longer side (px), refine at full size
+  max_search_dimension: 960      # search on a copy reduced to this longer side (px), refine at full size
   min_contrast: 20.0             # grey levels: darker or flatter images are refused as too dark
   min_sharpness: 4.0             # grey levels per px at the corners: below this the image is refused as blurred
   fallback_classic: true         # fall back to findChessboardCorners + cornerSubPix

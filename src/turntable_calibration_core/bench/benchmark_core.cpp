@@ -167,6 +167,7 @@ void cornerAccuracy(int frames_per_case, int search_dimension, bool edge_only) {
             DetectionOptions o;
             o.refinement = m == 0 ? CornerRefinement::kCornerSubPix : CornerRefinement::kEdgeModel;
             o.classic_first = m == 3;  // before: SB first, as detection was
+            if (m == 0) o.max_search_dimension = 480;  // before: SB first on a 480-px copy, as detection was
             if (m == 3 && search_dimension > 0) o.max_search_dimension = search_dimension;
             const Detection d = detectCheckerboard(img, board, o);
             if (d.found) { uv = d.corners; sig = d.corner_sigmas; }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <map>
+#include <mutex>
 
 namespace turntable_calibration {
 
@@ -24,8 +25,15 @@ cv::Ptr<cv::aruco::Dictionary> predefinedDictionary(const std::string& name) {
   const auto& names = predefinedDictionaryNames();
   const auto it = std::find(names.begin(), names.end(), name);
   if (it == names.end()) return nullptr;
-  // The names are listed in the order of cv::aruco::PREDEFINED_DICTIONARY_NAME.
-  return cv::aruco::getPredefinedDictionary(static_cast<cv::aruco::PREDEFINED_DICTIONARY_NAME>(it - names.begin()));
+  // The names are listed in the order of cv::aruco::PREDEFINED_DICTIONARY_NAME. Each is built
+  // once (OpenCV builds it from its byte table on every call: ~1 ms for the large ones, paid per
+  // frame otherwise) and shared read-only by every detection thread.
+  static std::mutex mutex;
+  static std::map<std::string, cv::Ptr<cv::aruco::Dictionary>> built;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& d = built[name];
+  if (!d) d = cv::aruco::getPredefinedDictionary(static_cast<cv::aruco::PREDEFINED_DICTIONARY_NAME>(it - names.begin()));
+  return d;
 }
 
 }  // namespace detail

@@ -5,6 +5,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
 
@@ -37,10 +39,19 @@ namespace detail {
 std::string contrastRefusal(const cv::Mat& gray, double min_contrast) {
   cv::Mat small;
   cv::resize(gray, small, cv::Size(), 0.125, 0.125, cv::INTER_AREA);
-  std::vector<uchar> v(small.begin<uchar>(), small.end<uchar>());
-  if (v.empty()) return "image too small";
-  std::sort(v.begin(), v.end());
-  const double p1 = v[v.size() / 100], p99 = v[v.size() * 99 / 100];
+  const size_t n = small.total();
+  if (n == 0) return "image too small";
+  // The 1st and 99th percentiles of the grey levels (the sorted values at n/100 and 99n/100),
+  // from their histogram.
+  size_t hist[256] = {0};
+  for (auto it = small.begin<uchar>(); it != small.end<uchar>(); ++it) ++hist[*it];
+  auto at = [&](size_t idx) {
+    size_t cum = 0;
+    for (int g = 0; g < 256; ++g)
+      if ((cum += hist[g]) > idx) return static_cast<double>(g);
+    return 255.0;
+  };
+  const double p1 = at(n / 100), p99 = at(n * 99 / 100);
   if (p99 - p1 < min_contrast)
     return "image too dark or without contrast (grey levels " + std::to_string(int(p1)) + ".." +
            std::to_string(int(p99)) + ")";
@@ -66,6 +77,67 @@ double cornerSharpness(const cv::Mat& gray, const std::vector<cv::Point2f>& corn
     ++n;
   }
   return n > 0 ? sum / n : 0.0;
+}
+
+std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy, const std::vector<Eigen::Vector2d>& uv,
+                                    double pitch, const std::vector<double>& tol, int* dropped_off, int* unjudged) {
+  const size_t n = board_xy.size();
+  std::vector<char> alive(n, 1);
+  // Neighbours within 3.05 pitches, with their distance in pitches.
+  std::vector<std::vector<std::pair<size_t, double>>> near(n);
+  for (size_t j = 0; j < n; ++j)
+    for (size_t k = j + 1; k < n; ++k) {
+      const double d = (board_xy[k] - board_xy[j]).norm() / pitch;
+      if (d > 3.05) continue;
+      near[j].emplace_back(k, d);
+      near[k].emplace_back(j, d);
+    }
+  // The corner's distance from the prediction of its live neighbours; -1 when too few.
+  auto residual = [&](size_t j) {
+    std::vector<size_t> nb;
+    for (const double radius : {2.05, 3.05}) {
+      nb.clear();
+      for (const auto& [k, d] : near[j])
+        if (alive[k] && d <= radius) nb.push_back(k);
+      if (nb.size() >= 8) break;
+    }
+    if (nb.size() < 6) return -1.0;
+    Eigen::MatrixXd A(nb.size(), 6);
+    Eigen::MatrixXd Y(nb.size(), 2);
+    for (size_t r = 0; r < nb.size(); ++r) {
+      const Eigen::Vector2d d = (board_xy[nb[r]] - board_xy[j]) / pitch;
+      A.row(r) << 1.0, d.x(), d.y(), d.x() * d.x(), d.x() * d.y(), d.y() * d.y();
+      Y.row(r) = uv[nb[r]].transpose();
+    }
+    const Eigen::MatrixXd coef = A.colPivHouseholderQr().solve(Y);
+    return (coef.row(0).transpose() - uv[j]).norm();  // the model at d = 0
+  };
+  std::vector<double> res(n);
+  for (size_t j = 0; j < n; ++j) res[j] = residual(j);
+  int off = 0, lone = 0;
+  for (;;) {
+    double worst = 1.0;
+    size_t wj = n;
+    for (size_t j = 0; j < n; ++j)
+      if (alive[j] && res[j] >= 0 && res[j] / tol[j] > worst) {
+        worst = res[j] / tol[j];
+        wj = j;
+      }
+    if (wj == n) break;
+    alive[wj] = 0;
+    ++off;
+    for (const auto& [k, d] : near[wj])
+      if (alive[k]) res[k] = residual(k);
+  }
+  // Corners left without enough neighbours to be judged (isolated, or their neighbours dropped).
+  for (size_t j = 0; j < n; ++j)
+    if (alive[j] && res[j] < 0) {
+      alive[j] = 0;
+      ++lone;
+    }
+  if (dropped_off) *dropped_off = off;
+  if (unjudged) *unjudged = lone;
+  return alive;
 }
 
 }  // namespace detail
@@ -118,60 +190,102 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
   if (!det.reason.empty()) return det;
   const cv::Size pattern(board.cols, board.rows);
   const int longer = std::max(gray.cols, gray.rows);
-  double scale =
+  const double scale0 =
       (options.max_search_dimension > 0 && longer > options.max_search_dimension)
           ? static_cast<double>(longer) / options.max_search_dimension
           : 1.0;
-  // A board too small to be found on the reduced copy is searched for once more at twice its
-  // resolution (the common case, a board that fills a good part of the image, stays fast). The
-  // retry uses the sector-based detector only: the classic one, given a checkerboard of another
-  // size than configured, takes ~20 s on a 1280-px image.
-  std::vector<double> scales{scale};
-  if (scale > 1.5) scales.push_back(std::max(1.0, scale / 2.0));
-
+  // The search ladder, cheapest first (benchmark_core --section corners prints the times):
+  //  1. findChessboardCorners with global thresholds and the fast check on the search copy
+  //     (960 px by default: 2-7 ms, finds boards of squares down to ~25 px at full size);
+  //  2. the same at twice that resolution (up to full size) for smaller boards (~10 ms);
+  //  3. the same with adaptive thresholds (uneven light) on a copy of half the search size;
+  //  4. findChessboardCornersSB on that copy, then on the search copy (30-130 ms).
+  // Adaptive thresholds only on the small copy: given a checkerboard of another size than
+  // configured they cost 0.1 s at 480 px, 0.5 s at 640 px and over a minute at 960 px
+  // (OpenCV 4.6), where global thresholds give up within 8-23 ms at 960 px and ~45 ms at full size.
+  // A search whose corners do not fit a smooth grid (a corner at another junction) goes on to
+  // the next rung.
+  struct Rung {
+    bool sb;
+    int flags;
+    double scale;
+  };
+  std::vector<Rung> ladder;
+  {
+    const double coarse = std::min(2.0 * scale0, std::max(1.0, longer / 240.0));
+    const int global = cv::CALIB_CB_FAST_CHECK;
+    const int adaptive = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
+    auto sb = [&](double sc) {
+      ladder.push_back({true, cv::CALIB_CB_NORMALIZE_IMAGE | (sc > 1.0 ? 0 : cv::CALIB_CB_ACCURACY), sc});
+    };
+    if (options.fallback_classic && options.classic_first) {
+      ladder.push_back({false, global, scale0});
+      if (scale0 > 1.5) ladder.push_back({false, global, std::max(1.0, scale0 / 2.0)});
+      ladder.push_back({false, adaptive, coarse});
+    }
+    if (options.use_sector_based) {
+      if (coarse > scale0) sb(coarse);
+      sb(scale0);
+    }
+    if (options.fallback_classic && !options.classic_first) ladder.push_back({false, adaptive, coarse});
+  }
   std::vector<cv::Point2f> corners;
   bool found = false;
-  for (const double sc : scales) {
-    scale = sc;
-    cv::Mat search = gray;
-    if (scale > 1.0) cv::resize(gray, search, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
-    const bool retry = sc != scales.front();
-    const bool try_classic = options.fallback_classic && (!retry || !options.use_sector_based);
-    auto classic = [&] {
-      found = cv::findChessboardCorners(
-          search, pattern, corners,
-          cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
-      if (found) det.method = "classic";
-    };
-    if (try_classic && options.classic_first) classic();
-    if (!found && options.use_sector_based) {
-      const int flags = cv::CALIB_CB_NORMALIZE_IMAGE | (scale > 1.0 ? 0 : cv::CALIB_CB_ACCURACY);
-      found = cv::findChessboardCornersSB(search, pattern, corners, flags);
-      if (found) det.method = "sb";
-    }
-    if (!found && try_classic && !options.classic_first) classic();
-    if (found && static_cast<int>(corners.size()) == board.numCorners()) break;
-  }
-  if (!found || static_cast<int>(corners.size()) != board.numCorners()) {
-    det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
-                 " checkerboard found";
-    return det;
-  }
-  // Back to full-resolution coordinates (pixel centres at integers), then refine there.
-  if (scale > 1.0)
-    for (auto& p : corners) p = cv::Point2f((p.x + 0.5f) * scale - 0.5f, (p.y + 0.5f) * scale - 0.5f);
+  double scale = scale0;
   double min_spacing = 1e9;
-  for (int r = 0; r < board.rows; ++r)
-    for (int c = 0; c + 1 < board.cols; ++c)
-      min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[r * board.cols + c + 1] - corners[r * board.cols + c])));
-  for (int r = 0; r + 1 < board.rows; ++r)
-    for (int c = 0; c < board.cols; ++c)
-      min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[(r + 1) * board.cols + c] - corners[r * board.cols + c])));
-  if (det.method == "classic" || scale > 1.0) {
-    const int win = options.refine_half_window > 0 ? options.refine_half_window
-                                                   : std::clamp(static_cast<int>(0.3 * min_spacing), 2, 15);
-    cv::cornerSubPix(gray, corners, cv::Size(win, win), cv::Size(-1, -1),
-                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+  cv::Mat search;
+  double search_scale = 0.0;
+  int inconsistent_searches = 0;
+  for (const Rung& rung : ladder) {
+    scale = rung.scale;
+    if (scale != search_scale) {
+      search = gray;
+      if (scale > 1.0) cv::resize(gray, search, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
+      search_scale = scale;
+    }
+    corners.clear();
+    found = rung.sb ? cv::findChessboardCornersSB(search, pattern, corners, rung.flags)
+                    : cv::findChessboardCorners(search, pattern, corners, rung.flags);
+    if (!found || static_cast<int>(corners.size()) != board.numCorners()) {
+      found = false;
+      continue;
+    }
+    det.method = rung.sb ? "sb" : "classic";
+    // Back to full-resolution coordinates (pixel centres at integers), then refine there.
+    if (scale > 1.0)
+      for (auto& p : corners) p = cv::Point2f((p.x + 0.5f) * scale - 0.5f, (p.y + 0.5f) * scale - 0.5f);
+    min_spacing = 1e9;
+    for (int r = 0; r < board.rows; ++r)
+      for (int c = 0; c + 1 < board.cols; ++c)
+        min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[r * board.cols + c + 1] - corners[r * board.cols + c])));
+    for (int r = 0; r + 1 < board.rows; ++r)
+      for (int c = 0; c < board.cols; ++c)
+        min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[(r + 1) * board.cols + c] - corners[r * board.cols + c])));
+    if (!rung.sb || scale > 1.0) {
+      const int win = options.refine_half_window > 0 ? options.refine_half_window
+                                                     : std::clamp(static_cast<int>(0.3 * min_spacing), 2, 15);
+      cv::cornerSubPix(gray, corners, cv::Size(win, win), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+    }
+    // Coarse grid check: every corner within 10 % of a square (at least 2 px) of the smooth map
+    // of its neighbours.
+    std::vector<Eigen::Vector2d> P(corners.size()), Q(corners.size());
+    for (size_t i = 0; i < corners.size(); ++i) {
+      P[i] = Eigen::Vector2d(static_cast<double>(i % board.cols), static_cast<double>(i / board.cols));
+      Q[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
+    }
+    int off = 0;
+    detail::consistentCorners(P, Q, 1.0, std::vector<double>(P.size(), std::max(2.0, 0.1 * min_spacing)), &off, nullptr);
+    if (off == 0) break;
+    ++inconsistent_searches;
+    found = false;
+  }
+  if (!found) {
+    det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) + " checkerboard found";
+    if (inconsistent_searches > 0)
+      det.reason += " (" + std::to_string(inconsistent_searches) +
+                    " searches found one whose corners do not fit a smooth grid: not used)";
+    return det;
   }
   // Handedness: with x along the columns and y along the rows the board's printed face is seen
   // from the front when (x-direction × y-direction) points into the image (positive in pixel
@@ -243,8 +357,9 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
                  std::to_string(options.min_sharpness) + ")";
     return det;
   }
-  det.found = true;
-  det.corners.reserve(corners.size());
+  std::vector<Eigen::Vector2d> uv(corners.size());
+  std::vector<double> sigma;
+  for (size_t i = 0; i < corners.size(); ++i) uv[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
   if (options.refinement == CornerRefinement::kEdgeModel) {
     const auto refined = refineCornersEdgeModel(gray, corners, board.cols, board.rows, options.model_half_window);
     std::vector<double> sigmas;
@@ -256,16 +371,40 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
       fallback = 3.0 * sigmas[sigmas.size() / 2];
     }
     for (size_t i = 0; i < refined.size(); ++i) {
-      det.corners.push_back(refined[i].uv);
-      det.corner_sigmas.push_back(refined[i].converged ? refined[i].sigma : fallback);
+      uv[i] = refined[i].uv;
+      sigma.push_back(refined[i].converged ? refined[i].sigma : fallback);
       det.refinement_failures += !refined[i].converged;
-      det.ids.push_back(static_cast<int>(i));
     }
-    return det;
   }
-  for (size_t i = 0; i < corners.size(); ++i) {
-    det.corners.emplace_back(corners[i].x, corners[i].y);
+  // Local consistency of the refined corners (detail::consistentCorners, as for the marker
+  // boards): a corner more than 0.5 px, or 1.5 % of its square in pixels, off the smooth map of
+  // its neighbours is not used (its id is left out).
+  std::vector<char> alive(uv.size(), 1);
+  {
+    std::vector<Eigen::Vector2d> P(uv.size());
+    std::vector<double> tol(uv.size());
+    for (size_t i = 0; i < uv.size(); ++i) {
+      const int r = static_cast<int>(i) / board.cols, c = static_cast<int>(i) % board.cols;
+      P[i] = Eigen::Vector2d(c, r);
+      double sq = 1e9;
+      if (c > 0) sq = std::min(sq, (uv[i] - uv[i - 1]).norm());
+      if (c + 1 < board.cols) sq = std::min(sq, (uv[i] - uv[i + 1]).norm());
+      if (r > 0) sq = std::min(sq, (uv[i] - uv[i - board.cols]).norm());
+      if (r + 1 < board.rows) sq = std::min(sq, (uv[i] - uv[i + board.cols]).norm());
+      tol[i] = std::max(0.5, 0.015 * sq);
+    }
+    int off = 0, lone = 0;
+    alive = detail::consistentCorners(P, uv, 1.0, tol, &off, &lone);
+    if (off + lone > 0)
+      det.warnings.push_back(std::to_string(off + lone) +
+                             " corners off the local fit of their neighbours (by more than 0.5 px or 1.5 % of the square): not used");
+  }
+  det.found = true;
+  for (size_t i = 0; i < uv.size(); ++i) {
+    if (!alive[i]) continue;
+    det.corners.push_back(uv[i]);
     det.ids.push_back(static_cast<int>(i));
+    if (!sigma.empty()) det.corner_sigmas.push_back(sigma[i]);
   }
   return det;
 }
@@ -326,7 +465,26 @@ std::vector<BoardDetection> detectBoards(const cv::Mat& image, const std::vector
     // Paint the board over: its outline is the corner grid extended by 1.5 squares (the outer
     // ring of squares and part of the margin), extrapolated with the local square steps.
     const int C = boards[b].cols, R = boards[b].rows;
-    auto at = [&](int r, int c) { return det.corners[r * C + c]; };
+    // The grid of every corner, those left out by the consistency check from the homography of
+    // those found.
+    std::vector<Eigen::Vector2d> grid(static_cast<size_t>(C) * R);
+    {
+      std::vector<cv::Point2f> from, to;
+      for (size_t i = 0; i < det.ids.size(); ++i) {
+        from.emplace_back(static_cast<float>(det.ids[i] % C), static_cast<float>(det.ids[i] / C));
+        to.emplace_back(static_cast<float>(det.corners[i].x()), static_cast<float>(det.corners[i].y()));
+      }
+      const cv::Mat Hg = det.ids.size() < grid.size() ? cv::findHomography(from, to, 0) : cv::Mat();
+      for (size_t i = 0; i < det.ids.size(); ++i) grid[det.ids[i]] = det.corners[i];
+      if (!Hg.empty())
+        for (int id = 0; id < C * R; ++id) {
+          if (std::find(det.ids.begin(), det.ids.end(), id) != det.ids.end()) continue;
+          std::vector<cv::Point2f> q{cv::Point2f(static_cast<float>(id % C), static_cast<float>(id / C))}, out;
+          cv::perspectiveTransform(q, out, Hg);
+          grid[id] = Eigen::Vector2d(out[0].x, out[0].y);
+        }
+    }
+    auto at = [&](int r, int c) { return grid[r * C + c]; };
     auto outer = [&](int r, int c, int dr, int dc) {  // (dr, dc): outward directions
       const Eigen::Vector2d along_c = at(r, c) - at(r, c - dc);
       const Eigen::Vector2d along_r = at(r, c) - at(r - dr, c);

@@ -1,6 +1,7 @@
 // Shared steps of the board detectors (core-internal).
 #pragma once
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 #include <string>
@@ -13,6 +14,16 @@ namespace detail {
 std::string contrastRefusal(const cv::Mat& gray, double min_contrast);
 /// Mean of the largest gradient magnitude in a small window at each corner (grey levels / px).
 double cornerSharpness(const cv::Mat& gray, const std::vector<cv::Point2f>& corners, double min_spacing);
+
+/// Local consistency of the corners of one board view. Each corner is predicted by a quadratic
+/// map board -> image (6 coefficients per coordinate: perspective and lens over a patch) fitted
+/// to its neighbours within 2.05 `pitch` of it on the board (within 3.05 pitches where fewer
+/// than 8 are that near, e.g. at the board's corners; at least 6); the corner furthest beyond
+/// its tolerance (tol[j], px) is dropped and its neighbours judged again, until every corner
+/// left is within its tolerance. A corner with fewer than 6 neighbours within 3.05 pitches
+/// cannot be judged and is dropped too (counted in *unjudged). Returns 1 for the corners kept.
+std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy, const std::vector<Eigen::Vector2d>& uv,
+                                    double pitch, const std::vector<double>& tol, int* dropped_off, int* unjudged);
 
 }  // namespace detail
 }  // namespace turntable_calibration

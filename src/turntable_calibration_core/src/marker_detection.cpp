@@ -17,10 +17,19 @@ namespace turntable_calibration {
 
 namespace {
 
-cv::Ptr<cv::aruco::DetectorParameters> markerParameters(int border_bits) {
+// threshold_window > 0: one adaptive threshold of that window (px) instead of OpenCV's three
+// (3, 13 and 23 px), each of which costs a thresholding and a contour search of the image.
+// Measured (benchmark_core's renders, 1920x1080): a 3-px window alone finds every marker the
+// three find, and more on AprilGrids, whose tags touch the black gap squares at their corners
+// (the larger windows merge them: 0-16 of 36 tags at full resolution against 35-36).
+cv::Ptr<cv::aruco::DetectorParameters> markerParameters(int border_bits, int threshold_window) {
   auto p = cv::aruco::DetectorParameters::create();
   p->markerBorderBits = border_bits;
   p->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;  // refined below, per board corner
+  if (threshold_window > 0) {
+    p->adaptiveThreshWinSizeMin = threshold_window;
+    p->adaptiveThreshWinSizeMax = threshold_window;
+  }
   return p;
 }
 
@@ -29,10 +38,11 @@ struct FoundMarker {
   std::array<cv::Point2f, 4> uv;
 };
 
-std::vector<FoundMarker> findMarkers(const cv::Mat& gray, const cv::Ptr<cv::aruco::Dictionary>& dict, int border_bits) {
+std::vector<FoundMarker> findMarkers(const cv::Mat& gray, const cv::Ptr<cv::aruco::Dictionary>& dict, int border_bits,
+                                     int threshold_window = 0) {
   std::vector<std::vector<cv::Point2f>> corners;
   std::vector<int> ids;
-  cv::aruco::detectMarkers(gray, dict, corners, ids, markerParameters(border_bits));
+  cv::aruco::detectMarkers(gray, dict, corners, ids, markerParameters(border_bits, threshold_window));
   std::vector<FoundMarker> out;
   for (size_t i = 0; i < ids.size(); ++i) {
     FoundMarker m{ids[i], {}};
@@ -87,19 +97,23 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
 
   const auto dict = detail::predefinedDictionary(board.markerDictionary());
   const int border = board.markerBorderBits();
-  // The markers are searched for on a copy reduced to a longer side of twice the checkerboard's
-  // search size (960 px by default: the adaptive thresholds are the cost), and at full
-  // resolution when none of the board's is found there; their corners are only the start of the
+  // ChArUco markers are searched for on a copy reduced to a longer side of the checkerboard's
+  // search size, at least 960 px (the thresholding and contour search are the cost), and at full resolution when none of the board's is found there; AprilGrid tags at full
+  // resolution (on the 960-px copy the 3-px threshold window loses tags of under ~50 px: 5-11 of
+  // 36 at 1.6 m, all 36 at full size, 9-15 ms). The corners found are only the start of the
   // refinement at full resolution.
+  const int window = 3;
   std::vector<FoundMarker> all;
   {
     const int longer = std::max(gray.cols, gray.rows);
-    const int target = options.max_search_dimension > 0 ? std::max(960, 2 * options.max_search_dimension) : 0;
+    const int target = options.max_search_dimension > 0 && board.type == BoardType::kCharuco
+                           ? std::max(960, options.max_search_dimension)
+                           : 0;
     const double scale = target > 0 && longer > 1.25 * target ? static_cast<double>(longer) / target : 1.0;
     if (scale > 1.0) {
       cv::Mat small;
       cv::resize(gray, small, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
-      all = findMarkers(small, dict, border);
+      all = findMarkers(small, dict, border, window);
       for (auto& m : all)
         for (auto& p : m.uv) p = cv::Point2f(static_cast<float>((p.x + 0.5) * scale - 0.5), static_cast<float>((p.y + 0.5) * scale - 0.5));
       const int first_id = board.type == BoardType::kCharuco ? board.first_marker_id : 0;
@@ -107,7 +121,7 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
         return m.id >= first_id && m.id < first_id + board.numMarkers();
       });
       if (!any) {
-        all = findMarkers(gray, dict, border);
+        all = findMarkers(gray, dict, border, window);
       } else {
         // The corners of the reduced copy are good to a pixel or two there: cornerSubPix at full
         // resolution, in a window inside the marker's outer bit, before the layout check relies
@@ -127,7 +141,7 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
         }
       }
     } else {
-      all = findMarkers(gray, dict, border);
+      all = findMarkers(gray, dict, border, window);
     }
   }
   const int first = board.type == BoardType::kCharuco ? board.first_marker_id : 0;
@@ -166,7 +180,7 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
       cv::Mat mirrored;
       cv::flip(gray, mirrored, 1);
       int mirrored_own = 0;
-      for (const auto& m : findMarkers(mirrored, dict, border)) mirrored_own += (m.id >= first && m.id <= last);
+      for (const auto& m : findMarkers(mirrored, dict, border, window)) mirrored_own += (m.id >= first && m.id <= last);
       if (mirrored_own > 0) {
         det.reason += "; " + std::to_string(mirrored_own) +
                       " of its markers read in the MIRRORED image: the print is mirrored (or seen through "
@@ -177,7 +191,7 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
           const auto d = detail::predefinedDictionary(other);
           // Dictionaries of the same bit size share codes: those say little about the print.
           if (d->markerSize == dict->markerSize) continue;
-          const std::vector<FoundMarker> f = findMarkers(gray, d, border);
+          const std::vector<FoundMarker> f = findMarkers(gray, d, border, window);
           if (f.size() >= 3) {
             det.reason += "; " + std::to_string(f.size()) + " markers of " + other +
                           " found instead: is the board's dictionary " + other + " rather than " +
@@ -304,9 +318,26 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
         }
       }
       if (b.empty()) continue;
-      const cv::Mat Hm = robustHomography(b, u, std::max(1.0, 0.05 * cv::norm(u[0] - u[1])));
       const Eigen::Vector3d P = board.cornerPosition(id);
-      Start s{id, apply(Hm, P.head<2>()), 0, 0, 0, {}};
+      const double tol = std::max(1.0, 0.05 * cv::norm(u[0] - u[1]));
+      // Each marker's own homography (from its 4 corners) predicts the corner; where they agree
+      // within the tolerance their mean is the start (the common case, no fit), otherwise the
+      // robust fit of all their corners decides.
+      std::vector<int> adjacent;
+      for (const auto& [dx, dy] : {std::pair<int, int>{0, 0}, {1, 0}, {0, 1}, {1, 1}}) {
+        const auto it = square_marker.find({c + dx, r + dy});
+        if (it != square_marker.end() && seen.count(it->second)) adjacent.push_back(it->second);
+      }
+      cv::Point2f mean(0, 0), lo(1e9f, 1e9f), hi(-1e9f, -1e9f);
+      for (const int a : adjacent) {
+        const cv::Point2f q = apply(H.at(a), P.head<2>());
+        mean += q / static_cast<float>(adjacent.size());
+        lo = cv::Point2f(std::min(lo.x, q.x), std::min(lo.y, q.y));
+        hi = cv::Point2f(std::max(hi.x, q.x), std::max(hi.y, q.y));
+      }
+      const bool agree = adjacent.size() == 1 || cv::norm(hi - lo) < tol;
+      const cv::Mat Hm = agree ? H.at(adjacent.front()) : robustHomography(b, u, tol);
+      Start s{id, agree ? mean : apply(Hm, P.head<2>()), 0, 0, 0, {}};
       s.predicted = s.uv;
       s.clean_px = clean * directions(Hm, P.head<2>(), board.square_size, &s);
       starts.push_back(s);
@@ -327,7 +358,13 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
           u.push_back(mj.uv[k]);
         }
       }
-      const cv::Mat Hm = robustHomography(b, u, std::max(1.0, 0.05 * cv::norm(m.uv[0] - m.uv[1])));
+      // The tag's own homography when it predicts its neighbours' corners within the tolerance
+      // (the common case, no fit), otherwise the robust fit of them all.
+      const double tol = std::max(1.0, 0.05 * cv::norm(m.uv[0] - m.uv[1]));
+      bool agree = true;
+      for (size_t i = 0; i < b.size() && agree; ++i)
+        agree = cv::norm(apply(H.at(id), Eigen::Vector2d(b[i].x, b[i].y)) - u[i]) < tol;
+      const cv::Mat Hm = agree ? H.at(id) : robustHomography(b, u, tol);
       for (int k = 0; k < 4; ++k) {
         // The detector's own corner is the start (the fit's prediction as the start put corners
         // at other junctions in rendered paper-plan views); the fit gives the edge directions
@@ -389,58 +426,34 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
   }
   if (moved > 0)
     det.warnings.push_back(std::to_string(moved) + " corners refined to more than 3/4 of their junction's clean radius from where the markers put them: not used");
-  // Local consistency: every corner must lie within 0.5 px of a quadratic map (board -> image,
-  // 6 coefficients per coordinate: perspective and lens over a patch) fitted to its neighbours
-  // within 2.05 corner pitches (at least 8 of them); the worst outlier is dropped until none is
-  // left. A corner the refinement took to another junction is not used.
+  // Local consistency (detail::consistentCorners): every corner must lie within 0.5 px of the
+  // quadratic map fitted to its neighbours, or 1.5 % of the local corner pitch in pixels where
+  // the board is large in the image (the quadratic's neglected terms grow with the patch; a
+  // corner at another junction is off by a marker bit or more). A corner the refinement took to
+  // another junction, or one without enough neighbours to be judged, is not used.
   {
     const double corner_pitch = board.type == BoardType::kAprilGrid ? 0.5 * (1.0 + board.tag_spacing) * board.square_size
                                                                      : board.square_size;
-    std::vector<char> alive(order.size(), 1);
-    std::vector<Eigen::Vector2d> P(order.size());
-    for (size_t j = 0; j < order.size(); ++j) P[j] = board.cornerPosition(order[j].first).head<2>();
-    auto residual = [&](size_t j) {
-      std::vector<size_t> nb;
-      for (size_t k = 0; k < order.size(); ++k)
-        if (k != j && alive[k] && (P[k] - P[j]).norm() <= 2.05 * corner_pitch) nb.push_back(k);
-      if (nb.size() < 8) return -1.0;  // too few neighbours to judge
-      Eigen::MatrixXd A(nb.size(), 6);
-      Eigen::MatrixXd Y(nb.size(), 2);
-      for (size_t r = 0; r < nb.size(); ++r) {
-        const Eigen::Vector2d d = (P[nb[r]] - P[j]) / corner_pitch;
-        A.row(r) << 1.0, d.x(), d.y(), d.x() * d.x(), d.x() * d.y(), d.y() * d.y();
-        Y.row(r) = uv[order[nb[r]].second].transpose();
-      }
-      const Eigen::MatrixXd coef = A.colPivHouseholderQr().solve(Y);
-      return (coef.row(0).transpose() - uv[order[j].second]).norm();  // the model at d = 0
-    };
-    // Tolerance: 0.5 px, or 1.5 % of the local corner pitch in pixels where the board is large
-    // in the image (the quadratic's neglected terms grow with the patch; a corner at another
-    // junction is off by a marker bit or more).
     const double clean_m = board.type == BoardType::kCharuco
                                ? 0.5 * (board.square_size - board.marker_size)
                                : std::min(0.2 * board.square_size, board.tag_spacing * board.square_size);
-    int dropped_inconsistent = 0;
-    for (;;) {
-      double worst = 0.0;
-      size_t wj = order.size();
-      for (size_t j = 0; j < order.size(); ++j) {
-        if (!alive[j]) continue;
-        const double pitch_px = kept[order[j].second].clean_px * corner_pitch;
-        const double tol = std::max(0.5, 0.015 * pitch_px / clean_m * 1.0);
-        const double r = residual(j);
-        if (r > tol && r / tol > worst) {
-          worst = r / tol;
-          wj = j;
-        }
-      }
-      if (wj == order.size()) break;
-      alive[wj] = 0;
-      ++dropped_inconsistent;
+    std::vector<Eigen::Vector2d> P(order.size()), Q(order.size());
+    std::vector<double> tol(order.size());
+    for (size_t j = 0; j < order.size(); ++j) {
+      P[j] = board.cornerPosition(order[j].first).head<2>();
+      Q[j] = uv[order[j].second];
+      const double pitch_px = kept[order[j].second].clean_px * corner_pitch;
+      tol[j] = std::max(0.5, 0.015 * pitch_px / clean_m);
     }
-    if (dropped_inconsistent > 0) {
-      det.warnings.push_back(std::to_string(dropped_inconsistent) +
+    int off = 0, lone = 0;
+    const std::vector<char> alive = detail::consistentCorners(P, Q, corner_pitch, tol, &off, &lone);
+    if (off > 0)
+      det.warnings.push_back(std::to_string(off) +
                              " corners off the local fit of their neighbours (by more than 0.5 px or 1.5 % of the corner pitch): not used");
+    if (lone > 0)
+      det.warnings.push_back(std::to_string(lone) +
+                             " corners without 6 neighbours within 3 corner pitches to check them against: not used");
+    if (off + lone > 0) {
       std::vector<std::pair<int, size_t>> kept_order;
       for (size_t j = 0; j < order.size(); ++j)
         if (alive[j]) kept_order.push_back(order[j]);

@@ -20,16 +20,19 @@ enum class CornerRefinement {
 };
 
 struct DetectionOptions {
-  // The search runs on a copy reduced so that its longer side is at most this many pixels;
-  // the corners are then refined at full resolution. 0 = search at full resolution. A board not
-  // found there is searched for once more at twice that resolution (small or distant boards).
-  // The corners are refined at full resolution either way (benchmark_core prints the times).
-  int max_search_dimension = 480;
-  bool use_sector_based = true;  // cv::findChessboardCornersSB
+  // The checkerboard search runs on a copy reduced so that its longer side is at most this many
+  // pixels (ChArUco markers on one of at least 960 px, AprilGrid tags at full size); 0 = at full
+  // resolution. A board not found there is searched for once more at twice that resolution
+  // (small or distant boards), then with adaptive thresholds and by the sector-based detector
+  // on a copy of half the size (detectCheckerboard). The corners are refined at full resolution
+  // either way (benchmark_core prints the times).
+  int max_search_dimension = 960;
+  bool use_sector_based = true;  // cv::findChessboardCornersSB, the last resort
   bool fallback_classic = true;  // cv::findChessboardCorners (fast check) + cornerSubPix
-  // Which search goes first on the reduced copy: the classic one (~3 ms on a 480-px copy,
-  // against ~30 ms for SB; SB runs when it fails) or SB. Either way the corners are refined at
-  // full resolution, so the search's own accuracy does not matter.
+  // Which search goes first: the classic one (2-10 ms a 1080p frame, global then adaptive
+  // thresholds) with SB after it, or SB (30-130 ms) with the adaptive classic one after it.
+  // Either way the corners are refined at full resolution, so the search's own accuracy does
+  // not matter.
   bool classic_first = true;
   // Half-size of the cornerSubPix window in pixels (0 = from the square size in the image).
   int refine_half_window = 0;
