@@ -170,11 +170,12 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     bool fit = false;
   };
   std::vector<Window> win(corners.size());
-  // TinySolver's termination: a step below 1e-6 of the parameters' norm (a few 1e-6 px of the
-  // centre); its function tolerance is absolute, on a cost of about 1e-3 (grey levels in [0, 1]).
+  // TinySolver's termination: a step below 1e-5 of the parameters' norm (a few 1e-5 px of the
+  // centre; 1e-6 and 1e-7 gave the same corners to 1e-4 px, one more iteration each); its
+  // function tolerance is absolute, on a cost of about 1e-3 (grey levels in [0, 1]).
   ceres::TinySolver<JunctionModel> solver;
   solver.options.max_num_iterations = 30;
-  solver.options.parameter_tolerance = 1e-6;
+  solver.options.parameter_tolerance = 1e-5;
   solver.options.function_tolerance = 1e-14;
   solver.options.gradient_tolerance = 1e-12;
   Eigen::Matrix<double, kNumModelParams, 1> x;

@@ -110,7 +110,21 @@ std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy
       Y.row(r) = uv[nb[r]].transpose();
     }
     const Eigen::MatrixXd coef = A.colPivHouseholderQr().solve(Y);
-    return (coef.row(0).transpose() - uv[j]).norm();  // the model at d = 0
+    const double quadratic = (coef.row(0).transpose() - uv[j]).norm();  // the model at d = 0
+    if (quadratic <= tol[j]) return quadratic;
+    // Beyond it: the homography of the same neighbours, exact for perspective, which a quadratic
+    // extrapolated to a corner at the board's edge of a strongly tilted view is not (OpenCV's
+    // left02.jpg: 2-5 px off at the edge squares of 28 px); a corner must be off both.
+    std::vector<cv::Point2f> from, to;
+    for (const size_t k : nb) {
+      from.emplace_back(static_cast<float>(board_xy[k].x()), static_cast<float>(board_xy[k].y()));
+      to.emplace_back(static_cast<float>(uv[k].x()), static_cast<float>(uv[k].y()));
+    }
+    const cv::Mat H = cv::findHomography(from, to, 0);
+    if (H.empty()) return quadratic;
+    std::vector<cv::Point2f> q{cv::Point2f(static_cast<float>(board_xy[j].x()), static_cast<float>(board_xy[j].y()))}, out;
+    cv::perspectiveTransform(q, out, H);
+    return std::min(quadratic, (Eigen::Vector2d(out[0].x, out[0].y) - uv[j]).norm());
   };
   std::vector<double> res(n);
   for (size_t j = 0; j < n; ++j) res[j] = residual(j);
@@ -267,15 +281,16 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
       cv::cornerSubPix(gray, corners, cv::Size(win, win), cv::Size(-1, -1),
                        cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
     }
-    // Coarse grid check: every corner within 10 % of a square (at least 2 px) of the smooth map
-    // of its neighbours.
+    // Coarse grid check: every corner within 30 % of a square (at least 2 px) of the smooth map
+    // of its neighbours (a corner at another junction is a square off; the edge corners of a
+    // strongly tilted and distorted real view, OpenCV's left02.jpg, are up to 17 % off the map).
     std::vector<Eigen::Vector2d> P(corners.size()), Q(corners.size());
     for (size_t i = 0; i < corners.size(); ++i) {
       P[i] = Eigen::Vector2d(static_cast<double>(i % board.cols), static_cast<double>(i / board.cols));
       Q[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
     }
     int off = 0;
-    detail::consistentCorners(P, Q, 1.0, std::vector<double>(P.size(), std::max(2.0, 0.1 * min_spacing)), &off, nullptr);
+    detail::consistentCorners(P, Q, 1.0, std::vector<double>(P.size(), std::max(2.0, 0.3 * min_spacing)), &off, nullptr);
     if (off == 0) break;
     ++inconsistent_searches;
     found = false;
@@ -377,8 +392,10 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
     }
   }
   // Local consistency of the refined corners (detail::consistentCorners, as for the marker
-  // boards): a corner more than 0.5 px, or 1.5 % of its square in pixels, off the smooth map of
-  // its neighbours is not used (its id is left out).
+  // boards): a corner the refinement took more than a fifth of its square (at least 1 px) off
+  // the smooth map of its neighbours is not used (its id is left out). Looser than the marker
+  // boards' 1.5 %: the whole grid was found by the search and checked above, and real lenses
+  // bend the edge rows of a tilted view by more (left02.jpg: up to 17 % of a square).
   std::vector<char> alive(uv.size(), 1);
   {
     std::vector<Eigen::Vector2d> P(uv.size());
@@ -391,13 +408,13 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
       if (c + 1 < board.cols) sq = std::min(sq, (uv[i] - uv[i + 1]).norm());
       if (r > 0) sq = std::min(sq, (uv[i] - uv[i - board.cols]).norm());
       if (r + 1 < board.rows) sq = std::min(sq, (uv[i] - uv[i + board.cols]).norm());
-      tol[i] = std::max(0.5, 0.015 * sq);
+      tol[i] = std::max(1.0, 0.2 * sq);
     }
     int off = 0, lone = 0;
     alive = detail::consistentCorners(P, uv, 1.0, tol, &off, &lone);
     if (off + lone > 0)
       det.warnings.push_back(std::to_string(off + lone) +
-                             " corners off the local fit of their neighbours (by more than 0.5 px or 1.5 % of the square): not used");
+                             " corners off the local fit of their neighbours (by more than a fifth of a square): not used");
   }
   det.found = true;
   for (size_t i = 0; i < uv.size(); ++i) {

@@ -344,27 +344,15 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
     }
   } else {
     const double clean = std::min(0.2 * board.square_size, board.tag_spacing * board.square_size);
-    // Each tag's corners from the homography of the tag and its detected neighbours (RANSAC: a
-    // tag corner of the detector can be pixels off where the tag touches its gap squares).
+    // Each tag's corners, as the detector found them.
     for (const auto& [id, m] : seen) {
       const BoardMarker& bm = layout[id - first];
-      const Eigen::Vector2d c0 = 0.25 * (bm.corners[0] + bm.corners[1] + bm.corners[2] + bm.corners[3]);
-      std::vector<cv::Point2f> b, u;
-      for (const auto& [jd, mj] : seen) {
-        const BoardMarker& bj = layout[jd - first];
-        if ((0.25 * (bj.corners[0] + bj.corners[1] + bj.corners[2] + bj.corners[3]) - c0).norm() > 1.5 * pitch) continue;
-        for (int k = 0; k < 4; ++k) {
-          b.emplace_back(static_cast<float>(bj.corners[k].x()), static_cast<float>(bj.corners[k].y()));
-          u.push_back(mj.uv[k]);
-        }
-      }
-      // The tag's own homography when it predicts its neighbours' corners within the tolerance
-      // (the common case, no fit), otherwise the robust fit of them all.
-      const double tol = std::max(1.0, 0.05 * cv::norm(m.uv[0] - m.uv[1]));
-      bool agree = true;
-      for (size_t i = 0; i < b.size() && agree; ++i)
-        agree = cv::norm(apply(H.at(id), Eigen::Vector2d(b[i].x, b[i].y)) - u[i]) < tol;
-      const cv::Mat Hm = agree ? H.at(id) : robustHomography(b, u, tol);
+      // The homography gives only the edge directions and the window here (the start is the
+      // detector's corner): the tag's own (from its 4 corners). A corner of it pixels off turns
+      // the directions by a few degrees, which the edge-model fit takes up; the robust fit of
+      // the tag and its neighbours cost 1 ms a tag (RANSAC) for the same corners (benchmark_core
+      // --section markers).
+      const cv::Mat& Hm = H.at(id);
       for (int k = 0; k < 4; ++k) {
         // The detector's own corner is the start (the fit's prediction as the start put corners
         // at other junctions in rendered paper-plan views); the fit gives the edge directions
