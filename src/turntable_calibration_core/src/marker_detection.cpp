@@ -414,6 +414,35 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
   }
   if (moved > 0)
     det.warnings.push_back(std::to_string(moved) + " corners refined to more than 3/4 of their junction's clean radius from where the markers put them: not used");
+  // The corners near one line (in board coordinates): why the view is not used, else empty.
+  auto lineReason = [&](const std::vector<int>& ids) -> std::string {
+    const int m = static_cast<int>(ids.size());
+    if (m == 0) return "";
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (int id : ids) mean += board.cornerPosition(id).head<2>();
+    mean /= m;
+    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+    for (int id : ids) {
+      const Eigen::Vector2d d = board.cornerPosition(id).head<2>() - mean;
+      C += d * d.transpose();
+    }
+    C /= m;
+    const double spread = std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(C).eigenvalues()(0)));
+    const double corner_pitch = board.type == BoardType::kAprilGrid ? 0.5 * (1.0 + board.tag_spacing) * board.square_size
+                                                                    : board.square_size;
+    if (spread >= options.min_line_spread * corner_pitch) return "";
+    return "the " + std::to_string(m) + " corners of " + name + " in view lie near one line (spread " +
+           std::to_string(spread / corner_pitch) + " corner pitches, at least " + std::to_string(options.min_line_spread) +
+           " needed: detection.min_line_spread)";
+  };
+  // Corners on one line cannot be checked against their neighbours (below): such a view is
+  // refused for that reason.
+  std::string line_reason;
+  if (static_cast<int>(order.size()) >= options.min_corners) {
+    std::vector<int> ids;
+    for (const auto& o : order) ids.push_back(o.first);
+    line_reason = lineReason(ids);
+  }
   // Local consistency (detail::consistentCorners): every corner must lie within 0.5 px of the
   // quadratic map fitted to its neighbours, or 1.5 % of the local corner pitch in pixels where
   // the board is large in the image (the quadratic's neglected terms grow with the patch; a
@@ -464,29 +493,11 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
   if (n < options.min_corners) {
     det.reason = "only " + std::to_string(n) + " corners of " + name + " (" + std::to_string(det.markers) +
                  " markers) in view; at least " + std::to_string(options.min_corners) + " needed (detection.min_corners)";
+    if (!line_reason.empty()) det.reason = line_reason;
     return det;
   }
-  {
-    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-    for (int id : det.ids) mean += board.cornerPosition(id).head<2>();
-    mean /= n;
-    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
-    for (int id : det.ids) {
-      const Eigen::Vector2d d = board.cornerPosition(id).head<2>() - mean;
-      C += d * d.transpose();
-    }
-    C /= n;
-    const double spread = std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(C).eigenvalues()(0)));
-    const double corner_pitch = board.type == BoardType::kAprilGrid ? 0.5 * (1.0 + board.tag_spacing) * board.square_size
-                                                                    : board.square_size;
-    if (spread < options.min_line_spread * corner_pitch) {
-      det.reason = "the " + std::to_string(n) + " corners of " + name +
-                   " in view lie near one line (spread " + std::to_string(spread / corner_pitch) +
-                   " corner pitches, at least " + std::to_string(options.min_line_spread) +
-                   " needed: detection.min_line_spread)";
-      return det;
-    }
-  }
+  det.reason = lineReason(det.ids);
+  if (!det.reason.empty()) return det;
   double min_spacing = 1e9;
   for (const auto& s : kept) min_spacing = std::min(min_spacing, s.clean_px / 0.3);
   det.sharpness = detail::cornerSharpness(gray, final_pts, std::min(min_spacing, 50.0));

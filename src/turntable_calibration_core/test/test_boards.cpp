@@ -1,6 +1,7 @@
 // Board types (board.h): layouts against OpenCV's own ChArUco board (the oracle for ids), Kalibr's
 // AprilGrid numbering, the board YAML reader and Kalibr target files, bad input; detection of a
-// board OpenCV drew itself, whole and cut to a strip.
+// board OpenCV drew itself, whole and cut to a strip; AprilGrids of small and tilted tags.
+#include "../bench/corner_accuracy.h"
 #include "turntable_calibration_core/board.h"
 #include "turntable_calibration_core/board_yaml.h"
 #include "turntable_calibration_core/detection.h"
@@ -195,4 +196,34 @@ TEST(Boards, VisibilityTakesPartialViewsOfBoardsWithIds) {
     EXPECT_GT(v.num_outside, 0);
   }
   EXPECT_LT((boardCentre(charuco) - Eigen::Vector3d(0.575, 0.4, 0)).norm(), 1e-12);
+}
+
+TEST(Boards, AprilGridSmallAndTiltedTagsGiveNoWrongCorners) {
+  // benchmark_core's renders (its oracle renderer and seeds) where the AprilGrid detection used
+  // to go wrong: tags of ~47 px at 1.6 m (refused, or corners a tag bit off) and up to 50° of
+  // tilt (corners up to 7 px off). Now: most corners found, none off.
+  using namespace turntable_calibration::bench;
+  const OracleCamera cam;
+  const OracleRenderer renderer(cam);
+  const BoardSpec board = BoardSpec::aprilgrid(6, 6, 0.06, 0.3);
+  for (const auto& [name, distance, tilt, frame] :
+       {std::tuple<const char*, double, double, int>{"far", 1.6, 15.0, 0}, {"tilted", 0.9, 50.0, 1}}) {
+    RenderVariant v;
+    v.distance = distance;
+    v.tilt_deg = tilt;
+    std::mt19937 rng(4321);
+    cv::Mat img;
+    std::vector<Eigen::Vector2d> truth;
+    for (int f = 0; f <= frame; ++f) {
+      cv::Vec3d rvec, tvec;
+      renderer.randomPose(board, v, rng, &rvec, &tvec);
+      img = renderer.render(board, rvec, tvec, v, rng, &truth);
+    }
+    const Detection d = detectBoard(img, board);
+    ASSERT_TRUE(d.found) << name << ": " << d.reason;
+    EXPECT_GE(d.ids.size(), 100u) << name;
+    double worst = 0.0;
+    for (size_t i = 0; i < d.ids.size(); ++i) worst = std::max(worst, (d.corners[i] - truth.at(d.ids[i])).norm());
+    EXPECT_LT(worst, 0.15) << name << ": a corner " << worst << " px from the truth";
+  }
 }

@@ -1,5 +1,7 @@
 // Checkerboard detection on drawn boards and on real photographs, and an intrinsic-only
 // calibration of the OpenCV sample images against OpenCV's reference.
+#include "../bench/corner_accuracy.h"
+#include "../src/detection_internal.h"
 #include "turntable_calibration_core/calibration.h"
 #include "turntable_calibration_core/detection.h"
 #include "turntable_calibration_core/exceptions.h"
@@ -9,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <iostream>
 #include <string>
 
@@ -290,4 +293,59 @@ TEST(IntrinsicCalibration, SectorBasedCornersFitAtLeastAsWell) {
   EXPECT_NEAR(K.fx / Kref.at<double>(0, 0), 1.0, 0.01);
   EXPECT_NEAR(K.cx, Kref.at<double>(0, 2), 4.0);
   EXPECT_NEAR(K.cy, Kref.at<double>(1, 2), 4.0);
+}
+
+TEST(Detection, CornersOffTheirNeighboursAreDropped) {
+  // detail::consistentCorners on a 9x6 grid seen in perspective through a barrel lens: a corner
+  // at another junction's distance (3 px) inside the grid and one at the board's corner (4 px)
+  // are dropped, one 0.2 px off is kept, as is every other; five corners alone cannot be judged.
+  std::vector<Eigen::Vector2d> P, uv;
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 9; ++c) {
+      P.emplace_back(c, r);
+      const Eigen::Vector3d h = Eigen::Vector3d(40.0 * c + 3.0 * r + 200.0, -2.0 * c + 38.0 * r + 150.0, 1.0 + 0.01 * c + 0.02 * r);
+      Eigen::Vector2d p = h.head<2>() / h.z() - Eigen::Vector2d(320, 240);
+      p *= 1.0 - 0.25 * p.squaredNorm() / (400.0 * 400.0);
+      uv.push_back(p + Eigen::Vector2d(320, 240));
+    }
+  uv[22] += Eigen::Vector2d(3.0, 0.0);
+  uv[0] += Eigen::Vector2d(0.0, -4.0);
+  uv[40] += Eigen::Vector2d(0.2, 0.0);
+  int off = 0, lone = 0;
+  const std::vector<char> kept = detail::consistentCorners(P, uv, 1.0, std::vector<double>(P.size(), 0.5), &off, &lone);
+  EXPECT_EQ(off, 2);
+  EXPECT_EQ(lone, 0);
+  for (size_t i = 0; i < kept.size(); ++i) EXPECT_EQ(kept[i] != 0, i != 22 && i != 0) << "corner " << i;
+  const std::vector<Eigen::Vector2d> few_P(P.begin(), P.begin() + 5), few_uv(uv.begin(), uv.begin() + 5);
+  const std::vector<char> none = detail::consistentCorners(few_P, few_uv, 1.0, std::vector<double>(5, 0.5), &off, &lone);
+  EXPECT_EQ(lone, 5);
+  EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
+}
+
+TEST(Detection, TiltedFineBoardHasNoWrongCorner) {
+  // benchmark_core's render of the 11x8 / 30 mm board tilted up to 50° (its seed, frame 1),
+  // where the search at 480 px put a corner 26 px off: every corner at its junction now.
+  using namespace turntable_calibration::bench;
+  const OracleCamera cam;
+  const OracleRenderer renderer(cam);
+  BoardSpec board;
+  board.cols = 11;
+  board.rows = 8;
+  board.square_size = 0.03;
+  RenderVariant v;
+  v.tilt_deg = 50.0;
+  std::mt19937 rng(1234);
+  cv::Mat img;
+  std::vector<Eigen::Vector2d> truth;
+  for (int f = 0; f < 2; ++f) {
+    cv::Vec3d rvec, tvec;
+    renderer.randomPose(board, v, rng, &rvec, &tvec);
+    img = renderer.render(board, rvec, tvec, v, rng, &truth);
+  }
+  const Detection d = detectCheckerboard(img, board);
+  ASSERT_TRUE(d.found) << d.reason;
+  EXPECT_GE(d.ids.size(), 84u);
+  double worst = 0.0;
+  for (size_t i = 0; i < d.ids.size(); ++i) worst = std::max(worst, (d.corners[i] - truth.at(d.ids[i])).norm());
+  EXPECT_LT(worst, 0.15);
 }
