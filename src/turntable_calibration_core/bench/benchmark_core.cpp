@@ -144,8 +144,8 @@ void cornerAccuracy(int frames_per_case, int search_dimension, bool edge_only) {
     boards.emplace_back("11x8/30mm", b);
   }
   const char* names[4] = {"SB + cornerSubPix (before)", "SB+accuracy full frame", "SB+accuracy on crop", "edge-model fit"};
-  std::printf("%-10s %-10s %-26s %6s %9s %9s %9s %9s %11s\n", "board", "render", "refinement", "found", "RMS px",
-              "p99 px", "max px", "ms/frame", "err/sigma");
+  std::printf("%-10s %-10s %-26s %6s %8s %9s %9s %9s %9s %11s\n", "board", "render", "refinement", "found", "corners",
+              "RMS px", "p99 px", "max px", "ms/frame", "err/sigma");
   for (const auto& [bname, board] : boards)
     for (const auto& v : variants) {
       std::mt19937 rng(1234);
@@ -211,8 +211,10 @@ void cornerAccuracy(int frames_per_case, int search_dimension, bool edge_only) {
         if (edge_only && m != 3) continue;
         char z[32] = "-";
         if (!st[m].z.empty()) std::snprintf(z, sizeof(z), "%.2f", st[m].zRms());
-        std::printf("%-10s %-10s %-26s %3d/%-2d %9.4f %9.4f %9.4f %9.1f %11s\n", bname.c_str(), v.name.c_str(), names[m],
-                    st[m].found, st[m].frames, st[m].rms(), st[m].percentile(0.99),
+        char corners[32];  // corners returned / all corners of the frames
+        std::snprintf(corners, sizeof corners, "%zu/%d", st[m].err.size(), st[m].frames * board.numCorners());
+        std::printf("%-10s %-10s %-26s %3d/%-2d %8s %9.4f %9.4f %9.4f %9.1f %11s\n", bname.c_str(), v.name.c_str(), names[m],
+                    st[m].found, st[m].frames, corners, st[m].rms(), st[m].percentile(0.99),
                     st[m].err.empty() ? NAN : *std::max_element(st[m].err.begin(), st[m].err.end()),
                     1e3 * st[m].cpu / std::max(1, st[m].frames), z);
       }

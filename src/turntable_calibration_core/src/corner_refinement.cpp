@@ -167,7 +167,6 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     std::vector<float> dx, dy, v;
     double p[kNumModelParams];
     int h = 0;
-    bool fit = false;
   };
   std::vector<Window> win(corners.size());
   // TinySolver's termination: a step below 1e-5 of the parameters' norm (a few 1e-5 px of the
@@ -235,19 +234,15 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     x = Eigen::Map<const Eigen::Matrix<double, kNumModelParams, 1>>(p);
     solver.Solve(model, &x);
     std::copy(x.data(), x.data() + kNumModelParams, p);
-    w.fit = solver.summary.status != ceres::TinySolver<JunctionModel>::HIT_MAX_ITERATIONS && x.allFinite();
-    if (!w.fit) rc.reason = "fit did not converge";
-  }
-  for (size_t k = 0; k < corners.size(); ++k) {
-    Window& w = win[k];
-    RefinedCorner& rc = out[k];
-    if (!w.fit) continue;
-    const double* p = w.p;
+    if (solver.summary.status == ceres::TinySolver<JunctionModel>::HIT_MAX_ITERATIONS || !x.allFinite()) {
+      rc.reason = "fit did not converge";
+      continue;
+    }
     const int n = static_cast<int>(w.v.size());
     // Covariance of the centre: s² (JᵀJ)⁻¹ at the solution, s² the fit's residual variance.
     std::vector<double> res(n);
     Eigen::Matrix<double, Eigen::Dynamic, kNumModelParams> J(n, kNumModelParams);
-    JunctionModel(&w.dx, &w.dy, &w.v)(p, res.data(), J.data());
+    model(p, res.data(), J.data());  // the erf terms of the solution, kept by the model
     double sse = 0.0;
     for (double r : res) sse += r * r;
     const double s2 = sse / std::max(1, n - kNumModelParams);
