@@ -92,14 +92,19 @@ std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy
       near[j].emplace_back(k, d);
       near[k].emplace_back(j, d);
     }
-  // The corner's distance from the prediction of its live neighbours; -1 when too few.
+  // The corner's distance from the prediction of its live neighbours, in units of its
+  // tolerance (twice tol[j] on the wider patch: the quadratic's neglected terms grow with it,
+  // and a lens bends the rows most where the neighbours are few, at the image corners); -1 when
+  // too few.
   auto residual = [&](size_t j) {
     std::vector<size_t> nb;
+    double t = tol[j];
     for (const double radius : {2.05, 3.05}) {
       nb.clear();
       for (const auto& [k, d] : near[j])
         if (alive[k] && d <= radius) nb.push_back(k);
       if (nb.size() >= 8) break;
+      t = 2.0 * tol[j];
     }
     if (nb.size() < 6) return -1.0;
     Eigen::MatrixXd A(nb.size(), 6);
@@ -110,8 +115,8 @@ std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy
       Y.row(r) = uv[nb[r]].transpose();
     }
     const Eigen::MatrixXd coef = A.colPivHouseholderQr().solve(Y);
-    const double quadratic = (coef.row(0).transpose() - uv[j]).norm();  // the model at d = 0
-    if (quadratic <= tol[j]) return quadratic;
+    const double quadratic = (coef.row(0).transpose() - uv[j]).norm() / t;  // the model at d = 0
+    if (quadratic <= 1.0) return quadratic;
     // Beyond it: the homography of the same neighbours, exact for perspective, which a quadratic
     // extrapolated to a corner at the board's edge of a strongly tilted view is not (OpenCV's
     // left02.jpg: 2-5 px off at the edge squares of 28 px); a corner must be off both.
@@ -124,7 +129,7 @@ std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy
     if (H.empty()) return quadratic;
     std::vector<cv::Point2f> q{cv::Point2f(static_cast<float>(board_xy[j].x()), static_cast<float>(board_xy[j].y()))}, out;
     cv::perspectiveTransform(q, out, H);
-    return std::min(quadratic, (Eigen::Vector2d(out[0].x, out[0].y) - uv[j]).norm());
+    return std::min(quadratic, (Eigen::Vector2d(out[0].x, out[0].y) - uv[j]).norm() / t);
   };
   std::vector<double> res(n);
   for (size_t j = 0; j < n; ++j) res[j] = residual(j);
@@ -133,8 +138,8 @@ std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy
     double worst = 1.0;
     size_t wj = n;
     for (size_t j = 0; j < n; ++j)
-      if (alive[j] && res[j] >= 0 && res[j] / tol[j] > worst) {
-        worst = res[j] / tol[j];
+      if (alive[j] && res[j] >= 0 && res[j] > worst) {
+        worst = res[j];
         wj = j;
       }
     if (wj == n) break;

@@ -20,7 +20,8 @@ double cornerSharpness(const cv::Mat& gray, const std::vector<cv::Point2f>& corn
 /// to its neighbours within 2.05 `pitch` of it on the board (within 3.05 pitches where fewer
 /// than 8 are that near, e.g. at the board's corners; at least 6), and where that misses it by
 /// the homography of the same neighbours (perspective exact); the corner furthest beyond
-/// its tolerance (tol[j], px) is dropped and its neighbours judged again, until every corner
+/// its tolerance (tol[j] px, twice that on the wider patch) is dropped and its neighbours
+/// judged again, until every corner
 /// left is within its tolerance. A corner with fewer than 6 neighbours within 3.05 pitches
 /// cannot be judged and is dropped too (counted in *unjudged). Returns 1 for the corners kept.
 std::vector<char> consistentCorners(const std::vector<Eigen::Vector2d>& board_xy, const std::vector<Eigen::Vector2d>& uv,
