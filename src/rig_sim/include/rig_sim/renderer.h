@@ -62,8 +62,9 @@ class Renderer {
   static constexpr int kBlurSubpixels = 3;
 
  private:
-  // The irradiance in F x F bins per pixel ((F·height) x (F·width); F = 1: renderIrradiance()).
-  cv::Mat irradiance(double outer, double inner, int F) const;
+  // The irradiance per pixel, blurred by a Gaussian of blur_sigma px before the pixels' area
+  // integration (0: none, renderIrradiance()).
+  cv::Mat irradiance(double outer, double inner, double blur_sigma) const;
   float regionValue(int code) const;
   float regionValue(int board, int rx, int ry) const;  // board: index into the up placements
   const turntable_calibration::BoardPattern& pattern(int placement) const;  // its print, built once
