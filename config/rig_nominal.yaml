@@ -39,6 +39,19 @@ board:
       prompt: ""                  # message shown to the operator before this segment ("" = none;
                                   # the first segment never pauses)
 
+boards:                           # the boards the lab owns: --plan best (plan_sweep --minutes) chooses where to
+                                  # place which (optional; without it, the board above). Keys as the solver's
+                                  # board keys (config/solver.yaml; the core's board_yaml.h)
+  - name: checker_9x6             # board name (used in placement names and the operator's instructions)
+    inner_corners: [9, 6]         # checkerboard: inner corners [columns, rows]
+    square_size: 0.05             # side of one square (m)
+  - name: charuco_a0              # an A0-size ChArUco board (1.15 x 0.80 m), seen in part up to the image corners
+    type: charuco                 # checkerboard (default), charuco or aprilgrid
+    squares: [23, 16]             # squares along x, y
+    square_size: 0.05             # side of one square (m)
+    marker_size: 0.0375           # side of one marker (m)
+    dictionary: DICT_5X5_1000     # OpenCV predefined dictionary
+
 turntable:
   soft_limits_deg:                # the driver's soft limits; planned poses stay inside them
     outer: [-90.0, 90.0]          # outer axis (about base Y), [min, max] (config/turntable.yaml: joints.outer)
@@ -54,3 +67,19 @@ planning:
   coverage_select: all            # coverage plan: "all" = every valid lattice pose in the reachable range
                                   # (best accuracy), "greedy" = fewest poses that still cover every cell
   search_range_deg: 60.0          # coverage plan: lattice searched up to this far from the centred pose
+  corner_sigma_px: 0.02           # assumed corner noise of the predictions (px, 1-sigma per coordinate): the
+                                  # detection's measured noise on the sim's renders (benchmark_core: 0.009-0.024 px
+                                  # RMS, checkerboard and ChArUco); --corner-sigma-px overrides it
+  best:                           # --plan best / plan_sweep --minutes: the best plan within a time budget
+    distances_m: [0.5, 0.7, 0.9, 1.2]  # board centre distances in front of a camera that the search tries
+    facing: []                    # cameras a board may stand in front of ([] = every camera)
+    operator_s: 60.0              # operator's time per placement change (s); --operator-seconds overrides it
+    max_velocity_deg_s: 10.0      # turntable time model: speed (config/turntable.yaml joints.*.max_velocity_deg_s)
+    acceleration_deg_s2: 20.0     # ... acceleration of the trapezoidal profile
+    settle_s: 0.7                 # ... settling after each move (dwell and ringing), s
+    exposure_s: 0.3               # ... exposure and image delivery per pose, s
+    min_corners: 8                # a partial view (ChArUco, AprilGrid) counts with this many corners (detection.min_corners)
+    partial_step_deg: 6.0         # lattice step for boards seen in part (their views change slowly with the angles)
+    max_placements: 4             # placements the search may choose at most
+    target_rotation_arcsec: 5.0   # the goal (1-sigma per axis, camera to camera): weighs rotation against
+    target_translation_mm: 0.02   # translation in the search's score and is reported met or not

@@ -243,6 +243,43 @@ def print_verdict(results_dir, report):
     print(verdict.verdict(results_dir).line(report), flush=True)
 
 
+def best_plan_setup(args):
+    """--plan best: the plan (plan_sweep --minutes, in-process), the sim world with its boards where
+    the sim operator puts them (the planned poses, off by a hand's precision) and the solver
+    configuration with every placement. Returns (world, solver config, plan file) paths."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    import best_plan_sim
+    from sweep_planner import accuracy, budget
+    from sweep_planner.plan_sweep import select_boards
+    from sweep_planner.rig import load_rig
+    if not args.minutes:
+        raise SystemExit("sim_rig: --plan best needs --minutes M")
+    rig = load_rig(args.rig_config)
+    cams = [c for c in args.cameras.split(",") if c] or None
+    bp = budget.plan_best(rig, args.minutes, select_boards(rig, args.boards), args.corner_sigma_px, cams,
+                          args.operator_seconds)
+    print(budget.format_best(bp, rig), flush=True)
+    plan_file = os.path.join(args.output, "best_plan.yaml")
+    accuracy.write_plan_file(plan_file, budget.rig_with(rig, bp.placements), bp.plan, bp.prediction,
+                             bp.corner_sigma_px, bp.messages, placements=bp.placements)
+    with open(args.sim_world) as f:
+        world = yaml.safe_load(f)
+    placed = best_plan_sim.operator_poses(bp.placements, seed=world.get("seed", 1))
+    world_file = os.path.join(args.output, "sim_world_best.yaml")
+    with open(world_file, "w") as f:
+        f.write("# %s with the best plan's board placements (scripts/sim_rig.py --plan best)\n" % args.sim_world)
+        yaml.safe_dump(best_plan_sim.world_with_placements(world, placed), f, sort_keys=False)
+    with open(args.calibration_config) as f:
+        solver = yaml.safe_load(f)
+    solver_file = os.path.join(args.output, "solver_best.yaml")
+    with open(solver_file, "w") as f:
+        f.write("# %s with the best plan's placements (scripts/sim_rig.py --plan best)\n" % args.calibration_config)
+        yaml.safe_dump(best_plan_sim.solver_with_placements(solver, bp.placements), f, sort_keys=False)
+    print("[sim_rig] best plan: %s; sim world %s; solver configuration %s" % (plan_file, world_file, solver_file),
+          flush=True)
+    return world_file, solver_file, plan_file
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     plan_options.add_plan_arguments(ap)  # the sequencer's plan options, forwarded to it (plan_argv)
@@ -271,6 +308,15 @@ def main():
         ap.error("--camera-netns needs --host-ip and --netns-ip")
 
     os.makedirs(args.output, exist_ok=True)
+    multi_placement = False
+    if args.plan == "best" and not args.plan_file:
+        # The best plan within --minutes: planned once here (its placements make the sim world and
+        # the solver configuration), then driven by the sequencer from its plan file.
+        multi_placement = True
+        args.sim_world, args.calibration_config, args.plan_file = best_plan_setup(args)
+    elif args.plan_file:
+        with open(args.plan_file) as f:
+            multi_placement = bool((yaml.safe_load(f) or {}).get("placements"))
     log_dir = os.path.join(args.output, "logs")
     os.makedirs(log_dir, exist_ok=True)
     results_dir = os.path.join(args.output, "results")
@@ -335,7 +381,12 @@ def main():
         rospy.Subscriber("/calibration/status", CalibrationStatus, on_status)
         seq_cmd = ["rosrun", "capture_sequencer", "sequencer"] + plan_options.plan_argv(args) + [
                    "--rig", args.rig_config,
-                   "--bag", os.path.join(args.output, "sweep.bag"), "--no-pause", "--predict"]
+                   "--bag", os.path.join(args.output, "sweep.bag"), "--predict"]
+        if multi_placement:  # the sim operator puts up each placement's board when the sequencer pauses
+            start("sim_board_operator", ["rosrun", "rig_camera", "sim_board_operator", "--cameras", str(len(cams)),
+                                         "--timeout", "60"])
+        else:
+            seq_cmd.append("--no-pause")
         if args.limit:
             seq_cmd += ["--limit", str(args.limit)]
         if args.cameras:

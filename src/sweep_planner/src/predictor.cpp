@@ -107,6 +107,7 @@ tc::Observation exactObservation(const RigDescription& rig, const PlannedPose& p
   tc::VisibilityOptions vo;
   vo.margin_px = rig.margin_px;
   vo.require_full_board = rig.require_full_board;
+  vo.min_corners = rig.min_corners;
   const tc::BoardView v =
       tc::boardView(cam.intrinsics, cam.T_platform_camera, pl.board, pl.T_base_board, pose.outer, pose.inner,
                     rig.turntable, vo);
@@ -163,6 +164,21 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
       for (const auto& e : c.intrinsic_parameters) {
         cs.names.push_back(e.name.substr(e.name.rfind('.') + 1));
         cs.sigma.push_back(e.sigma);
+      }
+      if (!c.projection_uncertainty.empty()) {
+        double ss = 0.0, mx = 0.0;
+        int n = 0;
+        for (const auto& row : c.projection_uncertainty.sigma_px)
+          for (double v : row)
+            if (std::isfinite(v)) {
+              ss += v * v;
+              mx = std::max(mx, v);
+              ++n;
+            }
+        if (n) {
+          cs.projection_sigma_max_px = mx;
+          cs.projection_sigma_rms_px = std::sqrt(ss / n);
+        }
       }
       out.cameras.push_back(cs);
     }
@@ -449,20 +465,24 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
     sel.seconds = secondsSince(t0);
     return sel;
   }
-  bool done = met(Ndata) || static_cast<int>(sel.chosen.size()) >= budget;
+  const bool stop_at_target = has_target && !req.fill_budget;
+  bool done = (stop_at_target && met(Ndata)) || static_cast<int>(sel.chosen.size()) >= budget;
+  const int batch = std::max(1, req.batch);
   while (!done) {
-    int best = -1;
-    double best_s = INFINITY;
+    std::vector<std::pair<double, int>> scored;
     for (int k : valid) {
       if (used[k]) continue;
       const double s = score(N + model.candidateInformation(k));
-      if (s < best_s) { best_s = s; best = k; }
+      if (std::isfinite(s) || batch == 1) scored.emplace_back(s, k);
     }
-    if (best < 0) break;
-    add(best);
+    if (scored.empty()) break;
+    const int take = std::min<int>({batch, static_cast<int>(scored.size()),
+                                    budget - static_cast<int>(sel.chosen.size())});
+    std::partial_sort(scored.begin(), scored.begin() + take, scored.end());
+    for (int i = 0; i < take; ++i) add(scored[i].second);
     const Prediction pr = model.sigmasFrom(Ndata);
     sel.history.emplace_back(static_cast<int>(sel.chosen.size()), worstPair(pr));
-    done = (has_target && worstRatio(pr, req.target_rotation, req.target_translation) <= 1.0) ||
+    done = (stop_at_target && worstRatio(pr, req.target_rotation, req.target_translation) <= 1.0) ||
            static_cast<int>(sel.chosen.size()) >= budget;
   }
   // Every camera needs a few images of its own for the solve to start.
@@ -485,7 +505,7 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
     }
   }
   // Pruning: drop poses the target does not need (the earliest picks lean on the prior).
-  if (has_target && met(Ndata)) {
+  if (stop_at_target && met(Ndata)) {
     std::vector<int> keep = sel.chosen;
     for (size_t i = 0; i < keep.size();) {
       if (std::find(req.initial.begin(), req.initial.end(), keep[i]) != req.initial.end()) { ++i; continue; }

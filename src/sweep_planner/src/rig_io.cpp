@@ -1,5 +1,6 @@
 #include "sweep_planner/rig_io.h"
 
+#include "turntable_calibration_core/board_yaml.h"
 #include "turntable_calibration_core/exceptions.h"
 #include "turntable_calibration_core/yaml_keys.h"
 
@@ -130,11 +131,16 @@ RigDescription parseRig(const YAML::Node& r, const std::string& where) {
     const std::string w = where + ".placements[" + std::to_string(i) + "]";
     RigPlacement p;
     p.name = need(pls[i], "name", w).as<std::string>();
-    const YAML::Node ic = need(pls[i], "inner_corners", w);
-    if (!ic.IsSequence() || ic.size() != 2) bad(w + ".inner_corners", "expected [cols, rows]");
-    p.board.cols = ic[0].as<int>();
-    p.board.rows = ic[1].as<int>();
-    p.board.square_size = num(need(pls[i], "square_size", w), w + ".square_size");
+    if (pls[i]["type"] || pls[i]["kalibr_target"] || pls[i]["target_type"]) {
+      // A ChArUco board or an AprilGrid (or a Kalibr target): the core's one board reader.
+      p.board = tc::readBoard(at(pls[i], w));
+    } else {
+      const YAML::Node ic = need(pls[i], "inner_corners", w);
+      if (!ic.IsSequence() || ic.size() != 2) bad(w + ".inner_corners", "expected [cols, rows]");
+      p.board.cols = ic[0].as<int>();
+      p.board.rows = ic[1].as<int>();
+      p.board.square_size = num(need(pls[i], "square_size", w), w + ".square_size");
+    }
     p.board.validate(w);
     p.T_base_board = matrix4(need(pls[i], "T_base_board", w), w + ".T_base_board");
     rig.placements.push_back(p);
@@ -155,6 +161,8 @@ RigDescription parseRig(const YAML::Node& r, const std::string& where) {
   rig.corner_sigma_px = opt<double>(r, "corner_sigma_px", 0.05, where);
   rig.margin_px = opt<double>(r, "margin_px", 0.0, where);
   rig.require_full_board = opt<bool>(r, "require_full_board", true, where);
+  rig.min_corners = opt<int>(r, "min_corners", 4, where);
+  if (rig.min_corners < 1) bad(where + ".min_corners", "must be >= 1");
   if (!(rig.corner_sigma_px > 0)) bad(where + ".corner_sigma_px", "must be > 0");
   return rig;
 }
@@ -221,7 +229,8 @@ std::string predictionBody(const Prediction& p) {
     const auto& cs = p.cameras[c];
     o << (c ? ",\n    " : "\n    ") << "{\"name\": " << jstr(cs.name) << ", \"intrinsics_sigma\": {";
     for (size_t j = 0; j < cs.names.size(); ++j) o << (j ? ", " : "") << jstr(cs.names[j]) << ": " << jnum(cs.sigma[j]);
-    o << "}}";
+    o << "}, \"projection_sigma_max_px\": " << jnum(cs.projection_sigma_max_px)
+      << ", \"projection_sigma_rms_px\": " << jnum(cs.projection_sigma_rms_px) << "}";
   }
   o << "],\n  \"camera_to_camera\": [";
   for (size_t i = 0; i < p.pairs.size(); ++i) o << (i ? ",\n    " : "\n    ") << pairJson(p.pairs[i]);
@@ -248,6 +257,9 @@ Request parseRequest(const YAML::Node& doc) {
     q.select.max_poses = opt<int>(s, "max_poses", 0, "select");
     q.select.min_images_per_camera = opt<int>(s, "min_images_per_camera", 3, "select");
     q.select.initial = opt<std::vector<int>>(s, "initial", {}, "select");
+    q.select.fill_budget = opt<bool>(s, "fill_budget", false, "select");
+    q.select.batch = opt<int>(s, "batch", 1, "select");
+    if (q.select.batch < 1) bad("select.batch", "must be >= 1");
     q.verify = opt<bool>(s, "verify", true, "select");
   }
   if (doc["verify"]) {

@@ -565,6 +565,9 @@ def main(argv=None):
         rig = load_rig(args.rig)
         cams = [c for c in args.cameras.split(",") if c] if args.cameras else None
         plan_messages = []
+        best_plan = None
+        from sweep_planner import accuracy
+        args.corner_sigma_px = accuracy.corner_sigma(rig, args.corner_sigma_px)
         if args.plan_file:
             from sweep_planner import accuracy
             plan = accuracy.load_plan_file(args.plan_file, rig)
@@ -578,6 +581,16 @@ def main(argv=None):
                                                 cameras=cams)
             plan = vp.plan
             console.say(verification.format_verification(vp))
+        elif args.plan == "best":
+            from sweep_planner import budget
+            from sweep_planner.plan_sweep import select_boards
+            if args.minutes is None or not args.minutes > 0:
+                return fail("--plan best needs --minutes M (> 0), the time budget")
+            bp = budget.plan_best(rig, args.minutes, select_boards(rig, args.boards), args.corner_sigma_px, cams,
+                                  args.operator_seconds)
+            plan, best_plan = bp.plan, bp
+            rig.placements = list(bp.placements)  # the plan's placements: the segments the sequencer drives
+            plan_messages = budget.format_best(bp, rig).split("\n")
         elif args.plan == "planned":
             from sweep_planner import accuracy
             ap = accuracy.plan_for_accuracy(rig, args.target_rotation_arcsec, args.target_translation_mm,
@@ -608,15 +621,16 @@ def main(argv=None):
                          if any(p.segment == sg and p.camera == c for p in plan.poses())}
 
     prediction = None
-    if args.predict or args.plan_file or args.plan == "planned":
-        from sweep_planner import accuracy
+    if best_plan is not None and not args.limit:
+        prediction = best_plan.prediction  # the core's prediction of this very plan (plan_best)
+    elif args.predict or args.plan_file or args.plan in ("planned", "best"):
         try:
             prediction = accuracy.predict_plan(rig, plan, args.corner_sigma_px)
         except Exception as e:  # predictor missing or failed: say so, the plan itself stands
             console.say("predicted 1-sigma: not available (%s)" % e)
     if args.dry_run:
         console.say(format_plan(plan, rig))
-        if prediction is not None:
+        if prediction is not None and best_plan is None:  # a best plan's lines carry its prediction
             console.say(accuracy.format_prediction(prediction, args.corner_sigma_px))
         for m in plan_messages:
             console.say(m)
@@ -653,8 +667,12 @@ def main(argv=None):
     predicted = None
     if prediction is not None:
         from sweep_planner import accuracy
+        extra = None
+        if best_plan is not None:
+            from sweep_planner import budget
+            extra = budget.predicted_extra(best_plan)
         ppath = accuracy.write_predicted(os.path.splitext(bag_path)[0] + ".predicted.yaml", rig, plan, prediction,
-                                         args.corner_sigma_px)
+                                         args.corner_sigma_px, extra=extra)
         with open(ppath) as f:
             predicted = f.read()
     rospy.init_node("sequencer")

@@ -6,7 +6,8 @@ parse_plan_options): every plan the sequencer takes, with the same option names,
 without a second list. A plan option added here is taken and forwarded by all of them.
 
     add_plan_arguments(parser)        # --plan, --plan-file, --target-*, --max-poses, --calibration,
-                                      # --false-alarm-rate, --corner-sigma-px
+                                      # --false-alarm-rate, --corner-sigma-px, --minutes,
+                                      # --operator-seconds, --boards
     plan_argv(args)                   # the sequencer arguments that give that plan
     parse_plan_options("planned --max-poses 32", where="real_rig.yaml: plan")
 """
@@ -15,7 +16,7 @@ import shlex
 
 from sweep_planner.accuracy import DEFAULT_CORNER_SIGMA_PX
 
-PLANS = ("paper", "coverage", "planned", "verify")
+PLANS = ("paper", "coverage", "planned", "verify", "best")
 DEFAULT_PLAN = "paper"
 
 
@@ -34,7 +35,9 @@ def add_plan_arguments(p, defaults=True):
                             "that brings the board to every part of each image; planned: the fewest poses "
                             "that reach --target-rotation-arcsec / --target-translation-mm (or the best "
                             "within --max-poses), from the predicted uncertainty; verify: a few poses per "
-                            "camera to re-verify --calibration FILE (minimum detectable change printed first)"),
+                            "camera to re-verify --calibration FILE (minimum detectable change printed first); "
+                            "best: the best camera-to-camera accuracy within --minutes M (placements of the rig's "
+                            "boards, poses and order, turntable and operator time counted)"),
         p.add_argument("--plan-file",
                        help="take the poses from this plan file (plan_sweep --output) instead of --plan"),
         p.add_argument("--target-rotation-arcsec", type=float,
@@ -45,9 +48,17 @@ def add_plan_arguments(p, defaults=True):
         p.add_argument("--calibration", help="--plan verify: the calibration.yaml to verify"),
         p.add_argument("--false-alarm-rate", type=float, default=d(0.01),
                        help="--plan verify: the verification test's false-alarm rate (default 0.01)"),
-        p.add_argument("--corner-sigma-px", type=float, default=d(DEFAULT_CORNER_SIGMA_PX),
-                       help="assumed corner noise for the predicted sigmas (default %g px)"
+        p.add_argument("--corner-sigma-px", type=float, default=None,
+                       help="assumed corner noise for the predicted sigmas (default: the rig description's "
+                            "planning.corner_sigma_px, the detection's measured noise; else %g px)"
                             % DEFAULT_CORNER_SIGMA_PX),
+        p.add_argument("--minutes", type=float,
+                       help="--plan best: the time budget, minutes of turntable and operator time"),
+        p.add_argument("--operator-seconds", type=float,
+                       help="--plan best: the operator's time per placement change (default the rig's "
+                            "planning.best.operator_s, 60 s)"),
+        p.add_argument("--boards",
+                       help="--plan best: comma-separated subset of the rig description's boards (default all)"),
     ]
 
 

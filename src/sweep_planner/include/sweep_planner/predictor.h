@@ -57,6 +57,7 @@ struct RigDescription {
   double corner_sigma_px = 0.05;               // assumed corner noise (1-sigma per coordinate)
   double margin_px = 0.0;                      // corners must lie this far inside the image
   bool require_full_board = true;              // a pose counts only if every corner is inside
+  int min_corners = 4;                         // a partial view (boards with ids) needs this many corners
 
   int cameraIndex(const std::string& name) const;     // throws tc::InvalidInput
   int placementIndex(const std::string& name) const;  // throws tc::InvalidInput
@@ -78,6 +79,10 @@ struct CameraSigmas {
   std::vector<std::string> names;   // model parameter names
   std::vector<double> sigma;        // NaN: fixed or unobservable
   int num_images = 0, num_corners = 0;
+  // The lens model over the whole frame (core method only; NaN otherwise): the core's projection
+  // uncertainty grid (projection_uncertainty.h, 16 x 9 points, corners included), its largest and
+  // RMS value, px.
+  double projection_sigma_max_px = NAN, projection_sigma_rms_px = NAN;
 };
 struct PairSigmas {
   std::string from, to;
@@ -146,6 +151,12 @@ struct SelectionRequest {
   int max_poses = 0;                 // 0 = no budget
   int min_images_per_camera = 3;
   std::vector<int> initial;          // candidates always kept
+  // Spend the whole budget (max_poses): the targets only normalise the score, the greedy does not
+  // stop when they are met and nothing is pruned (the best grid of a time budget, issue 19).
+  bool fill_budget = false;
+  // Candidates added per greedy step (the best-scoring ones); >1 trades a little of the greedy's
+  // optimality for speed on budgets of hundreds of poses.
+  int batch = 1;
 };
 struct Selection {
   std::vector<int> chosen;           // candidate indices in selection order

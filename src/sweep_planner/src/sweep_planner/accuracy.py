@@ -28,6 +28,16 @@ ARCSEC = math.pi / (180.0 * 3600.0)
 DEFAULT_CORNER_SIGMA_PX = 0.05
 
 
+def corner_sigma(rig, given=None):
+    """The assumed corner noise: the option given, else the rig's planning.corner_sigma_px (the
+    detection's measured noise), else DEFAULT_CORNER_SIGMA_PX."""
+    if given is not None:
+        return float(given)
+    if getattr(rig, "corner_sigma_px", None) is not None:
+        return float(rig.corner_sigma_px)
+    return DEFAULT_CORNER_SIGMA_PX
+
+
 class PredictorError(RuntimeError):
     """The predictor is missing or failed; the message says what to do."""
 
@@ -68,13 +78,14 @@ def rig_request(rig, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, cameras=None, dist
         cams.append({"name": n, "width": c.width, "height": c.height, "fx": c.f_px, "fy": c.f_px,
                      "cx": c.cx, "cy": c.cy, "distortion": [float(x) for x in d],
                      "T_platform_camera": _flat(c.T_platform_camera)})
-    pls = [{"name": p.name, "inner_corners": [rig.corners_cols, rig.corners_rows],
-            "square_size": rig.square_size, "T_base_board": _flat(p.T_base_board)} for p in rig.placements]
+    pls = [dict(rig.placement_board(p).keys, name=p.name, T_base_board=_flat(p.T_base_board))
+           for p in rig.placements]
     return {"cameras": cams, "placements": pls,
             "turntable": {"estimate_non_orthogonality": True, "estimate_axis_offset": True,
                           "estimate_outer_scale": bool(estimate_scales), "estimate_inner_scale": bool(estimate_scales)},
             "shared_board_pose": True, "corner_sigma_px": float(corner_sigma_px),
-            "margin_px": float(rig.margin_px), "require_full_board": True}
+            "margin_px": float(rig.margin_px), "require_full_board": True,
+            "min_corners": int(rig.best.get("min_corners", 8))}
 
 
 def _pose_dicts(poses):
@@ -174,9 +185,10 @@ def write_predicted(path, rig, plan, pred, corner_sigma_px, target=None, extra=N
 # Planning for accuracy
 
 
-def plan_from_poses(rig, kind, chosen):
+def plan_from_poses(rig, kind, chosen, with_coverage=True):
     """A Plan from [(placement, camera, i, j, outer, inner)], ordered like make_plan (per placement,
-    camera blocks serpentine, each starting next to where the last one ended)."""
+    camera blocks serpentine, each starting next to where the last one ended); with_coverage=False
+    leaves the coverage figures out (faster, for timing candidates)."""
     segments, coverage, index, here = [], {}, 0, (0.0, 0.0)
     by_pl = {p.name: p for p in rig.placements}
     for pl in rig.placements:
@@ -184,7 +196,7 @@ def plan_from_poses(rig, kind, chosen):
         for (pn, cam, i, j, b, a) in chosen:
             if pn == pl.name:
                 blocks.setdefault(cam, []).append((i, j, b, a))
-        for cam, blk in blocks.items():
+        for cam, blk in (blocks.items() if with_coverage else ()):
             coverage[(pl.name, cam)] = coverage_stats(rig, cam, by_pl[pl.name], [(b, a) for (_, _, b, a) in blk])
         poses, remaining = [], [c for c in rig.cameras if c in blocks]
         while remaining:
@@ -366,13 +378,42 @@ def plan_for_accuracy(rig, target_rotation_arcsec=None, target_translation_mm=No
 # Plan files
 
 
-def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, messages=()):
-    """A plan file the sequencer takes with --plan-file: the poses (degrees) and the prediction."""
+def placement_dict(p):
+    """A placement as the plan file keeps it: name, board keys, nominal T_base_board, prompt."""
+    d = {"name": p.name, "prompt": p.prompt, "T_base_board": _flat(p.T_base_board)}
+    if p.board is not None:
+        d["board"] = dict(p.board.keys, name=p.board.name)
+    return d
+
+
+def placements_from_file(doc, path, rig):
+    """The placements a plan file brings (a best plan's), validated; [] when it brings none."""
+    from .rig import Placement, _Checker, parse_board
+    out = []
+    ck = _Checker(path)
+    for i, d in enumerate(doc.get("placements") or []):
+        where = "placements[%d]" % i
+        ck.mapping(d, where, ("name", "T_base_board"), ("prompt", "board"))
+        T = np.array([ck.number(x, where + ".T_base_board") for x in d["T_base_board"]]
+                     if isinstance(d["T_base_board"], list) and len(d["T_base_board"]) == 16
+                     else ck.fail(where + ".T_base_board", "expected 16 numbers (row-major 4x4)")).reshape(4, 4)
+        board = parse_board(ck, d["board"], where + ".board") if "board" in d else None
+        out.append(Placement(ck.string(d["name"], where + ".name"), T, ck.string(d.get("prompt", ""), where + ".prompt"),
+                             board))
+    return out
+
+
+def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, messages=(),
+                    placements=None):
+    """A plan file the sequencer takes with --plan-file: the poses (degrees) and the prediction; a
+    best plan's placements (board, nominal pose, the operator's instruction) too."""
     doc = {"kind": plan.kind, "rig": os.path.abspath(rig.source) if rig.source else "",
            "digest": plan.digest(), "corner_sigma_px": float(corner_sigma_px),
            "messages": list(messages),
            "poses": [{"segment": p.segment, "camera": p.camera, "outer_deg": math.degrees(p.outer),
                       "inner_deg": math.degrees(p.inner)} for p in plan.poses()]}
+    if placements:
+        doc["placements"] = [placement_dict(p) for p in placements]
     if pred is not None:
         doc["predicted"] = {"camera_to_camera": pred.get("camera_to_camera"), "usable": pred.get("usable")}
     with open(path, "w") as f:
@@ -393,6 +434,9 @@ def load_plan_file(path, rig):
         raise PlanningError("%s: poses: expected a non-empty list of {segment, camera, outer_deg, inner_deg}" % path)
     from .planning import within_limits
     chosen = []
+    extra = placements_from_file(doc, path, rig)
+    if extra:  # a best plan: its own placements replace the rig's
+        rig.placements = extra
     names = [p.name for p in rig.placements]
     for k, p in enumerate(doc["poses"]):
         where = "%s: poses[%d]" % (path, k)

@@ -22,8 +22,15 @@ def build_parser(prog="rosrun sweep_planner plan_sweep"):
     p.add_argument("--target-rotation-arcsec", type=float, help="camera-to-camera rotation, 1-sigma per axis")
     p.add_argument("--target-translation-mm", type=float, help="camera-to-camera translation, 1-sigma per axis")
     p.add_argument("--max-poses", type=int, help="pose budget (alone: the best accuracy with this many poses)")
-    p.add_argument("--corner-sigma-px", type=float, default=accuracy.DEFAULT_CORNER_SIGMA_PX,
-                   help="assumed corner noise, px per coordinate (default %(default)s)")
+    p.add_argument("--minutes", type=float,
+                   help="time budget: the best plan (placements of the rig's boards, poses, order) whose turntable "
+                        "and operator time fit in M minutes (issue 19); see planning.best in the rig description")
+    p.add_argument("--operator-seconds", type=float,
+                   help="--minutes: the operator's time per placement change (default planning.best.operator_s, 60)")
+    p.add_argument("--boards", help="--minutes: comma-separated subset of the rig's boards: (default every board)")
+    p.add_argument("--corner-sigma-px", type=float, default=None,
+                   help="assumed corner noise, px per coordinate (default the rig's planning.corner_sigma_px, "
+                        "else %g)" % accuracy.DEFAULT_CORNER_SIGMA_PX)
     p.add_argument("--cameras", help="comma-separated subset of the rig's cameras")
     p.add_argument("--compare", action="store_true", help="also predict the paper and coverage plans")
     p.add_argument("--no-advice", action="store_true", help="do not look for what would meet an unreachable target")
@@ -38,6 +45,9 @@ def main(argv=None, prog="rosrun sweep_planner plan_sweep"):
     try:
         rig = load_rig(a.rig)
         cams = [c for c in a.cameras.split(",") if c] if a.cameras else None
+        a.corner_sigma_px = accuracy.corner_sigma(rig, a.corner_sigma_px)
+        if a.minutes is not None:
+            return main_best(a, rig, cams)
         for x in (a.target_rotation_arcsec, a.target_translation_mm):
             if x is not None and not x > 0:
                 raise PlanningError("targets must be > 0")
@@ -76,3 +86,43 @@ def main(argv=None, prog="rosrun sweep_planner plan_sweep"):
         print("prediction written to %s" % a.predicted)
     has_target = bool(a.target_rotation_arcsec or a.target_translation_mm)
     return 0 if (ap.met or not has_target) else 1
+
+
+def select_boards(rig, names):
+    """The rig's boards named in a comma-separated list (None: every board); PlanningError naming
+    the unknown one."""
+    from . import budget
+    have = budget.boards_of(rig)
+    if not names:
+        return have
+    out = []
+    for n in (x for x in names.split(",") if x):
+        b = next((q for q in have if q.name == n), None)
+        if b is None:
+            raise PlanningError("--boards: no board %r in %s (boards: %s)" % (n, rig.source, ", ".join(q.name for q in have)))
+        out.append(b)
+    return out
+
+
+def main_best(a, rig, cams):
+    """plan_sweep --minutes M: the best plan within the time budget."""
+    from . import budget
+    if not a.minutes > 0:
+        raise PlanningError("--minutes must be > 0")
+    bp = budget.plan_best(rig, a.minutes, select_boards(rig, a.boards), a.corner_sigma_px, cams, a.operator_seconds,
+                          log=(lambda s: print(s, file=sys.stderr)) if not a.quiet else None)
+    r = budget.rig_with(rig, bp.placements)
+    text = format_plan(bp.plan, r)
+    if a.quiet:
+        text = "\n".join(l for l in text.split("\n") if not l.startswith("  "))
+    print(text)
+    print(budget.format_best(bp, rig))
+    if a.output:
+        accuracy.write_plan_file(a.output, r, bp.plan, bp.prediction, a.corner_sigma_px, bp.messages,
+                                 placements=bp.placements)
+        print("plan written to %s" % a.output)
+    if a.predicted:
+        accuracy.write_predicted(a.predicted, r, bp.plan, bp.prediction, a.corner_sigma_px,
+                                 {"minutes": a.minutes}, extra=budget.predicted_extra(bp))
+        print("prediction written to %s" % a.predicted)
+    return 0

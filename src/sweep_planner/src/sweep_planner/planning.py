@@ -92,16 +92,20 @@ def core_camera(rig, camera):
     return rig.cameras[camera].intrinsics()
 
 
-def core_board(rig):
+def core_board(rig, placement=None):
+    """The core's BoardSpec of a placement's board (the rig's board without a placement)."""
+    if placement is not None:
+        return rig.placement_board(placement).spec
     return tcp.BoardSpec(cols=rig.corners_cols, rows=rig.corners_rows, square_size=rig.square_size)
 
 
 def board_view(rig, camera, placement, outer, inner, margin=None, full_board=True, min_corners=4):
     """What the camera sees of the placement's board at (outer, inner) (rad): a tcp.BoardView with
-    visible, corner_ids, pixels (N, 2) and, when not visible, the reason in words."""
+    visible, corner_ids, pixels (N, 2) and, when not visible, the reason in words. A board with ids
+    (ChArUco, AprilGrid) counts in part, with min_corners (the core's rule)."""
     opts = tcp.VisibilityOptions(margin_px=rig.margin_px if margin is None else margin,
                                  require_full_board=full_board, min_corners=min_corners)
-    return tcp.boardView(core_camera(rig, camera), rig.cameras[camera].T_platform_camera, core_board(rig),
+    return tcp.boardView(core_camera(rig, camera), rig.cameras[camera].T_platform_camera, core_board(rig, placement),
                          placement.T_base_board, outer, inner, tcp.TurntableErrorModel(), opts)
 
 
@@ -125,7 +129,8 @@ def centred_pose(rig, camera, placement):
     """(outer, inner) where the board centre projects onto the principal point (the core's
     centredPose: the board centre on the optical axis)."""
     try:
-        return tcp.centredPose(rig.cameras[camera].T_platform_camera, placement.T_base_board, rig.board_centre())
+        return tcp.centredPose(rig.cameras[camera].T_platform_camera, placement.T_base_board,
+                               rig.placement_board(placement).centre())
     except tcp.NoCentredPose:
         raise PlanningError("camera %s, placement %s: no turntable pose brings the board centre onto "
                             "the image centre with the nominal rig description" % (camera, placement.name))
@@ -165,14 +170,25 @@ def _cells_of(rig, camera, placement, outer, inner):
     return set(zip(ri.tolist(), ci.tolist()))
 
 
-def _lattice_candidates(rig, camera, placement):
+def view_counts(rig, camera, placement, outer, inner):
+    """True when the pose gives a usable view: the whole board inside the image by the margin, or,
+    for a board with ids (ChArUco, AprilGrid), at least planning.best.min_corners of its corners."""
+    if rig.placement_board(placement).partial:
+        return board_view(rig, camera, placement, outer, inner, full_board=False,
+                          min_corners=int(rig.best.get("min_corners", 8))).visible
+    return board_fully_visible(rig, camera, placement, outer, inner)
+
+
+def _lattice_candidates(rig, camera, placement, step=None, search_range=None):
     bc, ac = centred_pose(rig, camera, placement)
-    n = int(math.floor(rig.search_range / rig.step + 1e-9))
+    step = rig.step if step is None else step
+    rng = rig.search_range if search_range is None else search_range
+    n = int(math.floor(rng / step + 1e-9))
     cand = []
     for i in range(-n, n + 1):
         for j in range(-n, n + 1):
-            b, a = bc + i * rig.step, ac + j * rig.step
-            if within_limits(rig, b, a) and board_fully_visible(rig, camera, placement, b, a):
+            b, a = bc + i * step, ac + j * step
+            if within_limits(rig, b, a) and view_counts(rig, camera, placement, b, a):
                 cand.append((i, j, b, a))
     return cand
 

@@ -57,10 +57,34 @@ class CameraNominal:
 
 
 @dataclass
+class Board:
+    """A board the lab owns (`boards:` of the rig description): its name, the core's BoardSpec and
+    the board keys as written (the predictor and the solver config read them with the core's one
+    board reader, board_yaml.h)."""
+    name: str
+    spec: object          # tcp.BoardSpec
+    keys: dict            # type, inner_corners / squares, square_size, marker_size, ... as given
+
+    @property
+    def partial(self):
+        """True when a view of part of the board can be used (ChArUco, AprilGrid: corners with ids)."""
+        return self.spec.partialViews()
+
+    def centre(self):
+        """The board centre in its own frame: the middle of its corner grid."""
+        return np.array([(self.spec.cols - 1) * self.spec.square_size / 2.0,
+                         (self.spec.rows - 1) * self.spec.square_size / 2.0, 0.0])
+
+    def describe(self):
+        return self.spec.describe()
+
+
+@dataclass
 class Placement:
     name: str
     T_base_board: np.ndarray  # 4x4, maps board-frame points into the base frame
     prompt: str = ""
+    board: Optional[Board] = None  # None: the rig's board (board.inner_corners, board.square_size_m)
 
 
 @dataclass
@@ -80,6 +104,9 @@ class Rig:
     search_range: float  # rad
     source: str = ""
     raw: dict = field(default_factory=dict)
+    boards: List[Board] = field(default_factory=list)  # the boards the lab owns (--plan best)
+    corner_sigma_px: Optional[float] = None            # planning.corner_sigma_px (None: not given)
+    best: dict = field(default_factory=dict)           # planning.best (the time-budget plan)
 
     def board_points(self):
         """Inner corners in the board frame, (N, 3): corner (r, c) at (c·s, r·s, 0)."""
@@ -90,6 +117,72 @@ class Rig:
     def board_centre(self):
         return np.array([(self.corners_cols - 1) * self.square_size / 2.0,
                          (self.corners_rows - 1) * self.square_size / 2.0, 0.0])
+
+    def placement_board(self, placement):
+        """The Board standing at a placement (the rig's own board when the placement names none)."""
+        if placement.board is not None:
+            return placement.board
+        return Board("board", tcp.BoardSpec(cols=self.corners_cols, rows=self.corners_rows,
+                                            square_size=self.square_size),
+                     {"inner_corners": [self.corners_cols, self.corners_rows], "square_size": self.square_size})
+
+
+# planning.best: the time-budget plan (--plan best --minutes M), every key with its default.
+BEST_DEFAULTS = {
+    "distances_m": [0.5, 0.7, 0.9, 1.2],  # board centre distances from the facing camera tried
+    "facing": [],                        # cameras a board may be placed in front of ([] = every camera)
+    "operator_s": 60.0,                  # operator's time per placement change, s
+    "max_velocity_deg_s": 10.0,          # turntable speed (config/turntable.yaml joints.*)
+    "acceleration_deg_s2": 20.0,         # turntable acceleration
+    "settle_s": 0.7,                     # settling after a move (dwell, ringing), s
+    "exposure_s": 0.3,                   # exposure and image delivery per pose, s
+    "min_corners": 8,                    # a partial view needs this many corners (detection.min_corners)
+    "partial_step_deg": 6.0,             # lattice step of boards seen in part (ChArUco, AprilGrid)
+    "max_placements": 4,                 # placements the search may choose at most
+    "target_rotation_arcsec": 5.0,       # the goal: what "best" weighs rotation and translation by
+    "target_translation_mm": 0.02,
+}
+
+BOARD_TYPE_KEYS = {
+    "checkerboard": (("inner_corners", "square_size"), ()),
+    "charuco": (("squares", "square_size", "marker_size", "dictionary"), ("layout", "first_marker_id")),
+    "aprilgrid": (("tags", "tag_size", "tag_spacing"), ()),
+}
+
+
+def parse_board(ck, b, path):
+    """One entry of `boards:` -> Board (the core's BoardSpec through the binding, validated)."""
+    if not isinstance(b, dict):
+        ck.fail(path, "expected a mapping")
+    btype = b.get("type", "checkerboard")
+    if btype not in BOARD_TYPE_KEYS:
+        ck.fail(path + ".type", "expected checkerboard, charuco or aprilgrid, got %r" % (btype,))
+    req, opt = BOARD_TYPE_KEYS[btype]
+    ck.mapping(b, path, ("name",) + req, ("type",) + opt)
+    name = ck.string(b["name"], path + ".name")
+    keys = {k: v for k, v in b.items() if k != "name"}
+    try:
+        if btype == "checkerboard":
+            c, r = ck.vector(b["inner_corners"], path + ".inner_corners", 2, "integer")
+            spec = tcp.BoardSpec(cols=int(c), rows=int(r), square_size=ck.number(b["square_size"], path + ".square_size",
+                                                                                 positive=True))
+        elif btype == "charuco":
+            sx, sy = ck.vector(b["squares"], path + ".squares", 2, "integer")
+            spec = tcp.BoardSpec.charuco(int(sx), int(sy), ck.number(b["square_size"], path + ".square_size", True),
+                                         ck.number(b["marker_size"], path + ".marker_size", True),
+                                         ck.string(b["dictionary"], path + ".dictionary"),
+                                         legacy_layout=b.get("layout", "opencv") == "opencv_legacy",
+                                         first_marker_id=int(b.get("first_marker_id", 0)))
+            if b.get("layout", "opencv") not in ("opencv", "opencv_legacy"):
+                ck.fail(path + ".layout", "expected opencv or opencv_legacy, got %r" % (b["layout"],))
+        else:
+            tc_, tr = ck.vector(b["tags"], path + ".tags", 2, "integer")
+            spec = tcp.BoardSpec.aprilgrid(int(tc_), int(tr), ck.number(b["tag_size"], path + ".tag_size", True),
+                                           ck.number(b["tag_spacing"], path + ".tag_spacing", True))
+        spec.validate(path)
+    except tcp.CalibrationError as e:
+        ck.fail(path, str(e))
+    return Board(name, spec, keys)
 
 
 class _Checker(yaml_keys.Checker):
@@ -115,7 +208,7 @@ def parse_rig(data, source="<rig>", defaults_only=False):
     ck = _Checker(source)
     if data is None:
         ck.fail("(document)", "the file is empty")
-    ck.mapping(data, "", ("cameras", "board", "turntable"), ("planning",))
+    ck.mapping(data, "", ("cameras", "board", "turntable"), ("planning", "boards"))
 
     cams = data["cameras"]
     if not isinstance(cams, dict) or not cams:
@@ -154,13 +247,22 @@ def parse_rig(data, source="<rig>", defaults_only=False):
     if cols < 2 or rows < 2:
         ck.fail("board.inner_corners", "need at least 2 x 2 inner corners, got %r" % (b["inner_corners"],))
     square = ck.number(b["square_size_m"], "board.square_size_m", positive=True)
+    boards = []
+    if "boards" in data:
+        if not isinstance(data["boards"], list) or not data["boards"]:
+            ck.fail("boards", "expected a non-empty list of boards ({name, type, ...})")
+        for i, bd in enumerate(data["boards"]):
+            board = parse_board(ck, bd, "boards[%d]" % i)
+            if any(q.name == board.name for q in boards):
+                ck.fail("boards[%d].name" % i, "duplicate board name %r" % board.name)
+            boards.append(board)
     if not isinstance(b["placements"], list) or not b["placements"]:
         ck.fail("board.placements", "expected a non-empty list of placements")
     centre = np.array([(cols - 1) * square / 2.0, (rows - 1) * square / 2.0, 0.0])
     placements = []
     for i, pl in enumerate(b["placements"]):
         p = "board.placements[%d]" % i
-        ck.mapping(pl, p, ("name",), ("distance_m", "pose", "prompt"))
+        ck.mapping(pl, p, ("name",), ("distance_m", "pose", "prompt", "board"))
         name = ck.string(pl["name"], p + ".name")
         if not name or "/" in name:
             ck.fail(p + ".name", "must be a non-empty name without '/', got %r" % (name,))
@@ -168,13 +270,22 @@ def parse_rig(data, source="<rig>", defaults_only=False):
             ck.fail(p + ".name", "duplicate placement name %r" % name)
         if ("distance_m" in pl) == ("pose" in pl):
             ck.fail(p, "give exactly one of distance_m or pose")
+        pboard = None
+        if "board" in pl:
+            bn = ck.string(pl["board"], p + ".board")
+            pboard = next((q for q in boards if q.name == bn), None)
+            if pboard is None:
+                ck.fail(p + ".board", "no board %r in boards: (%s)" % (bn, ", ".join(q.name for q in boards) or "none"))
+            centre = pboard.centre()
+        else:
+            centre = np.array([(cols - 1) * square / 2.0, (rows - 1) * square / 2.0, 0.0])
         if "distance_m" in pl:
             d = ck.number(pl["distance_m"], p + ".distance_m", positive=True)
             T = np.eye(4)
             T[:3, 3] = np.array([0.0, 0.0, d]) - centre
         else:
             T = ck.pose(pl["pose"], p + ".pose")
-        placements.append(Placement(name, T, ck.string(pl.get("prompt", ""), p + ".prompt")))
+        placements.append(Placement(name, T, ck.string(pl.get("prompt", ""), p + ".prompt"), pboard))
 
     t = ck.mapping(data["turntable"], "turntable", ("soft_limits_deg", "step_deg"))
     lim = ck.mapping(t["soft_limits_deg"], "turntable.soft_limits_deg", ("outer", "inner"))
@@ -184,7 +295,33 @@ def parse_rig(data, source="<rig>", defaults_only=False):
 
     pl = data.get("planning", {}) or {}
     ck.mapping(pl, "planning", (), ("paper_grid", "margin_px", "coverage_cells", "coverage_select",
-                                    "search_range_deg"))
+                                    "search_range_deg", "corner_sigma_px", "best"))
+    corner_sigma = None
+    if "corner_sigma_px" in pl:
+        corner_sigma = ck.number(pl["corner_sigma_px"], "planning.corner_sigma_px", positive=True)
+    best = dict(BEST_DEFAULTS)
+    if "best" in pl:
+        bd = ck.mapping(pl["best"], "planning.best", (), tuple(BEST_DEFAULTS))
+        for k, v in bd.items():
+            path = "planning.best." + k
+            if k == "distances_m":
+                if not isinstance(v, list) or not v:
+                    ck.fail(path, "expected a non-empty list of distances (m)")
+                best[k] = [ck.number(x, path, positive=True) for x in v]
+            elif k == "facing":
+                if not isinstance(v, list) or any(c not in cameras for c in v):
+                    ck.fail(path, "expected a list of the rig's cameras (%s), got %r" % (", ".join(cameras), v))
+                best[k] = list(v)
+            elif k in ("min_corners", "max_placements"):
+                best[k] = ck.integer(v, path)
+            elif k in ("settle_s", "exposure_s", "operator_s"):
+                best[k] = ck.number(v, path)
+                if best[k] < 0:
+                    ck.fail(path, "must be >= 0")
+            else:
+                best[k] = ck.number(v, path, positive=True)
+    if best["partial_step_deg"] < 1e-3:
+        ck.fail("planning.best.partial_step_deg", "must be a positive angle")
     paper_grid = ck.vector(pl.get("paper_grid", [4, 4]), "planning.paper_grid", 2, "integer")
     margin = ck.number(pl.get("margin_px", 20.0), "planning.margin_px")
     if margin < 0:
@@ -199,7 +336,7 @@ def parse_rig(data, source="<rig>", defaults_only=False):
                placements=placements, outer_limits=outer_limits, inner_limits=inner_limits,
                step=math.radians(step), paper_grid=tuple(paper_grid), margin_px=margin,
                coverage_cells=tuple(cells), coverage_select=select, search_range=math.radians(search),
-               source=source, raw=data)
+               source=source, raw=data, boards=boards, corner_sigma_px=corner_sigma, best=best)
 
 
 def load_rig(path):

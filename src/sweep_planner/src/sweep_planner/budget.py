@@ -1,0 +1,371 @@
+"""The best calibration within a time budget (issue 19): `plan_sweep --minutes M`, `sequencer --plan best`.
+
+Given the nominal rig, the boards the lab owns (the rig description's `boards:`; without it, the
+rig's own board) and the minutes available, choose the board placements (which board, how far,
+in front of which camera), the poses of each placement and their order, counting every turntable
+move (trapezoidal profile per axis, both axes together), the settle and the exposure of every
+pose and the operator's time per placement change (planning.best.operator_s, default 60 s).
+
+The search is greedy and every score comes from the predictor through the binding
+(sweep_planner's selectGrid and predict, mode "select"/"predict" of predictUncertainty):
+  1. candidate placements: every board at every planning.best.distances_m in front of every
+     camera of planning.best.facing (board centre on the camera's optical axis at the turntable's
+     zero pose, its printed side facing the camera, its axes along the camera's);
+  2. for a set of placements, the candidate poses are the lattice poses (turntable.step_deg, soft
+     limits, planning.search_range_deg) where a camera sees the whole checkerboard by the margin,
+     or at least planning.best.min_corners corners of a board with ids; the predictor's greedy
+     (information model, the core's Jacobians) picks as many as the time left after the
+     operator's changes allows, the plan is ordered (serpentine blocks) and timed, and the pose
+     count shrunk until the timed plan fits;
+  3. placements are added one at a time, each time the candidate that lowers the score most
+     (score: the worst camera pair's max(rotation / goal, translation / goal), per axis, with the
+     goals planning.best.target_rotation_arcsec / target_translation_mm), while one lowers it;
+  4. the chosen plan is predicted again with the core (calibrate() and its covariance), including
+     the lens model's projection uncertainty over the whole frame.
+"""
+import copy
+import math
+
+import numpy as np
+
+from . import accuracy
+from .planning import PlanningError, _lattice_candidates
+from .rig import Placement
+
+ARCSEC = math.pi / (180.0 * 3600.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Time
+
+
+def move_seconds(d_rad, vmax_deg, acc_deg):
+    """Time of a trapezoidal move over |d| on one axis (rest to rest)."""
+    d = abs(math.degrees(d_rad))
+    if d <= 0.0:
+        return 0.0
+    if d * acc_deg < vmax_deg ** 2:
+        return 2.0 * math.sqrt(d / acc_deg)
+    return d / vmax_deg + vmax_deg / acc_deg
+
+
+def plan_seconds(rig, plan, best=None, operator_s=None):
+    """(turntable seconds, operator seconds) of a plan: from the zero pose through every pose in
+    order and back to zero, both axes moving together (the slower counts), each pose settled and
+    exposed; the operator's time per placement change (segments after the first)."""
+    b = dict(rig.best, **(best or {}))
+    vmax, acc = b["max_velocity_deg_s"], b["acceleration_deg_s2"]
+    per_pose = b["settle_s"] + b["exposure_s"]
+    t, here = 0.0, (0.0, 0.0)
+    poses = plan.poses()
+    for p in poses + [None]:
+        q = (0.0, 0.0) if p is None else (p.outer, p.inner)
+        t += max(move_seconds(q[0] - here[0], vmax, acc), move_seconds(q[1] - here[1], vmax, acc))
+        here = q
+    t += per_pose * len(poses)
+    op = b["operator_s"] if operator_s is None else operator_s
+    return t, op * max(0, len(plan.segments) - 1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Candidate placements
+
+
+def boards_of(rig):
+    """The boards the lab owns: the rig's `boards:`, else the rig's own board."""
+    if rig.boards:
+        return list(rig.boards)
+    return [rig.placement_board(Placement("board0", np.eye(4)))]
+
+
+def placement_in_front(rig, board, camera, distance):
+    """The placement of `board` with its centre `distance` m along `camera`'s optical axis at the
+    turntable's zero pose, the printed side facing the camera, board x/y along the camera's x/y."""
+    T_cb = np.eye(4)
+    T_cb[:3, 3] = np.array([0.0, 0.0, distance]) - board.centre()
+    T = rig.cameras[camera].T_platform_camera @ T_cb  # T_B_P(0, 0) = identity (nominal turntable)
+    name = "%s_%s_%dcm" % (board.name, camera, int(round(distance * 100)))
+    prompt = ("put the board %s (%s) %.2f m in front of %s: its centre on %s's optical axis with the "
+              "turntable at zero, the printed side facing the camera, its rows along the image rows"
+              % (board.name, board.describe(), distance, camera, camera))
+    return Placement(name, T, prompt, board)
+
+
+def candidate_placements(rig, boards=None, cameras=None):
+    cams = list(cameras or rig.best.get("facing") or list(rig.cameras))
+    out = []
+    for b in boards or boards_of(rig):
+        for c in cams:
+            for d in rig.best["distances_m"]:
+                out.append(placement_in_front(rig, b, c, d))
+    return out
+
+
+def placement_candidates(rig, placement, cams):
+    """The lattice poses of one placement, per camera: [(placement, camera, i, j, outer, inner)]. A
+    board seen in part (ChArUco, AprilGrid) is searched at planning.best.partial_step_deg: its views
+    change slowly with the angles and thousands of 3-degree poses would cost time, not accuracy."""
+    step = math.radians(rig.best["partial_step_deg"]) if rig.placement_board(placement).partial else rig.step
+    out = []
+    for cam in cams:
+        try:
+            for (i, j, b, a) in _lattice_candidates(rig, cam, placement, step=step):
+                out.append((placement.name, cam, i, j, b, a))
+        except PlanningError:
+            continue  # this camera never sees this placement
+    return out
+
+
+def rig_with(rig, placements):
+    r = copy.copy(rig)
+    r.placements = list(placements)
+    return r
+
+
+# ---------------------------------------------------------------------------------------------
+# The search
+
+
+def _score(pred, best):
+    pairs = pred.get("camera_to_camera") or []
+    if not pairs or not pred.get("usable", True):
+        return float("inf")
+    gr, gt = best["target_rotation_arcsec"], best["target_translation_mm"]
+    s = 0.0
+    for p in pairs:
+        r, t = p.get("rotation_sigma_arcsec"), p.get("translation_sigma_mm")
+        if r is None or t is None or any(v is None for v in list(r) + list(t)):
+            return float("inf")
+        s = max(s, max(r) / gr, max(t) / gt)
+    return s
+
+
+class Trial:
+    """One set of placements planned within the budget."""
+
+    def __init__(self, placements, plan, answer, turntable_s, operator_s, candidates, score, budget_s):
+        self.placements, self.plan, self.answer = placements, plan, answer
+        self.turntable_s, self.operator_s = turntable_s, operator_s
+        self.candidates, self.score, self.budget_s = candidates, score, budget_s
+
+    @property
+    def total_s(self):
+        return self.turntable_s + self.operator_s
+
+
+def plan_placements(rig, placements, seconds, sigma, cams, log=None, cand_cache=None):
+    """The best poses of these placements within `seconds` (turntable + operator): a Trial, or None
+    when nothing fits."""
+    best = rig.best
+    r = rig_with(rig, placements)
+    op = best["operator_s"] * max(0, len(placements) - 1)
+    budget = seconds - op
+    if budget <= 0:
+        return None
+    cand = []
+    for pl in placements:
+        key = pl.name
+        if cand_cache is not None and key in cand_cache:
+            cand += cand_cache[key]
+            continue
+        c = placement_candidates(rig, pl, cams)
+        if cand_cache is not None:
+            cand_cache[key] = c
+        cand += c
+    if not cand or not all(any(c[1] == cam for c in cand) for cam in cams):
+        return None  # some camera sees none of these placements
+    steps = [math.radians(best["partial_step_deg"]) if rig.placement_board(pl).partial else rig.step
+             for pl in placements]
+    per_pose = (move_seconds(sum(steps) / len(steps), best["max_velocity_deg_s"], best["acceleration_deg_s2"])
+                + best["settle_s"] + best["exposure_s"])
+    n = min(len(cand), int(budget // per_pose))
+    if n < 3 * len(cams):
+        return None
+    rig_req = accuracy.rig_request(r, sigma, cams)
+    trial = None
+    for _ in range(3):
+        req = {"mode": "select", "rig": rig_req,
+               "poses": [{"camera": c, "placement": pn, "outer": b, "inner": a} for (pn, c, _, _, b, a) in cand],
+               "select": {"target_rotation_arcsec": best["target_rotation_arcsec"],
+                          "target_translation_mm": best["target_translation_mm"], "max_poses": int(n),
+                          "fill_budget": True, "batch": max(1, n // 25), "verify": False}}
+        ans = accuracy.run_predictor(req)
+        chosen = [cand[k] for k in ans["chosen"]]
+        # The greedy's picks in order: a prefix is the greedy's choice for a smaller budget. The
+        # longest prefix whose ordered plan fits.
+        def timed(k):
+            plan = accuracy.plan_from_poses(r, "best", chosen[:k], with_coverage=False)
+            return plan, plan_seconds(r, plan)[0]
+        plan, tt = timed(len(chosen))
+        k = len(chosen)
+        if tt > budget:
+            lo, hi = 0, len(chosen)  # timed(lo) fits, timed(hi) does not
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if timed(mid)[1] <= budget:
+                    lo = mid
+                else:
+                    hi = mid
+            k = lo
+            if k < 3 * len(cams):
+                return None
+            plan, tt = timed(k)
+        sel = ans["selected"]
+        if k < len(chosen):  # the prefix's own prediction (information model)
+            sel = accuracy.run_predictor({"mode": "predict", "method": "information", "rig": rig_req,
+                                          "poses": accuracy._pose_dicts(plan.poses())})
+        trial = Trial(placements, accuracy.plan_from_poses(r, "best", chosen[:k]), dict(ans, selected=sel), tt, op,
+                      len(cand), _score(sel, best), seconds)
+        # Most of the time left unused while candidates remain: plan again with more poses.
+        if k < len(chosen) or len(chosen) >= len(cand) or tt >= 0.97 * budget:
+            break
+        n = min(len(cand), int(n * budget / max(tt, 1e-9)))
+    return trial
+
+
+class BestPlan:
+    def __init__(self, trial, prediction, history, messages, corner_sigma_px, minutes):
+        self.trial, self.prediction, self.history = trial, prediction, history
+        self.messages, self.corner_sigma_px, self.minutes = messages, corner_sigma_px, minutes
+
+    @property
+    def plan(self):
+        return self.trial.plan
+
+    @property
+    def placements(self):
+        return self.trial.placements
+
+
+def plan_best(rig, minutes, boards=None, corner_sigma_px=None, cameras=None, operator_s=None, log=None):
+    """The best plan within `minutes` (turntable + operator time): a BestPlan. Raises PlanningError
+    when no plan fits."""
+    if not minutes or minutes <= 0:
+        raise PlanningError("best plan: give --minutes M (> 0), the time budget")
+    sigma = accuracy.corner_sigma(rig, corner_sigma_px)
+    cams = list(rig.cameras) if cameras is None else list(cameras)
+    if len(cams) < 2:
+        raise PlanningError("best plan: camera-to-camera accuracy needs at least two cameras")
+    rig = copy.copy(rig)
+    rig.best = dict(rig.best)
+    if operator_s is not None:
+        if operator_s < 0:
+            raise PlanningError("--operator-seconds must be >= 0")
+        rig.best["operator_s"] = float(operator_s)
+    seconds = 60.0 * minutes
+    cands = candidate_placements(rig, boards)
+    cache, history = {}, []
+    chosen, current = [], None
+    pool = list(cands)
+    for rnd in range(int(rig.best["max_placements"])):
+        trials = []
+        for c in pool:
+            if any(c.name == p.name for p in chosen):
+                continue
+            t = plan_placements(rig, chosen + [c], seconds, sigma, cams, log, cache)
+            if t is not None:
+                trials.append((t.score, c.name, t))
+                if log:
+                    log("  best plan: %s + %s: %d poses, score %.3f" % (
+                        "+".join(p.name for p in chosen) or "(none)", c.name, len(t.plan.poses()), t.score))
+        if not trials:
+            break
+        trials.sort(key=lambda x: (x[0], x[1]))
+        score, name, t = trials[0]
+        if current is not None and not score < current.score * 0.98:  # a change must gain 2 %
+            history.append((rnd + 1, name, score, False))
+            break
+        history.append((rnd + 1, name, score, True))
+        current = t
+        chosen = list(t.placements)
+        # the next rounds try only the most promising candidates of this one (and what is left)
+        pool = [cands_by for cands_by in cands if cands_by.name in [x[1] for x in trials[:6]]]
+    if current is None:
+        raise PlanningError("best plan: no plan fits in %.1f minutes (one placement needs at least 3 poses per "
+                            "camera of %s, and every camera must see a board)" % (minutes, ", ".join(cams)))
+    r = rig_with(rig, current.placements)
+    pred = accuracy.predict_plan(r, current.plan, sigma, cams)
+    msgs = limiting(rig, current, pred, sigma, seconds, history)
+    return BestPlan(current, pred, history, msgs, sigma, minutes)
+
+
+def limiting(rig, trial, pred, sigma, seconds, history):
+    """Words: the plan's time, how it scores against the goals, and which constraint limits it."""
+    best = rig.best
+    out = []
+    tt, op = trial.turntable_s, trial.operator_s
+    out.append("time: turntable %.1f min (%d poses: moves, %.1f s settle + %.1f s exposure each), operator %.1f min "
+               "(%d placement change(s) x %.0f s); total %.1f of %.1f min"
+               % (tt / 60, len(trial.plan.poses()), best["settle_s"], best["exposure_s"], op / 60,
+                  max(0, len(trial.plan.segments) - 1), best["operator_s"], (tt + op) / 60, seconds / 60))
+    gr, gt = best["target_rotation_arcsec"], best["target_translation_mm"]
+    worst = None
+    for p in pred.get("camera_to_camera") or []:
+        r, t = p["rotation_sigma_arcsec"], p["translation_sigma_mm"]
+        if r is None or t is None or None in r or None in t:
+            continue
+        for i, ax in enumerate("xyz"):
+            for kind, v, g in (("rotation about %s" % ax, r[i], gr), ("translation along %s" % ax, t[i], gt)):
+                if worst is None or v / g > worst[0]:
+                    worst = (v / g, "%s -> %s %s" % (p["from"], p["to"], kind), v, g)
+    if worst is not None:
+        unit = "arcsec" if worst[1].split()[3] == "rotation" else "mm"
+        out.append("goal (1-sigma per axis, every camera pair) %.3g arcsec and %.3g mm: %s; the largest ratio is "
+                   "%s, %.3g %s (%.2f x its goal)"
+                   % (gr, gt, "MET" if worst[0] <= 1.0 else "not met", worst[1], worst[2], unit, worst[0]))
+    all_used = len(trial.plan.poses()) >= trial.candidates
+    hist = trial.answer.get("history") or []
+    if all_used:
+        out.append("limited by the poses available, not the time: every one of the %d lattice poses where a camera "
+                   "sees these boards within the soft limits is in the plan; more placements, wider soft limits or a "
+                   "finer step would help" % trial.candidates)
+    else:
+        gain = ""
+        if len(hist) >= 2:
+            (n1, r1, _), (n2, r2, _) = hist[-2], hist[-1]
+            if n2 > n1 and r1 and r2:
+                gain = ("; the last %d poses (%.1f min) lowered the worst rotation sigma by %.1f %%"
+                        % (n2 - n1, (n2 - n1) * (tt / max(1, len(trial.plan.poses()))) / 60, 100 * (1 - r2 / r1)))
+        out.append("limited by the time: %d of %d candidate poses fit%s (sigma falls about as 1/sqrt(time) from "
+                   "here; the corner noise assumed, %.3g px, scales every sigma)"
+                   % (len(trial.plan.poses()), trial.candidates, gain, sigma))
+    if history and not history[-1][3]:
+        out.append("another placement (best candidate %s) would not pay for its %.0f s of operator time and the "
+                   "poses it takes from the others (score %.3f against %.3f)"
+                   % (history[-1][1], best["operator_s"], history[-1][2], trial.score))
+    elif len(trial.placements) >= int(best["max_placements"]):
+        out.append("the search stopped at planning.best.max_placements = %d placements" % best["max_placements"])
+    return out
+
+
+def format_best(bp, rig=None):
+    """The lines plan_sweep --minutes and sequencer --plan best print under the plan."""
+    lines = ["best plan for %.1f minutes: %d placement(s), %d poses" % (bp.minutes, len(bp.placements),
+                                                                       len(bp.plan.poses()))]
+    for seg in bp.plan.segments:
+        pl = next(p for p in bp.placements if p.name == seg.name)
+        t = pl.T_base_board
+        lines.append("  placement %s: %d poses; board %s; corner (0,0) at (%.3f, %.3f, %.3f) m in turntable_base"
+                     % (seg.name, len(seg.poses), pl.board.describe() if pl.board else "board", t[0, 3], t[1, 3],
+                        t[2, 3]))
+        lines.append("    operator: %s" % pl.prompt)
+    lines.append(accuracy.format_prediction(bp.prediction, bp.corner_sigma_px, "predicted 1-sigma of the best plan"))
+    for c in bp.prediction.get("cameras") or []:
+        mx, rms = c.get("projection_sigma_max_px"), c.get("projection_sigma_rms_px")
+        if mx is not None:
+            lines.append("  %s lens model over the whole frame (projection 1-sigma, 16 x 9 grid, corners included): "
+                         "RMS %.4f px, max %.4f px" % (c["name"], rms, mx))
+    lines.extend(bp.messages)
+    lines.append("placement search: " + "; ".join("round %d %s score %.3f%s" % (r, n, s, "" if k else " (not taken)")
+                                                  for (r, n, s, k) in bp.history))
+    return "\n".join(lines)
+
+
+def predicted_extra(bp):
+    """predicted.yaml's extra keys of a best plan: the budget, the times, the lens models."""
+    return {"budget": {"minutes": bp.minutes, "turntable_s": round(bp.trial.turntable_s, 1),
+                       "operator_s": round(bp.trial.operator_s, 1), "placements": [p.name for p in bp.placements]},
+            "lens_model_projection_sigma_px": {
+                c["name"]: {"rms": c.get("projection_sigma_rms_px"), "max": c.get("projection_sigma_max_px")}
+                for c in bp.prediction.get("cameras") or []},
+            "limits": list(bp.messages)}
