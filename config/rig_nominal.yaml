@@ -57,6 +57,8 @@ turntable:
     outer: [-90.0, 90.0]          # outer axis (about base Y), [min, max] (config/turntable.yaml: joints.outer)
     inner: [-60.0, 60.0]          # inner axis (about platform X), [min, max] (config/turntable.yaml: joints.inner)
   step_deg: 3.0                   # lattice step of both axes
+  encoder_sigma_arcsec: 1.0       # 1-sigma noise of each reported angle (data sheet; the sim's encoder noise): the
+                                  # solve takes the angles as exact, so the predictions add its effect (0 = none)
 
 planning:
   paper_grid: [4, 4]              # paper plan: poses per camera along [outer, inner]
@@ -80,6 +82,6 @@ planning:
     exposure_s: 0.3               # ... exposure and image delivery per pose, s
     min_corners: 8                # a partial view (ChArUco, AprilGrid) counts with this many corners (detection.min_corners)
     partial_step_deg: 6.0         # lattice step for boards seen in part (their views change slowly with the angles)
-    max_placements: 4             # placements the search may choose at most
+    max_placements: 6             # placements the search may choose at most
     target_rotation_arcsec: 5.0   # the goal (1-sigma per axis, camera to camera): weighs rotation against
     target_translation_mm: 0.02   # translation in the search's score and is reported met or not

@@ -8,6 +8,7 @@
 #include "turntable_calibration_core/exceptions.h"
 #include "turntable_calibration_core/parameter_layout.h"
 #include "turntable_calibration_core/pose.h"
+#include "turntable_calibration_core/projection_uncertainty.h"
 #include "turntable_calibration_core/visibility.h"
 #include "turntable_calibration_core/problem.h"
 #include "turntable_calibration_core/verification.h"
@@ -190,6 +191,33 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
       p.translation_sigma = rp.translation_sigma;
       out.pairs.push_back(p);
     }
+    if (rig.encoder_sigma_rad > 0.0 && out.usable) {
+      // The core's solve takes the angles as exact: the encoder noise's share of every variance
+      // (N⁻¹ G N⁻¹, InformationModel on the same exact corners) is added to the core's.
+      const InformationModel m(rig, poses);
+      std::vector<int> all(poses.size());
+      for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+      const Eigen::MatrixXd N = m.information(all), G = m.encoderTerm(all);
+      const Prediction without = m.sigmasFrom(N), with = m.sigmasFrom(N, &G);
+      auto add = [](double core, double a, double b) {
+        return std::isfinite(a) && std::isfinite(b) ? std::sqrt(core * core + std::max(0.0, b * b - a * a)) : core;
+      };
+      for (size_t i = 0; i < out.pairs.size() && i < with.pairs.size(); ++i)
+        for (int j = 0; j < 3; ++j) {
+          out.pairs[i].rotation_sigma[j] = add(out.pairs[i].rotation_sigma[j], without.pairs[i].rotation_sigma[j],
+                                               with.pairs[i].rotation_sigma[j]);
+          out.pairs[i].translation_sigma[j] = add(out.pairs[i].translation_sigma[j],
+                                                  without.pairs[i].translation_sigma[j],
+                                                  with.pairs[i].translation_sigma[j]);
+        }
+      for (size_t c = 0; c < out.cameras.size() && c < with.cameras.size(); ++c)
+        for (size_t j = 0; j < out.cameras[c].sigma.size() && j < with.cameras[c].sigma.size(); ++j)
+          if (std::isfinite(out.cameras[c].sigma[j]))
+            out.cameras[c].sigma[j] = add(out.cameras[c].sigma[j], without.cameras[c].sigma[j], with.cameras[c].sigma[j]);
+      out.warnings.push_back("encoder noise " + std::to_string(rig.encoder_sigma_rad * 180.0 * 3600.0 / M_PI) +
+                             " arcsec per angle included in the camera-to-camera and intrinsic sigmas "
+                             "(not in the lens model's projection grid)");
+    }
   } catch (const std::exception& e) {
     out.usable = false;
     out.errors.push_back(e.what());
@@ -240,6 +268,23 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
     intr_cols_[c] = layout.columns(tc::BlockKind::kIntrinsics, c, tc::numParameters(rig.cameras[c].model));
     pose_col_[c] = layout.column(tc::BlockKind::kCameraPose, c, 0);
   }
+  tt_cols_ = layout.columns(tc::BlockKind::kTurntable, 0, tc::TurntableErrorModel::kNumParams);
+  for (int c = 0; c < nc; ++c) pose_cols_.push_back(layout.columns(tc::BlockKind::kCameraPose, c, 6));
+  // The range of the projection-uncertainty grid (as the core's result: the boards' mean distance).
+  distance_.assign(nc, 0.0);
+  {
+    std::vector<int> n(nc, 0);
+    for (const auto& o : obs) {
+      if (o.corners.empty()) continue;
+      const RigPlacement& pl = rig.placements[o.placement];
+      const Eigen::Vector3d centre = tc::boardCentre(pl.board);
+      const Eigen::Isometry3d T_C_W = rig.cameras[o.camera].T_platform_camera.inverse() *
+                                      tc::platformPose(o.outer, o.inner, rig.turntable).inverse() * pl.T_base_board;
+      distance_[o.camera] += (T_C_W * centre).norm();
+      ++n[o.camera];
+    }
+    for (int c = 0; c < nc; ++c) distance_[c] = n[c] ? distance_[c] / n[c] : 1.0;
+  }
   prior_.resize(p);
   for (int j = 0; j < p; ++j) {
     const tc::LayoutBlock& blk = layout.blocks()[layout.columnBlock(j).first];
@@ -262,11 +307,52 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
     if (B.block_observation[b] >= 0) block_of[B.block_observation[b]] = static_cast<int>(b);
   const double w = 1.0 / (rig.corner_sigma_px * rig.corner_sigma_px);
   for (size_t k = 0; k < candidates.size(); ++k) {
+    Benc_.push_back(Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(p, 2));
     if (block_of[k] < 0) {
       H_.push_back(Eigen::MatrixXd::Zero(p, p));
       continue;
     }
-    H_.push_back(w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]}));
+    if (rig.encoder_sigma_rad <= 0.0) {
+      H_.push_back(w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]}));
+      continue;
+    }
+    // The block's Jacobian J_k (the core's problem at the nominal values, layout columns) and the
+    // corners' derivative A_k with respect to the two angles (central differences of the exact
+    // corners, matched by corner id; the residual is projection minus observation, corner after
+    // corner in the observation's order).
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = B.free_blocks;
+    eo.residual_blocks = {B.block_ids[block_of[k]]};
+    eo.apply_loss_function = true;
+    ceres::CRSMatrix crs;
+    double cost = 0.0;
+    B.problem->Evaluate(eo, &cost, nullptr, nullptr, &crs);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, p);
+    for (int r = 0; r < crs.num_rows; ++r)
+      for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a) J(r, crs.cols[a]) = crs.values[a];
+    H_.push_back(w * J.transpose() * J);
+    const tc::Observation& o = obs[k];
+    Eigen::Matrix<double, Eigen::Dynamic, 2> A = Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(crs.num_rows, 2);
+    if (crs.num_rows == 2 * static_cast<int>(o.corners.size())) {
+      const double h = 1e-6;
+      for (int axis = 0; axis < 2; ++axis) {
+        PlannedPose lo = candidates[k], hi = candidates[k];
+        (axis == 0 ? lo.outer : lo.inner) -= h;
+        (axis == 0 ? hi.outer : hi.inner) += h;
+        const tc::Observation ol = exactObservation(rig, lo), oh = exactObservation(rig, hi);
+        auto pixel = [](const tc::Observation& x, int id, Eigen::Vector2d* uv) {
+          for (size_t i = 0; i < x.corner_ids.size(); ++i)
+            if (x.corner_ids[i] == id) return (*uv = x.corners[i]), true;
+          return false;
+        };
+        for (size_t i = 0; i < o.corners.size(); ++i) {
+          Eigen::Vector2d a, b;
+          if (pixel(ol, o.corner_ids[i], &a) && pixel(oh, o.corner_ids[i], &b))
+            A.block<2, 1>(2 * i, axis) = (b - a) / (2 * h);
+        }
+      }
+    }
+    Benc_.back() = w * J.transpose() * A;
   }
 
   // d(relative pose)/d(pose0, posec), numerically, in the core's convention (RelativePose).
@@ -275,6 +361,15 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
     const tc::Pose6 b = tc::toPose6(rig.cameras[c].T_platform_camera);
     Jrel_.push_back(tc::relativePoseJacobian(a, b));
   }
+}
+
+Eigen::MatrixXd InformationModel::encoderTerm(const std::vector<int>& subset) const {
+  const int p = numParameters();
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(p, p);
+  const double s2 = rig_.encoder_sigma_rad * rig_.encoder_sigma_rad;
+  if (s2 <= 0.0) return G;
+  for (int k : subset) G += s2 * Benc_.at(k) * Benc_.at(k).transpose();
+  return G;
 }
 
 Eigen::MatrixXd InformationModel::information(const std::vector<int>& subset) const {
@@ -299,11 +394,26 @@ std::vector<int> activeColumns(const Eigen::MatrixXd& N) {
 
 }  // namespace
 
-bool InformationModel::pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out) const {
+namespace {
+// N⁻¹ (+ N⁻¹ G N⁻¹) over the active columns.
+bool covarianceOf(const Eigen::MatrixXd& N, const Eigen::MatrixXd* G, const std::vector<int>& cols, Eigen::MatrixXd* C) {
+  if (!tc::scaledInverse(N, cols, kNullSpaceTolerance, C)) return false;
+  if (G && G->size()) {
+    Eigen::MatrixXd Ga(cols.size(), cols.size());
+    for (size_t i = 0; i < cols.size(); ++i)
+      for (size_t j = 0; j < cols.size(); ++j) Ga(i, j) = (*G)(cols[i], cols[j]);
+    *C += (*C) * Ga * (*C);
+  }
+  return true;
+}
+}  // namespace
+
+bool InformationModel::pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out,
+                                       const Eigen::MatrixXd* G) const {
   const auto cols = activeColumns(N);
   Eigen::MatrixXd C;
   out->clear();
-  if (!tc::scaledInverse(N, cols, kNullSpaceTolerance, &C)) return false;
+  if (!covarianceOf(N, G, cols, &C)) return false;
   std::vector<int> pos(N.rows(), -1);
   for (size_t i = 0; i < cols.size(); ++i) pos[cols[i]] = static_cast<int>(i);
   for (size_t c = 1; c < rig_.cameras.size(); ++c) {
@@ -320,12 +430,12 @@ bool InformationModel::pairCovariances(const Eigen::MatrixXd& N, std::vector<Eig
   return true;
 }
 
-Prediction InformationModel::sigmasFrom(const Eigen::MatrixXd& N) const {
+Prediction InformationModel::sigmasFrom(const Eigen::MatrixXd& N, const Eigen::MatrixXd* G) const {
   Prediction out;
   out.method = "information";
   const auto cols = activeColumns(N);
   Eigen::MatrixXd C;
-  const bool ok = tc::scaledInverse(N, cols, kNullSpaceTolerance, &C);
+  const bool ok = covarianceOf(N, G, cols, &C);
   std::vector<int> pos(N.rows(), -1);
   for (size_t i = 0; i < cols.size(); ++i) pos[cols[i]] = static_cast<int>(i);
   out.usable = ok;
@@ -340,10 +450,40 @@ Prediction InformationModel::sigmasFrom(const Eigen::MatrixXd& N) const {
       if (g >= 0 && pos[g] < 0) out.usable = false;
     }
     if (pose_col_[c] < 0) out.usable = false;  // no candidate shows this camera the board
+    // The lens model over the whole frame: the core's projection uncertainty (projection_uncertainty.h)
+    // from this covariance of the camera's intrinsics, its pose and the turntable model.
+    if (ok && pose_col_[c] >= 0) {
+      const int nk = static_cast<int>(pn.size()), n = nk + 6 + tc::TurntableErrorModel::kNumParams;
+      std::vector<int> g(n, -1);
+      for (int j = 0; j < nk; ++j) g[j] = intr_cols_[c][j];
+      for (int j = 0; j < 6; ++j) g[nk + j] = pose_cols_[c][j];
+      for (int j = 0; j < tc::TurntableErrorModel::kNumParams && j < static_cast<int>(tt_cols_.size()); ++j)
+        g[nk + 6 + j] = tt_cols_[j];
+      Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(n, n);
+      for (int a = 0; a < n; ++a)
+        for (int b = 0; b < n; ++b)
+          if (g[a] >= 0 && g[b] >= 0 && pos[g[a]] >= 0 && pos[g[b]] >= 0) cov(a, b) = C(pos[g[a]], pos[g[b]]);
+      try {
+        const tc::ProjectionUncertainty pu =
+            tc::projectionUncertainty(rig_.cameras[c].intrinsics, rig_.cameras[c].model, rig_.cameras[c].T_platform_camera,
+                                      rig_.turntable, cov, distance_[c]);
+        double ss = 0.0, mx = 0.0;
+        int k = 0;
+        for (const auto& row : pu.sigma_px)
+          for (double v : row)
+            if (std::isfinite(v)) { ss += v * v; mx = std::max(mx, v); ++k; }
+        if (k) {
+          cs.projection_sigma_max_px = mx;
+          cs.projection_sigma_rms_px = std::sqrt(ss / k);
+        }
+      } catch (const std::exception&) {
+        // no grid: the sigmas above stand
+      }
+    }
     out.cameras.push_back(cs);
   }
   std::vector<Eigen::Matrix<double, 6, 6>> pc;
-  const bool pok = ok && pairCovariances(N, &pc);
+  const bool pok = ok && pairCovariances(N, &pc, G);
   for (size_t c = 1; c < rig_.cameras.size(); ++c) {
     if (pok) {
       out.pairs.push_back(pairFromCovariance(rig_.cameras[0].name, rig_.cameras[c].name, pc[c - 1]));
@@ -407,13 +547,16 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
   std::vector<int> valid;
   for (int k = 0; k < K; ++k)
     if (model.corners(k) > 0) valid.push_back(k);
-  sel.best_possible = model.sigmasFrom(model.information(valid));
+  const Eigen::MatrixXd G_valid = model.encoderTerm(valid);
+  sel.best_possible = model.sigmasFrom(model.information(valid), &G_valid);
   const double best_ratio = worstRatio(sel.best_possible, req.target_rotation, req.target_translation);
   sel.reachable = has_target && best_ratio <= 1.0;
 
   const int p = model.numParameters();
   Eigen::MatrixXd N = model.priorInformation().asDiagonal();
   Eigen::MatrixXd Ndata = Eigen::MatrixXd::Zero(p, p);
+  Eigen::MatrixXd Gdata = Eigen::MatrixXd::Zero(p, p);  // the encoder noise's term (zero without it)
+  const double enc2 = model.encoderSigma() * model.encoderSigma();
   std::vector<char> used(K, 0);
   for (int k : req.initial) {
     if (k < 0 || k >= K) throw tc::InvalidInput("select: initial pose index out of range");
@@ -422,11 +565,12 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
     sel.chosen.push_back(k);
     N += model.candidateInformation(k);
     Ndata += model.candidateInformation(k);
+    if (enc2 > 0) Gdata += enc2 * model.encoderResponse(k) * model.encoderResponse(k).transpose();
   }
   const int budget = req.max_poses > 0 ? std::min<int>(req.max_poses, static_cast<int>(valid.size()))
                                        : static_cast<int>(valid.size());
-  auto met = [&](const Eigen::MatrixXd& Nd) {
-    return has_target && worstRatio(model.sigmasFrom(Nd), req.target_rotation, req.target_translation) <= 1.0;
+  auto met = [&](const Eigen::MatrixXd& Nd, const Eigen::MatrixXd& Gd) {
+    return has_target && worstRatio(model.sigmasFrom(Nd, &Gd), req.target_rotation, req.target_translation) <= 1.0;
   };
   // The score needs only the camera-pose block of the covariance: solve N X = E for its columns
   // (Cholesky; the prior keeps N positive definite).
@@ -435,10 +579,20 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
   for (int c = 0; c < nc; ++c)
     if (model.poseColumn(c) >= 0)  // else no candidate shows this camera the board
       for (int j = 0; j < 6; ++j) E(model.poseColumn(c) + j, 6 * c + j) = 1.0;
-  auto score = [&](const Eigen::MatrixXd& M) {
+  // With encoder noise: the camera-pose block of N⁻¹ + N⁻¹ G N⁻¹ (X = N⁻¹ E), G = Gdata plus the
+  // candidate's own term (k >= 0).
+  auto score = [&](const Eigen::MatrixXd& M, int k) {
     Eigen::LLT<Eigen::MatrixXd> llt(M);
     if (llt.info() != Eigen::Success) return static_cast<double>(INFINITY);
-    const Eigen::MatrixXd S = E.transpose() * llt.solve(E);
+    const Eigen::MatrixXd X = llt.solve(E);
+    Eigen::MatrixXd S = E.transpose() * X;
+    if (enc2 > 0) {
+      S += X.transpose() * Gdata * X;
+      if (k >= 0) {
+        const Eigen::MatrixXd XB = X.transpose() * model.encoderResponse(k);
+        S += enc2 * XB * XB.transpose();
+      }
+    }
     double s = 0.0;
     for (int c = 1; c < nc; ++c) {
       Eigen::Matrix<double, 12, 12> S12;
@@ -457,6 +611,7 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
     sel.chosen.push_back(k);
     N += model.candidateInformation(k);
     Ndata += model.candidateInformation(k);
+    if (enc2 > 0) Gdata += enc2 * model.encoderResponse(k) * model.encoderResponse(k).transpose();
   };
   if (has_target && !sel.reachable && req.max_poses <= 0) {
     // Not reachable at all: the best there is, every valid candidate.
@@ -466,13 +621,13 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
     return sel;
   }
   const bool stop_at_target = has_target && !req.fill_budget;
-  bool done = (stop_at_target && met(Ndata)) || static_cast<int>(sel.chosen.size()) >= budget;
+  bool done = (stop_at_target && met(Ndata, Gdata)) || static_cast<int>(sel.chosen.size()) >= budget;
   const int batch = std::max(1, req.batch);
   while (!done) {
     std::vector<std::pair<double, int>> scored;
     for (int k : valid) {
       if (used[k]) continue;
-      const double s = score(N + model.candidateInformation(k));
+      const double s = score(N + model.candidateInformation(k), k);
       if (std::isfinite(s) || batch == 1) scored.emplace_back(s, k);
     }
     if (scored.empty()) break;
@@ -480,7 +635,7 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
                                     budget - static_cast<int>(sel.chosen.size())});
     std::partial_sort(scored.begin(), scored.begin() + take, scored.end());
     for (int i = 0; i < take; ++i) add(scored[i].second);
-    const Prediction pr = model.sigmasFrom(Ndata);
+    const Prediction pr = model.sigmasFrom(Ndata, &Gdata);
     sel.history.emplace_back(static_cast<int>(sel.chosen.size()), worstPair(pr));
     done = (stop_at_target && worstRatio(pr, req.target_rotation, req.target_translation) <= 1.0) ||
            static_cast<int>(sel.chosen.size()) >= budget;
@@ -497,7 +652,7 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
       double best_s = INFINITY;
       for (int k : valid)
         if (!used[k] && model.cameraOf(k) == c) {
-          const double s = score(N + model.candidateInformation(k));
+          const double s = score(N + model.candidateInformation(k), k);
           if (s < best_s) { best_s = s; best = k; }
         }
       if (best < 0) break;
@@ -505,15 +660,18 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
     }
   }
   // Pruning: drop poses the target does not need (the earliest picks lean on the prior).
-  if (stop_at_target && met(Ndata)) {
+  if (stop_at_target && met(Ndata, Gdata)) {
     std::vector<int> keep = sel.chosen;
     for (size_t i = 0; i < keep.size();) {
       if (std::find(req.initial.begin(), req.initial.end(), keep[i]) != req.initial.end()) { ++i; continue; }
       int same = 0;
       for (int k : keep) same += model.cameraOf(k) == model.cameraOf(keep[i]);
       const Eigen::MatrixXd Nd = Ndata - model.candidateInformation(keep[i]);
-      if (same > req.min_images_per_camera && met(Nd)) {
+      const Eigen::MatrixXd Gd =
+          Gdata - enc2 * model.encoderResponse(keep[i]) * model.encoderResponse(keep[i]).transpose();
+      if (same > req.min_images_per_camera && met(Nd, Gd)) {
         Ndata = Nd;
+        Gdata = Gd;
         keep.erase(keep.begin() + i);
       } else {
         ++i;
@@ -521,7 +679,7 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
     }
     sel.chosen = keep;
   }
-  sel.selected = model.sigmasFrom(Ndata);
+  sel.selected = model.sigmasFrom(Ndata, &Gdata);
   sel.target_met = has_target ? worstRatio(sel.selected, req.target_rotation, req.target_translation) <= 1.0 : false;
   sel.seconds = secondsSince(t0);
   return sel;

@@ -162,6 +162,8 @@ RigDescription parseRig(const YAML::Node& r, const std::string& where) {
   rig.margin_px = opt<double>(r, "margin_px", 0.0, where);
   rig.require_full_board = opt<bool>(r, "require_full_board", true, where);
   rig.min_corners = opt<int>(r, "min_corners", 4, where);
+  rig.encoder_sigma_rad = opt<double>(r, "encoder_sigma_arcsec", 0.0, where) * kArcsec;
+  if (!(rig.encoder_sigma_rad >= 0)) bad(where + ".encoder_sigma_arcsec", "must be >= 0");
   if (rig.min_corners < 1) bad(where + ".min_corners", "must be >= 1");
   if (!(rig.corner_sigma_px > 0)) bad(where + ".corner_sigma_px", "must be > 0");
   return rig;
@@ -329,7 +331,8 @@ std::string answerRequest(const Request& q) {
     InformationModel m(q.rig, q.poses);
     std::vector<int> all(q.poses.size());
     for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-    Prediction p = m.sigmasFrom(m.information(all));
+    const Eigen::MatrixXd G = m.encoderTerm(all);
+    Prediction p = m.sigmasFrom(m.information(all), &G);
     for (size_t k = 0; k < q.poses.size(); ++k) {
       p.corners_per_pose.push_back(m.corners(static_cast<int>(k)));
       p.pose_notes.push_back(m.note(static_cast<int>(k)));

@@ -16,17 +16,22 @@ from sweep_planner.rig import ConfigError, load_rig, parse_rig
 RIG = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "config", "rig_nominal.yaml"))
 
 
-def small_rig(**best):
-    """The nominal rig with a short search (two distances, in front of cam0 only): seconds."""
+def small_rig(distances=(0.5, 0.9)):
+    """The nominal rig with a short search (in front of cam0 only, two placements at most): seconds."""
     import turntable_calibration_py  # noqa: F401  fails loudly (no skip) when the binding is not built and sourced
     rig = load_rig(RIG)
-    rig.best = dict(rig.best, distances_m=[0.5, 0.9], facing=["cam0"], max_placements=2, **best)
+    rig.best = dict(rig.best, distances_m=list(distances), facing=["cam0"], max_placements=2)
     return rig
+
+
+def checker(rig):
+    return [b for b in budget.boards_of(rig) if b.name == "checker_9x6"]
 
 
 @pytest.fixture(scope="module")
 def best3():
-    rig = small_rig()
+    """Both boards (the checkerboard and the A0 ChArUco, seen in part) at 0.9 m, 3 minutes."""
+    rig = small_rig(distances=(0.9,))
     return rig, budget.plan_best(rig, 3.0)
 
 
@@ -56,26 +61,26 @@ def test_soft_limits_are_respected_when_narrowed():
     rig = small_rig()
     rig.outer_limits = (math.radians(-40.0), math.radians(10.0))
     rig.inner_limits = (math.radians(-5.0), math.radians(5.0))
-    bp = budget.plan_best(rig, 2.0)
+    bp = budget.plan_best(rig, 2.0, checker(rig))
     assert all(within_limits(rig, p.outer, p.inner) for p in bp.plan.poses())
     assert max(math.degrees(p.outer) for p in bp.plan.poses()) <= 10.0 + 1e-9
 
 
 def test_more_time_predicts_better_and_the_operator_time_counts():
     rig = small_rig()
-    short, long_ = budget.plan_best(rig, 1.5), budget.plan_best(rig, 4.0)
+    short, long_ = budget.plan_best(rig, 1.5, checker(rig)), budget.plan_best(rig, 3.0, checker(rig))
     w = lambda bp: accuracy._worst(bp.prediction)[0]
     assert w(long_) < w(short)
-    slow = budget.plan_best(rig, 4.0, operator_s=170.0)  # a change costs nearly all the time left
+    slow = budget.plan_best(rig, 3.0, checker(rig), operator_s=170.0)  # a change costs nearly all the time left
     assert len(slow.plan.segments) == 1 and slow.trial.operator_s == 0.0
 
 
 def test_budget_too_small_is_refused_in_words():
     rig = small_rig()
     with pytest.raises(PlanningError, match="no plan fits in 0.1 minutes"):
-        budget.plan_best(rig, 0.1)
+        budget.plan_best(rig, 0.1, checker(rig))
     with pytest.raises(PlanningError, match="--minutes"):
-        budget.plan_best(rig, 0)
+        budget.plan_best(rig, 0, checker(rig))
 
 
 def test_rig_boards_are_validated_with_the_key():

@@ -196,3 +196,45 @@ int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
 }
+
+// Encoder noise (issue 19): the solve takes the angles as exact, so their noise reaches the
+// estimates through every corner of an image at once. With small corner noise the encoders
+// dominate: the prediction with RigDescription::encoder_sigma_rad matches the errors of noisy
+// solves (angles and corners noisy), the prediction without it is several times too small.
+TEST(Predictor, EncoderNoiseEntersThePrediction) {
+  RigDescription rig = paperRig();
+  rig.corner_sigma_px = 0.005;
+  const auto poses = grid(6, 4);
+  const Prediction quiet = predict(rig, poses);
+  rig.encoder_sigma_rad = 2.0 * kArcsec;
+  const Prediction loud = predict(rig, poses);
+  ASSERT_TRUE(quiet.usable && loud.usable);
+  InformationModel m(rig, poses);
+  const Eigen::MatrixXd G = m.encoderTerm(all(poses.size()));
+  const Prediction info = m.sigmasFrom(m.information(all(poses.size())), &G);
+  SimulationRequest req;
+  req.corner_noise_px = 0.005;
+  req.encoder_noise_rad = 2.0 * kArcsec;
+  for (unsigned s = 1; s <= 40; ++s) req.seeds.push_back(s);
+  const auto runs = simulate(rig, poses, req);
+  Eigen::Matrix<double, 6, 1> ss = Eigen::Matrix<double, 6, 1>::Zero();
+  int n = 0;
+  for (const auto& run : runs) {
+    ASSERT_TRUE(run.ok) << run.error;
+    ss += run.pair_error[0].cwiseProduct(run.pair_error[0]);
+    ++n;
+  }
+  double ratio_ss = 0.0, quiet_max = 0.0;
+  for (int i = 0; i < 6; ++i) {
+    const double rms = std::sqrt(ss[i] / n);
+    const double p = i < 3 ? loud.pairs[0].rotation_sigma[i] : loud.pairs[0].translation_sigma[i - 3];
+    const double q = i < 3 ? quiet.pairs[0].rotation_sigma[i] : quiet.pairs[0].translation_sigma[i - 3];
+    const double pi = i < 3 ? info.pairs[0].rotation_sigma[i] : info.pairs[0].translation_sigma[i - 3];
+    EXPECT_NEAR(pi / p, 1.0, 0.03) << i;          // the core's path adds the same term
+    EXPECT_NEAR(rms / p, 1.0, 0.45) << i;         // 40 seeds: an RMS within about +-25 % (2 sigma)
+    ratio_ss += (rms / p) * (rms / p);
+    quiet_max = std::max(quiet_max, rms / q);
+  }
+  EXPECT_NEAR(std::sqrt(ratio_ss / 6), 1.0, 0.2);  // over the six axes
+  EXPECT_GT(quiet_max, 2.0);                        // without the term: far too optimistic
+}

@@ -58,6 +58,12 @@ struct RigDescription {
   double margin_px = 0.0;                      // corners must lie this far inside the image
   bool require_full_board = true;              // a pose counts only if every corner is inside
   int min_corners = 4;                         // a partial view (boards with ids) needs this many corners
+  // Encoder noise (1-sigma per reported angle, rad): the solve takes the angles as exact, so this
+  // noise reaches the estimates through every corner of an image at once (correlated). 0: ignored.
+  // The prediction adds its effect, H⁻¹ (Σ_k B_k S B_kᵀ) H⁻¹ with B_k = J_kᵀ A_k / σ², A_k the
+  // image's corner pixels' derivative with respect to its two angles (the sandwich covariance of
+  // the least-squares estimate).
+  double encoder_sigma_rad = 0.0;
 
   int cameraIndex(const std::string& name) const;     // throws tc::InvalidInput
   int placementIndex(const std::string& name) const;  // throws tc::InvalidInput
@@ -119,10 +125,17 @@ class InformationModel {
   const Eigen::MatrixXd& candidateInformation(int k) const { return H_[k]; }
   /// A weak prior (rough knowledge of every parameter) that keeps early greedy steps defined.
   const Eigen::VectorXd& priorInformation() const { return prior_; }
-  /// Sigmas from an information matrix (pairs and intrinsics); usable=false when singular.
-  Prediction sigmasFrom(const Eigen::MatrixXd& N) const;
+  /// Sigmas from an information matrix (pairs and intrinsics); usable=false when singular. With G
+  /// (encoderTerm of the same subset) the covariance is N⁻¹ + N⁻¹ G N⁻¹ (encoder noise included).
+  Prediction sigmasFrom(const Eigen::MatrixXd& N, const Eigen::MatrixXd* G = nullptr) const;
   /// Covariance of the (rotation, translation) of every pair from N (6x6 each); false if singular.
-  bool pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out) const;
+  bool pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out,
+                       const Eigen::MatrixXd* G = nullptr) const;
+  /// The encoder noise's term of a subset: Σ_k σ_enc² B_k B_kᵀ (zero without encoder noise).
+  Eigen::MatrixXd encoderTerm(const std::vector<int>& subset) const;
+  /// B_k (numParameters x 2): J_kᵀ A_k / σ², the corners' response to the candidate's two angles.
+  const Eigen::Matrix<double, Eigen::Dynamic, 2>& encoderResponse(int k) const { return Benc_[k]; }
+  double encoderSigma() const { return rig_.encoder_sigma_rad; }
   /// Names of the columns: the core's parameter layout (parameter_layout.h).
   const std::vector<std::string>& parameterNames() const { return names_; }
   int numCameras() const { return static_cast<int>(rig_.cameras.size()); }
@@ -137,7 +150,11 @@ class InformationModel {
   std::vector<std::string> names_;
   std::vector<std::vector<int>> intr_cols_;  // per camera: column per model parameter (-1 held)
   std::vector<int> pose_col_;                // per camera: first of 6 columns
+  std::vector<std::vector<int>> pose_cols_;  // per camera: its 6 pose columns (-1 held)
+  std::vector<int> tt_cols_;                 // the turntable model's columns (-1 held)
+  std::vector<double> distance_;             // per camera: mean range of the board centres seen, m
   std::vector<Eigen::MatrixXd> H_;
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> Benc_;
   std::vector<int> corners_;
   std::vector<std::string> notes_;
   std::vector<int> cam_of_;

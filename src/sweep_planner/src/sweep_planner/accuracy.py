@@ -85,7 +85,8 @@ def rig_request(rig, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, cameras=None, dist
                           "estimate_outer_scale": bool(estimate_scales), "estimate_inner_scale": bool(estimate_scales)},
             "shared_board_pose": True, "corner_sigma_px": float(corner_sigma_px),
             "margin_px": float(rig.margin_px), "require_full_board": True,
-            "min_corners": int(rig.best.get("min_corners", 8))}
+            "min_corners": int(rig.best.get("min_corners", 8)),
+            "encoder_sigma_arcsec": float(getattr(rig, "encoder_sigma_arcsec", 0.0))}
 
 
 def _pose_dicts(poses):

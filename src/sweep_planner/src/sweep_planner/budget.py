@@ -285,7 +285,18 @@ def plan_best(rig, minutes, boards=None, corner_sigma_px=None, cameras=None, ope
                             "camera of %s, and every camera must see a board)" % (minutes, ", ".join(cams)))
     r = rig_with(rig, current.placements)
     pred = accuracy.predict_plan(r, current.plan, sigma, cams)
-    msgs = limiting(rig, current, pred, sigma, seconds, history)
+    msgs = []
+    if not pred.get("usable"):
+        # The core's solve on the exact corners failed (its words in the prediction's errors): the
+        # information model's figures of the same plan (the core's Jacobians) stand in, and say so.
+        info = dict(current.answer.get("selected") or {})
+        info["errors"] = []
+        info["warnings"] = ["the core's solve on this plan's exact corners failed (%s); these are the "
+                            "information model's sigmas (the core's Jacobians and covariance at the nominal "
+                            "values, equal to the core's within 2 %% where both run)"
+                            % "; ".join(e.replace("\n", " ") for e in pred.get("errors") or ["not usable"])]
+        pred = info
+    msgs += limiting(rig, current, pred, sigma, seconds, history)
     return BestPlan(current, pred, history, msgs, sigma, minutes)
 
 
@@ -313,6 +324,28 @@ def limiting(rig, trial, pred, sigma, seconds, history):
         out.append("goal (1-sigma per axis, every camera pair) %.3g arcsec and %.3g mm: %s; the largest ratio is "
                    "%s, %.3g %s (%.2f x its goal)"
                    % (gr, gt, "MET" if worst[0] <= 1.0 else "not met", worst[1], worst[2], unit, worst[0]))
+    enc = float(getattr(rig, "encoder_sigma_arcsec", 0.0))
+    if enc > 0 and worst is not None:
+        # The encoder noise's share: the same plan predicted (information model) without it.
+        r = rig_with(rig, trial.placements)
+        req = accuracy.rig_request(r, sigma)
+        req["encoder_sigma_arcsec"] = 0.0
+        cams = [c["name"] for c in req["cameras"]]
+        quiet = accuracy.run_predictor({"mode": "predict", "method": "information", "rig": req,
+                                        "poses": accuracy._pose_dicts(trial.plan.poses())})
+        loud = trial.answer.get("selected") or {}
+        shares = []
+        for pq, pl in zip(quiet.get("camera_to_camera") or [], loud.get("camera_to_camera") or []):
+            for key in ("rotation_sigma_arcsec", "translation_sigma_mm"):
+                for a, b in zip(pq[key], pl[key]):
+                    if a is not None and b:
+                        shares.append(max(0.0, 1.0 - (a / b) ** 2))
+        if shares:
+            sh = max(shares)
+            out.append("the turntable's encoder noise (%.2g arcsec per angle, turntable.encoder_sigma_arcsec) is up to "
+                       "%.0f %% of a camera-to-camera variance%s" % (enc, 100 * sh,
+                                                                    ": LIMITED BY THE ENCODERS, more poses gain little"
+                                                                    if sh > 0.5 else ""))
     all_used = len(trial.plan.poses()) >= trial.candidates
     hist = trial.answer.get("history") or []
     if all_used:

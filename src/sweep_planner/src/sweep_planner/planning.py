@@ -170,12 +170,36 @@ def _cells_of(rig, camera, placement, outer, inner):
     return set(zip(ri.tolist(), ci.tolist()))
 
 
+# The detector's rule for views of part of a board (turntable_calibration_core detection.h,
+# DetectionOptions::min_line_spread, config/solver.yaml detection.min_line_spread): the corners'
+# board positions must spread at least this many corner pitches from their best-fitting line.
+MIN_LINE_SPREAD = 0.4
+
+
+def corner_spread(board, corner_ids):
+    """RMS distance of the corners' board positions from their best-fitting line, in corner
+    pitches (the detector's measure)."""
+    pts = np.asarray(board.spec.cornerPositions())[np.asarray(corner_ids, dtype=int), :2]
+    if len(pts) < 2:
+        return 0.0
+    d = pts - pts.mean(axis=0)
+    lam = np.linalg.eigvalsh(d.T @ d / len(pts))[0]
+    pitch = board.spec.square_size
+    if board.spec.type == "aprilgrid":
+        pitch = 0.5 * (1.0 + board.keys.get("tag_spacing", 0.3)) * board.spec.square_size
+    return math.sqrt(max(0.0, lam)) / pitch
+
+
 def view_counts(rig, camera, placement, outer, inner):
     """True when the pose gives a usable view: the whole board inside the image by the margin, or,
-    for a board with ids (ChArUco, AprilGrid), at least planning.best.min_corners of its corners."""
-    if rig.placement_board(placement).partial:
-        return board_view(rig, camera, placement, outer, inner, full_board=False,
-                          min_corners=int(rig.best.get("min_corners", 8))).visible
+    for a board with ids (ChArUco, AprilGrid), at least planning.best.min_corners of its corners,
+    not near one line (the detector's detection.min_line_spread, MIN_LINE_SPREAD): the planner
+    never asks for a view the detector would refuse."""
+    board = rig.placement_board(placement)
+    if board.partial:
+        v = board_view(rig, camera, placement, outer, inner, full_board=False,
+                       min_corners=int(rig.best.get("min_corners", 8)))
+        return v.visible and corner_spread(board, v.corner_ids) >= MIN_LINE_SPREAD
     return board_fully_visible(rig, camera, placement, outer, inner)
 
 

@@ -107,6 +107,7 @@ class Rig:
     boards: List[Board] = field(default_factory=list)  # the boards the lab owns (--plan best)
     corner_sigma_px: Optional[float] = None            # planning.corner_sigma_px (None: not given)
     best: dict = field(default_factory=dict)           # planning.best (the time-budget plan)
+    encoder_sigma_arcsec: float = 0.0                  # turntable.encoder_sigma_arcsec (0: not counted)
 
     def board_points(self):
         """Inner corners in the board frame, (N, 3): corner (r, c) at (c·s, r·s, 0)."""
@@ -138,7 +139,7 @@ BEST_DEFAULTS = {
     "exposure_s": 0.3,                   # exposure and image delivery per pose, s
     "min_corners": 8,                    # a partial view needs this many corners (detection.min_corners)
     "partial_step_deg": 6.0,             # lattice step of boards seen in part (ChArUco, AprilGrid)
-    "max_placements": 4,                 # placements the search may choose at most
+    "max_placements": 6,                 # placements the search may choose at most
     "target_rotation_arcsec": 5.0,       # the goal: what "best" weighs rotation and translation by
     "target_translation_mm": 0.02,
 }
@@ -287,7 +288,12 @@ def parse_rig(data, source="<rig>", defaults_only=False):
             T = ck.pose(pl["pose"], p + ".pose")
         placements.append(Placement(name, T, ck.string(pl.get("prompt", ""), p + ".prompt"), pboard))
 
-    t = ck.mapping(data["turntable"], "turntable", ("soft_limits_deg", "step_deg"))
+    t = ck.mapping(data["turntable"], "turntable", ("soft_limits_deg", "step_deg"), ("encoder_sigma_arcsec",))
+    encoder_sigma = 0.0
+    if "encoder_sigma_arcsec" in t:
+        encoder_sigma = ck.number(t["encoder_sigma_arcsec"], "turntable.encoder_sigma_arcsec")
+        if encoder_sigma < 0:
+            ck.fail("turntable.encoder_sigma_arcsec", "must be >= 0")
     lim = ck.mapping(t["soft_limits_deg"], "turntable.soft_limits_deg", ("outer", "inner"))
     outer_limits = ck.limits(lim["outer"], "turntable.soft_limits_deg.outer")
     inner_limits = ck.limits(lim["inner"], "turntable.soft_limits_deg.inner")
@@ -336,7 +342,8 @@ def parse_rig(data, source="<rig>", defaults_only=False):
                placements=placements, outer_limits=outer_limits, inner_limits=inner_limits,
                step=math.radians(step), paper_grid=tuple(paper_grid), margin_px=margin,
                coverage_cells=tuple(cells), coverage_select=select, search_range=math.radians(search),
-               source=source, raw=data, boards=boards, corner_sigma_px=corner_sigma, best=best)
+               source=source, raw=data, boards=boards, corner_sigma_px=corner_sigma, best=best,
+               encoder_sigma_arcsec=encoder_sigma)
 
 
 def load_rig(path):
