@@ -82,6 +82,8 @@ planning:
     exposure_s: 0.3               # ... exposure and image delivery per pose, s
     min_corners: 8                # a partial view (ChArUco, AprilGrid) counts with this many corners (detection.min_corners)
     partial_step_deg: 6.0         # lattice step for boards seen in part (their views change slowly with the angles)
+    placement_shift_m: 0.01       # how far from the instruction an operator puts a board (1-sigma per axis, m) ...
+    placement_tilt_deg: 1.0       # ... and turns it (deg): a board that must be seen whole keeps that much more margin
     max_placements: 6             # placements the search may choose at most
     target_rotation_arcsec: 5.0   # the goal (1-sigma per axis, camera to camera): weighs rotation against
     target_translation_mm: 0.02   # translation in the search's score and is reported met or not

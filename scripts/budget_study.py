@@ -13,7 +13,7 @@ projection 1-sigma over the whole frame. For the board sets of --obtained-boards
 errors over --seeds noise seeds: SYNTHETIC corners (the predictor's simulate mode: rig_sim's
 generator of noisy observations) from the sim world's TRUE rig (intrinsics, lens distortion,
 mounts, turntable errors) with every board where a sim operator put it (the planned pose off by
-1 cm and 1 deg per axis, best_plan_sim.operator_poses), corner noise = the planner's corner sigma,
+1 cm and 1 deg per axis, best_plan_setup.operator_poses), corner noise = the planner's corner sigma,
 encoder noise from the sim world; each seed solved by the calibration core from data-sheet values,
 and the RMS of its errors per axis beside the predicted 1-sigma (ratio RMS / predicted).
 """
@@ -28,7 +28,7 @@ import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-import best_plan_sim  # noqa: E402
+import best_plan_setup  # noqa: E402
 from sweep_planner import accuracy, budget  # noqa: E402
 from sweep_planner.plan_sweep import select_boards  # noqa: E402
 from sweep_planner.rig import load_rig  # noqa: E402
@@ -36,11 +36,12 @@ from sweep_planner.rig import load_rig  # noqa: E402
 
 def obtained(rig, world, bp, seeds, sigma):
     """RMS over the seeds of the cam0 -> cam1 errors per axis (arcsec, mm), failed solves."""
-    placed = best_plan_sim.operator_poses(bp.placements, seed=world.get("seed", 1))
+    placed = best_plan_setup.operator_poses(bp.placements, world.get("seed", 1), rig.best["placement_shift_m"],
+                                          rig.best["placement_tilt_deg"])
     poses = [{"camera": p.camera, "placement": p.segment, "outer": p.outer, "inner": p.inner} for p in bp.plan.poses()]
     initial = [{"width": c.width, "height": c.height, "fx": c.f_px, "fy": c.f_px, "cx": c.cx, "cy": c.cy}
                for c in rig.cameras.values()]
-    req = {"mode": "simulate", "rig": best_plan_sim.truth_request(world, placed, sigma, rig.best["min_corners"]),
+    req = {"mode": "simulate", "rig": best_plan_setup.truth_request(world, placed, sigma, rig.best["min_corners"]),
            "poses": poses,
            "simulate": {"corner_noise_px": sigma, "encoder_noise_arcsec": world["turntable"]["encoder_noise_arcsec"],
                         "seeds": list(seeds), "initial_intrinsics": initial,

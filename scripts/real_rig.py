@@ -57,6 +57,25 @@ def main():
         return 2
     if plan.plan_file:
         plan.plan_file = os.path.abspath(plan.plan_file)
+    elif plan.plan == "best" and not args.dry_run:
+        # The best plan within --minutes: planned once here; its placements go into the solver
+        # configuration the calibration node reads, and the sequencer drives its plan file (a
+        # resumed run takes the files the first run wrote into DIR).
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import best_plan_setup
+        done = [os.path.join(args.output, f) for f in ("best_plan.yaml", "solver_best.yaml")]
+        if args.resume and all(os.path.isfile(f) for f in done):
+            plan.plan_file, calibration = done
+        else:
+            if not plan.minutes:
+                print("real_rig: --plan best needs --minutes M", file=sys.stderr)
+                return 2
+            os.makedirs(args.output, exist_ok=True)
+            try:
+                _, _, plan.plan_file, calibration = best_plan_setup.plan_files(rig, calibration, args.output, plan)
+            except Exception as e:  # noqa: BLE001 - the planner's words (no plan fits, bad boards, ...)
+                print("real_rig: best plan: %s" % e, file=sys.stderr)
+                return 2
     seq_cmd = (["rosrun", "capture_sequencer", "sequencer"] + plan_options.plan_argv(plan)
                + ["--rig", rig, "--predict"])
     if args.dry_run:

@@ -244,37 +244,23 @@ def print_verdict(results_dir, report):
 
 
 def best_plan_setup(args):
-    """--plan best: the plan (plan_sweep --minutes, in-process), the sim world with its boards where
-    the sim operator puts them (the planned poses, off by a hand's precision) and the solver
-    configuration with every placement. Returns (world, solver config, plan file) paths."""
+    """--plan best: the plan (planned once, best_plan_setup.plan_files), the sim world with its boards
+    where the sim operator puts them (the planned poses, off by the rig's planning.best.placement_*)
+    and the solver configuration with every placement. Returns (world, solver config, plan file)."""
     sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    import best_plan_sim
-    from sweep_planner import accuracy, budget
-    from sweep_planner.plan_sweep import select_boards
-    from sweep_planner.rig import load_rig
+    import best_plan_setup
     if not args.minutes:
         raise SystemExit("sim_rig: --plan best needs --minutes M")
-    rig = load_rig(args.rig_config)
-    cams = [c for c in args.cameras.split(",") if c] or None
-    bp = budget.plan_best(rig, args.minutes, select_boards(rig, args.boards), args.corner_sigma_px, cams,
-                          args.operator_seconds)
-    print(budget.format_best(bp, rig), flush=True)
-    plan_file = os.path.join(args.output, "best_plan.yaml")
-    accuracy.write_plan_file(plan_file, budget.rig_with(rig, bp.placements), bp.plan, bp.prediction,
-                             bp.corner_sigma_px, bp.messages, placements=bp.placements)
+    rig, bp, plan_file, solver_file = best_plan_setup.plan_files(args.rig_config, args.calibration_config, args.output,
+                                                                 args, log=lambda t: print(t, flush=True))
     with open(args.sim_world) as f:
         world = yaml.safe_load(f)
-    placed = best_plan_sim.operator_poses(bp.placements, seed=world.get("seed", 1))
+    placed = best_plan_setup.operator_poses(bp.placements, world.get("seed", 1), rig.best["placement_shift_m"],
+                                            rig.best["placement_tilt_deg"])
     world_file = os.path.join(args.output, "sim_world_best.yaml")
     with open(world_file, "w") as f:
         f.write("# %s with the best plan's board placements (scripts/sim_rig.py --plan best)\n" % args.sim_world)
-        yaml.safe_dump(best_plan_sim.world_with_placements(world, placed), f, sort_keys=False)
-    with open(args.calibration_config) as f:
-        solver = yaml.safe_load(f)
-    solver_file = os.path.join(args.output, "solver_best.yaml")
-    with open(solver_file, "w") as f:
-        f.write("# %s with the best plan's placements (scripts/sim_rig.py --plan best)\n" % args.calibration_config)
-        yaml.safe_dump(best_plan_sim.solver_with_placements(solver, bp.placements), f, sort_keys=False)
+        yaml.safe_dump(best_plan_setup.world_with_placements(world, placed), f, sort_keys=False)
     print("[sim_rig] best plan: %s; sim world %s; solver configuration %s" % (plan_file, world_file, solver_file),
           flush=True)
     return world_file, solver_file, plan_file

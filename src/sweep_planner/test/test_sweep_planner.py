@@ -71,8 +71,9 @@ def test_budget_gives_best_accuracy_within_it(rig, paper_pred):
 
 
 def test_unreachable_target_is_reported_with_a_quantified_suggestion(capsys):
+    # at the corner noise this test was written for (0.05 px; the rig's planning.corner_sigma_px is 0.02)
     code, out, err = run_main(capsys, "--rig", RIG, "--target-rotation-arcsec", "10",
-                              "--target-translation-mm", "0.1", "--quiet")
+                              "--target-translation-mm", "0.1", "--quiet", "--corner-sigma-px", "0.05")
     assert code == 1, out + err
     assert "CANNOT be met with the board at 0.90 m" in out, out
     assert "what would meet it" in out

@@ -101,15 +101,36 @@ def candidate_placements(rig, boards=None, cameras=None):
     return out
 
 
+def placement_margin_px(rig, board, camera, placement):
+    """Pixels a board's corners can move in the image when the operator puts it
+    planning.best.placement_shift_m and placement_tilt_deg (1-sigma per axis) off the instruction:
+    the shift seen from the board's distance, plus the tilt's change of depth over the board's
+    half diagonal (twice the 1-sigma, nominal focal length)."""
+    c = rig.cameras[camera]
+    centre = placement.T_base_board[:3, :3] @ board.centre() + placement.T_base_board[:3, 3]
+    d = max(1e-3, float(np.linalg.norm(centre - c.T_platform_camera[:3, 3])))
+    half = float(np.linalg.norm(board.centre()[:2])) + board.spec.square_size
+    shift = rig.best["placement_shift_m"] / d
+    tilt = math.radians(rig.best["placement_tilt_deg"]) * half / d
+    return 2.0 * c.f_px * (shift + tilt)
+
+
 def placement_candidates(rig, placement, cams):
     """The lattice poses of one placement, per camera: [(placement, camera, i, j, outer, inner)]. A
     board seen in part (ChArUco, AprilGrid) is searched at planning.best.partial_step_deg: its views
     change slowly with the angles and thousands of 3-degree poses would cost time, not accuracy."""
-    step = math.radians(rig.best["partial_step_deg"]) if rig.placement_board(placement).partial else rig.step
+    board = rig.placement_board(placement)
+    step = math.radians(rig.best["partial_step_deg"]) if board.partial else rig.step
     out = []
     for cam in cams:
+        r = rig
+        if not board.partial:
+            # A board that must be seen whole keeps clear of the image border by the margin plus what
+            # the operator's placement error can move it in this camera (planning.best.placement_*).
+            r = copy.copy(rig)
+            r.margin_px = rig.margin_px + placement_margin_px(rig, board, cam, placement)
         try:
-            for (i, j, b, a) in _lattice_candidates(rig, cam, placement, step=step):
+            for (i, j, b, a) in _lattice_candidates(r, cam, placement, step=step):
                 out.append((placement.name, cam, i, j, b, a))
         except PlanningError:
             continue  # this camera never sees this placement

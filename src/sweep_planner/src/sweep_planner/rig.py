@@ -3,6 +3,7 @@
 Every key is checked: an unknown key, a missing key or a wrong type raises ConfigError with a
 message that names the file and the key path (e.g. ``rig.yaml: cameras.cam1.pixel_size_um``).
 """
+import copy
 import math
 import os
 from dataclasses import dataclass, field
@@ -64,6 +65,10 @@ class Board:
     name: str
     spec: object          # tcp.BoardSpec
     keys: dict            # type, inner_corners / squares, square_size, marker_size, ... as given
+
+    def __deepcopy__(self, memo):
+        # the core's BoardSpec is not copied (a value the planner never changes)
+        return Board(self.name, self.spec, copy.deepcopy(self.keys, memo))
 
     @property
     def partial(self):
@@ -139,6 +144,8 @@ BEST_DEFAULTS = {
     "exposure_s": 0.3,                   # exposure and image delivery per pose, s
     "min_corners": 8,                    # a partial view needs this many corners (detection.min_corners)
     "partial_step_deg": 6.0,             # lattice step of boards seen in part (ChArUco, AprilGrid)
+    "placement_shift_m": 0.01,           # how far from the instruction the operator puts a board (1-sigma per axis)
+    "placement_tilt_deg": 1.0,           # ... and how much turned
     "max_placements": 6,                 # placements the search may choose at most
     "target_rotation_arcsec": 5.0,       # the goal: what "best" weighs rotation and translation by
     "target_translation_mm": 0.02,
@@ -320,7 +327,7 @@ def parse_rig(data, source="<rig>", defaults_only=False):
                 best[k] = list(v)
             elif k in ("min_corners", "max_placements"):
                 best[k] = ck.integer(v, path)
-            elif k in ("settle_s", "exposure_s", "operator_s"):
+            elif k in ("settle_s", "exposure_s", "operator_s", "placement_shift_m", "placement_tilt_deg"):
                 best[k] = ck.number(v, path)
                 if best[k] < 0:
                     ck.fail(path, "must be >= 0")

@@ -1,5 +1,8 @@
-"""The sim side of a best plan (issue 19), shared by scripts/sim_rig.py (--plan best) and
-scripts/budget_study.py:
+"""The files of a best plan (issue 19), shared by scripts/sim_rig.py and scripts/real_rig.py
+(--plan best) and scripts/budget_study.py:
+
+    plan_files(rig_file, solver_file, output, options)   the plan (planned once), its plan file and
+                                            the solver configuration with its placements
 
     operator_poses(placements, seed)        where the sim operator really puts each board: the
                                             planned (nominal) pose, off by a hand's precision
@@ -10,19 +13,47 @@ scripts/budget_study.py:
 """
 import copy
 import math
+import os
 
 import numpy as np
 import turntable_calibration_py as tcp
 
 ARCSEC = math.pi / (180.0 * 3600.0)
+
+
+def plan_files(rig_file, solver_file, output, options, log=print):
+    """--plan best: plans once (sweep_planner.budget.plan_best with the plan options' --minutes,
+    --boards, --corner-sigma-px, --operator-seconds, --cameras), writes OUTPUT/best_plan.yaml (the
+    sequencer's --plan-file: poses and placements) and OUTPUT/solver_best.yaml (solver_file with
+    every placement of the plan). Returns (rig, BestPlan, plan file, solver file)."""
+    import yaml
+    from sweep_planner import accuracy, budget
+    from sweep_planner.plan_sweep import select_boards
+    from sweep_planner.rig import load_rig
+    rig = load_rig(rig_file)
+    cams = [c for c in (getattr(options, "cameras", "") or "").split(",") if c] or None
+    bp = budget.plan_best(rig, options.minutes, select_boards(rig, options.boards), options.corner_sigma_px, cams,
+                          options.operator_seconds)
+    log(budget.format_best(bp, rig))
+    plan_file = os.path.join(output, "best_plan.yaml")
+    accuracy.write_plan_file(plan_file, budget.rig_with(rig, bp.placements), bp.plan, bp.prediction,
+                             bp.corner_sigma_px, bp.messages, placements=bp.placements)
+    with open(solver_file) as f:
+        solver = yaml.safe_load(f)
+    out = os.path.join(output, "solver_best.yaml")
+    with open(out, "w") as f:
+        f.write("# %s with the best plan's placements (%s)\n" % (solver_file, plan_file))
+        yaml.safe_dump(solver_with_placements(solver, bp.placements), f, sort_keys=False)
+    return rig, bp, plan_file, out
 # How far from the instruction an operator puts a board (1-sigma per axis): a tape measure and a
-# square by eye.
+# square by eye (the defaults of the rig's planning.best.placement_shift_m and placement_tilt_deg).
 OPERATOR_SHIFT_M = 0.01
 OPERATOR_TILT_DEG = 1.0
 
 
 def operator_poses(placements, seed=1, shift_m=OPERATOR_SHIFT_M, tilt_deg=OPERATOR_TILT_DEG):
-    """[(placement, T_base_board true)]: each planned placement as the sim operator puts it."""
+    """[(placement, T_base_board true)]: each planned placement as the sim operator puts it (the
+    rig's planning.best.placement_shift_m / placement_tilt_deg, 1-sigma per axis)."""
     rng = np.random.default_rng(seed)
     out = []
     for p in placements:
