@@ -68,6 +68,8 @@ def test_best_plan_killed_mid_run_resumes_without_recapturing(nodes, rospy_clien
     assert first and not set(k1) & set(k2), "a pose was captured twice"
     assert len(set(k1) | set(k2)) == 10 and progress2[-1] == "done"
     assert all(l["segment"] == "checker_9x6_cam0_90cm" for l in first + second)
-    # the prediction of the best plan travels with the run: its budget and the lens models too
+    # the prediction travels with the run, with the best plan's budget and times (here of the first
+    # 10 poses, --limit: cam0 only, so no camera pair)
     pred = yaml.safe_load(open(str(tmp_path / "run.predicted.yaml")))
-    assert pred["plan"]["kind"] == "best" and len(pred["camera_to_camera"]) == 1
+    assert pred["plan"]["kind"] == "best" and pred["plan"]["num_poses"] == 10
+    assert pred["budget"]["minutes"] == 1.0 and pred["budget"]["placements"] == ["checker_9x6_cam0_90cm"]
