@@ -371,6 +371,9 @@ def main():
         if multi_placement:  # the sim operator puts up each placement's board when the sequencer pauses
             start("sim_board_operator", ["rosrun", "rig_camera", "sim_board_operator", "--cameras", str(len(cams)),
                                          "--timeout", "60"])
+            # a large board (the A0 ChArUco: 368 squares and their markers) takes the sim camera up
+            # to ~15 s a frame on a loaded 2-core machine (measured): more than the default 10 s
+            seq_cmd += ["--capture-timeout", "60"]
         else:
             seq_cmd.append("--no-pause")
         if args.limit:
