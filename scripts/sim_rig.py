@@ -272,6 +272,35 @@ def marker_board(entry):
     return any(k in entry for k in EXTENDED_BOARD_KEYS)
 
 
+def allow_sim_delivery_latency(solver):
+    """The sim camera stamps its exposure before it renders, and renders a frame full of markers in
+    seconds (the A0 ChArUco ~6 s, up to 15 s under load, the AprilGrid 0.7-2 s here): delivery that
+    late is the sim's, on one host with one clock, not a camera clock behind the turntable's."""
+    clock = solver.get("clock") or {}
+    clock["max_latency_s"] = max(float(clock.get("max_latency_s", 0.5)), 30.0)
+    solver["clock"] = clock
+
+
+def sim_delivery_latency(config, output):
+    """`config` with allow_sim_delivery_latency, as a copy in `output` (the file itself when it is
+    already there: written by this run). Returns its path."""
+    with open(config) as f:
+        text = f.read()
+    solver = yaml.safe_load(text) or {}
+    allow_sim_delivery_latency(solver)
+    base = os.path.dirname(os.path.abspath(config))
+    for entry in [solver.get("board") or {}] + list(solver.get("placements") or []):
+        if isinstance(entry, dict) and "kalibr_target" in entry:  # relative to the file it came from
+            entry["kalibr_target"] = os.path.join(base, entry["kalibr_target"])
+    path = config if os.path.dirname(os.path.abspath(config)) == os.path.abspath(output) else \
+        os.path.join(output, "solver.yaml")
+    with open(path, "w") as f:
+        f.write("# %s with clock.max_latency_s %g for the sim camera's rendering (scripts/sim_rig.py)\n"
+                % (config, solver["clock"]["max_latency_s"]))
+        yaml.safe_dump(solver, f, sort_keys=False)
+    return path
+
+
 def solver_config_for_world(args, world, near):
     """The solver configuration for the sim world's boards: args.calibration_config as is when the first
     board is a checkerboard and there is no near placement; otherwise a copy in args.output whose
@@ -298,12 +327,7 @@ def solver_config_for_world(args, world, near):
     elif "kalibr_target" in board:
         board["kalibr_target"] = os.path.join(base, board["kalibr_target"])
     solver["board"] = board
-    # The sim camera stamps its exposure before it renders, and renders a frame full of markers in
-    # seconds (the A0 ChArUco ~6 s, the AprilGrid 0.7-2 s here): delivery that late is the sim's, on
-    # one host with one clock, not a camera clock behind the turntable's.
-    clock = solver.get("clock") or {}
-    clock["max_latency_s"] = max(float(clock.get("max_latency_s", 0.5)), 30.0)
-    solver["clock"] = clock
+    allow_sim_delivery_latency(solver)
     if near:
         wp = {p.get("name"): p for p in world.get("placements") or []}
         pls = solver.get("placements") or []
@@ -379,6 +403,29 @@ def near_segment_setup(args, world, cams):
     return rig_path, plan_path
 
 
+def best_plan_setup(args):
+    """--plan best: the plan (planned once, best_plan_setup.plan_files), the sim world with its boards
+    where the sim operator puts them (the planned poses, off by the rig's planning.best.placement_*)
+    and the solver configuration with every placement. Returns (world, solver config, plan file)."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    import best_plan_setup
+    if not args.minutes:
+        raise SystemExit("sim_rig: --plan best needs --minutes M")
+    rig, bp, plan_file, solver_file = best_plan_setup.plan_files(args.rig_config, args.calibration_config, args.output,
+                                                                 args, log=lambda t: print(t, flush=True))
+    with open(args.sim_world) as f:
+        world = yaml.safe_load(f)
+    placed = best_plan_setup.operator_poses(bp.placements, world.get("seed", 1), rig.best["placement_shift_m"],
+                                            rig.best["placement_tilt_deg"])
+    world_file = os.path.join(args.output, "sim_world_best.yaml")
+    with open(world_file, "w") as f:
+        f.write("# %s with the best plan's board placements (scripts/sim_rig.py --plan best)\n" % args.sim_world)
+        yaml.safe_dump(best_plan_setup.world_with_placements(world, placed), f, sort_keys=False)
+    print("[sim_rig] best plan: %s; sim world %s; solver configuration %s" % (plan_file, world_file, solver_file),
+          flush=True)
+    return world_file, solver_file, plan_file
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     plan_options.add_plan_arguments(ap)  # the sequencer's plan options, forwarded to it (plan_argv)
@@ -434,6 +481,15 @@ def main():
         ap.error("--camera-netns needs --host-ip and --netns-ip")
 
     os.makedirs(args.output, exist_ok=True)
+    multi_placement = False
+    if args.plan == "best" and not args.plan_file:
+        # The best plan within --minutes: planned once here (its placements make the sim world and
+        # the solver configuration), then driven by the sequencer from its plan file.
+        multi_placement = True
+        args.sim_world, args.calibration_config, args.plan_file = best_plan_setup(args)
+    elif args.plan_file:
+        with open(args.plan_file) as f:
+            multi_placement = bool((yaml.safe_load(f) or {}).get("placements"))
     log_dir = os.path.join(args.output, "logs")
     os.makedirs(log_dir, exist_ok=True)
     results_dir = os.path.join(args.output, "results")
@@ -483,7 +539,11 @@ def main():
             plan_name += " + %s poses per camera on %s" % (args.near_grid, args.near_placement)
             print("[sim_rig] near placement %s: nominal rig %s, plan %s"
                   % (args.near_placement, rig_config, plan_path), flush=True)
-        solver_config = solver_config_for_world(args, world, args.near_placement)
+        if multi_placement:
+            # the best plan's (or a plan file's) own solver configuration, with every placement
+            solver_config = sim_delivery_latency(args.calibration_config, args.output)
+        else:
+            solver_config = solver_config_for_world(args, world, args.near_placement)
         if solver_config != args.calibration_config:
             print("[sim_rig] solver config for the sim world's boards: %s" % solver_config, flush=True)
         turntable_config = args.turntable_config
@@ -521,14 +581,15 @@ def main():
         rospy.Subscriber("/calibration/status", CalibrationStatus, on_status)
         seq_cmd = ["rosrun", "capture_sequencer", "sequencer"] + plan_argv + [
                    "--rig", rig_config, "--bag", os.path.join(args.output, "sweep.bag"), "--predict"]
-        if solver_config != args.calibration_config:
+        if solver_config != args.calibration_config or multi_placement:
             # Marker boards: the sim camera renders a board that fills the frame with markers in
-            # several seconds (about 6 s for the A0 ChArUco, 2 s for the AprilGrid on a loaded 2-core
-            # machine; the capture answers after it).
+            # seconds (about 6 s for the A0 ChArUco, up to 15 s under load, 2 s for the AprilGrid on a
+            # loaded 2-core machine; the capture answers after it): more than the default 10 s.
             seq_cmd += ["--capture-timeout", "60"]
-        if args.near_placement:   # the sim operator moves the board when the sequencer pauses
+        if args.near_placement or multi_placement:
+            # the sim operator puts up each placement's board when the sequencer pauses
             start("sim_board_operator", ["rosrun", "rig_camera", "sim_board_operator",
-                                         "--cameras", str(len(cams)), "--timeout", "30"])
+                                         "--cameras", str(len(cams)), "--timeout", "60"])
         else:
             seq_cmd.append("--no-pause")
         if args.limit:

@@ -92,16 +92,20 @@ def core_camera(rig, camera):
     return rig.cameras[camera].intrinsics()
 
 
-def core_board(rig):
+def core_board(rig, placement=None):
+    """The core's BoardSpec of a placement's board (the rig's board without a placement)."""
+    if placement is not None:
+        return rig.placement_board(placement).spec
     return tcp.BoardSpec(cols=rig.corners_cols, rows=rig.corners_rows, square_size=rig.square_size)
 
 
 def board_view(rig, camera, placement, outer, inner, margin=None, full_board=True, min_corners=4):
     """What the camera sees of the placement's board at (outer, inner) (rad): a tcp.BoardView with
-    visible, corner_ids, pixels (N, 2) and, when not visible, the reason in words."""
+    visible, corner_ids, pixels (N, 2) and, when not visible, the reason in words. A board with ids
+    (ChArUco, AprilGrid) counts in part, with min_corners (the core's rule)."""
     opts = tcp.VisibilityOptions(margin_px=rig.margin_px if margin is None else margin,
                                  require_full_board=full_board, min_corners=min_corners)
-    return tcp.boardView(core_camera(rig, camera), rig.cameras[camera].T_platform_camera, core_board(rig),
+    return tcp.boardView(core_camera(rig, camera), rig.cameras[camera].T_platform_camera, core_board(rig, placement),
                          placement.T_base_board, outer, inner, tcp.TurntableErrorModel(), opts)
 
 
@@ -125,7 +129,8 @@ def centred_pose(rig, camera, placement):
     """(outer, inner) where the board centre projects onto the principal point (the core's
     centredPose: the board centre on the optical axis)."""
     try:
-        return tcp.centredPose(rig.cameras[camera].T_platform_camera, placement.T_base_board, rig.board_centre())
+        return tcp.centredPose(rig.cameras[camera].T_platform_camera, placement.T_base_board,
+                               rig.placement_board(placement).centre())
     except tcp.NoCentredPose:
         raise PlanningError("camera %s, placement %s: no turntable pose brings the board centre onto "
                             "the image centre with the nominal rig description" % (camera, placement.name))
@@ -165,14 +170,49 @@ def _cells_of(rig, camera, placement, outer, inner):
     return set(zip(ri.tolist(), ci.tolist()))
 
 
-def _lattice_candidates(rig, camera, placement):
+# The detector's rule for views of part of a board (turntable_calibration_core detection.h,
+# DetectionOptions::min_line_spread, config/solver.yaml detection.min_line_spread): the corners'
+# board positions must spread at least this many corner pitches from their best-fitting line.
+MIN_LINE_SPREAD = 0.4
+
+
+def corner_spread(board, corner_ids):
+    """RMS distance of the corners' board positions from their best-fitting line, in corner
+    pitches (the detector's measure)."""
+    pts = np.asarray(board.spec.cornerPositions())[np.asarray(corner_ids, dtype=int), :2]
+    if len(pts) < 2:
+        return 0.0
+    d = pts - pts.mean(axis=0)
+    lam = np.linalg.eigvalsh(d.T @ d / len(pts))[0]
+    pitch = board.spec.square_size
+    if board.spec.type == "aprilgrid":
+        pitch = 0.5 * (1.0 + board.keys.get("tag_spacing", 0.3)) * board.spec.square_size
+    return math.sqrt(max(0.0, lam)) / pitch
+
+
+def view_counts(rig, camera, placement, outer, inner):
+    """True when the pose gives a usable view: the whole board inside the image by the margin, or,
+    for a board with ids (ChArUco, AprilGrid), at least planning.best.min_corners of its corners,
+    not near one line (the detector's detection.min_line_spread, MIN_LINE_SPREAD): the planner
+    never asks for a view the detector would refuse."""
+    board = rig.placement_board(placement)
+    if board.partial:
+        v = board_view(rig, camera, placement, outer, inner, full_board=False,
+                       min_corners=int(rig.best.get("min_corners", 8)))
+        return v.visible and corner_spread(board, v.corner_ids) >= MIN_LINE_SPREAD
+    return board_fully_visible(rig, camera, placement, outer, inner)
+
+
+def _lattice_candidates(rig, camera, placement, step=None, search_range=None):
     bc, ac = centred_pose(rig, camera, placement)
-    n = int(math.floor(rig.search_range / rig.step + 1e-9))
+    step = rig.step if step is None else step
+    rng = rig.search_range if search_range is None else search_range
+    n = int(math.floor(rng / step + 1e-9))
     cand = []
     for i in range(-n, n + 1):
         for j in range(-n, n + 1):
-            b, a = bc + i * rig.step, ac + j * rig.step
-            if within_limits(rig, b, a) and board_fully_visible(rig, camera, placement, b, a):
+            b, a = bc + i * step, ac + j * step
+            if within_limits(rig, b, a) and view_counts(rig, camera, placement, b, a):
                 cand.append((i, j, b, a))
     return cand
 
