@@ -296,7 +296,11 @@ def test_serial_move_reaches_target_never_faster_than_max(emulator):
     b, cfg = make_serial(emulator)
     b.connect()
     b.move(math.radians(2.0), math.radians(-1.0))
-    s = wait_sample(b, lambda s: s.motion_done, 5.0)
+    wait_sample(b, lambda s: s.motion_done, 5.0)
+    # One sample reads TP? before MD?: the first "done" sample can hold the last microdegrees of
+    # the braking ramp (1.999991 seen under load). The next one is read wholly after the stop.
+    s = b.sample()
+    assert s.motion_done
     assert math.degrees(s.outer) == pytest.approx(2.0, abs=1e-6)
     assert math.degrees(s.inner) == pytest.approx(-1.0, abs=1e-6)
     assert emulator.state()["1"]["max_commanded_velocity"] <= cfg["joints"]["outer"]["max_velocity_deg_s"]
