@@ -365,7 +365,7 @@ def near_segment_setup(args, world, cams):
         plan = accuracy.load_plan_file(args.plan_file, rig0)
     elif args.plan == "planned":
         plan = accuracy.plan_for_accuracy(rig0, args.target_rotation_arcsec, args.target_translation_mm,
-                                          args.max_poses, args.corner_sigma_px, cams).plan
+                                          args.max_poses, accuracy.corner_sigma(rig0, args.corner_sigma_px), cams).plan
     elif args.plan in ("paper", "coverage"):
         plan = planning.make_plan(rig0, args.plan, cams)
     else:
@@ -397,7 +397,7 @@ def near_segment_setup(args, world, cams):
                 chosen.append((near, cam, i, j, b, a))
     full = accuracy.plan_from_poses(rig1, plan.kind + "+" + near, chosen)
     plan_path = os.path.join(args.output, "plan.yaml")
-    accuracy.write_plan_file(plan_path, rig1, full, corner_sigma_px=args.corner_sigma_px,
+    accuracy.write_plan_file(plan_path, rig1, full, corner_sigma_px=accuracy.corner_sigma(rig1, args.corner_sigma_px),
                              messages=["the plan's poses, then %s poses per camera on %s at %g deg"
                                        % (args.near_grid, near, args.near_step_deg)])
     return rig_path, plan_path

@@ -3,14 +3,13 @@
 any other plan). Needs the workspace built and sourced. The planner itself (budget, soft limits,
 visibility, plan file): src/sweep_planner/test/test_budget.py."""
 import os
-import signal
 
 import yaml
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 import harness  # noqa: E402
-from test_sequencer import read_bag, run_sequencer, start_fakes  # noqa: E402
+from test_sequencer import kill_sequencer_after, read_bag, run_sequencer, start_fakes  # noqa: E402
 
 RIG = os.path.join(ROOT, "config", "rig_nominal.yaml")
 
@@ -42,22 +41,11 @@ def test_dry_run_prints_the_best_plan_and_refuses_no_budget(ros_master, tmp_path
 
 
 def test_best_plan_killed_mid_run_resumes_without_recapturing(nodes, rospy_client, tmp_path):
-    from turntable_calibration_msgs.msg import CaptureRecord
     rig = small_rig(tmp_path, distances=(0.9,))
-    logged = []
-    sub = rospy_client.Subscriber("/sequencer/capture_log", CaptureRecord, lambda m: logged.append(m.pose_index))
     start_fakes(nodes, rospy_client, "--move-time", "0.3")
     bag = str(tmp_path / "run.bag")
     args = ["--plan", "best", "--minutes", "1", "--rig", rig, "--limit", "10", "--no-pause"]
-    p = nodes.master.rosrun("sequencer", "capture_sequencer", "sequencer", *(args + ["--bag", bag]))
-    try:
-        harness.wait_for(lambda: len(logged) >= 3 or not p.alive(), 240.0, "3 captures before the kill")
-        assert p.alive(), p.output()
-        os.killpg(p.proc.pid, signal.SIGKILL)
-        p.proc.wait(10)
-    finally:
-        p.stop()
-        sub.unregister()
+    kill_sequencer_after(nodes, rospy_client, args + ["--bag", bag], 3, 240.0)
     code, out = run_sequencer(nodes, *(args + ["--resume", bag]), timeout=240, name="sequencer_resumed")
     assert code == 0, out
     resumed = os.path.join(str(tmp_path), "run.resume1.bag")

@@ -46,6 +46,26 @@ def run_sequencer(nodes, *args, timeout=90.0, name="sequencer"):
     return p.proc.returncode, out
 
 
+def kill_sequencer_after(nodes, rospy_client, args, captures, timeout):
+    """Starts the sequencer with `args`, SIGKILLs it once `captures` poses are logged (a crash mid
+    run: no clean-up of its own) and reaps it; the pose indices logged before the kill."""
+    from turntable_calibration_msgs.msg import CaptureRecord
+    logged = []
+    sub = rospy_client.Subscriber("/sequencer/capture_log", CaptureRecord, lambda m: logged.append(m.pose_index))
+    # started outside the `nodes` fixture: this process is killed on purpose and reaped here
+    p = nodes.master.rosrun("sequencer", "capture_sequencer", "sequencer", *args)
+    try:
+        harness.wait_for(lambda: len(logged) >= captures or not p.alive(), timeout,
+                         "%d captures before the kill" % captures)
+        assert p.alive(), p.output()
+        os.killpg(p.proc.pid, signal.SIGKILL)
+        p.proc.wait(10)
+    finally:
+        p.stop()
+        sub.unregister()
+    return logged
+
+
 def read_bag(path):
     import rosbag
     topics = {}
@@ -165,23 +185,10 @@ def test_failing_camera_is_retried_then_succeeds(nodes, rospy_client, tmp_path):
 
 
 def test_kill_mid_run_then_resume_without_recapturing(nodes, rospy_client, tmp_path):
-    from turntable_calibration_msgs.msg import CaptureRecord
-    logged = []
-    sub = rospy_client.Subscriber("/sequencer/capture_log", CaptureRecord, lambda m: logged.append(m.pose_index))
     tags = tmp_path / "tags.txt"
     start_fakes(nodes, rospy_client, "--move-time", "0.3", "--tag-log", str(tags))
     bag = str(tmp_path / "run.bag")
-    # started outside the `nodes` fixture: this process is killed on purpose and reaped here
-    p = nodes.master.rosrun("sequencer", "capture_sequencer", "sequencer", "--rig", RIG, "--bag", bag,
-                            "--limit", "12")
-    try:
-        harness.wait_for(lambda: len(logged) >= 4 or not p.alive(), 60.0, "4 captures before the kill")
-        assert p.alive(), p.output()
-        os.killpg(p.proc.pid, signal.SIGKILL)
-        p.proc.wait(10)
-    finally:
-        p.stop()
-        sub.unregister()
+    logged = kill_sequencer_after(nodes, rospy_client, ["--rig", RIG, "--bag", bag, "--limit", "12"], 4, 60.0)
     killed_tags = tags.read_text().splitlines()
     assert 4 <= len(killed_tags) < 12
 
