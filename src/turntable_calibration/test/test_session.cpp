@@ -300,12 +300,15 @@ int main(int argc, char** argv) {
   return RUN_ALL_TESTS();
 }
 
-TEST(Config, BoardTypesAndKalibrTargetFiles) {
-  const std::string rest = R"(
+// The keys a configuration needs besides its board(s): one camera and the turntable's joints.
+const char* const kOneCameraRest = R"(
 turntable: {joint_states_topic: /turntable/joint_states, outer_joint: turntable_outer, inner_joint: turntable_inner}
 cameras:
   - {name: cam0, image_topic: /cam0/image_raw}
 )";
+
+TEST(Config, BoardTypesAndKalibrTargetFiles) {
+  const std::string rest = kOneCameraRest;
   // A Kalibr target YAML given as is, relative to the configuration's folder.
   const std::string dir = ::testing::TempDir() + "board_types_" + std::to_string(::getpid());
   ASSERT_EQ(::system(("mkdir -p " + dir).c_str()), 0);
@@ -346,11 +349,7 @@ cameras:
 }
 
 TEST(Config, MarkerBoardsSharingIdsAreRefusedNamingBoth) {
-  const std::string rest = R"(
-turntable: {joint_states_topic: /turntable/joint_states, outer_joint: turntable_outer, inner_joint: turntable_inner}
-cameras:
-  - {name: cam0, image_topic: /cam0/image_raw}
-)";
+  const std::string rest = kOneCameraRest;
   const std::string near = "type: charuco, squares: [23, 16], square_size: 0.05, marker_size: 0.0375, "
                            "dictionary: DICT_5X5_1000";
   // Two ChArUco boards of one dictionary, both from id 0: refused at start, naming both placements.
