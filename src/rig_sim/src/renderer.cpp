@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+#include <utility>
 #include <stdexcept>
 
 namespace rig_sim {
@@ -165,7 +167,9 @@ float Renderer::regionValue(int k, int rx, int ry) const {
   return pat.cellIsBlack(rx, ry) ? 0.0f : 1.0f;
 }
 
-cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
+cv::Mat Renderer::renderIrradiance(double outer, double inner) const { return irradiance(outer, inner, 0.0); }
+
+cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) const {
   // Every standing board: a pixel-corner ray takes the nearest board it hits on its squares or
   // margin; a ray that hits none sees the background.
   std::vector<BoardView> views;
@@ -224,66 +228,136 @@ cv::Mat Renderer::renderIrradiance(double outer, double inner) const {
   const std::vector<float>& lut = lut_;
 
   // Pass 2: uniform pixels take their region's value; pixels that straddle an edge are
-  // supersampled S x S. When the four corners are on the same board, its board coordinates are
+  // supersampled. When the four corners are on the same board, its board coordinates are
   // interpolated bilinearly between the corners (the perspective map is affine to ~1e-6 px over
   // a pixel); across a board's outline (background, or another board) the rays are sampled.
+  // F = 1: one value per pixel, the S x S grid of samples (the box-filtered area coverage).
+  // F > 1: F x F bins per pixel (the irradiance at 1/F px, for a blur applied before the pixel's
+  // area integration); each bin of an edge pixel is sampled by a rank-1 lattice of Nb points
+  // (Nb distinct positions along each axis, so an edge along a pixel row or column is not
+  // quantised to the sample rows) shifted by a hash of the bin (Cranley-Patterson rotation: what
+  // is left of the quantisation varies from bin to bin instead of moving a whole edge).
   const int S = camera_.image.supersampling;
-  const float inv_samples = 1.0f / static_cast<float>(S * S);
-  cv::Mat out(height_, width_, CV_32F);
-  for (int y = 0; y < height_; ++y) {
-    float* row = out.ptr<float>(y);
-    const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
-    for (int x = 0; x < width_; ++x) {
-      const std::size_t i00 = top + x, i10 = i00 + 1, i01 = bottom + x, i11 = i01 + 1;
-      const int c00 = codes[i00];
-      if (c00 == codes[i10] && c00 == codes[i01] && c00 == codes[i11]) {
-        row[x] = c00 == kMissed ? background : lut[c00];
-        continue;
+  // The pixels [x0, x1) x [y0, y1) at F bins per side into out ((y1 - y0)·F x (x1 - x0)·F).
+  auto fill = [&](int x0, int y0, int x1, int y1, int F, cv::Mat& out) {
+    const int Sb = F == 1 ? S : std::max(2, (S + F - 1) / F);
+    const int Nb = F == 1 ? S * S : Sb * Sb;
+    int g = static_cast<int>(std::lround(Nb / 1.6180339887498949));  // lattice generator, coprime with Nb
+    while (std::gcd(g, Nb) != 1) ++g;
+    const float inv_samples = 1.0f / static_cast<float>(Nb);
+    out.create((y1 - y0) * F, (x1 - x0) * F, CV_32F);
+    // The samples of bin (bi, bj) of pixel (x, y): fractions (fx, fy) of the pixel.
+    auto samplePositions = [&](int x, int y, int bi, int bj, std::vector<std::pair<double, double>>* pos) {
+      pos->clear();
+      if (F == 1) {
+        for (int j = 0; j < S; ++j)
+          for (int i = 0; i < S; ++i) pos->emplace_back((i + 0.5) / S, (j + 0.5) / S);
+        return;
       }
-      const int b00 = c00 / kBoardStride;
-      if (c00 == kMissed || codes[i10] == kMissed || codes[i01] == kMissed || codes[i11] == kMissed ||
-          codes[i10] / kBoardStride != b00 || codes[i01] / kBoardStride != b00 ||
-          codes[i11] / kBoardStride != b00) {
-        const double rx00 = ray_x_[i00], rx10 = ray_x_[i10], rx01 = ray_x_[i01], rx11 = ray_x_[i11];
-        const double ry00 = ray_y_[i00], ry10 = ray_y_[i10], ry01 = ray_y_[i01], ry11 = ray_y_[i11];
-        float sum = 0.0f;
-        for (int j = 0; j < S; ++j) {
-          const double fy = (j + 0.5) / S;
-          const double xl = rx00 + fy * (rx01 - rx00), xr = rx10 + fy * (rx11 - rx10);
-          const double yl = ry00 + fy * (ry01 - ry00), yr = ry10 + fy * (ry11 - ry10);
-          for (int i = 0; i < S; ++i) {
-            const double fx = (i + 0.5) / S;
-            sum += sampleRay(xl + fx * (xr - xl), yl + fx * (yr - yl));
+      std::uint64_t h = (static_cast<std::uint64_t>(y * F + bj) << 32) ^ static_cast<std::uint64_t>(x * F + bi);
+      h += 0x9e3779b97f4a7c15ULL;  // splitmix64
+      h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
+      h = (h ^ (h >> 27)) * 0x94d049bb133111ebULL;
+      h ^= h >> 31;
+      const double sx = static_cast<double>(h & 0xffffffffULL) / 4294967296.0, sy = static_cast<double>(h >> 32) / 4294967296.0;
+      for (int i = 0; i < Nb; ++i) {
+        double ux = (i + 0.5) / Nb + sx, uy = ((static_cast<long>(i) * g) % Nb + 0.5) / Nb + sy;
+        ux -= std::floor(ux);
+        uy -= std::floor(uy);
+        pos->emplace_back((bi + ux) / F, (bj + uy) / F);
+      }
+    };
+    std::vector<std::pair<double, double>> pos;
+    pos.reserve(static_cast<std::size_t>(std::max(Nb, S * S)));
+    for (int y = y0; y < y1; ++y) {
+      const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
+      for (int x = x0; x < x1; ++x) {
+        const std::size_t i00 = top + x, i10 = i00 + 1, i01 = bottom + x, i11 = i01 + 1;
+        const int c00 = codes[i00];
+        if (c00 == codes[i10] && c00 == codes[i01] && c00 == codes[i11]) {
+          const float v = c00 == kMissed ? background : lut[c00];
+          for (int bj = 0; bj < F; ++bj) {
+            float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
+            for (int bi = 0; bi < F; ++bi) row[bi] = v;
+          }
+          continue;
+        }
+        const int b00 = c00 / kBoardStride;
+        const bool rays = c00 == kMissed || codes[i10] == kMissed || codes[i01] == kMissed ||
+                          codes[i11] == kMissed || codes[i10] / kBoardStride != b00 ||
+                          codes[i01] / kBoardStride != b00 || codes[i11] / kBoardStride != b00;
+        // Bilinear in (fx, fy) between the pixel's corners: rays across an outline, else board
+        // coordinates.
+        const double a00 = rays ? ray_x_[i00] : bxs[i00], a10 = rays ? ray_x_[i10] : bxs[i10];
+        const double a01 = rays ? ray_x_[i01] : bxs[i01], a11 = rays ? ray_x_[i11] : bxs[i11];
+        const double e00 = rays ? ray_y_[i00] : bys[i00], e10 = rays ? ray_y_[i10] : bys[i10];
+        const double e01 = rays ? ray_y_[i01] : bys[i01], e11 = rays ? ray_y_[i11] : bys[i11];
+        const AxisRegions* ax = rays ? nullptr : &views[b00].ax;
+        const AxisRegions* ay = rays ? nullptr : &views[b00].ay;
+        for (int bj = 0; bj < F; ++bj) {
+          float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
+          for (int bi = 0; bi < F; ++bi) {
+            samplePositions(x, y, bi, bj, &pos);
+            float sum = 0.0f;
+            for (const auto& [fx, fy] : pos) {
+              const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
+              const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
+              const double u = xl + fx * (xr - xl), v = yl + fx * (yr - yl);
+              sum += rays ? sampleRay(u, v) : regionValue(b00, (*ax)(u), (*ay)(v));
+            }
+            row[bi] = sum * inv_samples;
           }
         }
-        row[x] = sum * inv_samples;
-        continue;
       }
-      const AxisRegions& ax = views[b00].ax;
-      const AxisRegions& ay = views[b00].ay;
-      const double bx00 = bxs[i00], bx10 = bxs[i10], bx01 = bxs[i01], bx11 = bxs[i11];
-      const double by00 = bys[i00], by10 = bys[i10], by01 = bys[i01], by11 = bys[i11];
-      float sum = 0.0f;
-      for (int j = 0; j < S; ++j) {
-        const double fy = (j + 0.5) / S;
-        const double xl = bx00 + fy * (bx01 - bx00), xr = bx10 + fy * (bx11 - bx10);
-        const double yl = by00 + fy * (by01 - by00), yr = by10 + fy * (by11 - by10);
-        for (int i = 0; i < S; ++i) {
-          const double fx = (i + 0.5) / S;
-          sum += regionValue(b00, ax(xl + fx * (xr - xl)), ay(yl + fx * (yr - yl)));
-        }
-      }
-      row[x] = sum * inv_samples;
+    }
+  };
+
+  cv::Mat out;
+  fill(0, 0, width_, height_, 1, out);
+  if (!(blur_sigma > 0.0)) return out;
+  // The blur: the optics blur the light before the pixels integrate it. Where a tile and the
+  // blur's reach around it hold no edge, the blurred light is the tile's one value; elsewhere
+  // the irradiance at 1/F px (F = kBlurSubpixels) is blurred there (a kernel sampled finely
+  // enough to be the continuous Gaussian), then averaged over each pixel's F x F bins.
+  // (Blurring the pixel values instead, with a kernel sampled at whole pixels, is a staircase of
+  // pixel-wide steps rather than a Gaussian: it pulled the corners found on the frames by up to
+  // 0.02 px towards the pixel borders, the same in every frame of the same pose.)
+  const int F = kBlurSubpixels;
+  const double sf = blur_sigma * F;
+  const int k = 2 * static_cast<int>(std::ceil(4.0 * sf)) + 1;
+  const int reach = static_cast<int>(std::ceil(4.0 * blur_sigma)) + 1;  // px: the kernel's radius and one
+  constexpr int kTile = 32;
+  cv::Mat edge(height_, width_, CV_8U);
+  for (int y = 0; y < height_; ++y) {
+    const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
+    uchar* e = edge.ptr<uchar>(y);
+    for (int x = 0; x < width_; ++x) {
+      const int c = codes[top + x];
+      e[x] = !(c == codes[top + x + 1] && c == codes[bottom + x] && c == codes[bottom + x + 1]);
     }
   }
-  return out;
+  cv::Mat integral;
+  cv::integral(edge, integral, CV_32S);
+  cv::Mat blurred = out.clone(), sub, down;
+  for (int ty = 0; ty < height_; ty += kTile)
+    for (int tx = 0; tx < width_; tx += kTile) {
+      const int tx1 = std::min(width_, tx + kTile), ty1 = std::min(height_, ty + kTile);
+      const int px0 = std::max(0, tx - reach), py0 = std::max(0, ty - reach);
+      const int px1 = std::min(width_, tx1 + reach), py1 = std::min(height_, ty1 + reach);
+      const int edges = integral.at<int>(py1, px1) - integral.at<int>(py0, px1) - integral.at<int>(py1, px0) +
+                        integral.at<int>(py0, px0);
+      if (edges == 0) continue;  // uniform: the blur of one value is that value
+      fill(px0, py0, px1, py1, F, sub);
+      cv::GaussianBlur(sub, sub, cv::Size(k, k), sf, sf, cv::BORDER_REPLICATE);  // the image's own border
+      cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
+      down(cv::Rect(tx - px0, ty - py0, tx1 - tx, ty1 - ty)).copyTo(blurred(cv::Rect(tx, ty, tx1 - tx, ty1 - ty)));
+    }
+  return blurred;
 }
 
 cv::Mat Renderer::renderMono8(double outer, double inner) {
-  cv::Mat e = renderIrradiance(outer, inner);
   const ImageModel& m = camera_.image;
-  if (blur_ && m.blur_sigma > 0.0)
-    cv::GaussianBlur(e, e, cv::Size(0, 0), m.blur_sigma, m.blur_sigma, cv::BORDER_REPLICATE);
+  const cv::Mat e = irradiance(outer, inner, blur_ ? m.blur_sigma : 0.0);
   cv::Mat noise;
   const bool with_noise = noise_ && m.noise_sigma > 0.0;
   if (with_noise) {

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <map>
 #include "build_paths.h"
@@ -197,4 +199,50 @@ TEST(Renderer, FisheyeBoardIsDetectedOutToTheImageCorners) {
     EXPECT_EQ(det.ids.size(), truth.size());
     EXPECT_LE(rms, 0.1) << "fisheye at (" << p.outer << ", " << p.inner << ")";
   }
+}
+
+// No pixel locking: on noise-free frames (blur and vignetting on), the project's detector finds
+// the corners on their true projections whatever their position within the pixel. The mean error
+// per quarter of the sub-pixel phase is a bias common to every noise seed of a sweep (the same
+// poses give the same phases); it was up to 0.016 px when the blur was applied to the pixel
+// values with a kernel sampled at whole pixels (corner error 0.018 px RMS against an image-noise
+// part of 0.0035 px).
+TEST(Renderer, CornersShowNoPixelLocking) {
+  Renderer& r = renderer("cam0");
+  r.setSensorEffects(true, true, false);
+  const auto board = world().board().core();
+  double sum[2][4] = {}, sum2 = 0.0;
+  int count[2][4] = {}, n = 0;
+  for (const auto& pose : rig_sim::test::testPoses()) {
+    if (std::string(pose.camera) != "cam0") continue;
+    const double outer = pose.outer_deg * kDeg, inner = pose.inner_deg * kDeg;
+    const cv::Mat img = r.renderMono8(outer, inner);
+    const auto truth = world().projectCorners(r.camera(), outer, inner);
+    const auto det = turntable_calibration::detectCheckerboard(img, board);
+    ASSERT_TRUE(det.found) << "cam0 at (" << pose.outer_deg << ", " << pose.inner_deg << "): " << det.reason;
+    for (size_t k = 0; k < det.ids.size(); ++k) {
+      const auto& t = truth[det.ids[k]];
+      const Eigen::Vector2d e = det.corners[k] - t.uv;
+      for (int a = 0; a < 2; ++a) {
+        const double phase = t.uv[a] - std::round(t.uv[a]);  // [-0.5, 0.5]
+        const int bin = std::clamp(static_cast<int>(std::floor((phase + 0.5) * 4.0)), 0, 3);
+        sum[a][bin] += e[a];
+        ++count[a][bin];
+        sum2 += e[a] * e[a];
+        ++n;
+      }
+    }
+  }
+  r.setSensorEffects(true, true, true);
+  const double rms = std::sqrt(sum2 / n);
+  std::printf("noise-free frames: corner error %.4f px RMS per coordinate over %d coordinates\n", rms, n);
+  EXPECT_LE(rms, 0.008);
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 4; ++b) {
+      ASSERT_GT(count[a][b], 10);
+      const double mean = sum[a][b] / count[a][b];
+      std::printf("  %c, phase [%+.2f, %+.2f): mean error %+.4f px (%d corners)\n", a ? 'v' : 'u', -0.5 + 0.25 * b,
+                  -0.25 + 0.25 * b, mean, count[a][b]);
+      EXPECT_LT(std::abs(mean), 0.004) << (a ? 'v' : 'u') << " phase bin " << b;
+    }
 }

@@ -3,13 +3,19 @@
 //
 // Around each corner, in a square window of the grey image, the pixel values are fitted by
 //   I(p) = (1 + gx·dx + gy·dy) · (a + b · E(s1) · E(s2)),   E(s) = erf(s / (√2 σ)),
-//   s_i = n_i · (p − c),  n_i = (−sin θ_i, cos θ_i),  (dx, dy) = p − c,
+//   s_i = n_i · (p − c) + ½ κ_i (t_i · (p − c))²,  n_i = (−sin θ_i, cos θ_i),
+//   t_i = (cos θ_i, sin θ_i),  (dx, dy) = p − c,
 // i.e. the two edge lines of the junction through the corner c at angles θ1, θ2 (any angle
 // between them: perspective), blurred by a Gaussian of σ (optics and the pixel's own area), with
 // the levels a ± b and a linear gain (vignetting, uneven light) across the window. Parameters:
-// c (2), θ1, θ2, σ, a, b, gx, gy. The model is point-symmetric about c, as a blurred junction is,
-// so what it leaves out (the blur of a non-orthogonal junction is not exactly the product above,
-// the pixel's box filter is not Gaussian) does not move c to first order.
+// c (2), θ1, θ2, σ, a, b, gx, gy. The curvatures κ_i are given, not fitted: the lens bends the
+// board's straight lines, and the grid line's bend through the neighbouring corners
+// (CornerHint::curvature1/2) is that of the edge (perspective keeps lines straight). Straight
+// edges put the corners of the paper's lens up to 0.0025 px towards the image centre, the same
+// in every frame of a pose; fitting κ as well took that away but made the corners 1.4x noisier.
+// Without the curvature the model is point-symmetric about c, as a blurred junction is, so what
+// it leaves out (the blur of a non-orthogonal junction is not exactly the product above, the
+// pixel's box filter is not Gaussian) does not move c to first order.
 //
 // The per-corner 1-sigma is the fit's own: the covariance s² (JᵀJ)⁻¹ of c, with s² the residual
 // variance of the fit (image noise and what the model misses), per coordinate
@@ -60,8 +66,10 @@ class JunctionModel {
   using Scalar = double;
   enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = kNumModelParams };
 
-  JunctionModel(const std::vector<float>* dx, const std::vector<float>* dy, const std::vector<float>* v)
-      : dx_(dx), dy_(dy), v_(v), e1_(v->size()), de1_(v->size()), e2_(v->size()), de2_(v->size()) {}
+  JunctionModel(const std::vector<float>* dx, const std::vector<float>* dy, const std::vector<float>* v,
+                double kappa1, double kappa2)
+      : dx_(dx), dy_(dy), v_(v), kappa1_(kappa1), kappa2_(kappa2), e1_(v->size()), de1_(v->size()),
+        e2_(v->size()), de2_(v->size()) {}
 
   int NumResiduals() const { return static_cast<int>(v_->size()); }
 
@@ -75,8 +83,11 @@ class JunctionModel {
     if (!cached) {
       for (size_t i = 0; i < n; ++i) {
         const double ex = (*dx_)[i] - p[0], ey = (*dy_)[i] - p[1];
-        erfAndDerivative((n1x * ex + n1y * ey) * k, &e1_[i], &de1_[i]);
-        erfAndDerivative((n2x * ex + n2y * ey) * k, &e2_[i], &de2_[i]);
+        const double w1 = c1 * ex + s1n * ey, w2 = c2 * ex + s2n * ey;  // along the edges
+        const double u1 = n1x * ex + n1y * ey + 0.5 * kappa1_ * w1 * w1;
+        const double u2 = n2x * ex + n2y * ey + 0.5 * kappa2_ * w2 * w2;
+        erfAndDerivative(u1 * k, &e1_[i], &de1_[i]);
+        erfAndDerivative(u2 * k, &e2_[i], &de2_[i]);
       }
       std::copy(p, p + 5, last_);
       valid_ = true;
@@ -88,13 +99,16 @@ class JunctionModel {
       residuals[i] = G * M - (*v_)[i];
       if (!J) continue;
       const double ex = x - p[0], ey = y - p[1];
-      const double u1 = n1x * ex + n1y * ey, u2 = n2x * ex + n2y * ey;
+      const double w1 = c1 * ex + s1n * ey, w2 = c2 * ex + s2n * ey;  // along the edges
+      const double l1 = n1x * ex + n1y * ey, l2 = n2x * ex + n2y * ey;  // across them
+      const double u1 = l1 + 0.5 * kappa1_ * w1 * w1, u2 = l2 + 0.5 * kappa2_ * w2 * w2;
       const double gb = G * p[6];
       const double A1 = gb * de1_[i] * k * e2_[i], A2 = gb * e1_[i] * de2_[i] * k;  // ∂r/∂u1, ∂r/∂u2
-      J[i] = -(A1 * n1x + A2 * n2x);
-      J[n + i] = -(A1 * n1y + A2 * n2y);
-      J[2 * n + i] = A1 * (-c1 * ex - s1n * ey);
-      J[3 * n + i] = A2 * (-c2 * ex - s2n * ey);
+      const double k1w = kappa1_ * w1, k2w = kappa2_ * w2;
+      J[i] = -(A1 * (n1x + k1w * c1) + A2 * (n2x + k2w * c2));
+      J[n + i] = -(A1 * (n1y + k1w * s1n) + A2 * (n2y + k2w * s2n));
+      J[2 * n + i] = A1 * (-w1 + k1w * l1);
+      J[3 * n + i] = A2 * (-w2 + k2w * l2);
       J[4 * n + i] = -(A1 * u1 + A2 * u2) / sigma;
       J[5 * n + i] = G;
       J[6 * n + i] = G * e1_[i] * e2_[i];
@@ -108,6 +122,7 @@ class JunctionModel {
   const std::vector<float>* dx_;
   const std::vector<float>* dy_;
   const std::vector<float>* v_;
+  double kappa1_, kappa2_;  // 1/px, the edges' given curvatures
   mutable std::vector<double> e1_, de1_, e2_, de2_;
   mutable double last_[5] = {0, 0, 0, 0, 0};
   mutable bool valid_ = false;
@@ -138,6 +153,29 @@ double lineAngle(const std::vector<cv::Point2f>& c, int cols, int rows, int k, i
   return std::atan2(d.y, d.x);
 }
 
+// Curvature (1/px, the sign of CornerHint::curvature1/2 for the line at `angle`) of the grid line
+// through corner k along the columns (dc = 1) or rows (dr = 1): the parabola through its two
+// neighbours, tangent to the chord between them. A corner at the grid's end takes its inner
+// neighbour's (the lens's bend varies slowly); 0 for a line of fewer than 3 corners.
+double lineCurvature(const std::vector<cv::Point2f>& c, int cols, int rows, int k, int dr, int dc, double angle) {
+  const int n = dr ? rows : cols;
+  int i = dr ? k / cols : k % cols;
+  if (n < 3) return 0.0;
+  const int centre = std::clamp(i, 1, n - 2);
+  const int step = dr ? cols : 1;
+  const int m = k + (centre - i) * step;
+  const cv::Point2f& p0 = c[m];
+  const double tx = std::cos(angle), ty = std::sin(angle), nx = -ty, ny = tx;
+  double num = 0.0, den = 0.0;
+  for (const int q : {m - step, m + step}) {
+    const double ex = c[q].x - p0.x, ey = c[q].y - p0.y;
+    const double w = tx * ex + ty * ey, u = nx * ex + ny * ey;
+    num += u * w * w;  // the curve: u = -½ κ w²
+    den += w * w * w * w;
+  }
+  return den > 0.0 ? -2.0 * num / den : 0.0;
+}
+
 }  // namespace
 
 std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std::vector<cv::Point2f>& corners,
@@ -150,6 +188,8 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     h.uv = corners[k];
     h.angle1 = lineAngle(corners, cols, rows, static_cast<int>(k), 0, 1);
     h.angle2 = lineAngle(corners, cols, rows, static_cast<int>(k), 1, 0);
+    h.curvature1 = lineCurvature(corners, cols, rows, static_cast<int>(k), 0, 1, h.angle1);
+    h.curvature2 = lineCurvature(corners, cols, rows, static_cast<int>(k), 1, 0, h.angle2);
     const double spacing = localSpacing(corners, cols, rows, static_cast<int>(k));
     h.half_window = half_window > 0 ? half_window : std::clamp(static_cast<int>(0.3 * spacing), 3, 7);
   }
@@ -230,7 +270,7 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     }
     // No bounds: a centre that leaves the middle of its window, or a blur of another scale than
     // the window, is refused below. The model depends on σ only through |σ|.
-    const JunctionModel model(&w.dx, &w.dy, &w.v);
+    const JunctionModel model(&w.dx, &w.dy, &w.v, hints[k].curvature1, hints[k].curvature2);
     x = Eigen::Map<const Eigen::Matrix<double, kNumModelParams, 1>>(p);
     solver.Solve(model, &x);
     std::copy(x.data(), x.data() + kNumModelParams, p);

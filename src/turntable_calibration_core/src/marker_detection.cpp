@@ -181,7 +181,7 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
       cv::flip(gray, mirrored, 1);
       int mirrored_own = 0;
       for (const auto& m : findMarkers(mirrored, dict, border, window)) mirrored_own += (m.id >= first && m.id <= last);
-      if (mirrored_own > 0) {
+      if (mirrored_own >= 3) {  // as for another dictionary: one stray read says little
         det.reason += "; " + std::to_string(mirrored_own) +
                       " of its markers read in the MIRRORED image: the print is mirrored (or seen through "
                       "from behind); not used";

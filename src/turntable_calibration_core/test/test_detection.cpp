@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <string>
 
@@ -348,4 +349,81 @@ TEST(Detection, TiltedFineBoardHasNoWrongCorner) {
   double worst = 0.0;
   for (size_t i = 0; i < d.ids.size(); ++i) worst = std::max(worst, (d.corners[i] - truth.at(d.ids[i])).norm());
   EXPECT_LT(worst, 0.15);
+}
+
+// The lens bends the board's lines: the edge-model fit takes each edge's curvature from the grid's
+// neighbouring corners. A board seen through a strong barrel distortion (rendered at 1/4 px,
+// blurred there by 0.6 px, averaged over each pixel, no noise): with straight edges the corners
+// come out towards the image centre (measured -0.013 px on average, the same in every frame of the
+// same view); with the curvature the mean radial error is a quarter of that at most (-0.0018 px).
+TEST(Detection, EdgeModelFollowsLinesBentByTheLens) {
+  const int W = 640, H = 480, F = 4;
+  const double f = 300.0, cx = 319.5, cy = 239.5, k = 0.7;  // image -> scene: q' = q (1 + k |q|²)
+  const cv::Matx33d Hb(38.0, 2.0, 60.0, -1.5, 38.5, 170.0, 0.0, 0.0, 1.0);  // board squares -> scene px
+  const cv::Matx33d Hi = Hb.inv();
+  const int cols = 9, rows = 6;
+  cv::Mat hi(H * F, W * F, CV_32F);
+  for (int y = 0; y < H * F; ++y)
+    for (int x = 0; x < W * F; ++x) {
+      const double qx = ((x + 0.5) / F - 0.5 - cx) / f, qy = ((y + 0.5) / F - 0.5 - cy) / f;
+      const double s = 1.0 + k * (qx * qx + qy * qy);
+      const cv::Vec3d p = Hi * cv::Vec3d(cx + f * qx * s, cy + f * qy * s, 1.0);
+      const double bx = p[0] / p[2], by = p[1] / p[2];
+      float v = 0.5f;
+      if (bx > -1.6 && bx < cols + 0.6 && by > -1.6 && by < rows + 0.6) v = 0.9f;
+      if (bx > -1 && bx < cols && by > -1 && by < rows)
+        v = BoardSpec::isBlackSquare(static_cast<int>(std::floor(by)), static_cast<int>(std::floor(bx))) ? 0.1f : 0.9f;
+      hi.at<float>(y, x) = v;
+    }
+  cv::GaussianBlur(hi, hi, cv::Size(21, 21), 0.6 * F, 0.6 * F, cv::BORDER_REPLICATE);
+  cv::Mat lo, img;
+  cv::resize(hi, lo, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+  lo.convertTo(img, CV_8U, 255.0);
+  // The truth: the image point whose scene point is the board corner (fixed-point inverse).
+  std::vector<cv::Point2d> truth;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const cv::Vec3d p = Hb * cv::Vec3d(c, r, 1.0);
+      const double ux = (p[0] / p[2] - cx) / f, uy = (p[1] / p[2] - cy) / f;
+      double qx = ux, qy = uy;
+      for (int it = 0; it < 100; ++it) {
+        const double s = 1.0 + k * (qx * qx + qy * qy);
+        qx = ux / s;
+        qy = uy / s;
+      }
+      truth.emplace_back(cx + f * qx, cy + f * qy);
+    }
+  const Detection det = detectCheckerboard(img, BoardSpec());
+  ASSERT_TRUE(det.found) << det.reason;
+  ASSERT_EQ(det.corners.size(), truth.size());
+  // Straight edges: the same fit from the same starts with the curvatures at 0.
+  std::vector<cv::Point2f> starts;
+  for (const auto& c : det.corners) starts.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
+  std::vector<CornerHint> hints(starts.size());
+  const std::vector<RefinedCorner> bent = refineCornersEdgeModel(img, starts, cols, rows);
+  for (size_t i = 0; i < starts.size(); ++i) {
+    const int r = static_cast<int>(i) / cols, c = static_cast<int>(i) % cols;
+    const cv::Point2f a = starts[r * cols + std::max(0, c - 1)], b = starts[r * cols + std::min(cols - 1, c + 1)];
+    const cv::Point2f d = starts[std::min(rows - 1, r + 1) * cols + c], e = starts[std::max(0, r - 1) * cols + c];
+    hints[i].uv = starts[i];
+    hints[i].angle1 = std::atan2(b.y - a.y, b.x - a.x);
+    hints[i].angle2 = std::atan2(d.y - e.y, d.x - e.x);
+    hints[i].half_window = 7;
+  }
+  const std::vector<RefinedCorner> straight = refineCornersEdgeModel(img, hints);
+  double radial_bent = 0.0, radial_straight = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    ASSERT_TRUE(bent[i].converged && straight[i].converged) << bent[i].reason << straight[i].reason;
+    const Eigen::Vector2d t(truth[i].x, truth[i].y), out = (t - Eigen::Vector2d(cx, cy)).normalized();
+    radial_bent += (bent[i].uv - t).dot(out);
+    radial_straight += (straight[i].uv - t).dot(out);
+    ++n;
+  }
+  radial_bent /= n;
+  radial_straight /= n;
+  std::cout << "mean radial corner error: straight edges " << radial_straight << " px, bent edges " << radial_bent
+            << " px\n";
+  EXPECT_LT(radial_straight, -0.01);  // the bias this test is about exists in this view
+  EXPECT_LT(std::abs(radial_bent), 0.25 * std::abs(radial_straight));
 }

@@ -12,7 +12,10 @@
 //     the same region lies wholly inside it (regions are convex), so it takes that region's value;
 //     a pixel that straddles an edge is supersampled S x S (board coordinates interpolated
 //     bilinearly between its corners), which is the box-filtered area coverage;
-//   - then the sensor: Gaussian blur, vignetting, levels, Gaussian noise, 8-bit rounding.
+//   - with blur: the same at 1/3 px (kBlurSubpixels bins per pixel side, each edge bin sampled by
+//     a shifted rank-1 lattice), blurred there by the Gaussian, then averaged over each pixel:
+//     the blur acts on the light before the pixel's area integration, as in a camera;
+//   - then the sensor: vignetting, levels, Gaussian noise, 8-bit rounding.
 // Pixel centres are at integer coordinates (OpenCV's convention), as in the core's project().
 #pragma once
 
@@ -55,7 +58,13 @@ class Renderer {
   /// Switches parts of the sensor model off (tests); all on by default.
   void setSensorEffects(bool blur, bool vignetting, bool noise);
 
+  /// Bins per pixel side of the irradiance that the optical blur is applied to (renderMono8).
+  static constexpr int kBlurSubpixels = 3;
+
  private:
+  // The irradiance per pixel, blurred by a Gaussian of blur_sigma px before the pixels' area
+  // integration (0: none, renderIrradiance()).
+  cv::Mat irradiance(double outer, double inner, double blur_sigma) const;
   float regionValue(int code) const;
   float regionValue(int board, int rx, int ry) const;  // board: index into the up placements
   const turntable_calibration::BoardPattern& pattern(int placement) const;  // its print, built once

@@ -128,6 +128,9 @@ struct CornerHint {
   cv::Point2f uv;
   double angle1 = 0.0, angle2 = M_PI_2;
   int half_window = 5;
+  // Curvature (1/px) of each edge line through the corner (the lens bends the board's lines):
+  // the edge is n·(p − c) + ½ κ (t·(p − c))² = 0, n = (−sin θ, cos θ), t = (cos θ, sin θ).
+  double curvature1 = 0.0, curvature2 = 0.0;
 };
 
 /// The same fit for corners in any arrangement (ChArUco, AprilGrid, partial views).
