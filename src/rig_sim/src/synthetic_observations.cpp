@@ -22,6 +22,9 @@ tc::Observation NoisyObservations::operator()(tc::Observation o) {
   const double d_inner = g_(rng_);
   o.outer += noise_.encoder_rad * d_outer;
   o.inner += noise_.encoder_rad * d_inner;
+  // Each observation's own angle error, of this 1-sigma (the covariance's angle term).
+  o.outer_sigma = o.inner_sigma = noise_.encoder_rad;
+  o.angle_group = -1;
   return o;
 }
 

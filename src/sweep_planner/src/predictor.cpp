@@ -140,6 +140,9 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
     for (auto& uv : o.corners) uv += Eigen::Vector2d(jitter(rng), jitter(rng));
     o.image_id = rig.cameras[poses[k].camera].name + "#" + std::to_string(k);
     o.stamp = static_cast<double>(k);
+    // Each image's angles off by the encoder noise (its own error: the simulate mode draws one
+    // per image): the core's covariance takes it in (covariance.h, AngleNoise).
+    o.outer_sigma = o.inner_sigma = rig.encoder_sigma_rad;
     out.corners_per_pose.push_back(static_cast<int>(o.corners.size()));
     out.pose_notes.push_back(why);
     if (!o.corners.empty()) {
@@ -191,33 +194,9 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
       p.translation_sigma = rp.translation_sigma;
       out.pairs.push_back(p);
     }
-    if (rig.encoder_sigma_rad > 0.0 && out.usable) {
-      // The core's solve takes the angles as exact: the encoder noise's share of every variance
-      // (N⁻¹ G N⁻¹, InformationModel on the same exact corners) is added to the core's.
-      const InformationModel m(rig, poses);
-      std::vector<int> all(poses.size());
-      for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-      const Eigen::MatrixXd N = m.information(all), G = m.encoderTerm(all);
-      const Prediction without = m.sigmasFrom(N), with = m.sigmasFrom(N, &G);
-      auto add = [](double core, double a, double b) {
-        return std::isfinite(a) && std::isfinite(b) ? std::sqrt(core * core + std::max(0.0, b * b - a * a)) : core;
-      };
-      for (size_t i = 0; i < out.pairs.size() && i < with.pairs.size(); ++i)
-        for (int j = 0; j < 3; ++j) {
-          out.pairs[i].rotation_sigma[j] = add(out.pairs[i].rotation_sigma[j], without.pairs[i].rotation_sigma[j],
-                                               with.pairs[i].rotation_sigma[j]);
-          out.pairs[i].translation_sigma[j] = add(out.pairs[i].translation_sigma[j],
-                                                  without.pairs[i].translation_sigma[j],
-                                                  with.pairs[i].translation_sigma[j]);
-        }
-      for (size_t c = 0; c < out.cameras.size() && c < with.cameras.size(); ++c)
-        for (size_t j = 0; j < out.cameras[c].sigma.size() && j < with.cameras[c].sigma.size(); ++j)
-          if (std::isfinite(out.cameras[c].sigma[j]))
-            out.cameras[c].sigma[j] = add(out.cameras[c].sigma[j], without.cameras[c].sigma[j], with.cameras[c].sigma[j]);
+    if (rig.encoder_sigma_rad > 0.0 && out.usable)
       out.warnings.push_back("encoder noise " + std::to_string(rig.encoder_sigma_rad * 180.0 * 3600.0 / M_PI) +
-                             " arcsec per angle included in the camera-to-camera and intrinsic sigmas "
-                             "(not in the lens model's projection grid)");
-    }
+                             " arcsec per angle included in every sigma (the core's angle-noise term)");
   } catch (const std::exception& e) {
     out.usable = false;
     out.errors.push_back(e.what());
@@ -237,6 +216,7 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
   for (const auto& pose : candidates) {
     std::string why;
     obs.push_back(exactObservation(rig, pose, &why));
+    obs.back().outer_sigma = obs.back().inner_sigma = rig.encoder_sigma_rad;  // each image its own error
     cam_of_.push_back(pose.camera);
     corners_.push_back(static_cast<int>(obs.back().corners.size()));
     notes_.push_back(why);
@@ -255,8 +235,9 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
   size_t total = 0;
   for (const auto& o : obs) total += o.corners.size();
   const std::vector<char> use(total, 1);
-  tc::BuiltProblem B =
-      tc::buildProblem(values, setups, placements, obs, units, use, solveOptions(rig), tc::ProblemOptions());
+  tc::ProblemOptions po;
+  po.angle_sensitivity = rig.encoder_sigma_rad > 0.0;
+  tc::BuiltProblem B = tc::buildProblem(values, setups, placements, obs, units, use, solveOptions(rig), po);
   const tc::ParameterLayout& layout = *B.layout;
 
   // Columns: the layout's; a weak prior per column (rough knowledge of every parameter).
@@ -312,47 +293,14 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
       H_.push_back(Eigen::MatrixXd::Zero(p, p));
       continue;
     }
-    if (rig.encoder_sigma_rad <= 0.0) {
-      H_.push_back(w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]}));
-      continue;
-    }
-    // The block's Jacobian J_k (the core's problem at the nominal values, layout columns) and the
-    // corners' derivative A_k with respect to the two angles (central differences of the exact
-    // corners, matched by corner id; the residual is projection minus observation, corner after
-    // corner in the observation's order).
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = B.free_blocks;
-    eo.residual_blocks = {B.block_ids[block_of[k]]};
-    eo.apply_loss_function = true;
-    ceres::CRSMatrix crs;
-    double cost = 0.0;
-    B.problem->Evaluate(eo, &cost, nullptr, nullptr, &crs);
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, p);
-    for (int r = 0; r < crs.num_rows; ++r)
-      for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a) J(r, crs.cols[a]) = crs.values[a];
-    H_.push_back(w * J.transpose() * J);
-    const tc::Observation& o = obs[k];
-    Eigen::Matrix<double, Eigen::Dynamic, 2> A = Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(crs.num_rows, 2);
-    if (crs.num_rows == 2 * static_cast<int>(o.corners.size())) {
-      const double h = 1e-6;
-      for (int axis = 0; axis < 2; ++axis) {
-        PlannedPose lo = candidates[k], hi = candidates[k];
-        (axis == 0 ? lo.outer : lo.inner) -= h;
-        (axis == 0 ? hi.outer : hi.inner) += h;
-        const tc::Observation ol = exactObservation(rig, lo), oh = exactObservation(rig, hi);
-        auto pixel = [](const tc::Observation& x, int id, Eigen::Vector2d* uv) {
-          for (size_t i = 0; i < x.corner_ids.size(); ++i)
-            if (x.corner_ids[i] == id) return (*uv = x.corners[i]), true;
-          return false;
-        };
-        for (size_t i = 0; i < o.corners.size(); ++i) {
-          Eigen::Vector2d a, b;
-          if (pixel(ol, o.corner_ids[i], &a) && pixel(oh, o.corner_ids[i], &b))
-            A.block<2, 1>(2 * i, axis) = (b - a) / (2 * h);
-        }
-      }
-    }
-    Benc_.back() = w * J.transpose() * A;
+    H_.push_back(w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]}));
+  }
+  if (rig.encoder_sigma_rad > 0.0) {
+    // The encoder noise's share (the core's angle-noise term, covariance.h): each candidate its
+    // own group, so its entry is Jₖᵀ Aₖ, in the information's units (times w).
+    // Every candidate has the sigma, so group k is candidate k.
+    const tc::AngleNoise an = tc::angleNoise(B, obs);
+    for (size_t e = 0; e < an.B.size(); ++e) Benc_.at(an.group[e]) = w * an.B[e];
   }
 
   // d(relative pose)/d(pose0, posec), numerically, in the core's convention (RelativePose).

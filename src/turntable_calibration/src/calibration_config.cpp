@@ -234,7 +234,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     constexpr double kArcsec = M_PI / (180.0 * 3600.0);
     StandstillCriterion& st = c.pairing.standstill;
     checkKeys(p, where, "pairing", {"window", "max_gap", "max_velocity", "max_spread_arcsec", "encoder_noise_arcsec",
-                                    "noise_sigmas", "min_samples", "exposure_s"});
+                                    "noise_sigmas", "min_samples", "exposure_s", "angle_accuracy_arcsec"});
     st.before = getNumber(p, "window", where, "pairing", st.before, true);
     c.pairing.max_gap = getNumber(p, "max_gap", where, "pairing", c.pairing.max_gap, true);
     st.max_velocity = getNumber(p, "max_velocity", where, "pairing", st.max_velocity, true);
@@ -249,6 +249,10 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     }
     st.min_samples = static_cast<int>(getNumber(p, "min_samples", where, "pairing", st.min_samples, true));
     if (st.min_samples < 1) fail(where, "pairing.min_samples", "must be >= 1");
+    c.pairing.angle_accuracy =
+        getNumber(p, "angle_accuracy_arcsec", where, "pairing", c.pairing.angle_accuracy / kArcsec) * kArcsec;
+    if (!(c.pairing.angle_accuracy >= 0) || !std::isfinite(c.pairing.angle_accuracy))
+      fail(where, "pairing.angle_accuracy_arcsec", "must be a finite number >= 0 (arcsec)");
     c.pairing.exposure = getNumber(p, "exposure_s", where, "pairing", c.pairing.exposure);
     if (!(c.pairing.exposure >= 0)) fail(where, "pairing.exposure_s", "must be >= 0 (seconds)");
     try {

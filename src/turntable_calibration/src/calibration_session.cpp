@@ -202,6 +202,29 @@ void CalibrationSession::setPlacement(int camera, double stamp, const std::strin
 
 void CalibrationSession::addDetection(const DetectionRecord& d) { detections_.push_back(d); }
 
+void assignAngleGroups(std::vector<Observation>* observations, const StandstillCriterion& standstill) {
+  // The images of one standstill were paired with (nearly) the same encoder samples, so their
+  // angle errors are one: stamps within one window length of the group's first image, angles
+  // within the standstill band of its angles.
+  std::vector<size_t> order(observations->size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto& obs = *observations;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return obs[a].stamp < obs[b].stamp; });
+  const double band = standstill.threshold(standstill.before);
+  int group = -1;
+  size_t first = 0;
+  for (size_t k = 0; k < order.size(); ++k) {
+    Observation& o = obs[order[k]];
+    const Observation* f = group >= 0 ? &obs[order[first]] : nullptr;
+    if (!f || o.stamp - f->stamp > standstill.before || std::abs(o.outer - f->outer) > band ||
+        std::abs(o.inner - f->inner) > band) {
+      ++group;
+      first = k;
+    }
+    o.angle_group = group;
+  }
+}
+
 PreparedData CalibrationSession::prepare() const {
   PreparedData P;
   const int nc = static_cast<int>(config_.cameras.size());
@@ -255,12 +278,15 @@ PreparedData CalibrationSession::prepare() const {
     o.placement = placement;
     o.outer = pr.outer;
     o.inner = pr.inner;
+    o.outer_sigma = pr.outer_sigma;
+    o.inner_sigma = pr.inner_sigma;
     o.corners = d.corners;
     o.corner_ids = d.ids;
     o.corner_sigmas = d.sigmas;
     P.observations.push_back(o);
     ++st.used;
   }
+  assignAngleGroups(&P.observations, config_.pairing.standstill);
   for (int c = 0; c < nc; ++c) {
     if (images_[c] == 0) P.stats[c].images = P.stats[c].detected + P.stats[c].no_board;
     CameraSetup s;

@@ -66,6 +66,8 @@ PairingResult JointStateBuffer::pair(double t, double exposure) const {
   r.threshold = v.threshold;
   r.outer = v.outer;
   r.inner = v.inner;
+  r.outer_sigma = std::hypot(v.outer_sigma, options_.angle_accuracy);
+  r.inner_sigma = std::hypot(v.inner_sigma, options_.angle_accuracy);
   if (!v.still) {
     r.moving = v.refused_by != StandstillEvidence::kNone;
     r.refused_by = v.refused_by;

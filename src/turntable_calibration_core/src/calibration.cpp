@@ -94,14 +94,15 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
   bool have_cov = false;
   if (options.compute_covariance) {
     const double s = options.covariance_sigma_px > 0 ? options.covariance_sigma_px : R.sigma0_px;
-    have_cov = ambientCovariance(*B.problem, B.free_blocks, O.N, O.deficiency, s, &cov_all);
+    have_cov = ambientCovariance(*B.problem, B.free_blocks, O.N, O.deficiency, s, &cov_all,
+                                 O.G.size() ? &O.G : nullptr);
     if (!have_cov) R.warnings.push_back("the covariance could not be computed (the problem is too close to singular)");
   }
   R.covariance_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cov).count();
 
   assembleResult(P, B, S.use, cov_all, have_cov, cameras, placements, observations, options, &R);
   // What each placement constrains, and what the boards' printed scale costs.
-  observabilityReport(R, P, B, O.N, cameras, placements, observations, options, O.deficiency);
+  observabilityReport(R, P, B, O.N, cameras, placements, observations, options, O.deficiency, O.angles);
   assembleResiduals(S, observations, &R);
   return R;
 }

@@ -83,6 +83,8 @@ struct Observability {
   Eigen::MatrixXd N;  // normal matrix in the layout's columns
   double cost = 0.0;  // of the final problem
   int deficiency = 0;
+  AngleNoise angles;  // the paired angles' uncertainty (covariance.h); empty when none is given
+  Eigen::MatrixXd G;  // angles.term(): the covariance is sigma² N⁻¹ + N⁻¹ G N⁻¹ (empty: none)
 };
 /// The scaled normal matrix's null space: R.num_parameters, R.rank, R.unobservable and the
 /// warnings in words (also in terms of the grid).
@@ -94,7 +96,8 @@ Observability analyseObservability(BuiltProblem& B, const std::vector<CameraSetu
 /// boards' printed scale dominates.
 void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltProblem& B, const Eigen::MatrixXd& N,
                          const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
-                         const std::vector<Observation>& observations, const SolveOptions& options, int deficiency);
+                         const std::vector<Observation>& observations, const SolveOptions& options, int deficiency,
+                         const AngleNoise& angles = AngleNoise());
 
 // ----------------------------------------------------------- result_assembly.cpp
 /// Cameras, placements, turntable and camera-to-camera transforms with their sigmas from the

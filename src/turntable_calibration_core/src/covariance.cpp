@@ -2,13 +2,17 @@
 #include "turntable_calibration_core/covariance.h"
 
 #include <ceres/cost_function.h>
+#include <ceres/loss_function.h>
 #include <ceres/manifold.h>
+
+#include "turntable_calibration_core/exceptions.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <utility>
 
 namespace turntable_calibration {
@@ -88,7 +92,7 @@ bool scaledInverse(const Eigen::MatrixXd& N, const std::vector<int>& cols, doubl
 }
 
 bool marginalCovariance(const Eigen::MatrixXd& N, const std::vector<int>& drop, const std::vector<int>& want,
-                        double sigma, double tolerance, Eigen::MatrixXd* cov) {
+                        double sigma, double tolerance, Eigen::MatrixXd* cov, const Eigen::MatrixXd* G) {
   const int np = static_cast<int>(N.rows());
   std::vector<int> keep, pos(np, -1);
   for (int j = 0; j < np; ++j)
@@ -98,11 +102,18 @@ bool marginalCovariance(const Eigen::MatrixXd& N, const std::vector<int>& drop, 
     }
   Eigen::MatrixXd inv;
   if (!scaledInverse(N, keep, tolerance, &inv)) return false;
+  Eigen::MatrixXd full = sigma * sigma * inv;
+  if (G && G->rows() == np) {
+    Eigen::MatrixXd Gk(keep.size(), keep.size());
+    for (size_t a = 0; a < keep.size(); ++a)
+      for (size_t b = 0; b < keep.size(); ++b) Gk(a, b) = (*G)(keep[a], keep[b]);
+    full += inv * Gk * inv;
+  }
   cov->setZero(want.size(), want.size());
   for (size_t a = 0; a < want.size(); ++a)
     for (size_t b = 0; b < want.size(); ++b) {
       if (want[a] < 0 || want[b] < 0 || pos[want[a]] < 0 || pos[want[b]] < 0) continue;
-      (*cov)(a, b) = sigma * sigma * inv(pos[want[a]], pos[want[b]]);
+      (*cov)(a, b) = full(pos[want[a]], pos[want[b]]);
     }
   return true;
 }
@@ -146,9 +157,14 @@ bool tangentCovariance(const Eigen::MatrixXd& N, int null_space_rank, Eigen::Mat
 }
 
 bool ambientCovariance(ceres::Problem& problem, const std::vector<double*>& free_blocks, const Eigen::MatrixXd& N,
-                       int null_space_rank, double sigma, Eigen::MatrixXd* cov) {
+                       int null_space_rank, double sigma, Eigen::MatrixXd* cov, const Eigen::MatrixXd* G) {
   Eigen::MatrixXd tangent;
   if (!tangentCovariance(N, null_space_rank, &tangent)) return false;
+  if (G && G->rows() == tangent.rows()) {
+    tangent = sigma * sigma * tangent + tangent * (*G) * tangent;
+    tangent = 0.5 * (tangent + tangent.transpose());
+    sigma = 1.0;
+  }
   // Lifted to the ambient parameters, block by block: cov_ab = P_a tangent_ab P_bᵀ with P the
   // manifold's plus-Jacobian at the solution (identity without a manifold).
   int ambient = 0, nt = 0;
@@ -198,6 +214,123 @@ RelativePose relativePose(const std::string& from, const std::string& to, const 
     rp.translation_sigma[i] = std::sqrt(std::max(0.0, rp.covariance(3 + i, 3 + i)));
   }
   return rp;
+}
+
+}  // namespace turntable_calibration
+
+namespace turntable_calibration {
+
+Eigen::MatrixXd AngleNoise::term(int without_placement) const {
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(num_columns, num_columns);
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> Bg(num_groups);
+  std::vector<Eigen::Vector2d> sg(num_groups, Eigen::Vector2d::Zero());
+  for (size_t e = 0; e < B.size(); ++e) {
+    if (placement[e] == without_placement) continue;
+    auto& b = Bg[group[e]];
+    if (b.size() == 0) b = Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(num_columns, 2);
+    b += B[e];
+    sg[group[e]] = sg[group[e]].cwiseMax(sigma[e]);
+  }
+  for (int g = 0; g < num_groups; ++g)
+    if (Bg[g].size()) G += Bg[g] * sg[g].cwiseAbs2().asDiagonal() * Bg[g].transpose();
+  return G;
+}
+
+AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observations) {
+  AngleNoise out;
+  bool any = false;
+  for (const auto& o : observations) any = any || o.outer_sigma > 0 || o.inner_sigma > 0;
+  if (!any) return out;
+  if (P.angle_costs.size() != P.block_ids.size())
+    throw InvalidInput("internal: angleNoise needs a problem built with ProblemOptions::angle_sensitivity");
+  ceres::Problem& problem = *P.problem;
+  int np = 0;
+  for (double* blk : P.free_blocks) np += problem.ParameterBlockTangentSize(blk);
+  out.num_columns = np;
+
+  // The groups: an angle_group shared by several images, else the image alone.
+  std::map<int, int> group_of_angle_group;
+  std::vector<int> group_of_obs(observations.size(), -1);
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const auto& o = observations[i];
+    if (!(o.outer_sigma > 0 || o.inner_sigma > 0)) continue;
+    if (o.angle_group >= 0) {
+      auto it = group_of_angle_group.find(o.angle_group);
+      if (it == group_of_angle_group.end()) it = group_of_angle_group.emplace(o.angle_group, out.num_groups++).first;
+      group_of_obs[i] = it->second;
+    } else {
+      group_of_obs[i] = out.num_groups++;
+    }
+  }
+  std::map<std::pair<int, int>, int> entry_of;  // (group, placement) → entry
+
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = P.free_blocks;
+  eo.apply_loss_function = true;
+  // In batches of whole blocks, as normalMatrix does (the Jacobian of every block at once would
+  // cost hundreds of MB on large problems).
+  constexpr int kBatchRows = 1 << 16;
+  std::vector<double> residuals, jac;
+  for (size_t first = 0; first < P.block_ids.size();) {
+    int rows = 0;
+    size_t last = first;
+    while (last < P.block_ids.size() && (last == first || rows < kBatchRows))
+      rows += problem.GetCostFunctionForResidualBlock(P.block_ids[last++])->num_residuals();
+    eo.residual_blocks.assign(P.block_ids.begin() + static_cast<std::ptrdiff_t>(first),
+                              P.block_ids.begin() + static_cast<std::ptrdiff_t>(last));
+    ceres::CRSMatrix crs;
+    problem.Evaluate(eo, nullptr, nullptr, nullptr, &crs);
+    int row = 0;
+    for (size_t b = first; b < last; ++b) {
+      const int nr = problem.GetCostFunctionForResidualBlock(P.block_ids[b])->num_residuals();
+      const int obs = P.block_observation[b];
+      const int g = obs >= 0 ? group_of_obs[obs] : -1;
+      if (g < 0 || !P.angle_costs[b]) {
+        row += nr;
+        continue;
+      }
+      const Observation& o = observations[obs];
+      // A: d residual / d (outer, inner) at the solution, row-major nr x 2.
+      std::vector<const double*> params(P.block_parameters[b].begin(), P.block_parameters[b].end());
+      const double angles[2] = {o.outer, o.inner};
+      params.push_back(angles);
+      residuals.assign(nr, 0.0);
+      jac.assign(2 * static_cast<size_t>(nr), 0.0);
+      std::vector<double*> jacobians(params.size(), nullptr);
+      jacobians.back() = jac.data();
+      if (!P.angle_costs[b]->Evaluate(params.data(), residuals.data(), jacobians.data())) {
+        row += nr;
+        continue;
+      }
+      double scale = 1.0;
+      if (const ceres::LossFunction* loss = problem.GetLossFunctionForResidualBlock(P.block_ids[b])) {
+        double s2 = 0.0, rho[3];
+        for (double r : residuals) s2 += r * r;
+        loss->Evaluate(s2, rho);
+        scale = std::sqrt(std::max(0.0, rho[1]));
+      }
+      const auto key = std::make_pair(g, o.placement);
+      auto it = entry_of.find(key);
+      if (it == entry_of.end()) {
+        it = entry_of.emplace(key, static_cast<int>(out.B.size())).first;
+        out.B.push_back(Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(np, 2));
+        out.group.push_back(g);
+        out.placement.push_back(o.placement);
+        out.sigma.push_back(Eigen::Vector2d::Zero());
+      }
+      auto& Be = out.B[it->second];
+      out.sigma[it->second] = out.sigma[it->second].cwiseMax(Eigen::Vector2d(o.outer_sigma, o.inner_sigma));
+      for (int r = 0; r < nr; ++r, ++row) {
+        const double a0 = scale * jac[2 * r], a1 = scale * jac[2 * r + 1];
+        for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k) {
+          Be(crs.cols[k], 0) += crs.values[k] * a0;
+          Be(crs.cols[k], 1) += crs.values[k] * a1;
+        }
+      }
+    }
+    first = last;
+  }
+  return out;
 }
 
 }  // namespace turntable_calibration

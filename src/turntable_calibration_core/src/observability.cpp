@@ -23,6 +23,8 @@ Observability analyseObservability(BuiltProblem& B, const std::vector<CameraSetu
   const ParameterLayout& layout = *B.layout;
   const int nc = static_cast<int>(cameras.size());
   O.N = normalMatrix(*B.problem, B.free_blocks, {}, options.num_threads, &O.cost);
+  O.angles = angleNoise(B, observations);
+  if (!O.angles.empty()) O.G = O.angles.term();
   const int np = layout.numColumns();
   if (O.N.rows() != np)
     throw SolverFailure("internal: Jacobian has " + std::to_string(O.N.rows()) + " columns, expected " +
@@ -82,14 +84,16 @@ std::string arcsecMm(double rot_rad, double trans_m) {
 // contribution of one placement is the information of its residual blocks.
 void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltProblem& B, const Eigen::MatrixXd& N,
                          const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
-                         const std::vector<Observation>& observations, const SolveOptions& options, int deficiency) {
+                         const std::vector<Observation>& observations, const SolveOptions& options, int deficiency,
+                         const AngleNoise& angles) {
   const ParameterLayout& layout = *B.layout;
   const int np = static_cast<int>(N.rows());
   const int nc = static_cast<int>(cameras.size());
   const double sigma = options.covariance_sigma_px > 0 ? options.covariance_sigma_px : R.sigma0_px;
   // Root-sum-square camera-to-camera sigmas (first camera → c) from a tangent-space covariance.
+  // With G (AngleNoise::term) the paired angles' uncertainty is included.
   auto c2cSigmas = [&](const Eigen::MatrixXd& M, const std::vector<int>& drop, std::vector<double>* rot,
-                       std::vector<double>* trans) {
+                       std::vector<double>* trans, const Eigen::MatrixXd* G) {
     rot->clear();
     trans->clear();
     for (int c = 1; c < nc; ++c) {
@@ -97,7 +101,7 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
                        wc = layout.columns(BlockKind::kCameraPose, c, 6);
       want.insert(want.end(), wc.begin(), wc.end());
       Eigen::MatrixXd cov;
-      if (!(sigma > 0) || !marginalCovariance(M, drop, want, sigma, options.null_space_tolerance, &cov)) {
+      if (!(sigma > 0) || !marginalCovariance(M, drop, want, sigma, options.null_space_tolerance, &cov, G)) {
         rot->push_back(std::numeric_limits<double>::infinity());
         trans->push_back(std::numeric_limits<double>::infinity());
         continue;
@@ -111,8 +115,10 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
   auto fmtPair = [&](int c) { return cameras[0].name + "→" + cameras[c].name; };
   const bool reportable = options.shared_board_pose && deficiency == 0 && nc > 1 && sigma > 0;
 
+  const Eigen::MatrixXd G = angles.empty() ? Eigen::MatrixXd() : angles.term();
+  const Eigen::MatrixXd* Gp = angles.empty() ? nullptr : &G;
   std::vector<double> rot_all, trans_all;
-  if (reportable) c2cSigmas(N, {}, &rot_all, &trans_all);
+  if (reportable) c2cSigmas(N, {}, &rot_all, &trans_all, Gp);
 
   // Per placement.
   for (auto& pr : R.placements) {
@@ -146,7 +152,8 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
           drop.push_back(j);
       }
       std::vector<double> rot_wo, trans_wo;
-      c2cSigmas(N - Np, drop, &rot_wo, &trans_wo);
+      const Eigen::MatrixXd G_wo = angles.empty() ? Eigen::MatrixXd() : angles.term(pl);
+      c2cSigmas(N - Np, drop, &rot_wo, &trans_wo, angles.empty() ? nullptr : &G_wo);
       pr.c2c_rotation_sigma = rot_all;
       pr.c2c_translation_sigma = trans_all;
       pr.c2c_rotation_sigma_without = rot_wo;
@@ -181,7 +188,7 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
     for (int j = 0; j < np; ++j)
       if (layout.blocks()[layout.columnBlock(j).first].kind == BlockKind::kBoardScale) drop.push_back(j);
     std::vector<double> rot_exact, trans_exact;
-    c2cSigmas(N, drop, &rot_exact, &trans_exact);
+    c2cSigmas(N, drop, &rot_exact, &trans_exact, Gp);
     for (int c = 1; c < nc; ++c) {
       const double share = 1.0 - std::pow(trans_exact[c - 1] / trans_all[c - 1], 2);
       std::ostringstream s;
@@ -195,6 +202,35 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
                              " translation uncertainty (" + std::to_string(static_cast<int>(std::round(100 * share))) +
                              "% of its variance): more images will not help; measure the boards' square size "
                              "more precisely (square_size_sigma) to do better");
+    }
+  }
+
+  // The paired angles: the camera-to-camera sigmas if the angles were exact.
+  if (reportable && !angles.empty()) {
+    std::vector<double> rot_exact, trans_exact, s_all;
+    c2cSigmas(N, {}, &rot_exact, &trans_exact, nullptr);
+    for (const auto& o : observations) s_all.push_back(std::max(o.outer_sigma, o.inner_sigma));
+    std::nth_element(s_all.begin(), s_all.begin() + s_all.size() / 2, s_all.end());
+    const double median_arcsec = s_all[s_all.size() / 2] * 206264.806;
+    for (int c = 1; c < nc; ++c) {
+      const auto share = [](double with, double without) {
+        return std::isfinite(with) && with > 0 ? std::max(0.0, 1.0 - std::pow(without / with, 2)) : 0.0;
+      };
+      const double sr = share(rot_all[c - 1], rot_exact[c - 1]), st = share(trans_all[c - 1], trans_exact[c - 1]);
+      std::ostringstream s;
+      s.setf(std::ios::fixed);
+      s.precision(2);
+      s << "turntable angles: " << static_cast<int>(std::round(100.0 * sr)) << "% of the " << fmtPair(c)
+        << " rotation variance and " << static_cast<int>(std::round(100.0 * st))
+        << "% of its translation variance come from the paired angles' uncertainty (median " << median_arcsec
+        << " arcsec per image; 1-sigma " << arcsecMm(rot_all[c - 1], trans_all[c - 1]) << ", "
+        << arcsecMm(rot_exact[c - 1], trans_exact[c - 1]) << " if the angles were exact)";
+      R.observability_report.push_back(s.str());
+      if (std::max(sr, st) > 0.5)
+        R.warnings.push_back("the turntable's angle uncertainty dominates the " + fmtPair(c) + " uncertainty (" +
+                             std::to_string(static_cast<int>(std::round(100 * std::max(sr, st)))) +
+                             "% of its variance): more corners per image will not help; a longer settle dwell, "
+                             "longer standstill windows or a more accurate turntable will");
     }
   }
 }

@@ -23,6 +23,12 @@ ceres::CostFunction* imageCost(std::vector<Eigen::Vector2d> uv, std::vector<Eige
       ImageReprojectionError<Model>(std::move(uv), std::move(X), outer, inner, std::move(w)), n);
 }
 
+// The residuals of imageCost / cornerCost as a function of the angles too (AngleSensitivity).
+template <typename Model, typename Functor>
+ceres::CostFunction* angleCost(Functor f, bool scaled, int num_residuals) {
+  return AngleSensitivity<Functor>::Create(std::move(f), scaled, Model::kNumParams, num_residuals);
+}
+
 template <typename Model>
 ceres::CostFunction* cornerCost(const Eigen::Vector2d& uv, const Eigen::Vector3d& X, double outer, double inner,
                                 bool scaled, double w) {
@@ -93,6 +99,14 @@ BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& ca
         if (!o.corner_sigmas.empty()) w.push_back(weight(o, k));
       }
       if (uv.empty()) continue;
+      if (po.angle_sensitivity) {
+        const int nr = 2 * static_cast<int>(uv.size());
+        B.angle_costs.emplace_back(withCameraModel(model, [&](auto m) {
+          using M = decltype(m);
+          return angleCost<M>(ImageReprojectionError<M>(uv, X, o.outer, o.inner, w), scaled, nr);
+        }));
+        B.block_parameters.emplace_back(blocks, blocks + nblocks);
+      }
       ceres::CostFunction* cost = withCameraModel(model, [&](auto m) {
         return imageCost<decltype(m)>(std::move(uv), std::move(X), o.outer, o.inner, scaled, std::move(w));
       });
@@ -107,6 +121,13 @@ BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& ca
       if (!use[flat]) continue;
       const Eigen::Vector3d Xk = board.cornerPosition(o.corner_ids[k]);
       const double wk = weight(o, k);
+      if (po.angle_sensitivity) {
+        B.angle_costs.emplace_back(withCameraModel(model, [&](auto m) {
+          using M = decltype(m);
+          return angleCost<M>(ReprojectionError<M>(o.corners[k], Xk, o.outer, o.inner, wk), scaled, 2);
+        }));
+        B.block_parameters.emplace_back(blocks, blocks + nblocks);
+      }
       ceres::CostFunction* cost = withCameraModel(
           model, [&](auto m) { return cornerCost<decltype(m)>(o.corners[k], Xk, o.outer, o.inner, scaled, wk); });
       B.block_ids.push_back(B.problem->AddResidualBlock(cost, makeLoss(options.robust_loss, options.robust_scale_px),
@@ -127,6 +148,10 @@ BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& ca
           ScalePrior::Create(po.scale_sigma_ref_px / placements[blk.index].square_size_sigma), nullptr, data));
       B.block_placement.push_back(-1);
       B.block_observation.push_back(-1);
+      if (po.angle_sensitivity) {
+        B.angle_costs.emplace_back(nullptr);
+        B.block_parameters.push_back({data});
+      }
     }
     if (blk.free.empty()) {
       B.problem->SetParameterBlockConstant(data);

@@ -77,9 +77,13 @@ SolveOutcome solvePasses(ParameterValues& P, const std::vector<CameraSetup>& cam
   ProblemOptions po;
   po.robust = robust;
   if (options.covariance_sigma_px > 0) po.scale_sigma_ref_px = options.covariance_sigma_px;
+  // The covariance's angle-noise term (covariance.h, AngleNoise) needs the angle derivatives.
+  po.angle_sensitivity = std::any_of(observations.begin(), observations.end(),
+                                     [](const Observation& o) { return o.outer_sigma > 0 || o.inner_sigma > 0; });
   {
     ProblemOptions first = po;
     first.intrinsics_constant = true;
+    first.angle_sensitivity = false;
     auto B0 = buildProblem(P, cameras, placements, observations, units, use, options, first);
     runSolver(*B0.problem, options, 15, false);
   }

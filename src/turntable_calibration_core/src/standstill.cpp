@@ -84,6 +84,29 @@ StandstillVerdict judgeWindow(const StandstillCriterion& c, const std::vector<En
     return v;
   }
   v.still = true;
+  // The uncertainty of the mean angles as the exposure's (see StandstillVerdict).
+  double vo = 0.0, vi = 0.0;
+  for (const auto& s : window) {
+    vo += (s.outer - v.outer) * (s.outer - v.outer);
+    vi += (s.inner - v.inner) * (s.inner - v.inner);
+  }
+  const double n = v.samples, e2 = c.encoder_noise * c.encoder_noise;
+  double excess_o = 0.0, excess_i = 0.0;
+  if (v.samples > 1) {
+    vo /= n - 1;
+    vi /= n - 1;
+    // The 99 % chi-square quantile over k = n - 1 degrees of freedom, divided by k
+    // (Wilson-Hilferty), beyond which the spread is not noise.
+    const double k = n - 1, z = 2.326, h = 2.0 / (9.0 * k);
+    const double q = std::pow(1.0 - h + z * std::sqrt(h), 3);
+    // A smooth motion inside W puts the exposure's angle further from the mean than the samples'
+    // spread: a drift √3 standard deviations at the end of W, the end of a half-period ringing
+    // about 1.3: counted as twice its variance.
+    if (vo > q * e2) excess_o = 2.0 * (vo - e2);
+    if (vi > q * e2) excess_i = 2.0 * (vi - e2);
+  }
+  v.outer_sigma = std::sqrt(e2 / n + excess_o);
+  v.inner_sigma = std::sqrt(e2 / n + excess_i);
   return v;
 }
 

@@ -178,6 +178,97 @@ TEST(JointSolve, ReportedSigmasAreHonest) {
   EXPECT_LT(rms_rel, 1.4);
 }
 
+// The paired angles' error reaches every corner of an image at once; with sharp corners it is
+// the larger part of the camera-to-camera uncertainty. Its sandwich term (covariance.h,
+// AngleNoise) keeps the sigmas honest: 0.02 px corners, 4 arcsec per angle.
+namespace {
+struct Honesty {
+  double intrinsics = 0.0, relative = 0.0;
+};
+// Angle errors of 1-sigma `angle_sigma` per image (images k and k+1 of a camera share one when
+// `pairs`); the observations say `told_sigma` (and the pairs' groups when `pairs`).
+Honesty angleNoiseHonesty(double angle_sigma, double told_sigma, bool pairs, int seeds) {
+  const auto rig = paperRig();
+  double s2p = 0.0, s2r = 0.0;
+  int np = 0, nr = 0;
+  for (int seed = 0; seed < seeds; ++seed) {
+    auto obs = testOnlyObservations(rig, 0.02, 300 + seed);
+    std::mt19937 rng(900 + seed);
+    std::normal_distribution<double> g(0.0, 1.0);
+    double eo = 0.0, ei = 0.0;
+    for (size_t k = 0; k < obs.size(); ++k) {
+      if (!pairs || k % 2 == 0) {
+        eo = angle_sigma * g(rng);
+        ei = angle_sigma * g(rng);
+      }
+      obs[k].outer += eo;
+      obs[k].inner += ei;
+      obs[k].outer_sigma = obs[k].inner_sigma = told_sigma;
+      obs[k].angle_group = pairs ? static_cast<int>(k / 2) : -1;
+    }
+    SolveOptions o;
+    o.covariance_sigma_px = 0.02;
+    const auto res = calibrate(dataSheetSetups(rig), onePlacement(rig), obs, o);
+    EXPECT_EQ(res.rank, res.num_parameters);
+    for (int c = 0; c < 2; ++c) {
+      const auto truth = PlumbBobModel::toParameters(rig.intrinsics[c]);
+      for (int j = 0; j < 9; ++j) {
+        const auto& e = res.cameras[c].intrinsic_parameters[j];
+        if (!(std::isfinite(e.sigma) && e.sigma > 0)) continue;
+        s2p += std::pow((e.value - truth[j]) / e.sigma, 2);
+        ++np;
+      }
+    }
+    const auto err = relativeError(res.camera_to_camera[0], rig, 1);
+    for (int i = 0; i < 3; ++i) {
+      s2r += std::pow(err[i] / res.camera_to_camera[0].rotation_sigma[i], 2) +
+             std::pow(err[3 + i] / res.camera_to_camera[0].translation_sigma[i], 2);
+      nr += 2;
+    }
+  }
+  return {std::sqrt(s2p / std::max(1, np)), std::sqrt(s2r / std::max(1, nr))};
+}
+}  // namespace
+
+TEST(JointSolve, AngleNoiseEntersTheSigmasAndKeepsThemHonest) {
+  const double a = 4.0 * kArcsec;
+  const Honesty told = angleNoiseHonesty(a, a, false, 12), untold = angleNoiseHonesty(a, 0.0, false, 12);
+  const Honesty pairs = angleNoiseHonesty(a, a, true, 12);
+  std::cout << "error / sigma RMS (intrinsics, camera-to-camera): angle sigma given " << told.intrinsics << ", "
+            << told.relative << "; shared by pairs, grouped " << pairs.intrinsics << ", " << pairs.relative
+            << "; angles taken as exact " << untold.intrinsics << ", " << untold.relative << "\n";
+  EXPECT_GT(told.relative, 0.7);
+  EXPECT_LT(told.relative, 1.4);
+  EXPECT_GT(told.intrinsics, 0.7);
+  EXPECT_LT(told.intrinsics, 1.4);
+  EXPECT_GT(pairs.relative, 0.7);
+  EXPECT_LT(pairs.relative, 1.4);
+  // Without the term the same data give sigmas far too small: the term is what makes them honest.
+  EXPECT_GT(untold.relative, 1.8);
+}
+
+TEST(JointSolve, AngleNoiseShareIsReported) {
+  const auto rig = paperRig();
+  auto obs = testOnlyObservations(rig, 0.02, 77);
+  for (auto& o : obs) o.outer_sigma = o.inner_sigma = 2.0 * kArcsec;
+  SolveOptions so;
+  so.covariance_sigma_px = 0.02;
+  const auto with = calibrate(dataSheetSetups(rig), onePlacement(rig), obs, so);
+  for (auto& o : obs) o.outer_sigma = o.inner_sigma = 0.0;
+  const auto without = calibrate(dataSheetSetups(rig), onePlacement(rig), obs, so);
+  // The same estimate (a sandwich changes no value), larger sigmas, and the report says how much.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(with.camera_to_camera[0].T_from_to.translation()[i],
+                without.camera_to_camera[0].T_from_to.translation()[i], 1e-9);
+    EXPECT_GT(with.camera_to_camera[0].rotation_sigma[i], without.camera_to_camera[0].rotation_sigma[i]);
+    EXPECT_GT(with.camera_to_camera[0].translation_sigma[i], without.camera_to_camera[0].translation_sigma[i]);
+  }
+  bool reported = false;
+  for (const auto& line : with.observability_report) reported = reported || line.rfind("turntable angles: ", 0) == 0;
+  EXPECT_TRUE(reported);
+  for (const auto& line : without.observability_report) EXPECT_NE(line.rfind("turntable angles: ", 0), 0u) << line;
+}
+
 TEST(JointSolve, PerCornerSigmasWeightTheSolveAndKeepTheSigmasHonest) {
   // Every third image blurred (0.3 px corner noise), the others sharp (0.05 px), each corner's
   // sigma given as the detector gives it: weighted, sigma0 is the median corner sigma, the

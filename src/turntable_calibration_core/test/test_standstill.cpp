@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <random>
 
 using namespace turntable_calibration;
@@ -113,4 +114,33 @@ TEST(Standstill, ValidateNamesTheParameter) {
   c.encoder_noise = 0;
   c.max_velocity = 0;
   EXPECT_THROW(c.validate(), InvalidInput);
+}
+
+TEST(Standstill, AnglesSigmaIsTheMeansErrorAtTheExposure) {
+  // The mean's 1-sigma as the exposure's angles (StandstillVerdict::outer_sigma): over many
+  // windows it matches the actual error of the mean against the true angle at the exposure,
+  // with noise alone and with a ringing inside the window (which the mean does not remove).
+  StandstillCriterion c;  // 1 arcsec noise
+  // motion 0: none; 1: a 4 arcsec ringing at 5 Hz; 2: a drift of 60 arcsec/s (6 arcsec over W).
+  for (const int motion : {0, 1, 2}) {
+    double s2_err = 0.0, s2_sigma = 0.0;
+    const int n = 400;
+    for (int k = 0; k < n; ++k) {
+      const double phase = 2 * M_PI * k / 37.0, sign = k % 2 ? 1.0 : -1.0;
+      auto angle = [&](double t) {
+        return motion == 1 ? 4.0 * kArcsec * std::sin(2 * M_PI * 5.0 * t + phase)
+                           : motion == 2 ? sign * 60.0 * kArcsec * (t - 1.0) : 0.0;
+      };
+      const auto s = samples(0.0, 2.0, angle, [](double) { return 0.0; }, 1.0 * kArcsec, 50 + k);
+      const StandstillVerdict v = judgeStandstill(c, s, 1.0, 0.0);
+      ASSERT_TRUE(v.still);
+      s2_err += std::pow(v.outer - (0.1 + angle(1.0)), 2);
+      s2_sigma += v.outer_sigma * v.outer_sigma;
+    }
+    const double ratio = std::sqrt(s2_err / s2_sigma);
+    std::cout << (motion == 0 ? "still" : motion == 1 ? "ringing" : "drift") << ": actual error / sigma RMS " << ratio << ", sigma RMS "
+              << std::sqrt(s2_sigma / n) / kArcsec << " arcsec\n";
+    EXPECT_GT(ratio, 0.75);
+    EXPECT_LT(ratio, 1.33);
+  }
 }

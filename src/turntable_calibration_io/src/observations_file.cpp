@@ -72,6 +72,11 @@ std::string observationsYaml(const PreparedData& data, const std::string& turnta
     e << YAML::Key << "stamp" << YAML::Value << YAML::DoublePrecision(16) << o.stamp;
     e << YAML::Key << "outer" << YAML::Value << o.outer;
     e << YAML::Key << "inner" << YAML::Value << o.inner;
+    if (o.outer_sigma > 0 || o.inner_sigma > 0) {  // 1-sigma of the paired angles (rad): the covariance's angle term
+      e << YAML::Key << "angle_sigmas" << YAML::Value << YAML::Flow << YAML::BeginSeq << o.outer_sigma << o.inner_sigma
+        << YAML::EndSeq;
+      if (o.angle_group >= 0) e << YAML::Key << "angle_group" << YAML::Value << o.angle_group;
+    }
     e << YAML::Key << "ids" << YAML::Value;
     emit::seq(e, o.corner_ids);
     e << YAML::Key << "corners" << YAML::Value << YAML::Flow << YAML::BeginSeq;
@@ -91,7 +96,7 @@ std::string observationsYaml(const PreparedData& data, const std::string& turnta
       << YAML::Value << YAML::DoublePrecision(16) << r.stamp << YAML::Key << "reason" << YAML::Value << r.reason << YAML::EndMap;
   e << YAML::EndSeq;
   e << YAML::EndMap;
-  return std::string("# Detections paired with the settled turntable angles (radians); corners as flat [u0, v0, u1, v1, ...]; sigmas: 1-sigma per corner (px)\n") +
+  return std::string("# Detections paired with the settled turntable angles (radians); corners as flat [u0, v0, u1, v1, ...]; sigmas: 1-sigma per corner (px); angle_sigmas: 1-sigma of the paired angles (rad), one error per angle_group\n") +
          e.c_str() + "\n";
 }
 
@@ -170,6 +175,18 @@ PreparedData parseObservationsYaml(const std::string& text_in, const std::string
     ob.stamp = number(child(o, "stamp"));
     ob.outer = number(child(o, "outer"));
     ob.inner = number(child(o, "inner"));
+    if (has(o, "angle_sigmas")) {
+      const Key ak = child(o, "angle_sigmas");
+      const auto a = numbers(ak);
+      if (a.size() != 2) ak.fail("expected [outer, inner] (rad)");
+      for (const double v : a)
+        if (!(v >= 0) || !std::isfinite(v)) ak.fail("an angle sigma must be finite and >= 0 (rad)");
+      ob.outer_sigma = a[0];
+      ob.inner_sigma = a[1];
+    }
+    if (has(o, "angle_group")) {
+      ob.angle_group = integer(child(o, "angle_group"));
+    }
     ob.corner_ids = integers(child(o, "ids"));
     const Key ck2 = child(o, "corners");
     const auto flat = numbers(ck2);

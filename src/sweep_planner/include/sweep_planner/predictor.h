@@ -62,7 +62,8 @@ struct RigDescription {
   // noise reaches the estimates through every corner of an image at once (correlated). 0: ignored.
   // The prediction adds its effect, H⁻¹ (Σ_k B_k S B_kᵀ) H⁻¹ with B_k = J_kᵀ A_k / σ², A_k the
   // image's corner pixels' derivative with respect to its two angles (the sandwich covariance of
-  // the least-squares estimate).
+  // the least-squares estimate): the core's angle-noise term (covariance.h, AngleNoise), each
+  // image with its own error.
   double encoder_sigma_rad = 0.0;
 
   int cameraIndex(const std::string& name) const;     // throws tc::InvalidInput

@@ -87,6 +87,11 @@ class DetectionPool {
   std::atomic<size_t> processed_{0};
 };
 
+/// Gives the observations of one standstill (every camera exposed at one turntable pose, paired
+/// with the same encoder samples) one Observation::angle_group: stamps within the standstill
+/// window of the group's first image and angles within its band. Their angle errors are one.
+void assignAngleGroups(std::vector<Observation>* observations, const StandstillCriterion& standstill);
+
 // CameraStats, Rejection and PreparedData (the content of observations.yaml) are defined by the
 // result-file library: turntable_calibration_io/observations_file.h.
 

@@ -16,6 +16,10 @@ struct PairingOptions {
   StandstillCriterion standstill;
   double max_gap = 0.1;   // s: with no joint state in the window, the nearest one must be this close to the stamp
   double exposure = 0.0;  // s: exposure time of an image when its camera's is not known
+  // rad: 1-sigma of the encoders' reading at a standstill that no averaging removes (the
+  // turntable's accuracy: scale and interpolation errors, repeatability); added in quadrature to
+  // the window's own uncertainty (StandstillVerdict::outer_sigma). 0: the encoders are exact.
+  double angle_accuracy = 0.0;
 };
 
 struct PairingResult {
@@ -24,6 +28,9 @@ struct PairingResult {
   StandstillEvidence refused_by = StandstillEvidence::kNone;  // which evidence said "moving"
   std::string reason;      // why not paired, in words
   double outer = 0.0, inner = 0.0;  // mean of the encoder angles within the window, rad
+  // rad: their 1-sigma as the exposure's angles (the window's, StandstillVerdict, and the
+  // options' angle_accuracy in quadrature)
+  double outer_sigma = 0.0, inner_sigma = 0.0;
   int samples = 0;
   double spread = 0.0, threshold = 0.0;  // rad: the angle range over the window and the range allowed
 };

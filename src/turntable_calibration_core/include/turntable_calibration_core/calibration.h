@@ -33,6 +33,13 @@ struct Observation {
   // sigma_ref / sigma (sigma_ref: the median over the solve), so sharp and blurred views count
   // as they deserve while residuals, sigma0 and every reported sigma stay in pixels.
   std::vector<double> corner_sigmas;
+  // 1-sigma of the error of `outer` / `inner` against the true angles at the exposure (rad; 0 =
+  // exact): the solve takes the angles as given, and the covariance adds what an error of this
+  // size does to every estimate (covariance.h, AngleNoise). Images of one `angle_group` (>= 0:
+  // the cameras exposed at one standstill, paired with the same encoder samples) share one error;
+  // -1: this image's error is its own.
+  double outer_sigma = 0.0, inner_sigma = 0.0;
+  int angle_group = -1;
 };
 
 struct CameraSetup {

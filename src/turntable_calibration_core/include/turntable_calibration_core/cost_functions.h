@@ -5,6 +5,7 @@
 #include "turntable_calibration_core/kinematics.h"
 
 #include <ceres/autodiff_cost_function.h>
+#include <ceres/dynamic_autodiff_cost_function.h>
 #include <ceres/rotation.h>
 
 #include <vector>
@@ -73,9 +74,16 @@ struct ReprojectionError {
   template <typename T>
   bool evaluate(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
                 T* residual) const {
+    return evaluateAt(intrinsics, T_P_C, T_B_W, turntable, board_scale, T(outer_), T(inner_), residual);
+  }
+
+  // The same at the encoder angles (outer, inner) instead of the stored ones (AngleSensitivity).
+  template <typename T>
+  bool evaluateAt(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
+                  const T& outer, const T& inner, T* residual) const {
     const T X_W[3] = {board_scale * X_W_.x(), board_scale * X_W_.y(), board_scale * X_W_.z()};
     T X_C[3];
-    boardToCamera<1>(T_P_C, T_B_W, turntable, T(outer_), T(inner_), X_W, X_C);
+    boardToCamera<1>(T_P_C, T_B_W, turntable, outer, inner, X_W, X_C);
     T uv[2];
     if (!Model::project(intrinsics, X_C, uv)) return false;
     residual[0] = T(weight_) * (uv[0] - T(observed_.x()));
@@ -118,12 +126,19 @@ struct ImageReprojectionError {
   template <typename T>
   bool evaluate(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
                 T* residual) const {
+    return evaluateAt(intrinsics, T_P_C, T_B_W, turntable, board_scale, T(outer_), T(inner_), residual);
+  }
+
+  // The same at the encoder angles (outer, inner) instead of the stored ones (AngleSensitivity).
+  template <typename T>
+  bool evaluateAt(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
+                  const T& outer, const T& inner, T* residual) const {
     // The chain is affine in X_W: X_C = A X_W + c, with c the image of the board origin and
     // A's columns the images of the board axes less c (boardToCamera, so kinematics.h's).
     const T X4[12] = {T(0.0), T(0.0), T(0.0), T(1.0), T(0.0), T(0.0),
                       T(0.0), T(1.0), T(0.0), T(0.0), T(0.0), T(1.0)};
     T C4[12];
-    boardToCamera<4>(T_P_C, T_B_W, turntable, T(outer_), T(inner_), X4, C4);
+    boardToCamera<4>(T_P_C, T_B_W, turntable, outer, inner, X4, C4);
     const T* c = C4;
     T A[3][3];
     for (int j = 0; j < 3; ++j)
@@ -184,6 +199,39 @@ struct BoardScaled {
   }
 
   Functor f_;
+};
+
+// The residuals of a reprojection functor (ReprojectionError or ImageReprojectionError) as a
+// function of the encoder angles as well: the derivative of an image's residuals with respect to
+// its paired angles, for the covariance's angle-noise term (covariance.h, AngleNoise). Parameter
+// blocks: the functor's four (intrinsics, T_P_C, T_B_W, turntable), the board's scale [1] when
+// `scaled` (as BoardScaled), then angles [2] = (β, α). Built as a DynamicAutoDiffCostFunction
+// (see Create) so that only the angles' Jacobian need be asked for.
+template <typename Functor>
+struct AngleSensitivity {
+  AngleSensitivity(Functor f, bool scaled) : f_(std::move(f)), scaled_(scaled) {}
+
+  template <typename T>
+  bool operator()(T const* const* p, T* residual) const {
+    const T scale = scaled_ ? T(1.0) + p[4][0] : T(1.0);
+    const T* angles = p[scaled_ ? 5 : 4];
+    return f_.evaluateAt(p[0], p[1], p[2], p[3], scale, angles[0], angles[1], residual);
+  }
+
+  static ceres::CostFunction* Create(Functor f, bool scaled, int num_intrinsics, int num_residuals) {
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<AngleSensitivity, 8>(new AngleSensitivity(std::move(f), scaled));
+    cost->AddParameterBlock(num_intrinsics);
+    cost->AddParameterBlock(6);
+    cost->AddParameterBlock(6);
+    cost->AddParameterBlock(TurntableErrorModel::kNumParams);
+    if (scaled) cost->AddParameterBlock(1);
+    cost->AddParameterBlock(2);
+    cost->SetNumResiduals(num_residuals);
+    return cost;
+  }
+
+  Functor f_;
+  bool scaled_;
 };
 
 // Prior on a board's relative scale error e (the printed square size's tolerance):

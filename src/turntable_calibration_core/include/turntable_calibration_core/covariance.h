@@ -10,6 +10,7 @@
 
 #include "turntable_calibration_core/calibration.h"
 #include "turntable_calibration_core/pose.h"
+#include "turntable_calibration_core/problem.h"
 
 #include <ceres/crs_matrix.h>
 #include <ceres/problem.h>
@@ -52,8 +53,10 @@ bool scaledInverse(const Eigen::MatrixXd& N, const std::vector<int>& cols, doubl
 /// Covariance sigma² N⁻¹ of the columns `want` (-1 entries give zero rows), with the columns
 /// `drop` removed first (their parameters taken as known, or gone with the data that
 /// constrained them). Returns false when the rest is not of full rank.
+/// With `G` (AngleNoise::term, over N's columns; null or empty: none) the covariance is
+/// sigma² N⁻¹ + N⁻¹ G N⁻¹ over the kept columns (the dropped ones' rows of G go with them).
 bool marginalCovariance(const Eigen::MatrixXd& N, const std::vector<int>& drop, const std::vector<int>& want,
-                        double sigma, double tolerance, Eigen::MatrixXd* cov);
+                        double sigma, double tolerance, Eigen::MatrixXd* cov, const Eigen::MatrixXd* G = nullptr);
 
 /// sigma-free covariance N⁻¹ of a normal matrix: for null_space_rank 0 the inverse (through the
 /// Jacobi-scaled form; false when it is not positive definite), else the Moore-Penrose inverse
@@ -67,11 +70,39 @@ bool tangentCovariance(const Eigen::MatrixXd& N, int null_space_rank, Eigen::Mat
 /// blocks) and the blocks' manifolds: no factorisation of the Jacobian, whose sparse QR took
 /// hundreds of MB on large problems (its fronts are dense: every corner row touches the shared
 /// blocks). Returns false when it cannot be computed.
+/// With `G` (AngleNoise::term over the same tangent columns; null or empty: none) the tangent
+/// covariance is sigma² N⁻¹ + N⁻¹ G N⁻¹ before the lift.
 bool ambientCovariance(ceres::Problem& problem, const std::vector<double*>& free_blocks, const Eigen::MatrixXd& N,
-                       int null_space_rank, double sigma, Eigen::MatrixXd* cov);
+                       int null_space_rank, double sigma, Eigen::MatrixXd* cov, const Eigen::MatrixXd* G = nullptr);
 /// The same, with N computed here.
 bool ambientCovariance(ceres::Problem& problem, const std::vector<double*>& free_blocks, int null_space_rank,
                        double sigma, int num_threads, Eigen::MatrixXd* cov);
+
+/// The turntable angles' share of the covariance (a sandwich term; the estimate is unchanged).
+/// The solve takes each image's paired encoder angles as exact. An error δ of them (1-sigma
+/// Observation::outer_sigma / inner_sigma; one error shared by the images of one
+/// Observation::angle_group) moves the solution by −N⁻¹ Σ Jₖᵀ Aₖ δ, with Jₖ an image's residual
+/// Jacobian (the tangent columns of the free blocks, weighted and with the loss as normalMatrix
+/// has them; a robust block's angle derivative is scaled by √ρ′ only) and Aₖ the derivative of
+/// its residuals with respect to its two angles (autodiff, cost_functions.h AngleSensitivity).
+/// With Bg = Σ_{k in group g} Jₖᵀ Aₖ, G = Σ_g Bg diag(σ_outer², σ_inner²) Bgᵀ, and the
+/// covariance of the estimate is sigma² N⁻¹ + N⁻¹ G N⁻¹.
+struct AngleNoise {
+  int num_columns = 0;
+  // One entry per (group, placement): Σ Jₖᵀ Aₖ over the group's images of that placement
+  // (num_columns x 2), the group's index and angle sigmas (rad; the largest over its images).
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> B;
+  std::vector<int> group, placement;
+  std::vector<Eigen::Vector2d> sigma;
+  int num_groups = 0;
+  bool empty() const { return B.empty(); }
+  /// G over every image, or without the images of placement `without_placement` (>= 0).
+  Eigen::MatrixXd term(int without_placement = -1) const;
+};
+
+/// AngleNoise of the problem `B` (built with ProblemOptions::angle_sensitivity, at the solution)
+/// for the observations it was built from. Empty when no observation has an angle sigma.
+AngleNoise angleNoise(BuiltProblem& B, const std::vector<Observation>& observations);
 
 /// The camera-to-camera transform T_a⁻¹·T_b with its covariance propagated from the joint
 /// (12x12, a then b) covariance of the two camera poses (relativePoseJacobian, pose.h).

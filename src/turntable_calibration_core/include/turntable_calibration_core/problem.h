@@ -17,6 +17,7 @@
 #include "turntable_calibration_core/calibration.h"
 #include "turntable_calibration_core/parameter_layout.h"
 
+#include <ceres/cost_function.h>
 #include <ceres/problem.h>
 
 #include <memory>
@@ -28,6 +29,9 @@ struct ProblemOptions {
   bool robust = false;               // one block per corner, with SolveOptions' robust loss
   bool intrinsics_constant = false;  // every camera's intrinsics held (poses-only pass)
   double scale_sigma_ref_px = 0.1;   // the corner noise the printed-scale priors are weighted with
+  // Also build BuiltProblem::angle_costs (the residuals' derivative with respect to the angles,
+  // for the covariance's angle-noise term).
+  bool angle_sensitivity = false;
 };
 
 struct BuiltProblem {
@@ -37,6 +41,11 @@ struct BuiltProblem {
   std::vector<ceres::ResidualBlockId> block_ids;    // every residual block ...
   std::vector<int> block_placement;                 // ... its placement (-1: a scale prior)
   std::vector<int> block_observation;               // ... its observation (-1: a scale prior)
+  // With ProblemOptions::angle_sensitivity: per residual block the same residuals with the
+  // image's encoder angles as a last parameter block [2] (cost_functions.h, AngleSensitivity),
+  // on the block's parameter blocks; null for a scale prior.
+  std::vector<std::unique_ptr<ceres::CostFunction>> angle_costs;
+  std::vector<std::vector<double*>> block_parameters;  // ... the block's parameter blocks
 };
 
 /// Builds the problem on `values` (which must outlive it). `use` has one flag per corner, the

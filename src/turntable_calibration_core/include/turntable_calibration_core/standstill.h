@@ -66,6 +66,16 @@ struct StandstillVerdict {
   double threshold = 0.0;                        // rad: the range allowed over W
   double velocity = 0.0;                         // rad/s: the largest |reported velocity| over W
   double outer = 0.0, inner = 0.0;               // rad: mean angles over W (the exposure's angles)
+  // rad: 1-sigma of outer / inner as the angles at the exposure: the encoder noise of the mean
+  // (encoder_noise / sqrt(n)) and, in quadrature, the samples' spread beyond that noise (a drift
+  // or a ringing inside W, which the mean does not remove): per axis
+  //   sigma² = encoder_noise² / n + 2 (s² - encoder_noise²),  s² the samples' variance
+  // (twice: a drift inside W leaves the end of W √3 standard deviations from the mean, a ringing
+  // about 1.3), the second term only where the spread is beyond noise at 99 % (s² >
+  // encoder_noise² times the chi-square quantile over n - 1), so that noise alone does not
+  // inflate it. Set for a still
+  // verdict; what the encoders' reading itself is off by (their accuracy) is the caller's to add.
+  double outer_sigma = 0.0, inner_sigma = 0.0;
   std::string reason;                            // in words, when not still: which evidence and by how much
 };
 

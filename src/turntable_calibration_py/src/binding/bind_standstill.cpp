@@ -57,6 +57,8 @@ than min_samples samples are in the window. Units: s, rad, rad/s.)doc")
       .def_readonly("velocity", &V::velocity)
       .def_readonly("outer", &V::outer)
       .def_readonly("inner", &V::inner)
+      .def_readonly("outer_sigma", &V::outer_sigma)
+      .def_readonly("inner_sigma", &V::inner_sigma)
       .def_readonly("reason", &V::reason);
 
   m.def("judgeStandstill",
