@@ -62,6 +62,11 @@ pairing:                         # an image is used when the turntable stood sti
                                  # velocity (a second witness: servos dither at rest) refuses only when the
   min_samples: 3                 # window holds fewer than min_samples joint states
   max_gap: 0.1                   # s: with no joint state in the window, the nearest must be this close
+  angle_accuracy_arcsec: 0.0     # 1-sigma of the encoders' reading at a standstill that averaging does not
+                                 # remove (the turntable's accuracy: scale/interpolation error, repeatability).
+                                 # Every image's angles carry a 1-sigma from their window (the mean's encoder
+                                 # noise, any motion left inside it) and this, in quadrature; the sigmas of the
+                                 # result include what it does (images of one standstill share one error)
                                  # (old key max_spread_arcsec: a fixed angle band instead of the noise band)
 
 clock:                           # each camera's clock against the turntable host's (several hosts)

@@ -92,8 +92,22 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
   R.sigma0_px = std::sqrt(2.0 * O.cost / std::max(1, nres - R.rank));
   Eigen::MatrixXd cov_all;  // over the ambient parameters of the free blocks
   bool have_cov = false;
+  R.covariance_sigma_px = options.covariance_sigma_px > 0 ? options.covariance_sigma_px : R.sigma0_px;
+  if (!(options.covariance_sigma_px > 0) && !O.angles.empty()) {
+    Eigen::MatrixXd Ninv;
+    const int dof = std::max(1, nres - R.rank);
+    if (tangentCovariance(O.N, O.deficiency, &Ninv)) {
+      const double corner2 = (2.0 * O.cost - O.angles.expectedResidualSquares(Ninv)) / dof;
+      // Never below a tenth of sigma0: angle sigmas far too large must not make corners exact.
+      R.covariance_sigma_px = std::sqrt(std::max(corner2, 0.01 * R.sigma0_px * R.sigma0_px));
+      if (corner2 <= 0.01 * R.sigma0_px * R.sigma0_px)
+        R.warnings.push_back("the residuals are smaller than the paired angles' uncertainty alone would make them: "
+                             "the angle sigmas (pairing.encoder_noise_arcsec, pairing.angle_accuracy_arcsec) are "
+                             "too large, so the reported sigmas are too");
+    }
+  }
   if (options.compute_covariance) {
-    const double s = options.covariance_sigma_px > 0 ? options.covariance_sigma_px : R.sigma0_px;
+    const double s = R.covariance_sigma_px;
     have_cov = ambientCovariance(*B.problem, B.free_blocks, O.N, O.deficiency, s, &cov_all,
                                  O.G.size() ? &O.G : nullptr);
     if (!have_cov) R.warnings.push_back("the covariance could not be computed (the problem is too close to singular)");

@@ -236,6 +236,26 @@ Eigen::MatrixXd AngleNoise::term(int without_placement) const {
   return G;
 }
 
+double AngleNoise::expectedResidualSquares(const Eigen::MatrixXd& Ninv) const {
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> Bg(num_groups);
+  std::vector<Eigen::Matrix2d> Ag(num_groups, Eigen::Matrix2d::Zero());
+  std::vector<Eigen::Vector2d> sg(num_groups, Eigen::Vector2d::Zero());
+  for (size_t e = 0; e < B.size(); ++e) {
+    auto& b = Bg[group[e]];
+    if (b.size() == 0) b = Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(num_columns, 2);
+    b += B[e];
+    Ag[group[e]] += AtA[e];
+    sg[group[e]] = sg[group[e]].cwiseMax(sigma[e]);
+  }
+  double total = 0.0;
+  for (int g = 0; g < num_groups; ++g) {
+    if (Bg[g].size() == 0) continue;
+    const Eigen::Matrix2d M = Ag[g] - Bg[g].transpose() * Ninv * Bg[g];
+    total += sg[g][0] * sg[g][0] * M(0, 0) + sg[g][1] * sg[g][1] * M(1, 1);
+  }
+  return std::max(0.0, total);
+}
+
 AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observations) {
   AngleNoise out;
   bool any = false;
@@ -317,11 +337,16 @@ AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observati
         out.group.push_back(g);
         out.placement.push_back(o.placement);
         out.sigma.push_back(Eigen::Vector2d::Zero());
+        out.AtA.push_back(Eigen::Matrix2d::Zero());
       }
       auto& Be = out.B[it->second];
       out.sigma[it->second] = out.sigma[it->second].cwiseMax(Eigen::Vector2d(o.outer_sigma, o.inner_sigma));
+      Eigen::Matrix2d& AtA = out.AtA[it->second];
       for (int r = 0; r < nr; ++r, ++row) {
         const double a0 = scale * jac[2 * r], a1 = scale * jac[2 * r + 1];
+        AtA(0, 0) += a0 * a0;
+        AtA(0, 1) += a0 * a1;
+        AtA(1, 1) += a1 * a1;
         for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k) {
           Be(crs.cols[k], 0) += crs.values[k] * a0;
           Be(crs.cols[k], 1) += crs.values[k] * a1;
@@ -330,6 +355,7 @@ AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observati
     }
     first = last;
   }
+  for (auto& m : out.AtA) m(1, 0) = m(0, 1);
   return out;
 }
 

@@ -89,7 +89,7 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
   const ParameterLayout& layout = *B.layout;
   const int np = static_cast<int>(N.rows());
   const int nc = static_cast<int>(cameras.size());
-  const double sigma = options.covariance_sigma_px > 0 ? options.covariance_sigma_px : R.sigma0_px;
+  const double sigma = R.covariance_sigma_px > 0 ? R.covariance_sigma_px : R.sigma0_px;
   // Root-sum-square camera-to-camera sigmas (first camera → c) from a tangent-space covariance.
   // With G (AngleNoise::term) the paired angles' uncertainty is included.
   auto c2cSigmas = [&](const Eigen::MatrixXd& M, const std::vector<int>& drop, std::vector<double>* rot,

@@ -311,6 +311,8 @@ std::string calibrationResultYaml(const CalibrationResult& R, const ResultFileCo
   e << YAML::EndSeq;
   e << YAML::Key << "rms_px" << YAML::Value << R.rms_px;
   e << YAML::Key << "sigma0_px" << YAML::Value << R.sigma0_px;
+  if (R.covariance_sigma_px > 0 && R.covariance_sigma_px != R.sigma0_px)  // sigma0 less the angles' share
+    e << YAML::Key << "covariance_sigma_px" << YAML::Value << R.covariance_sigma_px;
   if (!R.model_covariance_parameters.empty()) {
     // The joint covariance of the camera and turntable parameters (a re-verification's uncertainty
     // of the stored model): parameter names as the calibration's ("cam1.fx",

@@ -224,6 +224,10 @@ struct CalibrationResult {
   std::vector<CornerResidual> corners;
   double rms_px = 0.0;
   double sigma0_px = 0.0;  // a-posteriori standard deviation of one residual coordinate
+  // The corner noise the covariance is scaled with: SolveOptions::covariance_sigma_px when given,
+  // else sigma0 less what the paired angles' uncertainty is expected to add to the residuals
+  // (their own term counts it; covariance.h AngleNoise::expectedResidualSquares).
+  double covariance_sigma_px = 0.0;
   int num_residuals = 0;
   int num_parameters = 0;  // free, in the tangent space
   int rank = 0;

@@ -94,10 +94,15 @@ struct AngleNoise {
   std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> B;
   std::vector<int> group, placement;
   std::vector<Eigen::Vector2d> sigma;
+  std::vector<Eigen::Matrix2d> AtA;  // per entry: Σ Aₖᵀ Aₖ over its images
   int num_groups = 0;
   bool empty() const { return B.empty(); }
   /// G over every image, or without the images of placement `without_placement` (>= 0).
   Eigen::MatrixXd term(int without_placement = -1) const;
+  /// The angle errors' expected share of the residuals' sum of squares at the solution,
+  /// Σ_g tr(S_g Aᵍᵀ (I - J N⁻¹ Jᵀ) Aᵍ) = Σ_g tr(S_g (Σ Aₖᵀ Aₖ - Bgᵀ N⁻¹ Bg)), with `Ninv` the
+  /// tangent N⁻¹ (tangentCovariance): what an a-posteriori corner sigma must not count twice.
+  double expectedResidualSquares(const Eigen::MatrixXd& Ninv) const;
 };
 
 /// AngleNoise of the problem `B` (built with ProblemOptions::angle_sensitivity, at the solution)
