@@ -6,7 +6,8 @@ sigmas (issue "live pipeline" acceptance). For each seed the sweep is rendered i
     scripts/seed_study.py [--plan paper|coverage] [--seeds 10] [--every N] [--workdir DIR]
 
 Prints per seed the rotation / translation errors and sigmas, then the RMS of the errors against
-the RMS of the sigmas per axis, and the share of axes within 3 sigma.
+the RMS of the sigmas per axis, the share of axes within 3 sigma, and the share of the
+projection-uncertainty grid points whose truth lies within 3 sigma (sim_rig.projection_grid_within).
 """
 import argparse
 import os
@@ -35,6 +36,7 @@ def main():
     os.makedirs(work, exist_ok=True)
     ARC = 180 / np.pi * 3600
     errs, sigs = [], []
+    grid = [0, 0]  # projection-uncertainty grid points within 3 sigma of the truth, all
     print("plan %s, %d seeds, work in %s" % (args.plan, args.seeds, work))
     print("%4s %28s %28s %28s %28s" % ("seed", "rot err (arcsec) x y z", "rot sigma", "trans err (mm) x y z", "trans sigma"))
     for seed in range(1, args.seeds + 1):
@@ -52,6 +54,14 @@ def main():
             print("%4d calibrate_bag failed:\n%s" % (seed, r.stdout.decode()[-2000:]))
             continue
         _, rel = sim_rig.report(os.path.join(out, "calibration.yaml"), args.world)
+        # The lens model's error against the truth beside the projection uncertainty (issue 16).
+        cal = yaml.safe_load(open(os.path.join(out, "calibration.yaml")))
+        truth, world = sim_rig.truth_from_world(args.world)
+        for name, cam in cal["cameras"].items():
+            if name in truth:
+                w, n = sim_rig.projection_grid_within(cam, truth[name], cal["turntable"], world.get("turntable", {}))
+                grid[0] += w
+                grid[1] += n
         a, b, T, dR, dt, rs, ts = rel[0]
         errs.append(np.concatenate([dR * ARC, dt * 1e3]))
         sigs.append(np.concatenate([rs * ARC, ts * 1e3]))
@@ -70,6 +80,9 @@ def main():
     within = (np.abs(E) < 3 * S).mean()
     print("axes within 3 sigma: %.0f %% of %d; overall RMS(error/sigma) = %.2f" % (
         100 * within, E.size, np.sqrt(((E / S) ** 2).mean())))
+    if grid[1]:
+        print("lens model against the truth within 3 sigma of the projection uncertainty: %.1f %% of %d grid points "
+              "(every camera and seed, the whole image, corners included)" % (100.0 * grid[0] / grid[1], grid[1]))
     return 0
 
 

@@ -129,6 +129,41 @@ def model_error_px(cal_cam, t):
     return out
 
 
+def projection_grid_within(cal_cam, t, turntable, world_turntable, k=3.0):
+    """The truth against the projection-uncertainty grid of calibration.yaml (issue 16): each grid
+    point is held in turntable_base at the zero pose, at distance_m along the estimated ray of its
+    pixel (as the grid defines it), projected through the true camera, its true mount and the true
+    turntable model. Returns (within k sigma, number of grid points)."""
+    pu = cal_cam.get("projection_uncertainty")
+    if not pu:
+        return 0, 0
+    K = cal_cam["camera_matrix"]
+    W, H = cal_cam["image_width"], cal_cam["image_height"]
+    est = tcp.CameraIntrinsics(width=W, height=H, fx=K[0], fy=K[4], cx=K[2], cy=K[5],
+                               dist=cal_cam["distortion_coefficients"],
+                               distortion_model=cal_cam.get("distortion_model", "plumb_bob"))
+    true = tcp.CameraIntrinsics(width=W, height=H, fx=t["fx"], fy=t["fy"], cx=t["cx"], cy=t["cy"], dist=t["dist"],
+                                distortion_model=t.get("distortion_model", "plumb_bob"))
+    em = tcp.TurntableErrorModel()
+    em.non_orthogonality = turntable["non_orthogonality"]["value"]
+    em.axis_offset = turntable["axis_offset"]["value"]
+    tm = tcp.TurntableErrorModel()
+    tm.non_orthogonality = math.radians(world_turntable.get("non_orthogonality_arcsec", 0.0) / 3600.0)
+    tm.axis_offset = world_turntable.get("axis_offset_mm", 0.0) * 1e-3
+    T_B_C = np.asarray(tcp.platformPose(0.0, 0.0, em)) @ np.asarray(cal_cam["T_platform_camera"]).reshape(4, 4)
+    T_C_B_true = np.linalg.inv(np.asarray(tcp.platformPose(0.0, 0.0, tm)) @ np.asarray(t["T"]))
+    uv = np.array([(u, v) for v in pu["v"] for u in pu["u"]], dtype=float)
+    sig = np.array(pu["sigma_px"], dtype=float).reshape(-1)
+    rays, _ = est.unproject(uv)
+    rays = np.asarray(rays, dtype=float)
+    X_B = (T_B_C[:3, :3] @ (pu["distance_m"] * rays / np.linalg.norm(rays, axis=1)[:, None]).T).T + T_B_C[:3, 3]
+    X_C = (T_C_B_true[:3, :3] @ X_B.T).T + T_C_B_true[:3, 3]
+    truth_uv, ok = true.project(X_C)
+    d = np.linalg.norm(np.asarray(truth_uv) - uv, axis=1)
+    within = np.asarray(ok, dtype=bool) & np.isfinite(sig) & (d < k * sig)
+    return int(within.sum()), int(len(uv))
+
+
 def report(calib_path, world_path, tf_T=None):
     cal = turntable_calibration_files.load_calibration(calib_path).raw  # every camera, or an error
     truth, _ = truth_from_world(world_path)
