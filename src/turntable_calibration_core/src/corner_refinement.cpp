@@ -209,15 +209,20 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     int h = 0;
   };
   std::vector<Window> win(corners.size());
-  // TinySolver's termination: a step below 1e-5 of the parameters' norm (a few 1e-5 px of the
-  // centre; 1e-6 and 1e-7 gave the same corners to 1e-4 px, one more iteration each); its
-  // function tolerance is absolute, on a cost of about 1e-3 (grey levels in [0, 1]).
+  // TinySolver's termination: a step below 1e-4 of the parameters' norm (a few 1e-4 px of the
+  // centre; 1e-5 took 1.1 iterations more a corner on benchmark_core's AprilGrid renders for the
+  // same RMS and p99 to 1e-4 px, and 1e-6, 1e-7 one more each); its function tolerance is
+  // absolute, on a cost of about 1e-3 (grey levels in [0, 1]).
   ceres::TinySolver<JunctionModel> solver;
   solver.options.max_num_iterations = 30;
-  solver.options.parameter_tolerance = 1e-5;
+  solver.options.parameter_tolerance = 1e-4;
   solver.options.function_tolerance = 1e-14;
   solver.options.gradient_tolerance = 1e-12;
   Eigen::Matrix<double, kNumModelParams, 1> x;
+  // The blur's start: that of the last corner fitted (the corners of a view share the optics'
+  // blur; 1 px before the first): 3.8 iterations a corner instead of 5.0 on benchmark_core's
+  // AprilGrid renders, the same corners.
+  double last_blur = 1.0;
   for (size_t k = 0; k < corners.size(); ++k) {
     RefinedCorner& rc = out[k];
     Window& w = win[k];
@@ -240,11 +245,11 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     }
     double* p = w.p;
     // Start: the centre at the start point, the edge lines along the grid's rows and columns,
-    // 1 px of blur, flat gain; the levels a, b by linear least squares at that geometry.
+    // the last corner's blur, flat gain; the levels a, b by linear least squares at that geometry.
     p[0] = p[1] = 0.0;
     p[2] = hints[k].angle1;
     p[3] = hints[k].angle2;
-    p[4] = 1.0;
+    p[4] = std::clamp(last_blur, 0.3, 0.4 * h);
     p[7] = p[8] = 0.0;
     {
       const double n1x = -std::sin(p[2]), n1y = std::cos(p[2]), n2x = -std::sin(p[3]), n2y = std::cos(p[3]);
@@ -286,7 +291,8 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     double sse = 0.0;
     for (double r : res) sse += r * r;
     const double s2 = sse / std::max(1, n - kNumModelParams);
-    const Eigen::Matrix<double, kNumModelParams, kNumModelParams> N = J.transpose() * J;
+    // (a coefficient-wise product: Eigen's blocked GEMM costs more in packing for 9 columns)
+    const Eigen::Matrix<double, kNumModelParams, kNumModelParams> N = J.transpose().lazyProduct(J);
     const Eigen::Matrix<double, kNumModelParams, kNumModelParams> C =
         N.ldlt().solve(Eigen::Matrix<double, kNumModelParams, kNumModelParams>::Identity());
     const double var = 0.5 * s2 * (C(0, 0) + C(1, 1));
@@ -302,6 +308,7 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     rc.contrast = 2.0 * std::abs(p[6]) * 255.0;
     rc.residual_rms = std::sqrt(sse / n) * 255.0;
     rc.converged = true;
+    last_blur = std::abs(p[4]);
   }
   return out;
 }

@@ -37,14 +37,20 @@ cv::Mat toGray8(const cv::Mat& image) {
 namespace detail {
 
 std::string contrastRefusal(const cv::Mat& gray, double min_contrast) {
-  cv::Mat small;
-  cv::resize(gray, small, cv::Size(), 0.125, 0.125, cv::INTER_AREA);
+  // The means of 8x8 blocks, by three halvings (OpenCV's fast path for a factor of 2: one
+  // reduction by 8 cost ~9 M instructions a 1080p frame, 4 % of an AprilGrid detection).
+  cv::Mat small = gray;
+  for (int i = 0; i < 3 && small.cols >= 2 && small.rows >= 2; ++i)
+    cv::resize(small, small, cv::Size(small.cols / 2, small.rows / 2), 0, 0, cv::INTER_AREA);
   const size_t n = small.total();
   if (n == 0) return "image too small";
   // The 1st and 99th percentiles of the grey levels (the sorted values at n/100 and 99n/100),
   // from their histogram.
   size_t hist[256] = {0};
-  for (auto it = small.begin<uchar>(); it != small.end<uchar>(); ++it) ++hist[*it];
+  for (int y = 0; y < small.rows; ++y) {
+    const uchar* row = small.ptr<uchar>(y);
+    for (int x = 0; x < small.cols; ++x) ++hist[row[x]];
+  }
   auto at = [&](size_t idx) {
     size_t cum = 0;
     for (int g = 0; g < 256; ++g)
@@ -56,6 +62,62 @@ std::string contrastRefusal(const cv::Mat& gray, double min_contrast) {
     return "image too dark or without contrast (grey levels " + std::to_string(int(p1)) + ".." +
            std::to_string(int(p99)) + ")";
   return "";
+}
+
+int countXJunctions(const cv::Mat& gray, int enough) {
+  // Where two blurred edges cross, I = a + b·E(x')·E(y') (x', y' along the edges, E the blurred
+  // step, ±1), the grey levels have a saddle: −det(Hessian) = Ixy² − Ixx·Iyy is Ixy² = (2b·g(0)²)²
+  // at its centre, g the blur's Gaussian (b/(π σ²)); along a straight edge it is 0 (one
+  // curvature), on a blob negative. A junction counts (a local maximum of Ixy² − Ixx·Iyy over
+  // 5x5 px) where |Ixy| is at least
+  //  - a quarter of a junction's spanning the image's 1st-99th percentile grey levels under a blur
+  //    of 2.5 px (5 px at full size on a 1080p frame's 960-px search copy; the corner of a lone
+  //    patch gives half of an X-junction's), and
+  //  - 20x the median |Ixy| of the image (its noise: the flat parts hold most pixels).
+  // Measured on benchmark_core-style renders (960-px copy, after a 1-px Gaussian): the 54
+  // junctions of a 9x6 board 31-47 (2 px of defocus: the least), the threshold 1.1-1.6, a frame
+  // without a board: noise maxima up to 0.5.
+  cv::Mat f;
+  gray.convertTo(f, CV_32F);
+  cv::GaussianBlur(f, f, cv::Size(0, 0), 1.0);
+  cv::Mat ixx, iyy, ixy;
+  cv::Sobel(f, ixx, CV_32F, 2, 0, 3, 0.25);  // the 3x3 kernels' gain of 4 taken out
+  cv::Sobel(f, iyy, CV_32F, 0, 2, 3, 0.25);
+  cv::Sobel(f, ixy, CV_32F, 1, 1, 3, 0.25);
+  const cv::Mat s = ixy.mul(ixy) - ixx.mul(iyy);
+  size_t hist[256] = {0};
+  std::vector<float> abs_ixy;
+  for (int y = 0; y < gray.rows; y += 3) {
+    const uchar* row = gray.ptr<uchar>(y);
+    const float* d = ixy.ptr<float>(y);
+    for (int x = 0; x < gray.cols; x += 3) {
+      ++hist[row[x]];
+      abs_ixy.push_back(std::abs(d[x]));
+    }
+  }
+  if (abs_ixy.empty()) return 0;
+  const size_t total = abs_ixy.size();
+  auto at = [&](size_t idx) {
+    size_t cum = 0;
+    for (int g = 0; g < 256; ++g)
+      if ((cum += hist[g]) > idx) return static_cast<double>(g);
+    return 255.0;
+  };
+  const double range = at(total * 99 / 100) - at(total / 100);
+  std::nth_element(abs_ixy.begin(), abs_ixy.begin() + total / 2, abs_ixy.end());
+  const double sigma = 2.5;
+  const double t = std::max(0.25 * range / (2.0 * M_PI * sigma * sigma), 20.0 * abs_ixy[total / 2]);
+  const float threshold = static_cast<float>(t * t);
+  cv::Mat local_max;
+  cv::dilate(s, local_max, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+  int n = 0;
+  for (int y = 2; y + 2 < s.rows; ++y) {
+    const float* sr = s.ptr<float>(y);
+    const float* mr = local_max.ptr<float>(y);
+    for (int x = 2; x + 2 < s.cols; ++x)
+      if (sr[x] >= threshold && sr[x] == mr[x] && ++n >= enough) return n;
+  }
+  return n;
 }
 
 double cornerSharpness(const cv::Mat& gray, const std::vector<cv::Point2f>& corners, double min_spacing) {
@@ -255,7 +317,24 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
   cv::Mat search;
   double search_scale = 0.0;
   int inconsistent_searches = 0;
+  bool structure_checked = false;
   for (const Rung& rung : ladder) {
+    // Before the rungs after the first (the expensive ones: 100-1000 ms where no board is, the
+    // SB search the most): the search copy must hold at least half as many X-junctions as the
+    // board has corners (detail::countXJunctions), else there is no such board in view.
+    if (!structure_checked && &rung != &ladder.front() && options.early_rejection) {
+      structure_checked = true;
+      cv::Mat copy = gray;
+      if (scale0 > 1.0) cv::resize(gray, copy, cv::Size(), 1.0 / scale0, 1.0 / scale0, cv::INTER_AREA);
+      const int needed = (board.numCorners() + 1) / 2;
+      const int junctions = detail::countXJunctions(copy, needed);
+      if (junctions < needed) {
+        det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
+                     " checkerboard found: " + std::to_string(junctions) + " X-junctions in the image, at least " +
+                     std::to_string(needed) + " needed (no checkerboard-like structure in view)";
+        return det;
+      }
+    }
     scale = rung.scale;
     if (scale != search_scale) {
       search = gray;

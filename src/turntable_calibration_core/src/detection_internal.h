@@ -12,6 +12,9 @@ namespace detail {
 
 /// Empty when the image has enough contrast (1st-99th percentile spread >= min_contrast), else why not.
 std::string contrastRefusal(const cv::Mat& gray, double min_contrast);
+/// How many X-junctions (saddles of the grey levels, as where two blurred edges cross: a
+/// checkerboard's inner corners) the image holds, counting up to `enough` (the count stops there).
+int countXJunctions(const cv::Mat& gray, int enough);
 /// Mean of the largest gradient magnitude in a small window at each corner (grey levels / px).
 double cornerSharpness(const cv::Mat& gray, const std::vector<cv::Point2f>& corners, double min_spacing);
 

@@ -38,11 +38,16 @@ struct FoundMarker {
   std::array<cv::Point2f, 4> uv;
 };
 
+// min_perimeter_px > 0: the smallest marker perimeter searched for, in pixels (OpenCV's
+// minMarkerPerimeterRate is relative to the longer side of the image given, which a crop
+// shrinks).
 std::vector<FoundMarker> findMarkers(const cv::Mat& gray, const cv::Ptr<cv::aruco::Dictionary>& dict, int border_bits,
-                                     int threshold_window = 0) {
+                                     int threshold_window = 0, double min_perimeter_px = 0.0) {
   std::vector<std::vector<cv::Point2f>> corners;
   std::vector<int> ids;
-  cv::aruco::detectMarkers(gray, dict, corners, ids, markerParameters(border_bits, threshold_window));
+  auto params = markerParameters(border_bits, threshold_window);
+  if (min_perimeter_px > 0.0) params->minMarkerPerimeterRate = min_perimeter_px / std::max(gray.cols, gray.rows);
+  cv::aruco::detectMarkers(gray, dict, corners, ids, params);
   std::vector<FoundMarker> out;
   for (size_t i = 0; i < ids.size(); ++i) {
     FoundMarker m{ids[i], {}};
@@ -63,6 +68,96 @@ cv::Point2f apply(const cv::Mat& H, const Eigen::Vector2d& p) {
   const double y = H.at<double>(1, 0) * p.x() + H.at<double>(1, 1) * p.y() + H.at<double>(1, 2);
   const double w = H.at<double>(2, 0) * p.x() + H.at<double>(2, 1) * p.y() + H.at<double>(2, 2);
   return cv::Point2f(static_cast<float>(x / w), static_cast<float>(y / w));
+}
+
+// AprilGrid tags: searched for on a copy reduced by `scale` (the thresholding and contour search
+// of the full 1080p frame are 8-11 ms of a frame's 25-45; the reduced copy's 2-3 ms), then at full
+// resolution only where the tags found there put a tag of the board that was not found, fully
+// inside the image: the 3-px threshold window at half size loses tags under ~50 px (5-11 of 36
+// at 1.6 m), which the full-size search of their crop finds. Without any of the board's tags on
+// the reduced copy, the whole frame at full size (as before). The tags of the full-size search
+// take the place of the reduced copy's (better starts for the refinement).
+std::vector<FoundMarker> findAprilGridTags(const cv::Mat& gray, const BoardSpec& board,
+                                           const cv::Ptr<cv::aruco::Dictionary>& dict, int border, int window,
+                                           double scale) {
+  cv::Mat small;
+  cv::resize(gray, small, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
+  std::vector<FoundMarker> coarse = findMarkers(small, dict, border, window);
+  for (auto& m : coarse)
+    for (auto& p : m.uv)
+      p = cv::Point2f(static_cast<float>((p.x + 0.5) * scale - 0.5), static_cast<float>((p.y + 0.5) * scale - 0.5));
+  const int n_tags = board.numMarkers();
+  std::map<int, const FoundMarker*> own;
+  for (const auto& m : coarse)
+    if (m.id >= 0 && m.id < n_tags) own.emplace(m.id, &m);
+  const double min_perimeter = 0.03 * std::max(gray.cols, gray.rows);  // OpenCV's default on the full frame
+  if (own.empty()) return findMarkers(gray, dict, border, window);
+  // Each missing tag predicted by the homography of the found tag nearest to it on the board;
+  // the crop holds every missing tag predicted fully inside the image, with a margin of a tag's
+  // side around it (the prediction's error grows with the distance: the lens).
+  const std::vector<BoardMarker> layout = board.markers();
+  auto centre = [&](int id) {
+    const BoardMarker& bm = layout[id];
+    return 0.25 * (bm.corners[0] + bm.corners[1] + bm.corners[2] + bm.corners[3]);
+  };
+  std::map<int, cv::Mat> H;
+  for (const auto& [id, m] : own) {
+    std::vector<cv::Point2f> b(4), u(4);
+    for (int k = 0; k < 4; ++k) {
+      b[k] = cv::Point2f(static_cast<float>(layout[id].corners[k].x()), static_cast<float>(layout[id].corners[k].y()));
+      u[k] = m->uv[k];
+    }
+    H[id] = cv::getPerspectiveTransform(b, u);
+  }
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+  for (int id = 0; id < n_tags; ++id) {
+    if (own.count(id)) continue;
+    const Eigen::Vector2d c = centre(id);
+    int nearest = -1;
+    double best = 1e18;
+    for (const auto& [fid, m] : own) {
+      const double d = (centre(fid) - c).squaredNorm();
+      if (d < best) {
+        best = d;
+        nearest = fid;
+      }
+    }
+    cv::Point2f q[4];
+    bool inside = true;
+    double side = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      q[k] = apply(H.at(nearest), layout[id].corners[k]);
+      inside &= std::isfinite(q[k].x) && std::isfinite(q[k].y) && q[k].x >= 2 && q[k].y >= 2 &&
+                q[k].x < gray.cols - 3 && q[k].y < gray.rows - 3;
+    }
+    if (!inside) continue;
+    for (int k = 0; k < 4; ++k) side = std::max(side, static_cast<double>(cv::norm(q[k] - q[(k + 1) % 4])));
+    for (int k = 0; k < 4; ++k) {
+      x0 = std::min(x0, q[k].x - side);
+      y0 = std::min(y0, q[k].y - side);
+      x1 = std::max(x1, q[k].x + side);
+      y1 = std::max(y1, q[k].y + side);
+    }
+  }
+  if (x1 < x0) return coarse;  // every tag of the board inside the image was found
+  const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(x0)), static_cast<int>(std::floor(y0))),
+                                cv::Point(static_cast<int>(std::ceil(x1)), static_cast<int>(std::ceil(y1)))) &
+                       cv::Rect(0, 0, gray.cols, gray.rows);
+  if (roi.area() > 0.6 * gray.total()) return findMarkers(gray, dict, border, window);
+  std::vector<FoundMarker> fine = findMarkers(gray(roi), dict, border, window, min_perimeter);
+  for (auto& m : fine)
+    for (auto& p : m.uv) p += cv::Point2f(static_cast<float>(roi.x), static_cast<float>(roi.y));
+  // The reduced copy's tags that the crop did not find again (outside it, or at its edge).
+  std::vector<FoundMarker> out = fine;
+  for (const auto& m : coarse) {
+    const cv::Point2f cm = 0.25f * (m.uv[0] + m.uv[1] + m.uv[2] + m.uv[3]);
+    const double side = cv::norm(m.uv[0] - m.uv[1]);
+    const bool again = std::any_of(fine.begin(), fine.end(), [&](const FoundMarker& f) {
+      return f.id == m.id && cv::norm(0.25f * (f.uv[0] + f.uv[1] + f.uv[2] + f.uv[3]) - cm) < 0.5 * side;
+    });
+    if (!again) out.push_back(m);
+  }
+  return out;
 }
 
 std::string idRange(const std::set<int>& ids) {
@@ -106,11 +201,11 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
   std::vector<FoundMarker> all;
   {
     const int longer = std::max(gray.cols, gray.rows);
-    const int target = options.max_search_dimension > 0 && board.type == BoardType::kCharuco
-                           ? std::max(960, options.max_search_dimension)
-                           : 0;
+    const int target = options.max_search_dimension > 0 ? std::max(960, options.max_search_dimension) : 0;
     const double scale = target > 0 && longer > 1.25 * target ? static_cast<double>(longer) / target : 1.0;
-    if (scale > 1.0) {
+    if (scale > 1.0 && board.type == BoardType::kAprilGrid) {
+      all = findAprilGridTags(gray, board, dict, border, window, scale);
+    } else if (scale > 1.0) {
       cv::Mat small;
       cv::resize(gray, small, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
       all = findMarkers(small, dict, border, window);

@@ -427,3 +427,68 @@ TEST(Detection, EdgeModelFollowsLinesBentByTheLens) {
   EXPECT_LT(radial_straight, -0.01);  // the bias this test is about exists in this view
   EXPECT_LT(std::abs(radial_bent), 0.25 * std::abs(radial_straight));
 }
+
+// A frame without a board is refused after the first search by the X-junction count
+// (DetectionOptions::early_rejection), not the whole ladder; boards the first search misses
+// (small and far, blurred, vignetted towards the image corner: benchmark_core's renders) pass the
+// count and are still found.
+TEST(Detection, FrameWithoutABoardIsRefusedEarlyAndBoardsAreStillFound) {
+  using namespace turntable_calibration::bench;
+  const OracleCamera cam;
+  const OracleRenderer renderer(cam);
+  BoardSpec board;  // 9x6 / 50 mm
+  BoardSpec fine;   // 11x8 / 30 mm
+  fine.cols = 11;
+  fine.rows = 8;
+  fine.square_size = 0.03;
+  std::mt19937 rng(1234);
+  std::vector<Eigen::Vector2d> truth;
+  {
+    const RenderVariant v;
+    const cv::Mat empty = renderer.render(board, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, -1.0), v, rng, &truth);
+    EXPECT_EQ(detail::countXJunctions(empty, 1000), 0);
+    for (const BoardSpec& b : {board, fine}) {
+      const Detection d = detectCheckerboard(empty, b);
+      EXPECT_FALSE(d.found);
+      EXPECT_NE(d.reason.find("X-junctions"), std::string::npos) << d.reason;
+    }
+  }
+  struct Case {
+    const char* name;
+    BoardSpec board;
+    RenderVariant v;
+  };
+  std::vector<Case> cases;
+  {
+    Case c{"11x8 at 2 m (squares of ~19 px)", fine, RenderVariant()};
+    c.v.distance = 2.0;
+    cases.push_back(c);
+    c = Case{"9x6 at 2 m", board, RenderVariant()};
+    c.v.distance = 2.0;
+    cases.push_back(c);
+    c = Case{"9x6 defocused (3 px pillbox)", board, RenderVariant()};
+    c.v.defocus_radius = 3.0;
+    cases.push_back(c);
+    c = Case{"11x8 vignetted, off-centre", fine, RenderVariant()};
+    c.v.vignetting = 1.5;
+    c.v.offset_frac = 0.55;
+    c.v.distance = 1.2;
+    cases.push_back(c);
+  }
+  for (const Case& c : cases) {
+    cv::Vec3d rvec, tvec;
+    renderer.randomPose(c.board, c.v, rng, &rvec, &tvec);
+    const cv::Mat img = renderer.render(c.board, rvec, tvec, c.v, rng, &truth);
+    const Detection d = detectCheckerboard(img, c.board);
+    EXPECT_TRUE(d.found) << c.name << ": " << d.reason;
+    if (!d.found) continue;
+    EXPECT_EQ(d.ids.size(), static_cast<size_t>(c.board.numCorners())) << c.name;
+    double worst = 0.0;
+    for (size_t i = 0; i < d.ids.size(); ++i) worst = std::max(worst, (d.corners[i] - truth.at(d.ids[i])).norm());
+    EXPECT_LT(worst, 0.1) << c.name;
+    // The count passes it with room: at least the board's corners are X-junctions.
+    cv::Mat copy;
+    cv::resize(img, copy, cv::Size(960, 540), 0, 0, cv::INTER_AREA);
+    EXPECT_GE(detail::countXJunctions(copy, c.board.numCorners()), c.board.numCorners()) << c.name;
+  }
+}

@@ -34,6 +34,11 @@ struct DetectionOptions {
   // Either way the corners are refined at full resolution, so the search's own accuracy does
   // not matter.
   bool classic_first = true;
+  // A checkerboard not found by the first search is looked for further only where the image
+  // holds at least half as many X-junctions (saddles of the grey levels) as the board has
+  // corners: a frame without a board, or with a board of fewer corners, is refused after the
+  // first search (a few ms) instead of the whole ladder (0.1-1 s).
+  bool early_rejection = true;
   // Half-size of the cornerSubPix window in pixels (0 = from the square size in the image).
   int refine_half_window = 0;
   // The refinement after cornerSubPix; kEdgeModel also gives every corner its 1-sigma.
