@@ -110,12 +110,42 @@ int countXJunctions(const cv::Mat& gray, int enough) {
   const float threshold = static_cast<float>(t * t);
   cv::Mat local_max;
   cv::dilate(s, local_max, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+  // An X-junction's four sectors alternate light and dark around it; the corner of a patch (one
+  // sector of another level) and an edge change only twice: 16 points on a circle of 2.5 px
+  // (inside the smallest squares the search finds, ~6 px here), their levels against the mean
+  // of the circle, those within a quarter of the circle's range of it left out.
+  constexpr int kRing = 16;
+  constexpr double kRadius = 2.5;
   int n = 0;
-  for (int y = 2; y + 2 < s.rows; ++y) {
+  for (int y = 4; y + 4 < s.rows; ++y) {
     const float* sr = s.ptr<float>(y);
     const float* mr = local_max.ptr<float>(y);
-    for (int x = 2; x + 2 < s.cols; ++x)
-      if (sr[x] >= threshold && sr[x] == mr[x] && ++n >= enough) return n;
+    for (int x = 4; x + 4 < s.cols; ++x) {
+      if (!(sr[x] >= threshold && sr[x] == mr[x])) continue;
+      double v[kRing], lo = 1e30, hi = -1e30, mean = 0.0;
+      for (int k = 0; k < kRing; ++k) {
+        const double a = 2.0 * M_PI * k / kRing, px = x + kRadius * std::cos(a), py = y + kRadius * std::sin(a);
+        const int x0 = static_cast<int>(std::floor(px)), y0 = static_cast<int>(std::floor(py));
+        const double fx = px - x0, fy = py - y0;
+        const float* r0 = f.ptr<float>(y0);
+        const float* r1 = f.ptr<float>(y0 + 1);
+        v[k] = (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+        lo = std::min(lo, v[k]);
+        hi = std::max(hi, v[k]);
+        mean += v[k] / kRing;
+      }
+      const double dead = 0.25 * (hi - lo);
+      int changes = 0, last = 0, first = 0;
+      for (int k = 0; k < kRing; ++k) {
+        const int sign = v[k] > mean + dead ? 1 : v[k] < mean - dead ? -1 : 0;
+        if (sign == 0) continue;
+        if (first == 0) first = sign;
+        if (last != 0 && sign != last) ++changes;
+        last = sign;
+      }
+      if (last != 0 && first != last) ++changes;  // around the circle
+      if (changes == 4 && ++n >= enough) return n;
+    }
   }
   return n;
 }
@@ -320,18 +350,21 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
   bool structure_checked = false;
   for (const Rung& rung : ladder) {
     // Before the rungs after the first (the expensive ones: 100-1000 ms where no board is, the
-    // SB search the most): the search copy must hold at least half as many X-junctions as the
-    // board has corners (detail::countXJunctions), else there is no such board in view.
+    // SB search the most): the search copy must hold at least 3/4 as many X-junctions as the
+    // board has corners (detail::countXJunctions), else there is no such board in view — no board
+    // at all, or only one with fewer corners. (Measured on benchmark_core's renders, 9x6 and
+    // 11x8 boards near, far, tilted, vignetted, defocused by 2 and 4 px: 85-89 junctions of
+    // 88, 53-54 of 54; a frame without a board 0, random clutter 8.)
     if (!structure_checked && &rung != &ladder.front() && options.early_rejection) {
       structure_checked = true;
       cv::Mat copy = gray;
       if (scale0 > 1.0) cv::resize(gray, copy, cv::Size(), 1.0 / scale0, 1.0 / scale0, cv::INTER_AREA);
-      const int needed = (board.numCorners() + 1) / 2;
+      const int needed = (3 * board.numCorners() + 3) / 4;
       const int junctions = detail::countXJunctions(copy, needed);
       if (junctions < needed) {
         det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
                      " checkerboard found: " + std::to_string(junctions) + " X-junctions in the image, at least " +
-                     std::to_string(needed) + " needed (no checkerboard-like structure in view)";
+                     std::to_string(needed) + " needed (no board of this size in view: none, or only smaller ones)";
         return det;
       }
     }

@@ -41,13 +41,16 @@ struct FoundMarker {
 // min_perimeter_px > 0: the smallest marker perimeter searched for, in pixels (OpenCV's
 // minMarkerPerimeterRate is relative to the longer side of the image given, which a crop
 // shrinks).
+// rejected: when given, the number of candidate squares that were not markers of `dict` is
+// added to it (the candidates do not depend on the dictionary).
 std::vector<FoundMarker> findMarkers(const cv::Mat& gray, const cv::Ptr<cv::aruco::Dictionary>& dict, int border_bits,
-                                     int threshold_window = 0, double min_perimeter_px = 0.0) {
-  std::vector<std::vector<cv::Point2f>> corners;
+                                     int threshold_window = 0, double min_perimeter_px = 0.0, int* rejected = nullptr) {
+  std::vector<std::vector<cv::Point2f>> corners, candidates;
   std::vector<int> ids;
   auto params = markerParameters(border_bits, threshold_window);
   if (min_perimeter_px > 0.0) params->minMarkerPerimeterRate = min_perimeter_px / std::max(gray.cols, gray.rows);
-  cv::aruco::detectMarkers(gray, dict, corners, ids, params);
+  cv::aruco::detectMarkers(gray, dict, corners, ids, params, candidates);
+  if (rejected) *rejected += static_cast<int>(candidates.size());
   std::vector<FoundMarker> out;
   for (size_t i = 0; i < ids.size(); ++i) {
     FoundMarker m{ids[i], {}};
@@ -79,10 +82,10 @@ cv::Point2f apply(const cv::Mat& H, const Eigen::Vector2d& p) {
 // take the place of the reduced copy's (better starts for the refinement).
 std::vector<FoundMarker> findAprilGridTags(const cv::Mat& gray, const BoardSpec& board,
                                            const cv::Ptr<cv::aruco::Dictionary>& dict, int border, int window,
-                                           double scale) {
+                                           double scale, int* rejected) {
   cv::Mat small;
   cv::resize(gray, small, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
-  std::vector<FoundMarker> coarse = findMarkers(small, dict, border, window);
+  std::vector<FoundMarker> coarse = findMarkers(small, dict, border, window, 0.0, rejected);
   for (auto& m : coarse)
     for (auto& p : m.uv)
       p = cv::Point2f(static_cast<float>((p.x + 0.5) * scale - 0.5), static_cast<float>((p.y + 0.5) * scale - 0.5));
@@ -91,7 +94,7 @@ std::vector<FoundMarker> findAprilGridTags(const cv::Mat& gray, const BoardSpec&
   for (const auto& m : coarse)
     if (m.id >= 0 && m.id < n_tags) own.emplace(m.id, &m);
   const double min_perimeter = 0.03 * std::max(gray.cols, gray.rows);  // OpenCV's default on the full frame
-  if (own.empty()) return findMarkers(gray, dict, border, window);
+  if (own.empty()) return findMarkers(gray, dict, border, window, 0.0, rejected);
   // Each missing tag predicted by the homography of the found tag nearest to it on the board;
   // the crop holds every missing tag predicted fully inside the image, with a margin of a tag's
   // side around it (the prediction's error grows with the distance: the lens).
@@ -143,8 +146,8 @@ std::vector<FoundMarker> findAprilGridTags(const cv::Mat& gray, const BoardSpec&
   const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(x0)), static_cast<int>(std::floor(y0))),
                                 cv::Point(static_cast<int>(std::ceil(x1)), static_cast<int>(std::ceil(y1)))) &
                        cv::Rect(0, 0, gray.cols, gray.rows);
-  if (roi.area() > 0.6 * gray.total()) return findMarkers(gray, dict, border, window);
-  std::vector<FoundMarker> fine = findMarkers(gray(roi), dict, border, window, min_perimeter);
+  if (roi.area() > 0.6 * gray.total()) return findMarkers(gray, dict, border, window, 0.0, rejected);
+  std::vector<FoundMarker> fine = findMarkers(gray(roi), dict, border, window, min_perimeter, rejected);
   for (auto& m : fine)
     for (auto& p : m.uv) p += cv::Point2f(static_cast<float>(roi.x), static_cast<float>(roi.y));
   // The reduced copy's tags that the crop did not find again (outside it, or at its edge).
@@ -192,19 +195,22 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
 
   const auto dict = detail::predefinedDictionary(board.markerDictionary());
   const int border = board.markerBorderBits();
-  // ChArUco markers are searched for on a copy reduced to a longer side of the checkerboard's
-  // search size, at least 960 px (the thresholding and contour search are the cost), and at full resolution when none of the board's is found there; AprilGrid tags at full
-  // resolution (on the 960-px copy the 3-px threshold window loses tags of under ~50 px: 5-11 of
-  // 36 at 1.6 m, all 36 at full size, 9-15 ms). The corners found are only the start of the
-  // refinement at full resolution.
+  // Markers are searched for on a copy reduced to a longer side of the checkerboard's search
+  // size, at least 960 px (the thresholding and contour search are the cost). ChArUco: at full
+  // resolution when none of the board's is found there; AprilGrid: at full resolution in the
+  // crop of the tags the found ones predict but that were not found (findAprilGridTags: the
+  // 3-px threshold window on the 960-px copy loses tags of under ~50 px), or the whole frame
+  // when none was found. The corners found are only the start of the refinement at full
+  // resolution.
   const int window = 3;
   std::vector<FoundMarker> all;
+  int rejected = 0;  // candidate squares of the searches that were not markers of the dictionary
   {
     const int longer = std::max(gray.cols, gray.rows);
     const int target = options.max_search_dimension > 0 ? std::max(960, options.max_search_dimension) : 0;
     const double scale = target > 0 && longer > 1.25 * target ? static_cast<double>(longer) / target : 1.0;
     if (scale > 1.0 && board.type == BoardType::kAprilGrid) {
-      all = findAprilGridTags(gray, board, dict, border, window, scale);
+      all = findAprilGridTags(gray, board, dict, border, window, scale, &rejected);
     } else if (scale > 1.0) {
       cv::Mat small;
       cv::resize(gray, small, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
@@ -216,7 +222,8 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
         return m.id >= first_id && m.id < first_id + board.numMarkers();
       });
       if (!any) {
-        all = findMarkers(gray, dict, border, window);
+        rejected = 0;
+        all = findMarkers(gray, dict, border, window, 0.0, &rejected);
       } else {
         // The corners of the reduced copy are good to a pixel or two there: cornerSubPix at full
         // resolution, in a window inside the marker's outer bit, before the layout check relies
@@ -236,7 +243,7 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
         }
       }
     } else {
-      all = findMarkers(gray, dict, border, window);
+      all = findMarkers(gray, dict, border, window, 0.0, &rejected);
     }
   }
   const int first = board.type == BoardType::kCharuco ? board.first_marker_id : 0;
@@ -271,7 +278,11 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
       det.reason += "; markers of " + board.markerDictionary() + " with ids " + idRange(foreign) +
                     " outside the board's " + std::to_string(first) + ".." + std::to_string(last) +
                     " (another board, or first_marker_id / the board size is wrong)";
-    } else if (options.diagnose_failures) {
+    } else if (options.diagnose_failures && rejected >= 3) {
+      // A mirrored print, or markers of another dictionary, are candidate squares of the search
+      // that were not markers of this dictionary (the candidates do not depend on it): without 3
+      // of them there is nothing to diagnose (a frame without a marker board: the 0.1-0.3 s of
+      // these searches saved).
       cv::Mat mirrored;
       cv::flip(gray, mirrored, 1);
       int mirrored_own = 0;

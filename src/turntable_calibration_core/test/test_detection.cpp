@@ -428,8 +428,9 @@ TEST(Detection, EdgeModelFollowsLinesBentByTheLens) {
   EXPECT_LT(std::abs(radial_bent), 0.25 * std::abs(radial_straight));
 }
 
-// A frame without a board is refused after the first search by the X-junction count
-// (DetectionOptions::early_rejection), not the whole ladder; boards the first search misses
+// A frame without a board (or with only a board of fewer corners) is refused after the first
+// search by the X-junction count (DetectionOptions::early_rejection), not the whole ladder;
+// boards the first search misses
 // (small and far, blurred, vignetted towards the image corner: benchmark_core's renders) pass the
 // count and are still found.
 TEST(Detection, FrameWithoutABoardIsRefusedEarlyAndBoardsAreStillFound) {
@@ -490,5 +491,11 @@ TEST(Detection, FrameWithoutABoardIsRefusedEarlyAndBoardsAreStillFound) {
     cv::Mat copy;
     cv::resize(img, copy, cv::Size(960, 540), 0, 0, cv::INTER_AREA);
     EXPECT_GE(detail::countXJunctions(copy, c.board.numCorners()), c.board.numCorners()) << c.name;
+    // A 9x6 board searched for as the 11x8 (more corners than in view): refused by the count too.
+    if (c.board.cols == 9) {
+      const Detection wrong = detectCheckerboard(img, fine);
+      EXPECT_FALSE(wrong.found) << c.name;
+      EXPECT_NE(wrong.reason.find("X-junctions"), std::string::npos) << c.name << ": " << wrong.reason;
+    }
   }
 }

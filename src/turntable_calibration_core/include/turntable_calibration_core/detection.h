@@ -35,9 +35,10 @@ struct DetectionOptions {
   // not matter.
   bool classic_first = true;
   // A checkerboard not found by the first search is looked for further only where the image
-  // holds at least half as many X-junctions (saddles of the grey levels) as the board has
-  // corners: a frame without a board, or with a board of fewer corners, is refused after the
-  // first search (a few ms) instead of the whole ladder (0.1-1 s).
+  // holds at least 3/4 as many X-junctions (saddles of the grey levels where light and dark
+  // sectors alternate) as the board has corners: a frame without a board, or with only a board
+  // of fewer corners, is refused after the first search (~15 ms) instead of the whole ladder
+  // (0.1-1 s).
   bool early_rejection = true;
   // Half-size of the cornerSubPix window in pixels (0 = from the square size in the image).
   int refine_half_window = 0;
