@@ -2,7 +2,8 @@
 //   corner accuracy against the exact projections and time per frame on one core, per board and
 //   near/far/blurred/vignetted/tilted renders (bench/corner_accuracy.h's own renderer), for
 //   today's refinement, SB with accuracy (full frame, and on a crop), and the edge-model fit;
-//   detection time per 1920x1080 image (one core), joint-solve time for the paper rig and for
+//   detection time per 1920x1080 image (one core), and of frames without the board searched for
+//   (no board, a board of another size), joint-solve time for the paper rig and for
 //   8 cameras x 100 images, as medians over repeated runs.
 //
 //   rosrun turntable_calibration_core benchmark_core [--runs N] [--section all|corners|markers|detection|solve]
@@ -290,6 +291,55 @@ void markerBoardAccuracy(int frames_per_case) {
   std::printf("(corners: found / true corners 20 px inside the image; ms/frame: CPU of one core)\n");
 }
 
+// Frames without the board searched for (one core, the least of `runs`): a frame without any
+// board (the renderer's board behind the camera: background, vignetting and noise only), a 9x6
+// board searched for as an 11x8 (more corners than in view) and as an 8x5 (fewer), and the empty
+// frame searched for as a ChArUco board and an AprilGrid.
+void framesWithoutTheBoard(int runs) {
+  using namespace bench;
+  const OracleCamera cam;
+  const OracleRenderer renderer(cam);
+  std::mt19937 rng(77);
+  RenderVariant v;
+  BoardSpec b96, b118, b85;
+  b118.cols = 11;
+  b118.rows = 8;
+  b118.square_size = 0.03;
+  b85.cols = 8;
+  b85.rows = 5;
+  std::vector<Eigen::Vector2d> truth;
+  const cv::Mat empty = renderer.render(b96, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, -1.0), v, rng, &truth);
+  cv::Vec3d rvec, tvec;
+  renderer.randomPose(b96, v, rng, &rvec, &tvec);
+  const cv::Mat nine_six = renderer.render(b96, rvec, tvec, v, rng, &truth);
+  const BoardSpec charuco = BoardSpec::charuco(12, 9, 0.05, 0.0375, "DICT_5X5_1000");
+  const BoardSpec april = BoardSpec::aprilgrid(6, 6, 0.06, 0.3);
+  struct Case {
+    const char* name;
+    const cv::Mat* img;
+    const BoardSpec* board;
+  };
+  const Case cases[] = {{"no board, searched for as 9x6", &empty, &b96},
+                        {"no board, as 11x8", &empty, &b118},
+                        {"9x6 board, as 11x8 (more corners)", &nine_six, &b118},
+                        {"9x6 board, as 8x5 (fewer corners)", &nine_six, &b85},
+                        {"9x6 board, as 9x6 (found)", &nine_six, &b96},
+                        {"no board, as ChArUco 12x9", &empty, &charuco},
+                        {"no board, as AprilGrid 6x6", &empty, &april}};
+  std::printf("\nframes without the board searched for (1920x1080, one core, least of %d runs):\n", runs);
+  for (const Case& c : cases) {
+    double best = 1e9;
+    Detection d;
+    for (int r = 0; r < runs; ++r) {
+      const double c0 = cpuSeconds();
+      d = detectBoard(*c.img, *c.board);
+      best = std::min(best, cpuSeconds() - c0);
+    }
+    std::printf("  %-36s %7.1f ms  %s\n", c.name, 1e3 * best, d.found ? "found" : d.reason.c_str());
+  }
+  std::fflush(stdout);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -322,6 +372,7 @@ int main(int argc, char** argv) {
   if (section == "markers") return 0;
 
   // Detection, one core, at the default search size and two others.
+  if (section == "all" || section == "detection") framesWithoutTheBoard(std::min(runs, 3));
   if (section == "all" || section == "detection") for (int search : {0, 480, 800}) {
     BoardSpec board;
     DetectionOptions dopt;

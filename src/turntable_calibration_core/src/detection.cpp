@@ -108,8 +108,6 @@ int countXJunctions(const cv::Mat& gray, int enough) {
   const double sigma = 2.5;
   const double t = std::max(0.25 * range / (2.0 * M_PI * sigma * sigma), 20.0 * abs_ixy[total / 2]);
   const float threshold = static_cast<float>(t * t);
-  cv::Mat local_max;
-  cv::dilate(s, local_max, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
   // An X-junction's four sectors alternate light and dark around it; the corner of a patch (one
   // sector of another level) and an edge change only twice: 16 points on a circle of 2.5 px
   // (inside the smallest squares the search finds, ~6 px here), their levels against the mean
@@ -119,9 +117,18 @@ int countXJunctions(const cv::Mat& gray, int enough) {
   int n = 0;
   for (int y = 4; y + 4 < s.rows; ++y) {
     const float* sr = s.ptr<float>(y);
-    const float* mr = local_max.ptr<float>(y);
     for (int x = 4; x + 4 < s.cols; ++x) {
-      if (!(sr[x] >= threshold && sr[x] == mr[x])) continue;
+      if (!(sr[x] >= threshold)) continue;
+      bool peak = true;  // the largest of its 5x5 neighbourhood
+      for (int dy = -2; dy <= 2 && peak; ++dy) {
+        const float* nr = s.ptr<float>(y + dy);
+        for (int dx = -2; dx <= 2; ++dx)
+          if (nr[x + dx] > sr[x]) {
+            peak = false;
+            break;
+          }
+      }
+      if (!peak) continue;
       double v[kRing], lo = 1e30, hi = -1e30, mean = 0.0;
       for (int k = 0; k < kRing; ++k) {
         const double a = 2.0 * M_PI * k / kRing, px = x + kRadius * std::cos(a), py = y + kRadius * std::sin(a);
@@ -357,8 +364,9 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
     // 88, 53-54 of 54; a frame without a board 0, random clutter 8.)
     if (!structure_checked && &rung != &ladder.front() && options.early_rejection) {
       structure_checked = true;
-      cv::Mat copy = gray;
-      if (scale0 > 1.0) cv::resize(gray, copy, cv::Size(), 1.0 / scale0, 1.0 / scale0, cv::INTER_AREA);
+      cv::Mat copy = search_scale == scale0 ? search : gray;  // the first rung's search copy
+      if (search_scale != scale0 && scale0 > 1.0)
+        cv::resize(gray, copy, cv::Size(), 1.0 / scale0, 1.0 / scale0, cv::INTER_AREA);
       const int needed = (3 * board.numCorners() + 3) / 4;
       const int junctions = detail::countXJunctions(copy, needed);
       if (junctions < needed) {
