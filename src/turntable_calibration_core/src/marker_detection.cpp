@@ -488,12 +488,22 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
     det.warnings.push_back(std::to_string(too_small) + " corners too small in the image to refine (their junction under 3 px): not used");
   std::vector<CornerHint> hints;
   std::vector<cv::Point2f> before = pts;
+  // cornerSubPix once per window size (it refines each corner on its own; a call per corner
+  // cost its set-up 144 times a frame).
+  {
+    std::map<int, std::vector<size_t>> by_window;
+    for (size_t i = 0; i < kept.size(); ++i)
+      by_window[std::min(15, static_cast<int>(std::floor(0.8 * kept[i].clean_px)))].push_back(i);
+    for (const auto& [h, idx] : by_window) {
+      std::vector<cv::Point2f> group;
+      for (const size_t i : idx) group.push_back(pts[i]);
+      cv::cornerSubPix(gray, group, cv::Size(h, h), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+      for (size_t j = 0; j < idx.size(); ++j) pts[idx[j]] = group[j];
+    }
+  }
   for (size_t i = 0; i < kept.size(); ++i) {
     const int h = std::min(15, static_cast<int>(std::floor(0.8 * kept[i].clean_px)));
-    std::vector<cv::Point2f> one{pts[i]};
-    cv::cornerSubPix(gray, one, cv::Size(h, h), cv::Size(-1, -1),
-                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
-    pts[i] = one[0];
     hints.push_back({pts[i], kept[i].a1, kept[i].a2, std::min(7, h)});
   }
   std::vector<RefinedCorner> refined;
