@@ -1,6 +1,6 @@
-// Parallel decompression of a compressed bag (bag_repair.h): rosbag's chunks are independent, so
-// each thread opens its own rosbag::Bag on the file and copies one time slice at a time into an
-// uncompressed bag; rosbag does every decompression (bz2, lz4) and every write.
+// Parallel reading of a bag (bag_repair.h): rosbag's chunks are independent, so each thread opens
+// its own rosbag::Bag on the file and reads one time slice of whole chunks at a time, handing each
+// message on in that thread; rosbag does every decompression (bz2, lz4), in memory, once a chunk.
 #include "turntable_calibration/bag_repair.h"
 
 #include <rosbag/view.h>
@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -40,9 +41,7 @@ struct Lost {
 };
 struct Slice {
   ros::Time begin, end;
-  std::string path;
   std::vector<Lost> lost;   // chunks that could not be read
-  std::string write_error;  // the copy could not be written
   size_t copied = 0;
 };
 
@@ -119,59 +118,35 @@ BagChunks scanBagChunks(const std::string& path) {
   return out;
 }
 
-std::vector<rosbag::Bag*> ReadableBag::parts() {
-  if (parts_.empty()) return {bag_.get()};
-  std::vector<rosbag::Bag*> p;
-  for (auto& b : parts_) p.push_back(b.get());
-  return p;
-}
-
-std::string ReadableBag::decompressInParallel(int threads) {
-  if (threads < 2 || !parts_.empty()) return "";
-  const BagChunks chunks = scanBagChunks(path_);
-  if (chunks.compressed == 0) return "";
-  const std::string what = path_ + ": " + std::to_string(chunks.compressed) + " " + chunks.compression +
-                           "-compressed chunks (" + std::to_string(chunks.uncompressed_bytes >> 20) +
-                           " MB uncompressed)";
-  // Room for the copies, else read the bag as it is.
-  std::error_code ec;
-  const fs::space_info room = fs::space(fs::temp_directory_path(), ec);
-  if (ec || room.available < chunks.uncompressed_bytes + (64u << 20))
-    return what + ": not decompressed in parallel (no room for an uncompressed copy in " +
-           fs::temp_directory_path().string() + "), read sequentially";
-
-  // Slices of consecutive chunks with about equal uncompressed bytes; each ends where a chunk
-  // ends, so that (chunks not overlapping in time) no chunk is decompressed twice.
-  if (chunks.spans.size() < 2) return what + ": no chunk index, read sequentially";
-  const size_t n_slices = std::min(chunks.spans.size(), static_cast<size_t>(std::min(2 * threads, 16)));
-  std::uint64_t total = 0;
-  for (const auto& sp : chunks.spans) total += std::max<std::uint64_t>(sp.bytes, 1);
+ReadableBag::ReadReport ReadableBag::readInParallel(
+    int threads, const std::vector<std::string>& topics,
+    const std::function<void(const rosbag::MessageInstance&)>& on_message,
+    const std::vector<std::pair<ros::Time, ros::Time>>& windows) {
+  if (!chunks_) chunks_ = std::make_unique<BagChunks>(scanBagChunks(path_));
+  const BagChunks& chunks = *chunks_;
+  threads = std::max(1, threads);
+  // The slices: the windows asked for, else one per chunk of the index (each ends where a chunk
+  // ends, so that, chunks not overlapping in time, no chunk is decompressed twice; each message
+  // belongs to the one slice its time falls in, whatever the chunks).
   std::vector<Slice> slices;
-  ros::Time begin = ros::TIME_MIN;
-  std::uint64_t sum = 0;
-  for (size_t i = 0; i + 1 < chunks.spans.size(); ++i) {
-    sum += std::max<std::uint64_t>(chunks.spans[i].bytes, 1);
-    if (sum * n_slices < (slices.size() + 1) * total) continue;
-    const ros::Time end = chunks.spans[i].end;
-    if (end < begin) continue;
-    slices.push_back({begin, end});
-    begin = end + ros::Duration(0, 1);
-  }
-  slices.push_back({begin, ros::TIME_MAX});
-  fs::path dir;
-  try {
-    dir = tempDir();
-  } catch (const std::exception& e) {
-    return what + ": not decompressed in parallel (" + e.what() + "), read sequentially";
-  }
-  for (size_t k = 0; k < slices.size(); ++k) {
-    char name[32];
-    std::snprintf(name, sizeof(name), "part%03zu.bag", k);
-    slices[k].path = (dir / name).string();
+  if (!windows.empty()) {
+    for (const auto& [from, to] : windows) slices.push_back({from, to});
+  } else {
+    ros::Time begin = ros::TIME_MIN;
+    for (size_t i = 0; i + 1 < chunks.spans.size(); ++i) {
+      const ros::Time end = chunks.spans[i].end;
+      if (end < begin) continue;
+      slices.push_back({begin, end});
+      begin = end + ros::Duration(0, 1);
+    }
+    slices.push_back({begin, ros::TIME_MAX});
   }
 
   const auto t0 = std::chrono::steady_clock::now();
-  std::atomic<size_t> next{0};
+  std::atomic<size_t> next{0}, handed{0};
+  std::atomic<bool> stop{false};
+  std::mutex error_mutex;
+  std::exception_ptr callback_error;
   auto work = [&]() {
     rosbag::Bag in;
     std::string open_error;
@@ -180,24 +155,23 @@ std::string ReadableBag::decompressInParallel(int threads) {
     } catch (const std::exception& e) {
       open_error = e.what();
     }
-    for (size_t k; (k = next++) < slices.size();) {
+    for (size_t k; !stop && (k = next++) < slices.size();) {
       Slice& s = slices[k];
-      rosbag::Bag out;
-      try {
-        out.open(s.path, rosbag::bagmode::Write);
-        out.setCompression(rosbag::compression::Uncompressed);
-      } catch (const std::exception& e) {
-        s.write_error = e.what();
+      if (!open_error.empty()) {
+        s.lost.push_back({s.begin, s.end, open_error});
         continue;
       }
-      // A chunk that cannot be read is skipped: the copy goes on after the end of its span.
+      // A chunk that cannot be read is skipped: the read goes on after the end of its span.
       ros::Time from = s.begin;
-      while (open_error.empty() && s.write_error.empty()) {
+      while (!stop) {
         bool skipped = false;
-        rosbag::View v(in, from, s.end);
-        for (const auto& m : v) {
+        std::unique_ptr<rosbag::View> v;
+        if (topics.empty()) v = std::make_unique<rosbag::View>(in, from, s.end);
+        else v = std::make_unique<rosbag::View>(in, rosbag::TopicQuery(topics), from, s.end);
+        for (const auto& m : *v) {
+          if (stop) break;
           try {
-            (void)m.size();  // reads (decompresses) its chunk: the write below only copies
+            (void)m.size();  // reads (decompresses) its chunk: on_message reads it from memory
           } catch (const std::exception& e) {
             ros::Time skip_to = s.end;
             for (const auto& sp : chunks.spans)
@@ -211,67 +185,43 @@ std::string ReadableBag::decompressInParallel(int threads) {
             break;
           }
           try {
-            out.write(m.getTopic(), m.getTime(), m, m.getConnectionHeader());
-          } catch (const std::exception& e) {
-            s.write_error = e.what();
+            on_message(m);
+          } catch (...) {
+            std::lock_guard<std::mutex> lock(error_mutex);
+            if (!callback_error) callback_error = std::current_exception();
+            stop = true;
             break;
           }
           ++s.copied;
+          ++handed;
         }
         if (!skipped) break;
-      }
-      if (!open_error.empty()) s.lost.push_back({s.begin, s.end, open_error});
-      try {
-        out.close();
-      } catch (const std::exception& e) {
-        if (s.write_error.empty()) s.write_error = e.what();
       }
     }
   };
   std::vector<std::thread> pool;
   const int n_threads = std::min<int>(threads, static_cast<int>(slices.size()));
-  for (int t = 0; t < n_threads; ++t) pool.emplace_back(work);
+  for (int t = 1; t < n_threads; ++t) pool.emplace_back(work);
+  work();  // this thread reads too
   for (auto& t : pool) t.join();
+  if (callback_error) std::rethrow_exception(callback_error);
 
-  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::string write_error;
+  ReadReport r;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.messages = handed;
+  r.threads = n_threads;
   for (const Slice& s : slices)
-    if (!s.write_error.empty() && write_error.empty()) write_error = s.write_error;
-  std::vector<std::unique_ptr<rosbag::Bag>> parts;
-  if (write_error.empty()) {
-    for (const Slice& s : slices) {
-      auto b = std::make_unique<rosbag::Bag>();
-      try {
-        b->open(s.path, rosbag::bagmode::Read);
-      } catch (const std::exception& e) {
-        write_error = s.path + ": " + e.what();
-        break;
-      }
-      parts.push_back(std::move(b));
-    }
-  }
-  if (!write_error.empty()) {  // the copies are incomplete: read the bag as it is
-    parts.clear();
-    std::error_code rm;
-    for (const Slice& s : slices) fs::remove(s.path, rm);
-    return what + ": not decompressed in parallel (the uncompressed copy could not be written: " + write_error +
-           "), read sequentially";
-  }
-  parts_ = std::move(parts);
-  size_t copied = 0;
-  std::string lost;
-  for (const Slice& s : slices) {
-    copied += s.copied;
     for (const Lost& l : s.lost)
-      lost += "; " + seconds(l.from) + " to " + (l.to == ros::TIME_MAX ? std::string("the end") : seconds(l.to)) +
-              " s (bag time): " + l.why;
+      r.lost += "; " + seconds(l.from) + " to " + (l.to == ros::TIME_MAX ? std::string("the end") : seconds(l.to)) +
+                " s (bag time): " + l.why;
+  if (chunks.compressed > 0) {
+    char msg[200];
+    std::snprintf(msg, sizeof(msg), "%d %s-compressed chunks (%llu MB uncompressed): %zu messages decompressed over %d "
+                  "threads in %.2f s", chunks.compressed, chunks.compression.c_str(),
+                  static_cast<unsigned long long>(chunks.uncompressed_bytes >> 20), r.messages, n_threads, r.seconds);
+    r.summary = path_ + ": " + msg;
   }
-  char msg[160];
-  std::snprintf(msg, sizeof(msg), ": %zu messages decompressed over %d threads in %.2f s", copied, n_threads, dt);
-  std::string report = what + msg;
-  if (!lost.empty())
-    report += "\nWARNING: " + path_ + ": chunks that cannot be decompressed were left out, the rest is used; lost" + lost;
-  return report;
+  return r;
 }
 
 }  // namespace turntable_calibration

@@ -114,7 +114,6 @@ fs::path ReadableBag::tempDir() {
 }
 
 ReadableBag::~ReadableBag() {
-  parts_.clear();
   bag_.reset();
   if (!temp_dir_.empty()) {
     std::error_code ec;

@@ -39,6 +39,8 @@
 #include <cstring>
 #include <filesystem>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -46,6 +48,8 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -115,9 +119,7 @@ Args parseArgs(int argc, char** argv) {
 // Opens a bag; an unindexed bag (the recorder was killed before closing it) or a truncated one
 // (an interrupted copy) is reindexed into a temporary copy by reindex_bag, and what is readable
 // is used.
-// A bag with compressed chunks (`rosbag record --bz2`) is decompressed over `threads` threads
-// into temporary uncompressed copies first (ReadableBag::decompressInParallel), removed with it.
-std::unique_ptr<ReadableBag> openBag(const std::string& path, int threads) {
+std::unique_ptr<ReadableBag> openBag(const std::string& path) {
   auto bag = std::make_unique<ReadableBag>(path);
   if (!bag->problem().empty()) {
     std::fprintf(stderr, "%s: %s; reindexed a copy and using what is readable\n", path.c_str(), bag->problem().c_str());
@@ -125,21 +127,35 @@ std::unique_ptr<ReadableBag> openBag(const std::string& path, int threads) {
     std::fprintf(stderr, "%s: %u messages readable after reindexing (%.1f s of data); the rest of the file is lost\n",
                  path.c_str(), v.size(), v.size() ? (v.getEndTime() - v.getBeginTime()).toSec() : 0.0);
   }
-  const std::string decompressed = bag->decompressInParallel(threads);
-  if (!decompressed.empty()) std::fprintf(stderr, "%s\n", decompressed.c_str());
   return bag;
 }
 
-// A view of every part of every bag (ReadableBag::parts) matching `topics` (all when empty),
-// one view per bag: the parts of one bag are consecutive slices of it, in time order.
+// A view of a bag's messages on `topics` (all when empty), from its index.
 std::unique_ptr<rosbag::View> viewOf(ReadableBag& b, const std::vector<std::string>& topics = {}) {
-  auto v = std::make_unique<rosbag::View>();
-  for (rosbag::Bag* part : b.parts()) {
-    if (topics.empty()) v->addQuery(*part);
-    else v->addQuery(*part, rosbag::TopicQuery(topics));
-  }
-  return v;
+  if (topics.empty()) return std::make_unique<rosbag::View>(b.bag());
+  return std::make_unique<rosbag::View>(b.bag(), rosbag::TopicQuery(topics));
 }
+
+// One message of the bag other than an image, decoded by the thread that read it and applied to
+// the session in bag-time order once the bag is read.
+struct SmallMessage {
+  enum Kind { kJoint, kPredicted, kCaptureLog, kCameraInfo } kind;
+  ros::Time time;          // bag time
+  size_t order = 0;        // ties broken by the order of the slice that read it
+  sensor_msgs::JointState::ConstPtr joint;
+  std::string predicted;
+  std::optional<CaptureEntry> entry;
+  sensor_msgs::CameraInfo::ConstPtr info;
+  int camera = -1;
+};
+
+// An image of a free-running camera: used only when the capture log names it, which the log can
+// do after the image; read again (its chunk only) once the whole log is known.
+struct DeferredImage {
+  int camera;
+  double stamp;            // header stamp, else bag time
+  ros::Time time;          // bag time
+};
 
 std::string describeBag(const std::vector<std::unique_ptr<ReadableBag>>& bags) {
   std::map<std::string, std::pair<std::string, size_t>> topics;
@@ -264,10 +280,9 @@ int run(const Args& args) {
     // Reindexed copies of damaged bags are removed with the ReadableBag, on every way out.
     std::vector<std::unique_ptr<ReadableBag>> bags;
     const int threads = args.threads > 0 ? args.threads : config.detection_threads;
+    const int read_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     try {
-      const int decompress_threads =
-          threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-      for (const auto& b : args.bags) bags.push_back(openBag(b, decompress_threads));
+      for (const auto& b : args.bags) bags.push_back(openBag(b));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
       return 3;
@@ -299,51 +314,169 @@ int run(const Args& args) {
                    m.c_str(), describeBag(bags).c_str());
       return 1;
     }
-    // Pass 1: joint states, camera_info, the sequencer's capture log.
+    // One pass over each bag (ReadableBag::readInParallel: its chunks read and decompressed once,
+    // over the threads): the images are decoded by the thread that read them and queued for
+    // detection, so detection overlaps the decompression of the other chunks; the joint states,
+    // camera_info and the sequencer's capture log are decoded there too and applied in bag-time
+    // order once the bag is read.
     std::map<std::string, int> info_topic, image_topic;
     for (size_t c = 0; c < config.cameras.size(); ++c) {
       info_topic[config.cameras[c].camera_info_topic] = static_cast<int>(c);
       image_topic[config.cameras[c].image_topic] = static_cast<int>(c);
+    }
+    std::vector<std::string> topics{config.joint_states_topic, config.capture_log_topic, kPredictedTopic};
+    std::vector<std::string> itopics;
+    for (const auto& c : config.cameras) {
+      topics.push_back(c.camera_info_topic);
+      topics.push_back(c.image_topic);
+      itopics.push_back(c.image_topic);
     }
     int bad_joint_msgs = 0, zero_stamps = 0;
     ClockOffsetMonitor clocks(config.clock);
     clocks.setHistory(std::numeric_limits<double>::infinity());  // a bag: the whole recording
     ChosenFrames chosen;  // free-running cameras: the frames the capture log names
     std::string joint_problem;
-    for (const auto& b : bags) {
-      std::vector<std::string> topics{config.joint_states_topic, config.capture_log_topic, kPredictedTopic};
-      for (const auto& c : config.cameras) topics.push_back(c.camera_info_topic);
-      const auto v = viewOf(*b, topics);
-      for (const auto& m : *v) {
-        if (m.getTopic() == config.joint_states_topic) {
-          auto msg = m.instantiate<sensor_msgs::JointState>();
-          if (!msg) continue;
+    size_t total = 0;
+    for (const auto& b : bags) total += viewOf(*b, itopics)->size();
+    DetectionPool pool(config.placements, config.detection, threads);
+    ProgressBar bar("detecting", total);
+    std::mutex mutex;  // guards what follows, the session, the clocks and the bar
+    size_t read = 0;
+    std::map<std::pair<int, long long>, int> seen;
+    int duplicate_images = 0;
+    std::vector<SmallMessage> small;
+    std::vector<DeferredImage> deferred;
+    // An image read: counted, its clock sample taken; a free-running camera's deferred, a
+    // duplicate skipped, else queued for detection (submit blocks while the queue is full).
+    auto onImage = [&](const rosbag::MessageInstance& m, int c, bool second_read) {
+      DecodedImage decoded = decodeMessageImage(m);  // the adapter the node uses too
+      double stamp = decoded.stamp;
+      if (stamp == 0.0) stamp = m.getTime().toSec();
+      std::unique_lock<std::mutex> lock(mutex);
+      if (!second_read) {
+        session.countImage(c);
+        ++read;
+        if (decoded.stamp != 0.0) clocks.addCamera(c, decoded.stamp, m.getTime().toSec());
+        if (config.cameras[c].free_running) {
+          deferred.push_back({c, stamp, m.getTime()});
+          bar.update(read);
+          return;
+        }
+      } else if (!chosen.isChosen(c, stamp)) {
+        return;  // another frame of the same bag time
+      }
+      if (++seen[{c, std::llround(stamp * 1e9)}] > 1) {
+        ++duplicate_images;
+        bar.update(read);
+        return;
+      }
+      if (decoded.gray.empty()) {
+        DetectionRecord d;
+        d.camera = c;
+        d.stamp = stamp;
+        d.reason = m.getTopic() + ": " + decoded.error;
+        session.addDetection(d);
+      } else {
+        char id[128];
+        std::snprintf(id, sizeof(id), "%s@%.6f", config.cameras[c].name.c_str(), stamp);
+        lock.unlock();
+        pool.submit(c, stamp, id, std::move(decoded.gray));
+        lock.lock();
+      }
+      for (auto& d : pool.takeResults()) session.addDetection(d);
+      bar.update(read, std::to_string(pool.processed()) + " detected");
+    };
+    auto onMessage = [&](const rosbag::MessageInstance& m) {
+      const std::string& topic = m.getTopic();
+      if (const auto it = image_topic.find(topic); it != image_topic.end()) return onImage(m, it->second, false);
+      SmallMessage s;
+      s.time = m.getTime();
+      if (topic == config.joint_states_topic) {
+        s.kind = SmallMessage::kJoint;
+        if (!(s.joint = m.instantiate<sensor_msgs::JointState>())) return;
+      } else if (topic == kPredictedTopic) {
+        s.kind = SmallMessage::kPredicted;
+        const auto text = m.instantiate<std_msgs::String>();
+        if (!text) return;
+        s.predicted = text->data;
+      } else if (topic == config.capture_log_topic) {
+        s.kind = SmallMessage::kCaptureLog;
+        if (!(s.entry = decodeMessageCaptureRecord(m))) return;  // CaptureRecord, or the old SequencerProgress
+      } else if (const auto ci = info_topic.find(topic); ci != info_topic.end()) {
+        s.kind = SmallMessage::kCameraInfo;
+        s.camera = ci->second;
+        if (!(s.info = m.instantiate<sensor_msgs::CameraInfo>())) return;
+      } else {
+        return;
+      }
+      std::lock_guard<std::mutex> lock(mutex);
+      s.order = small.size();
+      small.push_back(std::move(s));
+    };
+    auto applySmall = [&](const SmallMessage& s) {
+      switch (s.kind) {
+        case SmallMessage::kJoint: {
           std::string problem;
-          auto js = decodeJointState(*msg, config.outer_joint, config.inner_joint, &problem);
+          auto js = decodeJointState(*s.joint, config.outer_joint, config.inner_joint, &problem);
           if (!js) {
             ++bad_joint_msgs;
             if (joint_problem.empty()) joint_problem = problem;
-            continue;
+            return;
           }
-          if (js->stamp == 0.0) { ++zero_stamps; js->stamp = m.getTime().toSec(); }
-          else clocks.addReference(js->stamp, m.getTime().toSec());  // bag time = arrival at the recorder
+          if (js->stamp == 0.0) { ++zero_stamps; js->stamp = s.time.toSec(); }
+          else clocks.addReference(js->stamp, s.time.toSec());  // bag time = arrival at the recorder
           session.joints().add(js->stamp, js->outer, js->inner, js->outer_velocity, js->inner_velocity);
-        } else if (m.getTopic() == kPredictedTopic) {
-          if (auto text = m.instantiate<std_msgs::String>()) predicted = text->data;  // a resumed run's: the last
-        } else if (m.getTopic() == config.capture_log_topic) {
-          const auto e = decodeMessageCaptureRecord(m);  // CaptureRecord, or the old SequencerProgress
-          if (!e) continue;
-          const int c = config.cameraIndex(e->camera);
-          if (c >= 0 && !e->segment.empty()) session.setPlacement(c, e->image_stamp, e->segment);
-          if (c >= 0 && config.cameras[c].free_running) chosen.choose(c, e->image_stamp);
-        } else {
-          auto ci = m.instantiate<sensor_msgs::CameraInfo>();
-          if (!ci) continue;
-          const int c = info_topic[m.getTopic()];
-          std::array<double, 9> K;
-          for (int k = 0; k < 9; ++k) K[k] = ci->K[k];
-          session.addCameraInfo(c, ci->width, ci->height, K, ci->D);
+          return;
         }
+        case SmallMessage::kPredicted:
+          predicted = s.predicted;  // a resumed run's: the last
+          return;
+        case SmallMessage::kCaptureLog: {
+          const int c = config.cameraIndex(s.entry->camera);
+          if (c >= 0 && !s.entry->segment.empty()) session.setPlacement(c, s.entry->image_stamp, s.entry->segment);
+          if (c >= 0 && config.cameras[c].free_running) chosen.choose(c, s.entry->image_stamp);
+          return;
+        }
+        case SmallMessage::kCameraInfo: {
+          std::array<double, 9> K;
+          for (int k = 0; k < 9; ++k) K[k] = s.info->K[k];
+          session.addCameraInfo(s.camera, s.info->width, s.info->height, K, s.info->D);
+          return;
+        }
+      }
+    };
+    std::vector<std::string> read_notes;  // printed after the progress bar
+    for (size_t i = 0; i < bags.size(); ++i) {
+      ReadableBag* b = bags[i].get();
+      small.clear();
+      deferred.clear();
+      const ReadableBag::ReadReport r = b->readInParallel(read_threads, topics, onMessage);
+      if (!r.summary.empty()) read_notes.push_back(r.summary + ", their images detected meanwhile");
+      if (!r.lost.empty())
+        read_notes.push_back("WARNING: " + args.bags[i] +
+                             ": chunks that cannot be decompressed were left out, the rest is used; lost" + r.lost);
+      std::stable_sort(small.begin(), small.end(),
+                       [](const SmallMessage& x, const SmallMessage& y) { return x.time < y.time; });
+      for (const auto& s : small) applySmall(s);
+      // The free-running cameras' frames the capture log names, read again (their chunks only).
+      std::vector<std::pair<ros::Time, ros::Time>> windows;
+      std::vector<std::string> free_topics;
+      for (const auto& d : deferred) {
+        if (!chosen.isChosen(d.camera, d.stamp)) {
+          chosen.countNotChosen(d.camera);  // taken while moving, or not the first after a settle
+          continue;
+        }
+        windows.push_back({d.time, d.time});
+        free_topics.push_back(config.cameras[d.camera].image_topic);
+      }
+      if (!windows.empty()) {
+        std::sort(windows.begin(), windows.end());
+        windows.erase(std::unique(windows.begin(), windows.end()), windows.end());
+        std::sort(free_topics.begin(), free_topics.end());
+        free_topics.erase(std::unique(free_topics.begin(), free_topics.end()), free_topics.end());
+        b->readInParallel(read_threads, free_topics, [&](const rosbag::MessageInstance& m) {
+          onImage(m, image_topic.at(m.getTopic()), true);
+        }, windows);
       }
     }
     if (session.joints().size() == 0) {
@@ -357,54 +490,10 @@ int run(const Args& args) {
     if (J.duplicates() || J.out_of_order() || J.non_finite())
       std::fprintf(stderr, "warning: joint states: %d duplicate stamps dropped, %d out of order (sorted), %d NaN/inf refused\n",
                    J.duplicates(), J.out_of_order(), J.non_finite());
-    // Pass 2: images, detected in worker threads as they are read.
-    std::vector<std::string> itopics;
-    for (const auto& c : config.cameras) itopics.push_back(c.image_topic);
-    size_t total = 0;
-    for (const auto& b : bags) total += viewOf(*b, itopics)->size();
-    DetectionPool pool(config.placements, config.detection, threads);
-    ProgressBar bar("detecting", total);
-    size_t read = 0;
-    std::map<std::pair<int, long long>, int> seen;
-    int duplicate_images = 0;
-    for (const auto& b : bags) {
-      const auto v = viewOf(*b, itopics);
-      for (const auto& m : *v) {
-        const int c = image_topic[m.getTopic()];
-        session.countImage(c);
-        DecodedImage decoded = decodeMessageImage(m);  // the adapter the node uses too
-        double stamp = decoded.stamp;
-        if (stamp == 0.0) stamp = m.getTime().toSec();
-        ++read;
-        if (decoded.stamp != 0.0) clocks.addCamera(c, decoded.stamp, m.getTime().toSec());
-        if (config.cameras[c].free_running && !chosen.isChosen(c, stamp)) {
-          chosen.countNotChosen(c);  // taken while moving, or not the first after a settle
-          bar.update(read);
-          continue;
-        }
-        if (++seen[{c, std::llround(stamp * 1e9)}] > 1) {
-          ++duplicate_images;
-          bar.update(read);
-          continue;
-        }
-        if (decoded.gray.empty()) {
-          DetectionRecord d;
-          d.camera = c;
-          d.stamp = stamp;
-          d.reason = m.getTopic() + ": " + decoded.error;
-          session.addDetection(d);
-        } else {
-          char id[128];
-          std::snprintf(id, sizeof(id), "%s@%.6f", config.cameras[c].name.c_str(), stamp);
-          pool.submit(c, stamp, id, std::move(decoded.gray));
-        }
-        for (auto& d : pool.takeResults()) session.addDetection(d);
-        bar.update(read, std::to_string(pool.processed()) + " detected");
-      }
-    }
     pool.waitIdle();
     for (auto& d : pool.takeResults()) session.addDetection(d);
     bar.finish(std::to_string(pool.threads()) + " detection threads");
+    for (const auto& n : read_notes) std::fprintf(stderr, "%s\n", n.c_str());
     if (duplicate_images) std::fprintf(stderr, "warning: %d images with a duplicate stamp were skipped\n", duplicate_images);
     if (read == 0) {
       std::fprintf(stderr, "calibrate_bag: the bag(s) hold no images on the configured topics\n");

@@ -5,9 +5,11 @@
 
 #include <ros/time.h>
 #include <rosbag/bag.h>
+#include <rosbag/message_instance.h>
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -53,20 +55,27 @@ class ReadableBag {
   /// Empty when the bag opened as it is; else what was wrong with it (it was reindexed).
   const std::string& problem() const { return problem_; }
 
-  /// The bags to read, in time order: bag() itself, or after decompressInParallel() the
-  /// uncompressed copies of its consecutive time slices (together every message of bag(), each
-  /// once, under its topic, time and connection header).
-  std::vector<rosbag::Bag*> parts();
-
-  /// For a bag with compressed chunks (`rosbag record --bz2` or --lz4): decompresses its chunks
-  /// over `threads` threads (each its own rosbag::Bag on the file, a time slice each; rosbag's
-  /// chunks are independent) into uncompressed copies in the temporary folder, so that reading
-  /// the messages costs no decompression (and several passes none again). Returns what it did
-  /// for the console (empty when nothing was to do). A chunk that cannot be decompressed is
-  /// left out, the rest is used, and the message says which times were lost. When the
-  /// copies cannot be written (no room in the temporary folder) the bag is read as it is,
-  /// sequentially, and the message says why.
-  std::string decompressInParallel(int threads);
+  /// What readInParallel() did.
+  struct ReadReport {
+    size_t messages = 0;      // handed to on_message
+    int threads = 0;          // reading threads used
+    double seconds = 0.0;     // wall time of the whole read (on_message included)
+    std::string summary;      // for the console: the compression and the figures (empty: nothing compressed)
+    std::string lost;         // "; FROM to TO s (bag time): why" per chunk left out (empty: none)
+  };
+  /// Reads the messages of `topics` (every topic when empty) over `threads` threads, each with its
+  /// own rosbag::Bag on the file and one time slice of whole chunks at a time (from the bag's chunk
+  /// index; rosbag's chunks are independent), so that every chunk is read and decompressed (bz2,
+  /// lz4: by rosbag, in memory) once, by the thread that hands its messages on. `on_message` runs in
+  /// that thread, concurrently with the other threads (it must be thread-safe), once per message,
+  /// in time order within a slice; what it does (decoding, queueing a detection) overlaps with the
+  /// decompression of the other slices. `windows` (inclusive bag-time intervals): only the messages
+  /// in them (a second read of a few messages). A chunk that cannot be decompressed is left out,
+  /// its times named in `lost`, and the rest is read. An exception of `on_message` stops the read
+  /// and is thrown again here.
+  ReadReport readInParallel(int threads, const std::vector<std::string>& topics,
+                            const std::function<void(const rosbag::MessageInstance&)>& on_message,
+                            const std::vector<std::pair<ros::Time, ros::Time>>& windows = {});
 
  private:
   std::filesystem::path tempDir();
@@ -75,7 +84,7 @@ class ReadableBag {
   std::string path_;          // the file bag_ reads (the reindexed copy of a damaged bag)
   std::string problem_;
   std::filesystem::path temp_dir_;
-  std::vector<std::unique_ptr<rosbag::Bag>> parts_;  // decompressInParallel()'s copies
+  std::unique_ptr<BagChunks> chunks_;  // scanBagChunks(path_), once
 };
 
 }  // namespace turntable_calibration
