@@ -15,6 +15,9 @@ find_package(yaml-cpp REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Boost REQUIRED COMPONENTS program_options)
+# The chunks of compressed bags, decompressed as rosbag does (bag_decompression.cpp): libbz2, roslz4.
+find_package(BZip2 REQUIRED)
+find_library(ROSLZ4_LIBRARY roslz4 REQUIRED)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -41,7 +44,8 @@ add_library(${PROJECT_NAME}
   src/verification_run.cpp
 )
 add_dependencies(${PROJECT_NAME} ${catkin_EXPORTED_TARGETS})
-target_link_libraries(${PROJECT_NAME} ${catkin_LIBRARIES} ${OpenCV_LIBS} yaml-cpp Ceres::ceres Threads::Threads)
+target_link_libraries(${PROJECT_NAME} ${catkin_LIBRARIES} ${OpenCV_LIBS} yaml-cpp Ceres::ceres Threads::Threads
+                      BZip2::BZip2 ${ROSLZ4_LIBRARY})
 # Where reindex_bag is installed (bag_repair.cpp looks beside the executable first). On that file
 # only: an absolute path on every file's compile line makes ccache miss them all in another checkout.
 set_source_files_properties(src/bag_repair.cpp PROPERTIES

@@ -1,9 +1,12 @@
-// Parallel reading of a bag (bag_repair.h): rosbag's chunks are independent, so each thread opens
-// its own rosbag::Bag on the file and reads one time slice of whole chunks at a time, handing each
-// message on in that thread; rosbag does every decompression (bz2, lz4), in memory, once a chunk.
+// Parallel reading of a bag (bag_repair.h): rosbag's chunks are independent, so each thread reads
+// one chunk at a time (where it is: the bag's chunk index), decompresses it in memory with the
+// library rosbag uses (libbz2, roslz4) and hands its messages on, in that thread.
 #include "turntable_calibration/bag_repair.h"
 
 #include <rosbag/view.h>
+#include <roslz4/lz4s.h>
+
+#include <bzlib.h>
 
 #include <algorithm>
 #include <atomic>
@@ -34,15 +37,10 @@ bool readU32(std::ifstream& f, std::uint32_t* v) {
   return true;
 }
 
-// One time slice of the bag: [begin, end], both inclusive (rosbag::View's convention).
+// A chunk left out: the times of its first and last message, and why.
 struct Lost {
-  ros::Time from, to;  // the messages of this span were not copied
+  ros::Time from, to;
   std::string why;
-};
-struct Slice {
-  ros::Time begin, end;
-  std::vector<Lost> lost;   // chunks that could not be read
-  size_t copied = 0;
 };
 
 std::string seconds(const ros::Time& t) {
@@ -61,7 +59,12 @@ BagChunks scanBagChunks(const std::string& path) {
   const std::uint64_t size = fs::file_size(path, ec);
   std::uint64_t pos = 13;  // after "#ROSBAG V2.0\n"
   std::vector<char> header;
-  std::map<std::uint64_t, std::uint64_t> sizes;  // chunk record position -> uncompressed bytes
+  struct ChunkRecord {
+    std::uint64_t bytes, data_pos;
+    std::uint32_t data_len;
+    std::string compression;
+  };
+  std::map<std::uint64_t, ChunkRecord> records;  // by the chunk record's position
   while (pos + 8 <= size) {
     f.seekg(static_cast<std::streamoff>(pos));
     std::uint32_t header_len = 0, data_len = 0;
@@ -103,7 +106,7 @@ BagChunks scanBagChunks(const std::string& path) {
     if (op == kOpChunk) {
       ++out.chunks;
       out.uncompressed_bytes += uncompressed;
-      sizes[pos] = uncompressed;
+      records[pos] = {uncompressed, pos + 8 + header_len, data_len, compression.empty() ? "none" : compression};
       if (!compression.empty() && compression != "none") {
         ++out.compressed;
         if (out.compression.empty() || out.compression == "none") out.compression = compression;
@@ -113,94 +116,181 @@ BagChunks scanBagChunks(const std::string& path) {
   }
   if (out.compression.empty()) out.compression = "none";
   for (auto& sp : out.spans)
-    if (const auto it = sizes.find(sp.pos); it != sizes.end()) sp.bytes = it->second;
+    if (const auto it = records.find(sp.pos); it != records.end()) {
+      sp.bytes = it->second.bytes;
+      sp.data_pos = it->second.data_pos;
+      sp.data_len = it->second.data_len;
+      sp.compression = it->second.compression;
+    }
   std::sort(out.spans.begin(), out.spans.end(), [](const auto& a, const auto& b) { return a.begin < b.begin; });
   return out;
 }
 
+namespace {
+
+// A chunk's records once decompressed, `size` bytes expected; throws std::runtime_error saying why not.
+void decompressChunk(const std::string& compression, std::vector<char>& in, std::uint32_t size,
+                     std::vector<std::uint8_t>* out) {
+  out->resize(size);
+  if (compression == "none") {
+    if (in.size() != size) throw std::runtime_error("the chunk holds " + std::to_string(in.size()) +
+                                                    " bytes, its header says " + std::to_string(size));
+    std::memcpy(out->data(), in.data(), size);
+    return;
+  }
+  if (compression == "bz2") {
+    unsigned int n = size;
+    const int rc = BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(out->data()), &n, in.data(),
+                                              static_cast<unsigned int>(in.size()), 0, 0);
+    if (rc != BZ_OK) {
+      const char* what = rc == BZ_DATA_ERROR || rc == BZ_DATA_ERROR_MAGIC ? "the compressed data are corrupt"
+                         : rc == BZ_UNEXPECTED_EOF                        ? "the compressed data end early"
+                         : rc == BZ_OUTBUFF_FULL ? "more data than the chunk header's size" : "libbz2 failed";
+      throw std::runtime_error("bz2 decompression error " + std::to_string(rc) + " (" + what + ")");
+    }
+    if (n != size) throw std::runtime_error("bz2: " + std::to_string(n) + " bytes decompressed, the chunk header says " +
+                                            std::to_string(size));
+    return;
+  }
+  if (compression == "lz4") {
+    unsigned int n = size;
+    const int rc = roslz4_buffToBuffDecompress(in.data(), static_cast<unsigned int>(in.size()),
+                                               reinterpret_cast<char*>(out->data()), &n);
+    if (rc != ROSLZ4_OK || n != size)
+      throw std::runtime_error("lz4 decompression error " + std::to_string(rc) + " (" + std::to_string(n) +
+                               " bytes of " + std::to_string(size) + ")");
+    return;
+  }
+  throw std::runtime_error("unknown chunk compression '" + compression + "'");
+}
+
+std::uint32_t u32(const std::uint8_t* p) {
+  return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
+}
+
+// The message data records of a decompressed chunk (op 0x02: conn, time; connection records in
+// it are skipped: the index's are the ones rosbag reads). Throws std::runtime_error on a damaged one.
+struct Record {
+  std::uint32_t conn;
+  ros::Time time;
+  std::uint8_t* data;
+  std::uint32_t size;
+};
+std::vector<Record> messageRecords(std::vector<std::uint8_t>& chunk) {
+  std::vector<Record> out;
+  const size_t n = chunk.size();
+  for (size_t pos = 0; pos < n;) {
+    if (pos + 4 > n) throw std::runtime_error("a record of the chunk is cut short");
+    const std::uint32_t hlen = u32(&chunk[pos]);
+    if (hlen > n - pos - 4 || n - pos - 4 - hlen < 4) throw std::runtime_error("a record header runs past the chunk");
+    const std::uint8_t* h = &chunk[pos + 4];
+    const std::uint32_t dlen = u32(h + hlen);
+    if (dlen > n - pos - 8 - hlen) throw std::runtime_error("a record's data run past the chunk");
+    int op = -1;
+    bool has_conn = false, has_time = false;
+    Record r{};
+    for (std::uint32_t i = 0; i + 4 <= hlen;) {
+      const std::uint32_t len = u32(h + i);
+      i += 4;
+      if (len > hlen - i) throw std::runtime_error("a record header field runs past its header");
+      const char* field = reinterpret_cast<const char*>(h + i);
+      const char* eq = static_cast<const char*>(std::memchr(field, '=', len));
+      if (eq) {
+        const size_t name_len = static_cast<size_t>(eq - field);
+        const std::uint8_t* value = reinterpret_cast<const std::uint8_t*>(eq + 1);
+        const std::uint32_t vlen = len - static_cast<std::uint32_t>(name_len + 1);
+        if (name_len == 2 && std::memcmp(field, "op", 2) == 0 && vlen == 1) op = *value;
+        else if (name_len == 4 && std::memcmp(field, "conn", 4) == 0 && vlen == 4) { r.conn = u32(value); has_conn = true; }
+        else if (name_len == 4 && std::memcmp(field, "time", 4) == 0 && vlen == 8) {
+          r.time = ros::Time(u32(value), u32(value + 4));
+          has_time = true;
+        }
+      }
+      i += len;
+    }
+    if (op == 0x02) {
+      if (!has_conn || !has_time) throw std::runtime_error("a message record without its connection or time");
+      r.data = &chunk[pos + 8 + hlen];
+      r.size = dlen;
+      out.push_back(r);
+    }
+    pos += 8 + std::uint64_t(hlen) + dlen;
+  }
+  return out;
+}
+
+}  // namespace
+
 ReadableBag::ReadReport ReadableBag::readInParallel(
-    int threads, const std::vector<std::string>& topics,
-    const std::function<void(const rosbag::MessageInstance&)>& on_message,
+    int threads, const std::vector<std::string>& topics, const std::function<void(const BagMessage&)>& on_message,
     const std::vector<std::pair<ros::Time, ros::Time>>& windows) {
   if (!chunks_) chunks_ = std::make_unique<BagChunks>(scanBagChunks(path_));
   const BagChunks& chunks = *chunks_;
   threads = std::max(1, threads);
-  // The slices: the windows asked for, else one per chunk of the index (each ends where a chunk
-  // ends, so that, chunks not overlapping in time, no chunk is decompressed twice; each message
-  // belongs to the one slice its time falls in, whatever the chunks).
-  std::vector<Slice> slices;
-  if (!windows.empty()) {
-    for (const auto& [from, to] : windows) slices.push_back({from, to});
-  } else {
-    ros::Time begin = ros::TIME_MIN;
-    for (size_t i = 0; i + 1 < chunks.spans.size(); ++i) {
-      const ros::Time end = chunks.spans[i].end;
-      if (end < begin) continue;
-      slices.push_back({begin, end});
-      begin = end + ros::Duration(0, 1);
-    }
-    slices.push_back({begin, ros::TIME_MAX});
+  // The connections the index names (rosbag reads them), those of `topics` wanted.
+  std::map<std::uint32_t, const rosbag::ConnectionInfo*> connections;
+  {
+    rosbag::View all(*bag_);
+    for (const rosbag::ConnectionInfo* c : all.getConnections())
+      if (topics.empty() || std::find(topics.begin(), topics.end(), c->topic) != topics.end()) connections[c->id] = c;
   }
+  auto in_windows = [&](const ros::Time& from, const ros::Time& to) {
+    if (windows.empty()) return true;
+    for (const auto& [a, b] : windows)
+      if (a <= to && from <= b) return true;
+    return false;
+  };
+  // The chunks to read, in file order.
+  std::vector<const BagChunks::Span*> todo;
+  for (const auto& sp : chunks.spans)
+    if (sp.data_len > 0 && in_windows(sp.begin, sp.end)) todo.push_back(&sp);
+  std::sort(todo.begin(), todo.end(), [](const auto* a, const auto* b) { return a->pos < b->pos; });
 
   const auto t0 = std::chrono::steady_clock::now();
   std::atomic<size_t> next{0}, handed{0};
   std::atomic<bool> stop{false};
-  std::mutex error_mutex;
+  std::mutex mutex;
   std::exception_ptr callback_error;
+  std::vector<Lost> lost;
   auto work = [&]() {
-    rosbag::Bag in;
-    std::string open_error;
-    try {
-      in.open(path_, rosbag::bagmode::Read);
-    } catch (const std::exception& e) {
-      open_error = e.what();
-    }
-    for (size_t k; !stop && (k = next++) < slices.size();) {
-      Slice& s = slices[k];
-      if (!open_error.empty()) {
-        s.lost.push_back({s.begin, s.end, open_error});
+    std::ifstream f(path_, std::ios::binary);
+    std::vector<char> raw;
+    std::vector<std::uint8_t> chunk;
+    for (size_t k; !stop && (k = next++) < todo.size();) {
+      const BagChunks::Span& sp = *todo[k];
+      std::vector<Record> records;
+      try {
+        if (!f) throw std::runtime_error("cannot open " + path_);
+        raw.resize(sp.data_len);
+        f.seekg(static_cast<std::streamoff>(sp.data_pos));
+        if (!f.read(raw.data(), sp.data_len)) throw std::runtime_error("the chunk cannot be read from the file");
+        decompressChunk(sp.compression, raw, static_cast<std::uint32_t>(sp.bytes), &chunk);
+        records = messageRecords(chunk);
+      } catch (const std::exception& e) {
+        f.clear();
+        std::lock_guard<std::mutex> lock(mutex);
+        lost.push_back({sp.begin, sp.end, e.what()});
         continue;
       }
-      // A chunk that cannot be read is skipped: the read goes on after the end of its span.
-      ros::Time from = s.begin;
-      while (!stop) {
-        bool skipped = false;
-        std::unique_ptr<rosbag::View> v;
-        if (topics.empty()) v = std::make_unique<rosbag::View>(in, from, s.end);
-        else v = std::make_unique<rosbag::View>(in, rosbag::TopicQuery(topics), from, s.end);
-        for (const auto& m : *v) {
-          if (stop) break;
-          try {
-            (void)m.size();  // reads (decompresses) its chunk: on_message reads it from memory
-          } catch (const std::exception& e) {
-            ros::Time skip_to = s.end;
-            for (const auto& sp : chunks.spans)
-              if (sp.begin <= m.getTime() && m.getTime() <= sp.end) {
-                skip_to = std::min(s.end, sp.end);
-                break;
-              }
-            s.lost.push_back({m.getTime(), skip_to, e.what()});
-            from = skip_to + ros::Duration(0, 1);
-            skipped = skip_to < s.end;
-            break;
-          }
-          try {
-            on_message(m);
-          } catch (...) {
-            std::lock_guard<std::mutex> lock(error_mutex);
-            if (!callback_error) callback_error = std::current_exception();
-            stop = true;
-            break;
-          }
-          ++s.copied;
-          ++handed;
+      for (size_t i = 0; i < records.size() && !stop; ++i) {
+        const Record& r = records[i];
+        const auto c = connections.find(r.conn);
+        if (c == connections.end()) continue;  // a topic not asked for
+        if (!windows.empty() && !in_windows(r.time, r.time)) continue;
+        try {
+          on_message(BagMessage(*c->second, r.time, r.data, r.size, k, i));
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (!callback_error) callback_error = std::current_exception();
+          stop = true;
+          break;
         }
-        if (!skipped) break;
+        ++handed;
       }
     }
   };
   std::vector<std::thread> pool;
-  const int n_threads = std::min<int>(threads, static_cast<int>(slices.size()));
+  const int n_threads = std::max(1, std::min<int>(threads, static_cast<int>(todo.size())));
   for (int t = 1; t < n_threads; ++t) pool.emplace_back(work);
   work();  // this thread reads too
   for (auto& t : pool) t.join();
@@ -210,10 +300,9 @@ ReadableBag::ReadReport ReadableBag::readInParallel(
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   r.messages = handed;
   r.threads = n_threads;
-  for (const Slice& s : slices)
-    for (const Lost& l : s.lost)
-      r.lost += "; " + seconds(l.from) + " to " + (l.to == ros::TIME_MAX ? std::string("the end") : seconds(l.to)) +
-                " s (bag time): " + l.why;
+  std::sort(lost.begin(), lost.end(), [](const Lost& a, const Lost& b) { return a.from < b.from; });
+  for (const Lost& l : lost)
+    r.lost += "; " + seconds(l.from) + " to " + seconds(l.to) + " s (bag time): " + l.why;
   if (chunks.compressed > 0) {
     char msg[200];
     std::snprintf(msg, sizeof(msg), "%d %s-compressed chunks (%llu MB uncompressed): %zu messages decompressed over %d "

@@ -141,7 +141,7 @@ std::unique_ptr<rosbag::View> viewOf(ReadableBag& b, const std::vector<std::stri
 struct SmallMessage {
   enum Kind { kJoint, kPredicted, kCaptureLog, kCameraInfo } kind;
   ros::Time time;          // bag time
-  size_t order = 0;        // ties broken by the order of the slice that read it
+  size_t chunk = 0, index = 0;  // ties broken by the bag's order
   sensor_msgs::JointState::ConstPtr joint;
   std::string predicted;
   std::optional<CaptureEntry> entry;
@@ -348,7 +348,7 @@ int run(const Args& args) {
     std::vector<DeferredImage> deferred;
     // An image read: counted, its clock sample taken; a free-running camera's deferred, a
     // duplicate skipped, else queued for detection (submit blocks while the queue is full).
-    auto onImage = [&](const rosbag::MessageInstance& m, int c, bool second_read) {
+    auto onImage = [&](const BagMessage& m, int c, bool second_read) {
       DecodedImage decoded = decodeMessageImage(m);  // the adapter the node uses too
       double stamp = decoded.stamp;
       if (stamp == 0.0) stamp = m.getTime().toSec();
@@ -386,7 +386,7 @@ int run(const Args& args) {
       for (auto& d : pool.takeResults()) session.addDetection(d);
       bar.update(read, std::to_string(pool.processed()) + " detected");
     };
-    auto onMessage = [&](const rosbag::MessageInstance& m) {
+    auto onMessage = [&](const BagMessage& m) {
       const std::string& topic = m.getTopic();
       if (const auto it = image_topic.find(topic); it != image_topic.end()) return onImage(m, it->second, false);
       SmallMessage s;
@@ -409,8 +409,9 @@ int run(const Args& args) {
       } else {
         return;
       }
+      s.chunk = m.chunk();
+      s.index = m.index();
       std::lock_guard<std::mutex> lock(mutex);
-      s.order = small.size();
       small.push_back(std::move(s));
     };
     auto applySmall = [&](const SmallMessage& s) {
@@ -455,8 +456,9 @@ int run(const Args& args) {
       if (!r.lost.empty())
         read_notes.push_back("WARNING: " + args.bags[i] +
                              ": chunks that cannot be decompressed were left out, the rest is used; lost" + r.lost);
-      std::stable_sort(small.begin(), small.end(),
-                       [](const SmallMessage& x, const SmallMessage& y) { return x.time < y.time; });
+      std::sort(small.begin(), small.end(), [](const SmallMessage& x, const SmallMessage& y) {
+        return x.time != y.time ? x.time < y.time : x.chunk != y.chunk ? x.chunk < y.chunk : x.index < y.index;
+      });
       for (const auto& s : small) applySmall(s);
       // The free-running cameras' frames the capture log names, read again (their chunks only).
       std::vector<std::pair<ros::Time, ros::Time>> windows;
@@ -474,7 +476,7 @@ int run(const Args& args) {
         windows.erase(std::unique(windows.begin(), windows.end()), windows.end());
         std::sort(free_topics.begin(), free_topics.end());
         free_topics.erase(std::unique(free_topics.begin(), free_topics.end()), free_topics.end());
-        b->readInParallel(read_threads, free_topics, [&](const rosbag::MessageInstance& m) {
+        b->readInParallel(read_threads, free_topics, [&](const BagMessage& m) {
           onImage(m, image_topic.at(m.getTopic()), true);
         }, windows);
       }
