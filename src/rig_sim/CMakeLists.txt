@@ -45,6 +45,10 @@ configure_file(build_paths/build_paths.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/build_
 add_library(rig_sim_build_paths STATIC ${CMAKE_CURRENT_BINARY_DIR}/build_paths.cpp)
 target_include_directories(rig_sim_build_paths PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/build_paths)
 target_link_libraries(render_benchmark rig_sim_build_paths)
+#   rosrun rig_sim board_render_benchmark [--frames N] [--png DIR]: one frame per board type, A0 size
+add_executable(board_render_benchmark bench/board_render_benchmark.cpp)
+target_link_libraries(board_render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
+                      rig_sim_build_paths)
 
 # Camera-to-camera accuracy against the number of board placements (issue 10):
 #   rosrun rig_sim placements_benchmark [sim_world.yaml] [--seeds N] [--noise PX] [--grid OxI]
@@ -97,7 +101,7 @@ install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS render_benchmark placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS render_benchmark board_render_benchmark placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # The sim world files (they stay in config/ at the repository root), for the tools' defaults and
 # for other packages' tools (share/rig_sim/config/).

@@ -219,13 +219,54 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     }
   }
 
-  // Value of each code: a small table per standing board.
+  // Value of each code: a small table per standing board; and per board the summed-area table
+  // of its black cells (margin and cells: rx, ry in [-1, n]), for the uniformity test below.
   const std::size_t lut_size = views.size() * kBoardStride;
   if (lut_.size() != lut_size) {
     lut_.resize(lut_size);
     for (std::size_t c = 0; c < lut_size; ++c) lut_[c] = regionValue(static_cast<int>(c));
+    black_sat_.assign(views.size(), {});
+    for (std::size_t b = 0; b < views.size(); ++b) {
+      const int w = views[b].ax.n + 2, h = views[b].ay.n + 2;  // cells -1 .. n per axis
+      std::vector<int>& sat = black_sat_[b];
+      sat.assign(static_cast<std::size_t>(w + 1) * (h + 1), 0);
+      for (int i = 0; i < w; ++i)
+        for (int j = 0; j < h; ++j) {
+          const int black = lut_[b * kBoardStride + (i - 1 + kAxisOffset) * kAxisStride + (j - 1 + kAxisOffset)] == 0.0f;
+          sat[(i + 1) * (h + 1) + j + 1] =
+              black + sat[i * (h + 1) + j + 1] + sat[(i + 1) * (h + 1) + j] - sat[i * (h + 1) + j];
+        }
+    }
   }
   const std::vector<float>& lut = lut_;
+  // A pixel lies wholly in one colour when its four corner rays hit the same region (regions are
+  // convex), or, on one board, when every cell of the box of cells its corners fall in has one
+  // colour: the board coordinates over the pixel interpolate its corners' (below), so they stay
+  // within that box. (A marker board's print is a grid of cells, most of them beside cells of
+  // their own colour: without the second case every pixel on a cell line was supersampled.)
+  // Returns whether the pixel is uniform, and then its value.
+  auto uniform = [&](std::size_t i00, std::size_t i10, std::size_t i01, std::size_t i11, float* value) {
+    const int c00 = codes[i00], c10 = codes[i10], c01 = codes[i01], c11 = codes[i11];
+    if (c00 == c10 && c00 == c01 && c00 == c11) {
+      *value = c00 == kMissed ? background : lut[c00];
+      return true;
+    }
+    if (c00 == kMissed || c10 == kMissed || c01 == kMissed || c11 == kMissed) return false;
+    const int b = c00 / kBoardStride;
+    if (c10 / kBoardStride != b || c01 / kBoardStride != b || c11 / kBoardStride != b) return false;
+    const int r00 = c00 % kBoardStride, r10 = c10 % kBoardStride, r01 = c01 % kBoardStride, r11 = c11 % kBoardStride;
+    const int x00 = r00 / kAxisStride, x10 = r10 / kAxisStride, x01 = r01 / kAxisStride, x11 = r11 / kAxisStride;
+    const int y00 = r00 % kAxisStride, y10 = r10 % kAxisStride, y01 = r01 % kAxisStride, y11 = r11 % kAxisStride;
+    // Cell indices + 1 (codes hold rx + kAxisOffset, rx >= -1 on a board): 0 .. n + 1.
+    const int xa = std::min({x00, x10, x01, x11}) - (kAxisOffset - 1), xb = std::max({x00, x10, x01, x11}) - (kAxisOffset - 1);
+    const int ya = std::min({y00, y10, y01, y11}) - (kAxisOffset - 1), yb = std::max({y00, y10, y01, y11}) - (kAxisOffset - 1);
+    const std::vector<int>& sat = black_sat_[b];
+    const int h1 = views[b].ay.n + 3;
+    const int black = sat[(xb + 1) * h1 + yb + 1] - sat[xa * h1 + yb + 1] - sat[(xb + 1) * h1 + ya] + sat[xa * h1 + ya];
+    if (black != 0 && black != (xb - xa + 1) * (yb - ya + 1)) return false;
+    *value = black == 0 ? 1.0f : 0.0f;
+    return true;
+  };
 
   // Pass 2: uniform pixels take their region's value; pixels that straddle an edge are
   // supersampled. When the four corners are on the same board, its board coordinates are
@@ -239,7 +280,9 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
   // is left of the quantisation varies from bin to bin instead of moving a whole edge).
   const int S = camera_.image.supersampling;
   // The pixels [x0, x1) x [y0, y1) at F bins per side into out ((y1 - y0)·F x (x1 - x0)·F).
-  auto fill = [&](int x0, int y0, int x1, int y1, int F, cv::Mat& out) {
+  // supersample false: the pixels that straddle an edge are left unset (all of them lie in tiles
+  // that the blur renders again).
+  auto fill = [&](int x0, int y0, int x1, int y1, int F, cv::Mat& out, bool supersample) {
     const int Sb = F == 1 ? S : std::max(2, (S + F - 1) / F);
     const int Nb = F == 1 ? S * S : Sb * Sb;
     int g = static_cast<int>(std::lround(Nb / 1.6180339887498949));  // lattice generator, coprime with Nb
@@ -273,15 +316,16 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
       for (int x = x0; x < x1; ++x) {
         const std::size_t i00 = top + x, i10 = i00 + 1, i01 = bottom + x, i11 = i01 + 1;
-        const int c00 = codes[i00];
-        if (c00 == codes[i10] && c00 == codes[i01] && c00 == codes[i11]) {
-          const float v = c00 == kMissed ? background : lut[c00];
+        float v;
+        if (uniform(i00, i10, i01, i11, &v)) {
           for (int bj = 0; bj < F; ++bj) {
             float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
             for (int bi = 0; bi < F; ++bi) row[bi] = v;
           }
           continue;
         }
+        if (!supersample) continue;  // a pixel of a tile the blur renders again
+        const int c00 = codes[i00];
         const int b00 = c00 / kBoardStride;
         const bool rays = c00 == kMissed || codes[i10] == kMissed || codes[i01] == kMissed ||
                           codes[i11] == kMissed || codes[i10] / kBoardStride != b00 ||
@@ -294,6 +338,8 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
         const double e01 = rays ? ray_y_[i01] : bys[i01], e11 = rays ? ray_y_[i11] : bys[i11];
         const AxisRegions* ax = rays ? nullptr : &views[b00].ax;
         const AxisRegions* ay = rays ? nullptr : &views[b00].ay;
+        const float* board_lut = rays ? nullptr : lut.data() + static_cast<std::size_t>(b00) * kBoardStride +
+                                                      kAxisOffset * kAxisStride + kAxisOffset;
         for (int bj = 0; bj < F; ++bj) {
           float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
           for (int bi = 0; bi < F; ++bi) {
@@ -303,7 +349,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
               const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
               const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
               const double u = xl + fx * (xr - xl), v = yl + fx * (yr - yl);
-              sum += rays ? sampleRay(u, v) : regionValue(b00, (*ax)(u), (*ay)(v));
+              sum += rays ? sampleRay(u, v) : board_lut[(*ax)(u) * kAxisStride + (*ay)(v)];
             }
             row[bi] = sum * inv_samples;
           }
@@ -313,7 +359,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
   };
 
   cv::Mat out;
-  fill(0, 0, width_, height_, 1, out);
+  fill(0, 0, width_, height_, 1, out, !(blur_sigma > 0.0));
   if (!(blur_sigma > 0.0)) return out;
   // The blur: the optics blur the light before the pixels integrate it. Where a tile and the
   // blur's reach around it hold no edge, the blurred light is the tile's one value; elsewhere
@@ -332,8 +378,8 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
     uchar* e = edge.ptr<uchar>(y);
     for (int x = 0; x < width_; ++x) {
-      const int c = codes[top + x];
-      e[x] = !(c == codes[top + x + 1] && c == codes[bottom + x] && c == codes[bottom + x + 1]);
+      float v;
+      e[x] = !uniform(top + x, top + x + 1, bottom + x, bottom + x + 1, &v);
     }
   }
   cv::Mat integral;
@@ -347,7 +393,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       const int edges = integral.at<int>(py1, px1) - integral.at<int>(py0, px1) - integral.at<int>(py1, px0) +
                         integral.at<int>(py0, px0);
       if (edges == 0) continue;  // uniform: the blur of one value is that value
-      fill(px0, py0, px1, py1, F, sub);
+      fill(px0, py0, px1, py1, F, sub, true);
       cv::GaussianBlur(sub, sub, cv::Size(k, k), sf, sf, cv::BORDER_REPLICATE);  // the image's own border
       cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
       down(cv::Rect(tx - px0, ty - py0, tx1 - tx, ty1 - ty)).copyTo(blurred(cv::Rect(tx, ty, tx1 - tx, ty1 - ty)));

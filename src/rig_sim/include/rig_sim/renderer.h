@@ -80,6 +80,7 @@ class Renderer {
   // reallocating 40 MB per frame. A Renderer is therefore not thread-safe: one per thread.
   mutable std::vector<int> codes_;
   mutable std::vector<float> bxs_, bys_, lut_;
+  mutable std::vector<std::vector<int>> black_sat_;  // per up board: summed-area table of its black cells
   mutable std::vector<turntable_calibration::BoardPattern> patterns_;  // per placement of the world
 };
 
