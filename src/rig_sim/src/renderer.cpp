@@ -87,12 +87,23 @@ struct AxisRegions {
   double lo, hi, inv_square, margin;
   int n;  // cells along the axis
   const std::vector<double>* edges = nullptr;  // non-uniform cells (n + 1 edges), or uniform squares
+  const double* index_lo = nullptr;            // with edges: their AxisIndex (lo, inv_width, start)
+  double index_inv_width = 0.0;
+  const std::vector<int>* index_start = nullptr;
   int operator()(double v) const {
     if (v < lo) return v < lo - margin ? -2 : -1;
     if (v >= hi) return v >= hi + margin ? n + 1 : n;
     if (edges) {
-      const int i = static_cast<int>(std::upper_bound(edges->begin(), edges->end(), v) - edges->begin()) - 1;
-      return std::clamp(i, 0, n - 1);
+      // The last edge at or before v (the cell of v): from its bucket's first cell, exact
+      // whatever the rounding of the bucket (edges strictly increasing, lo <= v < hi).
+      const std::vector<int>& start = *index_start;
+      const long j = std::clamp(static_cast<long>((v - *index_lo) * index_inv_width), 0L,
+                                static_cast<long>(start.size()) - 1);
+      const double* e = edges->data();
+      int i = start[j];
+      while (i > 0 && v < e[i]) --i;
+      while (i + 1 < n && v >= e[i + 1]) ++i;
+      return i;
     }
     const int i = static_cast<int>((v - lo) * inv_square);  // v >= lo: truncation is floor
     return i < n ? i : n - 1;
@@ -140,8 +151,35 @@ void Renderer::setUpPlacements(const std::vector<std::string>& names) {
 
 const turntable_calibration::BoardPattern& Renderer::pattern(int placement) const {
   if (patterns_.empty())
-    for (const auto& p : world_.placements()) patterns_.emplace_back(p.board.core());
+    for (const auto& p : world_.placements()) {
+      patterns_.emplace_back(p.board.core());
+      for (const std::vector<double>* edges : {&patterns_.back().edgesX(), &patterns_.back().edgesY()}) {
+        // Buckets of a quarter of the narrowest cell: a coordinate's cell is its bucket's first
+        // cell or the next.
+        AxisIndex ix;
+        const std::vector<double>& e = *edges;
+        double narrowest = e.back() - e.front();
+        for (std::size_t i = 0; i + 1 < e.size(); ++i) narrowest = std::min(narrowest, e[i + 1] - e[i]);
+        const std::size_t buckets = std::clamp<std::size_t>(
+            static_cast<std::size_t>(std::ceil(4.0 * (e.back() - e.front()) / std::max(narrowest, 1e-9))), 1, 1u << 20);
+        ix.lo = e.front();
+        ix.inv_width = static_cast<double>(buckets) / (e.back() - e.front());
+        ix.start.resize(buckets);
+        std::size_t c = 0;
+        for (std::size_t j = 0; j < buckets; ++j) {
+          const double at = ix.lo + static_cast<double>(j) / ix.inv_width;
+          while (c + 2 < e.size() && e[c + 1] <= at) ++c;
+          ix.start[j] = static_cast<int>(c);
+        }
+        axis_index_.push_back(std::move(ix));
+      }
+    }
   return patterns_.at(placement);
+}
+
+const Renderer::AxisIndex& Renderer::axisIndex(int placement, int axis) const {
+  pattern(placement);
+  return axis_index_.at(2 * static_cast<std::size_t>(placement) + axis);
 }
 
 float Renderer::regionValue(int code) const {
@@ -184,9 +222,12 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       const int nx = static_cast<int>(pat.edgesX().size()) - 1, ny = static_cast<int>(pat.edgesY().size()) - 1;
       if (nx + 4 > kAxisStride || ny + 4 > kAxisStride)
         throw std::invalid_argument("renderer: " + b.describe() + " has too many print cells to render");
+      const AxisIndex &ix = axisIndex(p, 0), &iy = axisIndex(p, 1);
       views.push_back({PlaneIntersector(world_.T_camera_board(camera_, outer, inner, p).inverse()),
-                       AxisRegions{pat.edgesX().front(), pat.edgesX().back(), 0.0, b.margin, nx, &pat.edgesX()},
-                       AxisRegions{pat.edgesY().front(), pat.edgesY().back(), 0.0, b.margin, ny, &pat.edgesY()}});
+                       AxisRegions{pat.edgesX().front(), pat.edgesX().back(), 0.0, b.margin, nx, &pat.edgesX(),
+                                   &ix.lo, ix.inv_width, &ix.start},
+                       AxisRegions{pat.edgesY().front(), pat.edgesY().back(), 0.0, b.margin, ny, &pat.edgesY(),
+                                   &iy.lo, iy.inv_width, &iy.start}});
     }
   }
   const float background = static_cast<float>(camera_.image.background_level);
@@ -289,14 +330,18 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     while (std::gcd(g, Nb) != 1) ++g;
     const float inv_samples = 1.0f / static_cast<float>(Nb);
     out.create((y1 - y0) * F, (x1 - x0) * F, CV_32F);
-    // The samples of bin (bi, bj) of pixel (x, y): fractions (fx, fy) of the pixel.
-    auto samplePositions = [&](int x, int y, int bi, int bj, std::vector<std::pair<double, double>>* pos) {
-      pos->clear();
-      if (F == 1) {
-        for (int j = 0; j < S; ++j)
-          for (int i = 0; i < S; ++i) pos->emplace_back((i + 0.5) / S, (j + 0.5) / S);
-        return;
-      }
+    // The samples of bin (bi, bj) of pixel (x, y): fractions (fx, fy) of the pixel. F = 1: the
+    // S x S grid; F > 1: the lattice (base) shifted by the bin's hash, wrapped into the bin.
+    std::vector<std::pair<double, double>> base, pos;
+    if (F == 1) {
+      for (int j = 0; j < S; ++j)
+        for (int i = 0; i < S; ++i) base.emplace_back((i + 0.5) / S, (j + 0.5) / S);
+    } else {
+      for (int i = 0; i < Nb; ++i) base.emplace_back((i + 0.5) / Nb, ((static_cast<long>(i) * g) % Nb + 0.5) / Nb);
+    }
+    pos.resize(base.size());
+    auto samplePositions = [&](int x, int y, int bi, int bj) -> const std::vector<std::pair<double, double>>& {
+      if (F == 1) return base;
       std::uint64_t h = (static_cast<std::uint64_t>(y * F + bj) << 32) ^ static_cast<std::uint64_t>(x * F + bi);
       h += 0x9e3779b97f4a7c15ULL;  // splitmix64
       h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -304,14 +349,13 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       h ^= h >> 31;
       const double sx = static_cast<double>(h & 0xffffffffULL) / 4294967296.0, sy = static_cast<double>(h >> 32) / 4294967296.0;
       for (int i = 0; i < Nb; ++i) {
-        double ux = (i + 0.5) / Nb + sx, uy = ((static_cast<long>(i) * g) % Nb + 0.5) / Nb + sy;
-        ux -= std::floor(ux);
-        uy -= std::floor(uy);
-        pos->emplace_back((bi + ux) / F, (bj + uy) / F);
+        double ux = base[i].first + sx, uy = base[i].second + sy;  // in (0, 2)
+        if (ux >= 1.0) ux -= 1.0;
+        if (uy >= 1.0) uy -= 1.0;
+        pos[i] = {(bi + ux) / F, (bj + uy) / F};
       }
+      return pos;
     };
-    std::vector<std::pair<double, double>> pos;
-    pos.reserve(static_cast<std::size_t>(std::max(Nb, S * S)));
     for (int y = y0; y < y1; ++y) {
       const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
       for (int x = x0; x < x1; ++x) {
@@ -343,9 +387,8 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
         for (int bj = 0; bj < F; ++bj) {
           float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
           for (int bi = 0; bi < F; ++bi) {
-            samplePositions(x, y, bi, bj, &pos);
             float sum = 0.0f;
-            for (const auto& [fx, fy] : pos) {
+            for (const auto& [fx, fy] : samplePositions(x, y, bi, bj)) {
               const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
               const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
               const double u = xl + fx * (xr - xl), v = yl + fx * (yr - yl);

@@ -62,12 +62,19 @@ class Renderer {
   static constexpr int kBlurSubpixels = 3;
 
  private:
+  // A uniform grid over the cells of a print's axis (edges e): bucket j, from lo + j / inv_width,
+  // starts in cell start[j]; the cell of a coordinate is then found in a step or two.
+  struct AxisIndex {
+    double lo = 0.0, inv_width = 0.0;
+    std::vector<int> start;
+  };
   // The irradiance per pixel, blurred by a Gaussian of blur_sigma px before the pixels' area
   // integration (0: none, renderIrradiance()).
   cv::Mat irradiance(double outer, double inner, double blur_sigma) const;
   float regionValue(int code) const;
   float regionValue(int board, int rx, int ry) const;  // board: index into the up placements
   const turntable_calibration::BoardPattern& pattern(int placement) const;  // its print, built once
+  const AxisIndex& axisIndex(int placement, int axis) const;  // axis 0: x, 1: y (of pattern())
 
   SimWorld world_;
   CameraSpec camera_;
@@ -82,6 +89,7 @@ class Renderer {
   mutable std::vector<float> bxs_, bys_, lut_;
   mutable std::vector<std::vector<int>> black_sat_;  // per up board: summed-area table of its black cells
   mutable std::vector<turntable_calibration::BoardPattern> patterns_;  // per placement of the world
+  mutable std::vector<AxisIndex> axis_index_;  // per placement of the world: x, then y
 };
 
 }  // namespace rig_sim
