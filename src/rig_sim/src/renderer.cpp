@@ -427,20 +427,42 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
   }
   cv::Mat integral;
   cv::integral(edge, integral, CV_32S);
-  cv::Mat blurred = out.clone(), sub, down;
-  for (int ty = 0; ty < height_; ty += kTile)
-    for (int tx = 0; tx < width_; tx += kTile) {
-      const int tx1 = std::min(width_, tx + kTile), ty1 = std::min(height_, ty + kTile);
-      const int px0 = std::max(0, tx - reach), py0 = std::max(0, ty - reach);
-      const int px1 = std::min(width_, tx1 + reach), py1 = std::min(height_, ty1 + reach);
+  // Per row of tiles: the bins of the band the row's edge tiles reach, filled once; each run of
+  // consecutive edge tiles blurred as one window of it (no bin filled or blurred twice along a
+  // row). The window's border lies `reach` px beyond its tiles, farther than the kernel's radius,
+  // so a tile's values do not depend on where its window ends (BORDER_ISOLATED: the window's own
+  // border, replicated, as before at the image's).
+  cv::Mat blurred = out.clone(), band, sub, down;
+  const int n_tx = (width_ + kTile - 1) / kTile;
+  std::vector<char> busy(static_cast<std::size_t>(n_tx));
+  for (int ty = 0; ty < height_; ty += kTile) {
+    const int ty1 = std::min(height_, ty + kTile);
+    const int py0 = std::max(0, ty - reach), py1 = std::min(height_, ty1 + reach);
+    int first = n_tx, last = -1;
+    for (int t = 0; t < n_tx; ++t) {
+      const int tx = t * kTile, tx1 = std::min(width_, tx + kTile);
+      const int px0 = std::max(0, tx - reach), px1 = std::min(width_, tx1 + reach);
       const int edges = integral.at<int>(py1, px1) - integral.at<int>(py0, px1) - integral.at<int>(py1, px0) +
                         integral.at<int>(py0, px0);
-      if (edges == 0) continue;  // uniform: the blur of one value is that value
-      fill(px0, py0, px1, py1, F, sub, true);
-      cv::GaussianBlur(sub, sub, cv::Size(k, k), sf, sf, cv::BORDER_REPLICATE);  // the image's own border
-      cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
-      down(cv::Rect(tx - px0, ty - py0, tx1 - tx, ty1 - ty)).copyTo(blurred(cv::Rect(tx, ty, tx1 - tx, ty1 - ty)));
+      busy[t] = edges != 0;  // else uniform: the blur of one value is that value
+      if (busy[t]) { first = std::min(first, t); last = t; }
     }
+    if (last < 0) continue;
+    const int bx0 = std::max(0, first * kTile - reach), bx1 = std::min(width_, std::min(width_, (last + 1) * kTile) + reach);
+    fill(bx0, py0, bx1, py1, F, band, true);
+    for (int t = first; t <= last;) {
+      if (!busy[t]) { ++t; continue; }
+      int t1 = t;
+      while (t1 <= last && busy[t1]) ++t1;
+      const int rx0 = t * kTile, rx1 = std::min(width_, t1 * kTile);
+      const int px0 = std::max(0, rx0 - reach), px1 = std::min(width_, rx1 + reach);
+      cv::GaussianBlur(band(cv::Rect((px0 - bx0) * F, 0, (px1 - px0) * F, (py1 - py0) * F)), sub, cv::Size(k, k), sf, sf,
+                       cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+      cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
+      down(cv::Rect(rx0 - px0, ty - py0, rx1 - rx0, ty1 - ty)).copyTo(blurred(cv::Rect(rx0, ty, rx1 - rx0, ty1 - ty)));
+      t = t1;
+    }
+  }
   return blurred;
 }
 
