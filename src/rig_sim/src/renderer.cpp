@@ -286,6 +286,16 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
   // within that box. (A marker board's print is a grid of cells, most of them beside cells of
   // their own colour: without the second case every pixel on a cell line was supersampled.)
   // Returns whether the pixel is uniform, and then its value.
+  // The cells [xa, xb] x [ya, yb] (-1 .. n: margin and print) of board b all of one colour?
+  auto boxIsUniform = [&](int b, int xa, int xb, int ya, int yb, float* value) {
+    const std::vector<int>& sat = black_sat_[b];
+    const int h1 = views[b].ay.n + 3;
+    ++xa, ++xb, ++ya, ++yb;
+    const int black = sat[(xb + 1) * h1 + yb + 1] - sat[xa * h1 + yb + 1] - sat[(xb + 1) * h1 + ya] + sat[xa * h1 + ya];
+    if (black != 0 && black != (xb - xa + 1) * (yb - ya + 1)) return false;
+    *value = black == 0 ? 1.0f : 0.0f;
+    return true;
+  };
   auto uniform = [&](std::size_t i00, std::size_t i10, std::size_t i01, std::size_t i11, float* value) {
     const int c00 = codes[i00], c10 = codes[i10], c01 = codes[i01], c11 = codes[i11];
     if (c00 == c10 && c00 == c01 && c00 == c11) {
@@ -301,12 +311,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     // Cell indices + 1 (codes hold rx + kAxisOffset, rx >= -1 on a board): 0 .. n + 1.
     const int xa = std::min({x00, x10, x01, x11}) - (kAxisOffset - 1), xb = std::max({x00, x10, x01, x11}) - (kAxisOffset - 1);
     const int ya = std::min({y00, y10, y01, y11}) - (kAxisOffset - 1), yb = std::max({y00, y10, y01, y11}) - (kAxisOffset - 1);
-    const std::vector<int>& sat = black_sat_[b];
-    const int h1 = views[b].ay.n + 3;
-    const int black = sat[(xb + 1) * h1 + yb + 1] - sat[xa * h1 + yb + 1] - sat[(xb + 1) * h1 + ya] + sat[xa * h1 + ya];
-    if (black != 0 && black != (xb - xa + 1) * (yb - ya + 1)) return false;
-    *value = black == 0 ? 1.0f : 0.0f;
-    return true;
+    return boxIsUniform(b, xa - 1, xb - 1, ya - 1, yb - 1, value);
   };
 
   // Pass 2: uniform pixels take their region's value; pixels that straddle an edge are
@@ -340,6 +345,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       for (int i = 0; i < Nb; ++i) base.emplace_back((i + 0.5) / Nb, ((static_cast<long>(i) * g) % Nb + 0.5) / Nb);
     }
     pos.resize(base.size());
+    std::vector<int> corner_cx(static_cast<std::size_t>((F + 1) * (F + 1))), corner_cy(corner_cx.size());
     auto samplePositions = [&](int x, int y, int bi, int bj) -> const std::vector<std::pair<double, double>>& {
       if (F == 1) return base;
       std::uint64_t h = (static_cast<std::uint64_t>(y * F + bj) << 32) ^ static_cast<std::uint64_t>(x * F + bi);
@@ -384,9 +390,35 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
         const AxisRegions* ay = rays ? nullptr : &views[b00].ay;
         const float* board_lut = rays ? nullptr : lut.data() + static_cast<std::size_t>(b00) * kBoardStride +
                                                       kAxisOffset * kAxisStride + kAxisOffset;
+        // On one board, at F > 1: the cells of the bins' corners (board coordinates interpolated as
+        // for the samples); a bin whose box of corner cells has one colour takes it (its samples
+        // lie in that box), the others are sampled.
+        const bool bin_boxes = !rays && F > 1;
+        if (bin_boxes) {
+          for (int q = 0; q <= F; ++q)
+            for (int p = 0; p <= F; ++p) {
+              const double fx = static_cast<double>(p) / F, fy = static_cast<double>(q) / F;
+              const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
+              const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
+              corner_cx[q * (F + 1) + p] = (*ax)(xl + fx * (xr - xl));
+              corner_cy[q * (F + 1) + p] = (*ay)(yl + fx * (yr - yl));
+            }
+        }
         for (int bj = 0; bj < F; ++bj) {
           float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
           for (int bi = 0; bi < F; ++bi) {
+            if (bin_boxes) {
+              const int k00 = bj * (F + 1) + bi, k10 = k00 + 1, k01 = k00 + F + 1, k11 = k01 + 1;
+              const int xa = std::min({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
+              const int xb = std::max({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
+              const int ya = std::min({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
+              const int yb = std::max({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
+              float v;
+              if (xa >= -1 && ya >= -1 && xb <= ax->n && yb <= ay->n && boxIsUniform(b00, xa, xb, ya, yb, &v)) {
+                row[bi] = (v == 0.0f ? 0.0f : static_cast<float>(Nb)) * inv_samples;  // as the sum of Nb samples
+                continue;
+              }
+            }
             float sum = 0.0f;
             for (const auto& [fx, fy] : samplePositions(x, y, bi, bj)) {
               const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
