@@ -93,6 +93,10 @@ struct AxisRegions {
   int operator()(double v) const {
     if (v < lo) return v < lo - margin ? -2 : -1;
     if (v >= hi) return v >= hi + margin ? n + 1 : n;
+    if (edges && !index_start) {
+      const int i = static_cast<int>(std::upper_bound(edges->begin(), edges->end(), v) - edges->begin()) - 1;
+      return std::clamp(i, 0, n - 1);
+    }
     if (edges) {
       // The last edge at or before v (the cell of v): from its bucket's first cell, exact
       // whatever the rounding of the bucket (edges strictly increasing, lo <= v < hi).
@@ -225,9 +229,9 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       const AxisIndex &ix = axisIndex(p, 0), &iy = axisIndex(p, 1);
       views.push_back({PlaneIntersector(world_.T_camera_board(camera_, outer, inner, p).inverse()),
                        AxisRegions{pat.edgesX().front(), pat.edgesX().back(), 0.0, b.margin, nx, &pat.edgesX(),
-                                   &ix.lo, ix.inv_width, &ix.start},
+                                   &ix.lo, ix.inv_width, exhaustive_ ? nullptr : &ix.start},
                        AxisRegions{pat.edgesY().front(), pat.edgesY().back(), 0.0, b.margin, ny, &pat.edgesY(),
-                                   &iy.lo, iy.inv_width, &iy.start}});
+                                   &iy.lo, iy.inv_width, exhaustive_ ? nullptr : &iy.start}});
     }
   }
   const float background = static_cast<float>(camera_.image.background_level);
@@ -302,7 +306,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       *value = c00 == kMissed ? background : lut[c00];
       return true;
     }
-    if (c00 == kMissed || c10 == kMissed || c01 == kMissed || c11 == kMissed) return false;
+    if (exhaustive_ || c00 == kMissed || c10 == kMissed || c01 == kMissed || c11 == kMissed) return false;
     const int b = c00 / kBoardStride;
     if (c10 / kBoardStride != b || c01 / kBoardStride != b || c11 / kBoardStride != b) return false;
     const int r00 = c00 % kBoardStride, r10 = c10 % kBoardStride, r01 = c01 % kBoardStride, r11 = c11 % kBoardStride;
@@ -393,7 +397,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
         // On one board, at F > 1: the cells of the bins' corners (board coordinates interpolated as
         // for the samples); a bin whose box of corner cells has one colour takes it (its samples
         // lie in that box), the others are sampled.
-        const bool bin_boxes = !rays && F > 1;
+        const bool bin_boxes = !rays && F > 1 && !exhaustive_;
         if (bin_boxes) {
           for (int q = 0; q <= F; ++q)
             for (int p = 0; p <= F; ++p) {
@@ -434,7 +438,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
   };
 
   cv::Mat out;
-  fill(0, 0, width_, height_, 1, out, !(blur_sigma > 0.0));
+  fill(0, 0, width_, height_, 1, out, !(blur_sigma > 0.0) || exhaustive_);
   if (!(blur_sigma > 0.0)) return out;
   // The blur: the optics blur the light before the pixels integrate it. Where a tile and the
   // blur's reach around it hold no edge, the blurred light is the tile's one value; elsewhere
@@ -485,7 +489,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     for (int t = first; t <= last;) {
       if (!busy[t]) { ++t; continue; }
       int t1 = t;
-      while (t1 <= last && busy[t1]) ++t1;
+      while (t1 <= last && busy[t1] && !(exhaustive_ && t1 > t)) ++t1;
       const int rx0 = t * kTile, rx1 = std::min(width_, t1 * kTile);
       const int px0 = std::max(0, rx0 - reach), px1 = std::min(width_, rx1 + reach);
       cv::GaussianBlur(band(cv::Rect((px0 - bx0) * F, 0, (px1 - px0) * F, (py1 - py0) * F)), sub, cv::Size(k, k), sf, sf,

@@ -193,3 +193,62 @@ TEST(MarkerBoards, WrongSizeUsesNothingWrongly) {
     EXPECT_LT(e.max, 0.2);
   }
 }
+
+// The renderer's shortcuts for marker boards (a pixel or blur bin inside a box of print cells of
+// one colour takes it unsampled; a cell found from a bucket grid; runs of tiles blurred as one
+// window) against the renderer without them (Renderer::setExhaustiveSampling, the oracle: the
+// renderer as it was): the same frames, noise and all, for an A0 ChArUco filling the view and a
+// whole AprilGrid on the background. On a 640 x 400 crop of cam0 (the oracle takes ~10 s for a
+// full ChArUco frame).
+TEST(MarkerBoards, ShortcutsRenderTheSameFrames) {
+  struct Case {
+    const char* name;
+    std::string board;
+    double distance, width, height;
+  };
+  const std::vector<Case> cases = {
+      {"charuco A0", "{type: charuco, squares: [23, 16], square_size: 0.05, marker_size: 0.0375, dictionary: DICT_5X5_1000}",
+       0.5, 1.15, 0.8},
+      {"aprilgrid", kAprilGrid, 0.9, 6 * 1.3 * 0.07, -5 * 1.3 * 0.07},
+  };
+  for (const auto& c : cases) {
+    // worldWith's world with cam0 cut to its central 640 x 400 pixels.
+    std::ifstream in(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    YAML::Node root = YAML::Load(ss.str());
+    YAML::Node cam = root["cameras"][0];
+    cam["width"] = 640;
+    cam["height"] = 400;
+    cam["cx"] = cam["cx"].as<double>() - 640.0;
+    cam["cy"] = cam["cy"].as<double>() - 340.0;
+    YAML::Node board = YAML::Load(c.board);
+    board["margin"] = 0.03;
+    YAML::Node pose;
+    pose["translation"] = std::vector<double>{-0.5 * c.width, -0.5 * c.height, c.distance};
+    pose["rpy_deg"] = std::vector<double>{1.0, -1.5, 0.5};
+    board["T_base_board"] = pose;
+    root["board"] = board;
+    YAML::Emitter e;
+    e << root;
+    const SimWorld w = SimWorld::loadString(e.c_str(), "cropped test world");
+    Renderer r(w, "cam0");
+    r.setNoiseSeed(7);
+    const cv::Mat fast = r.renderMono8(0.0, 0.0);
+    const cv::Mat fast_irr = r.renderIrradiance(0.0, 0.0);
+    r.setExhaustiveSampling(true);
+    r.setNoiseSeed(7);
+    const cv::Mat oracle = r.renderMono8(0.0, 0.0);
+    const cv::Mat oracle_irr = r.renderIrradiance(0.0, 0.0);
+    const double grey = cv::norm(fast, oracle, cv::NORM_INF), irr = cv::norm(fast_irr, oracle_irr, cv::NORM_INF);
+    // Grey-level steps between board cells in the frame: the comparison is not of flat images.
+    cv::Mat dx;
+    cv::Sobel(fast, dx, CV_32F, 1, 0);
+    const int steps = cv::countNonZero(cv::abs(dx) > 200.0);
+    std::printf("%s: max |shortcuts - oracle| %.0f grey levels, irradiance %.3g; %d edge pixels\n", c.name, grey, irr,
+                steps);
+    EXPECT_GT(steps, 2000) << c.name;
+    EXPECT_EQ(grey, 0.0) << c.name;
+    EXPECT_EQ(irr, 0.0) << c.name;
+  }
+}

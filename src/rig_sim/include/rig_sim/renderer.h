@@ -57,6 +57,11 @@ class Renderer {
   void setNoiseSeed(std::uint64_t seed);
   /// Switches parts of the sensor model off (tests); all on by default.
   void setSensorEffects(bool blur, bool vignetting, bool noise);
+  /// The test's oracle (test_renderer.cpp): the renderer as it was before its shortcuts for marker
+  /// boards: every pixel whose corners are not in one print cell supersampled, every bin of it
+  /// sampled, a print's cell found by binary search, each tile blurred in its own window. The
+  /// frames are the same (the gtest compares them); only slower (a ChArUco frame 20 x).
+  void setExhaustiveSampling(bool exhaustive) { exhaustive_ = exhaustive; }
 
   /// Bins per pixel side of the irradiance that the optical blur is applied to (renderMono8).
   static constexpr int kBlurSubpixels = 3;
@@ -82,7 +87,7 @@ class Renderer {
   std::vector<float> ray_x_, ray_y_;  // (width+1) x (height+1) pixel-corner rays, row-major
   cv::Mat gain_;                      // CV_32F vignetting gain
   cv::RNG rng_;
-  bool blur_ = true, vignetting_ = true, noise_ = true;
+  bool blur_ = true, vignetting_ = true, noise_ = true, exhaustive_ = false;
   // Per-frame scratch (pixel-corner region codes and board coordinates), kept to avoid
   // reallocating 40 MB per frame. A Renderer is therefore not thread-safe: one per thread.
   mutable std::vector<int> codes_;
