@@ -129,18 +129,19 @@ BagChunks scanBagChunks(const std::string& path) {
 namespace {
 
 // A chunk's records once decompressed, `size` bytes expected; throws std::runtime_error saying why not.
-void decompressChunk(const std::string& compression, std::vector<char>& in, std::uint32_t size,
+// `in` may be taken (an uncompressed chunk's records are its data).
+void decompressChunk(const std::string& compression, std::vector<std::uint8_t>& in, std::uint32_t size,
                      std::vector<std::uint8_t>* out) {
-  out->resize(size);
   if (compression == "none") {
     if (in.size() != size) throw std::runtime_error("the chunk holds " + std::to_string(in.size()) +
                                                     " bytes, its header says " + std::to_string(size));
-    std::memcpy(out->data(), in.data(), size);
+    out->swap(in);
     return;
   }
+  out->resize(size);
   if (compression == "bz2") {
     unsigned int n = size;
-    const int rc = BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(out->data()), &n, in.data(),
+    const int rc = BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(out->data()), &n, reinterpret_cast<char*>(in.data()),
                                               static_cast<unsigned int>(in.size()), 0, 0);
     if (rc != BZ_OK) {
       const char* what = rc == BZ_DATA_ERROR || rc == BZ_DATA_ERROR_MAGIC ? "the compressed data are corrupt"
@@ -154,7 +155,7 @@ void decompressChunk(const std::string& compression, std::vector<char>& in, std:
   }
   if (compression == "lz4") {
     unsigned int n = size;
-    const int rc = roslz4_buffToBuffDecompress(in.data(), static_cast<unsigned int>(in.size()),
+    const int rc = roslz4_buffToBuffDecompress(reinterpret_cast<char*>(in.data()), static_cast<unsigned int>(in.size()),
                                                reinterpret_cast<char*>(out->data()), &n);
     if (rc != ROSLZ4_OK || n != size)
       throw std::runtime_error("lz4 decompression error " + std::to_string(rc) + " (" + std::to_string(n) +
@@ -254,8 +255,7 @@ ReadableBag::ReadReport ReadableBag::readInParallel(
   std::vector<Lost> lost;
   auto work = [&]() {
     std::ifstream f(path_, std::ios::binary);
-    std::vector<char> raw;
-    std::vector<std::uint8_t> chunk;
+    std::vector<std::uint8_t> raw, chunk;
     for (size_t k; !stop && (k = next++) < todo.size();) {
       const BagChunks::Span& sp = *todo[k];
       std::vector<Record> records;
@@ -263,7 +263,7 @@ ReadableBag::ReadReport ReadableBag::readInParallel(
         if (!f) throw std::runtime_error("cannot open " + path_);
         raw.resize(sp.data_len);
         f.seekg(static_cast<std::streamoff>(sp.data_pos));
-        if (!f.read(raw.data(), sp.data_len)) throw std::runtime_error("the chunk cannot be read from the file");
+        if (!f.read(reinterpret_cast<char*>(raw.data()), sp.data_len)) throw std::runtime_error("the chunk cannot be read from the file");
         decompressChunk(sp.compression, raw, static_cast<std::uint32_t>(sp.bytes), &chunk);
         records = messageRecords(chunk);
       } catch (const std::exception& e) {
