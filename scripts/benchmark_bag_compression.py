@@ -7,8 +7,10 @@
 
 The paper's sweep (32 images 1920x1080, 2 cameras) rendered by make_sim_bag three times from one
 seed: uncompressed, bz2 (what `rosbag record --bz2` writes) and lz4 chunks. calibrate_bag on each
-(--no-report), `--repeats` runs: wall time, CPU time, peak RSS (/usr/bin/time -v), the time of the
-parallel decompression it reports, and whether the observations equal the uncompressed bag's.
+(--no-report), `--repeats` runs (the programs taking turns): wall time (least and median), CPU time,
+peak RSS (/usr/bin/time -v) of the median run, the time calibrate_bag reports for reading the
+compressed bag ("decompressed over N threads in S s": this build's includes the detection that
+overlaps it), and whether the observations equal the uncompressed bag's.
 --baseline times another calibrate_bag (e.g. one built before the parallel decompression) on the
 same bags, for the before/after figure. The machine's load average is printed: the machine is
 shared, and wall times scale with it.
@@ -80,18 +82,24 @@ def main(argv=None):
         print("bag %-4s: %d images, %5.1f MB, written in %.1f s" % (comp, len(poses), os.path.getsize(bag) / 1e6,
                                                                      time.time() - t0))
         sh(["cat", bag])  # in the page cache, as a second run would find it
-    print("\n%-11s %-5s %-32s %8s %8s %12s %9s %s" % ("program", "bag", "wall s (runs)", "median", "CPU s",
-                                                      "decompress s", "peak RSS", "observations"))
-    for label, prog in programs:
-        reference = None
-        for comp in ("none", "bz2", "lz4"):
-            runs = []
-            for i in range(args.repeats):
+    print("\n%-11s %-5s %-40s %6s %7s %7s %9s %9s %s" % ("program", "bag", "wall s (runs)", "least", "median",
+                                                           "CPU s", "read s", "peak RSS", "observations"))
+    # The programs take turns run by run, so that a change of the machine's load falls on both.
+    results = {}
+    for comp in ("none", "bz2", "lz4"):
+        for i in range(args.repeats):
+            for label, prog in programs:
                 out = os.path.join(work, "out_%s_%s_%d" % (label.replace(" ", "_"), comp, i))
                 cmd = ([prog] if os.path.sep in prog else ["rosrun", "turntable_calibration", prog])
-                runs.append(timed(cmd + ["--bag", bags[comp], "--config", cfg, "--output", out, "--no-report"]))
-                runs[-1]["obs"] = os.path.join(out, "observations.yaml")
-            med = sorted(runs, key=lambda r: r["wall"])[len(runs) // 2]
+                r = timed(cmd + ["--bag", bags[comp], "--config", cfg, "--output", out, "--no-report"])
+                r["obs"] = os.path.join(out, "observations.yaml")
+                results.setdefault((label, comp), []).append(r)
+    for label, _ in programs:
+        reference = None
+        for comp in ("none", "bz2", "lz4"):
+            runs = results[(label, comp)]
+            by_wall = sorted(runs, key=lambda r: r["wall"])
+            med = by_wall[len(runs) // 2]
             same = "-"
             if os.path.exists(med["obs"]):
                 body = observations_body(med["obs"])
@@ -100,9 +108,9 @@ def main(argv=None):
                     same = "reference (%d lines)" % len(body)
                 elif reference is not None:
                     same = "equal to the uncompressed bag's" if body == reference else "DIFFERENT"
-            print("%-11s %-5s %-32s %8.2f %8.2f %12.2f %6.0f MB %s%s" % (
-                label, comp, ", ".join("%.2f" % r["wall"] for r in runs), med["wall"], med["cpu"], med["decompress"],
-                med["rss"], same, "" if med["rc"] == 0 else "  (exit %d)" % med["rc"]))
+            print("%-11s %-5s %-40s %6.2f %7.2f %7.2f %9.2f %6.0f MB %s%s" % (
+                label, comp, ", ".join("%.2f" % r["wall"] for r in runs), by_wall[0]["wall"], med["wall"], med["cpu"],
+                med["decompress"], med["rss"], same, "" if med["rc"] == 0 else "  (exit %d)" % med["rc"]))
     print("load average after: %s" % " ".join("%.2f" % x for x in os.getloadavg()))
     if not args.work:
         shutil.rmtree(work, ignore_errors=True)
