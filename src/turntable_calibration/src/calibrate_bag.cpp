@@ -155,6 +155,7 @@ struct DeferredImage {
   int camera;
   double stamp;            // header stamp, else bag time
   ros::Time time;          // bag time
+  size_t bag;              // of the bags read
 };
 
 std::string describeBag(const std::vector<std::unique_ptr<ReadableBag>>& bags) {
@@ -346,6 +347,7 @@ int run(const Args& args) {
     int duplicate_images = 0;
     std::vector<SmallMessage> small;
     std::vector<DeferredImage> deferred;
+    size_t current_bag = 0;  // the bag being read (of its deferred frames)
     // An image read: counted, its clock sample taken; a free-running camera's deferred, a
     // duplicate skipped, else queued for detection (submit blocks while the queue is full).
     auto onImage = [&](const BagMessage& m, int c, bool second_read) {
@@ -358,7 +360,7 @@ int run(const Args& args) {
         ++read;
         if (decoded.stamp != 0.0) clocks.addCamera(c, decoded.stamp, m.getTime().toSec());
         if (config.cameras[c].free_running) {
-          deferred.push_back({c, stamp, m.getTime()});
+          deferred.push_back({c, stamp, m.getTime(), current_bag});
           bar.update(read);
           return;
         }
@@ -449,8 +451,8 @@ int run(const Args& args) {
     std::vector<std::string> read_notes;  // printed after the progress bar
     for (size_t i = 0; i < bags.size(); ++i) {
       ReadableBag* b = bags[i].get();
+      current_bag = i;
       small.clear();
-      deferred.clear();
       const ReadableBag::ReadReport r = b->readInParallel(read_threads, topics, onMessage);
       if (!r.summary.empty()) read_notes.push_back(r.summary + ", their images detected meanwhile");
       if (!r.lost.empty())
@@ -460,10 +462,14 @@ int run(const Args& args) {
         return x.time != y.time ? x.time < y.time : x.chunk != y.chunk ? x.chunk < y.chunk : x.index < y.index;
       });
       for (const auto& s : small) applySmall(s);
-      // The free-running cameras' frames the capture log names, read again (their chunks only).
+    }
+    // The free-running cameras' frames the capture log names (the log of every bag: a split
+    // recording's record can be in the next bag), read again: their chunks only.
+    for (size_t i = 0; i < bags.size(); ++i) {
       std::vector<std::pair<ros::Time, ros::Time>> windows;
       std::vector<std::string> free_topics;
       for (const auto& d : deferred) {
+        if (d.bag != i) continue;
         if (!chosen.isChosen(d.camera, d.stamp)) {
           chosen.countNotChosen(d.camera);  // taken while moving, or not the first after a settle
           continue;
@@ -471,15 +477,14 @@ int run(const Args& args) {
         windows.push_back({d.time, d.time});
         free_topics.push_back(config.cameras[d.camera].image_topic);
       }
-      if (!windows.empty()) {
-        std::sort(windows.begin(), windows.end());
-        windows.erase(std::unique(windows.begin(), windows.end()), windows.end());
-        std::sort(free_topics.begin(), free_topics.end());
-        free_topics.erase(std::unique(free_topics.begin(), free_topics.end()), free_topics.end());
-        b->readInParallel(read_threads, free_topics, [&](const BagMessage& m) {
-          onImage(m, image_topic.at(m.getTopic()), true);
-        }, windows);
-      }
+      if (windows.empty()) continue;
+      std::sort(windows.begin(), windows.end());
+      windows.erase(std::unique(windows.begin(), windows.end()), windows.end());
+      std::sort(free_topics.begin(), free_topics.end());
+      free_topics.erase(std::unique(free_topics.begin(), free_topics.end()), free_topics.end());
+      bags[i]->readInParallel(read_threads, free_topics, [&](const BagMessage& m) {
+        onImage(m, image_topic.at(m.getTopic()), true);
+      }, windows);
     }
     if (session.joints().size() == 0) {
       std::fprintf(stderr, "calibrate_bag: no usable joint states on %s%s\n", config.joint_states_topic.c_str(),
