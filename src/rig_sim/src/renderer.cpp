@@ -87,12 +87,27 @@ struct AxisRegions {
   double lo, hi, inv_square, margin;
   int n;  // cells along the axis
   const std::vector<double>* edges = nullptr;  // non-uniform cells (n + 1 edges), or uniform squares
+  const double* index_lo = nullptr;            // with edges: their AxisIndex (lo, inv_width, start)
+  double index_inv_width = 0.0;
+  const std::vector<int>* index_start = nullptr;
   int operator()(double v) const {
     if (v < lo) return v < lo - margin ? -2 : -1;
     if (v >= hi) return v >= hi + margin ? n + 1 : n;
-    if (edges) {
+    if (edges && !index_start) {
       const int i = static_cast<int>(std::upper_bound(edges->begin(), edges->end(), v) - edges->begin()) - 1;
       return std::clamp(i, 0, n - 1);
+    }
+    if (edges) {
+      // The last edge at or before v (the cell of v): from its bucket's first cell, exact
+      // whatever the rounding of the bucket (edges strictly increasing, lo <= v < hi).
+      const std::vector<int>& start = *index_start;
+      const long j = std::clamp(static_cast<long>((v - *index_lo) * index_inv_width), 0L,
+                                static_cast<long>(start.size()) - 1);
+      const double* e = edges->data();
+      int i = start[j];
+      while (i > 0 && v < e[i]) --i;
+      while (i + 1 < n && v >= e[i + 1]) ++i;
+      return i;
     }
     const int i = static_cast<int>((v - lo) * inv_square);  // v >= lo: truncation is floor
     return i < n ? i : n - 1;
@@ -140,8 +155,35 @@ void Renderer::setUpPlacements(const std::vector<std::string>& names) {
 
 const turntable_calibration::BoardPattern& Renderer::pattern(int placement) const {
   if (patterns_.empty())
-    for (const auto& p : world_.placements()) patterns_.emplace_back(p.board.core());
+    for (const auto& p : world_.placements()) {
+      patterns_.emplace_back(p.board.core());
+      for (const std::vector<double>* edges : {&patterns_.back().edgesX(), &patterns_.back().edgesY()}) {
+        // Buckets of a quarter of the narrowest cell: a coordinate's cell is its bucket's first
+        // cell or the next.
+        AxisIndex ix;
+        const std::vector<double>& e = *edges;
+        double narrowest = e.back() - e.front();
+        for (std::size_t i = 0; i + 1 < e.size(); ++i) narrowest = std::min(narrowest, e[i + 1] - e[i]);
+        const std::size_t buckets = std::clamp<std::size_t>(
+            static_cast<std::size_t>(std::ceil(4.0 * (e.back() - e.front()) / std::max(narrowest, 1e-9))), 1, 1u << 20);
+        ix.lo = e.front();
+        ix.inv_width = static_cast<double>(buckets) / (e.back() - e.front());
+        ix.start.resize(buckets);
+        std::size_t c = 0;
+        for (std::size_t j = 0; j < buckets; ++j) {
+          const double at = ix.lo + static_cast<double>(j) / ix.inv_width;
+          while (c + 2 < e.size() && e[c + 1] <= at) ++c;
+          ix.start[j] = static_cast<int>(c);
+        }
+        axis_index_.push_back(std::move(ix));
+      }
+    }
   return patterns_.at(placement);
+}
+
+const Renderer::AxisIndex& Renderer::axisIndex(int placement, int axis) const {
+  pattern(placement);
+  return axis_index_.at(2 * static_cast<std::size_t>(placement) + axis);
 }
 
 float Renderer::regionValue(int code) const {
@@ -184,9 +226,12 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       const int nx = static_cast<int>(pat.edgesX().size()) - 1, ny = static_cast<int>(pat.edgesY().size()) - 1;
       if (nx + 4 > kAxisStride || ny + 4 > kAxisStride)
         throw std::invalid_argument("renderer: " + b.describe() + " has too many print cells to render");
+      const AxisIndex &ix = axisIndex(p, 0), &iy = axisIndex(p, 1);
       views.push_back({PlaneIntersector(world_.T_camera_board(camera_, outer, inner, p).inverse()),
-                       AxisRegions{pat.edgesX().front(), pat.edgesX().back(), 0.0, b.margin, nx, &pat.edgesX()},
-                       AxisRegions{pat.edgesY().front(), pat.edgesY().back(), 0.0, b.margin, ny, &pat.edgesY()}});
+                       AxisRegions{pat.edgesX().front(), pat.edgesX().back(), 0.0, b.margin, nx, &pat.edgesX(),
+                                   &ix.lo, ix.inv_width, exhaustive_ ? nullptr : &ix.start},
+                       AxisRegions{pat.edgesY().front(), pat.edgesY().back(), 0.0, b.margin, ny, &pat.edgesY(),
+                                   &iy.lo, iy.inv_width, exhaustive_ ? nullptr : &iy.start}});
     }
   }
   const float background = static_cast<float>(camera_.image.background_level);
@@ -219,13 +264,59 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     }
   }
 
-  // Value of each code: a small table per standing board.
+  // Value of each code: a small table per standing board; and per board the summed-area table
+  // of its black cells (margin and cells: rx, ry in [-1, n]), for the uniformity test below.
   const std::size_t lut_size = views.size() * kBoardStride;
   if (lut_.size() != lut_size) {
     lut_.resize(lut_size);
     for (std::size_t c = 0; c < lut_size; ++c) lut_[c] = regionValue(static_cast<int>(c));
+    black_sat_.assign(views.size(), {});
+    for (std::size_t b = 0; b < views.size(); ++b) {
+      const int w = views[b].ax.n + 2, h = views[b].ay.n + 2;  // cells -1 .. n per axis
+      std::vector<int>& sat = black_sat_[b];
+      sat.assign(static_cast<std::size_t>(w + 1) * (h + 1), 0);
+      for (int i = 0; i < w; ++i)
+        for (int j = 0; j < h; ++j) {
+          const int black = lut_[b * kBoardStride + (i - 1 + kAxisOffset) * kAxisStride + (j - 1 + kAxisOffset)] == 0.0f;
+          sat[(i + 1) * (h + 1) + j + 1] =
+              black + sat[i * (h + 1) + j + 1] + sat[(i + 1) * (h + 1) + j] - sat[i * (h + 1) + j];
+        }
+    }
   }
   const std::vector<float>& lut = lut_;
+  // A pixel lies wholly in one colour when its four corner rays hit the same region (regions are
+  // convex), or, on one board, when every cell of the box of cells its corners fall in has one
+  // colour: the board coordinates over the pixel interpolate its corners' (below), so they stay
+  // within that box. (A marker board's print is a grid of cells, most of them beside cells of
+  // their own colour: without the second case every pixel on a cell line was supersampled.)
+  // Returns whether the pixel is uniform, and then its value.
+  // The cells [xa, xb] x [ya, yb] (-1 .. n: margin and print) of board b all of one colour?
+  auto boxIsUniform = [&](int b, int xa, int xb, int ya, int yb, float* value) {
+    const std::vector<int>& sat = black_sat_[b];
+    const int h1 = views[b].ay.n + 3;
+    ++xa, ++xb, ++ya, ++yb;
+    const int black = sat[(xb + 1) * h1 + yb + 1] - sat[xa * h1 + yb + 1] - sat[(xb + 1) * h1 + ya] + sat[xa * h1 + ya];
+    if (black != 0 && black != (xb - xa + 1) * (yb - ya + 1)) return false;
+    *value = black == 0 ? 1.0f : 0.0f;
+    return true;
+  };
+  auto uniform = [&](std::size_t i00, std::size_t i10, std::size_t i01, std::size_t i11, float* value) {
+    const int c00 = codes[i00], c10 = codes[i10], c01 = codes[i01], c11 = codes[i11];
+    if (c00 == c10 && c00 == c01 && c00 == c11) {
+      *value = c00 == kMissed ? background : lut[c00];
+      return true;
+    }
+    if (exhaustive_ || c00 == kMissed || c10 == kMissed || c01 == kMissed || c11 == kMissed) return false;
+    const int b = c00 / kBoardStride;
+    if (c10 / kBoardStride != b || c01 / kBoardStride != b || c11 / kBoardStride != b) return false;
+    const int r00 = c00 % kBoardStride, r10 = c10 % kBoardStride, r01 = c01 % kBoardStride, r11 = c11 % kBoardStride;
+    const int x00 = r00 / kAxisStride, x10 = r10 / kAxisStride, x01 = r01 / kAxisStride, x11 = r11 / kAxisStride;
+    const int y00 = r00 % kAxisStride, y10 = r10 % kAxisStride, y01 = r01 % kAxisStride, y11 = r11 % kAxisStride;
+    // Cell indices + 1 (codes hold rx + kAxisOffset, rx >= -1 on a board): 0 .. n + 1.
+    const int xa = std::min({x00, x10, x01, x11}) - (kAxisOffset - 1), xb = std::max({x00, x10, x01, x11}) - (kAxisOffset - 1);
+    const int ya = std::min({y00, y10, y01, y11}) - (kAxisOffset - 1), yb = std::max({y00, y10, y01, y11}) - (kAxisOffset - 1);
+    return boxIsUniform(b, xa - 1, xb - 1, ya - 1, yb - 1, value);
+  };
 
   // Pass 2: uniform pixels take their region's value; pixels that straddle an edge are
   // supersampled. When the four corners are on the same board, its board coordinates are
@@ -239,21 +330,28 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
   // is left of the quantisation varies from bin to bin instead of moving a whole edge).
   const int S = camera_.image.supersampling;
   // The pixels [x0, x1) x [y0, y1) at F bins per side into out ((y1 - y0)·F x (x1 - x0)·F).
-  auto fill = [&](int x0, int y0, int x1, int y1, int F, cv::Mat& out) {
+  // supersample false: the pixels that straddle an edge are left unset (all of them lie in tiles
+  // that the blur renders again).
+  auto fill = [&](int x0, int y0, int x1, int y1, int F, cv::Mat& out, bool supersample) {
     const int Sb = F == 1 ? S : std::max(2, (S + F - 1) / F);
     const int Nb = F == 1 ? S * S : Sb * Sb;
     int g = static_cast<int>(std::lround(Nb / 1.6180339887498949));  // lattice generator, coprime with Nb
     while (std::gcd(g, Nb) != 1) ++g;
     const float inv_samples = 1.0f / static_cast<float>(Nb);
     out.create((y1 - y0) * F, (x1 - x0) * F, CV_32F);
-    // The samples of bin (bi, bj) of pixel (x, y): fractions (fx, fy) of the pixel.
-    auto samplePositions = [&](int x, int y, int bi, int bj, std::vector<std::pair<double, double>>* pos) {
-      pos->clear();
-      if (F == 1) {
-        for (int j = 0; j < S; ++j)
-          for (int i = 0; i < S; ++i) pos->emplace_back((i + 0.5) / S, (j + 0.5) / S);
-        return;
-      }
+    // The samples of bin (bi, bj) of pixel (x, y): fractions (fx, fy) of the pixel. F = 1: the
+    // S x S grid; F > 1: the lattice (base) shifted by the bin's hash, wrapped into the bin.
+    std::vector<std::pair<double, double>> base, pos;
+    if (F == 1) {
+      for (int j = 0; j < S; ++j)
+        for (int i = 0; i < S; ++i) base.emplace_back((i + 0.5) / S, (j + 0.5) / S);
+    } else {
+      for (int i = 0; i < Nb; ++i) base.emplace_back((i + 0.5) / Nb, ((static_cast<long>(i) * g) % Nb + 0.5) / Nb);
+    }
+    pos.resize(base.size());
+    std::vector<int> corner_cx(static_cast<std::size_t>((F + 1) * (F + 1))), corner_cy(corner_cx.size());
+    auto samplePositions = [&](int x, int y, int bi, int bj) -> const std::vector<std::pair<double, double>>& {
+      if (F == 1) return base;
       std::uint64_t h = (static_cast<std::uint64_t>(y * F + bj) << 32) ^ static_cast<std::uint64_t>(x * F + bi);
       h += 0x9e3779b97f4a7c15ULL;  // splitmix64
       h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -261,27 +359,27 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       h ^= h >> 31;
       const double sx = static_cast<double>(h & 0xffffffffULL) / 4294967296.0, sy = static_cast<double>(h >> 32) / 4294967296.0;
       for (int i = 0; i < Nb; ++i) {
-        double ux = (i + 0.5) / Nb + sx, uy = ((static_cast<long>(i) * g) % Nb + 0.5) / Nb + sy;
-        ux -= std::floor(ux);
-        uy -= std::floor(uy);
-        pos->emplace_back((bi + ux) / F, (bj + uy) / F);
+        double ux = base[i].first + sx, uy = base[i].second + sy;  // in (0, 2)
+        if (ux >= 1.0) ux -= 1.0;
+        if (uy >= 1.0) uy -= 1.0;
+        pos[i] = {(bi + ux) / F, (bj + uy) / F};
       }
+      return pos;
     };
-    std::vector<std::pair<double, double>> pos;
-    pos.reserve(static_cast<std::size_t>(std::max(Nb, S * S)));
     for (int y = y0; y < y1; ++y) {
       const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
       for (int x = x0; x < x1; ++x) {
         const std::size_t i00 = top + x, i10 = i00 + 1, i01 = bottom + x, i11 = i01 + 1;
-        const int c00 = codes[i00];
-        if (c00 == codes[i10] && c00 == codes[i01] && c00 == codes[i11]) {
-          const float v = c00 == kMissed ? background : lut[c00];
+        float v;
+        if (uniform(i00, i10, i01, i11, &v)) {
           for (int bj = 0; bj < F; ++bj) {
             float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
             for (int bi = 0; bi < F; ++bi) row[bi] = v;
           }
           continue;
         }
+        if (!supersample) continue;  // a pixel of a tile the blur renders again
+        const int c00 = codes[i00];
         const int b00 = c00 / kBoardStride;
         const bool rays = c00 == kMissed || codes[i10] == kMissed || codes[i01] == kMissed ||
                           codes[i11] == kMissed || codes[i10] / kBoardStride != b00 ||
@@ -294,16 +392,43 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
         const double e01 = rays ? ray_y_[i01] : bys[i01], e11 = rays ? ray_y_[i11] : bys[i11];
         const AxisRegions* ax = rays ? nullptr : &views[b00].ax;
         const AxisRegions* ay = rays ? nullptr : &views[b00].ay;
+        const float* board_lut = rays ? nullptr : lut.data() + static_cast<std::size_t>(b00) * kBoardStride +
+                                                      kAxisOffset * kAxisStride + kAxisOffset;
+        // On one board, at F > 1: the cells of the bins' corners (board coordinates interpolated as
+        // for the samples); a bin whose box of corner cells has one colour takes it (its samples
+        // lie in that box), the others are sampled.
+        const bool bin_boxes = !rays && F > 1 && !exhaustive_;
+        if (bin_boxes) {
+          for (int q = 0; q <= F; ++q)
+            for (int p = 0; p <= F; ++p) {
+              const double fx = static_cast<double>(p) / F, fy = static_cast<double>(q) / F;
+              const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
+              const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
+              corner_cx[q * (F + 1) + p] = (*ax)(xl + fx * (xr - xl));
+              corner_cy[q * (F + 1) + p] = (*ay)(yl + fx * (yr - yl));
+            }
+        }
         for (int bj = 0; bj < F; ++bj) {
           float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
           for (int bi = 0; bi < F; ++bi) {
-            samplePositions(x, y, bi, bj, &pos);
+            if (bin_boxes) {
+              const int k00 = bj * (F + 1) + bi, k10 = k00 + 1, k01 = k00 + F + 1, k11 = k01 + 1;
+              const int xa = std::min({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
+              const int xb = std::max({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
+              const int ya = std::min({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
+              const int yb = std::max({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
+              float v;
+              if (xa >= -1 && ya >= -1 && xb <= ax->n && yb <= ay->n && boxIsUniform(b00, xa, xb, ya, yb, &v)) {
+                row[bi] = (v == 0.0f ? 0.0f : static_cast<float>(Nb)) * inv_samples;  // as the sum of Nb samples
+                continue;
+              }
+            }
             float sum = 0.0f;
-            for (const auto& [fx, fy] : pos) {
+            for (const auto& [fx, fy] : samplePositions(x, y, bi, bj)) {
               const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
               const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
               const double u = xl + fx * (xr - xl), v = yl + fx * (yr - yl);
-              sum += rays ? sampleRay(u, v) : regionValue(b00, (*ax)(u), (*ay)(v));
+              sum += rays ? sampleRay(u, v) : board_lut[(*ax)(u) * kAxisStride + (*ay)(v)];
             }
             row[bi] = sum * inv_samples;
           }
@@ -313,7 +438,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
   };
 
   cv::Mat out;
-  fill(0, 0, width_, height_, 1, out);
+  fill(0, 0, width_, height_, 1, out, !(blur_sigma > 0.0) || exhaustive_);
   if (!(blur_sigma > 0.0)) return out;
   // The blur: the optics blur the light before the pixels integrate it. Where a tile and the
   // blur's reach around it hold no edge, the blurred light is the tile's one value; elsewhere
@@ -332,26 +457,48 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
     uchar* e = edge.ptr<uchar>(y);
     for (int x = 0; x < width_; ++x) {
-      const int c = codes[top + x];
-      e[x] = !(c == codes[top + x + 1] && c == codes[bottom + x] && c == codes[bottom + x + 1]);
+      float v;
+      e[x] = !uniform(top + x, top + x + 1, bottom + x, bottom + x + 1, &v);
     }
   }
   cv::Mat integral;
   cv::integral(edge, integral, CV_32S);
-  cv::Mat blurred = out.clone(), sub, down;
-  for (int ty = 0; ty < height_; ty += kTile)
-    for (int tx = 0; tx < width_; tx += kTile) {
-      const int tx1 = std::min(width_, tx + kTile), ty1 = std::min(height_, ty + kTile);
-      const int px0 = std::max(0, tx - reach), py0 = std::max(0, ty - reach);
-      const int px1 = std::min(width_, tx1 + reach), py1 = std::min(height_, ty1 + reach);
+  // Per row of tiles: the bins of the band the row's edge tiles reach, filled once; each run of
+  // consecutive edge tiles blurred as one window of it (no bin filled or blurred twice along a
+  // row). The window's border lies `reach` px beyond its tiles, farther than the kernel's radius,
+  // so a tile's values do not depend on where its window ends (BORDER_ISOLATED: the window's own
+  // border, replicated, as before at the image's).
+  cv::Mat blurred = out.clone(), band, sub, down;
+  const int n_tx = (width_ + kTile - 1) / kTile;
+  std::vector<char> busy(static_cast<std::size_t>(n_tx));
+  for (int ty = 0; ty < height_; ty += kTile) {
+    const int ty1 = std::min(height_, ty + kTile);
+    const int py0 = std::max(0, ty - reach), py1 = std::min(height_, ty1 + reach);
+    int first = n_tx, last = -1;
+    for (int t = 0; t < n_tx; ++t) {
+      const int tx = t * kTile, tx1 = std::min(width_, tx + kTile);
+      const int px0 = std::max(0, tx - reach), px1 = std::min(width_, tx1 + reach);
       const int edges = integral.at<int>(py1, px1) - integral.at<int>(py0, px1) - integral.at<int>(py1, px0) +
                         integral.at<int>(py0, px0);
-      if (edges == 0) continue;  // uniform: the blur of one value is that value
-      fill(px0, py0, px1, py1, F, sub);
-      cv::GaussianBlur(sub, sub, cv::Size(k, k), sf, sf, cv::BORDER_REPLICATE);  // the image's own border
-      cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
-      down(cv::Rect(tx - px0, ty - py0, tx1 - tx, ty1 - ty)).copyTo(blurred(cv::Rect(tx, ty, tx1 - tx, ty1 - ty)));
+      busy[t] = edges != 0;  // else uniform: the blur of one value is that value
+      if (busy[t]) { first = std::min(first, t); last = t; }
     }
+    if (last < 0) continue;
+    const int bx0 = std::max(0, first * kTile - reach), bx1 = std::min(width_, std::min(width_, (last + 1) * kTile) + reach);
+    fill(bx0, py0, bx1, py1, F, band, true);
+    for (int t = first; t <= last;) {
+      if (!busy[t]) { ++t; continue; }
+      int t1 = t;
+      while (t1 <= last && busy[t1] && !(exhaustive_ && t1 > t)) ++t1;
+      const int rx0 = t * kTile, rx1 = std::min(width_, t1 * kTile);
+      const int px0 = std::max(0, rx0 - reach), px1 = std::min(width_, rx1 + reach);
+      cv::GaussianBlur(band(cv::Rect((px0 - bx0) * F, 0, (px1 - px0) * F, (py1 - py0) * F)), sub, cv::Size(k, k), sf, sf,
+                       cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+      cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
+      down(cv::Rect(rx0 - px0, ty - py0, rx1 - rx0, ty1 - ty)).copyTo(blurred(cv::Rect(rx0, ty, rx1 - rx0, ty1 - ty)));
+      t = t1;
+    }
+  }
   return blurred;
 }
 

@@ -57,17 +57,29 @@ class Renderer {
   void setNoiseSeed(std::uint64_t seed);
   /// Switches parts of the sensor model off (tests); all on by default.
   void setSensorEffects(bool blur, bool vignetting, bool noise);
+  /// The test's oracle (test_renderer.cpp): the renderer as it was before its shortcuts for marker
+  /// boards: every pixel whose corners are not in one print cell supersampled, every bin of it
+  /// sampled, a print's cell found by binary search, each tile blurred in its own window. The
+  /// frames are the same (the gtest compares them); only slower (a ChArUco frame 20 x).
+  void setExhaustiveSampling(bool exhaustive) { exhaustive_ = exhaustive; }
 
   /// Bins per pixel side of the irradiance that the optical blur is applied to (renderMono8).
   static constexpr int kBlurSubpixels = 3;
 
  private:
+  // A uniform grid over the cells of a print's axis (edges e): bucket j, from lo + j / inv_width,
+  // starts in cell start[j]; the cell of a coordinate is then found in a step or two.
+  struct AxisIndex {
+    double lo = 0.0, inv_width = 0.0;
+    std::vector<int> start;
+  };
   // The irradiance per pixel, blurred by a Gaussian of blur_sigma px before the pixels' area
   // integration (0: none, renderIrradiance()).
   cv::Mat irradiance(double outer, double inner, double blur_sigma) const;
   float regionValue(int code) const;
   float regionValue(int board, int rx, int ry) const;  // board: index into the up placements
   const turntable_calibration::BoardPattern& pattern(int placement) const;  // its print, built once
+  const AxisIndex& axisIndex(int placement, int axis) const;  // axis 0: x, 1: y (of pattern())
 
   SimWorld world_;
   CameraSpec camera_;
@@ -75,12 +87,14 @@ class Renderer {
   std::vector<float> ray_x_, ray_y_;  // (width+1) x (height+1) pixel-corner rays, row-major
   cv::Mat gain_;                      // CV_32F vignetting gain
   cv::RNG rng_;
-  bool blur_ = true, vignetting_ = true, noise_ = true;
+  bool blur_ = true, vignetting_ = true, noise_ = true, exhaustive_ = false;
   // Per-frame scratch (pixel-corner region codes and board coordinates), kept to avoid
   // reallocating 40 MB per frame. A Renderer is therefore not thread-safe: one per thread.
   mutable std::vector<int> codes_;
   mutable std::vector<float> bxs_, bys_, lut_;
+  mutable std::vector<std::vector<int>> black_sat_;  // per up board: summed-area table of its black cells
   mutable std::vector<turntable_calibration::BoardPattern> patterns_;  // per placement of the world
+  mutable std::vector<AxisIndex> axis_index_;  // per placement of the world: x, then y
 };
 
 }  // namespace rig_sim
