@@ -79,6 +79,7 @@ class RosMaster:
         self.home = tempfile.mkdtemp(prefix="tc_roshome_")
         self.env = ros_env(self.uri, {"ROS_HOME": self.home, "ROS_LOG_DIR": os.path.join(self.home, "log")})
         self.proc = Process("roscore_%d" % self.port, ["roscore", "-p", str(self.port)], self.env)
+        self.started = []  # every process start() made: shutdown() stops those a test left running
         deadline = time.time() + 30.0
         while time.time() < deadline:
             try:
@@ -92,12 +93,19 @@ class RosMaster:
         env = dict(self.env)
         if extra_env:
             env.update(extra_env)
-        return Process(name, cmd, env, cwd)
+        p = Process(name, cmd, env, cwd)
+        self.started.append(p)
+        return p
 
     def rosrun(self, name, package, executable, *args, extra_env=None):
         return self.start(name, ["rosrun", package, executable] + list(args), extra_env)
 
     def shutdown(self):
+        # A node a test did not stop (an assertion failed first, or it relied on the master's end)
+        # would outlive the master and keep a core busy after the suite.
+        for p in reversed(self.started):
+            if p.alive():
+                p.stop(timeout=5.0)
         self.proc.stop()
 
 
