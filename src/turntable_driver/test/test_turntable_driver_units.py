@@ -365,12 +365,14 @@ def test_serial_unplugged_line_then_reconnect_stops_motion(emulator):
         except ConnectionLost:
             assert time.monotonic() < deadline, "no reconnection"
             time.sleep(0.1)
-    s1 = wait_sample(b, lambda s: s.motion_done, 3.0)  # reconnection stopped the axes
+    # Reconnection stopped the axes. One sample reads the position (TP?) and velocity a moment
+    # before the done flag (MD?): a "done" sample may still be on the last microradians of the
+    # braking ramp (0.8 mrad/s seen under load), so the stop is the first done sample that also
+    # reads zero velocity; after it the axes count as stopped when they stay within 1e-6 rad
+    # (0.2 arcsec) and far short of the 30 deg target.
+    s1 = wait_sample(b, lambda s: s.motion_done and s.outer_velocity == 0.0 and s.inner_velocity == 0.0, 3.0)
     time.sleep(0.3)
     s2 = b.sample()
-    # One sample reads the position (TP?) a moment before the done flag (MD?): the first "done"
-    # sample may still hold the last microradians of the braking ramp, so the axes count as
-    # stopped when they stay within 1e-6 rad (0.2 arcsec) and far short of the 30 deg target.
     assert abs(s2.outer - s1.outer) < 1e-6 and math.degrees(s2.outer) < 29.0
 
 
