@@ -131,6 +131,9 @@ std::string summaryTable(const PreparedData& data, const CalibrationResult& R) {
                 R.rms_px, R.sigma0_px, static_cast<int>(data.observations.size()), R.num_outliers, R.rank,
                 R.num_parameters, R.solve_seconds + R.covariance_seconds);
   s << line;
+  // How much of the camera-to-camera uncertainty the paired angles make up (observability.cpp).
+  for (const auto& l : R.observability_report)
+    if (l.rfind("turntable angles: ", 0) == 0) s << l << "\n";
   for (const auto& w : R.warnings) s << "WARNING: " << w << "\n";
   for (const auto& e : R.errors) s << "ERROR: " << e << "\n";
   return s.str();
