@@ -28,20 +28,8 @@ namespace {
 
 // The default sim world with `board_yaml` as its board, `distance` m in front of the cameras.
 rig_sim::SimWorld worldWith(const std::string& board_yaml, double distance, double width, double height) {
-  std::ifstream in(rig_sim::build_paths::installedConfig("sim_world.yaml"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  YAML::Node root = YAML::Load(ss.str());
-  YAML::Node board = YAML::Load(board_yaml);
-  board["margin"] = 0.03;
-  YAML::Node pose;
-  pose["translation"] = std::vector<double>{-0.5 * width, -0.5 * height, distance};
-  pose["rpy_deg"] = std::vector<double>{1.0, -1.5, 0.5};
-  board["T_base_board"] = pose;
-  root["board"] = board;
-  YAML::Emitter e;
-  e << root;
-  return rig_sim::SimWorld::loadString(e.c_str(), "benchmark world");
+  return rig_sim::SimWorld::withBoard(rig_sim::build_paths::installedConfig("sim_world.yaml"), board_yaml, distance,
+                                      width, height, "benchmark world");
 }
 
 std::uint64_t fnv1a(const cv::Mat& m) {

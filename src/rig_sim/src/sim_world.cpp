@@ -464,4 +464,23 @@ std::vector<CornerProjection> SimWorld::projectCorners(const CameraSpec& camera,
   return out;
 }
 
+SimWorld SimWorld::withBoard(const std::string& world_path, const std::string& board_yaml, double distance,
+                            double width, double height, const std::string& source) {
+  std::ifstream in(world_path);
+  if (!in) throw SimWorldFileError(world_path, "cannot open the sim world file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  YAML::Node root = YAML::Load(ss.str());
+  YAML::Node board = YAML::Load(board_yaml);
+  board["margin"] = 0.03;
+  YAML::Node pose;
+  pose["translation"] = std::vector<double>{-0.5 * width, -0.5 * height, distance};
+  pose["rpy_deg"] = std::vector<double>{1.0, -1.5, 0.5};
+  board["T_base_board"] = pose;
+  root["board"] = board;
+  YAML::Emitter e;
+  e << root;
+  return loadString(e.c_str(), source);
+}
+
 }  // namespace rig_sim

@@ -19,24 +19,11 @@ namespace tc = turntable_calibration;
 
 namespace {
 
-// The default sim world with its board replaced by `board_yaml` (a board map without pose),
-// its centre `distance` m in front of the turntable.
+// The default sim world with its board replaced by `board_yaml`, centred `distance` m in front
+// of the turntable (SimWorld::withBoard).
 SimWorld worldWith(const std::string& board_yaml, double distance, double width, double height) {
-  std::ifstream in(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  YAML::Node root = YAML::Load(ss.str());
-  YAML::Node board = YAML::Load(board_yaml);
-  board["margin"] = 0.03;
-  YAML::Node pose;
-  // Board frame x right, y down (ChArUco: origin at the top-left; AprilGrid: y negative).
-  pose["translation"] = std::vector<double>{-0.5 * width, -0.5 * height, distance};
-  pose["rpy_deg"] = std::vector<double>{1.0, -1.5, 0.5};
-  board["T_base_board"] = pose;
-  root["board"] = board;
-  YAML::Emitter e;
-  e << root;
-  return SimWorld::loadString(e.c_str(), "test world");
+  return SimWorld::withBoard(rig_sim::build_paths::sourceConfig("sim_world.yaml"), board_yaml, distance, width, height,
+                             "test world");
 }
 
 struct Errors {

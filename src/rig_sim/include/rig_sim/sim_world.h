@@ -96,6 +96,13 @@ class SimWorld {
   static SimWorld loadFile(const std::string& path);
   /// Parses and validates YAML text; `source` prefixes the keys in error messages.
   static SimWorld loadString(const std::string& yaml_text, const std::string& source = "<string>");
+  /// The sim world file `world_path` with its board replaced by `board_yaml` (a board map without
+  /// pose; margin 0.03 m), the board's origin at (-width/2, -height/2, distance) m in the base,
+  /// turned by rpy (1.0, -1.5, 0.5) deg: a board of width x height m centred `distance` m in front
+  /// of the turntable (board frame x right, y down; an AprilGrid's y is negative, so its height is
+  /// given negative). For the tests and benchmarks of one board at one distance.
+  static SimWorld withBoard(const std::string& world_path, const std::string& board_yaml, double distance,
+                            double width, double height, const std::string& source = "<board world>");
 
   std::uint64_t seed() const { return seed_; }
   const TurntableTruth& turntable() const { return turntable_; }
