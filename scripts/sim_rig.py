@@ -151,14 +151,13 @@ def projection_grid_within(cal_cam, t, turntable, world_turntable, k=3.0):
     tm.non_orthogonality = math.radians(world_turntable.get("non_orthogonality_arcsec", 0.0) / 3600.0)
     tm.axis_offset = world_turntable.get("axis_offset_mm", 0.0) * 1e-3
     T_B_C = np.asarray(tcp.platformPose(0.0, 0.0, em)) @ np.asarray(cal_cam["T_platform_camera"]).reshape(4, 4)
-    T_C_B_true = np.linalg.inv(np.asarray(tcp.platformPose(0.0, 0.0, tm)) @ np.asarray(t["T"]))
+    T_C_B_true = tcp.inversePose(np.asarray(tcp.platformPose(0.0, 0.0, tm)) @ np.asarray(t["T"]))
     uv = np.array([(u, v) for v in pu["v"] for u in pu["u"]], dtype=float)
     sig = np.array(pu["sigma_px"], dtype=float).reshape(-1)
     rays, _ = est.unproject(uv)
     rays = np.asarray(rays, dtype=float)
-    X_B = (T_B_C[:3, :3] @ (pu["distance_m"] * rays / np.linalg.norm(rays, axis=1)[:, None]).T).T + T_B_C[:3, 3]
-    X_C = (T_C_B_true[:3, :3] @ X_B.T).T + T_C_B_true[:3, 3]
-    truth_uv, ok = true.project(X_C)
+    X_B = tcp.transformPoints(T_B_C, pu["distance_m"] * rays / np.linalg.norm(rays, axis=1)[:, None])
+    truth_uv, ok = true.project(tcp.transformPoints(T_C_B_true, X_B))
     d = np.linalg.norm(np.asarray(truth_uv) - uv, axis=1)
     within = np.asarray(ok, dtype=bool) & np.isfinite(sig) & (d < k * sig)
     return int(within.sum()), int(len(uv))
