@@ -220,38 +220,46 @@ RelativePose relativePose(const std::string& from, const std::string& to, const 
 
 namespace turntable_calibration {
 
+namespace {
+// The entries of an AngleNoise summed per group (without placement `without`, >= 0): Bg, the
+// groups' Σ AᵀA and their sigmas (the largest of their entries'); a group with no entry left has
+// an empty Bg.
+struct GroupSums {
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> B;
+  std::vector<Eigen::Matrix2d> AtA;
+  std::vector<Eigen::Vector2d> sigma;
+};
+GroupSums groupSums(const AngleNoise& a, int without) {
+  GroupSums g{std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>>(a.num_groups),
+              std::vector<Eigen::Matrix2d>(a.num_groups, Eigen::Matrix2d::Zero()),
+              std::vector<Eigen::Vector2d>(a.num_groups, Eigen::Vector2d::Zero())};
+  for (size_t e = 0; e < a.B.size(); ++e) {
+    if (a.placement[e] == without) continue;
+    const int k = a.group[e];
+    if (g.B[k].size() == 0) g.B[k] = Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(a.num_columns, 2);
+    g.B[k] += a.B[e];
+    g.AtA[k] += a.AtA[e];
+    g.sigma[k] = g.sigma[k].cwiseMax(a.sigma[e]);
+  }
+  return g;
+}
+}  // namespace
+
 Eigen::MatrixXd AngleNoise::term(int without_placement) const {
   Eigen::MatrixXd G = Eigen::MatrixXd::Zero(num_columns, num_columns);
-  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> Bg(num_groups);
-  std::vector<Eigen::Vector2d> sg(num_groups, Eigen::Vector2d::Zero());
-  for (size_t e = 0; e < B.size(); ++e) {
-    if (placement[e] == without_placement) continue;
-    auto& b = Bg[group[e]];
-    if (b.size() == 0) b = Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(num_columns, 2);
-    b += B[e];
-    sg[group[e]] = sg[group[e]].cwiseMax(sigma[e]);
-  }
-  for (int g = 0; g < num_groups; ++g)
-    if (Bg[g].size()) G += Bg[g] * sg[g].cwiseAbs2().asDiagonal() * Bg[g].transpose();
+  const GroupSums g = groupSums(*this, without_placement);
+  for (int k = 0; k < num_groups; ++k)
+    if (g.B[k].size()) G += g.B[k] * g.sigma[k].cwiseAbs2().asDiagonal() * g.B[k].transpose();
   return G;
 }
 
 double AngleNoise::expectedResidualSquares(const Eigen::MatrixXd& Ninv) const {
-  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> Bg(num_groups);
-  std::vector<Eigen::Matrix2d> Ag(num_groups, Eigen::Matrix2d::Zero());
-  std::vector<Eigen::Vector2d> sg(num_groups, Eigen::Vector2d::Zero());
-  for (size_t e = 0; e < B.size(); ++e) {
-    auto& b = Bg[group[e]];
-    if (b.size() == 0) b = Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(num_columns, 2);
-    b += B[e];
-    Ag[group[e]] += AtA[e];
-    sg[group[e]] = sg[group[e]].cwiseMax(sigma[e]);
-  }
+  const GroupSums g = groupSums(*this, -1);
   double total = 0.0;
-  for (int g = 0; g < num_groups; ++g) {
-    if (Bg[g].size() == 0) continue;
-    const Eigen::Matrix2d M = Ag[g] - Bg[g].transpose() * Ninv * Bg[g];
-    total += sg[g][0] * sg[g][0] * M(0, 0) + sg[g][1] * sg[g][1] * M(1, 1);
+  for (int k = 0; k < num_groups; ++k) {
+    if (g.B[k].size() == 0) continue;
+    const Eigen::Matrix2d M = g.AtA[k] - g.B[k].transpose() * Ninv * g.B[k];
+    total += g.sigma[k][0] * g.sigma[k][0] * M(0, 0) + g.sigma[k][1] * g.sigma[k][1] * M(1, 1);
   }
   return std::max(0.0, total);
 }
