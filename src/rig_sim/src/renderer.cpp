@@ -112,7 +112,80 @@ struct AxisRegions {
     const int i = static_cast<int>((v - lo) * inv_square);  // v >= lo: truncation is floor
     return i < n ? i : n - 1;
   }
+  // The coordinate where region i (-1 .. n + 1, as returned above) begins.
+  double lower(int i) const {
+    if (i <= -1) return lo - margin;
+    if (i >= n + 1) return hi + margin;
+    if (i == n) return hi;
+    return edges ? (*edges)[i] : lo + i / inv_square;
+  }
 };
+
+// A convex polygon of the board plane: a quadrilateral cut by up to four lines.
+struct Polygon {
+  int n = 0;
+  double x[12], y[12];
+};
+
+// The part of p where side * (coordinate `axis` - c) >= 0 (axis 0: x, 1: y).
+void clipPolygon(const Polygon& p, int axis, double c, double side, Polygon* out) {
+  out->n = 0;
+  for (int i = 0; i < p.n; ++i) {
+    const int j = i + 1 == p.n ? 0 : i + 1;
+    const double di = side * ((axis == 0 ? p.x[i] : p.y[i]) - c);
+    const double dj = side * ((axis == 0 ? p.x[j] : p.y[j]) - c);
+    if (di >= 0.0) {
+      out->x[out->n] = p.x[i];
+      out->y[out->n++] = p.y[i];
+    }
+    if ((di >= 0.0) != (dj >= 0.0)) {
+      const double t = di / (di - dj);
+      out->x[out->n] = p.x[i] + t * (p.x[j] - p.x[i]);
+      out->y[out->n++] = p.y[i] + t * (p.y[j] - p.y[i]);
+    }
+  }
+}
+
+double polygonArea(const Polygon& p) {
+  double a = 0.0;
+  for (int i = 0; i < p.n; ++i) {
+    const int j = i + 1 == p.n ? 0 : i + 1;
+    a += p.x[i] * p.y[j] - p.x[j] * p.y[i];
+  }
+  return 0.5 * std::abs(a);
+}
+
+// The irradiance of a quadrilateral of one board's plane (corners qx, qy, in order around it)
+// that lies in its cells [xa, xb] x [ya, yb] (-1 .. n: the margin and the print, white or
+// black): the white share of its area, from its exact intersection with every cell of the box
+// (its sides are straight: the board coordinates over a pixel are bilinear in its corners'). A
+// box of one colour gives exactly 0 or 1. value(i, j): the cell's value, 0 or 1.
+template <typename Value>
+float whiteShare(const double* qx, const double* qy, const AxisRegions& ax, const AxisRegions& ay, int xa, int xb,
+                 int ya, int yb, const Value& value) {
+  Polygon quad, strip, tmp, cell;
+  quad.n = 4;
+  for (int k = 0; k < 4; ++k) {  // about the first corner: the areas are differences of small numbers
+    quad.x[k] = qx[k] - qx[0];
+    quad.y[k] = qy[k] - qy[0];
+  }
+  double white = 0.0, black = 0.0;
+  for (int i = xa; i <= xb; ++i) {
+    clipPolygon(quad, 0, ax.lower(i) - qx[0], 1.0, &tmp);
+    clipPolygon(tmp, 0, ax.lower(i + 1) - qx[0], -1.0, &strip);
+    if (strip.n < 3) continue;
+    for (int j = ya; j <= yb; ++j) {
+      clipPolygon(strip, 1, ay.lower(j) - qy[0], 1.0, &tmp);
+      clipPolygon(tmp, 1, ay.lower(j + 1) - qy[0], -1.0, &cell);
+      if (cell.n < 3) continue;
+      (value(i, j) == 0.0f ? black : white) += polygonArea(cell);
+    }
+  }
+  if (black == 0.0 && white == 0.0) return value(xa, ya);  // a quadrilateral of no area
+  if (black == 0.0) return 1.0f;
+  if (white == 0.0) return 0.0f;
+  return static_cast<float>(white / (white + black));
+}
 
 // One standing board as a camera sees it in one frame.
 struct BoardView {
@@ -318,13 +391,14 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     return boxIsUniform(b, xa - 1, xb - 1, ya - 1, yb - 1, value);
   };
 
-  // Pass 2: uniform pixels take their region's value; pixels that straddle an edge are
-  // supersampled. When the four corners are on the same board, its board coordinates are
-  // interpolated bilinearly between the corners (the perspective map is affine to ~1e-6 px over
-  // a pixel); across a board's outline (background, or another board) the rays are sampled.
-  // F = 1: one value per pixel, the S x S grid of samples (the box-filtered area coverage).
+  // Pass 2: uniform pixels take their region's value; pixels that straddle an edge of a board's
+  // print take its exact area coverage (whiteShare): when the four corners are on the same board,
+  // its board coordinates are interpolated bilinearly between the corners (the perspective map is
+  // affine to ~1e-6 px over a pixel), so the pixel (or bin) is a quadrilateral of the board plane.
+  // Across a board's outline (background, or another board) the rays are sampled instead.
+  // F = 1: one value per pixel (its area coverage; outline pixels: S x S samples).
   // F > 1: F x F bins per pixel (the irradiance at 1/F px, for a blur applied before the pixel's
-  // area integration); each bin of an edge pixel is sampled by a rank-1 lattice of Nb points
+  // area integration); each bin of an outline pixel is sampled by a rank-1 lattice of Nb points
   // (Nb distinct positions along each axis, so an edge along a pixel row or column is not
   // quantised to the sample rows) shifted by a hash of the bin (Cranley-Patterson rotation: what
   // is left of the quantisation varies from bin to bin instead of moving a whole edge).
@@ -350,6 +424,7 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
     }
     pos.resize(base.size());
     std::vector<int> corner_cx(static_cast<std::size_t>((F + 1) * (F + 1))), corner_cy(corner_cx.size());
+    std::vector<double> corner_x(corner_cx.size()), corner_y(corner_cx.size());
     auto samplePositions = [&](int x, int y, int bi, int bj) -> const std::vector<std::pair<double, double>>& {
       if (F == 1) return base;
       std::uint64_t h = (static_cast<std::uint64_t>(y * F + bj) << 32) ^ static_cast<std::uint64_t>(x * F + bi);
@@ -394,32 +469,42 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
         const AxisRegions* ay = rays ? nullptr : &views[b00].ay;
         const float* board_lut = rays ? nullptr : lut.data() + static_cast<std::size_t>(b00) * kBoardStride +
                                                       kAxisOffset * kAxisStride + kAxisOffset;
-        // On one board, at F > 1: the cells of the bins' corners (board coordinates interpolated as
-        // for the samples); a bin whose box of corner cells has one colour takes it (its samples
-        // lie in that box), the others are sampled.
-        const bool bin_boxes = !rays && F > 1 && !exhaustive_;
-        if (bin_boxes) {
+        // On one board: the board coordinates and cells of the bins' corners (interpolated as for
+        // the samples). A bin whose box of corner cells lies on the board (margin and print) takes
+        // its exact white share (whiteShare), or, when the box has one colour, that colour; the
+        // others (across the board's outline) are sampled.
+        if (!rays) {
           for (int q = 0; q <= F; ++q)
             for (int p = 0; p <= F; ++p) {
               const double fx = static_cast<double>(p) / F, fy = static_cast<double>(q) / F;
               const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
               const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
-              corner_cx[q * (F + 1) + p] = (*ax)(xl + fx * (xr - xl));
-              corner_cy[q * (F + 1) + p] = (*ay)(yl + fx * (yr - yl));
+              const int k = q * (F + 1) + p;
+              corner_x[k] = xl + fx * (xr - xl);
+              corner_y[k] = yl + fx * (yr - yl);
+              corner_cx[k] = (*ax)(corner_x[k]);
+              corner_cy[k] = (*ay)(corner_y[k]);
             }
         }
         for (int bj = 0; bj < F; ++bj) {
           float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
           for (int bi = 0; bi < F; ++bi) {
-            if (bin_boxes) {
+            if (!rays) {
               const int k00 = bj * (F + 1) + bi, k10 = k00 + 1, k01 = k00 + F + 1, k11 = k01 + 1;
               const int xa = std::min({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
               const int xb = std::max({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
               const int ya = std::min({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
               const int yb = std::max({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
-              float v;
-              if (xa >= -1 && ya >= -1 && xb <= ax->n && yb <= ay->n && boxIsUniform(b00, xa, xb, ya, yb, &v)) {
-                row[bi] = (v == 0.0f ? 0.0f : static_cast<float>(Nb)) * inv_samples;  // as the sum of Nb samples
+              if (xa >= -1 && ya >= -1 && xb <= ax->n && yb <= ay->n) {
+                float v;
+                if (!exhaustive_ && boxIsUniform(b00, xa, xb, ya, yb, &v)) {
+                  row[bi] = v;
+                } else {
+                  const double qx[4] = {corner_x[k00], corner_x[k10], corner_x[k11], corner_x[k01]};
+                  const double qy[4] = {corner_y[k00], corner_y[k10], corner_y[k11], corner_y[k01]};
+                  row[bi] = whiteShare(qx, qy, *ax, *ay, xa, xb, ya, yb,
+                                       [&](int i, int j) { return board_lut[i * kAxisStride + j]; });
+                }
                 continue;
               }
             }

@@ -7,8 +7,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <memory>
 #include <map>
+#include <sstream>
+#include <string>
+#include <utility>
 #include "build_paths.h"
 
 using rig_sim::Renderer;
@@ -236,7 +240,9 @@ TEST(Renderer, CornersShowNoPixelLocking) {
   r.setSensorEffects(true, true, true);
   const double rms = std::sqrt(sum2 / n);
   std::printf("noise-free frames: corner error %.4f px RMS per coordinate over %d coordinates\n", rms, n);
-  EXPECT_LE(rms, 0.008);
+  // 0.0011 px with the print's coverage exact; 0.0025 px when it was sampled (9 samples per
+  // 1/3-px bin), a fixed pattern that sigma0 counted as noise while the seeds could not average it.
+  EXPECT_LE(rms, 0.002);
   for (int a = 0; a < 2; ++a)
     for (int b = 0; b < 4; ++b) {
       ASSERT_GT(count[a][b], 10);
@@ -245,4 +251,106 @@ TEST(Renderer, CornersShowNoPixelLocking) {
                   -0.25 + 0.25 * b, mean, count[a][b]);
       EXPECT_LT(std::abs(mean), 0.004) << (a ? 'v' : 'u') << " phase bin " << b;
     }
+}
+
+// A pixel that straddles an edge of the print takes its exact area coverage. The oracle is
+// independent of the renderer's: 1024 rows across the pixel, on each the edge's crossing found by
+// bisection on rays unprojected through the true lens and intersected with the board, the white
+// share integrated over the rows. Sampled coverage (8 x 8 samples per pixel) was off by up to
+// 1/16; the exact one agrees to the board coordinates' float precision.
+TEST(Renderer, EdgePixelsTakeTheirExactAreaCoverage) {
+  const auto& board = world().board();
+  const double s = board.square_size;
+  int checked = 0;
+  double worst = 0.0;
+  for (const auto& pose : rig_sim::test::testPoses()) {
+    Renderer& r = renderer(pose.camera);
+    const auto& cam = r.camera();
+    const double outer = pose.outer_deg * kDeg, inner = pose.inner_deg * kDeg;
+    const cv::Mat e = r.renderIrradiance(outer, inner);
+    const Eigen::Isometry3d T_W_C = world().T_camera_board(cam, outer, inner).inverse();
+    // Oracle: white (1) or black (0) where the ray through pixel point (u, v) meets the board.
+    auto white = [&](double u, double v) {
+      const Eigen::Vector3d ray = T_W_C.linear() * cam.intrinsics.unproject(Eigen::Vector2d(u, v));
+      const double lambda = -T_W_C.translation().z() / ray.z();
+      const Eigen::Vector3d p = T_W_C.translation() + lambda * ray;
+      return !rig_sim::BoardSpec::isBlackSquare(static_cast<int>(std::floor(p.y() / s)),
+                                                static_cast<int>(std::floor(p.x() / s)));
+    };
+    const auto truth = world().projectCorners(cam, outer, inner);
+    // Pixels on the middle part of an edge between two corners, along a row and along a column
+    // of the board: a straight edge, 2 px or more from any corner.
+    for (const auto& [a, b] : {std::pair<int, int>{0, 1}, {board.cols, 2 * board.cols},
+                               {2 * board.cols + 3, 2 * board.cols + 4}, {board.cols + 4, 2 * board.cols + 4}}) {
+      // Along the middle of the edge, the pixel whose centre is nearest to it.
+      const Eigen::Vector2d pa = truth[a].uv, dir = (truth[b].uv - pa).normalized();
+      int px = -1, py = -1;
+      double nearest = 1.0;
+      for (double t = 0.3; t <= 0.7; t += 0.01) {
+        const Eigen::Vector2d at = pa + t * (truth[b].uv - pa);
+        const int x = static_cast<int>(std::lround(at.x())), y = static_cast<int>(std::lround(at.y()));
+        const Eigen::Vector2d d = Eigen::Vector2d(x, y) - pa;
+        const double off = std::abs(d.x() * dir.y() - d.y() * dir.x());
+        if (off < nearest) nearest = off, px = x, py = y;
+      }
+      constexpr int kRows = 1024;
+      double sum = 0.0;
+      for (int k = 0; k < kRows; ++k) {
+        const double v = py - 0.5 + (k + 0.5) / kRows;
+        const bool left = white(px - 0.5, v), right = white(px + 0.5, v);
+        if (left == right) {
+          sum += left ? 1.0 : 0.0;
+          continue;
+        }
+        double lo = px - 0.5, hi = px + 0.5;  // white(lo) == left, white(hi) == right
+        for (int i = 0; i < 40; ++i) {
+          const double m = 0.5 * (lo + hi);
+          (white(m, v) == left ? lo : hi) = m;
+        }
+        const double x = 0.5 * (lo + hi);
+        sum += left ? x - (px - 0.5) : (px + 0.5) - x;
+      }
+      const double exact = sum / kRows, rendered = e.at<float>(py, px);
+      ASSERT_GT(exact, 0.02) << pose.camera << " pixel (" << px << ", " << py << "): not on an edge";
+      ASSERT_LT(exact, 0.98) << pose.camera << " pixel (" << px << ", " << py << "): not on an edge";
+      EXPECT_NEAR(rendered, exact, 3e-4) << pose.camera << " at (" << pose.outer_deg << ", " << pose.inner_deg
+                                         << ") deg, pixel (" << px << ", " << py << ")";
+      worst = std::max(worst, std::abs(rendered - exact));
+      ++checked;
+    }
+  }
+  std::printf("%d edge pixels: rendered coverage within %.1e of the exact one\n", checked, worst);
+}
+
+// The blurred frames do not depend on the number of samples: the print's edges are integrated,
+// not sampled (supersampling acts only across the board's outline). Sampled, 2 x 2 and 32 x 32
+// samples moved every corner by a different fixed pattern.
+TEST(Renderer, PrintIsNotSampled) {
+  auto withSamples = [](int samples) {
+    std::string text;
+    {
+      std::ifstream f(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
+      std::stringstream ss;
+      ss << f.rdbuf();
+      text = ss.str();
+    }
+    for (std::size_t at = text.find("supersampling: 8"); at != std::string::npos; at = text.find("supersampling: 8", at))
+      text.replace(at, 16, "supersampling: " + std::to_string(samples));
+    return SimWorld::loadString(text, "sim_world.yaml, supersampling " + std::to_string(samples));
+  };
+  const SimWorld coarse = withSamples(2), fine = withSamples(32);
+  ASSERT_EQ(coarse.camera("cam0").image.supersampling, 2);
+  ASSERT_EQ(fine.camera("cam0").image.supersampling, 32);
+  Renderer a(coarse, "cam0"), b(fine, "cam0");
+  a.setSensorEffects(true, true, false);
+  b.setSensorEffects(true, true, false);
+  const cv::Mat fa = a.renderMono8(4.5 * kDeg, -3.0 * kDeg), fb = b.renderMono8(4.5 * kDeg, -3.0 * kDeg);
+  // Inside the board's white margin, 6 px from its outline (blur 0.6 px).
+  const auto truth = world().projectCorners(a.camera(), 4.5 * kDeg, -3.0 * kDeg);
+  std::vector<cv::Point2f> inner;
+  for (const auto& t : truth) inner.emplace_back(static_cast<float>(t.uv.x()), static_cast<float>(t.uv.y()));
+  const cv::Rect box = cv::boundingRect(inner);
+  const cv::Rect print(box.x - 30, box.y - 30, box.width + 60, box.height + 60);  // within a square of the corners
+  EXPECT_EQ(cv::norm(fa(print), fb(print), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(fa, fb, cv::NORM_INF), 0.0);  // the outline is sampled: the frames differ there
 }

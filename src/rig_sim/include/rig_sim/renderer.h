@@ -4,14 +4,18 @@
 // background. Light goes through the TRUE lens (pinhole + plumb_bob distortion) of the camera at
 // its TRUE pose T_B_C(outer, inner) = T_B_P(outer, inner) · T_P_C.
 //
-// Method (exact up to the supersampling of edge pixels):
+// Method (exact on the board; sampled only across a board's outline):
 //   - once per camera: the undistorted ray of every pixel CORNER (u ± 0.5, v ± 0.5), by the
 //     core's CameraIntrinsics::unproject(); the vignetting gain map;
 //   - per frame: every pixel-corner ray is intersected with the board plane and labelled with the
 //     board region (background, margin, or square (i, j)) it hits. A pixel whose four corners hit
 //     the same region lies wholly inside it (regions are convex), so it takes that region's value;
-//     a pixel that straddles an edge is supersampled S x S (board coordinates interpolated
-//     bilinearly between its corners), which is the box-filtered area coverage;
+//     a pixel that straddles an edge of the board's print takes its exact area coverage: the
+//     quadrilateral its corners span on the board (the board coordinates over a pixel are
+//     bilinear in its corners') is intersected with each square it touches. Only pixels across
+//     the board's outline (background, or another board in front) are supersampled S x S.
+//     (Sampled coverage is quantised: with 9 samples per 1/3-px bin it moved every corner by a
+//     fixed 0.003 px, the same in every noise seed of a pose.)
 //   - with blur: the same at 1/3 px (kBlurSubpixels bins per pixel side, each edge bin sampled by
 //     a shifted rank-1 lattice), blurred there by the Gaussian, then averaged over each pixel:
 //     the blur acts on the light before the pixel's area integration, as in a camera;
