@@ -45,7 +45,7 @@ cameras:
       black_level: 20            # DN of a black square
       white_level: 225           # DN of a white square at the image centre
       background_level: 0.45     # reflectance of the grey background, 0 (black) to 1 (white)
-      supersampling: 8           # samples per side on pixels that straddle an edge (1 to 32)
+      supersampling: 8           # samples per side on pixels across the board's outline (1 to 32); the print is integrated exactly
   - name: cam1                   # second camera: turned ~31° about its y axis, ~(-88, -0.5, -19) mm from cam0
     width: 1920                  # image width (px)
     height: 1080                 # image height (px)
@@ -64,4 +64,4 @@ cameras:
       black_level: 20            # DN of a black square
       white_level: 225           # DN of a white square at the image centre
       background_level: 0.45     # reflectance of the grey background
-      supersampling: 8           # samples per side on edge pixels
+      supersampling: 8           # samples per side on outline pixels

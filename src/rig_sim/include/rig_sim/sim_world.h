@@ -65,7 +65,7 @@ struct ImageModel {
   double black_level = 20.0;       // DN of a black square
   double white_level = 220.0;      // DN of a white square / the margin at the image centre
   double background_level = 0.45;  // reflectance of the background, 0 = black, 1 = white
-  int supersampling = 8;           // samples per pixel side on pixels that straddle an edge
+  int supersampling = 8;           // samples per pixel side on pixels across a board's outline
 };
 
 /// One simulated camera: true intrinsics, true mount, image model.
