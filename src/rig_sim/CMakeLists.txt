@@ -61,6 +61,13 @@ add_executable(target_coverage_study bench/target_coverage_study.cpp)
 target_link_libraries(target_coverage_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
 target_link_libraries(target_coverage_study rig_sim_build_paths)
 
+# corner_noise_study: the corner error of rendered frames split into the part common to every noise
+# seed (renderer and detector) and the part the seeds average.
+#   rosrun rig_sim corner_noise_study [--world FILE] [--seeds N] [--supersampling S]
+add_executable(corner_noise_study bench/corner_noise_study.cpp)
+target_link_libraries(corner_noise_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
+                      rig_sim_build_paths)
+
 # make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
 # A tool of this package, not part of the library: it alone links rosbag and the messages, so the
 # library stays ROS-free (`rosrun rig_sim make_sim_bag`; `rosrun rig_camera make_sim_bag` forwards).
@@ -101,7 +108,7 @@ install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS render_benchmark board_render_benchmark placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS render_benchmark board_render_benchmark corner_noise_study placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # The sim world files (they stay in config/ at the repository root), for the tools' defaults and
 # for other packages' tools (share/rig_sim/config/).
