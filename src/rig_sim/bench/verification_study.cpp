@@ -226,7 +226,7 @@ int main(int argc, char** argv) {
         stored.cameras.push_back(s);
       }
       stored.turntable = cr.turntable;
-      stored.sigma0_px = cr.sigma0_px;
+      stored.sigma0_px = cr.covariance_sigma_px;  // what its covariance counts (the angles' share out)
       if (!model_exact) {
         stored.covariance_parameters = cr.model_covariance_parameters;
         stored.covariance = cr.model_covariance;
@@ -287,13 +287,16 @@ int main(int argc, char** argv) {
     // 1. Nothing changed.
     std::vector<int> false_alarms(nc, 0);
     int total_fa = 0, total = 0;
+    double sum_statistic = 0.0, sum_sigma2 = 0.0;
     for (int s = 1; s <= seeds; ++s) {
       rig_sim::NoisyObservations noisy(on, static_cast<unsigned>(s));
       const auto R = tc::verifyCalibration(storedFor(s), placements, noisy(exact), opt);
+      sum_sigma2 += R.sigma_posterior_px * R.sigma_posterior_px;
       for (int c = 0; c < nc; ++c) {
         const auto& v = R.cameras[to_stored[c]];
         if (!v.verified) continue;
         ++total;
+        sum_statistic += v.statistic;
         if (v.changed) {
           ++false_alarms[c];
           ++total_fa;
@@ -302,11 +305,16 @@ int main(int argc, char** argv) {
     }
     std::printf("\n1. nothing changed: %d false alarms in %d verdicts = %.2f %% (configured %.2f %%)\n", total_fa, total,
                 100.0 * total_fa / std::max(1, total), 100.0 * alpha);
+    std::printf("   mean statistic %.2f (chi-square(6): 6); a-posteriori corner noise %.4f px RMS over the seeds\n",
+                sum_statistic / std::max(1, total), std::sqrt(sum_sigma2 / seeds));
     for (int c = 0; c < nc; ++c)
       std::printf("   %-8s %3d / %d\n", world.cameras()[c].name.c_str(), false_alarms[c], seeds);
 
     // 2. The predicted minimum detectable change.
-    const auto P = tc::predictVerification(stored, placements, T_B_W, exact, noise, opt);
+    // The exact corners with the angles' sigma the noisy ones carry (the encoder noise's term).
+    auto planned = exact;
+    for (auto& o : planned) o.outer_sigma = o.inner_sigma = on.encoder_rad;
+    const auto P = tc::predictVerification(stored, placements, T_B_W, planned, noise, opt);
     std::printf("\n2. predicted minimum detectable change (any axis):\n");
     for (int c = 0; c < nc; ++c)
       std::printf("   %-8s %7.2f arcsec  %8.4f mm  (%d images)\n", world.cameras()[c].name.c_str(),

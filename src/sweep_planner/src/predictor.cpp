@@ -774,6 +774,8 @@ VerificationPlan planVerification(const RigDescription& rig, const std::vector<P
     std::string why;
     exact[k] = exactObservation(rig, candidates[k], &why);
     exact[k].image_id = "candidate" + std::to_string(k);
+    // Each image's angles off by the encoder noise: the verification counts it (its angles' term).
+    exact[k].outer_sigma = exact[k].inner_sigma = rig.encoder_sigma_rad;
   }
   auto score = [&](const std::vector<int>& subset, int camera, double* rot, double* trans) {
     std::vector<tc::Observation> obs;

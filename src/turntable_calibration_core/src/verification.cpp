@@ -70,6 +70,10 @@ struct Hypothesis {
   std::unique_ptr<ParameterValues> P;
   BuiltProblem B;
   Eigen::MatrixXd N;
+  // The paired angles' share of the covariance (covariance.h AngleNoise; empty when the
+  // observations carry no angle sigmas): G for marginalCovariance, over N's columns.
+  AngleNoise angles;
+  Eigen::MatrixXd G;
   double cost = 0.0;
   int num_residuals = 0;
   bool converged = true;
@@ -109,7 +113,11 @@ Hypothesis runHypothesis(const StoredCalibration& stored, const std::vector<Plac
   for (const auto& o : obs) ncorners += o.corners.size();
   const std::vector<char> use(ncorners, 1);
   const SolveOptions so = heldOptions();
-  H.B = buildProblem(*H.P, cams, placements, obs, units, use, so, ProblemOptions());
+  ProblemOptions po;
+  po.angle_sensitivity = std::any_of(obs.begin(), obs.end(), [](const Observation& o) {
+    return o.outer_sigma > 0.0 || o.inner_sigma > 0.0;
+  });
+  H.B = buildProblem(*H.P, cams, placements, obs, units, use, so, po);
   if (solve) {
     ceres::Solver::Options opt;
     opt.linear_solver_type = ceres::DENSE_QR;
@@ -124,6 +132,10 @@ Hypothesis runHypothesis(const StoredCalibration& stored, const std::vector<Plac
   }
   H.N = normalMatrix(*H.B.problem, H.B.free_blocks, {}, 1, &H.cost);
   H.num_residuals = H.B.problem->NumResiduals();
+  if (po.angle_sensitivity) {
+    H.angles = angleNoise(H.B, obs);
+    if (!H.angles.empty()) H.G = H.angles.term();
+  }
   return H;
 }
 
@@ -281,7 +293,7 @@ PoseTest poseTest(const Hypothesis& H, const VerificationData& d, int c, double 
   for (int j : cols)
     if (j < 0) return t;
   Eigen::MatrixXd cov_p;
-  if (!marginalCovariance(H.N, {}, cols, sigma, tolerance, &cov_p)) return t;
+  if (!marginalCovariance(H.N, {}, cols, sigma, tolerance, &cov_p, H.G.size() ? &H.G : nullptr)) return t;
   const Eigen::MatrixXd cons = considerCovariance(H, d, cols);
   if (!cons.allFinite()) return t;
   cov_p += cons;
@@ -433,6 +445,13 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
     const int dof = Hall.num_residuals - rank;
     if (dof <= 0) throw InsufficientData("verification: fewer residuals than unknowns; take more images");
     R.sigma_posterior_px = std::sqrt(2.0 * Hall.cost / dof);
+    // Less what the paired angles' errors add to the residuals: the angles are counted by their
+    // own term (G), as in the calibration's covariance_sigma_px (never below a tenth).
+    Eigen::MatrixXd Ninv;
+    if (!Hall.angles.empty() && tangentCovariance(Hall.N, se.eigenvalues.size() - rank, &Ninv)) {
+      const double corner2 = (2.0 * Hall.cost - Hall.angles.expectedResidualSquares(Ninv)) / dof;
+      R.sigma_posterior_px = std::sqrt(std::max(corner2, 0.01 * R.sigma_posterior_px * R.sigma_posterior_px));
+    }
   }
   R.sigma_used_px = std::max(R.sigma_reference_px, R.sigma_posterior_px);
   if (R.sigma_reference_px > 0 && R.sigma_posterior_px > 1.5 * R.sigma_reference_px)
@@ -522,7 +541,7 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
       }
     Eigen::MatrixXd cov;
     if (std::find(cols.begin(), cols.end(), -1) != cols.end() ||
-        !marginalCovariance(Hi.N, {}, cols, sigma, options.null_space_tolerance, &cov) ||
+        !marginalCovariance(Hi.N, {}, cols, sigma, options.null_space_tolerance, &cov, Hi.G.size() ? &Hi.G : nullptr) ||
         !(cov += considerCovariance(Hi, data, cols)).allFinite()) {
       V.note = "the verification images do not separate a change of the focal length and principal point from a "
                "change of the pose: only the pose change is estimated";

@@ -222,7 +222,7 @@ TEST(Verification, StoredCalibrationsUncertaintyEntersTheTestAndTheMdc) {
       exact.cameras.push_back(cs);
     }
     exact.turntable = cal.turntable;
-    exact.sigma0_px = cal.sigma0_px;
+    exact.sigma0_px = cal.covariance_sigma_px;
     StoredCalibration with = exact;
     with.covariance_parameters = cal.model_covariance_parameters;
     with.covariance = cal.model_covariance;
@@ -256,6 +256,54 @@ TEST(Verification, StoredCalibrationsUncertaintyEntersTheTestAndTheMdc) {
   // With its covariance: the mean of χ²(6) is 6 (its sd over 24 verdicts 0.7).
   EXPECT_NEAR(sum_with / verdicts, 6.0, 2.5) << "exact: " << sum_exact / verdicts;
   EXPECT_LE(changed_with, 2);
+}
+
+// The paired angles' errors move each whole view, so they do not average over its corners: a
+// test that took them as exact would call them a change. With their sigmas (as the pairing gives
+// them) the statistic of an unchanged rig follows χ²(6). Sharp corners (0.02 px) and 4" per angle,
+// the regime where the angles are most of the uncertainty; the truth as the stored model.
+TEST(Verification, PairedAnglesUncertaintyEntersTheTest) {
+  const SyntheticRig rig = paperRig();
+  const StoredCalibration stored = storedFrom(rig, 0.02);
+  VerificationOptions opt;
+  opt.estimate_intrinsics_change = false;
+  const double a = 4.0 * kArcsec;
+  double sum_told = 0.0, sum_untold = 0.0, s2_told = 0.0, s2_untold = 0.0;
+  int verdicts = 0, changed_told = 0, changed_untold = 0;
+  for (int k = 0; k < 12; ++k) {
+    auto obs = verificationData(rig, 0.02, 700 + k);
+    std::mt19937 rng(1700 + k);
+    std::normal_distribution<double> g(0.0, 1.0);
+    for (auto& o : obs) {
+      o.outer += a * g(rng);
+      o.inner += a * g(rng);
+      o.outer_sigma = o.inner_sigma = a;
+    }
+    const auto told = verifyCalibration(stored, placementsOf(rig), obs, opt);
+    for (auto& o : obs) o.outer_sigma = o.inner_sigma = 0.0;
+    const auto untold = verifyCalibration(stored, placementsOf(rig), obs, opt);
+    for (int c = 0; c < 2; ++c) {
+      ASSERT_TRUE(told.cameras[c].verified && untold.cameras[c].verified);
+      ++verdicts;
+      sum_told += told.cameras[c].statistic;
+      sum_untold += untold.cameras[c].statistic;
+      changed_told += told.cameras[c].changed;
+      changed_untold += untold.cameras[c].changed;
+    }
+    s2_told += told.sigma_posterior_px * told.sigma_posterior_px / 12;
+    s2_untold += untold.sigma_posterior_px * untold.sigma_posterior_px / 12;
+  }
+  std::printf("unchanged rig, 4\" per angle: mean statistic %.1f with the angles' sigmas (%d of %d changed), "
+              "%.1f taken as exact (%d changed); a-posteriori corner noise %.4f px (%.4f px taken as exact)\n",
+              sum_told / verdicts, changed_told, verdicts, sum_untold / verdicts, changed_untold, std::sqrt(s2_told),
+              std::sqrt(s2_untold));
+  // The a-posteriori corner noise is the corners' alone (0.02 px): the angles' expected share of
+  // the residuals is taken out (one seed's share scatters by ~25 %: few angles, many corners).
+  EXPECT_NEAR(std::sqrt(s2_told), 0.02, 0.003);
+  EXPECT_GT(std::sqrt(s2_untold), 0.027);
+  EXPECT_NEAR(sum_told / verdicts, 6.0, 2.5);
+  EXPECT_LE(changed_told, 2);
+  EXPECT_GT(sum_untold / verdicts, 12.0);  // the test can fail: without the term, far from χ²(6)
 }
 
 TEST(Verification, MalformedStoredCovarianceIsRefused) {

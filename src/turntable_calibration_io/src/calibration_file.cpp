@@ -170,6 +170,7 @@ CalibrationFile parseCalibrationYaml(const std::string& text_in, const std::stri
     }
   }
   c.sigma0_px = yaml_keys::number(root, "sigma0_px", 0.0);
+  c.covariance_sigma_px = yaml_keys::number(root, "covariance_sigma_px", 0.0);
   if (has(root, "model_covariance")) {
     const Key mc = map(child(root, "model_covariance"));
     c.covariance_parameters = yaml_keys::texts(child(mc, "parameters"));

@@ -44,7 +44,7 @@ StoredCalibration toStoredCalibration(const CalibrationFile& f) {
     s.cameras.push_back(cs);
   }
   s.turntable = f.turntable;
-  s.sigma0_px = f.sigma0_px;
+  s.sigma0_px = f.covariance_sigma_px > 0 ? f.covariance_sigma_px : f.sigma0_px;  // the corners' share alone
   s.covariance_parameters = f.covariance_parameters;
   s.covariance = f.covariance;
   return s;

@@ -273,6 +273,13 @@ TEST(CalibrationFile, ReadsTheBoardsAndSigma0Extensions) {
   ASSERT_EQ(s.cameras.size(), 2u);
   EXPECT_DOUBLE_EQ(s.sigma0_px, 0.061);
   EXPECT_TRUE(s.cameras[1].T_platform_camera.isApprox(f.cameras[1].T_platform_camera));
+  // A calibration whose covariance counted the paired angles: the verification takes the corners'
+  // share of the noise (covariance_sigma_px), as that covariance did.
+  const CalibrationFile g = parseCalibrationYaml(text + "covariance_sigma_px: 0.052\n");
+  EXPECT_DOUBLE_EQ(g.sigma0_px, 0.061);
+  EXPECT_DOUBLE_EQ(g.covariance_sigma_px, 0.052);
+  EXPECT_DOUBLE_EQ(toStoredCalibration(g).sigma0_px, 0.052);
+  EXPECT_DOUBLE_EQ(f.covariance_sigma_px, 0.0);
 }
 
 TEST(CalibrationFile, ReadsTheModelCovarianceAndAnOlderFileWithoutIt) {

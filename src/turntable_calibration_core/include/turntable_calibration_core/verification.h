@@ -20,7 +20,10 @@
 // the (1 − false_alarm_rate) quantile of χ²(6). σ is the larger of the reference corner noise
 // (the calibration's sigma0, or a configured value) and the verification's own a-posteriori
 // noise (residuals with every camera's pose free), so noisier verification data do not raise
-// false alarms. A camera found changed would bias the shared board pose and with it the other
+// false alarms. When the observations carry their paired angles' sigmas (Observation::outer_sigma,
+// angle_group), Σ_δ also holds the angles' share, σ² N⁻¹ + N⁻¹ G N⁻¹ (covariance.h AngleNoise,
+// as in the calibration's covariance), and the a-posteriori noise is the corners' alone (the
+// angles' expected share of the residuals taken out). A camera found changed would bias the shared board pose and with it the other
 // cameras' tests: step by step, the most significant camera above the threshold is taken as
 // changed and keeps its pose free while the others are tested again.
 //
@@ -65,7 +68,9 @@ namespace turntable_calibration {
 struct StoredCalibration {
   std::vector<CameraSetup> cameras;
   TurntableErrorModel turntable;
-  // The calibration's a-posteriori corner noise (px per coordinate), 0 = unknown.
+  // The calibration's a-posteriori corner noise (px per coordinate), 0 = unknown: the one its
+  // covariance counts (CalibrationResult::covariance_sigma_px: sigma0 less the paired angles'
+  // share, which the angles' own term counts; calibration.yaml's key of that name, else sigma0_px).
   double sigma0_px = 0.0;
   // The calibration's own uncertainty: the joint covariance of its camera and turntable
   // parameters (CalibrationResult::model_covariance, calibration.yaml's `model_covariance`), by

@@ -52,9 +52,11 @@ struct CalibrationFile {
   TurntableErrorModel turntable;
   // Extensions read when present (not written by calibrationFileYaml): the boards of the
   // calibration (`boards: [{name, inner_corners, square_size}]`) and its a-posteriori corner
-  // noise `sigma0_px` (0 if absent).
+  // noise `sigma0_px` (0 if absent), and `covariance_sigma_px`, the corner noise its covariance
+  // counts (sigma0 less the paired angles' share; 0 when absent: then sigma0's).
   std::vector<BoardSpec> boards;
   double sigma0_px = 0.0;
+  double covariance_sigma_px = 0.0;
   // Extension read when present (not written by calibrationFileYaml): `model_covariance:
   // {parameters: [names], matrix: [n*n, row-major]}`, the joint covariance of the calibrated camera
   // and turntable parameters (CalibrationResult::model_covariance); empty in older files.
