@@ -48,7 +48,8 @@
 // `detection_probability`: λ* the non-centrality at which a non-central χ²(6, λ*) exceeds the
 // threshold with that probability, MDC_rot = sqrt(λ* / λ_min(I_ωω)), MDC_trans =
 // sqrt(λ* / λ_min(I_vv)) with I = Σ_δ⁻¹. The same covariance, from a planned grid's exact
-// corners, predicts the MDC of a verification plan (predictVerification).
+// corners (with the angle sigmas they will be paired with: their term as in the test), predicts
+// the MDC of a verification plan (predictVerification).
 #pragma once
 
 #include "turntable_calibration_core/calibration.h"
