@@ -308,8 +308,10 @@ def marker_board(entry):
 
 def allow_sim_delivery_latency(solver):
     """The sim camera stamps its exposure before it renders, and renders a frame full of markers in
-    seconds (the A0 ChArUco ~6 s, up to 15 s under load, the AprilGrid 0.7-2 s here): delivery that
-    late is the sim's, on one host with one clock, not a camera clock behind the turntable's."""
+    about half a second (the A0 ChArUco and the AprilGrid 0.3-0.6 s a frame on one core,
+    board_render_benchmark; several seconds on a loaded 2-core machine): delivery that late is the
+    sim's, on one host with one clock, not a camera clock behind the turntable's. The allowance is
+    wide so that a loaded test machine does not refuse a sim frame."""
     clock = solver.get("clock") or {}
     clock["max_latency_s"] = max(float(clock.get("max_latency_s", 0.5)), 30.0)
     solver["clock"] = clock
@@ -617,8 +619,8 @@ def main():
                    "--rig", rig_config, "--bag", os.path.join(args.output, "sweep.bag"), "--predict"]
         if solver_config != args.calibration_config or multi_placement:
             # Marker boards: the sim camera renders a board that fills the frame with markers in
-            # seconds (about 6 s for the A0 ChArUco, up to 15 s under load, 2 s for the AprilGrid on a
-            # loaded 2-core machine; the capture answers after it): more than the default 10 s.
+            # about half a second, several seconds on a loaded 2-core machine (the capture answers
+            # after it): a margin above the default 10 s.
             seq_cmd += ["--capture-timeout", "60"]
         if args.near_placement or multi_placement:
             # the sim operator puts up each placement's board when the sequencer pauses
