@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <random>
 
@@ -46,6 +47,21 @@ Eigen::Isometry3d moved(const Eigen::Isometry3d& T, const Eigen::Vector3d& w, co
   D.translation() = v;
   return T * D;
 }
+
+// The verdicts of several verifications of an unchanged rig, summed (χ²(6) statistics average 6).
+struct Tally {
+  double statistic = 0.0;
+  int verdicts = 0, changed = 0;
+  void add(const VerificationResult& R) {
+    for (const auto& v : R.cameras) {
+      ASSERT_TRUE(v.verified) << v.name << ": " << v.note;
+      statistic += v.statistic;
+      changed += v.changed;
+      ++verdicts;
+    }
+  }
+  double mean() const { return statistic / std::max(1, verdicts); }
+};
 
 // The verification grid of the tests: 3x3 poses per camera at 3°.
 std::vector<Observation> verificationData(const SyntheticRig& truth, double noise, unsigned seed) {
@@ -205,8 +221,7 @@ TEST(Verification, StoredCalibrationsUncertaintyEntersTheTestAndTheMdc) {
   VerificationOptions opt;
   opt.estimate_intrinsics_change = false;
   const int K = 12;
-  double sum_with = 0.0, sum_exact = 0.0;
-  int changed_with = 0, changed_exact = 0, verdicts = 0;
+  Tally with_cov, held_exact;
   for (int k = 0; k < K; ++k) {
     const auto cal = calibrate(dataSheetSetups(truth), placementsOf(truth),
                                testOnlyObservations(truth, 0.05, 100 + k, 3, 3, 3.0 * kDeg));
@@ -233,14 +248,8 @@ TEST(Verification, StoredCalibrationsUncertaintyEntersTheTestAndTheMdc) {
     bool warned = false;
     for (const auto& w : Re.warnings) warned = warned || w.find("taken as exact") != std::string::npos;
     EXPECT_TRUE(warned);
-    for (int c = 0; c < 2; ++c) {
-      ASSERT_TRUE(Rw.cameras[c].verified && Re.cameras[c].verified);
-      ++verdicts;
-      sum_with += Rw.cameras[c].statistic;
-      sum_exact += Re.cameras[c].statistic;
-      changed_with += Rw.cameras[c].changed;
-      changed_exact += Re.cameras[c].changed;
-    }
+    with_cov.add(Rw);
+    held_exact.add(Re);
     if (k == 0) {  // the plan's prediction counts it too
       const auto Pw = predictVerification(with, placementsOf(now), {now.T_B_W}, verificationData(now, 0.0, 1), 0.05, opt);
       const auto Pe = predictVerification(exact, placementsOf(now), {now.T_B_W}, verificationData(now, 0.0, 1), 0.05, opt);
@@ -251,11 +260,11 @@ TEST(Verification, StoredCalibrationsUncertaintyEntersTheTestAndTheMdc) {
     }
   }
   // Held as exact: the calibration's errors are called changes (measured: mean 21.7, 9 of 24).
-  EXPECT_GT(sum_exact / verdicts, 15.0);
-  EXPECT_GE(changed_exact, verdicts / 4);
+  EXPECT_GT(held_exact.mean(), 15.0);
+  EXPECT_GE(held_exact.changed, held_exact.verdicts / 4);
   // With its covariance: the mean of χ²(6) is 6 (its sd over 24 verdicts 0.7).
-  EXPECT_NEAR(sum_with / verdicts, 6.0, 2.5) << "exact: " << sum_exact / verdicts;
-  EXPECT_LE(changed_with, 2);
+  EXPECT_NEAR(with_cov.mean(), 6.0, 2.5) << "exact: " << held_exact.mean();
+  EXPECT_LE(with_cov.changed, 2);
 }
 
 // The paired angles' errors move each whole view, so they do not average over its corners: a
@@ -268,8 +277,8 @@ TEST(Verification, PairedAnglesUncertaintyEntersTheTest) {
   VerificationOptions opt;
   opt.estimate_intrinsics_change = false;
   const double a = 4.0 * kArcsec;
-  double sum_told = 0.0, sum_untold = 0.0, s2_told = 0.0, s2_untold = 0.0;
-  int verdicts = 0, changed_told = 0, changed_untold = 0;
+  Tally with_sigmas, as_exact;
+  double s2_told = 0.0, s2_untold = 0.0;
   for (int k = 0; k < 12; ++k) {
     auto obs = verificationData(rig, 0.02, 700 + k);
     std::mt19937 rng(1700 + k);
@@ -282,28 +291,23 @@ TEST(Verification, PairedAnglesUncertaintyEntersTheTest) {
     const auto told = verifyCalibration(stored, placementsOf(rig), obs, opt);
     for (auto& o : obs) o.outer_sigma = o.inner_sigma = 0.0;
     const auto untold = verifyCalibration(stored, placementsOf(rig), obs, opt);
-    for (int c = 0; c < 2; ++c) {
-      ASSERT_TRUE(told.cameras[c].verified && untold.cameras[c].verified);
-      ++verdicts;
-      sum_told += told.cameras[c].statistic;
-      sum_untold += untold.cameras[c].statistic;
-      changed_told += told.cameras[c].changed;
-      changed_untold += untold.cameras[c].changed;
-    }
+    with_sigmas.add(told);
+    as_exact.add(untold);
     s2_told += told.sigma_posterior_px * told.sigma_posterior_px / 12;
     s2_untold += untold.sigma_posterior_px * untold.sigma_posterior_px / 12;
   }
   std::printf("unchanged rig, 4\" per angle: mean statistic %.1f with the angles' sigmas (%d of %d changed), "
               "%.1f taken as exact (%d changed); a-posteriori corner noise %.4f px (%.4f px taken as exact)\n",
-              sum_told / verdicts, changed_told, verdicts, sum_untold / verdicts, changed_untold, std::sqrt(s2_told),
+              with_sigmas.mean(), with_sigmas.changed, with_sigmas.verdicts, as_exact.mean(), as_exact.changed,
+              std::sqrt(s2_told),
               std::sqrt(s2_untold));
   // The a-posteriori corner noise is the corners' alone (0.02 px): the angles' expected share of
   // the residuals is taken out (one seed's share scatters by ~25 %: few angles, many corners).
   EXPECT_NEAR(std::sqrt(s2_told), 0.02, 0.003);
   EXPECT_GT(std::sqrt(s2_untold), 0.027);
-  EXPECT_NEAR(sum_told / verdicts, 6.0, 2.5);
-  EXPECT_LE(changed_told, 2);
-  EXPECT_GT(sum_untold / verdicts, 12.0);  // the test can fail: without the term, far from χ²(6)
+  EXPECT_NEAR(with_sigmas.mean(), 6.0, 2.5);
+  EXPECT_LE(with_sigmas.changed, 2);
+  EXPECT_GT(as_exact.mean(), 12.0);  // the test can fail: without the term, far from χ²(6)
 }
 
 TEST(Verification, MalformedStoredCovarianceIsRefused) {

@@ -61,10 +61,11 @@ class Renderer {
   void setNoiseSeed(std::uint64_t seed);
   /// Switches parts of the sensor model off (tests); all on by default.
   void setSensorEffects(bool blur, bool vignetting, bool noise);
-  /// The test's oracle (test_renderer.cpp): the renderer as it was before its shortcuts for marker
-  /// boards: every pixel whose corners are not in one print cell supersampled, every bin of it
-  /// sampled, a print's cell found by binary search, each tile blurred in its own window. The
-  /// frames are the same (the gtest compares them); only slower (a ChArUco frame 20 x).
+  /// The test's oracle (test_marker_boards.cpp): the renderer without its shortcuts for marker
+  /// boards: every pixel whose corners are not in one print cell integrated bin by bin, every bin
+  /// on the board integrated (none taken as one colour from its cells), a print's cell found by
+  /// binary search, each tile blurred in its own window. The frames are the same (the gtest
+  /// compares them); only slower.
   void setExhaustiveSampling(bool exhaustive) { exhaustive_ = exhaustive; }
 
   /// Bins per pixel side of the irradiance that the optical blur is applied to (renderMono8).
