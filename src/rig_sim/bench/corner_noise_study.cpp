@@ -9,7 +9,9 @@
 //     sigmas are for).
 // Per camera, at the renderer test's poses (rig_sim/test/corner_check.h: the paper's grid around
 // each camera's view of the board), RMS of |found - true| per corner (px).
-//   rosrun rig_sim corner_noise_study [--world sim_world.yaml] [--seeds N] [--supersampling S]
+// --placement NAME: that board placement of the world instead of its first (e.g. near_charuco of
+// sim_world_charuco.yaml).
+//   rosrun rig_sim corner_noise_study [--world sim_world.yaml] [--placement NAME] [--seeds N] [--supersampling S]
 #include "../test/corner_check.h"
 #include "rig_sim/renderer.h"
 
@@ -76,15 +78,16 @@ struct Sums {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string world_path = rig_sim::build_paths::installedConfig("sim_world.yaml");
+  std::string world_path = rig_sim::build_paths::installedConfig("sim_world.yaml"), placement;
   int seeds = 8, samples = 0;
   {
     namespace po = boost::program_options;
     po::options_description opts(
-        "usage: corner_noise_study [--world FILE] [--seeds N] [--supersampling S]\n\n"
+        "usage: corner_noise_study [--world FILE] [--placement NAME] [--seeds N] [--supersampling S]\n\n"
         "The corner error of rendered frames against the truth, split into the part that is the same\n"
         "in every noise seed (renderer and detector) and the part the seeds average.\n\noptions");
     opts.add_options()("world", po::value<std::string>(&world_path), "sim world file (the installed sim_world.yaml)")(
+        "placement", po::value<std::string>(&placement), "the board placement of the world to render (its first)")(
         "seeds", po::value<int>(&seeds), "noise seeds per pose (8)")(
         "supersampling", po::value<int>(&samples), "samples per side on outline pixels, every camera (the file's)")(
         "help,h", "this help");
@@ -97,13 +100,14 @@ int main(int argc, char** argv) {
   std::optional<rig_sim::SimWorld> loaded;
   try {
     loaded = loadWorld(world_path, samples);
+    if (!placement.empty()) loaded->setUpPlacements({placement});
   } catch (const std::exception& e) {
     std::fprintf(stderr, "corner_noise_study: %s\n", e.what());
     return 2;
   }
   const rig_sim::SimWorld& world = *loaded;
-  std::printf("corner error against the truth (px, RMS of |found - true| per corner), %s, %d noise seeds a pose\n",
-              world_path.c_str(), seeds);
+  std::printf("corner error against the truth (px, RMS of |found - true| per corner), %s, %s, %d noise seeds a pose\n",
+              world_path.c_str(), world.board().describe().c_str(), seeds);
   std::printf("%-28s %7s %12s %12s %12s %12s %10s\n", "camera, pose (deg)", "corners", "noise-free", "total",
               "fixed", "seed-varying", "fixed share");
   std::map<std::string, Sums> per_camera;

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 #include "build_paths.h"
 
 using rig_sim::Renderer;
@@ -121,6 +122,39 @@ TEST(MarkerBoards, OverfilledCharucoReachesTheImageCorners) {
   EXPECT_GE(e.n, 0.95 * inside);
   EXPECT_LT(e.rms, 0.04);
   EXPECT_LT(e.max, 0.2);
+}
+
+// The lens bends the board's lines over a corner's fit window; a marker board's corners take each
+// line's curvature from their neighbours on it, as a checkerboard's do. Noise-free overfilled
+// views (the corners out to the image corners, where the distortion is strongest): the mean error
+// of the corners beyond 500 px from the centre along the radius. With straight edges it was
+// -0.0023 px (ChArUco) and -0.0024 px (AprilGrid), a pull towards the centre in every frame alike;
+// now -0.0002 and -0.0001 px.
+TEST(MarkerBoards, EdgeModelFollowsLinesBentByTheLens) {
+  const char* a0 = "{type: charuco, squares: [23, 16], square_size: 0.05, marker_size: 0.0375, dictionary: DICT_5X5_1000}";
+  const char* grid = "{type: aprilgrid, tags: [13, 9], tag_size: 0.07, tag_spacing: 0.3}";  // 1.18 x 0.82 m
+  for (const auto& [yaml, width, height] : {std::tuple<const char*, double, double>{a0, 1.15, 0.8},
+                                            std::tuple<const char*, double, double>{grid, 1.18, -0.82}}) {
+    const SimWorld w = worldWith(yaml, 0.5, width, height);
+    Renderer r(w, "cam0");
+    r.setSensorEffects(true, true, false);
+    const tc::Detection det = tc::detectBoard(r.renderMono8(0.0, 0.0), w.board().core());
+    ASSERT_TRUE(det.found) << reasons(det);
+    const auto truth = w.projectCorners(w.camera("cam0"), 0.0, 0.0);
+    const Eigen::Vector2d centre(w.camera("cam0").intrinsics.cx, w.camera("cam0").intrinsics.cy);
+    double radial = 0.0;
+    int n = 0;
+    for (size_t k = 0; k < det.ids.size(); ++k) {
+      const Eigen::Vector2d t = truth[det.ids[k]].uv;
+      if ((t - centre).norm() < 500.0) continue;
+      radial += (det.corners[k] - t).dot((t - centre).normalized());
+      ++n;
+    }
+    ASSERT_GT(n, 50);
+    std::printf("%s: mean radial error of %d corners beyond 500 px: %+.4f px\n", w.board().describe().c_str(), n,
+                radial / n);
+    EXPECT_LT(std::abs(radial / n), 0.0008) << w.board().describe();
+  }
 }
 
 TEST(MarkerBoards, PartialAprilGridKeepsKalibrIds) {

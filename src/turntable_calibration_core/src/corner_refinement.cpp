@@ -25,6 +25,8 @@
 // trial point, shared by the residual and the Jacobian passes at the same parameters.
 #include "turntable_calibration_core/detection.h"
 
+#include "detection_internal.h"
+
 #include <ceres/tiny_solver.h>
 #include <opencv2/imgproc.hpp>
 
@@ -153,30 +155,32 @@ double lineAngle(const std::vector<cv::Point2f>& c, int cols, int rows, int k, i
   return std::atan2(d.y, d.x);
 }
 
-// Curvature (1/px, the sign of CornerHint::curvature1/2 for the line at `angle`) of the grid line
-// through corner k along the columns (dc = 1) or rows (dr = 1): the parabola through its two
-// neighbours, tangent to the chord between them. A corner at the grid's end takes its inner
+// Curvature (1/px, the sign of CornerHint::curvature1/2 for the line at lineAngle()) of the grid
+// line through corner k along the columns (dc = 1) or rows (dr = 1): the parabola through it and
+// its two neighbours (detail::parabolaCurvature). A corner at the grid's end takes its inner
 // neighbour's (the lens's bend varies slowly); 0 for a line of fewer than 3 corners.
-double lineCurvature(const std::vector<cv::Point2f>& c, int cols, int rows, int k, int dr, int dc, double angle) {
+double lineCurvature(const std::vector<cv::Point2f>& c, int cols, int rows, int k, int dr, int dc) {
   const int n = dr ? rows : cols;
   int i = dr ? k / cols : k % cols;
   if (n < 3) return 0.0;
   const int centre = std::clamp(i, 1, n - 2);
   const int step = dr ? cols : 1;
   const int m = k + (centre - i) * step;
-  const cv::Point2f& p0 = c[m];
-  const double tx = std::cos(angle), ty = std::sin(angle), nx = -ty, ny = tx;
-  double num = 0.0, den = 0.0;
-  for (const int q : {m - step, m + step}) {
-    const double ex = c[q].x - p0.x, ey = c[q].y - p0.y;
-    const double w = tx * ex + ty * ey, u = nx * ex + ny * ey;
-    num += u * w * w;  // the curve: u = -½ κ w²
-    den += w * w * w * w;
-  }
-  return den > 0.0 ? -2.0 * num / den : 0.0;
+  return detail::parabolaCurvature(c[m - step], c[m], c[m + step]);
 }
 
 }  // namespace
+
+double detail::parabolaCurvature(const cv::Point2f& a, const cv::Point2f& p0, const cv::Point2f& b) {
+  const double cx = b.x - a.x, cy = b.y - a.y, len = std::hypot(cx, cy);
+  if (!(len > 0.0)) return 0.0;
+  const double tx = cx / len, ty = cy / len, nx = -ty, ny = tx;
+  // In the chord's frame about p0, a is at (wa, u) and b at (wb, u); the parabola
+  // u = α w - ½ κ w² through them and p0 has κ = 2 u / (wa wb) (α = ½ κ (wa + wb)).
+  const double wa = tx * (a.x - p0.x) + ty * (a.y - p0.y), wb = tx * (b.x - p0.x) + ty * (b.y - p0.y);
+  const double u = nx * (a.x - p0.x) + ny * (a.y - p0.y);  // the same for b: the chord is along t
+  return wa < 0.0 && wb > 0.0 ? 2.0 * u / (wa * wb) : 0.0;
+}
 
 std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std::vector<cv::Point2f>& corners,
                                                   int cols, int rows, int half_window) {
@@ -188,8 +192,8 @@ std::vector<RefinedCorner> refineCornersEdgeModel(const cv::Mat& gray, const std
     h.uv = corners[k];
     h.angle1 = lineAngle(corners, cols, rows, static_cast<int>(k), 0, 1);
     h.angle2 = lineAngle(corners, cols, rows, static_cast<int>(k), 1, 0);
-    h.curvature1 = lineCurvature(corners, cols, rows, static_cast<int>(k), 0, 1, h.angle1);
-    h.curvature2 = lineCurvature(corners, cols, rows, static_cast<int>(k), 1, 0, h.angle2);
+    h.curvature1 = lineCurvature(corners, cols, rows, static_cast<int>(k), 0, 1);
+    h.curvature2 = lineCurvature(corners, cols, rows, static_cast<int>(k), 1, 0);
     const double spacing = localSpacing(corners, cols, rows, static_cast<int>(k));
     h.half_window = half_window > 0 ? half_window : std::clamp(static_cast<int>(0.3 * spacing), 3, 7);
   }

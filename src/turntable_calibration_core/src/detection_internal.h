@@ -18,6 +18,13 @@ int countXJunctions(const cv::Mat& gray, int enough);
 /// Mean of the largest gradient magnitude in a small window at each corner (grey levels / px).
 double cornerSharpness(const cv::Mat& gray, const std::vector<cv::Point2f>& corners, double min_spacing);
 
+/// Curvature (1/px) at p0 of an image line through a, p0 and b (in that order along it): the
+/// parabola through the three points with its axis normal to the chord a → b, signed as
+/// CornerHint::curvature1/2 for a line at the chord's angle. Unequal spacings (perspective, an
+/// AprilGrid's tags and gaps) are exact. A board's lines are straight on the board, so what bends
+/// them over a corner's window is the lens. 0 when p0 does not lie between a and b.
+double parabolaCurvature(const cv::Point2f& a, const cv::Point2f& p0, const cv::Point2f& b);
+
 /// Local consistency of the corners of one board view. Each corner is predicted by a quadratic
 /// map board -> image (6 coefficients per coordinate: perspective and lens over a patch) fitted
 /// to its neighbours within 2.05 `pitch` of it on the board (within 3.05 pitches where fewer

@@ -502,9 +502,48 @@ Detection detectMarkerBoard(const cv::Mat& image, const BoardSpec& board, const 
       for (size_t j = 0; j < idx.size(); ++j) pts[idx[j]] = group[j];
     }
   }
+  // Each corner's two lines (the board's x and y through it) as the lens bends them, from its
+  // refined neighbours on that line, as a checkerboard's grid gives them (the edge model with
+  // straight edges put the corners of a distorted view up to 0.002 px off, the same in every
+  // frame of a pose): the parabola through the nearest neighbour on either side within 2.5
+  // squares; a corner with one side only takes its neighbour's; none: straight.
+  std::vector<double> curvature[2] = {std::vector<double>(kept.size(), 0.0), std::vector<double>(kept.size(), 0.0)};
+  for (int axis = 0; axis < 2; ++axis) {
+    // The board's lines along `axis`: the corners with the same other coordinate (to 1 µm),
+    // ordered along it.
+    std::map<long long, std::vector<std::pair<double, size_t>>> lines;
+    for (size_t i = 0; i < kept.size(); ++i) {
+      const Eigen::Vector3d P = board.cornerPosition(kept[i].id);
+      lines[std::llround(P[1 - axis] * 1e6)].emplace_back(P[axis], i);
+    }
+    const double reach = 2.5 * board.square_size;
+    for (auto& entry : lines) {
+      auto& line = entry.second;
+      std::sort(line.begin(), line.end());
+      std::vector<char> known(line.size(), 0);
+      for (size_t j = 1; j + 1 < line.size(); ++j) {
+        if (line[j].first - line[j - 1].first > reach || line[j + 1].first - line[j].first > reach) continue;
+        // a → b runs the way the board's axis does, as the hint's angle (from the homography).
+        curvature[axis][line[j].second] =
+            detail::parabolaCurvature(pts[line[j - 1].second], pts[line[j].second], pts[line[j + 1].second]);
+        known[j] = 1;
+      }
+      for (size_t j = 0; j < line.size(); ++j) {
+        if (known[j]) continue;
+        for (const size_t n : {j + 1, j - 1})  // j - 1 wraps for j = 0: out of range
+          if (n < line.size() && known[n] && std::abs(line[n].first - line[j].first) <= reach) {
+            curvature[axis][line[j].second] = curvature[axis][line[n].second];
+            break;
+          }
+      }
+    }
+  }
   for (size_t i = 0; i < kept.size(); ++i) {
     const int h = std::min(15, static_cast<int>(std::floor(0.8 * kept[i].clean_px)));
-    hints.push_back({pts[i], kept[i].a1, kept[i].a2, std::min(7, h)});
+    CornerHint hint{pts[i], kept[i].a1, kept[i].a2, std::min(7, h)};
+    hint.curvature1 = curvature[0][i];
+    hint.curvature2 = curvature[1][i];
+    hints.push_back(hint);
   }
   std::vector<RefinedCorner> refined;
   if (options.refinement == CornerRefinement::kEdgeModel) refined = refineCornersEdgeModel(gray, hints);
