@@ -97,10 +97,9 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
     Eigen::MatrixXd Ninv;
     const int dof = std::max(1, nres - R.rank);
     if (tangentCovariance(O.N, O.deficiency, &Ninv)) {
-      const double corner2 = (2.0 * O.cost - O.angles.expectedResidualSquares(Ninv)) / dof;
-      // Never below a tenth of sigma0: angle sigmas far too large must not make corners exact.
-      R.covariance_sigma_px = std::sqrt(std::max(corner2, 0.01 * R.sigma0_px * R.sigma0_px));
-      if (corner2 <= 0.01 * R.sigma0_px * R.sigma0_px)
+      bool floored = false;
+      R.covariance_sigma_px = O.angles.cornerSigma(2.0 * O.cost, dof, Ninv, &floored);
+      if (floored)
         R.warnings.push_back("the residuals are smaller than the paired angles' uncertainty alone would make them: "
                              "the angle sigmas (pairing.encoder_noise_arcsec, pairing.angle_accuracy_arcsec) are "
                              "too large, so the reported sigmas are too");

@@ -264,6 +264,14 @@ double AngleNoise::expectedResidualSquares(const Eigen::MatrixXd& Ninv) const {
   return std::max(0.0, total);
 }
 
+double AngleNoise::cornerSigma(double sum_squares, int dof, const Eigen::MatrixXd& Ninv, bool* floored) const {
+  dof = std::max(1, dof);
+  const double plain2 = sum_squares / dof, corner2 = (sum_squares - expectedResidualSquares(Ninv)) / dof;
+  const bool low = !(corner2 > 0.01 * plain2);  // angle sigmas far too large must not make corners exact
+  if (floored) *floored = low;
+  return std::sqrt(low ? 0.01 * plain2 : corner2);
+}
+
 AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observations) {
   AngleNoise out;
   bool any = false;

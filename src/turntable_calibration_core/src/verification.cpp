@@ -293,7 +293,7 @@ PoseTest poseTest(const Hypothesis& H, const VerificationData& d, int c, double 
   for (int j : cols)
     if (j < 0) return t;
   Eigen::MatrixXd cov_p;
-  if (!marginalCovariance(H.N, {}, cols, sigma, tolerance, &cov_p, H.G.size() ? &H.G : nullptr)) return t;
+  if (!marginalCovariance(H.N, {}, cols, sigma, tolerance, &cov_p, &H.G)) return t;
   const Eigen::MatrixXd cons = considerCovariance(H, d, cols);
   if (!cons.allFinite()) return t;
   cov_p += cons;
@@ -446,12 +446,10 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
     if (dof <= 0) throw InsufficientData("verification: fewer residuals than unknowns; take more images");
     R.sigma_posterior_px = std::sqrt(2.0 * Hall.cost / dof);
     // Less what the paired angles' errors add to the residuals: the angles are counted by their
-    // own term (G), as in the calibration's covariance_sigma_px (never below a tenth).
+    // own term (G), as in the calibration's covariance_sigma_px.
     Eigen::MatrixXd Ninv;
-    if (!Hall.angles.empty() && tangentCovariance(Hall.N, se.eigenvalues.size() - rank, &Ninv)) {
-      const double corner2 = (2.0 * Hall.cost - Hall.angles.expectedResidualSquares(Ninv)) / dof;
-      R.sigma_posterior_px = std::sqrt(std::max(corner2, 0.01 * R.sigma_posterior_px * R.sigma_posterior_px));
-    }
+    if (!Hall.angles.empty() && tangentCovariance(Hall.N, se.eigenvalues.size() - rank, &Ninv))
+      R.sigma_posterior_px = Hall.angles.cornerSigma(2.0 * Hall.cost, dof, Ninv);
   }
   R.sigma_used_px = std::max(R.sigma_reference_px, R.sigma_posterior_px);
   if (R.sigma_reference_px > 0 && R.sigma_posterior_px > 1.5 * R.sigma_reference_px)
@@ -541,7 +539,7 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
       }
     Eigen::MatrixXd cov;
     if (std::find(cols.begin(), cols.end(), -1) != cols.end() ||
-        !marginalCovariance(Hi.N, {}, cols, sigma, options.null_space_tolerance, &cov, Hi.G.size() ? &Hi.G : nullptr) ||
+        !marginalCovariance(Hi.N, {}, cols, sigma, options.null_space_tolerance, &cov, &Hi.G) ||
         !(cov += considerCovariance(Hi, data, cols)).allFinite()) {
       V.note = "the verification images do not separate a change of the focal length and principal point from a "
                "change of the pose: only the pose change is estimated";

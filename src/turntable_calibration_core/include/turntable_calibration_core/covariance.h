@@ -103,6 +103,11 @@ struct AngleNoise {
   /// Σ_g tr(S_g Aᵍᵀ (I - J N⁻¹ Jᵀ) Aᵍ) = Σ_g tr(S_g (Σ Aₖᵀ Aₖ - Bgᵀ N⁻¹ Bg)), with `Ninv` the
   /// tangent N⁻¹ (tangentCovariance): what an a-posteriori corner sigma must not count twice.
   double expectedResidualSquares(const Eigen::MatrixXd& Ninv) const;
+  /// The a-posteriori corner sigma without the angles' share: sqrt((sum_squares −
+  /// expectedResidualSquares(Ninv)) / dof), sum_squares the residuals' (2 × the cost), never below
+  /// a tenth of the plain sqrt(sum_squares / dof). *floored: whether that floor applied (the
+  /// angle sigmas are too large for the residuals).
+  double cornerSigma(double sum_squares, int dof, const Eigen::MatrixXd& Ninv, bool* floored = nullptr) const;
 };
 
 /// AngleNoise of the problem `B` (built with ProblemOptions::angle_sensitivity, at the solution)
