@@ -19,14 +19,12 @@
 #include <turntable_calibration_core/detection.h>
 
 #include <boost/program_options.hpp>
-#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 #include "build_paths.h"
@@ -34,16 +32,6 @@
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
-
-// The world file, with every camera's supersampling set to `samples` (0: as in the file).
-rig_sim::SimWorld loadWorld(const std::string& path, int samples) {
-  if (samples <= 0) return rig_sim::SimWorld::loadFile(path);
-  YAML::Node root = YAML::LoadFile(path);
-  for (YAML::Node camera : root["cameras"]) camera["image"]["supersampling"] = samples;
-  std::stringstream text;
-  text << root;
-  return rig_sim::SimWorld::loadString(text.str(), path + " (supersampling " + std::to_string(samples) + ")");
-}
 
 // Error (found - true) per corner id of one frame; empty when the board is not found.
 std::map<int, Eigen::Vector2d> cornerErrors(const cv::Mat& image, const rig_sim::SimWorld& world,
@@ -99,7 +87,8 @@ int main(int argc, char** argv) {
   }
   std::optional<rig_sim::SimWorld> loaded;
   try {
-    loaded = loadWorld(world_path, samples);
+    loaded = samples > 0 ? rig_sim::test::worldWithSupersampling(world_path, samples)
+                         : rig_sim::SimWorld::loadFile(world_path);
     if (!placement.empty()) loaded->setUpPlacements({placement});
   } catch (const std::exception& e) {
     std::fprintf(stderr, "corner_noise_study: %s\n", e.what());

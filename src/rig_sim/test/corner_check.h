@@ -6,9 +6,12 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <limits>
+#include <sstream>
+#include <string>
 #include <vector>
 
 namespace rig_sim {
@@ -51,6 +54,15 @@ inline double cornerRms(const cv::Mat& image, const std::vector<CornerProjection
   }
   if (max_error) *max_error = best_max;
   return best;
+}
+
+/// The sim world file `path` with every camera's image.supersampling set to `samples`.
+inline SimWorld worldWithSupersampling(const std::string& path, int samples) {
+  YAML::Node root = YAML::LoadFile(path);
+  for (YAML::Node camera : root["cameras"]) camera["image"]["supersampling"] = samples;
+  std::stringstream text;
+  text << root;
+  return SimWorld::loadString(text.str(), path + " (supersampling " + std::to_string(samples) + ")");
 }
 
 struct TestPose {

@@ -7,10 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <memory>
 #include <map>
-#include <sstream>
 #include <string>
 #include <utility>
 #include "build_paths.h"
@@ -326,26 +324,17 @@ TEST(Renderer, EdgePixelsTakeTheirExactAreaCoverage) {
 // not sampled (supersampling acts only across the board's outline). Sampled, 2 x 2 and 32 x 32
 // samples moved every corner by a different fixed pattern.
 TEST(Renderer, PrintIsNotSampled) {
-  auto withSamples = [](int samples) {
-    std::string text;
-    {
-      std::ifstream f(rig_sim::build_paths::sourceConfig("sim_world.yaml"));
-      std::stringstream ss;
-      ss << f.rdbuf();
-      text = ss.str();
-    }
-    for (std::size_t at = text.find("supersampling: 8"); at != std::string::npos; at = text.find("supersampling: 8", at))
-      text.replace(at, 16, "supersampling: " + std::to_string(samples));
-    return SimWorld::loadString(text, "sim_world.yaml, supersampling " + std::to_string(samples));
-  };
-  const SimWorld coarse = withSamples(2), fine = withSamples(32);
+  const std::string path = rig_sim::build_paths::sourceConfig("sim_world.yaml");
+  const SimWorld coarse = rig_sim::test::worldWithSupersampling(path, 2),
+                 fine = rig_sim::test::worldWithSupersampling(path, 32);
   ASSERT_EQ(coarse.camera("cam0").image.supersampling, 2);
   ASSERT_EQ(fine.camera("cam0").image.supersampling, 32);
   Renderer a(coarse, "cam0"), b(fine, "cam0");
   a.setSensorEffects(true, true, false);
   b.setSensorEffects(true, true, false);
   const cv::Mat fa = a.renderMono8(4.5 * kDeg, -3.0 * kDeg), fb = b.renderMono8(4.5 * kDeg, -3.0 * kDeg);
-  // Inside the board's white margin, 6 px from its outline (blur 0.6 px).
+  // The print: 30 px around the inner corners, within the outer squares (about 70 px), far from
+  // the board's outline (blur 0.6 px).
   const auto truth = world().projectCorners(a.camera(), 4.5 * kDeg, -3.0 * kDeg);
   std::vector<cv::Point2f> inner;
   for (const auto& t : truth) inner.emplace_back(static_cast<float>(t.uv.x()), static_cast<float>(t.uv.y()));
