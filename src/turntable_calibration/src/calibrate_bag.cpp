@@ -268,6 +268,22 @@ int run(const Args& args) {
     }
     std::fprintf(stderr, "%zu observations of %zu cameras read from %s\n", data.observations.size(), data.cameras.size(),
                  args.observations.c_str());
+    // The configuration's lens model (and held parameters) where it names one: the point of a
+    // solve from saved detections is often another model than the one they were saved with.
+    for (auto& s : data.cameras) {
+      const int c = config.cameraIndex(s.name);
+      if (c < 0 || !config.cameras[c].model_given) continue;
+      const CameraConfig& cc = config.cameras[c];
+      if (cc.model == s.model && cc.auto_model == s.choose_model && cc.fixed == s.fixed) continue;
+      std::fprintf(stderr, "%s: model %s from %s (the observations were saved with %s)\n", s.name.c_str(),
+                   cc.auto_model ? "auto" : toString(cc.model).c_str(), args.config.c_str(), toString(s.model).c_str());
+      s.model = cc.model;
+      s.choose_model = cc.auto_model;
+      s.fixed = cc.fixed;
+      // A start in another lens model's coefficients is no start for this one: the data sheet's
+      // focal length and principal point stay, the distortion starts at zero.
+      if (s.initial.distortion_model != distortionModelOf(s.model)) s.initial.dist.fill(0.0);
+    }
     std::error_code ec;
     const fs::path beside = fs::path(args.observations).parent_path() / "predicted.yaml";
     if (fs::is_regular_file(beside, ec) &&

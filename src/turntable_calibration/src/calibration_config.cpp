@@ -206,6 +206,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     cc.camera_info_topic = get<std::string>(n, "camera_info_topic", where, path, ns + "/camera_info");
     const std::string model = get<std::string>(n, "model", where, path, "plumb_bob");
     cc.auto_model = model == "auto";
+    cc.model_given = static_cast<bool>(n["model"]);
     try {
       cc.model = cc.auto_model ? CameraModelKind::kPlumbBob : cameraModelKindFromString(model);
     } catch (const InvalidInput& e) {

@@ -99,6 +99,8 @@ std::string summaryTable(const PreparedData& data, const CalibrationResult& R) {
     }
     s << sig << "\n";
   }
+  // model: auto, per camera: the candidates' held-out errors and the one chosen.
+  for (const auto& mc : R.model_choices) s << mc.summary << "\n";
   if (!R.camera_to_camera.empty()) {
     s << "\ncamera-to-camera (T_from_to; rotation as RPY in degrees, translation in mm; ± 1-sigma):\n";
     for (const auto& rp : R.camera_to_camera) {

@@ -23,6 +23,8 @@ struct CameraConfig {
   CameraModelKind model = CameraModelKind::kPlumbBob;
   bool auto_model = false;             // `model: auto`: chosen by held-out error (core chooseCameraModels)
   std::vector<std::string> fixed;      // model parameters held fixed
+  bool model_given = false;            // the file sets `model` (calibrate_bag --observations then
+                                       // solves with it, not with the saved observations' model)
   double focal_length_mm = 0.0;        // data sheet (optional)
   double pixel_size_um = 0.0;          // data sheet (optional)
   double default_fov_deg = 60.0;       // horizontal field of view when nothing better is known

@@ -269,11 +269,13 @@ CalibrationResult calibrate(const std::vector<CameraSetup>& cameras,
 /// `model: auto`: for each camera with choose_model, `folds`-fold cross-validation over its images
 /// (interleaved along the sweep): every candidate of candidateModels() is solved without one fold
 /// and scored by the reprojection RMS of the held-out images (their corners predicted from the
-/// turntable angles and the shared board pose). The first candidate of candidateModels() whose
-/// held-out error is not significantly above the least is chosen: the mean of its per-image
-/// differences to the best candidate (the same held-out images) within 2 standard errors, or its
-/// mean squared error within `tie` (relative) of the best's. Sets each such camera's model and clears choose_model. Cameras still to be
-/// chosen take part as plumb_bob meanwhile.
+/// turntable angles and the shared board pose). The first candidate of candidateModels() that
+/// predicts them as well as the best is chosen: its held-out mean squared error within `tie`
+/// (relative) of the best's, or within 25 % of it and not significantly above it (the mean of its
+/// per-image differences to the best candidate, the same held-out images, within 2 standard
+/// errors). Cameras still to be chosen take part at plumb_bob at first; the choice then goes round
+/// (each camera chosen again with the others at their latest choice) until no choice changes, at
+/// most 3 rounds. Sets each such camera's model and clears choose_model.
 std::vector<ModelChoice> chooseCameraModels(std::vector<CameraSetup>* cameras,
                                             const std::vector<PlacementSetup>& placements,
                                             const std::vector<Observation>& observations,
