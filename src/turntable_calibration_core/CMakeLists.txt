@@ -33,6 +33,7 @@ add_library(${PROJECT_NAME}
   src/visibility.cpp
   src/projection_uncertainty.cpp
   src/model_selection.cpp
+  src/fit_check.cpp
   src/validation.cpp
   src/initialisation.cpp
   src/hand_eye.cpp

@@ -4,6 +4,7 @@
 #include "turntable_calibration_core/calibration.h"
 
 #include "calibration_internal.h"
+#include "turntable_calibration_core/exceptions.h"
 #include "turntable_calibration_core/pose.h"
 
 #include <algorithm>
@@ -231,6 +232,61 @@ void addHeldParameterEffect(const CalibrationResult& shifted, CalibrationResult*
 CalibrationResult calibrateChosen(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
                                   const std::vector<Observation>& observations, const SolveOptions& options);
 
+// The goodness-of-fit check (fit_check.h) of a usable result: single outlier images are left out
+// and the problem solved again without them (their indices mapped back to `observations`); then
+// a camera that fails makes the result unusable, or with accept_misfit a warning that comes first.
+void checkAndRefit(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
+                   const std::vector<Observation>& observations, const SolveOptions& options, CalibrationResult* R) {
+  FitCheckOptions fo = options.fit_check;
+  fo.num_threads = std::max(fo.num_threads, options.num_threads);
+  FitCheck fc = checkFit(FittedModel::fromResult(*R, placements, observations), observations, fo);
+  std::vector<char> leave(observations.size(), 0);
+  std::vector<std::string> left;
+  for (const auto& im : fc.images)
+    if (im.outlier) {
+      leave[im.observation] = 1;
+      left.push_back(im.image_id);
+    }
+  if (!left.empty()) {
+    std::vector<Observation> kept;
+    std::vector<int> original;
+    for (size_t i = 0; i < observations.size(); ++i)
+      if (!leave[i]) {
+        kept.push_back(observations[i]);
+        original.push_back(static_cast<int>(i));
+      }
+    CalibrationResult again;
+    try {
+      again = calibrateChosen(cameras, placements, kept, options);
+    } catch (const CalibrationError& e) {
+      // Without them the data no longer suffice: keep the first solve, its check says why.
+      again.errors.push_back(e.what());
+    }
+    if (again.usable()) {
+      FitCheck fc2 = checkFit(FittedModel::fromResult(again, placements, kept), kept, fo);
+      for (auto& im : fc2.images) im.observation = original[im.observation];
+      for (auto& ir : again.images) ir.observation = original[ir.observation];
+      for (auto& cr : again.corners) cr.observation = original[cr.observation];
+      fc = fc2;
+      fc.left_out = left;
+      std::string names;
+      for (const auto& n : left) names += (names.empty() ? "" : ", ") + n;
+      again.warnings.insert(again.warnings.begin(),
+                            std::to_string(left.size()) + " image(s) left out, each fitting far worse than the others "
+                            "(a moved board, a bad detection or motion blur in that image alone): " + names);
+      *R = again;
+    }
+  }
+  R->fit = fc;
+  if (fc.passed()) return;
+  for (const auto& f : fc.failures()) {
+    if (options.accept_misfit)
+      R->warnings.insert(R->warnings.begin(), "MISFIT (solver.accept_misfit: written all the same) " + f);
+    else
+      R->errors.push_back("the fit fails, so the result is not reported: " + f);
+  }
+}
+
 }  // namespace
 
 CalibrationResult calibrate(const std::vector<CameraSetup>& setups, const std::vector<PlacementSetup>& placements,
@@ -241,6 +297,7 @@ CalibrationResult calibrate(const std::vector<CameraSetup>& setups, const std::v
   if (std::any_of(setups.begin(), setups.end(), [](const CameraSetup& c) { return c.choose_model; }))
     choices = chooseCameraModels(&chosen, placements, observations, options);
   CalibrationResult out = calibrateChosen(chosen, placements, observations, options);
+  if (options.check_fit && out.usable()) checkAndRefit(chosen, placements, observations, options, &out);
   out.model_choices = choices;
   for (const auto& c : choices) out.observability_report.push_back(c.summary);
   return out;

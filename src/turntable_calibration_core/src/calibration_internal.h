@@ -30,6 +30,10 @@ namespace detail {
 /// exceeds options.projection_uncertainty_limit_px (result_assembly.cpp).
 void projectionUncertaintyWarnings(const SolveOptions& options, CalibrationResult* R);
 
+/// The board pose an observation of `camera` on `placement` is seen with in a result: its
+/// placement's shared pose (or, per camera, its own); null when the result has none.
+const PlacementResult* boardPoseOf(const CalibrationResult& r, const PlacementSetup& placement, int camera);
+
 /// v in fixed notation with `prec` decimals.
 std::string fmt(double v, int prec = 3);
 

@@ -20,17 +20,15 @@ const std::vector<CameraModelKind>& candidateModels() {
   return c;
 }
 
-namespace {
+namespace detail {
 
-// The board pose a held-out image of `camera` is predicted with: its placement's shared pose (or,
-// per camera, its own).
-const PlacementResult* boardPoseFor(const CalibrationResult& r, const PlacementSetup& placement, int camera) {
+const PlacementResult* boardPoseOf(const CalibrationResult& r, const PlacementSetup& placement, int camera) {
   for (const auto& p : r.placements)
     if (p.name == placement.name && (p.camera < 0 || p.camera == camera)) return &p;
   return nullptr;
 }
 
-}  // namespace
+}  // namespace detail
 
 namespace {
 
@@ -85,7 +83,7 @@ ModelChoice chooseOne(int c, const std::vector<CameraSetup>& cams, const std::ve
         const CameraResult& cr = r.cameras[c];
         for (size_t t = 0; t < test.size(); ++t) {
           const auto& o = test[t];
-          const PlacementResult* pr = boardPoseFor(r, placements[o.placement], c);
+          const PlacementResult* pr = detail::boardPoseOf(r, placements[o.placement], c);
           if (!pr) continue;
           const auto uv = projectBoardCorners(cr.intrinsics, cr.T_platform_camera, pr->T_base_board, r.turntable,
                                               o.outer, o.inner, placements[o.placement].board, o.corner_ids);
@@ -175,6 +173,7 @@ std::vector<ModelChoice> chooseCameraModels(std::vector<CameraSetup>* cameras,
   SolveOptions quick = options;
   quick.compute_covariance = false;
   quick.progress = nullptr;
+  quick.check_fit = false;  // each candidate's fit is judged by its held-out error here
   std::vector<CameraSetup>& cams = *cameras;
   std::vector<int> todo;
   for (size_t c = 0; c < cams.size(); ++c)

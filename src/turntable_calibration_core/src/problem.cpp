@@ -37,15 +37,6 @@ ceres::CostFunction* cornerCost(const Eigen::Vector2d& uv, const Eigen::Vector3d
       ReprojectionError<Model>(uv, X, outer, inner, w));
 }
 
-// The reference corner sigma of the weights: the median of the given corner sigmas (0: none).
-double referenceSigma(const std::vector<Observation>& observations) {
-  std::vector<double> s;
-  for (const auto& o : observations) s.insert(s.end(), o.corner_sigmas.begin(), o.corner_sigmas.end());
-  if (s.empty()) return 0.0;
-  std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
-  return s[s.size() / 2];
-}
-
 std::vector<int> complement(const std::vector<int>& free, int n) {
   std::vector<int> held;
   for (int j = 0; j < n; ++j)
@@ -54,6 +45,14 @@ std::vector<int> complement(const std::vector<int>& free, int n) {
 }
 
 }  // namespace
+
+double referenceCornerSigma(const std::vector<Observation>& observations) {
+  std::vector<double> s;
+  for (const auto& o : observations) s.insert(s.end(), o.corner_sigmas.begin(), o.corner_sigmas.end());
+  if (s.empty()) return 0.0;
+  std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+  return s[s.size() / 2];
+}
 
 ceres::LossFunction* makeLoss(const std::string& name, double scale) {
   if (name == "none" || name.empty()) return nullptr;
@@ -74,7 +73,7 @@ BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& ca
   std::vector<char> observation_used(observations.size(), 0);
   size_t flat = 0;
   // Per-corner weights sigma_ref / sigma (Observation::corner_sigmas; 1 without).
-  const double sigma_ref = referenceSigma(observations);
+  const double sigma_ref = referenceCornerSigma(observations);
   auto weight = [&](const Observation& o, size_t k) {
     return o.corner_sigmas.empty() || !(sigma_ref > 0) ? 1.0 : sigma_ref / o.corner_sigmas[k];
   };

@@ -5,6 +5,7 @@
 
 #include "turntable_calibration_core/board.h"
 #include "turntable_calibration_core/camera_model.h"
+#include "turntable_calibration_core/fit_check.h"
 #include "turntable_calibration_core/kinematics.h"
 #include "turntable_calibration_core/projection_uncertainty.h"
 
@@ -108,6 +109,12 @@ struct SolveOptions {
   double projection_uncertainty_limit_px = 0.1;
   int projection_uncertainty_grid_u = 16;
   int projection_uncertainty_grid_v = 9;
+  // The goodness-of-fit check after the solve (fit_check.h): single outlier images are left out
+  // and the problem solved again; a camera whose fit fails makes the result unusable (errors), or,
+  // with accept_misfit, a result whose warnings name the misfit first.
+  bool check_fit = true;
+  bool accept_misfit = false;
+  FitCheckOptions fit_check;
   // Called after each Levenberg-Marquardt iteration with (iteration, cost); may be empty.
   std::function<void(int, double)> progress;
 };
@@ -208,6 +215,7 @@ const std::vector<CameraModelKind>& candidateModels();
 struct CalibrationResult {
   std::vector<CameraResult> cameras;
   std::vector<ModelChoice> model_choices;  // one per camera set up with choose_model
+  FitCheck fit;                            // the goodness-of-fit check (fit.checked: it ran)
   std::vector<PlacementResult> placements;  // one per board pose estimated
   TurntableErrorModel turntable;
   std::vector<ParameterEstimate> turntable_parameters;

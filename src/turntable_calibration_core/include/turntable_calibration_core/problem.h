@@ -34,6 +34,10 @@ struct ProblemOptions {
   bool angle_sensitivity = false;
 };
 
+/// The reference corner sigma of the per-corner weights sigma_ref / sigma: the median of the
+/// observations' corner sigmas (0: none given).
+double referenceCornerSigma(const std::vector<Observation>& observations);
+
 struct BuiltProblem {
   std::unique_ptr<ceres::Problem> problem;
   std::unique_ptr<ParameterLayout> layout;

@@ -1,0 +1,151 @@
+// The goodness-of-fit check of a solve (issue 29, "never a confident wrong number"): does the
+// model that was fitted explain the images, or is a fit that does not fit about to be reported?
+//
+// The detector's per-corner sigmas are not the yardstick on their own: on real photographs a
+// right lens model leaves 0.16-0.47 px of residual (the print, the optics), far above any
+// per-corner sigma. A misfit shows in the STRUCTURE of the residuals. Per camera, three tests:
+//
+// 1. The turntable model against the images' own poses. Each image is fitted again with its own
+//    board pose (the camera's intrinsics held at the estimate): the free fit. Its residuals are the
+//    images' own noise level, σ_f² = Σ rss_free / (2 n − 6 N − n_intrinsics), whatever the lens,
+//    print or detector. What the turntable model costs over it, D = Σ (rss_joint − rss_free),
+//    is what a right model costs: σ_f² per pose degree of freedom it takes away (6 N less the
+//    camera's own mount and its share of the board pose and turntable) plus the paired angles'
+//    error (each image's rss grows by tr(S Aᵀ A), A the residuals' derivative by the two angles,
+//    S their covariance). The ratio
+//        pose_ratio = D / E[D]
+//    is about 1 (± sqrt(2 / dof)) for a right model; a camera knocked, a board moved, an encoder
+//    scale error or a wrong pairing make it tens to thousands.
+//    Per image the same ratio over its 6 pose degrees of freedom names single images that fit
+//    much worse than the others (a moved board for one image, a bad detection); the free fit's
+//    own residual against σ_f names an image that fits badly even with its own pose (motion blur,
+//    a wrong corner order).
+// 2. Where the turntable model fails, the pose discrepancies (each image's own pose against the
+//    predicted one, weighted by its information) say why: a step between two consecutive groups
+//    of images (the camera or the board moved between them), or a trend with the turntable angles
+//    (an encoder scale error, a wrong axis), whichever explains the larger share.
+// 3. The lens model against the image: the free fit's residuals projected on the radial direction,
+//    averaged per ring of radius (rings of equal corner counts) and per image, then over the
+//    images: a pattern common to the images (its mean per ring beyond 5 standard errors of the
+//    image-to-image scatter) that is most of the residual (lens_ratio: its RMS over the free RMS)
+//    is a lens model too weak for the lens, whatever the detector's noise.
+//
+// A camera fails the check when test 1 or test 3 fails beyond the thresholds of FitCheckOptions;
+// calibrate() then refuses the result (errors) or, with SolveOptions::accept_misfit, reports it
+// with the misfit named first (warnings). Single outlier images (test 1 per image) are left out
+// and the problem solved again (calibrate(), at most a tenth of a camera's images).
+#pragma once
+
+#include "turntable_calibration_core/board.h"
+#include "turntable_calibration_core/camera_model.h"
+#include "turntable_calibration_core/kinematics.h"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <string>
+#include <vector>
+
+namespace turntable_calibration {
+
+struct Observation;
+struct CalibrationResult;
+struct PlacementSetup;
+
+/// A fitted model to check: every camera's lens and mount, every observation's board pose (board
+/// → base) and board, the turntable. What calibrate() and the re-verification fitted.
+struct FittedModel {
+  struct Camera {
+    std::string name;
+    CameraModelKind model = CameraModelKind::kPlumbBob;
+    CameraIntrinsics intrinsics;
+    Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
+    int num_intrinsics = 0;  // intrinsic parameters estimated from these images (0: held)
+  };
+  std::vector<Camera> cameras;
+  TurntableErrorModel turntable;
+  std::vector<Eigen::Isometry3d> T_base_board;  // per observation
+  std::vector<BoardSpec> board;                 // per observation (its printed scale applied)
+  // Per corner of every observation in order (flattened): takes part (false: an outlier corner, or
+  // an observation with fewer than 4 corners). Empty: every corner.
+  std::vector<char> use;
+  // Shared parameters the images of the cameras determine together besides each camera's mount
+  // (board poses, turntable model), spread over the cameras by their images.
+  int num_shared_parameters = 0;
+  /// From a calibration result (its board poses, printed scales and outlier corners).
+  static FittedModel fromResult(const CalibrationResult& R, const std::vector<PlacementSetup>& placements,
+                                const std::vector<Observation>& observations);
+};
+
+struct FitCheckOptions {
+  // Test 1: a camera whose pose_ratio exceeds max_pose_ratio (and its own 5-sigma band) fails.
+  double max_pose_ratio = 3.0;
+  // Per image: pose ratio (over its 6 degrees of freedom) or free-fit ratio beyond this: an outlier.
+  double max_image_ratio = 12.0;
+  // Test 3: a common radial pattern beyond this share of the free fit's RMS (and beyond 5 standard
+  // errors in some ring) fails.
+  double max_lens_ratio = 0.5;
+  int lens_rings = 6;
+  int num_threads = 1;
+};
+
+/// One image's figures.
+struct ImageFit {
+  int observation = 0;
+  std::string image_id;
+  int camera = 0;
+  double stamp = 0.0, outer = 0.0, inner = 0.0;
+  int num_corners = 0;
+  double joint_rms_px = 0.0;  // with the board pose the turntable model predicts
+  double free_rms_px = 0.0;   // with its own board pose
+  double pose_ratio = 0.0;    // (rss_joint − rss_free) / (6 σ_f² + angles' share): ~1
+  double free_ratio = 0.0;    // rss_free / ((2n − 6) σ_f²): ~1
+  // Its own pose less the predicted one, T_C_W (rotation vector rad, translation m; camera frame).
+  Eigen::Matrix<double, 6, 1> pose_discrepancy = Eigen::Matrix<double, 6, 1>::Zero();
+  bool outlier = false;
+};
+
+/// One camera's figures and verdict.
+struct CameraFit {
+  std::string camera;
+  int num_images = 0, num_corners = 0;
+  double rms_px = 0.0;             // the solve's residual RMS (per corner, vector length)
+  double free_rms_px = 0.0;        // the free fit's (each image with its own board pose)
+  double noise_px = 0.0;           // σ_f: the images' own noise per coordinate (weighted units, px)
+  double corner_sigma_px = 0.0;    // the detector's median per-corner sigma (0: none given)
+  double pose_ratio = 0.0;         // test 1 (1 for a right model)
+  double pose_dof = 0.0;           // its degrees of freedom
+  double pose_ratio_limit = 0.0;   // what fails
+  double angle_share = 0.0;        // share of E[D] due to the paired angles' uncertainty
+  double lens_ratio = 0.0;         // test 3: the common radial pattern's RMS / the free RMS
+  double lens_pattern_px = 0.0;    // its RMS, px
+  double lens_max_z = 0.0;         // the largest ring mean in standard errors
+  std::vector<double> ring_radius_px, ring_radial_px;  // the rings' mean radius and radial mean
+  // Where test 1 failed: the share of the discrepancies explained by a step between two groups of
+  // consecutive images (after image step_after, 0-based in time), and by a trend with the angles.
+  double step_share = 0.0, angle_trend_share = 0.0;
+  int step_after = -1;
+  std::string step_first_image, step_last_before, angle_trend_axis;  // axis: "outer", "inner"
+  Eigen::Matrix<double, 6, 1> step_change = Eigen::Matrix<double, 6, 1>::Zero();  // after − before
+  bool pose_misfit = false, lens_misfit = false;
+  std::vector<std::string> outlier_images;  // image ids of single outliers
+  std::vector<std::string> causes;          // the likely causes, in words, first the likeliest
+  bool passed() const { return !pose_misfit && !lens_misfit; }
+  std::string summary;                      // one line with the figures
+};
+
+struct FitCheck {
+  std::vector<CameraFit> cameras;
+  std::vector<ImageFit> images;
+  bool checked = false;                     // false: no check was run
+  std::vector<std::string> left_out;        // image ids calibrate() left out as single outliers
+  bool passed() const;
+  /// The cameras that failed, in words (one sentence each: the figures, then the causes).
+  std::vector<std::string> failures() const;
+};
+
+/// Runs the check on a fitted model. Observations of cameras with fewer than 2 images are skipped.
+FitCheck checkFit(const FittedModel& model, const std::vector<Observation>& observations,
+                  const FitCheckOptions& options = FitCheckOptions());
+
+}  // namespace turntable_calibration

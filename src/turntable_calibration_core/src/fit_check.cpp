@@ -1,0 +1,509 @@
+// The goodness-of-fit check (fit_check.h): the turntable model against each image's own pose,
+// the pose discrepancies' structure, and the lens model's radial pattern.
+#include "turntable_calibration_core/fit_check.h"
+
+#include "calibration_internal.h"
+#include "turntable_calibration_core/calibration.h"
+#include "turntable_calibration_core/cost_functions.h"
+#include "turntable_calibration_core/pose.h"
+#include "turntable_calibration_core/problem.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <thread>
+
+namespace turntable_calibration {
+
+namespace {
+
+constexpr double kArcsec = M_PI / (180.0 * 3600.0);
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+// One image's corners as the check uses them (the used ones, with their weights).
+struct ImageData {
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<Eigen::Vector3d> X;  // board coordinates, the printed scale applied
+  std::vector<double> w;           // sigma_ref / sigma (1 without sigmas)
+};
+
+// The free fit of one image: its board pose T_C_W with the intrinsics held. Returns the weighted
+// residuals' sum of squares, the pose (angle-axis, t) and its information JᵀJ.
+double freeFit(const FittedModel::Camera& cam, const ImageData& d, Pose6* pose, Mat6* info,
+               std::vector<Eigen::Vector2d>* residuals) {
+  std::vector<double> K = toParameters(cam.model, cam.intrinsics);
+  double T_P_C[6] = {0, 0, 0, 0, 0, 0};
+  std::array<double, TurntableErrorModel::kNumParams> tt{};
+  ceres::Problem::Options po;
+  ceres::Problem problem(po);
+  ceres::CostFunction* cost = withCameraModel(cam.model, [&](auto m) {
+    return ImageReprojectionError<decltype(m)>::Create(d.uv, d.X, 0.0, 0.0, d.w);
+  });
+  problem.AddResidualBlock(cost, nullptr, {K.data(), T_P_C, pose->data(), tt.data()});
+  problem.SetParameterBlockConstant(K.data());
+  problem.SetParameterBlockConstant(T_P_C);
+  problem.SetParameterBlockConstant(tt.data());
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 50;
+  so.function_tolerance = 1e-14;
+  so.gradient_tolerance = 1e-14;
+  so.parameter_tolerance = 1e-14;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = {pose->data()};
+  double c = 0.0;
+  std::vector<double> r;
+  ceres::CRSMatrix J;
+  if (!problem.Evaluate(eo, &c, &r, nullptr, &J)) return std::numeric_limits<double>::infinity();
+  info->setZero();
+  for (int row = 0; row < J.num_rows; ++row) {
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int k = J.rows[row]; k < J.rows[row + 1]; ++k) g[J.cols[k]] = J.values[k];
+    *info += g * g.transpose();
+  }
+  residuals->resize(d.uv.size());
+  for (size_t k = 0; k < d.uv.size(); ++k) (*residuals)[k] = Eigen::Vector2d(r[2 * k], r[2 * k + 1]) / d.w[k];
+  return 2.0 * c;
+}
+
+// Weighted residuals of the corners of `d` seen at `T_C_W`; NaN entries when behind the camera.
+Eigen::VectorXd weightedResiduals(const FittedModel::Camera& cam, const ImageData& d, const Eigen::Isometry3d& T_C_W) {
+  Eigen::VectorXd r(2 * d.uv.size());
+  for (size_t k = 0; k < d.uv.size(); ++k) {
+    Eigen::Vector2d uv;
+    if (!cam.intrinsics.project(T_C_W * d.X[k], &uv)) uv.setConstant(std::numeric_limits<double>::quiet_NaN());
+    r.segment<2>(2 * k) = d.w[k] * (uv - d.uv[k]);
+  }
+  return r;
+}
+
+// Weighted least squares of the discrepancies δ_i (information W_i) on a model δ_i ≈ X_i θ: the
+// share of Σ δᵀWδ it explains, θᵀ Σ XᵀWδ.
+double explained(const std::vector<Vec6>& delta, const std::vector<Mat6>& W,
+                 const std::vector<Eigen::MatrixXd>& X, Eigen::VectorXd* theta = nullptr) {
+  const int p = static_cast<int>(X[0].cols());
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(p, p);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(p);
+  for (size_t i = 0; i < delta.size(); ++i) {
+    A += X[i].transpose() * W[i] * X[i];
+    b += X[i].transpose() * W[i] * delta[i];
+  }
+  const Eigen::VectorXd t = A.completeOrthogonalDecomposition().solve(b);
+  if (theta) *theta = t;
+  return t.dot(b);
+}
+
+std::string fmt(double v, int prec) { return detail::fmt(v, prec); }
+
+// The model a lens of this field of view wants, for the advice.
+std::string widerModelFor(const FittedModel::Camera& cam) {
+  const double fov = cam.intrinsics.diagonalFieldOfViewDeg();
+  if (cam.model == CameraModelKind::kEquidistant) return "rational_polynomial";
+  if (std::isfinite(fov) && fov > 120.0) return "equidistant";
+  if (cam.model == CameraModelKind::kRationalPolynomial) return "equidistant";
+  return "rational_polynomial";
+}
+
+}  // namespace
+
+FittedModel FittedModel::fromResult(const CalibrationResult& R, const std::vector<PlacementSetup>& placements,
+                                    const std::vector<Observation>& observations) {
+  FittedModel M;
+  for (const auto& c : R.cameras) {
+    Camera m;
+    m.name = c.name;
+    m.model = c.model;
+    m.intrinsics = c.intrinsics;
+    m.T_platform_camera = c.T_platform_camera;
+    for (const auto& p : c.intrinsic_parameters)
+      if (!p.fixed) ++m.num_intrinsics;
+    M.cameras.push_back(m);
+  }
+  M.turntable = R.turntable;
+  for (const auto& o : observations) {
+    const PlacementResult* pr = detail::boardPoseOf(R, placements[o.placement], o.camera);
+    M.T_base_board.push_back(pr ? pr->T_base_board : Eigen::Isometry3d::Identity());
+    BoardSpec b = placements[o.placement].board;
+    if (pr && pr->square_size > 0) b.square_size = pr->square_size;
+    M.board.push_back(b);
+  }
+  M.use.assign(R.corners.size(), 1);
+  for (size_t f = 0; f < R.corners.size(); ++f) M.use[f] = !R.corners[f].outlier;
+  size_t f = 0;
+  for (const auto& o : observations) {
+    for (size_t k = 0; k < o.corners.size() && f < M.use.size(); ++k, ++f)
+      if (o.corners.size() < 4) M.use[f] = 0;
+  }
+  for (const auto& p : R.placements)
+    for (const auto& e : p.pose_parameters)
+      if (!e.fixed) ++M.num_shared_parameters;
+  for (const auto& e : R.turntable_parameters)
+    if (!e.fixed) ++M.num_shared_parameters;
+  return M;
+}
+
+bool FitCheck::passed() const {
+  return std::all_of(cameras.begin(), cameras.end(), [](const CameraFit& c) { return c.passed(); });
+}
+
+std::vector<std::string> FitCheck::failures() const {
+  std::vector<std::string> out;
+  for (const auto& c : cameras) {
+    if (c.passed()) continue;
+    std::string s = c.summary;
+    for (const auto& cause : c.causes) s += "; " + cause;
+    out.push_back(s);
+  }
+  return out;
+}
+
+FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observations, const FitCheckOptions& opt) {
+  FitCheck F;
+  F.checked = true;
+  const int nc = static_cast<int>(M.cameras.size());
+  const double sigma_ref = referenceCornerSigma(observations);
+  // ---- Each image: its corners, the predicted pose, the joint and free fits, the angles' share.
+  const size_t n_obs = observations.size();
+  std::vector<ImageData> data(n_obs);
+  {
+    size_t f = 0;
+    for (size_t i = 0; i < n_obs; ++i) {
+      const auto& o = observations[i];
+      for (size_t k = 0; k < o.corners.size(); ++k, ++f) {
+        if (!M.use.empty() && (f >= M.use.size() || !M.use[f])) continue;
+        data[i].uv.push_back(o.corners[k]);
+        data[i].X.push_back(M.board[i].cornerPosition(o.corner_ids[k]));
+        data[i].w.push_back(o.corner_sigmas.empty() || !(sigma_ref > 0) ? 1.0 : sigma_ref / o.corner_sigmas[k]);
+      }
+    }
+  }
+  std::vector<double> rss_joint(n_obs, 0.0), rss_free(n_obs, 0.0), angle_rss(n_obs, 0.0);
+  std::vector<Pose6> pred(n_obs), own(n_obs);
+  std::vector<Mat6> info(n_obs, Mat6::Zero());
+  std::vector<std::vector<Eigen::Vector2d>> free_res(n_obs);
+  std::vector<char> valid(n_obs, 0);
+  auto work = [&](size_t i) {
+    const auto& o = observations[i];
+    const ImageData& d = data[i];
+    if (d.uv.size() < 4 || o.camera < 0 || o.camera >= nc) return;
+    const auto& cam = M.cameras[o.camera];
+    auto T_C_W_at = [&](double outer, double inner) {
+      return Eigen::Isometry3d(cam.T_platform_camera.inverse() * platformPose(outer, inner, M.turntable).inverse() *
+                               M.T_base_board[i]);
+    };
+    const Eigen::Isometry3d T_C_W = T_C_W_at(o.outer, o.inner);
+    const Eigen::VectorXd rj = weightedResiduals(cam, d, T_C_W);
+    if (!rj.allFinite()) return;
+    rss_joint[i] = rj.squaredNorm();
+    // The paired angles' share: tr(S Aᵀ A), A by central differences.
+    const double h = 1e-6;
+    const Eigen::VectorXd ro = (weightedResiduals(cam, d, T_C_W_at(o.outer + h, o.inner)) -
+                                weightedResiduals(cam, d, T_C_W_at(o.outer - h, o.inner))) / (2 * h);
+    const Eigen::VectorXd ri = (weightedResiduals(cam, d, T_C_W_at(o.outer, o.inner + h)) -
+                                weightedResiduals(cam, d, T_C_W_at(o.outer, o.inner - h))) / (2 * h);
+    if (ro.allFinite() && ri.allFinite())
+      angle_rss[i] = o.outer_sigma * o.outer_sigma * ro.squaredNorm() + o.inner_sigma * o.inner_sigma * ri.squaredNorm();
+    pred[i] = toPose6(T_C_W);
+    own[i] = pred[i];
+    const double rf = freeFit(cam, d, &own[i], &info[i], &free_res[i]);
+    if (!std::isfinite(rf)) return;
+    rss_free[i] = std::min(rf, rss_joint[i]);
+    valid[i] = 1;
+  };
+  {
+    const int threads = std::max(1, std::min<int>(opt.num_threads, static_cast<int>(n_obs)));
+    std::atomic<size_t> next{0};
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t)
+      pool.emplace_back([&] {
+        for (size_t i = next++; i < n_obs; i = next++) work(i);
+      });
+    for (auto& t : pool) t.join();
+  }
+  int total_images = 0;
+  for (size_t i = 0; i < n_obs; ++i) total_images += valid[i];
+
+  for (int c = 0; c < nc; ++c) {
+    const auto& cam = M.cameras[c];
+    CameraFit cf;
+    cf.camera = cam.name;
+    std::vector<int> mine;
+    for (size_t i = 0; i < n_obs; ++i)
+      if (valid[i] && observations[i].camera == c) mine.push_back(static_cast<int>(i));
+    std::stable_sort(mine.begin(), mine.end(),
+                     [&](int a, int b) { return observations[a].stamp < observations[b].stamp; });
+    cf.num_images = static_cast<int>(mine.size());
+    if (mine.size() < 2) {
+      cf.summary = cam.name + ": too few images to check the fit";
+      F.cameras.push_back(cf);
+      continue;
+    }
+    double J = 0.0, Fr = 0.0, A = 0.0, sw = 0.0, s2_unw = 0.0, s2_joint_unw = 0.0;
+    int ncorner = 0;
+    std::vector<double> sig;
+    for (int i : mine) {
+      J += rss_joint[i];
+      Fr += rss_free[i];
+      A += angle_rss[i];
+      ncorner += static_cast<int>(data[i].uv.size());
+      for (size_t k = 0; k < data[i].uv.size(); ++k) {
+        s2_unw += free_res[i][k].squaredNorm();
+        sw += data[i].w[k];
+      }
+      const auto& o = observations[i];
+      sig.insert(sig.end(), o.corner_sigmas.begin(), o.corner_sigmas.end());
+      s2_joint_unw += rss_joint[i];  // weighted; the unweighted joint RMS is the result's
+    }
+    cf.num_corners = ncorner;
+    {
+      // The joint RMS per corner (vector length), unweighted, from the predicted poses.
+      double s = 0.0;
+      for (int i : mine) {
+        const auto& o = observations[i];
+        const Eigen::Isometry3d T = fromPose6(pred[i]);
+        for (size_t k = 0; k < data[i].uv.size(); ++k) {
+          Eigen::Vector2d uv;
+          if (cam.intrinsics.project(T * data[i].X[k], &uv)) s += (uv - data[i].uv[k]).squaredNorm();
+        }
+        (void)o;
+      }
+      cf.rms_px = std::sqrt(s / std::max(1, ncorner));
+    }
+    cf.free_rms_px = std::sqrt(s2_unw / std::max(1, ncorner));
+    if (!sig.empty()) {
+      std::nth_element(sig.begin(), sig.begin() + sig.size() / 2, sig.end());
+      cf.corner_sigma_px = sig[sig.size() / 2];
+    }
+    const int n_img = static_cast<int>(mine.size());
+    const double free_dof = std::max(1.0, 2.0 * ncorner - 6.0 * n_img - cam.num_intrinsics);
+    const double s2 = Fr / free_dof;  // σ_f², weighted units
+    cf.noise_px = std::sqrt(s2);
+    const double share = total_images > 0 ? static_cast<double>(n_img) / total_images : 1.0;
+    cf.pose_dof = std::max(1.0, 6.0 * n_img - 6.0 - M.num_shared_parameters * share);
+    const double D = std::max(0.0, J - Fr);
+    const double expected = s2 * cf.pose_dof + A;
+    cf.angle_share = expected > 0 ? A / expected : 0.0;
+    cf.pose_ratio = expected > 0 ? D / expected : 0.0;
+    cf.pose_ratio_limit = std::max(opt.max_pose_ratio, 1.0 + 5.0 * std::sqrt(2.0 / cf.pose_dof));
+    // ---- Per image.
+    std::vector<ImageFit> fits;
+    for (int i : mine) {
+      const auto& o = observations[i];
+      ImageFit im;
+      im.observation = i;
+      im.image_id = o.image_id;
+      im.camera = c;
+      im.stamp = o.stamp;
+      im.outer = o.outer;
+      im.inner = o.inner;
+      im.num_corners = static_cast<int>(data[i].uv.size());
+      double sj = 0.0;
+      const Eigen::Isometry3d T = fromPose6(pred[i]);
+      for (size_t k = 0; k < data[i].uv.size(); ++k) {
+        Eigen::Vector2d uv;
+        if (cam.intrinsics.project(T * data[i].X[k], &uv)) sj += (uv - data[i].uv[k]).squaredNorm();
+      }
+      double sf = 0.0;
+      for (const auto& r : free_res[i]) sf += r.squaredNorm();
+      im.joint_rms_px = std::sqrt(sj / std::max(1, im.num_corners));
+      im.free_rms_px = std::sqrt(sf / std::max(1, im.num_corners));
+      im.pose_ratio = std::max(0.0, rss_joint[i] - rss_free[i]) / (6.0 * s2 + angle_rss[i]);
+      im.free_ratio = rss_free[i] / (std::max(1.0, 2.0 * im.num_corners - 6.0) * s2);
+      for (int j = 0; j < 6; ++j) im.pose_discrepancy[j] = own[i][j] - pred[i][j];
+      fits.push_back(im);
+    }
+    // Single outliers: far beyond the others, and few.
+    {
+      std::vector<int> out;
+      for (size_t k = 0; k < fits.size(); ++k)
+        if (fits[k].pose_ratio > opt.max_image_ratio || fits[k].free_ratio > 1.5 * opt.max_image_ratio)
+          out.push_back(static_cast<int>(k));
+      const size_t allowed = std::max<size_t>(1, fits.size() / 10);
+      if (!out.empty() && out.size() <= allowed && fits.size() - out.size() >= 3)
+        for (int k : out) {
+          fits[k].outlier = true;
+          cf.outlier_images.push_back(fits[k].image_id);
+        }
+    }
+    cf.pose_misfit = cf.pose_ratio > cf.pose_ratio_limit;
+    // ---- Test 3: the lens model's radial pattern over the free fit's residuals.
+    {
+      std::vector<double> radii;
+      for (int i : mine)
+        for (const auto& p : data[i].uv) radii.push_back((p - Eigen::Vector2d(cam.intrinsics.cx, cam.intrinsics.cy)).norm());
+      std::vector<double> edges;
+      if (!radii.empty()) {
+        std::vector<double> sorted = radii;
+        std::sort(sorted.begin(), sorted.end());
+        for (int b = 1; b < opt.lens_rings; ++b) edges.push_back(sorted[sorted.size() * b / opt.lens_rings]);
+      }
+      const int B = opt.lens_rings;
+      std::vector<std::vector<double>> image_means(B);
+      std::vector<double> ring_sum_r(B, 0.0), ring_n(B, 0.0);
+      for (int i : mine) {
+        std::vector<double> s(B, 0.0), n(B, 0.0);
+        for (size_t k = 0; k < data[i].uv.size(); ++k) {
+          const Eigen::Vector2d d = data[i].uv[k] - Eigen::Vector2d(cam.intrinsics.cx, cam.intrinsics.cy);
+          const double r = d.norm();
+          if (!(r > 1e-9)) continue;
+          const int b = static_cast<int>(std::upper_bound(edges.begin(), edges.end(), r) - edges.begin());
+          // residual = projected − observed: positive radial = the model puts the corner too far out
+          s[b] += free_res[i][k].dot(d / r);
+          n[b] += 1.0;
+          ring_sum_r[b] += r;
+          ring_n[b] += 1.0;
+        }
+        for (int b = 0; b < B; ++b)
+          if (n[b] >= 2) image_means[b].push_back(s[b] / n[b]);
+      }
+      double pattern2 = 0.0, weight = 0.0;
+      for (int b = 0; b < B; ++b) {
+        const auto& v = image_means[b];
+        cf.ring_radius_px.push_back(ring_n[b] > 0 ? ring_sum_r[b] / ring_n[b] : 0.0);
+        if (v.size() < 3) {
+          cf.ring_radial_px.push_back(0.0);
+          continue;
+        }
+        const double mean = std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+        double var = 0.0;
+        for (double x : v) var += (x - mean) * (x - mean);
+        var /= (v.size() - 1);
+        const double se = std::sqrt(var / v.size());
+        cf.ring_radial_px.push_back(mean);
+        cf.lens_max_z = std::max(cf.lens_max_z, se > 0 ? std::abs(mean) / se : 0.0);
+        pattern2 += ring_n[b] * mean * mean;
+        weight += ring_n[b];
+      }
+      cf.lens_pattern_px = weight > 0 ? std::sqrt(pattern2 / weight) : 0.0;
+      const double per_coordinate = cf.free_rms_px / std::sqrt(2.0);
+      cf.lens_ratio = per_coordinate > 0 ? cf.lens_pattern_px / per_coordinate : 0.0;
+      cf.lens_misfit = cf.lens_ratio > opt.max_lens_ratio && cf.lens_max_z > 5.0;
+    }
+    // ---- Test 2 where the turntable model fails: a step, or a trend with the angles.
+    if (cf.pose_misfit) {
+      std::vector<Vec6> delta;
+      std::vector<Mat6> W;
+      for (size_t k = 0; k < fits.size(); ++k) {
+        if (fits[k].outlier) continue;
+        delta.push_back(fits[k].pose_discrepancy);
+        W.push_back(info[mine[k]]);
+      }
+      const size_t n = delta.size();
+      double total = 0.0;
+      for (size_t i = 0; i < n; ++i) total += delta[i].dot(W[i] * delta[i]);
+      std::vector<Eigen::MatrixXd> Xc(n, Eigen::MatrixXd::Identity(6, 6));
+      const double e_const = explained(delta, W, Xc);
+      const double rest = std::max(1e-300, total - e_const);
+      // The step: the two groups' own means.
+      double best = -1.0;
+      if (n >= 6) {
+        for (size_t split = 3; split + 3 <= n; ++split) {
+          std::vector<Eigen::MatrixXd> X(n, Eigen::MatrixXd::Zero(6, 12));
+          for (size_t i = 0; i < n; ++i) X[i].block<6, 6>(0, i < split ? 0 : 6).setIdentity();
+          Eigen::VectorXd theta;
+          const double e = explained(delta, W, X, &theta);
+          if (e > best) {
+            best = e;
+            cf.step_after = static_cast<int>(split) - 1;
+            cf.step_change = theta.tail<6>() - theta.head<6>();
+          }
+        }
+        cf.step_share = std::max(0.0, (best - e_const) / rest);
+        // the images on either side of the step, in time (outliers excluded)
+        std::vector<const ImageFit*> kept;
+        for (const auto& im : fits)
+          if (!im.outlier) kept.push_back(&im);
+        cf.step_last_before = kept[cf.step_after]->image_id;
+        cf.step_first_image = kept[cf.step_after + 1]->image_id;
+      }
+      // The trend with the angles: δ ≈ a + b·outer + c·inner, and each axis alone.
+      std::vector<double> outer, inner;
+      for (const auto& im : fits)
+        if (!im.outlier) {
+          outer.push_back(im.outer);
+          inner.push_back(im.inner);
+        }
+      auto trend = [&](bool use_outer, bool use_inner) {
+        const int p = 6 * (1 + use_outer + use_inner);
+        std::vector<Eigen::MatrixXd> X(n, Eigen::MatrixXd::Zero(6, p));
+        for (size_t i = 0; i < n; ++i) {
+          X[i].block<6, 6>(0, 0).setIdentity();
+          int at = 6;
+          if (use_outer) {
+            X[i].block<6, 6>(0, at) = Eigen::MatrixXd::Identity(6, 6) * outer[i];
+            at += 6;
+          }
+          if (use_inner) X[i].block<6, 6>(0, at) = Eigen::MatrixXd::Identity(6, 6) * inner[i];
+        }
+        return std::max(0.0, (explained(delta, W, X) - e_const) / rest);
+      };
+      if (n >= 4) {
+        cf.angle_trend_share = trend(true, true);
+        const double o = trend(true, false), i = trend(false, true);
+        cf.angle_trend_axis = o >= i ? "outer" : "inner";
+      }
+    }
+    // ---- In words.
+    {
+      std::ostringstream s;
+      s << cam.name << ": residual " << fmt(cf.rms_px, 3) << " px over " << cf.num_images << " images (each image with "
+        << "its own board pose: " << fmt(cf.free_rms_px, 3) << " px";
+      if (cf.corner_sigma_px > 0)
+        s << "; the detector's corner sigma " << fmt(cf.corner_sigma_px, 3) << " px";
+      s << "); the turntable model's extra residual " << fmt(cf.pose_ratio, 2) << "x what noise explains (fails above "
+        << fmt(cf.pose_ratio_limit, 2) << "); radial pattern common to the images " << fmt(cf.lens_pattern_px, 3)
+        << " px (" << fmt(100.0 * cf.lens_ratio, 0) << " % of the noise)";
+      cf.summary = s.str();
+    }
+    if (cf.lens_misfit) {
+      std::ostringstream s;
+      const double outer_ring = cf.ring_radial_px.empty() ? 0.0 : cf.ring_radial_px.back();
+      s << "its lens model does not fit the lens: the residuals share a radial pattern of " << fmt(cf.lens_pattern_px, 3)
+        << " px RMS over the rings of radius (" << fmt(outer_ring, 3) << " px at " << fmt(cf.ring_radius_px.back(), 0)
+        << " px from the centre)";
+      if (cf.corner_sigma_px > 0)
+        s << ", " << fmt(cf.free_rms_px / std::sqrt(2.0) / cf.corner_sigma_px, 0) << "x the corner noise of "
+          << fmt(cf.corner_sigma_px, 3) << " px";
+      const double fov = cam.intrinsics.diagonalFieldOfViewDeg();
+      s << "; the lens is wider than " << toString(cam.model) << " can model";
+      if (std::isfinite(fov)) s << " (" << fmt(fov, 0) << "° across the diagonal as fitted)";
+      s << ": try model: " << widerModelFor(cam) << " (or model: auto)";
+      cf.causes.push_back(s.str());
+    }
+    if (cf.pose_misfit) {
+      std::ostringstream s;
+      const bool step = cf.step_share >= 0.6 && cf.step_share >= cf.angle_trend_share;
+      const bool trend = !step && cf.angle_trend_share >= 0.6;
+      if (step) {
+        const double rot = cf.step_change.head<3>().norm() / kArcsec, tr = cf.step_change.tail<3>().norm() * 1e3;
+        s << "its images up to " << cf.step_last_before << " and from " << cf.step_first_image
+          << " on disagree: the board pose they show differs by " << fmt(rot, 0) << " arcsec and " << fmt(tr, 2)
+          << " mm (" << fmt(100.0 * cf.step_share, 0) << " % of the misfit is that step): the camera or the board moved "
+          << "between them (a knock, a bump); check the mount and the board and capture again";
+      } else if (trend) {
+        s << "its misfit grows with the " << cf.angle_trend_axis << " angle (" << fmt(100.0 * cf.angle_trend_share, 0)
+          << " % of it follows the angles): the " << cf.angle_trend_axis << " encoder's scale is off (solver.estimate_"
+          << cf.angle_trend_axis << "_scale: true estimates it) or the angles are paired with the wrong images";
+      } else if (!cf.lens_misfit) {
+        s << "its images do not fit the turntable model and no one step or trend with the angles explains it (step "
+          << fmt(100.0 * cf.step_share, 0) << " %, angles " << fmt(100.0 * cf.angle_trend_share, 0)
+          << " %): check the pairing (clock offsets, settle), the mount's rigidity and the board's stability";
+      }
+      if (!s.str().empty()) cf.causes.push_back(s.str());
+    }
+    for (auto& im : fits) F.images.push_back(im);
+    F.cameras.push_back(cf);
+  }
+  return F;
+}
+
+}  // namespace turntable_calibration
