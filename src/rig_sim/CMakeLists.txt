@@ -25,6 +25,7 @@ add_library(${PROJECT_NAME}
   src/sim_world.cpp
   src/renderer.cpp
   src/synthetic_observations.cpp
+  src/faults.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR}

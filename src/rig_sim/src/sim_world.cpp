@@ -218,12 +218,15 @@ bool validCameraName(const std::string& n) {
   return std::isalpha(static_cast<unsigned char>(n[0]));
 }
 
+// Exp(rotation, shift): the rotation vector (rad), then the shift (m), as the core's Pose6.
+Eigen::Isometry3d smallChange(const Eigen::Vector3d& rotation, const Eigen::Vector3d& shift) {
+  const turntable_calibration::Pose6 p{rotation.x(), rotation.y(), rotation.z(), shift.x(), shift.y(), shift.z()};
+  return turntable_calibration::fromPose6(p);
+}
+
 // T_P_C · Exp(rotation, shift) (about / along the camera's own axes), focal lengths + df.
 void applyCameraChange(CameraSpec* c, const Eigen::Vector3d& rotation, const Eigen::Vector3d& shift, double df) {
-  Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
-  if (rotation.norm() > 0.0) D.linear() = Eigen::AngleAxisd(rotation.norm(), rotation.normalized()).toRotationMatrix();
-  D.translation() = shift;
-  c->T_platform_camera = c->T_platform_camera * D;
+  c->T_platform_camera = c->T_platform_camera * smallChange(rotation, shift);
   c->intrinsics.fx += df;
   c->intrinsics.fy += df;
 }
@@ -385,6 +388,26 @@ void SimWorld::changeCamera(const std::string& name, const Eigen::Vector3d& rota
                             double focal_change_px) {
   camera(name);  // throws UnknownCameraError naming the known cameras
   applyCameraChange(&cameras_[cameraIndex(name)], rotation, shift, focal_change_px);
+}
+
+void SimWorld::moveBoard(const std::string& placement, const Eigen::Vector3d& rotation, const Eigen::Vector3d& shift) {
+  const int i = placementIndex(placement);
+  if (i < 0) {
+    std::string known;
+    for (const auto& p : placements_) known += (known.empty() ? "" : ", ") + p.name;
+    throw UnknownPlacementError("placements", "no board placement named '" + placement + "' (the sim world has: " +
+                                                  known + ")");
+  }
+  auto& T = placements_[i].board.T_base_board;
+  T = T * smallChange(rotation, shift);
+}
+
+void SimWorld::scaleEncoderReading(int axis, double reading_scale) {
+  if ((axis != 0 && axis != 1) || !std::isfinite(reading_scale) || !(reading_scale > -1.0))
+    throw InvalidValueError("turntable", "an encoder reading scale needs axis 0 (outer) or 1 (inner) and a factor "
+                                         "1 + scale > 0");
+  double& s = axis == 0 ? turntable_.error_model.outer_scale : turntable_.error_model.inner_scale;
+  s = (1.0 + s) / (1.0 + reading_scale) - 1.0;
 }
 
 Eigen::Isometry3d SimWorld::T_base_platform(double outer, double inner) const {

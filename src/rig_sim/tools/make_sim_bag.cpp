@@ -24,8 +24,13 @@
 //                            stamp, segment = placement (see the capture_sequencer README);
 //                            omitted with --no-capture-log
 // Bag (receive) time = stamp + a small transport latency, as `rosbag record` would store it.
+// Faults (issue 29; rig_sim/faults.h): --move-board (the board bumped from an image of the bag on),
+// --knock-camera (a camera's mount changed from one of its images on), --encoder-scale (an encoder
+// reading off scale); the images are rendered with the world of their moment, the joint states and
+// the noise are those of the clean bag, and the truth file (--truth) lists them under `injected:`.
 // Frames are rendered in worker threads (one rig_sim::Renderer per thread); the output is the same
 // whatever the number of threads (the image noise is seeded per image).
+#include <rig_sim/faults.h>
 #include <rig_sim/renderer.h>
 #include <rig_sim/sim_world.h>
 #include <turntable_calibration_io/sim_truth.h>
@@ -71,6 +76,9 @@ constexpr double kArcsec = M_PI / (180.0 * 3600.0);
 struct Args {
   std::string world, poses, output, truth;
   std::vector<std::string> changes;  // --change-camera CAM:RX,RY,RZ,TX,TY,TZ[,DF]
+  std::vector<rig_sim::BoardMove> board_moves;      // --move-board AFTER:RX,RY,RZ,TX,TY,TZ
+  std::vector<rig_sim::CameraKnock> camera_knocks;  // --knock-camera CAM:AFTER:RX,RY,RZ,TX,TY,TZ
+  std::vector<rig_sim::EncoderScale> encoder_scales;  // --encoder-scale outer:S
   std::string encoding = "mono8";
   std::string compressed_format = "png";
   std::string camera_info = "nominal";  // nominal | zeros | none
@@ -98,6 +106,7 @@ namespace po = boost::program_options;
 Args parseArgs(int argc, char** argv) {
   Args a;
   double seed = 0;
+  std::vector<std::string> moves, knocks, scales;
   po::options_description opts(
       "usage: make_sim_bag --world SIM_WORLD.yaml --poses FILE --output BAG [options]\n"
       "Poses file: `camera outer_rad inner_rad [segment] [moving]` per line, '#' comments.\n\noptions");
@@ -128,6 +137,20 @@ Args parseArgs(int argc, char** argv) {
        "CAM:RX,RY,RZ,TX,TY,TZ[,DF]: the camera knocked before this bag (e.g. after the calibration): rotated by "
        "(RX, RY, RZ) arcsec about its own axes, shifted by (TX, TY, TZ) mm along them, focal lengths + DF px; "
        "repeat for several cameras (the truth file has the changed camera)")
+      ("move-board", po::value<std::vector<std::string>>(&moves)->composing(),
+       "AFTER:RX,RY,RZ,TX,TY,TZ: a fault (issue 29): from the AFTER-th image of the bag on (0-based, every camera's "
+       "images counted in the poses file's order) the board standing in that image is bumped, rotated by (RX, RY, RZ) "
+       "arcsec about the BOARD's own axes and shifted by (TX, TY, TZ) mm along them (board frame: x along its rows, "
+       "y down, z away from the cameras), e.g. 8:0,0,0,5,0,0; repeatable")
+      ("knock-camera", po::value<std::vector<std::string>>(&knocks)->composing(),
+       "CAM:AFTER:RX,RY,RZ,TX,TY,TZ: a fault: from CAM's AFTER-th image on (0-based, CAM's images counted) its mount "
+       "is rotated by (RX, RY, RZ) arcsec about the camera's own axes and shifted by (TX, TY, TZ) mm along them (as "
+       "--change-camera), e.g. cam0:8:360,0,0,0,0,0 (0.1 deg from cam0's 9th image on); repeatable")
+      ("encoder-scale", po::value<std::vector<std::string>>(&scales)->composing(),
+       "outer:S or inner:S: a fault for the whole bag: that encoder reads (1 + S) times the true angle (S = 0.01: "
+       "1 % large). The turntable servos on its reading, so the images show the true angle q / (1 + S) of a planned "
+       "and reported q; the truth file's <axis>_scale is the core's (true = reading x (1 + scale)). A sim world's "
+       "own outer_scale: s is the same fault the other way round (reading = true / (1 + s))")
       ("quiet", "no progress output")
       ("help,h", "this help");
   const po::variables_map vm = turntable_calibration::parseCommandLine("make_sim_bag", opts, argc, argv);
@@ -145,6 +168,14 @@ Args parseArgs(int argc, char** argv) {
     std::exit(2);
   }
   a.seed = static_cast<std::uint64_t>(seed);
+  try {
+    for (const auto& m : moves) a.board_moves.push_back(rig_sim::parseBoardMove(m));
+    for (const auto& k : knocks) a.camera_knocks.push_back(rig_sim::parseCameraKnock(k));
+    for (const auto& e : scales) a.encoder_scales.push_back(rig_sim::parseEncoderScale(e));
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "make_sim_bag: %s\n", e.what());
+    std::exit(2);
+  }
   if (a.world.empty() || a.poses.empty() || a.output.empty()) {
     std::fprintf(stderr, "make_sim_bag: --world, --poses and --output are required\n");
     std::cerr << opts << "\n";
@@ -329,13 +360,15 @@ struct Frame {
   std::string camera;
   double outer_true = 0, inner_true = 0;  // controller-space angles at the exposure
   std::string segment;                    // the pose's segment: the sim placement rendered, if it names one
+  int world = 0;                          // index into FaultSchedule::worlds: the truth at this image
 };
 
 // Renders frames in worker threads, handed out in order, at most `window` ahead of the writer.
 class RenderPool {
  public:
-  RenderPool(const rig_sim::SimWorld& world, const std::vector<Frame>& frames, const Args& args, int threads)
-      : world_(world), frames_(frames), args_(args), window_(static_cast<size_t>(2 * threads + 2)) {
+  RenderPool(const std::vector<rig_sim::SimWorld>& worlds, const std::vector<Frame>& frames, const Args& args,
+             int threads)
+      : worlds_(worlds), frames_(frames), args_(args), window_(static_cast<size_t>(2 * threads + 2)) {
     for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { run(); });
   }
   ~RenderPool() {
@@ -366,6 +399,7 @@ class RenderPool {
  private:
   void run() {
     std::unique_ptr<rig_sim::Renderer> renderer;
+    int renderer_world = -1;
     while (true) {
       size_t i;
       {
@@ -377,16 +411,19 @@ class RenderPool {
       const Frame& f = frames_[i];
       cv::Mat img;
       try {
-        // One renderer per thread, rebuilt when the camera changes (plans are grouped by camera).
-        if (!renderer || renderer->camera().name != f.camera) {
+        // One renderer per thread, rebuilt when the camera changes (plans are grouped by camera)
+        // or a fault changes the world (a moved board, a knocked camera).
+        if (!renderer || renderer->camera().name != f.camera || renderer_world != f.world) {
           renderer.reset();
-          renderer = std::make_unique<rig_sim::Renderer>(world_, f.camera);
+          renderer = std::make_unique<rig_sim::Renderer>(worlds_.at(f.world), f.camera);
+          renderer_world = f.world;
         }
+        const rig_sim::SimWorld& w = worlds_[f.world];
         // A segment that names a placement of the sim world: that board stands (the operator
         // moved it there); otherwise the world file's placements_up stand.
-        if (world_.placementIndex(f.segment) >= 0 && renderer->world().upPlacementNames() != f.segment)
+        if (w.placementIndex(f.segment) >= 0 && renderer->world().upPlacementNames() != f.segment)
           renderer->setUpPlacements({f.segment});
-        const std::uint64_t base = args_.seed ? args_.seed : world_.seed();
+        const std::uint64_t base = args_.seed ? args_.seed : w.seed();
         renderer->setNoiseSeed(base * 1000003ULL + 7919ULL * static_cast<std::uint64_t>(i) + 1);
         img = renderer->renderMono8(f.outer_true, f.inner_true);
         if (args_.encoding == "compressed") {  // encoded here, in parallel; a 1 x N byte matrix
@@ -411,7 +448,7 @@ class RenderPool {
     }
   }
 
-  const rig_sim::SimWorld& world_;
+  const std::vector<rig_sim::SimWorld>& worlds_;
   const std::vector<Frame>& frames_;
   const Args& args_;
   size_t window_;
@@ -454,7 +491,8 @@ std::string fmt(const char* f, double v) {
   return buf;
 }
 
-void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const std::string& world_path) {
+void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const std::string& world_path,
+                const std::vector<rig_sim::AppliedFault>& faults) {
   // Written by the result-file library: the cameras with calibration.yaml's contract keys.
   namespace tc = turntable_calibration;
   tc::SimTruth t;
@@ -476,6 +514,24 @@ void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const s
     cc.intrinsics = c.intrinsics;
     cc.T_platform_camera = c.T_platform_camera;
     t.rig.cameras.push_back(cc);
+  }
+  for (const auto& f : faults) {
+    tc::SimTruthFault o;
+    o.kind = f.kind;
+    o.description = f.description;
+    o.from_image = f.from_image;
+    o.placement = f.placement;
+    o.camera = f.camera;
+    o.from_camera_image = f.from_camera_image;
+    o.frame = f.frame;
+    o.rotation_arcsec = f.change.rotation_arcsec;
+    o.translation_mm = f.change.translation_mm;
+    o.pose_before = f.pose_before;
+    o.pose_after = f.pose_after;
+    o.axis = f.axis;
+    o.reading_scale = f.reading_scale;
+    o.true_per_reading = f.true_per_reading;
+    t.injected.push_back(o);
   }
   tc::writeSimTruthFile(path, t);
 }
@@ -510,10 +566,27 @@ void applyChanges(rig_sim::SimWorld& world, const std::vector<std::string>& chan
 }
 
 int run(const Args& args) {
-  rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(args.world);
-  applyChanges(world, args.changes);
-  const std::vector<PoseLine> poses = readPoses(args.poses, world);
-  if (!args.truth.empty()) writeTruth(args.truth, world, args.world);
+  rig_sim::SimWorld loaded = rig_sim::SimWorld::loadFile(args.world);
+  applyChanges(loaded, args.changes);
+  const std::vector<PoseLine> poses = readPoses(args.poses, loaded);
+  // The faults (issue 29): the world of every image (the encoder scale already in the first).
+  std::vector<std::string> pose_cameras, pose_segments;
+  for (const auto& p : poses) {
+    pose_cameras.push_back(p.camera);
+    pose_segments.push_back(p.segment);
+  }
+  rig_sim::FaultSchedule schedule;
+  try {
+    schedule = rig_sim::scheduleFaults(loaded, pose_cameras, pose_segments, args.board_moves, args.camera_knocks,
+                                       args.encoder_scales);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "make_sim_bag: %s\n", e.what());
+    return 2;
+  }
+  const rig_sim::SimWorld& world = schedule.worlds.front();
+  if (!args.quiet)
+    for (const auto& f : schedule.applied) std::fprintf(stderr, "make_sim_bag: fault: %s\n", f.description.c_str());
+  if (!args.truth.empty()) writeTruth(args.truth, world, args.world, schedule.applied);
 
   const double vmax = args.max_velocity_deg * M_PI / 180.0, acc = args.acceleration_deg * M_PI / 180.0;
   Trajectory traj(args.ring_arcsec * kArcsec, 4.0, 0.08);
@@ -542,6 +615,7 @@ int run(const Args& args) {
     f.index = static_cast<int>(i);
     f.camera = p.camera;
     f.segment = p.segment;
+    f.world = schedule.world_of_image[i];
     double q[2], dq[2];
     traj.state(stamp, q, dq);
     f.outer_true = q[0];
@@ -597,7 +671,7 @@ int run(const Args& args) {
     }
   };
 
-  RenderPool pool(world, frames, args, threads);
+  RenderPool pool(schedule.worlds, frames, args, threads);
   std::map<std::string, uint32_t> image_seq;
   const auto t0 = std::chrono::steady_clock::now();
   for (size_t i = 0; i < frames.size(); ++i) {

@@ -36,6 +36,35 @@ std::string simTruthYaml(const SimTruth& t) {
   e << YAML::Key << "placements" << YAML::Value << YAML::BeginSeq;
   for (const auto& p : t.placements) emitBoard(e, p, true);
   e << YAML::EndSeq;
+  e << YAML::Key << "injected" << YAML::Value << YAML::BeginSeq;
+  for (const auto& f : t.injected) {
+    e << YAML::BeginMap;
+    e << YAML::Key << "kind" << YAML::Value << f.kind;
+    e << YAML::Key << "description" << YAML::Value << f.description;
+    e << YAML::Key << "from_image" << YAML::Value << f.from_image;
+    if (f.kind == "encoder_scale") {
+      e << YAML::Key << "axis" << YAML::Value << f.axis;
+      e << YAML::Key << "reading_scale" << YAML::Value << f.reading_scale;
+      e << YAML::Key << "true_per_reading" << YAML::Value << f.true_per_reading;
+    } else {
+      if (!f.placement.empty()) e << YAML::Key << "placement" << YAML::Value << f.placement;
+      if (!f.camera.empty()) {
+        e << YAML::Key << "camera" << YAML::Value << f.camera;
+        e << YAML::Key << "from_camera_image" << YAML::Value << f.from_camera_image;
+      }
+      e << YAML::Key << "frame" << YAML::Value << f.frame;
+      e << YAML::Key << "rotation_arcsec" << YAML::Value << YAML::Flow << YAML::BeginSeq << f.rotation_arcsec.x()
+        << f.rotation_arcsec.y() << f.rotation_arcsec.z() << YAML::EndSeq;
+      e << YAML::Key << "translation_mm" << YAML::Value << YAML::Flow << YAML::BeginSeq << f.translation_mm.x()
+        << f.translation_mm.y() << f.translation_mm.z() << YAML::EndSeq;
+      e << YAML::Key << "pose_before" << YAML::Value;
+      emit::matrix4(e, f.pose_before);
+      e << YAML::Key << "pose_after" << YAML::Value;
+      emit::matrix4(e, f.pose_after);
+    }
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
   e << YAML::EndMap;
   // The cameras: the calibration.yaml writer itself (contract keys, exact doubles).
   return "# The sim world's truth (written by make_sim_bag from " + t.source + ")\n" + std::string(e.c_str()) + "\n" +

@@ -131,6 +131,19 @@ class SimWorld {
   void changeCamera(const std::string& name, const Eigen::Vector3d& rotation, const Eigen::Vector3d& shift,
                     double focal_change_px = 0.0);
 
+  /// A board placement bumped (e.g. part-way through a sweep, make_sim_bag --move-board):
+  /// T_base_board becomes T_base_board · Exp(rotation, shift) — a rotation vector about the
+  /// board's own axes (rad) then a shift along them (m), the convention of changeCamera. Throws
+  /// UnknownPlacementError listing the known placements.
+  void moveBoard(const std::string& placement, const Eigen::Vector3d& rotation, const Eigen::Vector3d& shift);
+  /// An encoder whose reading is (1 + reading_scale) times the true angle (make_sim_bag
+  /// --encoder-scale; axis 0 = outer, 1 = inner). The sim turntable servos on its reading, so the
+  /// planned (reported) angle q is reached at the true angle q / (1 + reading_scale): the error
+  /// model's scale (kinematics.h: true = reported · (1 + s)) becomes (1 + s) / (1 + reading_scale) - 1.
+  /// A world file's `outer_scale: s` alone is the same fault seen the other way: its reading is
+  /// 1 / (1 + s) times the true angle (s = 0.01: the reading ~0.99 % small).
+  void scaleEncoderReading(int axis, double reading_scale);
+
   /// True T_B_P at the TRUE mechanical joint angles (rad), with the true imperfections.
   Eigen::Isometry3d T_base_platform(double outer, double inner) const;
   /// True T_B_C of a camera at the true joint angles.

@@ -352,7 +352,7 @@ def load_observations(path, required=True):
 
 class Truth:
     """The sim truth written by `make_sim_bag --truth FILE`: cameras (the contract keys of
-    calibration.yaml, read by Camera), turntable, board, placements (raw mappings)."""
+    calibration.yaml, read by Camera), turntable, board, placements, injected (raw mappings)."""
 
     def __init__(self, path):
         t = _load(path)
@@ -364,6 +364,7 @@ class Truth:
         self.turntable = t.get("turntable", {}) or {}
         self.board = t.get("board", {}) or {}
         self.placements = list(t.get("placements") or [])
+        self.injected = list(t.get("injected") or [])  # make_sim_bag's faults (issue 29), [] when clean
         self.raw = t
 
 

@@ -5,6 +5,10 @@
 //   board: {inner_corners, square_size, T_base_board}
 //   placements: [{name, inner_corners, square_size, T_base_board}]
 //   turntable_frame, cameras: as calibration.yaml (calibration_file.h)
+//   injected: [{kind, description, from_image, ...}]: the faults make_sim_bag injected (issue 29:
+//     --move-board, --knock-camera, --encoder-scale; [] for a clean bag). The cameras, board and
+//     turntable above are the truth of the bag's FIRST image (with an encoder scale already in
+//     the turntable); a fault's pose_after is the truth from its from_image on.
 #pragma once
 
 #include "turntable_calibration_io/calibration_file.h"
@@ -23,6 +27,26 @@ struct SimTruthBoard {
   Eigen::Isometry3d T_base_board = Eigen::Isometry3d::Identity();
 };
 
+/// One injected fault (make_sim_bag; rig_sim/faults.h says what each kind does).
+struct SimTruthFault {
+  std::string kind;          // move_board, knock_camera, encoder_scale
+  std::string description;   // one sentence
+  int from_image = 0;        // first image of the bag (0-based, all cameras) rendered with it
+  // move_board / knock_camera:
+  std::string placement;     // move_board: the placement moved
+  std::string camera;        // knock_camera: the camera
+  int from_camera_image = -1;  // knock_camera: from_image counted over the camera's images
+  std::string frame;         // the axes of the change: board or camera
+  Eigen::Vector3d rotation_arcsec = Eigen::Vector3d::Zero();
+  Eigen::Vector3d translation_mm = Eigen::Vector3d::Zero();
+  Eigen::Isometry3d pose_before = Eigen::Isometry3d::Identity();  // T_base_board / T_platform_camera
+  Eigen::Isometry3d pose_after = Eigen::Isometry3d::Identity();
+  // encoder_scale:
+  std::string axis;          // outer or inner
+  double reading_scale = 0.0;     // reading = (1 + reading_scale) · true angle
+  double true_per_reading = 1.0;  // true angle / reading (the turntable's 1 + <axis>_scale)
+};
+
 struct SimTruth {
   std::string source;  // the sim world file it comes from (a comment)
   CalibrationFile rig;
@@ -30,6 +54,7 @@ struct SimTruth {
   double encoder_noise_rad = 0.0;
   SimTruthBoard board;
   std::vector<SimTruthBoard> placements;
+  std::vector<SimTruthFault> injected;
 };
 
 /// The truth as YAML text (17 significant digits: exact doubles).
