@@ -1,0 +1,102 @@
+# Solver configuration: read by the calibration node (~config) and by calibrate_bag (--config).
+# (Its old name was config/calibration.yaml, the name of the solver's RESULT file; a file of that
+# name is still read, with a deprecation warning.)
+# Only board, turntable and cameras are needed; every other key is optional with the default shown.
+# Issue 29's rig (config/sim_world_wide_fisheye.yaml, planned with config/rig_wide_fisheye.yaml): the
+# paper's cam0 beside a 157° fisheye cam1 whose camera_info carries no K (an uncalibrated driver:
+# make_sim_bag --camera-info zeros), both `model: auto`; cam1 starts from its data sheet. Otherwise
+# config/solver.yaml as is.
+board:
+  inner_corners: [9, 6]          # inner corners [columns, rows]; one even and one odd count
+  square_size: 0.05              # side of one square (m)
+  name: board0                   # name of this (first) board placement, as the sequencer's segments
+  square_size_sigma: 0.0         # relative 1-sigma of the printed square size (e.g. 1.0e-4); 0 = exact.
+                                 # > 0 estimates each board's scale with this prior
+  # Other boards (core board_yaml.h), seen in part, corner by corner with ids:
+  #   type: charuco, squares: [12, 9], square_size: 0.06, marker_size: 0.045,
+  #     dictionary: DICT_5X5_1000, layout: opencv (or opencv_legacy: OpenCV before 4.6, white
+  #     top-left square with an even number of rows), first_marker_id: 0
+  #   type: aprilgrid, tags: [6, 6], tag_size: 0.088, tag_spacing: 0.3 (Kalibr's layout and ids)
+  #   kalibr_target: aprilgrid.yaml  (a Kalibr target YAML as is, relative to this file; or its
+  #     keys target_type, tagCols, tagRows, tagSize, tagSpacing right here)
+# placements:                    # further board placements (several boards, or the board moved):
+#   - name: board1               #   name used by the sequencer's plan segments / capture log
+#     inner_corners: [9, 6]      #   defaults to the board above
+#     square_size: 0.05          #   defaults to the board above (boards of other sizes seen in one
+#                                #   image are told apart by their inner corner counts)
+#     square_size_sigma: 1.0e-4  #   defaults to board.square_size_sigma
+
+turntable:
+  joint_states_topic: /turntable/joint_states  # sensor_msgs/JointState of the turntable driver
+  outer_joint: turntable_outer   # joint about turntable_base Y
+  inner_joint: turntable_inner   # joint about the platform X
+  frame: turntable_platform      # parent frame of the camera transforms on /tf_static
+  capture_log_topic: /sequencer/capture_log  # the sequencer's record of which placement an image shows
+
+cameras:
+  - name: cam0                   # camera name = its optical frame on tf
+    image_topic: /cam0/image_raw # sensor_msgs/Image (or CompressedImage in bags)
+    camera_info_topic: /cam0/camera_info  # default: <image topic namespace>/camera_info
+    model: auto                  # plumb_bob (fx, fy), plumb_bob_single_f (the paper's single f),
+                                 # rational_polynomial (k1..k6, p1, p2: wide-angle), equidistant (fisheye),
+                                 # or auto (each fitted, chosen by held-out reprojection error; no `fixed`)
+    focal_length_mm: 3.6         # data sheet: lens focal length (used when camera_info has no K)
+    pixel_size_um: 3.0           # data sheet: pixel pitch
+  - name: cam1                   # the fisheye (truth: equidistant, 1280x1024, f ≈ 600 px)
+    image_topic: /cam1/image_raw # sensor_msgs/Image
+    model: auto                  # each model fitted, the one with the least held-out error chosen
+    focal_length_mm: 1.8         # data sheet: lens focal length (its camera_info has K = 0)
+    pixel_size_um: 3.0           # data sheet: pixel pitch
+
+pairing:                         # an image is used when the turntable stood still at its exposure: the
+                                 # one standstill definition (turntable_calibration_core/standstill.h),
+                                 # also the driver's settle test (config/turntable.yaml settle.*)
+  window: 0.1                    # s: the angles must stand still from this long before the exposure to its end
+                                 # (joint states after the end of the exposure are never used)
+  exposure_s: 0.0                # s: exposure time of an image when its camera has no cameras[].exposure_s
+  encoder_noise_arcsec: 1.0      # 1-sigma encoder noise of one joint state (the driver's settle.encoder_noise_arcsec)
+  noise_sigmas: 8.0              # angles (the main evidence): per axis the angle range over the window above
+                                 # noise_sigmas x encoder noise + max_velocity x window length means "moving"
+  max_velocity: 1.0e-3           # rad/s (~0.06°/s): the slowest motion that counts as moving; the reported
+                                 # velocity (a second witness: servos dither at rest) refuses only when the
+  min_samples: 3                 # window holds fewer than min_samples joint states
+  max_gap: 0.1                   # s: with no joint state in the window, the nearest must be this close
+  angle_accuracy_arcsec: 0.0     # 1-sigma of the encoders' reading at a standstill that averaging does not
+                                 # remove (the turntable's accuracy: scale/interpolation error, repeatability).
+                                 # Every image's angles carry a 1-sigma from their window (the mean's encoder
+                                 # noise, any motion left inside it) and this, in quadrature; the sigmas of the
+                                 # result include what it does (images of one standstill share one error)
+                                 # (old key max_spread_arcsec: a fixed angle band instead of the noise band)
+
+clock:                           # each camera's clock against the turntable host's (several hosts)
+  max_offset_s: 0.1              # s: a camera clock measured ahead by more is refused (images would be
+                                 # paired with angles from the wrong moment; the settle dwell and the
+                                 # sequencer's wait after a capture are about this long)
+  warn_offset_s: 0.01            # s: a camera clock ahead by more is reported as a warning
+  max_latency_s: 0.5             # s: images arriving later than max_offset_s + this after their stamps
+                                 # are refused (a clock behind, or a driver that late)
+
+solver:
+  shared_board_pose: true        # one board pose shared by all cameras (false: per camera, as the paper)
+  estimate_non_orthogonality: true  # turntable axis non-orthogonality (rotation about Z)
+  estimate_axis_offset: true     # offset between the axes along Z
+  estimate_outer_scale: false    # outer encoder scale error
+  estimate_inner_scale: false    # inner encoder scale error
+  init_with_calibrate_camera: true  # initial intrinsics by cv::calibrateCamera (else the data sheet)
+  robust_loss: none              # none, huber or cauchy (against bad corners)
+  robust_scale_px: 1.0           # scale of the robust loss (px)
+  outlier_sigmas: 0.0            # with a robust loss: drop corners beyond this many sigmas and solve again (0 = keep)
+  max_iterations: 200            # Levenberg-Marquardt iterations
+  threads: 2                     # threads of the solve
+  min_images_per_camera: 3       # a camera with fewer usable images is an error
+  projection_uncertainty_distance_m: 0.0  # range of the projection-uncertainty grid's points (0 = boards' mean distance)
+  projection_uncertainty_limit_px: 0.1    # warn where the projection's 1-sigma exceeds this (px; 0 = never)
+
+detection:
+  max_search_dimension: 960      # search on a copy reduced to this longer side (px), refine at full size
+  min_contrast: 20.0             # grey levels: darker or flatter images are refused as too dark
+  min_sharpness: 4.0             # grey levels per px at the corners: below this the image is refused as blurred
+  fallback_classic: true         # fall back to findChessboardCorners + cornerSubPix
+  threads: 0                     # detection worker threads (0 = all cores)
+  min_corners: 8                 # ChArUco / AprilGrid seen in part: fewest corners that make a view
+  min_line_spread: 0.4           # ... and their RMS distance from one line, in corner pitches (two rows: 0.5)
