@@ -117,12 +117,13 @@ install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml
               ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_placements.yaml
               ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_fisheye.yaml
               ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_charuco.yaml
+              ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world_wide_fisheye.yaml
         DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/config)
 
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
   find_package(GTest REQUIRED)
-  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards)
+  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
     target_link_libraries(${t} rig_sim_build_paths)
