@@ -1,0 +1,316 @@
+#!/usr/bin/python3
+"""Issue 29's deliberate misfits and their clean controls over noise seeds: what calibrate_bag makes
+of each (refused, or written, under which verdict, how far from the sim truth).
+
+    bench/fit_check_study.py [--scenarios a,b,...] [--seeds N] [--first-seed S] [--workdir DIR]
+                             [--threads T] [--keep-bags]
+
+For each scenario and seed: scripts/make_sim_bag.py renders the bag (--seed N --quiet, the scenario's
+world, plan and faults; make_sim_bag --help says what each fault does) with its truth file, then
+`rosrun turntable_calibration calibrate_bag --bag B --config C --output D --no-report` solves it.
+Recorded: the exit code, whether D/calibration.yaml or D/calibration_failed.yaml was written, the
+`VERDICT:` line, for a written result the cam0 -> cam1 error against the sim truth (arcsec, mm and
+the largest per-axis |error| / reported 1-sigma, scripts/calib_compare.py's comparison), each
+camera's model and reprojection RMS, and calibration.yaml's `model_choices` when it has them.
+Prints one line per run and a table per scenario; writes every record to WORKDIR/records_*.json.
+
+Scenarios:
+  fisheye_auto              config/sim_world_wide_fisheye.yaml (the paper's cam0 beside a 157° fisheye
+                            turned 50°), coverage plan on config/rig_wide_fisheye.yaml (7x5 poses per
+                            camera, not reaching the fisheye's corners), camera_info without K,
+                            config/solver_wide_fisheye.yaml (model: auto for both)
+  fisheye_forced_plumb_bob  the same, cam1 forced to model: plumb_bob (a copy of the config in the run's folder)
+  board_moved               config/sim_world.yaml, paper plan (cam0's 16 images, then cam1's), the board
+                            shifted 5 mm along its x axis from image 8 of the bag on (after cam0's 8th image)
+  camera_knocked            the same sweep, cam0 rotated by 360" (0.1°) about its x axis from its image 8
+                            on (half-way through its images: the paper plan has one segment per camera)
+  encoder_scale             the same sweep, the outer encoder reading 1 % large (make_sim_bag
+                            --encoder-scale outer:0.01); config/solver.yaml as is (scale not estimated)
+  clean_paper               the paper sweep, config/solver.yaml
+  clean_coverage            the coverage plan of config/rig_nominal.yaml, every 8th pose (as
+                            scripts/seed_study.py --every 8), config/solver.yaml
+  clean_charuco_near        config/sim_world_charuco.yaml: the paper sweep on the checkerboard, then 2x2
+                            poses per camera at 1.5° around each camera's centred pose on its near A0
+                            ChArUco placement near_charuco (scripts/sim_rig.py --board charuco's segment,
+                            planned here with sweep_planner on the nominal rig with that placement at
+                            0.5 m); config/solver.yaml with the placement's board keys. Its poses are
+                            not a plan make_sim_bag.py makes, so this one renders through
+                            `rosrun rig_sim make_sim_bag --poses` directly.
+
+"Names a misfit": the verdict starts with NOT TRUSTED and matches --misfit-pattern (default: the
+words misfit, fit, fits, residual(s)). Every run works in its own temporary folder under --workdir
+(several studies may share one); its bag is deleted after the solve unless --keep-bags.
+"""
+import argparse
+import importlib.util
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import yaml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIG = os.path.join(ROOT, "config")
+MAKE_SIM_BAG = os.path.join(ROOT, "scripts", "make_sim_bag.py")
+PY = "/usr/bin/python3"
+
+WIDE = dict(world="sim_world_wide_fisheye.yaml", plan="coverage", rig="rig_wide_fisheye.yaml",
+            config="solver_wide_fisheye.yaml", bag_args=["--camera-info", "zeros"])
+PAPER = dict(world="sim_world.yaml", plan="paper", rig="rig_nominal.yaml", config="solver.yaml", bag_args=[])
+SCENARIOS = {
+    "fisheye_auto": dict(WIDE, fault="none (the right models are available: auto must choose them)"),
+    "fisheye_forced_plumb_bob": dict(WIDE, cam_models={"cam1": "plumb_bob"}, fault="plumb_bob forced on the fisheye"),
+    "board_moved": dict(PAPER, bag_args=["--move-board", "8:0,0,0,5,0,0"],
+                        fault="board +5 mm along its x from bag image 8 (cam0's 9th) on"),
+    "camera_knocked": dict(PAPER, bag_args=["--knock-camera", "cam0:8:360,0,0,0,0,0"],
+                           fault="cam0 +360\" about its x from its image 8 on"),
+    "encoder_scale": dict(PAPER, bag_args=["--encoder-scale", "outer:0.01"],
+                          fault="outer encoder reads 1 % large, scale not estimated"),
+    "clean_paper": dict(PAPER, fault="none"),
+    "clean_coverage": dict(PAPER, plan="coverage", every=8, fault="none"),
+    "clean_charuco_near": dict(PAPER, world="sim_world_charuco.yaml", near="near_charuco", fault="none"),
+}
+MISFIT_DEFAULT = r"\b(mis-?fit|fit|fits|residuals?)\b"
+
+
+def load_script(name):
+    """A module of scripts/ imported from its file (the one place this study imports one)."""
+    spec = importlib.util.spec_from_file_location(name, os.path.join(ROOT, "scripts", name + ".py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def env():
+    e = dict(os.environ)
+    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
+    return e
+
+
+def run(cmd, log):
+    t0 = time.time()
+    p = subprocess.run([str(c) for c in cmd], env=env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    out = p.stdout.decode("utf-8", "replace")
+    with open(log, "w") as f:
+        f.write(" ".join(str(c) for c in cmd) + "\n" + out)
+    return p.returncode, out, time.time() - t0
+
+
+def solver_config(sc, folder):
+    """The scenario's solver config: the file as is, or a copy in `folder` with cameras' models forced
+    or the near placement's board added."""
+    path = os.path.join(CONFIG, sc["config"])
+    if not sc.get("cam_models") and not sc.get("near"):
+        return path
+    with open(path) as f:
+        doc = yaml.safe_load(f)
+    note = []
+    for cam in doc["cameras"]:
+        m = sc.get("cam_models", {}).get(cam["name"])
+        if m:
+            cam["model"] = m
+            note.append("%s model: %s" % (cam["name"], m))
+    if sc.get("near"):
+        with open(os.path.join(CONFIG, sc["world"])) as f:
+            world = yaml.safe_load(f)
+        board = next(p for p in world["placements"] if p["name"] == sc["near"])
+        doc["placements"] = (doc.get("placements") or []) + [
+            {k: v for k, v in board.items() if k not in ("T_base_board", "margin")}]
+        note.append("placements: + %s (its board keys from %s)" % (sc["near"], sc["world"]))
+    out = os.path.join(folder, "solver.yaml")
+    with open(out, "w") as f:
+        f.write("# %s with %s (bench/fit_check_study.py)\n" % (path, "; ".join(note)))
+        yaml.safe_dump(doc, f, sort_keys=False)
+    return out
+
+
+def near_poses(sc, folder, near_distance=0.5, grid=(2, 2), step_deg=1.5):
+    """The paper plan on the nominal rig, then grid poses per camera around each camera's centred pose
+    on the near placement (the nominal rig with it at near_distance m), written as a make_sim_bag poses
+    file. Returns its path."""
+    from sweep_planner import planning
+    from sweep_planner.rig import load_rig
+    rig_path = os.path.join(CONFIG, sc["rig"])
+    with open(rig_path) as f:
+        doc = yaml.safe_load(f)
+    doc["board"]["placements"].append({"name": sc["near"], "distance_m": near_distance})
+    near_rig = os.path.join(folder, "rig_near.yaml")
+    with open(near_rig, "w") as f:
+        yaml.safe_dump(doc, f, sort_keys=False)
+    rig = load_rig(near_rig)
+    first = rig.placements[0].name
+    poses = [(p.camera, p.outer, p.inner, p.segment)
+             for p in planning.make_plan(load_rig(rig_path), "paper").poses()]
+    placement = next(p for p in rig.placements if p.name == sc["near"])
+    step = math.radians(step_deg)
+    for cam in rig.cameras:
+        bc, ac = planning.centred_pose(rig, cam, placement)
+        for i in range(grid[0]):
+            for j in range(grid[1]):
+                b, a = bc + (i - (grid[0] - 1) / 2.0) * step, ac + (j - (grid[1] - 1) / 2.0) * step
+                poses.append((cam, b, a, sc["near"]))
+    path = os.path.join(folder, "poses.txt")
+    with open(path, "w") as f:
+        f.write("# paper plan on %s (segment %s), then %dx%d poses per camera on %s\n"
+                % (sc["rig"], first, grid[0], grid[1], sc["near"]))
+        for cam, b, a, seg in poses:
+            f.write("%s %.12f %.12f %s\n" % (cam, b, a, seg))
+    return path
+
+
+def verdict_of(text):
+    lines = [ln for ln in text.splitlines() if ln.startswith("VERDICT:")]
+    return lines[-1][len("VERDICT:"):].strip() if lines else ""
+
+
+def one_run(name, sc, seed, args, compare):
+    folder = tempfile.mkdtemp(prefix="%s_s%d_" % (name, seed), dir=args.workdir)
+    bag, truth, out = (os.path.join(folder, x) for x in ("sweep.bag", "truth.yaml", "result"))
+    rec = {"scenario": name, "seed": seed, "folder": folder, "fault": sc["fault"]}
+    common = ["--output", bag, "--truth", truth, "--seed", seed, "--quiet", "--threads", args.threads] + sc["bag_args"]
+    if sc.get("near"):
+        world = os.path.join(CONFIG, sc["world"])
+        cmd = ["rosrun", "rig_sim", "make_sim_bag", "--world", world, "--poses", near_poses(sc, folder),
+               "--plan-kind", "paper+" + sc["near"]] + common
+    else:
+        cmd = [PY, MAKE_SIM_BAG, "--plan", sc["plan"], "--rig", os.path.join(CONFIG, sc["rig"]),
+               "--world", os.path.join(CONFIG, sc["world"]), "--poses", os.path.join(folder, "poses.txt")] + common
+        if sc.get("every"):
+            cmd += ["--every", sc["every"]]
+    code, text, rec["render_s"] = run(cmd, os.path.join(folder, "render.log"))
+    if code != 0:
+        rec.update(error="make_sim_bag failed (%d): %s" % (code, text.strip().splitlines()[-1:]))
+        return rec
+    config = solver_config(sc, folder)
+    code, text, rec["solve_s"] = run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", bag, "--config",
+                                      config, "--output", out, "--no-report"], os.path.join(folder, "calibrate.log"))
+    if not args.keep_bags:
+        os.remove(bag)
+    rec["exit_code"] = code
+    rec["written"] = os.path.isfile(os.path.join(out, "calibration.yaml"))
+    rec["refused"] = os.path.isfile(os.path.join(out, "calibration_failed.yaml"))
+    rec["verdict"] = verdict_of(text)
+    if rec["refused"]:
+        with open(os.path.join(out, "calibration_failed.yaml")) as f:
+            rec["errors"] = (yaml.safe_load(f) or {}).get("errors") or []
+    if rec["written"]:
+        cal_path = os.path.join(out, "calibration.yaml")
+        with open(cal_path) as f:
+            raw = yaml.safe_load(f)
+        rec["models"] = {n: c.get("model", c.get("distortion_model")) for n, c in raw["cameras"].items()}
+        rec["rms_px"] = {n: c.get("rms_px") for n, c in raw["cameras"].items()}
+        if "model_choices" in raw:
+            rec["model_choices"] = raw["model_choices"]
+        err = compare.compare(compare.load_calibration(cal_path), compare.load_truth(truth))
+        for p in err["pairs"]:
+            z = np.concatenate([p.get("rot_z", [np.nan] * 3), p.get("trans_z", [np.nan] * 3)])
+            rec.setdefault("pairs", []).append({
+                "from": p["from"], "to": p["to"], "rot_arcsec": p["rot_arcsec"], "trans_mm": p["trans_mm"],
+                "rot_sigma_arcsec": p.get("rot_sigma_arcsec"), "trans_sigma_mm": p.get("trans_sigma_mm"),
+                "max_sigmas": float(np.nanmax(z)) if np.isfinite(z).any() else None})
+    return rec
+
+
+def names_misfit(verdict, pattern):
+    return verdict.startswith("NOT TRUSTED") and re.search(pattern, verdict, re.IGNORECASE) is not None
+
+
+def line(rec, pattern):
+    head = "%-25s seed %3d" % (rec["scenario"], rec["seed"])
+    if "error" in rec:
+        return head + "  ERROR " + rec["error"]
+    what = "written" if rec["written"] else ("refused" if rec["refused"] else "nothing")
+    s = "%s  exit %d %-7s render %5.1f s solve %5.1f s" % (head, rec["exit_code"], what, rec["render_s"],
+                                                           rec["solve_s"])
+    for p in rec.get("pairs", []):
+        s += "  %s->%s %7.1f\" %7.3f mm (1σ %s\" %s mm) max %5.1fσ" % (
+            p["from"], p["to"], p["rot_arcsec"], p["trans_mm"],
+            "%.1f" % p["rot_sigma_arcsec"] if p["rot_sigma_arcsec"] else "-",
+            "%.3f" % p["trans_sigma_mm"] if p["trans_sigma_mm"] else "-",
+            p["max_sigmas"] if p["max_sigmas"] is not None else float("nan"))
+    if rec.get("models"):
+        s += "  models " + ",".join("%s=%s" % kv for kv in rec["models"].items())
+    if rec.get("rms_px"):
+        s += "  rms " + ",".join("%s=%.3f" % (n, v) for n, v in rec["rms_px"].items() if v is not None) + " px"
+    if "model_choices" in rec:
+        s += "  model_choices " + json.dumps(rec["model_choices"], default=str)
+    s += "\n    VERDICT: %s%s" % (rec["verdict"] or "(none printed)",
+                                  "  [names a misfit]" if names_misfit(rec["verdict"], pattern) else "")
+    if rec.get("errors"):
+        s += "\n    refused: " + " | ".join(e[:240] for e in rec["errors"])
+    return s
+
+
+def summary(records, pattern):
+    rows = ["", "%-25s %5s %7s %7s %11s %9s %10s %12s %21s %8s %8s" % (
+        "scenario", "runs", "refused", "written", "NOT TRUSTED", "+misfit", "TRUSTED/-", "max σ median",
+        "max σ (each written)", "render s", "solve s")]
+    for name in dict.fromkeys(r["scenario"] for r in records):
+        rs = [r for r in records if r["scenario"] == name and "error" not in r]
+        bad = sum(1 for r in records if r["scenario"] == name and "error" in r)
+        written = [r for r in rs if r["written"]]
+        nt = sum(1 for r in rs if r["verdict"].startswith("NOT TRUSTED"))
+        mis = sum(1 for r in rs if names_misfit(r["verdict"], pattern))
+        other = len(rs) - nt
+        zs = [max(p["max_sigmas"] for p in r["pairs"] if p["max_sigmas"] is not None) for r in written
+              if r.get("pairs")]
+        rows.append("%-25s %5d %7d %7d %11d %9d %10d %12s %21s %8.1f %8.1f%s" % (
+            name, len(rs), sum(r["refused"] for r in rs), len(written), nt, mis, other,
+            "%.1f" % float(np.median(zs)) if zs else "-", ",".join("%.1f" % z for z in zs) or "-",
+            np.mean([r["render_s"] for r in rs]) if rs else 0, np.mean([r["solve_s"] for r in rs]) if rs else 0,
+            "  (%d errors)" % bad if bad else ""))
+    rows.append("(max σ: the largest per-axis |error| / reported 1-sigma of cam0 -> cam1 against the sim truth; "
+                "TRUSTED/-: verdicts not starting with NOT TRUSTED; render/solve: mean seconds per run)")
+    return "\n".join(rows)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], epilog=__doc__.split("\n", 1)[1],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenarios", default=",".join(SCENARIOS),
+                    help="comma-separated, of: %s (default: all)" % ", ".join(SCENARIOS))
+    ap.add_argument("--seeds", type=int, default=10, help="seeds per scenario (default 10)")
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--workdir", default="", help="folder for the runs (default: a new temporary folder)")
+    ap.add_argument("--threads", type=int, default=1, help="make_sim_bag's render threads (default 1)")
+    ap.add_argument("--keep-bags", action="store_true", help="keep each run's bag")
+    ap.add_argument("--misfit-pattern", default=MISFIT_DEFAULT,
+                    help="regular expression a NOT TRUSTED verdict must match to count as naming a misfit")
+    args = ap.parse_args(argv)
+    names = [s for s in args.scenarios.split(",") if s]
+    unknown = [s for s in names if s not in SCENARIOS]
+    if unknown:
+        ap.error("unknown scenario(s) %s (known: %s)" % (", ".join(unknown), ", ".join(SCENARIOS)))
+    if args.seeds < 1:
+        ap.error("--seeds must be at least 1")
+    if args.workdir:
+        os.makedirs(args.workdir, exist_ok=True)
+    else:
+        args.workdir = tempfile.mkdtemp(prefix="fit_check_study_")
+    compare = load_script("calib_compare")
+    print("fit_check_study: %s, seeds %d..%d, work in %s" % (", ".join(names), args.first_seed,
+                                                              args.first_seed + args.seeds - 1, args.workdir),
+          flush=True)
+    records = []
+    for name in names:
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
+            rec = one_run(name, SCENARIOS[name], seed, args, compare)
+            records.append(rec)
+            print(line(rec, args.misfit_pattern), flush=True)
+    print(summary(records, args.misfit_pattern))
+    # A name of its own: several studies may share the workdir.
+    fd, path = tempfile.mkstemp(prefix="records_", suffix=".json", dir=args.workdir)
+    with os.fdopen(fd, "w") as f:
+        json.dump(records, f, indent=1, default=str)
+    print("records: %s" % path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
