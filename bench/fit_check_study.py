@@ -1,6 +1,7 @@
 #!/usr/bin/python3
-"""Issue 29's deliberate misfits and their clean controls over noise seeds: what calibrate_bag makes
-of each (refused, or written, under which verdict, how far from the sim truth).
+"""Issue 29's deliberate misfits and their clean controls over noise seeds, through calibrate_bag.
+
+What calibrate_bag makes of each: refused, or written, under which verdict, how far from the sim truth.
 
     bench/fit_check_study.py [--scenarios a,b,...] [--seeds N] [--first-seed S] [--workdir DIR]
                              [--threads T] [--keep-bags]
