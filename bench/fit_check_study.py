@@ -266,6 +266,16 @@ def summary(records, pattern):
             "%.1f" % float(np.median(zs)) if zs else "-", ",".join("%.1f" % z for z in zs) or "-",
             np.mean([r["render_s"] for r in rs]) if rs else 0, np.mean([r["solve_s"] for r in rs]) if rs else 0,
             "  (%d errors)" % bad if bad else ""))
+    rows.append("")
+    for name in dict.fromkeys(r["scenario"] for r in records):
+        chosen = {}
+        for r in records:
+            if r["scenario"] == name and r.get("models"):
+                for cam, m in r["models"].items():
+                    chosen.setdefault(cam, {}).setdefault(m, 0)
+                    chosen[cam][m] += 1
+        rows.append("%-25s models of the written results: %s" % (name, "; ".join(
+            "%s %s" % (cam, ", ".join("%s x%d" % kv for kv in ms.items())) for cam, ms in chosen.items()) or "-"))
     rows.append("(max σ: the largest per-axis |error| / reported 1-sigma of cam0 -> cam1 against the sim truth; "
                 "TRUSTED/-: verdicts not starting with NOT TRUSTED; render/solve: mean seconds per run)")
     return "\n".join(rows)
