@@ -241,10 +241,10 @@ def line(rec, pattern):
         s += "  rms " + ",".join("%s=%.3f" % (n, v) for n, v in rec["rms_px"].items() if v is not None) + " px"
     if "model_choices" in rec:
         s += "  model_choices " + json.dumps(rec["model_choices"], default=str)
-    s += "\n    VERDICT: %s%s" % (rec["verdict"] or "(none printed)",
-                                  "  [names a misfit]" if names_misfit(rec["verdict"], pattern) else "")
+    s += "  | VERDICT: %s%s" % (rec["verdict"] or "(none printed)",
+                                 "  [names a misfit]" if names_misfit(rec["verdict"], pattern) else "")
     if rec.get("errors"):
-        s += "\n    refused: " + " | ".join(e[:240] for e in rec["errors"])
+        s += "  | refused: " + " / ".join(e[:240] for e in rec["errors"])
     return s
 
 
