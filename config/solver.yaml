@@ -90,6 +90,12 @@ solver:
   max_iterations: 200            # Levenberg-Marquardt iterations
   threads: 2                     # threads of the solve
   min_images_per_camera: 3       # a camera with fewer usable images is an error
+  check_fit: true                # the goodness-of-fit check after the solve: a camera whose images the model
+                                 # does not explain (a lens model too weak, a camera or board that moved, an
+                                 # encoder scale error) is refused with its cause; single outlier images are
+                                 # left out and named
+  accept_misfit: false           # true: a camera that fails the check is written all the same, its verdict NOT
+                                 # TRUSTED with the misfit named first (for looking at a misfit, never for use)
   projection_uncertainty_distance_m: 0.0  # range of the projection-uncertainty grid's points (0 = boards' mean distance)
   projection_uncertainty_limit_px: 0.1    # warn where the projection's 1-sigma exceeds this (px; 0 = never)
 

@@ -278,7 +278,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
                             "estimate_outer_scale", "estimate_inner_scale", "init_with_calibrate_camera",
                             "robust_loss", "robust_scale_px", "outlier_sigmas", "max_iterations", "threads",
                             "min_images_per_camera", "projection_uncertainty_distance_m",
-                            "projection_uncertainty_limit_px"});
+                            "projection_uncertainty_limit_px", "check_fit", "accept_misfit"});
     auto& o = c.solver;
     o.shared_board_pose = get<bool>(s, "shared_board_pose", where, P, o.shared_board_pose);
     o.estimate_non_orthogonality = get<bool>(s, "estimate_non_orthogonality", where, P, o.estimate_non_orthogonality);
@@ -292,6 +292,8 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     o.robust_scale_px = getNumber(s, "robust_scale_px", where, P, o.robust_scale_px, true);
     o.outlier_sigmas = getNumber(s, "outlier_sigmas", where, P, o.outlier_sigmas);
     o.max_iterations = get<int>(s, "max_iterations", where, P, o.max_iterations);
+    o.check_fit = get<bool>(s, "check_fit", where, P, o.check_fit);
+    o.accept_misfit = get<bool>(s, "accept_misfit", where, P, o.accept_misfit);
     o.num_threads = get<int>(s, "threads", where, P, o.num_threads);
     o.min_images_per_camera = get<int>(s, "min_images_per_camera", where, P, o.min_images_per_camera);
     o.projection_uncertainty_distance_m =

@@ -63,14 +63,7 @@ WrittenFiles writeResults(const std::string& dir, const CalibrationConfig& confi
   WrittenFiles out;
   out.files.push_back(writeObservations(dir, config, data));
   if (!R.usable()) {
-    YAML::Emitter e;
-    e << YAML::BeginMap << YAML::Key << "usable" << YAML::Value << false << YAML::Key << "errors" << YAML::Value
-      << YAML::BeginSeq;
-    for (const auto& s : R.errors) e << s;
-    e << YAML::EndSeq << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
-    for (const auto& s : R.warnings) e << s;
-    e << YAML::EndSeq << YAML::Key << "created" << YAML::Value << isoTimeUtc() << YAML::EndMap;
-    writeFileAtomically(dir + "/calibration_failed.yaml", std::string(e.c_str()) + "\n", true);
+    writeFileAtomically(dir + "/calibration_failed.yaml", calibrationFailedYaml(R), true);
     std::string msg = "the calibration is not usable, so no calibration.yaml was written:";
     for (const auto& s : R.errors) msg += "\n  - " + s;
     throw CalibrationError(msg);

@@ -232,6 +232,81 @@ void addHeldParameterEffect(const CalibrationResult& shifted, CalibrationResult*
 CalibrationResult calibrateChosen(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
                                   const std::vector<Observation>& observations, const SolveOptions& options);
 
+// Test 4 of the fit check (fit_check.h): each camera that fails, or fits far above its corner
+// noise, fitted with the other lens models in the same joint solve; one that halves its residual
+// makes it a lens misfit, and the other cameras that fit with it are collateral.
+void lensAlternatives(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
+                      const std::vector<Observation>& all_observations, const SolveOptions& options,
+                      const CalibrationResult& R, FitCheck* fc) {
+  // The observations the result was solved from (single outliers left out).
+  std::vector<Observation> observations;
+  for (const auto& o : all_observations)
+    if (std::find(fc->left_out.begin(), fc->left_out.end(), o.image_id) == fc->left_out.end()) observations.push_back(o);
+  SolveOptions quick = options;
+  quick.compute_covariance = false;
+  quick.check_fit = false;
+  quick.progress = nullptr;
+  const FitCheckOptions& fo = options.fit_check;
+  for (size_t c = 0; c < cameras.size() && c < fc->cameras.size(); ++c) {
+    CameraFit& cf = fc->cameras[c];
+    const double per_coordinate = cf.free_rms_px / std::sqrt(2.0);
+    const bool noisy = cf.corner_sigma_px > 0 && per_coordinate > fo.alternative_above_corner_sigmas * cf.corner_sigma_px;
+    if (cf.passed() && !noisy) continue;
+    double best_rms = std::numeric_limits<double>::infinity();
+    CalibrationResult best;
+    for (CameraModelKind kind : candidateModels()) {
+      if (kind == cameras[c].model ||
+          (kind == CameraModelKind::kPlumbBob && cameras[c].model == CameraModelKind::kPlumbBobSingleF))
+        continue;
+      std::vector<CameraSetup> trial = cameras;
+      trial[c].model = kind;
+      trial[c].choose_model = false;
+      trial[c].fixed.clear();
+      if (kind == CameraModelKind::kRationalPolynomial) trial[c].fixed = {"k5", "k6"};
+      if (distortionModelOf(kind) != trial[c].initial.distortion_model) trial[c].initial.dist.fill(0.0);
+      try {
+        CalibrationResult r = calibrateChosen(trial, placements, observations, quick);
+        if (r.usable() && r.cameras[c].rms_px < best_rms) {
+          best_rms = r.cameras[c].rms_px;
+          best = r;
+        }
+      } catch (const CalibrationError&) {
+      }
+    }
+    if (!std::isfinite(best_rms)) continue;
+    cf.alternative_model = toString(best.cameras[c].model);
+    cf.alternative_rms_px = best_rms;
+    if (!(best_rms < fo.alternative_ratio * R.cameras[c].rms_px)) continue;
+    cf.lens_misfit = true;
+    const double fov = best.cameras[c].intrinsics.diagonalFieldOfViewDeg();
+    std::string cause = "its lens is not " + toString(cameras[c].model) + ": " + toString(cameras[c].model) +
+                        " leaves " + detail::fmt(R.cameras[c].rms_px, 3) + " px of residual, " + cf.alternative_model +
+                        " " + detail::fmt(best_rms, 3) + " px";
+    if (cf.corner_sigma_px > 0) cause += " (the corner noise is " + detail::fmt(cf.corner_sigma_px, 3) + " px)";
+    if (std::isfinite(fov)) cause += "; its field of view is " + detail::fmt(fov, 0) + "° across the diagonal";
+    cause += ": use model: " + cf.alternative_model + " (or model: auto) for " + cf.camera;
+    cf.summary = cf.camera + ": residual " + detail::fmt(R.cameras[c].rms_px, 3) + " px over " +
+                 std::to_string(cf.num_images) + " images";
+    // The others, with this camera's lens fitted: those that then pass failed because of it; and
+    // this camera's own pose misfit, if it then fits, was the lens's too.
+    FitCheckOptions fo2 = fo;
+    fo2.num_threads = std::max(fo.num_threads, options.num_threads);
+    const FitCheck again = checkFit(FittedModel::fromResult(best, placements, observations), observations, fo2);
+    if (c < again.cameras.size() && again.cameras[c].passed()) cf.causes.clear();
+    cf.causes.insert(cf.causes.begin(), cause);
+    cf.advice = "use model: " + cf.alternative_model + " (or model: auto) for " + cf.camera;
+    for (size_t o = 0; o < fc->cameras.size() && o < again.cameras.size(); ++o) {
+      if (o == c || fc->cameras[o].passed() || !again.cameras[o].passed()) continue;
+      CameraFit& other = fc->cameras[o];
+      other.collateral_of = cf.camera;
+      other.causes.assign(1, "its misfit goes with " + cf.camera + "'s lens model: with " + cf.camera + " at " +
+                                 cf.alternative_model + " it fits (residual " +
+                                 detail::fmt(best.cameras[o].rms_px, 3) + " px); fix " + cf.camera + " first");
+      other.advice = cf.advice;
+    }
+  }
+}
+
 // The goodness-of-fit check (fit_check.h) of a usable result: single outlier images are left out
 // and the problem solved again without them (their indices mapped back to `observations`); then
 // a camera that fails makes the result unusable, or with accept_misfit a warning that comes first.
@@ -277,6 +352,7 @@ void checkAndRefit(const std::vector<CameraSetup>& cameras, const std::vector<Pl
       *R = again;
     }
   }
+  lensAlternatives(cameras, placements, observations, options, *R, &fc);
   R->fit = fc;
   if (fc.passed()) return;
   for (const auto& f : fc.failures()) {

@@ -151,13 +151,27 @@ FittedModel FittedModel::fromResult(const CalibrationResult& R, const std::vecto
   return M;
 }
 
+std::string FitCheck::advice() const {
+  for (int pass = 0; pass < 2; ++pass)
+    for (const auto& c : cameras)
+      if (!c.passed() && c.collateral_of.empty() == (pass == 0) && !c.advice.empty()) return c.advice;
+  return "";
+}
+
 bool FitCheck::passed() const {
   return std::all_of(cameras.begin(), cameras.end(), [](const CameraFit& c) { return c.passed(); });
 }
 
 std::vector<std::string> FitCheck::failures() const {
   std::vector<std::string> out;
-  for (const auto& c : cameras) {
+  // The cameras whose own fit fails first, then those whose misfit goes with another's.
+  std::vector<const CameraFit*> order;
+  for (const auto& c : cameras)
+    if (c.collateral_of.empty()) order.push_back(&c);
+  for (const auto& c : cameras)
+    if (!c.collateral_of.empty()) order.push_back(&c);
+  for (const CameraFit* cp : order) {
+    const CameraFit& c = *cp;
     if (c.passed()) continue;
     std::string s = c.summary;
     for (const auto& cause : c.causes) s += "; " + cause;
@@ -452,16 +466,19 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
         cf.angle_trend_axis = o >= i ? "outer" : "inner";
       }
     }
-    // ---- In words.
+    // ---- In words: the figures that matter.
     {
       std::ostringstream s;
-      s << cam.name << ": residual " << fmt(cf.rms_px, 3) << " px over " << cf.num_images << " images (each image with "
-        << "its own board pose: " << fmt(cf.free_rms_px, 3) << " px";
-      if (cf.corner_sigma_px > 0)
-        s << "; the detector's corner sigma " << fmt(cf.corner_sigma_px, 3) << " px";
-      s << "); the turntable model's extra residual " << fmt(cf.pose_ratio, 2) << "x what noise explains (fails above "
-        << fmt(cf.pose_ratio_limit, 2) << "); radial pattern common to the images " << fmt(cf.lens_pattern_px, 3)
-        << " px (" << fmt(100.0 * cf.lens_ratio, 0) << " % of the noise)";
+      s << cam.name << ": residual " << fmt(cf.rms_px, 3) << " px over " << cf.num_images << " images ("
+        << fmt(cf.free_rms_px, 3) << " px with each image's own board pose";
+      if (cf.corner_sigma_px > 0) s << ", corner noise " << fmt(cf.corner_sigma_px, 3) << " px";
+      s << ")";
+      if (cf.pose_misfit)
+        s << "; the turntable model costs " << fmt(cf.pose_ratio, 1) << "x what the noise explains (limit "
+          << fmt(cf.pose_ratio_limit, 1) << ")";
+      if (cf.lens_misfit)
+        s << "; the residuals share a radial pattern of " << fmt(cf.lens_pattern_px, 3) << " px ("
+          << fmt(100.0 * cf.lens_ratio, 0) << " % of the noise)";
       cf.summary = s.str();
     }
     if (cf.lens_misfit) {
@@ -478,6 +495,7 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       if (std::isfinite(fov)) s << " (" << fmt(fov, 0) << "° across the diagonal as fitted)";
       s << ": try model: " << widerModelFor(cam) << " (or model: auto)";
       cf.causes.push_back(s.str());
+      cf.advice = "try model: " + widerModelFor(cam) + " (or model: auto) for " + cam.name;
     }
     if (cf.pose_misfit) {
       std::ostringstream s;
@@ -489,14 +507,21 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
           << " on disagree: the board pose they show differs by " << fmt(rot, 0) << " arcsec and " << fmt(tr, 2)
           << " mm (" << fmt(100.0 * cf.step_share, 0) << " % of the misfit is that step): the camera or the board moved "
           << "between them (a knock, a bump); check the mount and the board and capture again";
+        if (cf.advice.empty()) cf.advice = "check " + cam.name + "'s mount and the board's stand, then capture the sweep again";
       } else if (trend) {
         s << "its misfit grows with the " << cf.angle_trend_axis << " angle (" << fmt(100.0 * cf.angle_trend_share, 0)
           << " % of it follows the angles): the " << cf.angle_trend_axis << " encoder's scale is off (solver.estimate_"
           << cf.angle_trend_axis << "_scale: true estimates it) or the angles are paired with the wrong images";
+        if (cf.advice.empty())
+          cf.advice = "set solver.estimate_" + cf.angle_trend_axis + "_scale: true (or check the angle pairing) and "
+                      "calibrate again";
       } else if (!cf.lens_misfit) {
         s << "its images do not fit the turntable model and no one step or trend with the angles explains it (step "
           << fmt(100.0 * cf.step_share, 0) << " %, angles " << fmt(100.0 * cf.angle_trend_share, 0)
           << " %): check the pairing (clock offsets, settle), the mount's rigidity and the board's stability";
+        if (cf.advice.empty())
+          cf.advice = "check the angle pairing (camera clocks, settle dwell), " + cam.name + "'s mount and the board, "
+                      "then capture again";
       }
       if (!s.str().empty()) cf.causes.push_back(s.str());
     }

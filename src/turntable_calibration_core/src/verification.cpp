@@ -1,6 +1,7 @@
 // Re-verification of a stored calibration (verification.h): the stored model held, the board
 // pose(s) estimated, per camera a chi-square test of its estimated pose change.
 #include "turntable_calibration_core/verification.h"
+#include "turntable_calibration_core/fit_check.h"
 
 #include "turntable_calibration_core/covariance.h"
 #include "turntable_calibration_core/exceptions.h"
@@ -563,6 +564,36 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
     Hypothesis Hf = runHypothesis(stored, placements, obs, units, *H0.P, free_pose, -1, true, options.max_iterations);
     R.T_base_board.assign(placements.size(), Eigen::Isometry3d::Identity());
     for (int u = 0; u < units.size(); ++u) R.T_base_board[units.placement[u]] = fromPose6(Hf.P->T_B_W[u]);
+    // The goodness-of-fit check of that hypothesis: the stored lenses and turntable model, the
+    // changed cameras' poses, the board pose(s) estimated.
+    FittedModel M;
+    for (int c = 0; c < nc; ++c) {
+      FittedModel::Camera m;
+      m.name = stored.cameras[c].name;
+      m.model = stored.cameras[c].model;
+      m.intrinsics = stored.cameras[c].initial;
+      m.T_platform_camera = fromPose6(Hf.P->T_P_C[c]);
+      M.cameras.push_back(m);
+    }
+    M.turntable = stored.turntable;
+    for (size_t i = 0; i < obs.size(); ++i) {
+      M.T_base_board.push_back(fromPose6(Hf.P->T_B_W[units.of_observation[i]]));
+      M.board.push_back(placements[obs[i].placement].board);
+    }
+    M.num_shared_parameters = 6 * units.size();
+    R.fit = checkFit(M, obs);
+    for (const auto& cf : R.fit.cameras) {
+      if (cf.passed()) continue;
+      const int c = static_cast<int>(&cf - R.fit.cameras.data());
+      std::string why = cf.summary;
+      for (const auto& s : cf.causes) why += "; " + s;
+      CameraVerification& V = R.cameras[c];
+      R.warnings.push_back("the verification data do not fit the stored model: " + why);
+      if (V.changed) continue;  // changed it is, whatever else is wrong
+      V.verified = false;
+      V.note = "no verdict: its verification images do not fit the stored calibration even with the board pose(s) "
+               "estimated (" + why + ")";
+    }
   }
   return R;
 }

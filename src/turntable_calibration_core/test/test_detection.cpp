@@ -276,6 +276,13 @@ TEST(IntrinsicCalibration, OpenCvSampleImagesMatchTheReference) {
   EXPECT_NEAR(K.cx, Kref.at<double>(0, 2), 2.0);
   EXPECT_NEAR(K.cy, Kref.at<double>(1, 2), 2.0);
   EXPECT_NEAR(res.rms_px / rms_ref, 1.0, 0.10);
+  // The goodness-of-fit check passes these right calibrations of real photographs, whose
+  // residuals are far above any corner sigma (issue 29: no false alarm on real data).
+  ASSERT_TRUE(res.fit.checked);
+  ASSERT_EQ(res.fit.cameras.size(), 1u);
+  std::cout << res.fit.cameras[0].summary << "\n";
+  EXPECT_TRUE(res.fit.passed()) << res.fit.cameras[0].summary;
+  EXPECT_TRUE(res.fit.left_out.empty());
 }
 
 TEST(IntrinsicCalibration, SectorBasedCornersFitAtLeastAsWell) {
@@ -294,6 +301,10 @@ TEST(IntrinsicCalibration, SectorBasedCornersFitAtLeastAsWell) {
   EXPECT_NEAR(K.fx / Kref.at<double>(0, 0), 1.0, 0.01);
   EXPECT_NEAR(K.cx, Kref.at<double>(0, 2), 4.0);
   EXPECT_NEAR(K.cy, Kref.at<double>(1, 2), 4.0);
+  ASSERT_TRUE(res.fit.checked);
+  std::cout << res.fit.cameras[0].summary << "\n";
+  EXPECT_TRUE(res.fit.passed()) << res.fit.cameras[0].summary;
+  EXPECT_TRUE(res.fit.left_out.empty());
 }
 
 TEST(Detection, CornersOffTheirNeighboursAreDropped) {

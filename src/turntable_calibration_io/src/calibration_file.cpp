@@ -329,6 +329,14 @@ std::string calibrationResultYaml(const CalibrationResult& R, const ResultFileCo
     emit::seq(e, m);
     e << YAML::EndMap;
   }
+  if (!R.model_choices.empty()) {
+    e << YAML::Key << "model_choices" << YAML::Value;
+    emit::modelChoices(e, R.model_choices);
+  }
+  if (R.fit.checked) {
+    e << YAML::Key << "fit_check" << YAML::Value;
+    emit::fitCheck(e, R.fit);
+  }
   e << YAML::Key << "num_observations" << YAML::Value << ctx.num_observations;
   e << YAML::Key << "num_residuals" << YAML::Value << R.num_residuals;
   e << YAML::Key << "num_parameters" << YAML::Value << R.num_parameters;
@@ -342,6 +350,92 @@ std::string calibrationResultYaml(const CalibrationResult& R, const ResultFileCo
   return std::string("# Turntable multi-camera calibration. T_platform_camera maps points from the camera's optical\n"
                      "# frame to the platform frame (row-major 4x4, metres). Sigmas are 1-sigma.\n") +
          e.c_str() + "\n";
+}
+
+namespace emit {
+
+void fitCheck(YAML::Emitter& e, const FitCheck& f) {
+  e << YAML::BeginMap;
+  e << YAML::Key << "passed" << YAML::Value << f.passed();
+  const std::string advice = f.advice();
+  if (!advice.empty()) e << YAML::Key << "advice" << YAML::Value << advice;
+  e << YAML::Key << "left_out" << YAML::Value;
+  seq(e, f.left_out);
+  e << YAML::Key << "cameras" << YAML::Value << YAML::BeginMap;
+  for (const auto& c : f.cameras) {
+    e << YAML::Key << c.camera << YAML::Value << YAML::BeginMap;
+    e << YAML::Key << "passed" << YAML::Value << c.passed();
+    e << YAML::Key << "num_images" << YAML::Value << c.num_images;
+    e << YAML::Key << "rms_px" << YAML::Value << c.rms_px;
+    e << YAML::Key << "free_rms_px" << YAML::Value << c.free_rms_px;
+    e << YAML::Key << "noise_px" << YAML::Value << c.noise_px;
+    e << YAML::Key << "corner_sigma_px" << YAML::Value << c.corner_sigma_px;
+    e << YAML::Key << "pose_ratio" << YAML::Value << c.pose_ratio;
+    e << YAML::Key << "pose_ratio_limit" << YAML::Value << c.pose_ratio_limit;
+    e << YAML::Key << "pose_dof" << YAML::Value << c.pose_dof;
+    e << YAML::Key << "angle_share" << YAML::Value << c.angle_share;
+    e << YAML::Key << "lens_pattern_px" << YAML::Value << c.lens_pattern_px;
+    e << YAML::Key << "lens_ratio" << YAML::Value << c.lens_ratio;
+    if (!c.alternative_model.empty()) {
+      e << YAML::Key << "alternative_model" << YAML::Value << c.alternative_model;
+      e << YAML::Key << "alternative_rms_px" << YAML::Value << c.alternative_rms_px;
+    }
+    if (c.pose_misfit) {
+      e << YAML::Key << "step_share" << YAML::Value << c.step_share;
+      e << YAML::Key << "angle_trend_share" << YAML::Value << c.angle_trend_share;
+    }
+    if (!c.collateral_of.empty()) e << YAML::Key << "collateral_of" << YAML::Value << c.collateral_of;
+    e << YAML::Key << "outlier_images" << YAML::Value;
+    seq(e, c.outlier_images);
+    e << YAML::Key << "summary" << YAML::Value << c.summary;
+    e << YAML::Key << "causes" << YAML::Value << YAML::BeginSeq;
+    for (const auto& s : c.causes) e << s;
+    e << YAML::EndSeq;
+    if (!c.advice.empty()) e << YAML::Key << "advice" << YAML::Value << c.advice;
+    e << YAML::EndMap;
+  }
+  e << YAML::EndMap << YAML::EndMap;
+}
+
+void modelChoices(YAML::Emitter& e, const std::vector<ModelChoice>& choices) {
+  e << YAML::BeginMap;
+  for (const auto& m : choices) {
+    std::vector<std::string> names;
+    for (auto k : m.candidates) names.push_back(toString(k));
+    e << YAML::Key << m.camera << YAML::Value << YAML::BeginMap;
+    e << YAML::Key << "chosen" << YAML::Value << toString(m.chosen);
+    e << YAML::Key << "candidates" << YAML::Value;
+    seq(e, names);
+    e << YAML::Key << "heldout_rms_px" << YAML::Value;
+    seq(e, m.heldout_rms_px);
+    e << YAML::Key << "fit_rms_px" << YAML::Value;
+    seq(e, m.fit_rms_px);
+    e << YAML::Key << "summary" << YAML::Value << m.summary;
+    e << YAML::EndMap;
+  }
+  e << YAML::EndMap;
+}
+
+}  // namespace emit
+
+std::string calibrationFailedYaml(const CalibrationResult& R) {
+  YAML::Emitter e;
+  e << YAML::BeginMap << YAML::Key << "usable" << YAML::Value << false << YAML::Key << "errors" << YAML::Value
+    << YAML::BeginSeq;
+  for (const auto& s : R.errors) e << s;
+  e << YAML::EndSeq << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
+  for (const auto& s : R.warnings) e << s;
+  e << YAML::EndSeq;
+  if (!R.model_choices.empty()) {
+    e << YAML::Key << "model_choices" << YAML::Value;
+    emit::modelChoices(e, R.model_choices);
+  }
+  if (R.fit.checked) {
+    e << YAML::Key << "fit_check" << YAML::Value;
+    emit::fitCheck(e, R.fit);
+  }
+  e << YAML::Key << "created" << YAML::Value << isoTimeUtc() << YAML::EndMap;
+  return std::string(e.c_str()) + "\n";
 }
 
 }  // namespace turntable_calibration

@@ -1,6 +1,9 @@
 // Emitter pieces shared by the writers of this library (private header).
 #pragma once
 
+#include <turntable_calibration_core/calibration.h>
+#include <turntable_calibration_core/fit_check.h>
+
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
@@ -21,6 +24,11 @@ void seq(YAML::Emitter& e, const V& v) {
   for (const auto& x : v) e << x;
   e << YAML::EndSeq;
 }
+
+/// The goodness-of-fit check as the `fit_check` mapping's value (calibration_file.cpp).
+void fitCheck(YAML::Emitter& e, const FitCheck& f);
+/// model: auto's choices as the `model_choices` mapping's value (calibration_file.cpp).
+void modelChoices(YAML::Emitter& e, const std::vector<ModelChoice>& choices);
 
 }  // namespace emit
 }  // namespace turntable_calibration

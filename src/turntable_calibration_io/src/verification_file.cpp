@@ -125,6 +125,10 @@ std::string verificationYaml(const VerificationResult& R, const std::string& cal
     emit::matrix4(e, R.T_base_board[p]);
   }
   e << YAML::EndMap;
+  if (R.fit.checked) {
+    e << YAML::Key << "fit_check" << YAML::Value;
+    emit::fitCheck(e, R.fit);
+  }
   e << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
   for (const auto& w : R.warnings) e << w;
   e << YAML::EndSeq;

@@ -68,7 +68,19 @@ def lens_reach(folder):
     return out
 
 
+def _misfit(fit):
+    """(what, to do) of a fit check that failed, or None."""
+    if fit is None or fit.passed:
+        return None
+    return fit.sentence().rstrip(". "), fit.advice or "check the images, the pairing and the lens model"
+
+
 def _refused(folder):
+    misfit = _misfit(getattr(folder, "fit_check", None))
+    if misfit:
+        # The fit comes first: a misfit is never followed by advice about the image edges.
+        return Verdict(False, "REFUSED, no calibration was written: the fit fails: %s; to do: %s, then calibrate "
+                       "again" % misfit)
     first = folder.errors[0] if folder.errors else "the solver gave no reason"
     first = first.rstrip(". ")
     return Verdict(False, "REFUSED, no calibration was written: %s; to do: %s, then calibrate again"
@@ -85,6 +97,10 @@ def _verification_verdict(path):
         return Verdict(False, "NOT TRUSTED: %s changed since %s; to do: calibrate again before measuring"
                        % (", ".join(changed), v.calibration))
     undecided = [c.name for c in v.cameras if c.verdict == "no_verdict"]
+    misfit = _misfit(getattr(v, "fit_check", None))
+    if undecided and misfit:
+        return Verdict(False, "NOT VERIFIED: no verdict for %s: the verification images do not fit the stored "
+                       "calibration: %s; to do: %s" % ((", ".join(undecided),) + misfit))
     if undecided:
         return Verdict(False, "NOT VERIFIED: no verdict for %s (see the report); to do: run the verification "
                        "plan again (sequencer --plan verify --calibration %s)" % (", ".join(undecided), v.calibration))
@@ -103,6 +119,10 @@ def verdict(directory):
         result = ResultFolder(directory, residual_corners=False)  # the images' flags suffice
     except CalibrationFailed as failure:
         return _refused(FailedFolder(directory, failure))
+    misfit = _misfit(result.fit_check)
+    if misfit:
+        return Verdict(False, "NOT TRUSTED: the fit fails (written only because solver.accept_misfit is set): %s; "
+                       "to do: %s" % misfit)
     free = [e.name for c in result.cameras for e in c.intrinsics + c.pose_parameters
             if not e.observable and not e.fixed]
     free += ["turntable %s" % e.name for e in result.turntable if not e.observable and not e.fixed]

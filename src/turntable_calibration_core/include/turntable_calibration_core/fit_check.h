@@ -30,7 +30,13 @@
 //    image-to-image scatter) that is most of the residual (lens_ratio: its RMS over the free RMS)
 //    is a lens model too weak for the lens, whatever the detector's noise.
 //
-// A camera fails the check when test 1 or test 3 fails beyond the thresholds of FitCheckOptions;
+// 4. (calibrate()) Where a camera fails, or fits far above its corner noise, its lens is fitted
+//    with each other model of candidateModels() in the same joint solve: one that halves its
+//    residual is a lens misfit of the model used, whatever the structure (a pose absorbs much of a
+//    wrong lens model's error locally); another camera that then fits failed only with it (they
+//    share the board pose and the turntable model), and its own causes give way to that.
+//
+// A camera fails the check when test 1, 3 or 4 fails beyond the thresholds of FitCheckOptions;
 // calibrate() then refuses the result (errors) or, with SolveOptions::accept_misfit, reports it
 // with the misfit named first (warnings). Single outlier images (test 1 per image) are left out
 // and the problem solved again (calibrate(), at most a tenth of a camera's images).
@@ -85,6 +91,11 @@ struct FitCheckOptions {
   // Test 3: a common radial pattern beyond this share of the free fit's RMS (and beyond 5 standard
   // errors in some ring) fails.
   double max_lens_ratio = 0.5;
+  // Test 4: fitted when the free fit's RMS per coordinate exceeds this many corner sigmas (or the
+  // camera fails); a lens misfit when another model's residual RMS is below alternative_ratio
+  // times this one's.
+  double alternative_above_corner_sigmas = 5.0;
+  double alternative_ratio = 0.5;
   int lens_rings = 6;
   int num_threads = 1;
 };
@@ -127,9 +138,15 @@ struct CameraFit {
   int step_after = -1;
   std::string step_first_image, step_last_before, angle_trend_axis;  // axis: "outer", "inner"
   Eigen::Matrix<double, 6, 1> step_change = Eigen::Matrix<double, 6, 1>::Zero();  // after − before
+  // The other lens models fitted in its place (calibrate(): when this camera fails, or fits far
+  // above its corner noise): the best one and its RMS; a lens misfit when it halves the residual.
+  std::string alternative_model;
+  double alternative_rms_px = 0.0;
+  std::string collateral_of;       // its misfit goes with another camera's lens model (that camera)
   bool pose_misfit = false, lens_misfit = false;
   std::vector<std::string> outlier_images;  // image ids of single outliers
   std::vector<std::string> causes;          // the likely causes, in words, first the likeliest
+  std::string advice;                       // the one thing to do (imperative, lower case), "" if it passed
   bool passed() const { return !pose_misfit && !lens_misfit; }
   std::string summary;                      // one line with the figures
 };
@@ -140,8 +157,11 @@ struct FitCheck {
   bool checked = false;                     // false: no check was run
   std::vector<std::string> left_out;        // image ids calibrate() left out as single outliers
   bool passed() const;
-  /// The cameras that failed, in words (one sentence each: the figures, then the causes).
+  /// The cameras that failed, in words (one sentence each: the figures, then the causes), those
+  /// whose own fit fails first.
   std::vector<std::string> failures() const;
+  /// The one thing to do of the first camera that failed ("" when every camera passed).
+  std::string advice() const;
 };
 
 /// Runs the check on a fitted model. Observations of cameras with fewer than 2 images are skipped.

@@ -53,6 +53,7 @@
 #pragma once
 
 #include "turntable_calibration_core/calibration.h"
+#include "turntable_calibration_core/fit_check.h"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -134,6 +135,10 @@ struct VerificationResult {
   double sigma_posterior_px = 0.0;  // the verification's own a-posteriori noise
   double sigma_used_px = 0.0;       // the σ of the test
   int num_rounds = 0;               // steps of the test (one camera found changed per step)
+  // The goodness-of-fit check (fit_check.h) of the final hypothesis (the stored model, the changed
+  // cameras' poses free): a camera whose data do not fit even so gets no verdict (note says why)
+  // unless it was found changed.
+  FitCheck fit;
   std::vector<std::string> warnings;
 
   bool anyChanged() const;

@@ -8,10 +8,11 @@
 - load_observations(path): observations.yaml as a dict with numpy corners;
 - load_truth(path): the sim truth written by `make_sim_bag --truth`;
 - read_verification(path): verification.yaml (Verification, VerifiedCamera per camera);
+- FitCheck: the goodness-of-fit check every result file carries under `fit_check` (`.fit_check`);
 - yaml_keys: the key-path validator (Checker) every Python config reader uses.
 Errors are ResultFolderError (a ValueError) naming the file and the key.
 """
-from .results import (Board, Camera, CalibrationFailed, CalibrationFile, Estimate, FailedFolder,  # noqa: F401
+from .results import (Board, Camera, CalibrationFailed, CalibrationFile, Estimate, FailedFolder, FitCheck,  # noqa: F401
                       ObservedCamera, Relative, ResultFolder, ResultFolderError, Truth, load_calibration,
                       Verification, VerifiedCamera, load_observations, load_truth, read_verification)
 from . import yaml_keys  # noqa: F401

@@ -203,13 +203,53 @@ class Relative:
         self.translation_sigma = np.asarray(d.get("translation_sigma_m", [np.nan] * 3), dtype=float)
 
 
+class FitCheck:
+    """The goodness-of-fit check of a solve (the core's fit_check.h), as calibration.yaml,
+    calibration_failed.yaml and verification.yaml carry it under `fit_check`: passed, advice (the
+    one thing to do), left_out (image ids), cameras {name: {passed, summary, causes, advice, the
+    figures}}. None of a file written before the check existed."""
+
+    def __init__(self, d, where):
+        if not isinstance(d, dict):
+            raise ResultFolderError("%s: fit_check: expected a mapping" % where)
+        self.passed = bool(_key(d, "passed", where + ": fit_check"))
+        self.advice = str(d.get("advice") or "")
+        self.left_out = [str(x) for x in d.get("left_out") or []]
+        cams = d.get("cameras") or {}
+        if not isinstance(cams, dict):
+            raise ResultFolderError("%s: fit_check.cameras: expected a mapping" % where)
+        self.cameras = {str(k): dict(v or {}) for k, v in cams.items()}
+
+    def failed(self):
+        """The cameras that failed, those whose own fit fails first: [(name, figures)]."""
+        bad = [(n, c) for n, c in self.cameras.items() if not c.get("passed", True)]
+        return sorted(bad, key=lambda nc: bool(nc[1].get("collateral_of")))
+
+    def sentence(self):
+        """The first failing camera in words: its summary and first cause."""
+        bad = self.failed()
+        if not bad:
+            return ""
+        name, c = bad[0]
+        causes = [str(x) for x in c.get("causes") or []]
+        s = str(c.get("summary") or name)
+        return s + ("; " + causes[0] if causes else "")
+
+
+def fit_check_of(d, where):
+    """FitCheck of a file's top-level mapping, or None."""
+    f = d.get("fit_check") if isinstance(d, dict) else None
+    return FitCheck(f, where) if f is not None else None
+
+
 class CalibrationFailed(ResultFolderError):
     """The folder holds calibration_failed.yaml instead of calibration.yaml."""
 
-    def __init__(self, path, errors, warnings):
+    def __init__(self, path, errors, warnings, fit_check=None):
         super().__init__("%s: the calibration failed, no calibration.yaml was written:\n  - %s"
                          % (path, "\n  - ".join(errors)))
         self.path, self.errors, self.warnings = path, errors, warnings
+        self.fit_check = fit_check
 
 
 class ObservedCamera:
@@ -228,6 +268,7 @@ class FailedFolder:
         self.directory = os.path.abspath(directory)
         self.failure = failure
         self.errors, self.warnings = failure.errors, failure.warnings
+        self.fit_check = failure.fit_check
         path = os.path.join(self.directory, "observations.yaml")
         o = load_observations(path, required=False) or {}
         self.cameras = [ObservedCamera(c, "%s: cameras[%d]" % (path, i)) for i, c in enumerate(o.get("cameras") or [])]
@@ -292,6 +333,8 @@ class CalibrationFile:
         self.num_outliers = int(c.get("num_outliers", 0) or 0)
         self.num_observations = c.get("num_observations")
         self.warnings = [str(w) for w in (c.get("warnings") or [])]
+        self.fit_check = fit_check_of(c, where)
+        self.model_choices = dict(c.get("model_choices") or {})
         self.created = str(c.get("created", ""))
 
     def camera(self, name):
@@ -433,6 +476,7 @@ class Verification:
         self.detection_probability = float(v.get("detection_probability", 0.95))
         self.sigma_used_px = float(v.get("sigma_used_px", 0.0))
         self.warnings = [str(w) for w in v.get("warnings") or []]
+        self.fit_check = fit_check_of(v, path)
         self.created = v.get("created", "")
         self.raw = v
 
@@ -467,11 +511,11 @@ class ResultFolder:
         if not os.path.exists(self.calibration_path) and os.path.exists(failed):
             f = _load(failed)
             raise CalibrationFailed(failed, [str(e) for e in f.get("errors") or []],
-                                    [str(w) for w in f.get("warnings") or []])
+                                    [str(w) for w in f.get("warnings") or []], fit_check_of(f, failed))
         self._calibration = CalibrationFile(self.calibration_path)
         for k in ("raw", "turntable_frame", "method", "cameras", "boards", "relative", "turntable", "rms_px",
                   "sigma0_px", "rank", "num_parameters", "num_residuals", "num_outliers", "num_observations",
-                  "warnings", "created", "covariance_parameters", "covariance"):
+                  "warnings", "created", "covariance_parameters", "covariance", "fit_check", "model_choices"):
             setattr(self, k, getattr(self._calibration, k))
         self._load_observations()
         self._load_residuals()

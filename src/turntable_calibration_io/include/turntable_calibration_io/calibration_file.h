@@ -101,6 +101,10 @@ struct ResultFileContext {
 /// calibrationFileYaml.
 std::string calibrationResultYaml(const CalibrationResult& result, const ResultFileContext& context);
 
+/// calibration_failed.yaml of a result that is not usable: its errors and warnings, model: auto's
+/// choices and the goodness-of-fit check (fit_check.h) when they ran.
+std::string calibrationFailedYaml(const CalibrationResult& result);
+
 /// The contract part of a solve's result (what calibrationResultYaml writes, read back).
 CalibrationFile toCalibrationFile(const CalibrationResult& result, const ResultFileContext& context);
 
