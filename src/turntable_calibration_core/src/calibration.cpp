@@ -232,12 +232,85 @@ void addHeldParameterEffect(const CalibrationResult& shifted, CalibrationResult*
 CalibrationResult calibrateChosen(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
                                   const std::vector<Observation>& observations, const SolveOptions& options);
 
-// Test 4 of the fit check (fit_check.h): each camera that fails, or fits far above its corner
-// noise, fitted with the other lens models in the same joint solve; one that halves its residual
-// makes it a lens misfit, and the other cameras that fit with it are collateral.
-void lensAlternatives(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
-                      const std::vector<Observation>& all_observations, const SolveOptions& options,
-                      const CalibrationResult& R, FitCheck* fc) {
+// Tests 2 and 4 of the fit check (fit_check.h): the single changes of the model that could explain
+// a misfit, each solved in the joint problem; the one that explains it is named.
+namespace {
+
+// One change of the model to try: its setups, placements and observations as solved.
+struct Hypothesis {
+  std::string kind;  // lens, camera_moved, board_moved, outer_scale, inner_scale
+  int camera = -1;   // the camera it is about (-1: none in particular)
+  std::string model;                // lens: the model tried
+  std::string before, after;        // moves: the images on either side
+  int first_later = -1;             // moves: index (into the solved observations) of the first later image
+  std::vector<CameraSetup> cameras;
+  std::vector<PlacementSetup> placements;
+  std::vector<Observation> observations;
+  SolveOptions options;
+  // Its outcome.
+  bool solved = false;
+  CalibrationResult result;
+  FitCheck fit;
+  double cost = std::numeric_limits<double>::infinity();  // Σ corners · rms² over the cameras
+};
+
+double totalCost(const CalibrationResult& r) {
+  double s = 0.0;
+  for (const auto& c : r.cameras) s += c.num_corners * c.rms_px * c.rms_px;
+  return s;
+}
+
+// The observations after `split_stamp` (of `camera` only, or of every camera when camera < 0) on
+// placements of their own ("<name> (moved)"), the board pose they show estimated apart.
+void splitAt(double split_stamp, int camera, Hypothesis* h) {
+  const size_t np = h->placements.size();
+  std::vector<int> moved(np, -1);
+  for (auto& o : h->observations) {
+    if (o.stamp <= split_stamp || (camera >= 0 && o.camera != camera)) continue;
+    if (moved[o.placement] < 0) {
+      PlacementSetup p = h->placements[o.placement];
+      p.name += " (moved)";
+      moved[o.placement] = static_cast<int>(h->placements.size());
+      h->placements.push_back(p);
+    }
+    o.placement = moved[o.placement];
+  }
+}
+
+void solve(Hypothesis* h, const FitCheckOptions& fo) {
+  try {
+    h->result = calibrateChosen(h->cameras, h->placements, h->observations, h->options);
+    if (!h->result.usable()) return;
+    h->fit = checkFit(FittedModel::fromResult(h->result, h->placements, h->observations), h->observations, fo);
+    h->cost = totalCost(h->result);
+    h->solved = true;
+  } catch (const CalibrationError&) {
+  }
+}
+
+// The board pose the later images of a move show against the earlier one, in the camera frame at
+// the first later image: (rotation angle, translation norm).
+std::pair<double, double> moveSize(const Hypothesis& h) {
+  if (h.first_later < 0) return {0.0, 0.0};
+  const Observation& o = h.observations[h.first_later];
+  const CalibrationResult& r = h.result;
+  const PlacementResult* later = detail::boardPoseOf(r, h.placements[o.placement], o.camera);
+  const std::string base = h.placements[o.placement].name.substr(0, h.placements[o.placement].name.size() - 8);
+  const PlacementResult* earlier = nullptr;
+  for (const auto& p : h.placements)
+    if (p.name == base) earlier = detail::boardPoseOf(r, p, o.camera);
+  if (!later || !earlier) return {0.0, 0.0};
+  const CameraResult& c = r.cameras[o.camera];
+  const Eigen::Isometry3d T_C_B = c.T_platform_camera.inverse() * platformPose(o.outer, o.inner, r.turntable).inverse();
+  const Eigen::Isometry3d d = (T_C_B * later->T_base_board) * (T_C_B * earlier->T_base_board).inverse();
+  return {Eigen::AngleAxisd(d.linear()).angle(), d.translation().norm()};
+}
+
+}  // namespace
+
+void explainMisfits(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
+                    const std::vector<Observation>& all_observations, const SolveOptions& options,
+                    const CalibrationResult& R, FitCheck* fc) {
   // The observations the result was solved from (single outliers left out).
   std::vector<Observation> observations;
   for (const auto& o : all_observations)
@@ -246,64 +319,196 @@ void lensAlternatives(const std::vector<CameraSetup>& cameras, const std::vector
   quick.compute_covariance = false;
   quick.check_fit = false;
   quick.progress = nullptr;
-  const FitCheckOptions& fo = options.fit_check;
-  for (size_t c = 0; c < cameras.size() && c < fc->cameras.size(); ++c) {
-    CameraFit& cf = fc->cameras[c];
+  FitCheckOptions fo = options.fit_check;
+  fo.num_threads = std::max(fo.num_threads, options.num_threads);
+  const size_t nc = std::min(cameras.size(), fc->cameras.size());
+  Hypothesis base;
+  base.cameras = cameras;
+  base.placements = placements;
+  base.observations = observations;
+  base.options = quick;
+  const double cost0 = totalCost(R);
+  double floor = 0.0;
+  for (const auto& c : fc->cameras) floor += c.num_corners * c.free_rms_px * c.free_rms_px;
+
+  std::vector<Hypothesis> tried;
+  // Test 4: the other lens models, for a camera that fails or fits far above its corner noise.
+  for (size_t c = 0; c < nc; ++c) {
+    const CameraFit& cf = fc->cameras[c];
     const double per_coordinate = cf.free_rms_px / std::sqrt(2.0);
     const bool noisy = cf.corner_sigma_px > 0 && per_coordinate > fo.alternative_above_corner_sigmas * cf.corner_sigma_px;
     if (cf.passed() && !noisy) continue;
-    double best_rms = std::numeric_limits<double>::infinity();
-    CalibrationResult best;
     for (CameraModelKind kind : candidateModels()) {
       if (kind == cameras[c].model ||
           (kind == CameraModelKind::kPlumbBob && cameras[c].model == CameraModelKind::kPlumbBobSingleF))
         continue;
-      std::vector<CameraSetup> trial = cameras;
-      trial[c].model = kind;
-      trial[c].choose_model = false;
-      trial[c].fixed.clear();
-      if (kind == CameraModelKind::kRationalPolynomial) trial[c].fixed = {"k5", "k6"};
-      if (distortionModelOf(kind) != trial[c].initial.distortion_model) trial[c].initial.dist.fill(0.0);
-      try {
-        CalibrationResult r = calibrateChosen(trial, placements, observations, quick);
-        if (r.usable() && r.cameras[c].rms_px < best_rms) {
-          best_rms = r.cameras[c].rms_px;
-          best = r;
+      Hypothesis h = base;
+      h.kind = "lens";
+      h.camera = static_cast<int>(c);
+      h.model = toString(kind);
+      CameraSetup& s = h.cameras[c];
+      s.model = kind;
+      s.choose_model = false;
+      s.fixed.clear();
+      if (kind == CameraModelKind::kRationalPolynomial) s.fixed = {"k5", "k6"};
+      if (distortionModelOf(kind) != s.initial.distortion_model) s.initial.dist.fill(0.0);
+      solve(&h, fo);
+      if (!h.solved) continue;
+      CameraFit& mine = fc->cameras[c];
+      if (mine.alternative_model.empty() || h.result.cameras[c].rms_px < mine.alternative_rms_px) {
+        mine.alternative_model = h.model;
+        mine.alternative_rms_px = h.result.cameras[c].rms_px;
+      }
+      // A lens misfit: another model halves the residual.
+      if (h.result.cameras[c].rms_px < fo.alternative_ratio * R.cameras[c].rms_px) tried.push_back(std::move(h));
+    }
+  }
+  // Test 2, for the camera that fails worst: moves between its consecutive images, the scales.
+  int worst = -1;
+  for (size_t c = 0; c < nc; ++c)
+    if (fc->cameras[c].pose_misfit && (worst < 0 || fc->cameras[c].pose_ratio > fc->cameras[worst].pose_ratio))
+      worst = static_cast<int>(c);
+  const bool lens_found = !tried.empty();
+  if (worst >= 0 && !lens_found) {
+    std::vector<int> mine;
+    for (size_t i = 0; i < observations.size(); ++i)
+      if (observations[i].camera == worst) mine.push_back(static_cast<int>(i));
+    std::stable_sort(mine.begin(), mine.end(),
+                     [&](int a, int b) { return observations[a].stamp < observations[b].stamp; });
+    const int n = static_cast<int>(mine.size());
+    auto move = [&](int k, bool board) {
+      // The first k images of `worst` before the move, the rest after.
+      Hypothesis h = base;
+      h.kind = board ? "board_moved" : "camera_moved";
+      h.camera = worst;
+      const Observation& a = observations[mine[k - 1]];
+      const Observation& b = observations[mine[k]];
+      h.before = a.image_id;
+      h.after = b.image_id;
+      h.first_later = mine[k];
+      splitAt(0.5 * (a.stamp + b.stamp), board ? -1 : worst, &h);
+      solve(&h, fo);
+      return h;
+    };
+    if (n >= 6) {
+      // Coarse: about 10 moments over the sweep; then every image around the best.
+      const int step = std::max(1, (n - 5) / 10);
+      for (bool board : {false, true}) {
+        int best_k = -1;
+        double best_cost = std::numeric_limits<double>::infinity();
+        for (int k = 3; k <= n - 3; k += step) {
+          Hypothesis h = move(k, board);
+          if (h.solved && h.cost < best_cost) {
+            best_cost = h.cost;
+            best_k = k;
+          }
         }
-      } catch (const CalibrationError&) {
+        if (best_k < 0) continue;
+        Hypothesis best = move(best_k, board);
+        for (int k = std::max(3, best_k - step + 1); k <= std::min(n - 3, best_k + step - 1); ++k) {
+          if (k == best_k) continue;
+          Hypothesis h = move(k, board);
+          if (h.solved && h.cost < best.cost) best = std::move(h);
+        }
+        if (best.solved) tried.push_back(std::move(best));
       }
     }
-    if (!std::isfinite(best_rms)) continue;
-    cf.alternative_model = toString(best.cameras[c].model);
-    cf.alternative_rms_px = best_rms;
-    if (!(best_rms < fo.alternative_ratio * R.cameras[c].rms_px)) continue;
+    for (bool outer : {true, false}) {
+      if (outer ? options.estimate_outer_scale : options.estimate_inner_scale) continue;
+      Hypothesis h = base;
+      h.kind = outer ? "outer_scale" : "inner_scale";
+      h.camera = worst;
+      (outer ? h.options.estimate_outer_scale : h.options.estimate_inner_scale) = true;
+      solve(&h, fo);
+      if (h.solved) tried.push_back(std::move(h));
+    }
+  }
+  // The hypothesis that makes every camera pass with the least cost; else the one that removes
+  // most of the excess cost, if at least 60 % of it.
+  const Hypothesis* chosen = nullptr;
+  for (const auto& h : tried)
+    if (h.fit.passed() && (!chosen || h.cost < chosen->cost)) chosen = &h;
+  double share = 0.0;
+  if (!chosen) {
+    for (const auto& h : tried) {
+      const double s = (cost0 - h.cost) / std::max(1e-300, cost0 - floor);
+      if (s >= 0.6 && s > share) {
+        share = s;
+        chosen = &h;
+      }
+    }
+  }
+  if (!chosen) return;
+  // A move of the camera and a move of the board fit alike when no other camera saw the board on
+  // both sides of it: then both are named.
+  bool either = false;
+  if (chosen->kind == "camera_moved" || chosen->kind == "board_moved") {
+    const std::string other = chosen->kind == "camera_moved" ? "board_moved" : "camera_moved";
+    for (const auto& h : tried)
+      if (h.kind == other && h.before == chosen->before && h.fit.passed() == chosen->fit.passed() &&
+          h.cost <= chosen->cost + 0.1 * std::max(1e-300, cost0 - floor))
+        either = true;
+  }
+  share = std::min(1.0, std::max(0.0, (cost0 - chosen->cost) / std::max(1e-300, cost0 - floor)));
+  const int c = chosen->camera;
+  CameraFit& cf = fc->cameras[c];
+  cf.explanation = chosen->kind;
+  cf.explained_share = share;
+  const std::string pct = detail::fmt(100.0 * share, 0) + " % of the misfit";
+  std::string cause, advice;
+  if (chosen->kind == "lens") {
     cf.lens_misfit = true;
-    const double fov = best.cameras[c].intrinsics.diagonalFieldOfViewDeg();
-    std::string cause = "its lens is not " + toString(cameras[c].model) + ": " + toString(cameras[c].model) +
-                        " leaves " + detail::fmt(R.cameras[c].rms_px, 3) + " px of residual, " + cf.alternative_model +
-                        " " + detail::fmt(best_rms, 3) + " px";
+    const double fov = chosen->result.cameras[c].intrinsics.diagonalFieldOfViewDeg();
+    cause = "its lens is not " + toString(cameras[c].model) + ": " + toString(cameras[c].model) + " leaves " +
+            detail::fmt(R.cameras[c].rms_px, 3) + " px of residual, " + chosen->model + " " +
+            detail::fmt(chosen->result.cameras[c].rms_px, 3) + " px";
     if (cf.corner_sigma_px > 0) cause += " (the corner noise is " + detail::fmt(cf.corner_sigma_px, 3) + " px)";
     if (std::isfinite(fov)) cause += "; its field of view is " + detail::fmt(fov, 0) + "° across the diagonal";
-    cause += ": use model: " + cf.alternative_model + " (or model: auto) for " + cf.camera;
-    cf.summary = cf.camera + ": residual " + detail::fmt(R.cameras[c].rms_px, 3) + " px over " +
-                 std::to_string(cf.num_images) + " images";
-    // The others, with this camera's lens fitted: those that then pass failed because of it; and
-    // this camera's own pose misfit, if it then fits, was the lens's too.
-    FitCheckOptions fo2 = fo;
-    fo2.num_threads = std::max(fo.num_threads, options.num_threads);
-    const FitCheck again = checkFit(FittedModel::fromResult(best, placements, observations), observations, fo2);
-    if (c < again.cameras.size() && again.cameras[c].passed()) cf.causes.clear();
-    cf.causes.insert(cf.causes.begin(), cause);
-    cf.advice = "use model: " + cf.alternative_model + " (or model: auto) for " + cf.camera;
-    for (size_t o = 0; o < fc->cameras.size() && o < again.cameras.size(); ++o) {
-      if (o == c || fc->cameras[o].passed() || !again.cameras[o].passed()) continue;
-      CameraFit& other = fc->cameras[o];
-      other.collateral_of = cf.camera;
-      other.causes.assign(1, "its misfit goes with " + cf.camera + "'s lens model: with " + cf.camera + " at " +
-                                 cf.alternative_model + " it fits (residual " +
-                                 detail::fmt(best.cameras[o].rms_px, 3) + " px); fix " + cf.camera + " first");
-      other.advice = cf.advice;
-    }
+    cause += ": use model: " + chosen->model + " (or model: auto) for " + cf.camera;
+    advice = "use model: " + chosen->model + " (or model: auto) for " + cf.camera;
+  } else if (chosen->kind == "camera_moved" || chosen->kind == "board_moved") {
+    const auto size = moveSize(*chosen);
+    cf.step_last_before = chosen->before;
+    cf.step_first_image = chosen->after;
+    cf.step_rotation_rad = size.first;
+    cf.step_translation_m = size.second;
+    const bool board = chosen->kind == "board_moved";
+    if (either) cf.explanation = "camera_or_board_moved";
+    cause = std::string(either ? "the camera or the board (the images cannot tell which: no other camera saw the "
+                                 "board on both sides)"
+                               : board ? "the board" : "the camera") + " moved between " + chosen->before + " and " +
+            chosen->after + ": the board pose its images show changed there by " +
+            detail::fmt(size.first * 180.0 / M_PI * 3600.0, 0) + " arcsec and " + detail::fmt(size.second * 1e3, 2) +
+            " mm, and with that move the images fit (" + pct + ")";
+    advice = either  ? "check " + cf.camera + "'s mount and the board's stand, then capture the sweep again"
+             : board ? "fix the board's stand and capture the sweep again"
+                     : "check " + cf.camera + "'s mount (a knock, a loose screw) and capture the sweep again";
+  } else {
+    const bool outer = chosen->kind == "outer_scale";
+    const std::string axis = outer ? "outer" : "inner";
+    for (const auto& e : chosen->result.turntable_parameters)
+      if (e.name.find(axis + "_scale") != std::string::npos) cf.scale_error = e.value;
+    cause = "the " + axis + " encoder's scale is off by " + detail::fmt(cf.scale_error * 100.0, 3) +
+            " % (with it estimated the images fit: " + pct + ")";
+    advice = "set solver.estimate_" + axis + "_scale: true (or check the " + axis + " encoder) and calibrate again";
+  }
+  cf.causes.assign(1, cause);
+  cf.advice = advice;
+  cf.collateral_of.clear();
+  const std::string label = chosen->kind == "lens" ? "lens model"
+                            : chosen->kind.find("moved") != std::string::npos
+                                ? "move between " + chosen->before + " and " + chosen->after
+                                : std::string(chosen->kind == "outer_scale" ? "outer" : "inner") + " encoder scale";
+  // The other cameras that failed and pass under it failed because of it.
+  for (size_t o = 0; o < nc; ++o) {
+    if (static_cast<int>(o) == c || fc->cameras[o].passed() || o >= chosen->fit.cameras.size() ||
+        !chosen->fit.cameras[o].passed())
+      continue;
+    CameraFit& other = fc->cameras[o];
+    other.collateral_of = cf.camera;
+    other.causes.assign(1, "its misfit goes with " + cf.camera + "'s (" + label + "): with that accounted for it fits "
+                           "(residual " + detail::fmt(chosen->result.cameras[o].rms_px, 3) + " px)");
+    other.advice = advice;
   }
 }
 
@@ -315,44 +520,67 @@ void checkAndRefit(const std::vector<CameraSetup>& cameras, const std::vector<Pl
   FitCheckOptions fo = options.fit_check;
   fo.num_threads = std::max(fo.num_threads, options.num_threads);
   FitCheck fc = checkFit(FittedModel::fromResult(*R, placements, observations), observations, fo);
-  std::vector<char> leave(observations.size(), 0);
+  // Single outlier images, one at a time: the worst image, when it is far beyond what noise
+  // explains and far beyond the others of its camera (4x their median: one image unlike the rest,
+  // not a camera that fits badly as a whole), is left out and the problem solved again; at most a
+  // tenth of a camera's images. The removals stand only if the fit then passes.
+  std::vector<Observation> kept = observations;
+  std::vector<int> original(observations.size());
+  for (size_t i = 0; i < original.size(); ++i) original[i] = static_cast<int>(i);
   std::vector<std::string> left;
-  for (const auto& im : fc.images)
-    if (im.outlier) {
-      leave[im.observation] = 1;
-      left.push_back(im.image_id);
-    }
-  if (!left.empty()) {
-    std::vector<Observation> kept;
-    std::vector<int> original;
-    for (size_t i = 0; i < observations.size(); ++i)
-      if (!leave[i]) {
-        kept.push_back(observations[i]);
-        original.push_back(static_cast<int>(i));
-      }
+  std::vector<int> left_per_camera(cameras.size(), 0), images_per_camera(cameras.size(), 0);
+  for (const auto& o : observations)
+    if (o.camera >= 0 && o.camera < static_cast<int>(cameras.size())) ++images_per_camera[o.camera];
+  CalibrationResult current = *R;
+  FitCheck current_fit = fc;
+  for (int round = 0; round < 20; ++round) {
+    auto badness = [&](const ImageFit& im) { return std::max(im.pose_ratio, im.free_ratio / 1.5); };
+    const ImageFit* worst = nullptr;
+    for (const auto& im : current_fit.images)
+      if (!worst || badness(im) > badness(*worst)) worst = &im;
+    if (!worst || badness(*worst) < fo.max_image_ratio) break;
+    std::vector<double> others;
+    for (const auto& im : current_fit.images)
+      if (im.camera == worst->camera && &im != worst) others.push_back(badness(im));
+    if (others.size() < 3) break;
+    std::nth_element(others.begin(), others.begin() + others.size() / 2, others.end());
+    if (badness(*worst) < 4.0 * others[others.size() / 2]) break;
+    const int cam = worst->camera;
+    if (left_per_camera[cam] + 1 > std::max(1, images_per_camera[cam] / 10)) break;
+    const int at = worst->observation;  // index into `kept`
+    const std::string name = worst->image_id;
+    std::vector<Observation> fewer = kept;
+    std::vector<int> fewer_original = original;
+    fewer.erase(fewer.begin() + at);
+    fewer_original.erase(fewer_original.begin() + at);
     CalibrationResult again;
     try {
-      again = calibrateChosen(cameras, placements, kept, options);
-    } catch (const CalibrationError& e) {
-      // Without them the data no longer suffice: keep the first solve, its check says why.
-      again.errors.push_back(e.what());
+      again = calibrateChosen(cameras, placements, fewer, options);
+    } catch (const CalibrationError&) {
+      break;  // without it the data no longer suffice
     }
-    if (again.usable()) {
-      FitCheck fc2 = checkFit(FittedModel::fromResult(again, placements, kept), kept, fo);
-      for (auto& im : fc2.images) im.observation = original[im.observation];
-      for (auto& ir : again.images) ir.observation = original[ir.observation];
-      for (auto& cr : again.corners) cr.observation = original[cr.observation];
-      fc = fc2;
-      fc.left_out = left;
-      std::string names;
-      for (const auto& n : left) names += (names.empty() ? "" : ", ") + n;
-      again.warnings.insert(again.warnings.begin(),
+    if (!again.usable()) break;
+    kept = fewer;
+    original = fewer_original;
+    left.push_back(name);
+    ++left_per_camera[cam];
+    current = again;
+    current_fit = checkFit(FittedModel::fromResult(current, placements, kept), kept, fo);
+  }
+  if (!left.empty() && current_fit.passed()) {
+    for (auto& im : current_fit.images) im.observation = original[im.observation];
+    for (auto& ir : current.images) ir.observation = original[ir.observation];
+    for (auto& cr : current.corners) cr.observation = original[cr.observation];
+    fc = current_fit;
+    fc.left_out = left;
+    std::string names;
+    for (const auto& n : left) names += (names.empty() ? "" : ", ") + n;
+    current.warnings.insert(current.warnings.begin(),
                             std::to_string(left.size()) + " image(s) left out, each fitting far worse than the others "
                             "(a moved board, a bad detection or motion blur in that image alone): " + names);
-      *R = again;
-    }
+    *R = current;
   }
-  lensAlternatives(cameras, placements, observations, options, *R, &fc);
+  explainMisfits(cameras, placements, observations, options, *R, &fc);
   R->fit = fc;
   if (fc.passed()) return;
   for (const auto& f : fc.failures()) {

@@ -21,9 +21,6 @@ namespace turntable_calibration {
 
 namespace {
 
-constexpr double kArcsec = M_PI / (180.0 * 3600.0);
-
-using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 // One image's corners as the check uses them (the used ones, with their weights).
@@ -84,22 +81,6 @@ Eigen::VectorXd weightedResiduals(const FittedModel::Camera& cam, const ImageDat
     r.segment<2>(2 * k) = d.w[k] * (uv - d.uv[k]);
   }
   return r;
-}
-
-// Weighted least squares of the discrepancies δ_i (information W_i) on a model δ_i ≈ X_i θ: the
-// share of Σ δᵀWδ it explains, θᵀ Σ XᵀWδ.
-double explained(const std::vector<Vec6>& delta, const std::vector<Mat6>& W,
-                 const std::vector<Eigen::MatrixXd>& X, Eigen::VectorXd* theta = nullptr) {
-  const int p = static_cast<int>(X[0].cols());
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(p, p);
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(p);
-  for (size_t i = 0; i < delta.size(); ++i) {
-    A += X[i].transpose() * W[i] * X[i];
-    b += X[i].transpose() * W[i] * delta[i];
-  }
-  const Eigen::VectorXd t = A.completeOrthogonalDecomposition().solve(b);
-  if (theta) *theta = t;
-  return t.dot(b);
 }
 
 std::string fmt(double v, int prec) { return detail::fmt(v, prec); }
@@ -332,7 +313,6 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       im.free_rms_px = std::sqrt(sf / std::max(1, im.num_corners));
       im.pose_ratio = std::max(0.0, rss_joint[i] - rss_free[i]) / (6.0 * s2 + angle_rss[i]);
       im.free_ratio = rss_free[i] / (std::max(1.0, 2.0 * im.num_corners - 6.0) * s2);
-      for (int j = 0; j < 6; ++j) im.pose_discrepancy[j] = own[i][j] - pred[i][j];
       fits.push_back(im);
     }
     // Single outliers: far beyond the others, and few.
@@ -402,70 +382,6 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       cf.lens_ratio = per_coordinate > 0 ? cf.lens_pattern_px / per_coordinate : 0.0;
       cf.lens_misfit = cf.lens_ratio > opt.max_lens_ratio && cf.lens_max_z > 5.0;
     }
-    // ---- Test 2 where the turntable model fails: a step, or a trend with the angles.
-    if (cf.pose_misfit) {
-      std::vector<Vec6> delta;
-      std::vector<Mat6> W;
-      for (size_t k = 0; k < fits.size(); ++k) {
-        if (fits[k].outlier) continue;
-        delta.push_back(fits[k].pose_discrepancy);
-        W.push_back(info[mine[k]]);
-      }
-      const size_t n = delta.size();
-      double total = 0.0;
-      for (size_t i = 0; i < n; ++i) total += delta[i].dot(W[i] * delta[i]);
-      std::vector<Eigen::MatrixXd> Xc(n, Eigen::MatrixXd::Identity(6, 6));
-      const double e_const = explained(delta, W, Xc);
-      const double rest = std::max(1e-300, total - e_const);
-      // The step: the two groups' own means.
-      double best = -1.0;
-      if (n >= 6) {
-        for (size_t split = 3; split + 3 <= n; ++split) {
-          std::vector<Eigen::MatrixXd> X(n, Eigen::MatrixXd::Zero(6, 12));
-          for (size_t i = 0; i < n; ++i) X[i].block<6, 6>(0, i < split ? 0 : 6).setIdentity();
-          Eigen::VectorXd theta;
-          const double e = explained(delta, W, X, &theta);
-          if (e > best) {
-            best = e;
-            cf.step_after = static_cast<int>(split) - 1;
-            cf.step_change = theta.tail<6>() - theta.head<6>();
-          }
-        }
-        cf.step_share = std::max(0.0, (best - e_const) / rest);
-        // the images on either side of the step, in time (outliers excluded)
-        std::vector<const ImageFit*> kept;
-        for (const auto& im : fits)
-          if (!im.outlier) kept.push_back(&im);
-        cf.step_last_before = kept[cf.step_after]->image_id;
-        cf.step_first_image = kept[cf.step_after + 1]->image_id;
-      }
-      // The trend with the angles: δ ≈ a + b·outer + c·inner, and each axis alone.
-      std::vector<double> outer, inner;
-      for (const auto& im : fits)
-        if (!im.outlier) {
-          outer.push_back(im.outer);
-          inner.push_back(im.inner);
-        }
-      auto trend = [&](bool use_outer, bool use_inner) {
-        const int p = 6 * (1 + use_outer + use_inner);
-        std::vector<Eigen::MatrixXd> X(n, Eigen::MatrixXd::Zero(6, p));
-        for (size_t i = 0; i < n; ++i) {
-          X[i].block<6, 6>(0, 0).setIdentity();
-          int at = 6;
-          if (use_outer) {
-            X[i].block<6, 6>(0, at) = Eigen::MatrixXd::Identity(6, 6) * outer[i];
-            at += 6;
-          }
-          if (use_inner) X[i].block<6, 6>(0, at) = Eigen::MatrixXd::Identity(6, 6) * inner[i];
-        }
-        return std::max(0.0, (explained(delta, W, X) - e_const) / rest);
-      };
-      if (n >= 4) {
-        cf.angle_trend_share = trend(true, true);
-        const double o = trend(true, false), i = trend(false, true);
-        cf.angle_trend_axis = o >= i ? "outer" : "inner";
-      }
-    }
     // ---- In words: the figures that matter.
     {
       std::ostringstream s;
@@ -498,32 +414,12 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       cf.advice = "try model: " + widerModelFor(cam) + " (or model: auto) for " + cam.name;
     }
     if (cf.pose_misfit) {
-      std::ostringstream s;
-      const bool step = cf.step_share >= 0.6 && cf.step_share >= cf.angle_trend_share;
-      const bool trend = !step && cf.angle_trend_share >= 0.6;
-      if (step) {
-        const double rot = cf.step_change.head<3>().norm() / kArcsec, tr = cf.step_change.tail<3>().norm() * 1e3;
-        s << "its images up to " << cf.step_last_before << " and from " << cf.step_first_image
-          << " on disagree: the board pose they show differs by " << fmt(rot, 0) << " arcsec and " << fmt(tr, 2)
-          << " mm (" << fmt(100.0 * cf.step_share, 0) << " % of the misfit is that step): the camera or the board moved "
-          << "between them (a knock, a bump); check the mount and the board and capture again";
-        if (cf.advice.empty()) cf.advice = "check " + cam.name + "'s mount and the board's stand, then capture the sweep again";
-      } else if (trend) {
-        s << "its misfit grows with the " << cf.angle_trend_axis << " angle (" << fmt(100.0 * cf.angle_trend_share, 0)
-          << " % of it follows the angles): the " << cf.angle_trend_axis << " encoder's scale is off (solver.estimate_"
-          << cf.angle_trend_axis << "_scale: true estimates it) or the angles are paired with the wrong images";
-        if (cf.advice.empty())
-          cf.advice = "set solver.estimate_" + cf.angle_trend_axis + "_scale: true (or check the angle pairing) and "
-                      "calibrate again";
-      } else if (!cf.lens_misfit) {
-        s << "its images do not fit the turntable model and no one step or trend with the angles explains it (step "
-          << fmt(100.0 * cf.step_share, 0) << " %, angles " << fmt(100.0 * cf.angle_trend_share, 0)
-          << " %): check the pairing (clock offsets, settle), the mount's rigidity and the board's stability";
-        if (cf.advice.empty())
-          cf.advice = "check the angle pairing (camera clocks, settle dwell), " + cam.name + "'s mount and the board, "
-                      "then capture again";
-      }
-      if (!s.str().empty()) cf.causes.push_back(s.str());
+      cf.causes.push_back("its images do not fit the turntable model: each image fits with its own board pose, not with "
+                          "the one the turntable angles predict (a camera or the board moved, an encoder scale, the "
+                          "angle pairing)");
+      if (cf.advice.empty())
+        cf.advice = "check the angle pairing (camera clocks, settle dwell), " + cam.name + "'s mount and the board, "
+                    "then capture again";
     }
     for (auto& im : fits) F.images.push_back(im);
     F.cameras.push_back(cf);

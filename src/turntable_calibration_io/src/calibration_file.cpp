@@ -380,9 +380,16 @@ void fitCheck(YAML::Emitter& e, const FitCheck& f) {
       e << YAML::Key << "alternative_model" << YAML::Value << c.alternative_model;
       e << YAML::Key << "alternative_rms_px" << YAML::Value << c.alternative_rms_px;
     }
-    if (c.pose_misfit) {
-      e << YAML::Key << "step_share" << YAML::Value << c.step_share;
-      e << YAML::Key << "angle_trend_share" << YAML::Value << c.angle_trend_share;
+    if (!c.explanation.empty()) {
+      e << YAML::Key << "explanation" << YAML::Value << c.explanation;
+      e << YAML::Key << "explained_share" << YAML::Value << c.explained_share;
+      if (!c.step_first_image.empty()) {
+        e << YAML::Key << "moved_between" << YAML::Value;
+        seq(e, std::vector<std::string>{c.step_last_before, c.step_first_image});
+        e << YAML::Key << "move_rotation_rad" << YAML::Value << c.step_rotation_rad;
+        e << YAML::Key << "move_translation_m" << YAML::Value << c.step_translation_m;
+      }
+      if (c.scale_error != 0.0) e << YAML::Key << "scale_error" << YAML::Value << c.scale_error;
     }
     if (!c.collateral_of.empty()) e << YAML::Key << "collateral_of" << YAML::Value << c.collateral_of;
     e << YAML::Key << "outlier_images" << YAML::Value;

@@ -20,21 +20,22 @@
 //    much worse than the others (a moved board for one image, a bad detection); the free fit's
 //    own residual against σ_f names an image that fits badly even with its own pose (motion blur,
 //    a wrong corner order).
-// 2. Where the turntable model fails, the pose discrepancies (each image's own pose against the
-//    predicted one, weighted by its information) say why: a step between two consecutive groups
-//    of images (the camera or the board moved between them), or a trend with the turntable angles
-//    (an encoder scale error, a wrong axis), whichever explains the larger share.
+// 2. (calibrate()) Where a camera fails, the single changes of the model that could explain it are
+//    solved in the joint problem, each in turn: the camera moved between two consecutive images of
+//    its sweep (its later images get their own board pose), the board moved at that moment (every
+//    camera's later images get one), the outer or the inner encoder's scale, each other lens model
+//    of candidateModels(). The one with the least residual that makes the cameras pass (or that
+//    explains most of the misfit, at least 60 % of the turntable model's excess cost) is named,
+//    with its figures; the cameras that pass under it but failed before failed because of it.
 // 3. The lens model against the image: the free fit's residuals projected on the radial direction,
 //    averaged per ring of radius (rings of equal corner counts) and per image, then over the
 //    images: a pattern common to the images (its mean per ring beyond 5 standard errors of the
 //    image-to-image scatter) that is most of the residual (lens_ratio: its RMS over the free RMS)
 //    is a lens model too weak for the lens, whatever the detector's noise.
 //
-// 4. (calibrate()) Where a camera fails, or fits far above its corner noise, its lens is fitted
-//    with each other model of candidateModels() in the same joint solve: one that halves its
-//    residual is a lens misfit of the model used, whatever the structure (a pose absorbs much of a
-//    wrong lens model's error locally); another camera that then fits failed only with it (they
-//    share the board pose and the turntable model), and its own causes give way to that.
+// 4. (calibrate()) A camera that fits far above its corner noise is fitted with the other lens
+//    models too: one that halves its residual is a lens misfit of the model used (a pose absorbs
+//    much of a wrong lens model's error locally, so test 3 alone misses it).
 //
 // A camera fails the check when test 1, 3 or 4 fails beyond the thresholds of FitCheckOptions;
 // calibrate() then refuses the result (errors) or, with SolveOptions::accept_misfit, reports it
@@ -111,8 +112,6 @@ struct ImageFit {
   double free_rms_px = 0.0;   // with its own board pose
   double pose_ratio = 0.0;    // (rss_joint − rss_free) / (6 σ_f² + angles' share): ~1
   double free_ratio = 0.0;    // rss_free / ((2n − 6) σ_f²): ~1
-  // Its own pose less the predicted one, T_C_W (rotation vector rad, translation m; camera frame).
-  Eigen::Matrix<double, 6, 1> pose_discrepancy = Eigen::Matrix<double, 6, 1>::Zero();
   bool outlier = false;
 };
 
@@ -132,12 +131,16 @@ struct CameraFit {
   double lens_pattern_px = 0.0;    // its RMS, px
   double lens_max_z = 0.0;         // the largest ring mean in standard errors
   std::vector<double> ring_radius_px, ring_radial_px;  // the rings' mean radius and radial mean
-  // Where test 1 failed: the share of the discrepancies explained by a step between two groups of
-  // consecutive images (after image step_after, 0-based in time), and by a trend with the angles.
-  double step_share = 0.0, angle_trend_share = 0.0;
-  int step_after = -1;
-  std::string step_first_image, step_last_before, angle_trend_axis;  // axis: "outer", "inner"
-  Eigen::Matrix<double, 6, 1> step_change = Eigen::Matrix<double, 6, 1>::Zero();  // after − before
+  // Where test 1 failed: the change of the model that explains it (calibrate(), test 2):
+  // "camera_moved", "board_moved", "outer_scale", "inner_scale", "lens" or "" (none found), the
+  // share of the turntable model's excess cost it removes, and for a move the images on either
+  // side and the size of the move (the board pose the later images show against the earlier one,
+  // in the camera frame, at the first later image).
+  std::string explanation;
+  double explained_share = 0.0;
+  std::string step_last_before, step_first_image;
+  double step_rotation_rad = 0.0, step_translation_m = 0.0;
+  double scale_error = 0.0;  // outer_scale / inner_scale: the estimated relative scale error
   // The other lens models fitted in its place (calibrate(): when this camera fails, or fits far
   // above its corner noise): the best one and its RMS; a lens misfit when it halves the residual.
   std::string alternative_model;
