@@ -17,9 +17,15 @@ Prints one line per run and a table per scenario; writes every record to WORKDIR
 
 Scenarios:
   fisheye_auto              config/sim_world_wide_fisheye.yaml (the paper's cam0 beside a 157° fisheye
-                            turned 50°), coverage plan on config/rig_wide_fisheye.yaml (7x5 poses per
-                            camera, not reaching the fisheye's corners), camera_info without K,
-                            config/solver_wide_fisheye.yaml (model: auto for both)
+                            turned 50°), camera_info without K, config/solver_wide_fisheye.yaml
+                            (model: auto for both). A grid per camera (WIDE_GRID), each around the
+                            camera's own centred pose on config/rig_wide_fisheye.yaml (sweep_planner's
+                            centred_pose): cam0 7x5 at the rig's 6° step; cam1 7x5 at 13.5° outer x 13°
+                            inner (outer -88.5..-7.5°, inner ±26°, inside the driver's soft limits), whose
+                            corners reach ~634 px from the fisheye's centre (35 of 35 detected on seed 1),
+                            short of its image corners (822 px) as in issue 29 (629 px). The rig's own
+                            coverage plan models the fisheye as a pinhole and reaches only ~363 px. Its
+                            poses go to `rosrun rig_sim make_sim_bag --poses` directly.
   fisheye_forced_plumb_bob  the same, cam1 forced to model: plumb_bob (a copy of the config in the run's folder)
   board_moved               config/sim_world.yaml, paper plan (cam0's 16 images, then cam1's), the board
                             shifted 5 mm along its x axis from image 8 of the bag on (after cam0's 8th image)
@@ -61,7 +67,13 @@ CONFIG = os.path.join(ROOT, "config")
 MAKE_SIM_BAG = os.path.join(ROOT, "scripts", "make_sim_bag.py")
 PY = "/usr/bin/python3"
 
-WIDE = dict(world="sim_world_wide_fisheye.yaml", plan="coverage", rig="rig_wide_fisheye.yaml",
+# The fisheye rig's grid, per camera: (poses along outer, inner) and the steps in degrees (None: the
+# rig's lattice step), around the camera's own centred pose. cam1's wide steps bring the board out to
+# ~600-650 px from the fisheye's centre (about 60° off its axis), not into its image corners
+# (13.5° x 13°: the board's corners at most ~634 px out, every pose's board inside the image by 30 px
+# on the true lens; 16° x 14° reached 714 px, touched the image's side edges and went to -96° outer.)
+WIDE_GRID = {"cam0": ((7, 5), None), "cam1": ((7, 5), (13.5, 13.0))}
+WIDE = dict(world="sim_world_wide_fisheye.yaml", rig="rig_wide_fisheye.yaml", grid=WIDE_GRID,
             config="solver_wide_fisheye.yaml", bag_args=["--camera-info", "zeros"])
 PAPER = dict(world="sim_world.yaml", plan="paper", rig="rig_nominal.yaml", config="solver.yaml", bag_args=[])
 SCENARIOS = {
@@ -165,6 +177,36 @@ def near_poses(sc, folder, near_distance=0.5, grid=(2, 2), step_deg=1.5):
     return path
 
 
+def grid_poses(sc, folder):
+    """Per camera of the nominal rig a grid of sc["grid"][camera] = ((n_outer, n_inner), steps_deg or None
+    for the rig's lattice step) around the camera's centred pose on the first placement (sweep_planner's
+    centred_pose: the core's centredPose), each block serpentine (sweep_planner's serpentine) from where
+    the previous one ended, written as a make_sim_bag poses file. Returns its path."""
+    from sweep_planner import planning
+    from sweep_planner.rig import load_rig
+    rig = load_rig(os.path.join(CONFIG, sc["rig"]))
+    placement = rig.placements[0]
+    poses, here, notes = [], (0.0, 0.0), []
+    for cam in rig.cameras:
+        (no, ni), steps = sc["grid"][cam]
+        so, si = (rig.step, rig.step) if steps is None else (math.radians(steps[0]), math.radians(steps[1]))
+        bc, ac = planning.centred_pose(rig, cam, placement)
+        block = [(i, j, bc + (i - (no - 1) / 2.0) * so, ac + (j - (ni - 1) / 2.0) * si)
+                 for i in range(no) for j in range(ni)]
+        for (_, _, b, a) in planning.serpentine(block, here):
+            poses.append((cam, b, a, placement.name))
+        here = poses[-1][1:3]
+        notes.append("%s %dx%d at %.1f° x %.1f° around (%.3f°, %.3f°)" % (
+            cam, no, ni, math.degrees(so), math.degrees(si), math.degrees(bc), math.degrees(ac)))
+    path = os.path.join(folder, "poses.txt")
+    with open(path, "w") as f:
+        f.write("# make_sim_bag poses (bench/fit_check_study.py, %s on %s): camera outer_rad inner_rad segment\n"
+                % ("; ".join(notes), sc["rig"]))
+        for cam, b, a, seg in poses:
+            f.write("%s %.12f %.12f %s\n" % (cam, b, a, seg))
+    return path
+
+
 def verdict_of(text):
     lines = [ln for ln in text.splitlines() if ln.startswith("VERDICT:")]
     return lines[-1][len("VERDICT:"):].strip() if lines else ""
@@ -175,10 +217,11 @@ def one_run(name, sc, seed, args, compare):
     bag, truth, out = (os.path.join(folder, x) for x in ("sweep.bag", "truth.yaml", "result"))
     rec = {"scenario": name, "seed": seed, "folder": folder, "fault": sc["fault"]}
     common = ["--output", bag, "--truth", truth, "--seed", seed, "--quiet", "--threads", args.threads] + sc["bag_args"]
-    if sc.get("near"):
+    if sc.get("near") or sc.get("grid"):
         world = os.path.join(CONFIG, sc["world"])
-        cmd = ["rosrun", "rig_sim", "make_sim_bag", "--world", world, "--poses", near_poses(sc, folder),
-               "--plan-kind", "paper+" + sc["near"]] + common
+        poses = near_poses(sc, folder) if sc.get("near") else grid_poses(sc, folder)
+        kind = "paper+" + sc["near"] if sc.get("near") else "grid per camera"
+        cmd = ["rosrun", "rig_sim", "make_sim_bag", "--world", world, "--poses", poses, "--plan-kind", kind] + common
     else:
         cmd = [PY, MAKE_SIM_BAG, "--plan", sc["plan"], "--rig", os.path.join(CONFIG, sc["rig"]),
                "--world", os.path.join(CONFIG, sc["world"]), "--poses", os.path.join(folder, "poses.txt")] + common
