@@ -4,16 +4,19 @@
 What calibrate_bag makes of each: refused, or written, under which verdict, how far from the sim truth.
 
     bench/fit_check_study.py [--scenarios a,b,...] [--seeds N] [--first-seed S] [--workdir DIR]
-                             [--threads T] [--keep-bags]
+                             [--threads T] [--keep-bags] [--accept-misfit]
 
 For each scenario and seed: scripts/make_sim_bag.py renders the bag (--seed N --quiet, the scenario's
 world, plan and faults; make_sim_bag --help says what each fault does) with its truth file, then
 `rosrun turntable_calibration calibrate_bag --bag B --config C --output D --no-report` solves it.
 Recorded: the exit code, whether D/calibration.yaml or D/calibration_failed.yaml was written, the
-`VERDICT:` line, for a written result the cam0 -> cam1 error against the sim truth (arcsec, mm and
-the largest per-axis |error| / reported 1-sigma, scripts/calib_compare.py's comparison), each
-camera's model and reprojection RMS, and calibration.yaml's `model_choices` when it has them.
-Prints one line per run and a table per scenario; writes every record to WORKDIR/records_*.json.
+images each camera used (the `used` column of calibrate_bag's summary table), the core's fit check
+(its first `ERROR: the fit fails` line and the cause in it, or the `WARNING: MISFIT` lines of a result
+written with solver.accept_misfit), the `VERDICT:` line, for a written result the cam0 -> cam1 error
+against the sim truth (arcsec, mm and the largest per-axis |error| / reported 1-sigma,
+scripts/calib_compare.py's comparison), each camera's model and reprojection RMS, and
+calibration.yaml's `model_choices` when it has them. Prints one line per run and a table per
+scenario; writes every record to WORKDIR/records_*.json.
 
 Scenarios:
   fisheye_auto              config/sim_world_wide_fisheye.yaml (the paper's cam0 beside a 157° fisheye
@@ -44,9 +47,15 @@ Scenarios:
                             not a plan make_sim_bag.py makes, so this one renders through
                             `rosrun rig_sim make_sim_bag --poses` directly.
 
-"Names a misfit": the verdict starts with NOT TRUSTED and matches --misfit-pattern (default: the
-words misfit, fit, fits, residual(s)). Every run works in its own temporary folder under --workdir
-(several studies may share one); its bag is deleted after the solve unless --keep-bags.
+Each run is one of: "refused" (calibrate_bag exits 1 and wrote calibration_failed.yaml; the cause is
+the text of the first `ERROR: the fit fails` line after the camera's figures, e.g. "its lens model
+does not fit the lens ... try model: equidistant", "its images up to ... disagree ...", "its misfit
+grows with the outer angle ..."; a refusal without such a line is a refusal for another reason),
+"misfit" (written, with a `WARNING: MISFIT` line: --accept-misfit), or "clean" (written without one;
+its verdict may still be NOT TRUSTED for other reasons). On the clean_* controls every refusal and
+every misfit warning is a false alarm. --accept-misfit writes `solver: {accept_misfit: true}` into a
+copy of every config used. Every run works in its own temporary folder under --workdir (several
+studies may share one); its bag is deleted after the solve unless --keep-bags.
 """
 import argparse
 import importlib.util
@@ -89,7 +98,12 @@ SCENARIOS = {
     "clean_coverage": dict(PAPER, plan="coverage", every=8, fault="none"),
     "clean_charuco_near": dict(PAPER, world="sim_world_charuco.yaml", near="near_charuco", fault="none"),
 }
-MISFIT_DEFAULT = r"\b(mis-?fit|fit|fits|residuals?)\b"
+FIT_FAILS = "ERROR: the fit fails"
+# The core's fit check (fit_check.cpp): "<camera>: residual ... (... % of the noise); <cause>; <cause>".
+FIGURES_END = re.compile(r"% of the noise\)(?:; )?")
+# Its causes, by their first words, for the table.
+CAUSE_KINDS = (("lens", "its lens model does not fit"), ("step", "its images up to"),
+               ("angle trend", "its misfit grows with"), ("turntable model", "its images do not fit the turntable"))
 
 
 def load_script(name):
@@ -115,15 +129,18 @@ def run(cmd, log):
     return p.returncode, out, time.time() - t0
 
 
-def solver_config(sc, folder):
-    """The scenario's solver config: the file as is, or a copy in `folder` with cameras' models forced
-    or the near placement's board added."""
+def solver_config(sc, folder, accept_misfit=False):
+    """The scenario's solver config: the file as is, or a copy in `folder` with cameras' models forced,
+    the near placement's board added or solver.accept_misfit set."""
     path = os.path.join(CONFIG, sc["config"])
-    if not sc.get("cam_models") and not sc.get("near"):
+    if not sc.get("cam_models") and not sc.get("near") and not accept_misfit:
         return path
     with open(path) as f:
         doc = yaml.safe_load(f)
     note = []
+    if accept_misfit:
+        doc["solver"] = dict(doc.get("solver") or {}, accept_misfit=True)
+        note.append("solver: {accept_misfit: true}")
     for cam in doc["cameras"]:
         m = sc.get("cam_models", {}).get(cam["name"])
         if m:
@@ -212,6 +229,57 @@ def verdict_of(text):
     return lines[-1][len("VERDICT:"):].strip() if lines else ""
 
 
+def fit_cause(error_line):
+    """The cause in an `ERROR: the fit fails ...` (or `WARNING: MISFIT ...`) line: the text after the
+    camera's figures; the whole line after its camera's name when the figures' end is not found."""
+    m = FIGURES_END.search(error_line)
+    if m:
+        return error_line[m.end():].strip() or "(no cause named after the figures)"
+    return error_line.split(": ", 2)[-1].strip()
+
+
+def fit_camera(error_line):
+    """The camera an `ERROR: the fit fails` / `WARNING: MISFIT` line is about ("?" when not found)."""
+    m = re.search(r"(\S+): residual ", error_line)
+    return m.group(1) if m else "?"
+
+
+def cause_kind(cause):
+    kinds = [k for k, start in CAUSE_KINDS if start in cause]
+    return "+".join(kinds) if kinds else "other"
+
+
+def used_images(text):
+    """{camera: images used} from calibrate_bag's summary table (its `used` column)."""
+    lines = text.splitlines()
+    out = {}
+    for i, ln in enumerate(lines):
+        if ln.split()[:1] == ["camera"] and "used" in ln.split():
+            col = ln.split().index("used")
+            for row in lines[i + 1:]:
+                f = row.split()
+                if not f or row.startswith("==="):
+                    break
+                if f[0] in ("1-sigma:",) or len(f) <= col:
+                    continue
+                try:
+                    out[f[0]] = int(f[col])
+                except ValueError:
+                    pass
+            break
+    return out
+
+
+def outcome(rec):
+    """refused (exit 1, calibration_failed.yaml; with or without the fit check's cause) / misfit / clean /
+    nothing (neither file, or a refusal with another exit code), from a record."""
+    if rec["exit_code"] == 1 and rec["refused"]:
+        return "refused"
+    if rec["written"]:
+        return "misfit" if rec["misfit_warnings"] else "clean"
+    return "nothing"
+
+
 def one_run(name, sc, seed, args, compare):
     folder = tempfile.mkdtemp(prefix="%s_s%d_" % (name, seed), dir=args.workdir)
     bag, truth, out = (os.path.join(folder, x) for x in ("sweep.bag", "truth.yaml", "result"))
@@ -231,7 +299,7 @@ def one_run(name, sc, seed, args, compare):
     if code != 0:
         rec.update(error="make_sim_bag failed (%d): %s" % (code, text.strip().splitlines()[-1:]))
         return rec
-    config = solver_config(sc, folder)
+    config = solver_config(sc, folder, args.accept_misfit)
     code, text, rec["solve_s"] = run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", bag, "--config",
                                       config, "--output", out, "--no-report"], os.path.join(folder, "calibrate.log"))
     if not args.keep_bags:
@@ -240,6 +308,19 @@ def one_run(name, sc, seed, args, compare):
     rec["written"] = os.path.isfile(os.path.join(out, "calibration.yaml"))
     rec["refused"] = os.path.isfile(os.path.join(out, "calibration_failed.yaml"))
     rec["verdict"] = verdict_of(text)
+    rec["used"] = used_images(text)
+    # Why calibrate_bag stopped when it wrote neither file (e.g. a configuration error).
+    stops = [ln.strip() for ln in text.splitlines() if ln.startswith("calibrate_bag: ")]
+    rec["stopped"] = stops[-1] if stops else (text.strip().splitlines() or [""])[-1]
+    fails = [ln for ln in text.splitlines() if ln.startswith(FIT_FAILS)]
+    rec["fit_errors"] = fails
+    rec["misfit_warnings"] = [ln for ln in text.splitlines() if ln.startswith("WARNING: MISFIT")]
+    # Every failing camera's cause, in the order printed.
+    rec["fit_causes"] = [(fit_camera(ln), fit_cause(ln)) for ln in fails + rec["misfit_warnings"]]
+    # Refused with cause: exit 1, calibration_failed.yaml, and the fit check's ERROR line (its first).
+    rec["refused_with_cause"] = "%s: %s" % rec["fit_causes"][0] if code == 1 and rec["refused"] and fails else None
+    if rec["misfit_warnings"]:
+        rec["misfit_cause"] = "%s: %s" % rec["fit_causes"][0]
     if rec["refused"]:
         with open(os.path.join(out, "calibration_failed.yaml")) as f:
             rec["errors"] = (yaml.safe_load(f) or {}).get("errors") or []
@@ -261,17 +342,24 @@ def one_run(name, sc, seed, args, compare):
     return rec
 
 
-def names_misfit(verdict, pattern):
-    return verdict.startswith("NOT TRUSTED") and re.search(pattern, verdict, re.IGNORECASE) is not None
-
-
-def line(rec, pattern):
+def line(rec):
     head = "%-25s seed %3d" % (rec["scenario"], rec["seed"])
     if "error" in rec:
         return head + "  ERROR " + rec["error"]
-    what = "written" if rec["written"] else ("refused" if rec["refused"] else "nothing")
-    s = "%s  exit %d %-7s render %5.1f s solve %5.1f s" % (head, rec["exit_code"], what, rec["render_s"],
-                                                           rec["solve_s"])
+    what = outcome(rec)
+    s = "%s  exit %d %-7s used %s  render %5.1f s solve %5.1f s" % (
+        head, rec["exit_code"], what, ",".join("%s=%d" % kv for kv in rec["used"].items()) or "-",
+        rec["render_s"], rec["solve_s"])
+    others = "".join("  [+ %s: %s]" % (cam, cause_kind(c)) for cam, c in rec["fit_causes"][1:])
+    if what == "refused":
+        s += "  | cause (%s): %s%s" % (cause_kind(rec["refused_with_cause"]), rec["refused_with_cause"], others) \
+            if rec["refused_with_cause"] else "  | refused WITHOUT a fit-check cause"
+    if what == "nothing":
+        s += "  | %s" % rec["stopped"][:400]
+    if rec["written"]:
+        s += "  | MISFIT warning: %s" % ("yes (%s): %s%s" % (cause_kind(rec["misfit_cause"]), rec["misfit_cause"],
+                                                             others) if rec["misfit_warnings"] else "no")
+        s += "  | NOT TRUSTED: %s" % ("yes" if rec["verdict"].startswith("NOT TRUSTED") else "no")
     for p in rec.get("pairs", []):
         s += "  %s->%s %7.1f\" %7.3f mm (1σ %s\" %s mm) max %5.1fσ" % (
             p["from"], p["to"], p["rot_arcsec"], p["trans_mm"],
@@ -284,31 +372,43 @@ def line(rec, pattern):
         s += "  rms " + ",".join("%s=%.3f" % (n, v) for n, v in rec["rms_px"].items() if v is not None) + " px"
     if "model_choices" in rec:
         s += "  model_choices " + json.dumps(rec["model_choices"], default=str)
-    s += "  | VERDICT: %s%s" % (rec["verdict"] or "(none printed)",
-                                 "  [names a misfit]" if names_misfit(rec["verdict"], pattern) else "")
-    if rec.get("errors"):
-        s += "  | refused: " + " / ".join(e[:240] for e in rec["errors"])
+    v = rec["verdict"] or "(none printed)"
+    if what == "refused" and rec["refused_with_cause"] and len(v) > 100:
+        v = v[:100] + " ..."  # it repeats the ERROR line
+    s += "  | VERDICT: %s" % v
+    if rec.get("errors") and not rec.get("refused_with_cause"):
+        s += "  | calibration_failed.yaml: " + " / ".join(e[:240] for e in rec["errors"])
     return s
 
 
-def summary(records, pattern):
-    rows = ["", "%-25s %5s %7s %7s %11s %9s %10s %12s %21s %8s %8s" % (
-        "scenario", "runs", "refused", "written", "NOT TRUSTED", "+misfit", "TRUSTED/-", "max σ median",
-        "max σ (each written)", "render s", "solve s")]
+def summary(records):
+    rows = ["", "%-25s %5s %7s %7s %6s %11s %6s %12s %21s %8s %8s  %s" % (
+        "scenario", "runs", "refused", "misfit", "clean", "NOT TRUSTED", "false", "max σ median",
+        "max σ (each written)", "render s", "solve s", "causes (every failing camera)"),
+        "%-25s %5s %7s %7s %6s %11s %6s" % ("", "", "", "warning", "", "(written)", "alarms")]
     for name in dict.fromkeys(r["scenario"] for r in records):
         rs = [r for r in records if r["scenario"] == name and "error" not in r]
         bad = sum(1 for r in records if r["scenario"] == name and "error" in r)
+        kinds = [outcome(r) for r in rs]
         written = [r for r in rs if r["written"]]
-        nt = sum(1 for r in rs if r["verdict"].startswith("NOT TRUSTED"))
-        mis = sum(1 for r in rs if names_misfit(r["verdict"], pattern))
-        other = len(rs) - nt
+        nt = sum(1 for r in written if r["verdict"].startswith("NOT TRUSTED"))
+        causes = {}  # "camera kind" over every failing camera of every run
+        for r in rs:
+            keys = ["%s %s" % (cam, cause_kind(c)) for cam, c in r["fit_causes"]]
+            if outcome(r) == "refused" and not r.get("refused_with_cause"):
+                keys = ["(no fit-check cause)"]
+            for k in keys:
+                causes[k] = causes.get(k, 0) + 1
         zs = [max(p["max_sigmas"] for p in r["pairs"] if p["max_sigmas"] is not None) for r in written
-              if r.get("pairs")]
-        rows.append("%-25s %5d %7d %7d %11d %9d %10d %12s %21s %8.1f %8.1f%s" % (
-            name, len(rs), sum(r["refused"] for r in rs), len(written), nt, mis, other,
+              if r.get("pairs") and any(p["max_sigmas"] is not None for p in r["pairs"])]
+        false = str(kinds.count("refused") + kinds.count("misfit")) if name.startswith("clean") else "-"
+        other = len(rs) - kinds.count("refused") - kinds.count("misfit") - kinds.count("clean")
+        rows.append("%-25s %5d %7d %7d %6d %11d %6s %12s %21s %8.1f %8.1f  %s%s%s" % (
+            name, len(rs), kinds.count("refused"), kinds.count("misfit"), kinds.count("clean"), nt, false,
             "%.1f" % float(np.median(zs)) if zs else "-", ",".join("%.1f" % z for z in zs) or "-",
             np.mean([r["render_s"] for r in rs]) if rs else 0, np.mean([r["solve_s"] for r in rs]) if rs else 0,
-            "  (%d errors)" % bad if bad else ""))
+            ", ".join("%s x%d" % kv for kv in causes.items()) or "-",
+            "  (%d not written and not refused)" % other if other else "", "  (%d errors)" % bad if bad else ""))
     rows.append("")
     for name in dict.fromkeys(r["scenario"] for r in records):
         chosen = {}
@@ -317,10 +417,19 @@ def summary(records, pattern):
                 for cam, m in r["models"].items():
                     chosen.setdefault(cam, {}).setdefault(m, 0)
                     chosen[cam][m] += 1
-        rows.append("%-25s models of the written results: %s" % (name, "; ".join(
-            "%s %s" % (cam, ", ".join("%s x%d" % kv for kv in ms.items())) for cam, ms in chosen.items()) or "-"))
-    rows.append("(max σ: the largest per-axis |error| / reported 1-sigma of cam0 -> cam1 against the sim truth; "
-                "TRUSTED/-: verdicts not starting with NOT TRUSTED; render/solve: mean seconds per run)")
+        used = {}
+        for r in records:
+            if r["scenario"] == name and r.get("used"):
+                for cam, n in r["used"].items():
+                    used.setdefault(cam, []).append(n)
+        rows.append("%-25s models of the written results: %s; images used: %s" % (name, "; ".join(
+            "%s %s" % (cam, ", ".join("%s x%d" % kv for kv in ms.items())) for cam, ms in chosen.items()) or "-",
+            "; ".join("%s %d-%d" % (cam, min(ns), max(ns)) for cam, ns in used.items()) or "-"))
+    rows.append("(refused: exit 1 with calibration_failed.yaml; misfit warning: written with WARNING: MISFIT; "
+                "clean: written without it; false alarms: refused + misfit on a clean_* control; causes: the fit "
+                "check's per failing camera (the first ERROR line's is the run's cause), lens / step / angle trend / "
+                "turntable model; max σ: the largest per-axis |error| / "
+                "reported 1-sigma of cam0 -> cam1 against the sim truth; render/solve: mean seconds per run)")
     return "\n".join(rows)
 
 
@@ -334,8 +443,9 @@ def main(argv=None):
     ap.add_argument("--workdir", default="", help="folder for the runs (default: a new temporary folder)")
     ap.add_argument("--threads", type=int, default=1, help="make_sim_bag's render threads (default 1)")
     ap.add_argument("--keep-bags", action="store_true", help="keep each run's bag")
-    ap.add_argument("--misfit-pattern", default=MISFIT_DEFAULT,
-                    help="regular expression a NOT TRUSTED verdict must match to count as naming a misfit")
+    ap.add_argument("--accept-misfit", action="store_true",
+                    help="write solver: {accept_misfit: true} into (a copy of) every config used: a misfit is "
+                         "written with a MISFIT warning instead of refused")
     args = ap.parse_args(argv)
     names = [s for s in args.scenarios.split(",") if s]
     unknown = [s for s in names if s not in SCENARIOS]
@@ -356,8 +466,8 @@ def main(argv=None):
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             rec = one_run(name, SCENARIOS[name], seed, args, compare)
             records.append(rec)
-            print(line(rec, args.misfit_pattern), flush=True)
-    print(summary(records, args.misfit_pattern))
+            print(line(rec), flush=True)
+    print(summary(records))
     # A name of its own: several studies may share the workdir.
     fd, path = tempfile.mkstemp(prefix="records_", suffix=".json", dir=args.workdir)
     with os.fdopen(fd, "w") as f:
