@@ -121,9 +121,13 @@ def env():
 
 
 def run(cmd, log):
+    """Runs cmd; returns (exit code, its stdout then its stderr, seconds). The two are read apart: in one
+    pipe calibrate_bag's unbuffered stderr cuts into a line of its buffered stdout (an ERROR line)."""
     t0 = time.time()
-    p = subprocess.run([str(c) for c in cmd], env=env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    p = subprocess.run([str(c) for c in cmd], env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     out = p.stdout.decode("utf-8", "replace")
+    err = p.stderr.decode("utf-8", "replace")
+    out = out + ("" if not out or out.endswith("\n") else "\n") + err
     with open(log, "w") as f:
         f.write(" ".join(str(c) for c in cmd) + "\n" + out)
     return p.returncode, out, time.time() - t0
