@@ -25,7 +25,7 @@ Scenarios:
                             camera's own centred pose on config/rig_wide_fisheye.yaml (sweep_planner's
                             centred_pose): cam0 7x5 at the rig's 6° step; cam1 7x5 at 13.5° outer x 13°
                             inner (outer -88.5..-7.5°, inner ±26°, inside the driver's soft limits), whose
-                            corners reach ~634 px from the fisheye's centre (35 of 35 detected on seed 1),
+                            corners reach ~634 px from the fisheye's centre (35 of 35 detected, seeds 1 and 2),
                             short of its image corners (822 px) as in issue 29 (629 px). The rig's own
                             coverage plan models the fisheye as a pinhole and reaches only ~363 px. Its
                             poses go to `rosrun rig_sim make_sim_bag --poses` directly.
