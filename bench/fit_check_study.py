@@ -102,8 +102,10 @@ FIT_FAILS = "ERROR: the fit fails"
 # The core's fit check (fit_check.cpp): "<camera>: residual ... (... % of the noise); <cause>; <cause>".
 FIGURES_END = re.compile(r"% of the noise\)(?:; )?")
 # Its causes, by their first words, for the table.
-CAUSE_KINDS = (("lens", "its lens model does not fit"), ("step", "its images up to"),
-               ("angle trend", "its misfit grows with"), ("turntable model", "its images do not fit the turntable"))
+CAUSE_KINDS = (("lens", "its lens is not "), ("lens", "its lens model does not fit"),
+               ("camera or board moved", "the camera or the board"), ("board moved", "the board moved"),
+               ("camera moved", "the camera moved"), ("encoder scale", "encoder's scale is off"),
+               ("collateral", "its misfit goes with"), ("turntable model", "its images do not fit the turntable"))
 
 
 def load_script(name):
@@ -250,7 +252,7 @@ def fit_camera(error_line):
 
 def cause_kind(cause):
     kinds = [k for k, start in CAUSE_KINDS if start in cause]
-    return "+".join(kinds) if kinds else "other"
+    return kinds[0] if kinds else "other"  # the first listed that matches
 
 
 def used_images(text):
