@@ -1,6 +1,4 @@
 # Solver configuration: read by the calibration node (~config) and by calibrate_bag (--config).
-# (Its old name was config/calibration.yaml, the name of the solver's RESULT file; a file of that
-# name is still read, with a deprecation warning.)
 # Only board, turntable and cameras are needed; every other key is optional with the default shown.
 board:
   inner_corners: [9, 6]          # inner corners [columns, rows]; one even and one odd count

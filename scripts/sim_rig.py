@@ -472,9 +472,9 @@ def main():
                     "--board charuco %s)" % os.path.relpath(CHARUCO_WORLD, ROOT))
     ap.add_argument("--rig-config", default=os.path.join(ROOT, "config", "rig_nominal.yaml"))
     ap.add_argument("--turntable-config", default=os.path.join(ROOT, "config", "turntable.yaml"))
-    ap.add_argument("--solver-config", "--calibration-config", dest="calibration_config", metavar="FILE",
+    ap.add_argument("--solver-config", dest="calibration_config", metavar="FILE",
                     default=os.path.join(ROOT, "config", "solver.yaml"),
-                    help="the calibration node's solver configuration (--calibration-config: its old name)")
+                    help="the calibration node's solver configuration")
     ap.add_argument("--solve-timeout", type=float, default=120.0)
     ap.add_argument("--board", choices=("checkerboard", "charuco", "aprilgrid"), default="checkerboard",
                     help="charuco: the sim world %s and a near segment on its A0 ChArUco placement "

@@ -247,16 +247,7 @@ def test_calibration_node_with_a_wrong_type_exits_naming_the_key(nodes, rospy_cl
     assert "board.square_size" in p.output(), p.output()
 
 
-def test_calibration_node_reads_the_old_config_name_and_refuses_a_result_file(nodes, rospy_client, sim, tmp_path):
-    old = write_config(tmp_path / "calibration.yaml")   # solver keys under the old name: works, warns
-    p = nodes.rosrun("calibration_node_old", "turntable_calibration", "calibration_node",
-                     "__name:=calibration_node_old", "_config:=" + old, "_output_dir:=" + str(tmp_path / "o"),
-                     extra_env={"ROSCONSOLE_STDOUT_LINE_BUFFERED": "1"})
-    rospy_client.wait_for_service("/calibration/solve", timeout=30.0)
-    harness.wait_for(lambda: "deprecated" in p.output() or not p.alive(), 10.0, "the deprecation warning")
-    assert p.alive(), p.output()
-    assert "config/calibration.yaml is now config/solver.yaml; the old name is deprecated" in p.output(), p.output()
-    p.stop()
+def test_calibration_node_refuses_a_result_file_as_its_config(nodes, rospy_client, sim, tmp_path):
     result = tmp_path / "result" / "calibration.yaml"   # a result file as ~config: refused in words
     result.parent.mkdir()
     result.write_text("turntable_frame: turntable_platform\ncameras:\n  cam0:\n    image_width: 1920\n"

@@ -420,21 +420,6 @@ def test_config_with_unknown_or_missing_key_is_named(sim, tmp_path, mutation, ke
     assert not (tmp_path / "o").exists()
 
 
-def test_solver_config_under_its_old_name_works_with_a_deprecation_note(sim, paper_result, tmp_path):
-    """config/solver.yaml was config/calibration.yaml: a solver configuration of that name still works."""
-    assert paper_result["rc"] == 0, paper_result["stderr"][-3000:]
-    old = tmp_path / "calibration.yaml"
-    old.write_text(open(sim["config"]).read())
-    rc, so, se = calibrate(["--observations", paper_result["out"] / "observations.yaml", "--config", old,
-                            "--output", tmp_path / "o"])
-    assert rc == 0, se
-    assert "%s: config/calibration.yaml is now config/solver.yaml; the old name is deprecated" % old in se, se
-    assert (tmp_path / "o" / "calibration.yaml").is_file()
-    rc, so, se = calibrate(["--observations", paper_result["out"] / "observations.yaml", "--config", sim["config"],
-                            "--output", tmp_path / "o2"])
-    assert rc == 0 and "deprecated" not in se, se
-
-
 def test_a_result_file_passed_as_the_solver_config_is_refused(sim, paper_result, tmp_path):
     assert paper_result["rc"] == 0, paper_result["stderr"][-3000:]
     result = paper_result["out"] / "calibration.yaml"

@@ -189,7 +189,7 @@ def test_frustum_reaches_the_image_border():
     with an independent oracle: OpenCV's projectPoints."""
     import cv2
     from calibration_report import geometry
-    from calibration_report.results import Camera
+    from turntable_calibration_files.results import Camera
     d = {"image_width": 1920, "image_height": 1080, "camera_matrix": [1255.3, 0, 962.4, 0, 1254.6, 538.1, 0, 0, 1],
          "distortion_model": "plumb_bob", "distortion_coefficients": [-0.41, 0.24, 3e-4, -2e-4, -0.05],
          "T_platform_camera": np.eye(4).ravel().tolist()}

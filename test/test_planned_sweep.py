@@ -1,6 +1,5 @@
 """Planning the sweep for accuracy (issue 9) through the installed tools: the sequencer's dry run
-prints the predicted sigmas, plan_sweep's plan file drives the sequencer, and the old name
-`rosrun capture_sequencer plan_sweep` runs sweep_planner's plan_sweep (same arguments, exit status).
+prints the predicted sigmas, and plan_sweep's plan file drives the sequencer.
 No roscore; the workspace built and sourced. The planner's own tests: src/sweep_planner/test."""
 import os
 import re
@@ -22,14 +21,13 @@ def sequencer(*args):
     return rosrun("capture_sequencer", "sequencer", *args)
 
 
-def plan_sweep(package, *args):
-    return rosrun(package, "plan_sweep", *args)
+def plan_sweep(*args):
+    return rosrun("sweep_planner", "plan_sweep", *args)
 
 
-def test_bad_planner_input_exits_2_under_both_names():
-    for package in ("sweep_planner", "capture_sequencer"):  # the new name and the old one
-        out = plan_sweep(package, "--rig", RIG)
-        assert out.returncode == 2 and "give --target" in out.stderr, (package, out.stdout + out.stderr)
+def test_bad_planner_input_exits_2():
+    out = plan_sweep("--rig", RIG)
+    assert out.returncode == 2 and "give --target" in out.stderr, out.stdout + out.stderr
 
 
 def test_dry_run_prints_predicted_sigmas_beside_the_plan(tmp_path):
@@ -47,7 +45,7 @@ def test_dry_run_prints_predicted_sigmas_beside_the_plan(tmp_path):
 def test_plan_file_round_trip_through_the_sequencer(tmp_path):
     plan_file = str(tmp_path / "plan.yaml")
     predicted = str(tmp_path / "predicted.yaml")
-    out = plan_sweep("sweep_planner", "--rig", RIG, "--max-poses", "20", "--output", plan_file,
+    out = plan_sweep("--rig", RIG, "--max-poses", "20", "--output", plan_file,
                      "--predicted", predicted, "--quiet")
     assert out.returncode == 0, out.stderr
     doc = yaml.safe_load(open(plan_file))

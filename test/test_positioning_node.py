@@ -1,7 +1,7 @@
 """Node tests of multicam_positioning's positioning_node (issue 6), with a real roscore.
 
 Needs the workspace built and sourced. A static tf calibration (turntable_platform -> cam0, cam1)
-is published by the package's calibration_tf_publisher from a calibration.yaml written here; the
+is published by turntable_calibration's calibration_tf_publisher from a calibration.yaml written here; the
 control-field observations (ids + pixels, sensor_msgs/PointCloud with an 'id' channel) are the
 exact projections of a random control field for a known rig pose, plus a little noise.
 """
@@ -155,7 +155,7 @@ def test_pose_from_control_points_with_tf_calibration(rospy_client, nodes, files
     from std_msgs.msg import String
     import tf2_ros
     tmp, pts = files
-    nodes.rosrun("calib_tf", "multicam_positioning", "calibration_tf_publisher", "__name:=calib_tf",
+    nodes.rosrun("calib_tf", "turntable_calibration", "calibration_tf_publisher", "__name:=calib_tf",
                  "_calibration_file:=%s" % (tmp / "calibration.yaml"))
     proc = start_node(nodes, tmp, "positioning_a")
     pose_c = Collector(rospy, "/positioning_a/pose", PoseStamped)
@@ -204,7 +204,7 @@ def test_too_few_targets_gives_a_status_and_no_pose(rospy_client, nodes, files):
     from geometry_msgs.msg import PoseStamped
     from std_msgs.msg import String
     tmp, pts = files
-    nodes.rosrun("calib_tf_b", "multicam_positioning", "calibration_tf_publisher", "__name:=calib_tf_b",
+    nodes.rosrun("calib_tf_b", "turntable_calibration", "calibration_tf_publisher", "__name:=calib_tf_b",
                  "_calibration_file:=%s" % (tmp / "calibration.yaml"))
     proc = start_node(nodes, tmp, "positioning_b")
     pose_c = Collector(rospy, "/positioning_b/pose", PoseStamped)
@@ -303,7 +303,7 @@ def test_pose_from_a_checkerboard_image(rospy_client, nodes, tmp_path):
     (tmp_path / "targets.yaml").write_text(
         "frame_id: world\ncheckerboards:\n  - name: board0\n    inner_corners: [9, 6]\n    square_size: 0.05\n"
         "    T_world_board:\n      matrix: [%s]\n" % ", ".join(repr(float(v)) for v in T_W_B.reshape(-1)))
-    nodes.rosrun("calib_tf_f", "multicam_positioning", "calibration_tf_publisher", "__name:=calib_tf_f",
+    nodes.rosrun("calib_tf_f", "turntable_calibration", "calibration_tf_publisher", "__name:=calib_tf_f",
                  "_calibration_file:=%s" % (tmp_path / "calibration.yaml"))
     proc = nodes.rosrun("positioning_f", "multicam_positioning", "positioning_node", "__name:=positioning_f",
                         "_targets:=%s" % (tmp_path / "targets.yaml"),

@@ -4,7 +4,7 @@ project(calibration_validation)
 # The paper's validation (Xu et al. 2019, §4): the control-field calibration (the comparison method)
 # and the simulated Tables 2/3 study. Built on the positioning library (multicam_positioning) and
 # the sim world (rig_sim); ROS-free apart from catkin.
-find_package(catkin REQUIRED COMPONENTS turntable_calibration_core multicam_positioning rig_sim)
+find_package(catkin REQUIRED COMPONENTS turntable_calibration_core turntable_calibration_io multicam_positioning rig_sim)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core calib3d)
@@ -20,7 +20,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES ${PROJECT_NAME}
-  CATKIN_DEPENDS turntable_calibration_core multicam_positioning
+  CATKIN_DEPENDS turntable_calibration_core turntable_calibration_io multicam_positioning
   DEPENDS OpenCV CERES EIGEN3
 )
 

@@ -11,6 +11,7 @@
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <depend>turntable_calibration_core</depend>
+  <depend>turntable_calibration_io</depend>
   <depend>multicam_positioning</depend>
   <depend>rig_sim</depend>
   <depend>eigen</depend>

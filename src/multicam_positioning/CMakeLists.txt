@@ -35,21 +35,16 @@ target_include_directories(${PROJECT_NAME} SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(${PROJECT_NAME} PUBLIC ${catkin_LIBRARIES} Ceres::ceres ${OpenCV_LIBS} PRIVATE yaml-cpp)
 target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 
-# The node (thin over the library) and the static tf publisher of a calibration.yaml.
+# The node (thin over the library).
 add_executable(positioning_node src/positioning_node.cpp src/positioning_node_main.cpp)
 target_include_directories(positioning_node SYSTEM PRIVATE ${turntable_calibration_INCLUDE_DIRS})
 target_link_libraries(positioning_node ${PROJECT_NAME} ${catkin_LIBRARIES} ${turntable_calibration_LIBRARIES})
-add_executable(calibration_tf_publisher src/calibration_tf_publisher.cpp)
-target_link_libraries(calibration_tf_publisher ${PROJECT_NAME} ${catkin_LIBRARIES})
-
-# The paper's validation moved to calibration_validation; the old name forwards to it.
-install(PROGRAMS scripts/paper_validation DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS positioning_node calibration_tf_publisher
+install(TARGETS positioning_node
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 

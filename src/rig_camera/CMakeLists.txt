@@ -32,8 +32,5 @@ add_dependencies(camera_node ${catkin_EXPORTED_TARGETS})
 install(TARGETS camera_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 
-# make_sim_bag moved to rig_sim (`rosrun rig_sim make_sim_bag`); the old name forwards to it.
-install(PROGRAMS scripts/make_sim_bag DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-
 # The sim operator of multi-placement sweeps: moves the sim board when the sequencer pauses.
 catkin_install_python(PROGRAMS scripts/sim_board_operator DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -70,7 +70,7 @@ target_link_libraries(corner_noise_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::p
 
 # make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
 # A tool of this package, not part of the library: it alone links rosbag and the messages, so the
-# library stays ROS-free (`rosrun rig_sim make_sim_bag`; `rosrun rig_camera make_sim_bag` forwards).
+# library stays ROS-free (`rosrun rig_sim make_sim_bag`).
 find_package(rosbag REQUIRED)
 find_package(cv_bridge REQUIRED)
 find_package(sensor_msgs REQUIRED)

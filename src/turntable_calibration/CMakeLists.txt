@@ -59,7 +59,7 @@ add_executable(calibration_node src/calibration_node.cpp)
 add_dependencies(calibration_node ${catkin_EXPORTED_TARGETS})
 target_link_libraries(calibration_node ${PROJECT_NAME} ${catkin_LIBRARIES})
 
-# The one /tf_static publisher of a result file (also `rosrun multicam_positioning calibration_tf_publisher`).
+# The one /tf_static publisher of a result file.
 add_executable(calibration_tf_publisher src/calibration_tf_publisher_main.cpp)
 add_dependencies(calibration_tf_publisher ${catkin_EXPORTED_TARGETS})
 target_link_libraries(calibration_tf_publisher ${PROJECT_NAME} ${catkin_LIBRARIES})

@@ -6,14 +6,14 @@
 
 namespace calibration_validation {
 
-using multicam_positioning::CalibratedCamera;
+using turntable_calibration::CalibrationFile;
+using turntable_calibration::CalibrationFileCamera;
 using multicam_positioning::InsufficientTargets;
 using multicam_positioning::InvalidInput;
 using multicam_positioning::PnpOptions;
-using multicam_positioning::RigCalibration;
 using multicam_positioning::solveCameraPose;
 
-RigCalibration calibrateFromControlField(const std::vector<ControlFieldView>& views, const PnpOptions& options,
+CalibrationFile calibrateFromControlField(const std::vector<ControlFieldView>& views, const PnpOptions& options,
                                          int min_views) {
   if (views.empty()) throw InsufficientTargets("control-field calibration: no rig poses");
   const std::size_t n = views.front().cameras.size();
@@ -26,7 +26,7 @@ RigCalibration calibrateFromControlField(const std::vector<ControlFieldView>& vi
       if (views[v].cameras[c].name != views.front().cameras[c].name)
         throw InvalidInput("control-field calibration: view " + std::to_string(v) + " lists the cameras in another order");
   }
-  RigCalibration out;
+  CalibrationFile out;
   out.platform_frame = views.front().cameras[0].name;
   out.method = "control_field";
   std::vector<std::vector<Eigen::Isometry3d>> rel(n);
@@ -52,7 +52,7 @@ RigCalibration calibrateFromControlField(const std::vector<ControlFieldView>& vi
       throw InsufficientTargets("control-field calibration: " + cam0.name + " and " + out.platform_frame +
                                 " were solved together in " + std::to_string(rel[c].size()) + " rig poses, need " +
                                 std::to_string(min_views) + (why[c].empty() ? "" : " (last failure: " + why[c] + ")"));
-    CalibratedCamera cc;
+    CalibrationFileCamera cc;
     cc.name = cam0.name;
     cc.intrinsics = cam0.intrinsics;
     cc.T_platform_camera = turntable_calibration::averagePoses(rel[c]);

@@ -17,7 +17,6 @@
 // Prints the tables; writes the calibrations and the catalogue when --out is given.
 #include "calibration_validation/control_field_calibration.h"
 
-#include "multicam_positioning/calibration_file.h"
 #include "multicam_positioning/multi_camera_pnp.h"
 #include "multicam_positioning/targets.h"
 
@@ -29,6 +28,7 @@
 #include <turntable_calibration_core/pose.h>
 #include <turntable_calibration_core/visibility.h>
 #include <turntable_calibration_core/yaml_keys.h>
+#include <turntable_calibration_io/calibration_file.h>
 
 #include <yaml-cpp/yaml.h>
 
@@ -435,7 +435,7 @@ int main(int argc, char** argv) {
     const TrueRig rig = trueRig(world);
     std::vector<tc::CameraIntrinsics> K_tt;
     std::vector<Eigen::Isometry3d> T_R_C_tt;
-    RigCalibration ttc;
+    tc::CalibrationFile ttc;
     ttc.platform_frame = "turntable_platform";
     ttc.method = "turntable";
     if (tt_file.empty()) {
@@ -460,14 +460,14 @@ int main(int argc, char** argv) {
                     1e3 * rp.translation_sigma[2]);
       std::printf("\n");
       for (const auto& c : tt.result.cameras) {
-        CalibratedCamera cc;
+        tc::CalibrationFileCamera cc;
         cc.name = c.name;
         cc.intrinsics = c.intrinsics;
         cc.T_platform_camera = c.T_platform_camera;
         ttc.cameras.push_back(cc);
       }
     } else {
-      ttc = readCalibrationFile(tt_file);
+      ttc = tc::readCalibrationFile(tt_file);
       std::printf("Turntable calibration read from %s (not solved again)\n\n", tt_file.c_str());
     }
     for (const auto& name : rig.names) {
@@ -490,7 +490,7 @@ int main(int argc, char** argv) {
     po.robust_loss = "huber";
     po.robust_scale_px = 1.0;
     po.pixel_sigma = cfg.centre_noise_px;
-    const RigCalibration cf = calibrateFromControlField(views, po, 2);
+    const tc::CalibrationFile cf = calibrateFromControlField(views, po, 2);
     std::vector<Eigen::Isometry3d> T_R_C_cf;
     for (const auto& c : cf.cameras) T_R_C_cf.push_back(c.T_platform_camera);
     std::printf("Control field: %d points in [%.1f, %.1f] x [%.1f, %.1f] x [%.1f, %.1f] m, catalogue sigma %.2f mm,\n",
@@ -586,10 +586,10 @@ int main(int argc, char** argv) {
     if (!out_dir.empty()) {
       makeDir(out_dir + "/control_field");
       makeDir(out_dir + "/turntable");
-      writeCalibrationFile(out_dir + "/control_field/calibration.yaml", cf,
+      tc::writeCalibrationFile(out_dir + "/control_field/calibration.yaml", cf,
                            "# Control-field calibration (simulated, paper_validation). The platform frame is cam0:\n"
                            "# T_platform_camera = T_cam0_camN (camera -> cam0, row-major 4x4, metres).\n");
-      writeCalibrationFile(out_dir + "/turntable/calibration.yaml", ttc,
+      tc::writeCalibrationFile(out_dir + "/turntable/calibration.yaml", ttc,
                            "# Turntable calibration (simulated, paper_validation): the contract keys of calibration.yaml.\n");
       TargetDescription td;
       td.frame_id = cfg.frame_id;

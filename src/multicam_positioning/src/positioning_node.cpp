@@ -1,6 +1,7 @@
 #include "multicam_positioning/positioning_node.h"
 
 #include <turntable_calibration/message_adapter.h>
+#include <turntable_calibration_io/calibration_file.h>
 #include <turntable_calibration_core/detection.h>
 #include <turntable_calibration_core/exceptions.h>
 
@@ -45,7 +46,7 @@ PositioningNode::PositioningNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(
           cam + "/control_points", 20, [this, c](const sensor_msgs::PointCloudConstPtr& m) { controlPointsCallback(m, c); }));
   }
   if (!calibration_file_.empty()) {
-    const RigCalibration cal = readCalibrationFile(calibration_file_);
+    const auto cal = turntable_calibration::readCalibrationFile(calibration_file_);  // the error names the key
     for (std::size_t i = 0; i < cameras_.size(); ++i) {
       const auto* cc = cal.camera(cameras_[i]);
       if (!cc) throw std::runtime_error("~calibration_file " + calibration_file_ + " has no camera " + cameras_[i]);

@@ -1,5 +1,5 @@
 // Unit tests of the ROS-free positioning library on synthetic data with known truth.
-#include "multicam_positioning/calibration_file.h"
+#include <turntable_calibration_io/calibration_file.h>
 #include "multicam_positioning/multi_camera_pnp.h"
 #include "multicam_positioning/targets.h"
 #include "synthetic_rig.h"
@@ -135,17 +135,17 @@ TEST(MultiCameraPnp, DegenerateTargetsAreRefused) {
 
 TEST(CalibrationFile, RoundTripAndCameraToCamera) {
   Scene s;
-  RigCalibration c;
+  turntable_calibration::CalibrationFile c;
   c.platform_frame = "cam0";
   c.method = "control_field";
   for (int i = 0; i < 2; ++i) {
-    CalibratedCamera cc;
+    turntable_calibration::CalibrationFileCamera cc;
     cc.name = "cam" + std::to_string(i);
     cc.intrinsics = s.K[i];
     cc.T_platform_camera = s.T_R_C[i];
     c.cameras.push_back(cc);
   }
-  const auto back = readCalibrationString(calibrationToYaml(c, "# test\n"));
+  const auto back = turntable_calibration::parseCalibrationYaml(turntable_calibration::calibrationFileYaml(c, "# test\n"));
   EXPECT_EQ(back.platform_frame, "cam0");
   EXPECT_EQ(back.method, "control_field");
   ASSERT_EQ(back.cameras.size(), 2u);
@@ -159,17 +159,18 @@ TEST(CalibrationFile, RoundTripAndCameraToCamera) {
       "    camera_matrix: [1200, 0, 960, 0, 1200, 540, 0, 0, 1]\n    distortion_model: plumb_bob\n"
       "    distortion_coefficients: [0, 0, 0, 0, 0]\n    T_platform_camera: [1,0,0,0.1, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"
       "    rms_px: 0.1\n";
-  const auto t = readCalibrationString(turntable);
+  const auto t = turntable_calibration::parseCalibrationYaml(turntable);
   EXPECT_EQ(t.platform_frame, "turntable_platform");
   EXPECT_DOUBLE_EQ(t.cameras[0].T_platform_camera.translation().x(), 0.1);
   try {
-    readCalibrationString("cameras:\n  cam0:\n    image_width: 1920\n");
+    turntable_calibration::parseCalibrationYaml("cameras:\n  cam0:\n    image_width: 1920\n");
     FAIL();
-  } catch (const TargetFileError& e) {
+  } catch (const turntable_calibration::FileFormatError& e) {
     EXPECT_NE(std::string(e.what()).find("cameras.cam0.image_height"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(readCalibrationString(std::string(turntable).replace(turntable.find("1,0,0,0.1"), 9, "2,0,0,0.1")),
-               TargetFileError);
+  EXPECT_THROW(turntable_calibration::parseCalibrationYaml(
+                   std::string(turntable).replace(turntable.find("1,0,0,0.1"), 9, "2,0,0,0.1")),
+               turntable_calibration::FileFormatError);
 }
 
 TEST(Targets, LoadsPointsAndBoardsAndNamesBadKeys) {

@@ -1,7 +1,7 @@
 """Planning the sweep for accuracy (issue 9): the predictor through the planner and plan_sweep's
 main, in-process. ROS-free (no roscore); the installed package and the core's binding
 turntable_calibration_py (the predictor in-process): `source install/setup.bash` first. The sequencer's
-dry run, plan files through the sequencer and the old rosrun name: test/test_planned_sweep.py; the
+dry run and plan files through the sequencer: test/test_planned_sweep.py; the
 report's predicted-against-obtained table: calibration_report's test_predicted.py."""
 import os
 

@@ -255,7 +255,6 @@ int run(const Args& args) {
     std::fprintf(stderr, "calibrate_bag: configuration error: %s\n", e.what());
     return 2;
   }
-  for (const auto& w : config.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   PreparedData data;
   std::vector<std::string> clock_warnings, clock_refusals;  // from the bag's header stamps and record times
   std::string predicted;  // the text of the sequencer's predicted.yaml, if any

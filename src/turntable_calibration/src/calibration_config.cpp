@@ -7,7 +7,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -324,10 +323,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
 }
 
 CalibrationConfig loadCalibrationConfig(const std::string& path) {
-  CalibrationConfig c = parseCalibrationConfig(yaml_keys::readText(path, "the calibration configuration"), path);
-  if (std::filesystem::path(path).filename() == "calibration.yaml")
-    c.warnings.push_back(path + ": " + kDeprecatedConfigName);
-  return c;
+  return parseCalibrationConfig(yaml_keys::readText(path, "the calibration configuration"), path);
 }
 
 }  // namespace turntable_calibration

@@ -118,7 +118,6 @@ void CalibrationNode::readParameters() {
     ROS_FATAL("~config: %s", e.what());
     throw;
   }
-  for (const auto& w : config_.warnings) ROS_WARN("~config: %s", w.c_str());
   std::string home = std::getenv("ROS_HOME") ? std::getenv("ROS_HOME") : std::string(std::getenv("HOME") ? std::getenv("HOME") : "/tmp") + "/.ros";
   pnh_.param<std::string>("output_dir", output_dir_, home + "/turntable_calibration");
   pnh_.param("auto_solve", auto_solve_, true);

@@ -166,25 +166,6 @@ TEST(Config, PairingIsTheStandstillDefinition) {
   expectError("pairing: {min_samples: 0}\n", "pairing.min_samples");
 }
 
-TEST(Config, OldFileNameIsReadWithADeprecationNote) {
-  char tmpl[] = "/tmp/tc_config_XXXXXX";
-  const std::string dir = mkdtemp(tmpl);
-  const std::string text =
-      "board: {inner_corners: [9, 6], square_size: 0.05}\ncameras:\n  - {name: cam0, image_topic: /cam0/image_raw}\n";
-  for (const std::string name : {"calibration.yaml", "solver.yaml"}) {
-    std::ofstream(dir + "/" + name) << text;
-    const auto c = loadCalibrationConfig(dir + "/" + name);
-    ASSERT_EQ(c.cameras.size(), 1u) << name;
-    if (name == "solver.yaml") {
-      EXPECT_TRUE(c.warnings.empty());
-    } else {
-      ASSERT_EQ(c.warnings.size(), 1u);
-      EXPECT_EQ(c.warnings[0], dir + "/calibration.yaml: config/calibration.yaml is now config/solver.yaml; "
-                                     "the old name is deprecated");
-    }
-  }
-}
-
 TEST(Config, AResultFileIsRefusedAsTheSolverConfig) {
   // calibration.yaml as the solver writes it (results_io), and the control-field calibration's.
   const std::string result =

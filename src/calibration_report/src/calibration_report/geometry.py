@@ -1,16 +1,27 @@
 """Drawing helpers for the sketches and the rviz markers: the image border and the frustum of a
-camera. The camera model itself (any lens model, its inverse) is the core's, through the binding
-turntable_calibration_py."""
+camera, a rotation in words (roll/pitch/yaw, angle). The camera model and the rotations themselves
+are the core's, through the binding turntable_calibration_py."""
 import numpy as np
 
 import turntable_calibration_py as tcp
 
 
 def intrinsics(camera):
-    """The core's CameraIntrinsics of a result camera (results.Camera: K, dist, distortion_model,
+    """The core's CameraIntrinsics of a result camera (turntable_calibration_files.results.Camera: K, dist, distortion_model,
     width, height)."""
     return tcp.CameraIntrinsics.fromK(camera.K, camera.dist, camera.width, camera.height,
                                       getattr(camera, "distortion_model", "plumb_bob"))
+
+
+def rotation_to_rpy(R):
+    """roll, pitch, yaw (rad) with R = Rz(yaw) Ry(pitch) Rx(roll) (the core's rpyFromRotation)."""
+    roll, pitch, yaw = tcp.rpyFromRotation(np.asarray(R, dtype=float))
+    return float(roll), float(pitch), float(yaw)
+
+
+def rotation_angle(R):
+    """Angle of a rotation matrix, rad (norm of the core's rotation vector)."""
+    return float(np.linalg.norm(tcp.rotationVector(np.asarray(R, dtype=float))))
 
 
 def image_border(width, height, per_edge=8):

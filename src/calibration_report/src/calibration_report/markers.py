@@ -23,9 +23,9 @@ import time
 
 import numpy as np
 import turntable_calibration_py as tcp
+from turntable_calibration_files.results import ResultFolder, ResultFolderError
 
 from . import geometry
-from .results import ResultFolder, ResultFolderError
 
 # rviz colours (r, g, b) of the cameras; the report's palette.
 CAMERA_RGB = [(0.12, 0.47, 0.71), (0.17, 0.63, 0.17), (0.58, 0.40, 0.74), (1.0, 0.50, 0.05),

@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from .results import ResultFolder, ResultFolderError
+from turntable_calibration_files.results import ResultFolder, ResultFolderError
 
 
 def write_opencv(directory, path=None):

@@ -17,11 +17,11 @@ import time
 
 import numpy as np
 import turntable_calibration_py as tcp
+from turntable_calibration_files.results import CalibrationFailed, FailedFolder, ResultFolder, ResultFolderError
 
 from . import figures, geometry
 from . import verdict as verdict_mod
-from .results import (CalibrationFailed, FailedFolder, ResultFolder, ResultFolderError, rotation_angle,
-                      rotation_to_rpy)
+from .geometry import rotation_angle, rotation_to_rpy
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 

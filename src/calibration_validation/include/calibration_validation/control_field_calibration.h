@@ -3,12 +3,14 @@
 // field comes from PnP alone (solveCameraPose); the camera-to-camera extrinsics of each pose,
 // T_C0_Cn = T_W_C0⁻¹ · T_W_Cn, are averaged over the poses (chordal mean of the rotations, mean
 // of the translations). The intrinsics are inputs (not estimated here). It builds on the
-// positioning library (multicam_positioning: multi-camera PnP, the calibration file) and is the
+// positioning library (multicam_positioning: multi-camera PnP), writes the one calibration file
+// (turntable_calibration_io) and is the
 // comparison method of the paper's validation (tools/paper_validation.cpp).
 #pragma once
 
-#include "multicam_positioning/calibration_file.h"
 #include "multicam_positioning/multi_camera_pnp.h"
+
+#include <turntable_calibration_io/calibration_file.h>
 
 #include <vector>
 
@@ -25,7 +27,7 @@ struct ControlFieldView {
 /// T_C0_Cn relative to the mean (rad) and of its translation (m). A camera pair needs at least
 /// `min_views` views where both cameras were solved; throws multicam_positioning::InsufficientTargets
 /// otherwise.
-multicam_positioning::RigCalibration calibrateFromControlField(
+turntable_calibration::CalibrationFile calibrateFromControlField(
     const std::vector<ControlFieldView>& views,
     const multicam_positioning::PnpOptions& options = multicam_positioning::PnpOptions(), int min_views = 1);
 

@@ -3,7 +3,6 @@
 // and parameters.
 #pragma once
 
-#include "multicam_positioning/calibration_file.h"
 #include "multicam_positioning/multi_camera_pnp.h"
 #include "multicam_positioning/targets.h"
 

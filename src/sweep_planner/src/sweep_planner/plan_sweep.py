@@ -6,7 +6,7 @@
 
 Prints the plan, the predicted 1-sigma beside it, and, when the target cannot be met, what would
 meet it (re-predicted). Exit codes: 0 target met (or budget planned), 1 target not met, 2 bad input,
-3 predictor missing or failed. The old name `rosrun capture_sequencer plan_sweep` runs this same main.
+3 predictor missing or failed.
 """
 import argparse
 import sys

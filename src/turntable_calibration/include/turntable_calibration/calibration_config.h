@@ -1,6 +1,5 @@
 // The solver configuration shared by the calibration node and calibrate_bag
-// (config/solver.yaml documents every key; its old name config/calibration.yaml is still read,
-// with a deprecation warning). Unknown keys and wrong types are errors that name the key; a
+// (config/solver.yaml documents every key). Unknown keys and wrong types are errors that name the key; a
 // calibration result (calibration.yaml as the solver writes it) is refused as a configuration.
 #pragma once
 
@@ -44,19 +43,13 @@ struct CalibrationConfig {
   SolveOptions solver;
   DetectionOptions detection;
   int detection_threads = 0;  // 0 = all cores
-  std::vector<std::string> warnings;  // for the caller to print, e.g. the deprecated file name
 
   int cameraIndex(const std::string& name) const;
   int placementIndex(const std::string& name) const;
 };
 
 /// Parses a YAML file; throws turntable_calibration::FileFormatError naming the file and key.
-/// A file named calibration.yaml (the solver configuration's old name) is read and gets
-/// kDeprecatedConfigName in `warnings`.
 CalibrationConfig loadCalibrationConfig(const std::string& path);
-/// The deprecation note of the solver configuration's old file name.
-inline constexpr const char* kDeprecatedConfigName =
-    "config/calibration.yaml is now config/solver.yaml; the old name is deprecated";
 /// Parses YAML text (`where` names its origin in messages).
 CalibrationConfig parseCalibrationConfig(const std::string& yaml_text, const std::string& where);
 

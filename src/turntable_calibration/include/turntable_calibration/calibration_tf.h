@@ -37,9 +37,8 @@ std::vector<geometry_msgs::TransformStamped> calibrationTransforms(const Calibra
 CalibrationFile publishCalibrationFile(tf2_ros::StaticTransformBroadcaster& broadcaster, const std::string& path,
                                        const CalibrationTfOptions& options = CalibrationTfOptions());
 
-/// The calibration_tf_publisher tool (rosrun turntable_calibration calibration_tf_publisher, and
-/// rosrun multicam_positioning calibration_tf_publisher): parameters ~calibration_file (required),
-/// ~parent_frame (turntable_platform), ~use_file_frame (false: true = the file's turntable_frame),
+/// The calibration_tf_publisher tool (rosrun turntable_calibration calibration_tf_publisher):
+/// parameters ~calibration_file (required), ~parent_frame (turntable_platform), ~use_file_frame (false: true = the file's turntable_frame),
 /// ~frame_prefix (""), ~turntable_pose_deg ([outer, inner], optional), ~base_frame
 /// (turntable_base), ~rate (1 Hz: the file is published again when it changes; a malformed new
 /// file keeps the last transforms and says why; 0 = never reload). Returns the exit code.
