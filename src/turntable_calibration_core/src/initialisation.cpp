@@ -160,8 +160,14 @@ Eigen::Isometry3d solveBoardPose(const Observation& obs, const BoardSpec& board,
   const cv::Mat D;
   cv::Mat rvec, tvec;
   // IPPE is exact for a planar target once the points are undistorted; the joint solve refines.
+  // On exact corners (the planner's prediction) IPPE can answer NaN although it reports success:
+  // a board turned about one image axis only, e.g. 4 deg about y (its rounding). The iterative
+  // solver (homography start, then Levenberg-Marquardt) answers those.
   bool ok = cv::solvePnP(op, ip, Km, D, rvec, tvec, false, cv::SOLVEPNP_IPPE);
-  if (!ok) throw SolverFailure("solvePnP failed for '" + obs.image_id + "'");
+  if (!ok || !cv::checkRange(rvec) || !cv::checkRange(tvec))
+    ok = cv::solvePnP(op, ip, Km, D, rvec, tvec, false, cv::SOLVEPNP_ITERATIVE);
+  if (!ok || !cv::checkRange(rvec) || !cv::checkRange(tvec))
+    throw SolverFailure("solvePnP failed for '" + obs.image_id + "' (no finite board pose)");
   const double p[6] = {rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2),
                        tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)};
   return fromPose6(p);

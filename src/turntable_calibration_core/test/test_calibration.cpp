@@ -104,6 +104,36 @@ TEST(CostFunctions, PerImageBlockEqualsPerCornerBlocks) {
   }
 }
 
+// Exact corners of a board turned about the camera's y axis only: IPPE answers NaN at some of
+// these angles (4, 5, 5.5, 12, 15, 18.5, 23.5, 26.5 deg for this board and offset, OpenCV 4.6); the
+// board pose must still come back finite and true (it seeds the hand-eye of a planned sweep).
+TEST(Initialisation, BoardPoseOfExactCornersIsFiniteAtEveryAngle) {
+  const BoardSpec board = BoardSpec::checkerboard(9, 6, 0.05);
+  CameraIntrinsics K;
+  K.width = 1920;
+  K.height = 1080;
+  K.fx = K.fy = 1200.0;
+  K.cx = 960.0;
+  K.cy = 540.0;
+  for (double deg = 1.0; deg < 60.0; deg += 0.5) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    T.translation() = Eigen::Vector3d(-0.2, -0.125, 0.6);
+    Observation o;
+    o.image_id = "turned " + std::to_string(deg);
+    for (int id = 0; id < board.numCorners(); ++id) {
+      Eigen::Vector2d uv;
+      ASSERT_TRUE(K.project(T * board.cornerPosition(id), &uv));
+      o.corner_ids.push_back(id);
+      o.corners.push_back(uv);
+    }
+    const Eigen::Isometry3d got = solveBoardPose(o, board, K);
+    ASSERT_TRUE(got.matrix().allFinite()) << o.image_id;
+    EXPECT_LT((got.translation() - T.translation()).norm(), 1e-6) << o.image_id;
+    EXPECT_LT(rotationVector(got.linear() * T.linear().transpose()).norm(), 1e-6) << o.image_id;
+  }
+}
+
 TEST(JointSolve, NoiseFreeRecoversEveryParameter) {
   const auto rig = paperRig();
   const auto obs = testOnlyObservations(rig, 0.0, 1);
