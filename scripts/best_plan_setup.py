@@ -26,15 +26,16 @@ def plan_files(rig_file, solver_file, output, options, log=print):
     --boards, --corner-sigma-px, --operator-seconds, --cameras), writes OUTPUT/best_plan.yaml (the
     sequencer's --plan-file: poses and placements) and OUTPUT/solver_best.yaml (solver_file with
     every placement of the plan). Returns (rig, BestPlan, plan file, solver file)."""
+    import argparse
     import yaml
     from sweep_planner import accuracy, budget
-    from sweep_planner.plan_sweep import select_boards
+    from sweep_planner.plan_choice import plan_from_options
     from sweep_planner.rig import load_rig
     rig = load_rig(rig_file)
     cams = [c for c in (getattr(options, "cameras", "") or "").split(",") if c] or None
-    bp = budget.plan_best(rig, options.minutes, select_boards(rig, options.boards), options.corner_sigma_px, cams,
-                          options.operator_seconds)
-    log(budget.format_best(bp, rig))
+    chosen = plan_from_options(rig, argparse.Namespace(**dict(vars(options), plan="best", plan_file=None)), cams)
+    bp = chosen.best
+    log("\n".join(chosen.messages))
     plan_file = os.path.join(output, "best_plan.yaml")
     accuracy.write_plan_file(plan_file, budget.rig_with(rig, bp.placements), bp.plan, bp.prediction,
                              bp.corner_sigma_px, bp.messages, placements=bp.placements)

@@ -30,7 +30,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 import best_plan_setup  # noqa: E402
 from sweep_planner import accuracy, budget  # noqa: E402
-from sweep_planner.plan_sweep import select_boards  # noqa: E402
+from sweep_planner.budget import select_boards  # noqa: E402
 from sweep_planner.rig import load_rig  # noqa: E402
 
 

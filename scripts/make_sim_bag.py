@@ -26,19 +26,16 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def plan_poses(rig_path, kind, cameras=None, step_deg=None, limit=0, every=1, calibration=None):
     """[(camera, outer, inner, segment)] of the sequencer's plan `kind` on the nominal rig (verify:
-    the re-verification plan of `calibration`, sweep_planner.verification)."""
-    from sweep_planner import planning
+    the re-verification plan of `calibration`), made as the sequencer makes it (sweep_planner.plan_choice)."""
+    from sweep_planner.plan_choice import plan_from_options
     from sweep_planner.rig import load_rig
     rig = load_rig(rig_path)
     if step_deg:
         rig = dataclasses.replace(rig, step=math.radians(step_deg))
-    if kind == "verify":
-        from sweep_planner import verification
-        vp = verification.plan_verification(rig, calibration, cameras=cameras)
-        print(verification.format_verification(vp), file=sys.stderr)
-        plan = vp.plan
-    else:
-        plan = planning.make_plan(rig, kind, cameras)
+    chosen = plan_from_options(rig, argparse.Namespace(plan=kind, calibration=calibration), cameras)
+    for line in chosen.preamble:
+        print(line, file=sys.stderr)
+    plan = chosen.plan
     poses = [(p.camera, p.outer, p.inner, p.segment) for p in plan.poses()]
     if every > 1:
         poses = poses[::every]

@@ -384,6 +384,7 @@ def near_segment_setup(args, world, cams):
     camera's centred pose on the near placement, sweep_planner's rule). Written to args.output;
     returns (rig path, plan path)."""
     from sweep_planner import accuracy, planning
+    from sweep_planner.plan_choice import plan_from_options
     from sweep_planner.rig import load_rig
     near = args.near_placement
     wp = {p.get("name"): p for p in world.get("placements") or []}
@@ -396,16 +397,9 @@ def near_segment_setup(args, world, cams):
         raise SystemExit("sim_rig: --near-grid expects OxI, e.g. 2x2, got %r" % args.near_grid)
     if no < 1 or ni < 1 or not args.near_step_deg > 0 or not args.near_distance_m > 0:
         raise SystemExit("sim_rig: --near-grid needs at least 1x1, --near-step-deg and --near-distance-m > 0")
-    rig0 = load_rig(args.rig_config)
-    if args.plan_file:
-        plan = accuracy.load_plan_file(args.plan_file, rig0)
-    elif args.plan == "planned":
-        plan = accuracy.plan_for_accuracy(rig0, args.target_rotation_arcsec, args.target_translation_mm,
-                                          args.max_poses, accuracy.corner_sigma(rig0, args.corner_sigma_px), cams).plan
-    elif args.plan in ("paper", "coverage"):
-        plan = planning.make_plan(rig0, args.plan, cams)
-    else:
+    if not args.plan_file and args.plan not in ("paper", "coverage", "planned"):
         raise SystemExit("sim_rig: --near-placement takes --plan paper, coverage, planned or --plan-file")
+    plan = plan_from_options(load_rig(args.rig_config), args, cams).plan
     with open(args.rig_config) as f:
         rig_doc = yaml.safe_load(f)
     if any(p.get("name") == near for p in rig_doc["board"]["placements"]):

@@ -3,7 +3,9 @@ records the run to a bag as it goes, reports progress. See the package README fo
 
 Exit codes: 0 done; 1 stopped on a failed pose (the message names the pose and prints the command
 that resumes); 2 bad arguments / rig description / resume bag; 3 the turntable action server is
-not available; 130 interrupted (Ctrl-C / SIGTERM).
+not available; 4 --dry-run: the plan cannot be predicted (the predictor failed or its answer is not
+usable: the reason is printed; a run without --dry-run drives such a plan with a warning); 130
+interrupted (Ctrl-C / SIGTERM).
 """
 import argparse
 import collections
@@ -15,12 +17,13 @@ import sys
 import threading
 import time
 
-from sweep_planner.planning import PlanningError, coverage_stats, format_plan, make_plan
+from sweep_planner.plan_choice import plan_from_options
+from sweep_planner.planning import PlanningError, coverage_stats, format_plan
 from sweep_planner.rig import ConfigError, load_rig
 
 from . import bagio, plan_options
 
-EXIT_OK, EXIT_STOPPED, EXIT_USAGE, EXIT_NO_SERVER, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_OK, EXIT_STOPPED, EXIT_USAGE, EXIT_NO_SERVER, EXIT_NOT_PREDICTED, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
 CANCEL_WAIT_S = 10.0  # seconds a cancelled move's goal is given to end before the next one is sent
 
 
@@ -561,47 +564,19 @@ def main(argv=None):
         sys.stderr.write("sequencer: error: %s\n" % msg)
         return code
 
+    from sweep_planner import accuracy
     try:
-        rig = load_rig(args.rig)
         cams = [c for c in args.cameras.split(",") if c] if args.cameras else None
-        plan_messages = []
-        best_plan = None
-        from sweep_planner import accuracy
-        args.corner_sigma_px = accuracy.corner_sigma(rig, args.corner_sigma_px)
-        if args.plan_file:
-            from sweep_planner import accuracy
-            plan = accuracy.load_plan_file(args.plan_file, rig)
-        elif args.plan == "verify":
-            from sweep_planner import verification
-            if not args.calibration:
-                return fail("--plan verify needs --calibration FILE (the calibration.yaml to verify)")
-            if not (0.0 < args.false_alarm_rate < 0.5):
-                return fail("--false-alarm-rate must lie in (0, 0.5)")
-            vp = verification.plan_verification(rig, args.calibration, args.corner_sigma_px, args.false_alarm_rate,
-                                                cameras=cams)
-            plan = vp.plan
-            console.say(verification.format_verification(vp))
-        elif args.plan == "best":
-            from sweep_planner import budget
-            from sweep_planner.plan_sweep import select_boards
-            if args.minutes is None or not args.minutes > 0:
-                return fail("--plan best needs --minutes M (> 0), the time budget")
-            bp = budget.plan_best(rig, args.minutes, select_boards(rig, args.boards), args.corner_sigma_px, cams,
-                                  args.operator_seconds)
-            plan, best_plan = bp.plan, bp
-            rig.placements = list(bp.placements)  # the plan's placements: the segments the sequencer drives
-            plan_messages = budget.format_best(bp, rig).split("\n")
-        elif args.plan == "planned":
-            from sweep_planner import accuracy
-            ap = accuracy.plan_for_accuracy(rig, args.target_rotation_arcsec, args.target_translation_mm,
-                                            args.max_poses, args.corner_sigma_px, cams, with_advice=args.dry_run)
-            plan, plan_messages = ap.plan, ap.messages
-        else:
-            plan = make_plan(rig, args.plan, cams)
+        chosen = plan_from_options(load_rig(args.rig), args, cams, with_advice=args.dry_run)
     except (ConfigError, PlanningError) as e:
         return fail(str(e))
     except Exception as e:  # the predictor (accuracy.PredictorError) or its answer
         return fail("%s plan: %s" % (args.plan, e))
+    # The rig the plan was made on (a best plan's placements: the segments the sequencer drives).
+    rig, plan, best_plan, plan_messages = chosen.rig, chosen.plan, chosen.best, chosen.messages
+    args.corner_sigma_px = chosen.corner_sigma_px
+    for line in chosen.preamble:
+        console.say(line)
     if args.limit < 0 or args.retries < 1:
         return fail("--limit must be >= 0 and --retries >= 1")
     if not (args.post_capture_margin >= 0 and math.isfinite(args.post_capture_margin)):
@@ -620,21 +595,29 @@ def main(argv=None):
                          for (sg, c) in plan.coverage
                          if any(p.segment == sg and p.camera == c for p in plan.poses())}
 
-    prediction = None
+    prediction, not_predicted = None, None
     if best_plan is not None and not args.limit:
         prediction = best_plan.prediction  # the core's prediction of this very plan (plan_best)
     elif args.predict or args.plan_file or args.plan in ("planned", "best"):
         try:
             prediction = accuracy.predict_plan(rig, plan, args.corner_sigma_px)
         except Exception as e:  # predictor missing or failed: say so, the plan itself stands
+            not_predicted = str(e)
             console.say("predicted 1-sigma: not available (%s)" % e)
+    if prediction is not None and not prediction.get("usable"):
+        not_predicted = "; ".join(prediction.get("errors") or ["not usable"])
     if args.dry_run:
         console.say(format_plan(plan, rig))
         if prediction is not None and best_plan is None:  # a best plan's lines carry its prediction
             console.say(accuracy.format_prediction(prediction, args.corner_sigma_px))
         for m in plan_messages:
             console.say(m)
+        if not_predicted is not None:
+            sys.stderr.write("sequencer: the plan cannot be predicted: %s\n" % not_predicted)
+            return EXIT_NOT_PREDICTED
         return EXIT_OK
+    if not_predicted is not None:
+        console.say("WARNING: the plan cannot be predicted (%s); it is driven all the same" % not_predicted)
 
     done, resumed_from = set(), []
     if args.resume:

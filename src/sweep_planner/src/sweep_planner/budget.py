@@ -78,6 +78,21 @@ def boards_of(rig):
     return [rig.placement_board(Placement("board0", np.eye(4)))]
 
 
+def select_boards(rig, names):
+    """The rig's boards named in a comma-separated list (None: every board); PlanningError naming
+    the unknown one."""
+    have = boards_of(rig)
+    if not names:
+        return have
+    out = []
+    for n in (x for x in names.split(",") if x):
+        b = next((q for q in have if q.name == n), None)
+        if b is None:
+            raise PlanningError("--boards: no board %r in %s (boards: %s)" % (n, rig.source, ", ".join(q.name for q in have)))
+        out.append(b)
+    return out
+
+
 def placement_in_front(rig, board, camera, distance):
     """The placement of `board` with its centre `distance` m along `camera`'s optical axis at the
     turntable's zero pose, the printed side facing the camera, board x/y along the camera's x/y."""

@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from . import accuracy
+from .plan_choice import plan_from_options
 from .planning import PlanningError, format_plan, make_plan
 from .rig import ConfigError, load_rig
 
@@ -42,26 +43,22 @@ def build_parser(prog="rosrun sweep_planner plan_sweep"):
 
 def main(argv=None, prog="rosrun sweep_planner plan_sweep"):
     a = build_parser(prog).parse_args(argv)
+    a.plan = "best" if a.minutes is not None else "planned"  # the plan options' names (plan_choice)
+    log = (lambda s: print(s, file=sys.stderr)) if not (a.quiet and a.plan == "best") else None
     try:
         rig = load_rig(a.rig)
         cams = [c for c in a.cameras.split(",") if c] if a.cameras else None
-        a.corner_sigma_px = accuracy.corner_sigma(rig, a.corner_sigma_px)
-        if a.minutes is not None:
-            return main_best(a, rig, cams)
-        for x in (a.target_rotation_arcsec, a.target_translation_mm):
-            if x is not None and not x > 0:
-                raise PlanningError("targets must be > 0")
-        if a.max_poses is not None and a.max_poses < 1:
-            raise PlanningError("--max-poses must be >= 1")
-        ap = accuracy.plan_for_accuracy(rig, a.target_rotation_arcsec, a.target_translation_mm, a.max_poses,
-                                        a.corner_sigma_px, cams, with_advice=not a.no_advice,
-                                        log=lambda s: print(s, file=sys.stderr))
+        chosen = plan_from_options(rig, a, cams, log=log, with_advice=not a.no_advice)
     except (ConfigError, PlanningError) as e:
         print("plan_sweep: error: %s" % e, file=sys.stderr)
         return 2
     except accuracy.PredictorError as e:
         print("plan_sweep: %s" % e, file=sys.stderr)
         return 3
+    a.corner_sigma_px = chosen.corner_sigma_px
+    if chosen.best is not None:
+        return main_best(a, chosen)
+    ap = chosen.accuracy
     text = format_plan(ap.plan, rig)
     if a.quiet:
         text = "\n".join(l for l in text.split("\n") if not l.startswith("  "))
@@ -84,39 +81,23 @@ def main(argv=None, prog="rosrun sweep_planner plan_sweep"):
     if a.predicted:
         accuracy.write_predicted(a.predicted, rig, ap.plan, ap.prediction, a.corner_sigma_px, ap.target)
         print("prediction written to %s" % a.predicted)
+    if not ap.prediction.get("usable"):
+        print("plan_sweep: the plan cannot be predicted: %s" % "; ".join(ap.prediction.get("errors") or ["not usable"]),
+              file=sys.stderr)
+        return 3
     has_target = bool(a.target_rotation_arcsec or a.target_translation_mm)
     return 0 if (ap.met or not has_target) else 1
 
 
-def select_boards(rig, names):
-    """The rig's boards named in a comma-separated list (None: every board); PlanningError naming
-    the unknown one."""
+def main_best(a, chosen):
+    """plan_sweep --minutes M: the best plan within the time budget (chosen: plan_choice's)."""
     from . import budget
-    have = budget.boards_of(rig)
-    if not names:
-        return have
-    out = []
-    for n in (x for x in names.split(",") if x):
-        b = next((q for q in have if q.name == n), None)
-        if b is None:
-            raise PlanningError("--boards: no board %r in %s (boards: %s)" % (n, rig.source, ", ".join(q.name for q in have)))
-        out.append(b)
-    return out
-
-
-def main_best(a, rig, cams):
-    """plan_sweep --minutes M: the best plan within the time budget."""
-    from . import budget
-    if not a.minutes > 0:
-        raise PlanningError("--minutes must be > 0")
-    bp = budget.plan_best(rig, a.minutes, select_boards(rig, a.boards), a.corner_sigma_px, cams, a.operator_seconds,
-                          log=(lambda s: print(s, file=sys.stderr)) if not a.quiet else None)
-    r = budget.rig_with(rig, bp.placements)
+    bp, r = chosen.best, chosen.rig
     text = format_plan(bp.plan, r)
     if a.quiet:
         text = "\n".join(l for l in text.split("\n") if not l.startswith("  "))
     print(text)
-    print(budget.format_best(bp, rig))
+    print("\n".join(chosen.messages))
     if a.output:
         accuracy.write_plan_file(a.output, r, bp.plan, bp.prediction, a.corner_sigma_px, bp.messages,
                                  placements=bp.placements)
@@ -125,4 +106,8 @@ def main_best(a, rig, cams):
         accuracy.write_predicted(a.predicted, r, bp.plan, bp.prediction, a.corner_sigma_px,
                                  {"minutes": a.minutes}, extra=budget.predicted_extra(bp))
         print("prediction written to %s" % a.predicted)
+    if not bp.prediction.get("usable"):
+        print("plan_sweep: the plan cannot be predicted: %s" % "; ".join(bp.prediction.get("errors") or ["not usable"]),
+              file=sys.stderr)
+        return 3
     return 0
