@@ -66,3 +66,11 @@ def test_plan_file_round_trip_through_the_sequencer(tmp_path):
     yaml.safe_dump(bad, open(bad_file, "w"))
     dry = sequencer("--plan-file", bad_file, "--rig", RIG, "--dry-run")
     assert dry.returncode == 2 and "cam9" in dry.stderr
+    # a plan the core cannot predict (two images of one camera) is said so, and the dry run fails
+    few = dict(doc)
+    few["poses"] = [p for p in doc["poses"] if p["camera"] == "cam0"][:2]
+    few_file = str(tmp_path / "few.yaml")
+    yaml.safe_dump(few, open(few_file, "w"))
+    dry = sequencer("--plan-file", few_file, "--rig", RIG, "--dry-run")
+    assert dry.returncode == 4 and "the plan cannot be predicted" in dry.stderr, dry.stdout + dry.stderr
+    assert "NOT USABLE" in dry.stdout
