@@ -33,6 +33,7 @@
 #include <turntable_calibration_msgs/CaptureRecord.h>
 
 #include <turntable_calibration_core/command_line.h>
+#include <turntable_calibration_core/progress.h>
 
 #include <boost/program_options.hpp>
 
@@ -48,7 +49,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -599,7 +599,8 @@ int run(const Args& args) {
 
   RenderPool pool(world, frames, args, threads);
   std::map<std::string, uint32_t> image_seq;
-  const auto t0 = std::chrono::steady_clock::now();
+  std::unique_ptr<turntable_calibration::ProgressBar> bar;
+  if (!args.quiet) bar = std::make_unique<turntable_calibration::ProgressBar>("make_sim_bag: rendering", frames.size());
   for (size_t i = 0; i < frames.size(); ++i) {
     const Frame& f = frames[i];
     const double stamp = caps[i].stamp;
@@ -678,11 +679,9 @@ int run(const Args& args) {
       log.remaining = (caps.back().stamp - stamp);
       bag.write("/sequencer/capture_log", ros::Time(receive + 0.002), log);
     }
-    if (!args.quiet && (i + 1 == frames.size() || (i + 1) % 50 == 0)) {
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::fprintf(stderr, "make_sim_bag: %zu/%zu images, %.1f s\n", i + 1, frames.size(), el);
-    }
+    if (bar) bar->update(i + 1);
   }
+  if (bar) bar->finish("images");
   writeJointStatesUntil(t_last);
   bag.close();
   if (!args.quiet)

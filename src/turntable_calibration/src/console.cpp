@@ -2,8 +2,6 @@
 
 #include <turntable_calibration_core/pose.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -13,13 +11,6 @@ namespace turntable_calibration {
 
 namespace {
 
-std::string duration(double s) {
-  char buf[32];
-  if (s < 60) std::snprintf(buf, sizeof(buf), "%.1f s", s);
-  else std::snprintf(buf, sizeof(buf), "%d min %02d s", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
-  return buf;
-}
-
 std::string num(double v, int prec) {
   if (!std::isfinite(v)) return "n/a";
   char buf[64];
@@ -28,33 +19,6 @@ std::string num(double v, int prec) {
 }
 
 }  // namespace
-
-ProgressBar::ProgressBar(std::string label, size_t total, FILE* out)
-    : label_(std::move(label)), total_(total), out_(out), start_(std::chrono::steady_clock::now()),
-      last_(start_ - std::chrono::seconds(10)), tty_(isatty(fileno(out))) {}
-
-void ProgressBar::update(size_t done, const std::string& note) {
-  const auto now = std::chrono::steady_clock::now();
-  if (done < total_ && now - last_ < std::chrono::milliseconds(tty_ ? 200 : 2000)) return;
-  last_ = now;
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
-  const double frac = total_ ? static_cast<double>(done) / total_ : 1.0;
-  const int width = 30;
-  const int filled = static_cast<int>(frac * width + 0.5);
-  std::string bar(filled, '#');
-  bar += std::string(width - filled, '-');
-  std::string left = done > 0 && done < total_ ? ", ~" + duration(elapsed / frac - elapsed) + " left" : "";
-  std::fprintf(out_, "%s%s [%s] %zu/%zu, %s elapsed%s%s%s", tty_ ? "\r" : "", label_.c_str(), bar.c_str(), done,
-               total_, duration(elapsed).c_str(), left.c_str(), note.empty() ? "" : " | ", note.c_str());
-  std::fprintf(out_, tty_ ? "\033[K" : "\n");
-  std::fflush(out_);
-}
-
-void ProgressBar::finish(const std::string& note) {
-  last_ = std::chrono::steady_clock::now() - std::chrono::seconds(10);
-  update(total_, note);
-  if (tty_) std::fprintf(out_, "\n");
-}
 
 std::string rejectionReport(const PreparedData& data, size_t max_per_reason) {
   std::map<std::string, std::vector<const Rejection*>> by;

@@ -200,23 +200,20 @@ img { max-width: 100%; border: 1px solid #ddd; margin: 6px 0; }
 
 
 class Progress:
-    """One line per figure on stderr (rewritten in place on a terminal): step, elapsed, time left."""
+    """The figures' progress on stderr (turntable_calibration_py.progress): step, elapsed, time left."""
 
     def __init__(self, total, stream=None):
+        from turntable_calibration_py.progress import ProgressLine
         self.total, self.done, self.t0 = total, 0, time.time()
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.line = ProgressLine(stream or sys.stderr)
 
     def step(self, what):
         self.done += 1
         el = time.time() - self.t0
         left = el / self.done * (self.total - self.done)
         bar = "#" * int(20 * self.done / self.total)
-        line = "report [%-20s] %d/%d %s, %.1f s elapsed, about %.0f s left" % (bar, self.done, self.total, what, el, left)
-        self.stream.write(("\r%-110s" % line) if self.tty else line + "\n")
-        if self.tty and self.done == self.total:
-            self.stream.write("\n")
-        self.stream.flush()
+        self.line.show(self.done, self.total, "report [%-20s] %d/%d %s, %.1f s elapsed, about %.0f s left"
+                       % (bar, self.done, self.total, what, el, left), el)
 
 
 def _head(title):

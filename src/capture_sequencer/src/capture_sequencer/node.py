@@ -103,32 +103,22 @@ def fmt_duration(s):
 
 
 class Console:
-    """Progress bar on stdout: redrawn in place on a terminal, one line per event otherwise."""
+    """The sweep's progress bar and messages on stdout (turntable_calibration_py.progress: redrawn in
+    place on a terminal; in a log a line at the start, at most one per 5 s and 10 %, the last one)."""
 
-    def __init__(self, stream=sys.stdout):
-        self.stream = stream
-        self.tty = stream.isatty()
-        self._bar_shown = False
+    def __init__(self, stream=None):
+        from turntable_calibration_py.progress import ProgressLine
+        self.line = ProgressLine(stream or sys.stdout)
 
     def bar(self, k, n, text, elapsed, remaining):
         width = 30
         filled = int(round(width * k / float(max(n, 1))))
-        line = "[%s%s] pose %d of %d | %s | elapsed %s | left %s" % (
+        self.line.show(k, n, "[%s%s] pose %d of %d | %s | elapsed %s | left %s" % (
             "#" * filled, "-" * (width - filled), k, n, text, fmt_duration(elapsed),
-            "?" if remaining is None else "~" + fmt_duration(remaining))
-        if self.tty:
-            self.stream.write("\r\033[K" + line)
-            self._bar_shown = True
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+            "?" if remaining is None else "~" + fmt_duration(remaining)), elapsed)
 
     def say(self, text):
-        if self._bar_shown:
-            self.stream.write("\n")
-            self._bar_shown = False
-        self.stream.write(text + "\n")
-        self.stream.flush()
+        self.line.say(text)
 
 
 class StepFailed(Exception):

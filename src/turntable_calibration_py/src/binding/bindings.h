@@ -12,5 +12,6 @@ void bind_pose(pybind11::module_& m);        // bind_pose.cpp: poses and rotatio
 void bind_visibility(pybind11::module_& m);  // bind_visibility.cpp: board, visibility rule, centred pose
 void bind_prediction(pybind11::module_& m);  // bind_prediction.cpp: the uncertainty predictor (sweep_planner)
 void bind_standstill(pybind11::module_& m);  // bind_standstill.cpp: the standstill definition (settle, pairing)
+void bind_progress(pybind11::module_& m);    // bind_progress.cpp: the console progress rule
 
 }  // namespace turntable_calibration_py

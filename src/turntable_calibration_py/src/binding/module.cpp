@@ -31,4 +31,5 @@ PYBIND11_MODULE(_core, m) {
   bind_visibility(m);
   bind_prediction(m);
   bind_standstill(m);
+  bind_progress(m);
 }
