@@ -20,6 +20,6 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>turntable_calibration_msgs</exec_depend>
-  <exec_depend>turntable_calibration_py</exec_depend>  <!-- sweep_planner's Python runs on it -->
+  <exec_depend>turntable_calibration_py</exec_depend>  <!-- the binding: its own uses, and sweep_planner's predictor -->
   <exec_depend>turntable_calibration</exec_depend>  <!-- reindex_bag -->
 </package>

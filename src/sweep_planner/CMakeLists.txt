@@ -1,48 +1,14 @@
 cmake_minimum_required(VERSION 3.10)
 project(sweep_planner)
 
-# The sweep planner, ROS-free: the predicted uncertainty of a planned sweep (issue 9), C++ over
-# turntable_calibration_core, and the Python package src/sweep_planner (grid planning, planning for
-# accuracy through the core's binding, the nominal rig, plan_sweep).
-find_package(catkin REQUIRED COMPONENTS turntable_calibration_core rig_sim)
-find_package(Eigen3 REQUIRED)
-find_package(Ceres REQUIRED)
-find_package(yaml-cpp REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core)
-find_package(Boost REQUIRED COMPONENTS program_options)
-
-if(NOT CMAKE_BUILD_TYPE)
-  set(CMAKE_BUILD_TYPE Release)
-endif()
-set(CMAKE_CXX_STANDARD 17)
-set(CMAKE_CXX_STANDARD_REQUIRED ON)
+# The sweep planner, pure Python and ROS-free: the package src/sweep_planner (the nominal rig, grid
+# planning, planning for accuracy and within a time budget, the re-verification plan, plan_sweep).
+# The predicted uncertainty comes from turntable_calibration_prediction through the core's binding
+# turntable_calibration_py.
+find_package(catkin REQUIRED)
 
 catkin_python_setup()
 
-catkin_package(
-  INCLUDE_DIRS include
-  LIBRARIES ${PROJECT_NAME}
-  CATKIN_DEPENDS turntable_calibration_core rig_sim
-)
+catkin_package()
 
-add_library(${PROJECT_NAME} src/predictor.cpp src/rig_io.cpp)
-target_include_directories(${PROJECT_NAME} PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(${PROJECT_NAME} PUBLIC ${catkin_LIBRARIES} Ceres::ceres yaml-cpp)
-target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
-
-# predict_uncertainty IN.json [OUT.json]: see README.md for the schema.
-add_executable(predict_uncertainty src/predict_uncertainty_main.cpp)
-target_link_libraries(predict_uncertainty ${PROJECT_NAME} Boost::program_options)
-
-install(TARGETS ${PROJECT_NAME} predict_uncertainty
-  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 catkin_install_python(PROGRAMS scripts/plan_sweep DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-
-if(CATKIN_ENABLE_TESTING)
-  catkin_add_gtest(test_predictor test/test_predictor.cpp)
-  target_link_libraries(test_predictor ${PROJECT_NAME})
-endif()

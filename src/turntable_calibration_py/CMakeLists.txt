@@ -5,8 +5,8 @@ project(turntable_calibration_py)
 # `turntable_calibration_py._core`, installed inside the Python package of the same name
 # (catkin_python_setup), so `import turntable_calibration_py as tcp` works after
 # `source install/setup.bash` with Debian's /usr/bin/python3.
-# sweep_planner: the uncertainty predictor (bind_prediction.cpp), a library over the core.
-find_package(catkin REQUIRED COMPONENTS turntable_calibration_core sweep_planner)
+# turntable_calibration_prediction: the uncertainty predictor (bind_prediction.cpp), a library over the core.
+find_package(catkin REQUIRED COMPONENTS turntable_calibration_core turntable_calibration_prediction)
 # pybind11 builds for catkin's PYTHON_EXECUTABLE (Debian's /usr/bin/python3, first on PATH in scripts/).
 find_package(pybind11 REQUIRED)
 find_package(Eigen3 REQUIRED)

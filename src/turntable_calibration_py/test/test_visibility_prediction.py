@@ -109,7 +109,7 @@ def _strip_seconds(doc):
 
 def _predict_uncertainty_exe():
     for prefix in os.environ.get("CMAKE_PREFIX_PATH", "").split(os.pathsep):
-        p = os.path.join(prefix, "lib", "sweep_planner", "predict_uncertainty")
+        p = os.path.join(prefix, "lib", "turntable_calibration_prediction", "predict_uncertainty")
         if prefix and os.access(p, os.X_OK):
             return p
     raise AssertionError("predict_uncertainty is not installed in the sourced workspace (CMAKE_PREFIX_PATH)")

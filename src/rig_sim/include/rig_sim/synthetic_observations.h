@@ -5,7 +5,7 @@
 //
 // An observation starts exact: the true projections of the board corners at the TRUE joint
 // angles, from whoever holds the truth (the sim world here: exactSimObservation; the planner's
-// rig description: sweep_planner's exactObservation). The noise is then drawn image after image,
+// rig description: turntable_calibration_prediction's exactObservation). The noise is then drawn image after image,
 // in the observations' order, from one std::mt19937 seeded by the caller (NoisyObservations): for
 // every corner v += corner_px·N(0,1), then u += corner_px·N(0,1); then the reported encoder angles
 // outer += encoder_rad·N(0,1), then inner += encoder_rad·N(0,1) (the corners stay those of the

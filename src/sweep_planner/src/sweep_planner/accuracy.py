@@ -1,6 +1,6 @@
 """Plan the sweep for accuracy (issue 9): predicted uncertainty before the first capture.
 
-The numbers come from the C++ predictor (sweep_planner, run in-process through the core's binding
+The numbers come from the C++ predictor (turntable_calibration_prediction, run in-process through the core's binding
 turntable_calibration_py.predictUncertainty), which runs the calibration core's own covariance on the exact corners a grid would produce with the NOMINAL rig
 (config/rig_nominal.yaml: data-sheet intrinsics, rough mounts, the board's rough pose), an assumed
 corner noise, and the same visibility rule as the plans here (every inner corner inside the image by
@@ -44,7 +44,7 @@ class PredictorError(RuntimeError):
 
 def run_predictor(request):
     """Runs the predictor on a request dict in-process (the calibration core's binding,
-    turntable_calibration_py.predictUncertainty: the code of sweep_planner's predict_uncertainty);
+    turntable_calibration_py.predictUncertainty: the code of turntable_calibration_prediction's predict_uncertainty);
     returns its JSON answer as a dict."""
     try:
         import turntable_calibration_py as tcp
@@ -157,7 +157,7 @@ def format_prediction(pred, corner_sigma_px, title="predicted 1-sigma"):
 
 def write_predicted(path, rig, plan, pred, corner_sigma_px, target=None, extra=None):
     """predicted.yaml: what the plan was predicted to give (read by calibration_report)."""
-    doc = {"predicted_by": "sweep_planner.accuracy (sweep_planner predict_uncertainty, core covariance)",
+    doc = {"predicted_by": "sweep_planner.accuracy (turntable_calibration_prediction, core covariance)",
            "rig": os.path.abspath(rig.source) if rig.source else "",
            "plan": {"kind": plan.kind, "digest": plan.digest(), "num_poses": len(plan.poses())},
            "corner_sigma_px": float(corner_sigma_px),

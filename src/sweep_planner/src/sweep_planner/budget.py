@@ -7,7 +7,7 @@ move (trapezoidal profile per axis, both axes together), the settle and the expo
 pose and the operator's time per placement change (planning.best.operator_s, default 60 s).
 
 The search is greedy and every score comes from the predictor through the binding
-(sweep_planner's selectGrid and predict, mode "select"/"predict" of predictUncertainty):
+(turntable_calibration_prediction's selectGrid and predict, mode "select"/"predict" of predictUncertainty):
   1. candidate placements: every board at every planning.best.distances_m in front of every
      camera of planning.best.facing (board centre on the camera's optical axis at the turntable's
      zero pose, its printed side facing the camera, its axes along the camera's);

@@ -5,7 +5,7 @@ the first move.
     plan_verification(rig, calibration_path, ...)   -> VerificationPlan (plan, figures, words)
     format_verification(vp)                          the lines `sequencer --plan verify` prints
 
-The choice and the figures come from the C++ predictor (sweep_planner's planVerification, in-process
+The choice and the figures come from the C++ predictor (turntable_calibration_prediction's planVerification, in-process
 through the binding turntable_calibration_py.predictUncertainty, mode "verify"), which runs the
 calibration core's verification covariance (turntable_calibration_core/verification.h) on the exact
 corners of the candidate poses with the CALIBRATED cameras of calibration.yaml (the stored model a

@@ -10,7 +10,7 @@ void bind_camera(pybind11::module_& m);      // bind_camera.cpp: CameraIntrinsic
 void bind_kinematics(pybind11::module_& m);  // bind_kinematics.cpp: TurntableErrorModel, platformPose
 void bind_pose(pybind11::module_& m);        // bind_pose.cpp: poses and rotations
 void bind_visibility(pybind11::module_& m);  // bind_visibility.cpp: board, visibility rule, centred pose
-void bind_prediction(pybind11::module_& m);  // bind_prediction.cpp: the uncertainty predictor (sweep_planner)
+void bind_prediction(pybind11::module_& m);  // bind_prediction.cpp: the uncertainty predictor (turntable_calibration_prediction)
 void bind_standstill(pybind11::module_& m);  // bind_standstill.cpp: the standstill definition (settle, pairing)
 void bind_progress(pybind11::module_& m);    // bind_progress.cpp: the console progress rule
 

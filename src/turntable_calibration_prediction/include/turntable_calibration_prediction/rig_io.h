@@ -1,13 +1,13 @@
 // The JSON (or YAML) request of predict_uncertainty and its JSON answer (README.md: schema).
 #pragma once
 
-#include "sweep_planner/predictor.h"
+#include "turntable_calibration_prediction/predictor.h"
 
 #include <yaml-cpp/yaml.h>
 
 #include <string>
 
-namespace sweep_planner {
+namespace turntable_calibration_prediction {
 
 struct Request {
   std::string mode = "predict";   // predict | select | simulate | verify
@@ -37,4 +37,4 @@ std::string toJson(const Selection& s, const InformationModel& m, const std::vec
 std::string toJson(const std::vector<SimulationRun>& runs, const RigDescription& rig);
 std::string toJson(const VerificationPlan& v);
 
-}  // namespace sweep_planner
+}  // namespace turntable_calibration_prediction

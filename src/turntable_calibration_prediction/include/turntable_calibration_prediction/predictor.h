@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-namespace sweep_planner {
+namespace turntable_calibration_prediction {
 
 namespace tc = turntable_calibration;
 
@@ -249,4 +249,4 @@ struct VerificationPlan {
 VerificationPlan planVerification(const RigDescription& rig, const std::vector<PlannedPose>& candidates,
                                   const VerificationPlanRequest& request);
 
-}  // namespace sweep_planner
+}  // namespace turntable_calibration_prediction

@@ -1,6 +1,6 @@
 // Predicted uncertainty of a planned sweep: exact corners, the core's covariance, the Fisher
 // information of candidate poses, greedy selection, and noisy simulation (predictor.h).
-#include "sweep_planner/predictor.h"
+#include "turntable_calibration_prediction/predictor.h"
 
 #include "rig_sim/synthetic_observations.h"
 
@@ -21,7 +21,7 @@
 #include <memory>
 #include <random>
 
-namespace sweep_planner {
+namespace turntable_calibration_prediction {
 
 namespace {
 
@@ -883,4 +883,4 @@ VerificationPlan planVerification(const RigDescription& rig, const std::vector<P
   return out;
 }
 
-}  // namespace sweep_planner
+}  // namespace turntable_calibration_prediction

@@ -4,7 +4,7 @@
 // ANSWER.json or stdout. Modes: predict (the 1-sigma a grid would give), select (the grid that
 // reaches a target with the fewest poses, or the best within a budget), simulate (noisy sweeps
 // against a truth). Exit codes: 0 done, 2 bad request, 1 other failure.
-#include "sweep_planner/rig_io.h"
+#include "turntable_calibration_prediction/rig_io.h"
 
 #include "turntable_calibration_core/exceptions.h"
 
@@ -17,7 +17,7 @@
 #include <iostream>
 
 int main(int argc, char** argv) {
-  using namespace sweep_planner;
+  using namespace turntable_calibration_prediction;
   namespace po = boost::program_options;
   std::string request_path, answer_path;
   po::options_description opts(

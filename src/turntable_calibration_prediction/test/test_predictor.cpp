@@ -1,6 +1,6 @@
 // Tests of the sweep predictor against the calibration core (issue 9).
-#include "sweep_planner/predictor.h"
-#include "sweep_planner/rig_io.h"
+#include "turntable_calibration_prediction/predictor.h"
+#include "turntable_calibration_prediction/rig_io.h"
 
 #include "turntable_calibration_core/pose.h"
 
@@ -8,7 +8,7 @@
 
 #include <cmath>
 
-using namespace sweep_planner;
+using namespace turntable_calibration_prediction;
 namespace tc = turntable_calibration;
 
 namespace {

@@ -1,4 +1,4 @@
-#include "sweep_planner/rig_io.h"
+#include "turntable_calibration_prediction/rig_io.h"
 
 #include "turntable_calibration_core/board_yaml.h"
 #include "turntable_calibration_core/exceptions.h"
@@ -9,7 +9,7 @@
 #include <iomanip>
 #include <sstream>
 
-namespace sweep_planner {
+namespace turntable_calibration_prediction {
 
 namespace {
 
@@ -428,4 +428,4 @@ std::string toJson(const std::vector<SimulationRun>& runs, const RigDescription&
   return o.str();
 }
 
-}  // namespace sweep_planner
+}  // namespace turntable_calibration_prediction
