@@ -159,7 +159,7 @@ def test_damaged_bag_under_a_quoted_path_is_reindexed_by_the_one_helper(bags, tm
 def test_tools_list_their_flags_and_refuse_bad_ones(tmp_path):
     tools = [("turntable_calibration", "calibrate_bag", ["--bag", "--config", "--output", "--observations", "--threads"]),
              ("rig_sim", "make_sim_bag", ["--world", "--poses", "--output", "--encoding", "--no-capture-log"]),
-             ("sweep_planner", "predict_uncertainty", ["--request", "--answer"]),
+             ("turntable_calibration_prediction", "predict_uncertainty", ["--request", "--answer"]),
              ("calibration_validation", "paper_validation", ["--sim-world", "--grid", "--trials"])]
     for pkg, tool, flags in tools:
         rc, so, se = run(["rosrun", pkg, tool, "--help"], timeout=60)
