@@ -33,6 +33,29 @@ def ros_env(master_uri, extra=None):
     return env
 
 
+def offline_env(extra=None):
+    """The environment of a tool run without a ROS master: /usr/bin first (Debian's ROS Python), no
+    ROS_MASTER_URI (nothing offline may need one), unbuffered Python output; `extra` on top."""
+    env = dict(os.environ)
+    env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin:" + env.get("PATH", "")
+    env.pop("ROS_MASTER_URI", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    if extra:
+        env.update(extra)
+    return env
+
+
+def run_offline(cmd, timeout, merge=False, extra_env=None, cwd=None):
+    """Runs `cmd` (its parts str()-ed) in offline_env(extra_env): (returncode, stdout, stderr) as
+    text, or with merge=True (returncode, stdout and stderr interleaved)."""
+    p = subprocess.run([str(c) for c in cmd], env=offline_env(extra_env), stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT if merge else subprocess.PIPE, timeout=timeout, cwd=cwd)
+    out = p.stdout.decode("utf-8", "replace")
+    if merge:
+        return p.returncode, out
+    return p.returncode, out, p.stderr.decode("utf-8", "replace")
+
+
 class Process:
     """A child process with its output in a log file; stop() interrupts, then kills."""
 

@@ -26,16 +26,8 @@ PY = "/usr/bin/python3"
 TIMEOUT = 150
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)
-    return e
-
-
 def run(cmd, timeout=TIMEOUT):
-    p = subprocess.run([str(c) for c in cmd], env=env(), capture_output=True, text=True, timeout=timeout, cwd="/")
-    return p.returncode, p.stdout, p.stderr
+    return harness.run_offline(cmd, timeout, cwd="/")
 
 
 def calibrate(*args):

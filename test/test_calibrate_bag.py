@@ -10,13 +10,14 @@ sweep leaves k3 so loose that the core may (rightly) refuse a distortion that fo
 """
 import os
 import re
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 import turntable_calibration_files
 import yaml
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 import calib_compare  # noqa: E402
@@ -26,17 +27,8 @@ MAKE_BAG = os.path.join(ROOT, "scripts", "make_sim_bag.py")
 TIMEOUT = 120
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)  # nothing here may need a master
-    return e
-
-
 def run(cmd, timeout=TIMEOUT):
-    cmd = [str(c) for c in cmd]
-    p = subprocess.run(cmd, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout)
-    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+    return harness.run_offline(cmd, timeout)
 
 
 def calibrate(args, timeout=TIMEOUT, report=False):

@@ -11,10 +11,11 @@
 import json
 import math
 import os
-import subprocess
 
 import pytest
 import yaml
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WORLD = os.path.join(ROOT, "config", "sim_world_placements.yaml")
@@ -28,16 +29,8 @@ cameras:
 """
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)
-    return e
-
-
 def run(cmd, timeout=300):
-    p = subprocess.run([str(c) for c in cmd], env=env(), capture_output=True, text=True, timeout=timeout)
-    return p.returncode, p.stdout, p.stderr
+    return harness.run_offline(cmd, timeout)
 
 
 def to_old_form(src, dst):

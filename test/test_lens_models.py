@@ -15,7 +15,6 @@ export is read back by its real consumer:
 """
 import math
 import os
-import subprocess
 
 import numpy as np
 import pytest
@@ -28,17 +27,8 @@ WORLD = os.path.join(ROOT, "config", "sim_world_fisheye.yaml")
 TIMEOUT = 600
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)
-    return e
-
-
 def run(cmd, timeout=TIMEOUT):
-    p = subprocess.run([str(c) for c in cmd], env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                       timeout=timeout)
-    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+    return harness.run_offline(cmd, timeout)
 
 
 def world_cameras():

@@ -10,6 +10,8 @@ import numpy as np
 import turntable_calibration_files
 import yaml
 
+import harness
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 import sim_rig  # noqa: E402
 
@@ -25,10 +27,7 @@ cameras:
 """
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    return e
+env = harness.offline_env
 
 
 def test_two_placements_in_one_bag_are_solved_jointly(tmp_path):

@@ -25,20 +25,11 @@ ROOT = harness.ROOT
 PY = "/usr/bin/python3"
 
 
-def env(extra=None):
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)
-    e["PYTHONUNBUFFERED"] = "1"
-    if extra:
-        e.update(extra)
-    return e
+env = harness.offline_env
 
 
 def run(cmd, timeout, extra_env=None):
-    p = subprocess.run([str(c) for c in cmd], env=env(extra_env), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                       timeout=timeout)
-    return p.returncode, p.stdout.decode("utf-8", "replace")
+    return harness.run_offline(cmd, timeout, merge=True, extra_env=extra_env)
 
 
 @pytest.fixture(scope="module")

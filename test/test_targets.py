@@ -26,17 +26,11 @@ APRILGRID_WORLD = os.path.join(ROOT, "config", "sim_world_aprilgrid.yaml")
 KALIBR_TARGET = os.path.join(ROOT, "config", "kalibr_aprilgrid_6x6.yaml")
 
 
-def offline_env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)  # nothing offline may need a master
-    return e
+offline_env = harness.offline_env
 
 
 def run(cmd, timeout=180):
-    p = subprocess.run([str(c) for c in cmd], env=offline_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                       timeout=timeout)
-    return p.returncode, p.stdout.decode("utf-8", "replace")
+    return harness.run_offline(cmd, timeout, merge=True)
 
 
 def within_3_sigma(calib_path, world):

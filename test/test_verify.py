@@ -11,11 +11,12 @@ calibration of other cameras, of another image size, another board) must give a 
 no verdict.
 """
 import os
-import subprocess
 
 import pytest
 import turntable_calibration_files
 import yaml
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = "/usr/bin/python3"
@@ -23,17 +24,8 @@ MAKE_BAG = os.path.join(ROOT, "scripts", "make_sim_bag.py")
 TIMEOUT = 180
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)
-    return e
-
-
 def run(cmd, timeout=TIMEOUT):
-    p = subprocess.run([str(c) for c in cmd], env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                       timeout=timeout)
-    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+    return harness.run_offline(cmd, timeout)
 
 
 def config(path, square=0.05):
