@@ -16,7 +16,6 @@ Faults it can be told to produce (methods, or lines on the control socket of the
     state             one line: JSON of positions, targets, moving flags and counters
     commands [FROM]   one line: JSON list of every command received (from index FROM), for tests
 """
-import json
 import math
 import random
 import re
@@ -207,30 +206,5 @@ class Esp301Emulator(PtyEmulator):
                              "low": a.low, "high": a.high, "motor_on": a.motor_on}
                     for n, a in self.axes.items()}
 
-    def control(self, line):
-        """Execute one control-socket line; returns the reply line."""
-        words = line.split()
-        if not words:
-            return "error empty command"
-        cmd, args = words[0], words[1:]
-        try:
-            if cmd == "drop":
-                self.drop(float(args[0]))
-            elif cmd == "silent":
-                self.set_silent(args[0] == "on")
-            elif cmd == "never_settle":
-                self.set_never_settle(args[0] == "on")
-            elif cmd == "velocity_dither":
-                self.set_velocity_dither(float(args[0]))
-            elif cmd == "error":
-                self.inject_error(int(args[0]), int(args[1]) if len(args) > 1 else 1)
-            elif cmd == "state":
-                return "ok " + json.dumps(self.state())
-            elif cmd == "commands":
-                with self.lock:
-                    return "ok " + json.dumps(self.commands[int(args[0]) if args else 0:])
-            else:
-                return "error unknown command %r" % cmd
-        except (IndexError, ValueError) as e:
-            return "error %s" % e
-        return "ok"
+    def extra_controls(self):
+        return {"velocity_dither": lambda a: self.set_velocity_dither(float(a[0]))}

@@ -15,7 +15,6 @@ Faults (methods, or lines on the control socket of the script), as the ESP301 em
     ONT? stays 0) | unreferenced AXIS (FRF? = 0 for that axis) | garbage on|off (POS? answers
     a malformed line) | state | commands [FROM]
 """
-import json
 import math
 import re
 import threading
@@ -216,36 +215,15 @@ class PiGcsEmulator(PtyEmulator):
                         "servo": x.servo, "error": self.error}
                     for a, x in self.axes.items()}
 
-    def control(self, line):
-        words = line.split()
-        if not words:
-            return "error empty command"
-        cmd, args = words[0], words[1:]
-        try:
-            if cmd == "drop":
-                self.drop(float(args[0]))
-            elif cmd == "silent":
-                self.set_silent(args[0] == "on")
-            elif cmd == "never_settle":
-                self.set_never_settle(args[0] == "on")
-            elif cmd == "garbage":
-                with self.lock:
-                    self.garbage = args[0] == "on"
-            elif cmd == "unreferenced":
-                with self.lock:
-                    self.axes[args[0]].referenced = False
-            elif cmd == "error":
-                self.inject_error(int(args[0]), int(args[1]) if len(args) > 1 else 1)
-            elif cmd == "state":
-                return "ok " + json.dumps(self.state())
-            elif cmd == "commands":
-                with self.lock:
-                    return "ok " + json.dumps(self.commands[int(args[0]) if args else 0:])
-            else:
-                return "error unknown command %r" % cmd
-        except (IndexError, ValueError, KeyError) as e:
-            return "error %s" % e
-        return "ok"
+    def extra_controls(self):
+        def garbage(a):
+            with self.lock:
+                self.garbage = a[0] == "on"
+
+        def unreferenced(a):
+            with self.lock:
+                self.axes[a[0]].referenced = False
+        return {"garbage": garbage, "unreferenced": unreferenced}
 
 
 class _Refused(Exception):

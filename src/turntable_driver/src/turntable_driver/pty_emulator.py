@@ -8,6 +8,7 @@ the line drops; it also implements the faults every emulator shares (``drop``, `
 the control socket (``serve_control`` / ``send_control``).
 """
 import errno
+import json
 import os
 import re
 import select
@@ -123,6 +124,39 @@ class PtyEmulator:
     def set_silent(self, on):
         with self.lock:
             self.silent = bool(on)
+
+    # -- the control socket (serve_control): the faults every emulator has, then its own --------
+    def extra_controls(self):
+        """{command: handler(args) -> reply line or None ("ok")}: a subclass's own control commands."""
+        return {}
+
+    def control(self, line):
+        """Execute one control-socket line; returns the reply line. Every emulator takes drop SECONDS,
+        silent on|off, never_settle on|off, error CODE [COUNT], state, commands [FROM] (its
+        set_never_settle, inject_error, state() and commands list); extra_controls() adds the rest."""
+        words = line.split()
+        if not words:
+            return "error empty command"
+        cmd, args = words[0], words[1:]
+        handlers = {
+            "drop": lambda a: self.drop(float(a[0])),
+            "silent": lambda a: self.set_silent(a[0] == "on"),
+            "never_settle": lambda a: self.set_never_settle(a[0] == "on"),
+            "error": lambda a: self.inject_error(int(a[0]), int(a[1]) if len(a) > 1 else 1),
+            "state": lambda a: "ok " + json.dumps(self.state()),
+            "commands": self._commands_since,
+        }
+        handlers.update(self.extra_controls())
+        if cmd not in handlers:
+            return "error unknown command %r" % cmd
+        try:
+            return handlers[cmd](args) or "ok"
+        except (IndexError, ValueError, KeyError) as e:
+            return "error %s" % e
+
+    def _commands_since(self, args):
+        with self.lock:
+            return "ok " + json.dumps(self.commands[int(args[0]) if args else 0:])
 
 
 def serve_control(emulator, path, stop_event):
