@@ -33,6 +33,7 @@
 #include <turntable_calibration_msgs/CaptureRecord.h>
 
 #include <turntable_calibration_core/command_line.h>
+#include <turntable_calibration_core/motion_profile.h>
 #include <turntable_calibration_core/progress.h>
 
 #include <boost/program_options.hpp>
@@ -213,50 +214,10 @@ std::vector<PoseLine> readPoses(const std::string& path, const rig_sim::SimWorld
 }
 
 // ------------------------------------------------------------------------- motion
-// One axis moving from a to b with a trapezoidal (or triangular) velocity profile from t0.
-struct AxisMove {
-  double t0 = 0, a = 0, b = 0, vmax = 1, acc = 1;
-  double ta = 0, tc = 0, duration = 0, vpeak = 0;  // accel time, cruise time, total, peak velocity
-
-  void plan() {
-    const double d = std::abs(b - a);
-    if (d <= 0) {
-      duration = 0;
-      return;
-    }
-    if (d < vmax * vmax / acc) {
-      ta = std::sqrt(d / acc);
-      tc = 0;
-      vpeak = acc * ta;
-    } else {
-      ta = vmax / acc;
-      tc = (d - vmax * ta) / vmax;
-      vpeak = vmax;
-    }
-    duration = 2 * ta + tc;
-  }
-  // Position and velocity at time t (before t0: a; after the end: b).
-  void state(double t, double* q, double* dq) const {
-    const double s = b >= a ? 1.0 : -1.0;
-    const double u = t - t0;
-    if (duration <= 0 || u >= duration) { *q = b; *dq = 0; return; }
-    if (u <= 0) { *q = a; *dq = 0; return; }
-    double x, v;
-    if (u < ta) { x = 0.5 * acc * u * u; v = acc * u; }
-    else if (u < ta + tc) { x = 0.5 * acc * ta * ta + vpeak * (u - ta); v = vpeak; }
-    else {
-      const double r = duration - u;
-      x = std::abs(b - a) - 0.5 * acc * r * r;
-      v = acc * r;
-    }
-    *q = a + s * x;
-    *dq = s * v;
-  }
-};
-
-// A move of both axes, with the damped ringing (in the direction of motion) once it ends.
+// A move of both axes (the core's motion model, motion_profile.h: a trapezoidal profile per axis),
+// with the damped ringing (in the direction of motion) once it ends.
 struct Move {
-  AxisMove axis[2];
+  turntable_calibration::TrapezoidMove axis[2];
   double t_start = 0, t_end = 0;
   double ring_amp[2] = {0, 0};
 };
@@ -264,7 +225,7 @@ struct Move {
 class Trajectory {
  public:
   Trajectory(double ring_amplitude, double ring_frequency, double ring_tau)
-      : ring_amp_(ring_amplitude), omega_(2 * M_PI * ring_frequency), tau_(ring_tau) {}
+      : ring_amp_(ring_amplitude), ring_frequency_(ring_frequency), tau_(ring_tau) {}
 
   // Appends a move from the current end position to (outer, inner) starting at t; returns the end time.
   double moveTo(double t, double outer, double inner, double vmax, double acc) {
@@ -273,12 +234,7 @@ class Trajectory {
     const double target[2] = {outer, inner};
     double longest = 0;
     for (int k = 0; k < 2; ++k) {
-      m.axis[k].t0 = t;
-      m.axis[k].a = here_[k];
-      m.axis[k].b = target[k];
-      m.axis[k].vmax = vmax;
-      m.axis[k].acc = acc;
-      m.axis[k].plan();
+      m.axis[k] = turntable_calibration::TrapezoidMove(t, here_[k], target[k], vmax, acc);
       longest = std::max(longest, m.axis[k].duration);
       const double d = target[k] - here_[k];
       m.ring_amp[k] = std::abs(d) > 1e-9 ? (d > 0 ? ring_amp_ : -ring_amp_) : 0.0;
@@ -297,8 +253,8 @@ class Trajectory {
     // The last move started at or before t.
     auto it = std::upper_bound(moves_.begin(), moves_.end(), t, [](double x, const Move& m) { return x < m.t_start; });
     if (it == moves_.begin()) {
-      q[0] = moves_.front().axis[0].a;
-      q[1] = moves_.front().axis[1].a;
+      q[0] = moves_.front().axis[0].from;
+      q[1] = moves_.front().axis[1].from;
       return;
     }
     const Move& m = *std::prev(it);
@@ -306,19 +262,19 @@ class Trajectory {
     // Ringing of this move's and the previous move's ends (older ones have died out).
     for (auto r = std::prev(it);; --r) {
       for (int k = 0; k < 2; ++k) {
-        const double te = r->axis[k].t0 + r->axis[k].duration;
-        const double u = t - te;
+        const double u = t - r->axis[k].end();
         if (r->ring_amp[k] == 0.0 || u <= 0 || u > 20 * tau_) continue;
-        const double e = std::exp(-u / tau_);
-        q[k] += r->ring_amp[k] * e * std::sin(omega_ * u);
-        dq[k] += r->ring_amp[k] * e * (omega_ * std::cos(omega_ * u) - std::sin(omega_ * u) / tau_);
+        double offset, rate;
+        turntable_calibration::Ringing{r->ring_amp[k], ring_frequency_, tau_}.at(u, &offset, &rate);
+        q[k] += offset;
+        dq[k] += rate;
       }
       if (r == moves_.begin() || std::prev(it) - r >= 1) break;
     }
   }
 
  private:
-  double ring_amp_, omega_, tau_;
+  double ring_amp_, ring_frequency_, tau_;
   double here_[2] = {0, 0};
   std::vector<Move> moves_;
 };

@@ -319,3 +319,18 @@ def test_wrong_number_of_coefficients_is_refused_naming_the_model():
                              distortion_model="equidistant")
     with pytest.raises(Exception, match="unknown distortion model 'fisheye'"):
         tcp.CameraIntrinsics(width=640, height=480, fx=300, fy=300, cx=320, cy=240, distortion_model="fisheye")
+
+
+def test_motion_model_is_the_cores_closed_form():
+    # oracle: the textbook trapezoid (beyond vmax**2 / amax) and triangle
+    assert tcp.trapezoidMoveSeconds(30.0, 10.0, 20.0) == pytest.approx(30.0 / 10.0 + 10.0 / 20.0)
+    assert tcp.trapezoidMoveSeconds(-3.0, 10.0, 20.0) == pytest.approx(2.0 * math.sqrt(3.0 / 20.0))
+    assert tcp.trapezoidMoveSeconds(0.0, 10.0, 20.0) == 0.0
+    with pytest.raises(tcp.InvalidInput):
+        tcp.trapezoidMoveSeconds(1.0, 0.0, 20.0)
+    o, r = tcp.ringing(0.3, 2e-5, 3.0, 0.4)
+    assert o == pytest.approx(2e-5 * math.exp(-0.3 / 0.4) * math.sin(2 * math.pi * 3.0 * 0.3))
+    h = 1e-7
+    assert r == pytest.approx((tcp.ringing(0.3 + h, 2e-5, 3.0, 0.4)[0] - tcp.ringing(0.3 - h, 2e-5, 3.0, 0.4)[0]) / (2 * h),
+                              rel=1e-5)
+    assert tcp.ringing(-1.0, 2e-5, 3.0, 0.4) == (0.0, 0.0)

@@ -13,7 +13,8 @@ from turntable_driver.backend import AxisLimits, ConnectionLost, GoalRejected, S
 from turntable_driver.esp301 import Esp301Backend, Esp301Error, describe_error
 from turntable_driver.esp301_emulator import Esp301Emulator, send_control, serve_control
 from turntable_driver.kinematics import platform_quaternion, platform_rotation
-from turntable_driver.profile import Profile, move_duration
+from turntable_calibration_py import trapezoidMoveSeconds as move_duration  # the core's motion model
+from turntable_driver.profile import Profile
 from turntable_driver.settle import ARCSEC, MoveSupervisor, standstill_criterion
 from turntable_driver.sim_backend import SimBackend
 

@@ -27,6 +27,7 @@ import copy
 import math
 
 import numpy as np
+import turntable_calibration_py as tcp
 
 from . import accuracy
 from .planning import PlanningError, _lattice_candidates
@@ -40,13 +41,9 @@ ARCSEC = math.pi / (180.0 * 3600.0)
 
 
 def move_seconds(d_rad, vmax_deg, acc_deg):
-    """Time of a trapezoidal move over |d| on one axis (rest to rest)."""
-    d = abs(math.degrees(d_rad))
-    if d <= 0.0:
-        return 0.0
-    if d * acc_deg < vmax_deg ** 2:
-        return 2.0 * math.sqrt(d / acc_deg)
-    return d / vmax_deg + vmax_deg / acc_deg
+    """Time of a trapezoidal move over |d| (rad) on one axis, rest to rest (the core's motion model,
+    motion_profile.h, limits in deg/s and deg/s²)."""
+    return tcp.trapezoidMoveSeconds(math.degrees(d_rad), vmax_deg, acc_deg)
 
 
 def plan_seconds(rig, plan, best=None, operator_s=None):

@@ -12,9 +12,9 @@ corners of the candidate poses with the CALIBRATED cameras of calibration.yaml (
 verification holds) and the nominal board pose of the rig description. The candidates are the
 lattice poses of the rig description (step, soft limits, whole board inside the image).
 """
-import math
 
 from .accuracy import DEFAULT_CORNER_SIGMA_PX, _flat, candidates, plan_from_poses, rig_request, run_predictor
+from .budget import move_seconds
 from .planning import PlanningError
 
 DEFAULT_TARGET_ROTATION_ARCSEC = 20.0
@@ -28,20 +28,13 @@ ACCELERATION_DEG_S2 = 20.0
 PER_POSE_S = 1.0
 
 
-def move_seconds(d_rad, vmax_deg=MAX_VELOCITY_DEG_S, acc_deg=ACCELERATION_DEG_S2):
-    """Time of a trapezoidal move over |d| on one axis."""
-    d = abs(math.degrees(d_rad))
-    if d * acc_deg < vmax_deg ** 2:
-        return 2.0 * math.sqrt(d / acc_deg)
-    return d / vmax_deg + vmax_deg / acc_deg
-
-
 def turntable_seconds(angles, start=(0.0, 0.0), per_pose=PER_POSE_S):
     """Estimated turntable time of visiting `angles` [(outer, inner)] in order from `start` and back:
     both axes move together (the slower one counts), then per_pose seconds to settle and expose."""
     t, here = 0.0, start
     for (b, a) in list(angles) + [start]:
-        t += max(move_seconds(b - here[0]), move_seconds(a - here[1]))
+        t += max(move_seconds(b - here[0], MAX_VELOCITY_DEG_S, ACCELERATION_DEG_S2),
+                 move_seconds(a - here[1], MAX_VELOCITY_DEG_S, ACCELERATION_DEG_S2))
         here = (b, a)
     return t + per_pose * len(angles)
 

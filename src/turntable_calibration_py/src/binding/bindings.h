@@ -13,5 +13,6 @@ void bind_visibility(pybind11::module_& m);  // bind_visibility.cpp: board, visi
 void bind_prediction(pybind11::module_& m);  // bind_prediction.cpp: the uncertainty predictor (turntable_calibration_prediction)
 void bind_standstill(pybind11::module_& m);  // bind_standstill.cpp: the standstill definition (settle, pairing)
 void bind_progress(pybind11::module_& m);    // bind_progress.cpp: the console progress rule
+void bind_motion(pybind11::module_& m);      // bind_motion.cpp: the turntable's motion model (move time, ringing)
 
 }  // namespace turntable_calibration_py

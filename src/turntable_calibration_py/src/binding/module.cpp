@@ -32,4 +32,5 @@ PYBIND11_MODULE(_core, m) {
   bind_prediction(m);
   bind_standstill(m);
   bind_progress(m);
+  bind_motion(m);
 }

@@ -4,6 +4,8 @@ A profile is a chain of constant-acceleration segments that brings an axis from 
 position and velocity to rest at a target, never faster than ``vmax`` and never accelerating
 harder than ``amax``. If the axis moves away from the target, or is too fast to stop in time,
 it first brakes to rest and then goes. Units are whatever the caller uses (rad or deg), times in s.
+The duration of a rest-to-rest move is the core's motion model (turntable_calibration_py.
+trapezoidMoveSeconds, motion_profile.h), as the planners and make_sim_bag count it.
 """
 import math
 
@@ -81,12 +83,3 @@ def braking_profile(t0, p, v, vmax, amax):
     v = max(-vmax, min(vmax, v))
     return Profile(t0, p, v, p + v * abs(v) / (2.0 * amax), vmax, amax)
 
-
-def move_duration(distance, vmax, amax):
-    """Duration of a rest-to-rest trapezoidal move over |distance|."""
-    d = abs(distance)
-    if d == 0.0:
-        return 0.0
-    if d >= vmax * vmax / amax:
-        return d / vmax + vmax / amax
-    return 2.0 * math.sqrt(d / amax)

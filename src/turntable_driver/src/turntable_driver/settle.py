@@ -21,7 +21,7 @@ from collections import deque, namedtuple
 
 import turntable_calibration_py as tcp
 
-from .profile import move_duration
+from turntable_calibration_py import trapezoidMoveSeconds
 
 Progress = namedtuple("Progress", ["state", "settled", "timed_out", "settle_time", "message"])
 
@@ -48,7 +48,7 @@ class MoveSupervisor:
         self.recent = deque()  # (t, outer, inner, v_outer, v_inner) of the last standstill window
         self.last_verdict = None
         self.start = start_sample.stamp
-        planned = max(move_duration(t - p, lim.max_velocity, lim.acceleration)
+        planned = max(trapezoidMoveSeconds(t - p, lim.max_velocity, lim.acceleration)
                       for t, p, lim in zip(target, (start_sample.outer, start_sample.inner), limits))
         self.planned_end = self.start + 1.5 * planned + 1.0
         self.motion_end = None

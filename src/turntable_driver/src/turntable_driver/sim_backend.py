@@ -15,6 +15,8 @@ Everything is a pure function of the clock, so it runs under sim time (no wall c
 import math
 import random
 
+import turntable_calibration_py as tcp
+
 from .backend import Backend, Sample
 from .profile import Profile, braking_profile, rest_profile
 
@@ -27,7 +29,7 @@ class SimAxis:
         self.profile = rest_profile(t0, 0.0, limits.max_velocity, limits.acceleration)
         self.rings = []  # (t_start, signed amplitude) of the damped oscillations still alive
         self.ring_amplitude = ring_amplitude
-        self.omega = 2.0 * math.pi * ring_frequency
+        self.ring_frequency = ring_frequency
         self.tau = ring_time_constant
         self._ring_pending = None  # signed amplitude to start when the current profile ends
 
@@ -38,9 +40,9 @@ class SimAxis:
             dt = t - t_start
             if dt < 0.0:
                 continue
-            e = math.exp(-dt / self.tau)
-            q += amp * e * math.sin(self.omega * dt)
-            dq += amp * e * (self.omega * math.cos(self.omega * dt) - math.sin(self.omega * dt) / self.tau)
+            o, r = tcp.ringing(dt, amp, self.ring_frequency, self.tau)  # the core's model (motion_profile.h)
+            q += o
+            dq += r
         return q, dq
 
     def _update_rings(self, t):
