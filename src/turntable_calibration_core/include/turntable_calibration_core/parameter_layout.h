@@ -1,6 +1,6 @@
 // The parameter layout of the joint turntable calibration: its parameter blocks, their storage,
 // their free coordinates and the named columns of the tangent space. One layout for the solve
-// (calibration.cpp and its parts) and for the uncertainty predictor (sweep_planner's
+// (calibration.cpp and its parts) and for the uncertainty predictor (turntable_calibration_prediction's
 // InformationModel): both put their Jacobians, normal matrices and covariances in its columns.
 //
 // Blocks (ambient sizes; cost_functions.h takes them in this order):
