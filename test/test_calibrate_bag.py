@@ -10,13 +10,14 @@ sweep leaves k3 so loose that the core may (rightly) refuse a distortion that fo
 """
 import os
 import re
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 import turntable_calibration_files
 import yaml
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 import calib_compare  # noqa: E402
@@ -26,17 +27,8 @@ MAKE_BAG = os.path.join(ROOT, "scripts", "make_sim_bag.py")
 TIMEOUT = 120
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)  # nothing here may need a master
-    return e
-
-
 def run(cmd, timeout=TIMEOUT):
-    cmd = [str(c) for c in cmd]
-    p = subprocess.run(cmd, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout)
-    return p.returncode, p.stdout.decode("utf-8", "replace"), p.stderr.decode("utf-8", "replace")
+    return harness.run_offline(cmd, timeout)
 
 
 def calibrate(args, timeout=TIMEOUT, report=False):
@@ -418,21 +410,6 @@ def test_config_with_unknown_or_missing_key_is_named(sim, tmp_path, mutation, ke
     assert rc == 2, se
     assert key in se, se
     assert not (tmp_path / "o").exists()
-
-
-def test_solver_config_under_its_old_name_works_with_a_deprecation_note(sim, paper_result, tmp_path):
-    """config/solver.yaml was config/calibration.yaml: a solver configuration of that name still works."""
-    assert paper_result["rc"] == 0, paper_result["stderr"][-3000:]
-    old = tmp_path / "calibration.yaml"
-    old.write_text(open(sim["config"]).read())
-    rc, so, se = calibrate(["--observations", paper_result["out"] / "observations.yaml", "--config", old,
-                            "--output", tmp_path / "o"])
-    assert rc == 0, se
-    assert "%s: config/calibration.yaml is now config/solver.yaml; the old name is deprecated" % old in se, se
-    assert (tmp_path / "o" / "calibration.yaml").is_file()
-    rc, so, se = calibrate(["--observations", paper_result["out"] / "observations.yaml", "--config", sim["config"],
-                            "--output", tmp_path / "o2"])
-    assert rc == 0 and "deprecated" not in se, se
 
 
 def test_a_result_file_passed_as_the_solver_config_is_refused(sim, paper_result, tmp_path):

@@ -11,10 +11,11 @@
 import json
 import math
 import os
-import subprocess
 
 import pytest
 import yaml
+
+import harness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 WORLD = os.path.join(ROOT, "config", "sim_world_placements.yaml")
@@ -28,16 +29,8 @@ cameras:
 """
 
 
-def env():
-    e = dict(os.environ)
-    e["PATH"] = "/usr/bin:/bin:" + e.get("PATH", "")
-    e.pop("ROS_MASTER_URI", None)
-    return e
-
-
 def run(cmd, timeout=300):
-    p = subprocess.run([str(c) for c in cmd], env=env(), capture_output=True, text=True, timeout=timeout)
-    return p.returncode, p.stdout, p.stderr
+    return harness.run_offline(cmd, timeout)
 
 
 def to_old_form(src, dst):
@@ -159,7 +152,7 @@ def test_damaged_bag_under_a_quoted_path_is_reindexed_by_the_one_helper(bags, tm
 def test_tools_list_their_flags_and_refuse_bad_ones(tmp_path):
     tools = [("turntable_calibration", "calibrate_bag", ["--bag", "--config", "--output", "--observations", "--threads"]),
              ("rig_sim", "make_sim_bag", ["--world", "--poses", "--output", "--encoding", "--no-capture-log"]),
-             ("sweep_planner", "predict_uncertainty", ["--request", "--answer"]),
+             ("turntable_calibration_prediction", "predict_uncertainty", ["--request", "--answer"]),
              ("calibration_validation", "paper_validation", ["--sim-world", "--grid", "--trials"])]
     for pkg, tool, flags in tools:
         rc, so, se = run(["rosrun", pkg, tool, "--help"], timeout=60)

@@ -7,7 +7,7 @@ move (trapezoidal profile per axis, both axes together), the settle and the expo
 pose and the operator's time per placement change (planning.best.operator_s, default 60 s).
 
 The search is greedy and every score comes from the predictor through the binding
-(sweep_planner's selectGrid and predict, mode "select"/"predict" of predictUncertainty):
+(turntable_calibration_prediction's selectGrid and predict, mode "select"/"predict" of predictUncertainty):
   1. candidate placements: every board at every planning.best.distances_m in front of every
      camera of planning.best.facing (board centre on the camera's optical axis at the turntable's
      zero pose, its printed side facing the camera, its axes along the camera's);
@@ -27,6 +27,7 @@ import copy
 import math
 
 import numpy as np
+import turntable_calibration_py as tcp
 
 from . import accuracy
 from .planning import PlanningError, _lattice_candidates
@@ -40,13 +41,9 @@ ARCSEC = math.pi / (180.0 * 3600.0)
 
 
 def move_seconds(d_rad, vmax_deg, acc_deg):
-    """Time of a trapezoidal move over |d| on one axis (rest to rest)."""
-    d = abs(math.degrees(d_rad))
-    if d <= 0.0:
-        return 0.0
-    if d * acc_deg < vmax_deg ** 2:
-        return 2.0 * math.sqrt(d / acc_deg)
-    return d / vmax_deg + vmax_deg / acc_deg
+    """Time of a trapezoidal move over |d| (rad) on one axis, rest to rest (the core's motion model,
+    motion_profile.h, limits in deg/s and deg/s²)."""
+    return tcp.trapezoidMoveSeconds(math.degrees(d_rad), vmax_deg, acc_deg)
 
 
 def plan_seconds(rig, plan, best=None, operator_s=None):
@@ -76,6 +73,21 @@ def boards_of(rig):
     if rig.boards:
         return list(rig.boards)
     return [rig.placement_board(Placement("board0", np.eye(4)))]
+
+
+def select_boards(rig, names):
+    """The rig's boards named in a comma-separated list (None: every board); PlanningError naming
+    the unknown one."""
+    have = boards_of(rig)
+    if not names:
+        return have
+    out = []
+    for n in (x for x in names.split(",") if x):
+        b = next((q for q in have if q.name == n), None)
+        if b is None:
+            raise PlanningError("--boards: no board %r in %s (boards: %s)" % (n, rig.source, ", ".join(q.name for q in have)))
+        out.append(b)
+    return out
 
 
 def placement_in_front(rig, board, camera, distance):

@@ -31,4 +31,6 @@ PYBIND11_MODULE(_core, m) {
   bind_visibility(m);
   bind_prediction(m);
   bind_standstill(m);
+  bind_progress(m);
+  bind_motion(m);
 }
