@@ -15,13 +15,12 @@ import os
 import subprocess
 import sys
 import time
-import xmlrpc.client
 
 import yaml
+from calibration_report.finish import write_report
 from capture_sequencer import plan_options
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import sim_rig  # noqa: E402  (process helpers shared with the simulated rig)
+from rig_bringup.processes import Process, free_port, wait_for_master
+from sweep_planner import best_plan_setup
 
 
 def main():
@@ -61,8 +60,6 @@ def main():
         # The best plan within --minutes: planned once here; its placements go into the solver
         # configuration the calibration node reads, and the sequencer drives its plan file (a
         # resumed run takes the files the first run wrote into DIR).
-        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-        import best_plan_setup
         done = [os.path.join(args.output, f) for f in ("best_plan.yaml", "solver_best.yaml")]
         if args.resume and all(os.path.isfile(f) for f in done):
             plan.plan_file, calibration = done
@@ -86,26 +83,19 @@ def main():
     procs = []
 
     def start(name, cmd):
-        p = sim_rig.Proc(name, cmd, env, os.path.join(args.output, "logs"))
+        p = Process(name, cmd, env, log_path=os.path.join(args.output, "logs", name + ".log"))
         procs.append(p)
         return p
     try:
         if cfg.get("use_master"):
             env["ROS_MASTER_URI"] = cfg["use_master"]
         else:
-            port = cfg.get("master_port") or sim_rig.free_port()
+            port = cfg.get("master_port") or free_port()
             env["ROS_MASTER_URI"] = "http://127.0.0.1:%d" % port
             start("roscore", ["roscore", "-p", str(port)])
-        deadline = time.time() + 30
-        while True:
-            try:
-                xmlrpc.client.ServerProxy(env["ROS_MASTER_URI"]).getSystemState("/real_rig")
-                break
-            except OSError:
-                if time.time() > deadline:
-                    print("real_rig: no ROS master at %s" % env["ROS_MASTER_URI"], file=sys.stderr)
-                    return 3
-                time.sleep(0.2)
+        if not wait_for_master(env["ROS_MASTER_URI"], 30.0):
+            print("real_rig: no ROS master at %s" % env["ROS_MASTER_URI"], file=sys.stderr)
+            return 3
         os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
         backend = turntable.get("backend", "serial")
         driver_cmd = ["rosrun", "turntable_driver", "turntable_driver_node",
@@ -145,7 +135,7 @@ def main():
         print(status.get("message", ""))
         print(calib.tail(40))
         if status["state"] == "solved" and not args.no_report:
-            sim_rig.finish_results(args.output, os.path.join(args.output, "results"), env)
+            write_report(os.path.join(args.output, "results"), env, log=lambda t: print("[real_rig] " + t))
         return 0 if status["state"] == "solved" else 1
     finally:
         for p in reversed(procs):

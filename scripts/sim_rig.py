@@ -29,211 +29,23 @@ rig has scripts/real_rig.py.
 import argparse
 import math
 import os
-import signal
-import socket
 import subprocess
 import sys
-import tempfile
 import time
-import xmlrpc.client
 
 import numpy as np
-import turntable_calibration_files
 import yaml
+from calibration_report.finish import print_verdict, write_report
+from calibration_validation.sim_truth import report
 from capture_sequencer import plan_options
+from rig_bringup.processes import RosMaster
+from sweep_planner import best_plan_setup as best_plan
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
 CHARUCO_WORLD = os.path.join(ROOT, "config", "sim_world_charuco.yaml")
 APRILGRID_WORLD = os.path.join(ROOT, "config", "sim_world_aprilgrid.yaml")
 CHARUCO_SETTLE_DWELL_S = 0.6
-import turntable_calibration_py as tcp  # noqa: E402
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Proc:
-    def __init__(self, name, cmd, env, log_dir, echo=False):
-        self.name = name
-        self.log_path = os.path.join(log_dir, name + ".log")
-        self.log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(cmd, env=env, stdout=None if echo else self.log,
-                                     stderr=None if echo else subprocess.STDOUT, start_new_session=True)
-
-    def alive(self):
-        return self.proc.poll() is None
-
-    def stop(self, timeout=10):
-        if self.alive():
-            try:
-                os.killpg(self.proc.pid, signal.SIGINT)
-                self.proc.wait(timeout)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                try:
-                    os.killpg(self.proc.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-        self.log.close()
-
-    def tail(self, n=30):
-        try:
-            with open(self.log_path, "rb") as f:
-                return "\n".join(f.read().decode("utf-8", "replace").splitlines()[-n:])
-        except OSError:
-            return ""
-
-
-def truth_from_world(path):
-    w = yaml.safe_load(open(path))
-    cams = {}
-    for c in w["cameras"]:
-        roll, pitch, yaw = [math.radians(a) for a in c["T_platform_camera"]["rpy_deg"]]
-        T = tcp.poseFromRpy(c["T_platform_camera"]["translation"], roll, pitch, yaw)
-        cams[c["name"]] = {"fx": c["fx"], "fy": c["fy"], "cx": c["cx"], "cy": c["cy"],
-                           "dist": c["distortion"], "T": T,
-                           "distortion_model": c.get("distortion_model", "plumb_bob")}
-    return cams, w
-
-
-def euler_zyx_deg(R):
-    """Yaw, pitch, roll (deg) of R = Rz(yaw) Ry(pitch) Rx(roll) (the core's rpyFromRotation)."""
-    roll, pitch, yaw = tcp.rpyFromRotation(R)
-    return [math.degrees(yaw), math.degrees(pitch), math.degrees(roll)]
-
-
-def model_error_px(cal_cam, t):
-    """Pixel distance between where the estimated and the true lens model put the same ray, for rays
-    through the true image's pixels on a 16-px grid over the whole frame, its corners, edge midpoints
-    and central region (the camera pose cancels: the intrinsics alone are compared)."""
-    K = cal_cam["camera_matrix"]
-    D = cal_cam["distortion_coefficients"]
-    W, H = cal_cam["image_width"], cal_cam["image_height"]
-    pts = {"frame": [(u, v) for v in np.arange(0.0, H, 16.0) for u in np.arange(0.0, W, 16.0)],
-           "corners": [(0, 0), (W - 1, 0), (0, H - 1), (W - 1, H - 1)],
-           "edges": [(W / 2, 0), (W / 2, H - 1), (0, H / 2), (W - 1, H / 2)],
-           "centre": [(W / 2 + dx, H / 2 + dy) for dx in (-W / 6, W / 6) for dy in (-H / 6, H / 6)]}
-    est = tcp.CameraIntrinsics(width=W, height=H, fx=K[0], fy=K[4], cx=K[2], cy=K[5], dist=D,
-                               distortion_model=cal_cam.get("distortion_model", "plumb_bob"))
-    true = tcp.CameraIntrinsics(width=W, height=H, fx=t["fx"], fy=t["fy"], cx=t["cx"], cy=t["cy"], dist=t["dist"],
-                                distortion_model=t.get("distortion_model", "plumb_bob"))
-    out = {}
-    for key, pp in pts.items():
-        uv = np.array(pp, dtype=float)
-        rays, _ = true.unproject(uv)
-        est_uv, _ = est.project(rays)
-        out[key] = [float(e) for e in np.linalg.norm(est_uv - uv, axis=1)]
-    return out
-
-
-def projection_grid_within(cal_cam, t, turntable, world_turntable, k=3.0):
-    """The truth against the projection-uncertainty grid of calibration.yaml (issue 16): each grid
-    point is held in turntable_base at the zero pose, at distance_m along the estimated ray of its
-    pixel (as the grid defines it), projected through the true camera, its true mount and the true
-    turntable model. Returns (within k sigma, number of grid points)."""
-    pu = cal_cam.get("projection_uncertainty")
-    if not pu:
-        return 0, 0
-    K = cal_cam["camera_matrix"]
-    W, H = cal_cam["image_width"], cal_cam["image_height"]
-    est = tcp.CameraIntrinsics(width=W, height=H, fx=K[0], fy=K[4], cx=K[2], cy=K[5],
-                               dist=cal_cam["distortion_coefficients"],
-                               distortion_model=cal_cam.get("distortion_model", "plumb_bob"))
-    true = tcp.CameraIntrinsics(width=W, height=H, fx=t["fx"], fy=t["fy"], cx=t["cx"], cy=t["cy"], dist=t["dist"],
-                                distortion_model=t.get("distortion_model", "plumb_bob"))
-    em = tcp.TurntableErrorModel()
-    em.non_orthogonality = turntable["non_orthogonality"]["value"]
-    em.axis_offset = turntable["axis_offset"]["value"]
-    tm = tcp.TurntableErrorModel()
-    tm.non_orthogonality = math.radians(world_turntable.get("non_orthogonality_arcsec", 0.0) / 3600.0)
-    tm.axis_offset = world_turntable.get("axis_offset_mm", 0.0) * 1e-3
-    T_B_C = np.asarray(tcp.platformPose(0.0, 0.0, em)) @ np.asarray(cal_cam["T_platform_camera"]).reshape(4, 4)
-    T_C_B_true = tcp.inversePose(np.asarray(tcp.platformPose(0.0, 0.0, tm)) @ np.asarray(t["T"]))
-    uv = np.array([(u, v) for v in pu["v"] for u in pu["u"]], dtype=float)
-    sig = np.array(pu["sigma_px"], dtype=float).reshape(-1)
-    rays, _ = est.unproject(uv)
-    rays = np.asarray(rays, dtype=float)
-    X_B = tcp.transformPoints(T_B_C, pu["distance_m"] * rays / np.linalg.norm(rays, axis=1)[:, None])
-    truth_uv, ok = true.project(tcp.transformPoints(T_C_B_true, X_B))
-    d = np.linalg.norm(np.asarray(truth_uv) - uv, axis=1)
-    within = np.asarray(ok, dtype=bool) & np.isfinite(sig) & (d < k * sig)
-    return int(within.sum()), int(len(uv))
-
-
-def report(calib_path, world_path, tf_T=None):
-    cal = turntable_calibration_files.load_calibration(calib_path).raw  # every camera, or an error
-    truth, _ = truth_from_world(world_path)
-    lines = []
-    ARC = 180 / math.pi * 3600
-    lines.append("\n=== Intrinsics: estimate vs sim truth ===")
-    lines.append("%-5s %-4s %14s %14s %11s %10s %7s" % ("cam", "par", "estimate", "truth", "error", "1-sigma", "err/sig"))
-    names = sorted(cal["cameras"].keys())
-    for n in names:
-        c = cal["cameras"][n]
-        if n not in truth:
-            continue
-        t = truth[n]
-        K = c["camera_matrix"]
-        D = c["distortion_coefficients"]
-        est = {"fx": K[0], "fy": K[4], "cx": K[2], "cy": K[5], "k1": D[0], "k2": D[1], "p1": D[2], "p2": D[3], "k3": D[4]}
-        tru = {"fx": t["fx"], "fy": t["fy"], "cx": t["cx"], "cy": t["cy"], "k1": t["dist"][0], "k2": t["dist"][1],
-               "p1": t["dist"][2], "p2": t["dist"][3], "k3": t["dist"][4]}
-        for p in ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"]:
-            sig = c.get("intrinsics", {}).get(p, {}).get("sigma", float("nan"))
-            err = est[p] - tru[p]
-            lines.append("%-5s %-4s %14.6f %14.6f %+11.6f %10.6f %7.2f" % (n, p, est[p], tru[p], err, sig,
-                                                                         err / sig if sig and sig == sig else float("nan")))
-    lines.append("\n=== Lens model error over the frame, at the image corners and edges (estimate vs truth, px) ===")
-    for n in names:
-        if n not in truth:
-            continue
-        c = cal["cameras"][n]
-        err = model_error_px(c, truth[n])
-        k3 = (c.get("intrinsics", {}) or {}).get("k3", {}) or {}
-        lines.append("%-5s over the frame (16-px grid): RMS %.3f px, max %.3f px; k3 %s"
-                     % (n, float(np.sqrt(np.mean(np.square(err["frame"])))), max(err["frame"]),
-                        "HELD at %g" % k3.get("value", 0.0) if k3.get("fixed") else "free"))
-        lines.append("%-5s corners: max %.3f px, mean %.3f px; edge midpoints: max %.3f px; centre region: max %.3f px"
-                     % (n, max(err["corners"]), np.mean(err["corners"]), max(err["edges"]), max(err["centre"])))
-    lines.append("\n=== Camera-to-camera extrinsics (T_cam0_camN): estimate vs sim truth ===")
-    results = []
-    for rel in cal.get("camera_to_camera", []):
-        a, b = rel["from"], rel["to"]
-        if a not in truth or b not in truth:
-            continue
-        T_est = np.array(rel["T_from_to"]).reshape(4, 4)
-        T_true = np.linalg.inv(truth[a]["T"]) @ truth[b]["T"]
-        dR = tcp.rotationVector(T_est[:3, :3] @ T_true[:3, :3].T)
-        dt = T_est[:3, 3] - T_true[:3, 3]
-        rs = np.array(rel["rotation_sigma_rad"])
-        ts = np.array(rel["translation_sigma_m"])
-        ye, yt = euler_zyx_deg(T_est[:3, :3]), euler_zyx_deg(T_true[:3, :3])
-        lines.append("%s -> %s" % (a, b))
-        lines.append("  %-12s %14s %14s %12s %10s" % ("", "estimate", "truth", "error", "1-sigma"))
-        for i, nm in enumerate(["yaw (deg)", "pitch (deg)", "roll (deg)"]):
-            lines.append("  %-12s %14.6f %14.6f %+9.2f\"" % (nm, ye[i], yt[i], (ye[i] - yt[i]) * 3600))
-        for i, ax in enumerate("xyz"):
-            lines.append("  %-12s %14.4f %14.4f %+9.4f mm %7.4f mm" % ("t%s (mm)" % ax, T_est[i, 3] * 1e3,
-                                                                     T_true[i, 3] * 1e3, dt[i] * 1e3, ts[i] * 1e3))
-        lines.append("  rotation error %.2f arcsec (1-sigma %.2f arcsec), translation error %.4f mm (1-sigma %.4f mm)"
-                     % (np.linalg.norm(dR) * ARC, np.linalg.norm(rs) * ARC, np.linalg.norm(dt) * 1e3,
-                        np.linalg.norm(ts) * 1e3))
-        lines.append("  per axis error/sigma: rotation %s, translation %s" % (
-            np.array2string(dR / rs, precision=2), np.array2string(dt / ts, precision=2)))
-        results.append((a, b, T_est, dR, dt, rs, ts))
-    lines.append("\nreprojection RMS %.4f px (sigma0 %.4f px), %d observations" % (
-        cal.get("rms_px", float("nan")), cal.get("sigma0_px", float("nan")), cal.get("num_observations", 0)))
-    for w in cal.get("warnings", []) or []:
-        lines.append("WARNING: " + w)
-    if tf_T is not None and results:
-        T_est = results[0][2]
-        d = np.abs(tf_T - T_est).max()
-        lines.append("tf lookup %s -> %s matches calibration.yaml: max element difference %.2e" % (
-            results[0][0], results[0][1], d))
-    return "\n".join(lines), results
 
 
 def plan_report(bag, predicted, results):
@@ -277,25 +89,10 @@ def plan_report(bag, predicted, results):
     return "\n".join(lines)
 
 
-def finish_results(output, results_dir, env):
-    """The report (HTML + PNG) of the result folder; returns its index.html, or None. (The
-    sequencer's predicted.yaml is already there: the calibration node writes it from
-    /sequencer/predicted.)"""
-    r = subprocess.run(["rosrun", "calibration_report", "calibration_report", results_dir], env=env,
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    if r.returncode == 0:
-        path = os.path.join(results_dir, "report", "index.html")
-        print("[sim_rig] report: %s" % path)
-        return path
-    print("[sim_rig] the report could not be written:\n%s" % r.stdout.decode("utf-8", "replace")[-2000:])
-    return None
+def finish_results(results_dir, env):
+    """The report of the result folder (calibration_report.finish); its index.html, or None."""
+    return write_report(results_dir, env, log=lambda t: print("[sim_rig] " + t, flush=True))
 
-
-def print_verdict(results_dir, report):
-    """The last line: the one-sentence verdict (calibration_report's verdict, its one home)."""
-    from calibration_report import verdict
-    sys.stderr.flush()
-    print(verdict.verdict(results_dir).line(report), flush=True)
 
 EXTENDED_BOARD_KEYS = ("type", "kalibr_target", "target_type")
 SIM_ONLY_KEYS = ("T_base_board", "margin")
@@ -439,24 +236,22 @@ def near_segment_setup(args, world, cams):
     return rig_path, plan_path
 
 
-def best_plan_setup(args):
+def setup_best_plan(args):
     """--plan best: the plan (planned once, best_plan_setup.plan_files), the sim world with its boards
     where the sim operator puts them (the planned poses, off by the rig's planning.best.placement_*)
     and the solver configuration with every placement. Returns (world, solver config, plan file)."""
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    import best_plan_setup
     if not args.minutes:
         raise SystemExit("sim_rig: --plan best needs --minutes M")
-    rig, bp, plan_file, solver_file = best_plan_setup.plan_files(args.rig_config, args.calibration_config, args.output,
+    rig, bp, plan_file, solver_file = best_plan.plan_files(args.rig_config, args.calibration_config, args.output,
                                                                  args, log=lambda t: print(t, flush=True))
     with open(args.sim_world) as f:
         world = yaml.safe_load(f)
-    placed = best_plan_setup.operator_poses(bp.placements, world.get("seed", 1), rig.best["placement_shift_m"],
+    placed = best_plan.operator_poses(bp.placements, world.get("seed", 1), rig.best["placement_shift_m"],
                                             rig.best["placement_tilt_deg"])
     world_file = os.path.join(args.output, "sim_world_best.yaml")
     with open(world_file, "w") as f:
         f.write("# %s with the best plan's board placements (scripts/sim_rig.py --plan best)\n" % args.sim_world)
-        yaml.safe_dump(best_plan_setup.world_with_placements(world, placed), f, sort_keys=False)
+        yaml.safe_dump(best_plan.world_with_placements(world, placed), f, sort_keys=False)
     print("[sim_rig] best plan: %s; sim world %s; solver configuration %s" % (plan_file, world_file, solver_file),
           flush=True)
     return world_file, solver_file, plan_file
@@ -522,48 +317,24 @@ def main():
         # The best plan within --minutes: planned once here (its placements make the sim world and
         # the solver configuration), then driven by the sequencer from its plan file.
         multi_placement = True
-        args.sim_world, args.calibration_config, args.plan_file = best_plan_setup(args)
+        args.sim_world, args.calibration_config, args.plan_file = setup_best_plan(args)
     elif args.plan_file:
         with open(args.plan_file) as f:
             multi_placement = bool((yaml.safe_load(f) or {}).get("placements"))
     log_dir = os.path.join(args.output, "logs")
     os.makedirs(log_dir, exist_ok=True)
     results_dir = os.path.join(args.output, "results")
-    port = free_port()
-    env = dict(os.environ)
-    env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin:" + env.get("PATH", "")
     host_ip = args.host_ip if args.camera_netns else "127.0.0.1"
-    env["ROS_MASTER_URI"] = "http://%s:%d" % (host_ip, port)
-    env["ROS_IP"] = host_ip
-    env.pop("ROS_HOSTNAME", None)
-    env["ROS_HOME"] = os.path.join(args.output, "ros_home")
-    env["PYTHONUNBUFFERED"] = "1"
-    os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOME")})
-    procs = []
     t0 = time.time()
-
-    def start(name, cmd, echo=False):
-        p = Proc(name, cmd, env, log_dir, echo)
-        procs.append(p)
-        return p
-
-    def shutdown():
-        for p in reversed(procs):
-            p.stop()
+    master = RosMaster(host=host_ip, home=os.path.join(args.output, "ros_home"), log_dir=log_dir)
+    env, port = master.env, master.port
+    os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOME")})
+    start = master.start
 
     try:
-        core = start("roscore", ["roscore", "-p", str(port)])
-        deadline = time.time() + 30
-        while True:
-            try:
-                xmlrpc.client.ServerProxy(env["ROS_MASTER_URI"]).getSystemState("/sim_rig")
-                break
-            except OSError:
-                if time.time() > deadline:
-                    raise RuntimeError("roscore did not start:\n" + core.tail())
-                time.sleep(0.2)
         print("[sim_rig] roscore on port %d; logs in %s" % (port, log_dir), flush=True)
-        _, world = truth_from_world(args.sim_world)
+        with open(args.sim_world) as f:
+            world = yaml.safe_load(f)
         cams = [c["name"] for c in world["cameras"]]
         if args.cameras:
             cams = [c for c in cams if c in args.cameras.split(",")]
@@ -649,7 +420,7 @@ def main():
         if status["state"] == "failed":
             print("[sim_rig] %s\n%s" % (status.get("message"), calib.tail(60)), file=sys.stderr)
             if os.path.exists(os.path.join(results_dir, "calibration_failed.yaml")):  # refused: say why
-                print_verdict(results_dir, finish_results(args.output, results_dir, env))
+                print_verdict(results_dir, finish_results(results_dir, env))
             return 1
         # tf: the camera transforms as a positioning node would see them.
         import tf2_ros
@@ -680,12 +451,12 @@ def main():
         with open(os.path.join(args.output, "summary.json"), "w") as f:
             import json
             json.dump(summary, f, indent=1)
-        report_path = finish_results(args.output, results_dir, env)
+        report_path = finish_results(results_dir, env)
         print("\n[sim_rig] %s plan done in %.1f s; results in %s" % (plan_name, time.time() - t0, results_dir))
         print_verdict(results_dir, report_path)
         return 0
     finally:
-        shutdown()
+        master.shutdown()
 
 
 if __name__ == "__main__":

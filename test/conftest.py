@@ -1,8 +1,9 @@
 """pytest fixtures: one roscore per test session and a rospy client node in this process.
 
 The suites import the workspace's packages as installed (`source install/setup.bash`), never from
-src/ by path; importable by name here are only this folder's helpers (harness, calibration_fixture,
-sequencer_fakes, the suites' shared helpers) and the offline tools of scripts/ (calib_compare, sim_rig)."""
+src/ or scripts/ by path; importable by name here are only this folder's helpers (harness,
+calibration_fixture, sequencer_fakes, the suites' shared helpers). The comparison with the sim truth
+is calibration_validation.sim_truth, the process helpers rig_bringup.processes (both installed)."""
 import os
 import sys
 
@@ -10,7 +11,6 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-sys.path.insert(1, os.path.join(os.path.dirname(HERE), "scripts"))
 import harness  # noqa: E402
 
 

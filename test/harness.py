@@ -5,108 +5,15 @@ master's URI in its environment; its output goes to a log file that a failing te
 """
 import os
 import shutil
-import signal
-import socket
 import subprocess
-import tempfile
 import time
-import xmlrpc.client
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def free_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def ros_env(master_uri, extra=None):
-    env = dict(os.environ)
-    env["PATH"] = "/usr/bin:/bin:/usr/sbin:/sbin:" + env.get("PATH", "")
-    env["ROS_MASTER_URI"] = master_uri
-    env["ROS_IP"] = "127.0.0.1"
-    env.pop("ROS_HOSTNAME", None)
-    env["PYTHONUNBUFFERED"] = "1"
-    if extra:
-        env.update(extra)
-    return env
-
-
-class Process:
-    """A child process with its output in a log file; stop() interrupts, then kills."""
-
-    def __init__(self, name, cmd, env, cwd=None):
-        self.name = name
-        self.log_path = os.path.join(tempfile.gettempdir(), "tc_test_%s_%d.log" % (name, os.getpid()))
-        self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=self._log,
-                                     stderr=subprocess.STDOUT, start_new_session=True)
-
-    def alive(self):
-        return self.proc.poll() is None
-
-    def output(self):
-        if not self._log.closed:
-            self._log.flush()
-        with open(self.log_path, "rb") as f:
-            return f.read().decode("utf-8", "replace")
-
-    def stop(self, timeout=10.0, sig=signal.SIGINT):
-        if self.alive():
-            try:
-                os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:
-                pass
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(5)
-        self._log.close()
-        return self.proc.returncode
-
-    def kill(self):
-        return self.stop(timeout=2.0, sig=signal.SIGKILL)
-
-
-class RosMaster:
-    """roscore on a free loopback port, with its own ROS_HOME."""
-
-    def __init__(self):
-        self.port = free_port()
-        self.uri = "http://127.0.0.1:%d" % self.port
-        self.home = tempfile.mkdtemp(prefix="tc_roshome_")
-        self.env = ros_env(self.uri, {"ROS_HOME": self.home, "ROS_LOG_DIR": os.path.join(self.home, "log")})
-        self.proc = Process("roscore_%d" % self.port, ["roscore", "-p", str(self.port)], self.env)
-        self.started = []  # every process start() made: shutdown() stops those a test left running
-        deadline = time.time() + 30.0
-        while time.time() < deadline:
-            try:
-                xmlrpc.client.ServerProxy(self.uri).getSystemState("/harness")
-                return
-            except OSError:
-                time.sleep(0.2)
-        raise RuntimeError("roscore did not come up on port %d:\n%s" % (self.port, self.proc.output()))
-
-    def start(self, name, cmd, extra_env=None, cwd=None):
-        env = dict(self.env)
-        if extra_env:
-            env.update(extra_env)
-        p = Process(name, cmd, env, cwd)
-        self.started.append(p)
-        return p
-
-    def rosrun(self, name, package, executable, *args, extra_env=None):
-        return self.start(name, ["rosrun", package, executable] + list(args), extra_env)
-
-    def shutdown(self):
-        # A node a test did not stop (an assertion failed first, or it relied on the master's end)
-        # would outlive the master and keep a core busy after the suite.
-        for p in reversed(self.started):
-            if p.alive():
-                p.stop(timeout=5.0)
-        self.proc.stop()
+# The roscore on a free port and the processes: one copy, shared with the entry points
+# (scripts/sim_rig.py, scripts/real_rig.py), installed by the rig_bringup package.
+from rig_bringup.processes import Process, RosMaster, free_port, ros_env  # noqa: E402,F401
 
 
 def wait_for(predicate, timeout, what, period=0.05):

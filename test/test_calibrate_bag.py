@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 import turntable_calibration_files
 import yaml
+from calibration_validation import sim_truth
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-import calib_compare  # noqa: E402
 
 PY = "/usr/bin/python3"
 MAKE_BAG = os.path.join(ROOT, "scripts", "make_sim_bag.py")
@@ -91,7 +91,7 @@ def sim(tmp_path_factory):
     assert rc == 0, "rig_sim (make_sim_bag) is not in the sourced workspace: build it and source install/setup.bash"
     d = tmp_path_factory.mktemp("calibrate_bag")
     make_bag(d / "paper.bag", "--truth", d / "truth.yaml", "--seed", 11)
-    return {"dir": d, "bag": d / "paper.bag", "truth": calib_compare.load_truth(str(d / "truth.yaml")),
+    return {"dir": d, "bag": d / "paper.bag", "truth": sim_truth.load_truth(str(d / "truth.yaml")),
             "truth_path": d / "truth.yaml", "config": write_config(d / "config.yaml"),
             "predicted": add_prediction(d / "paper.bag", d)}
 
@@ -132,9 +132,9 @@ def test_paper_sweep_calibrates_within_its_sigmas(sim, paper_result):
     for f in ("calibration.yaml", "cam0.yaml", "cam1.yaml", "camchain.yaml", "observations.yaml", "residuals.yaml"):
         assert (r["out"] / f).is_file(), f
     check_schema(r["out"] / "calibration.yaml")
-    calib = calib_compare.load_calibration(str(r["out"] / "calibration.yaml"))
-    err = calib_compare.compare(calib, sim["truth"])
-    print(calib_compare.format_errors(err))
+    calib = sim_truth.load_calibration(str(r["out"] / "calibration.yaml"))
+    err = sim_truth.compare(calib, sim["truth"])
+    print(sim_truth.format_errors(err))
     for name, e in err["cameras"].items():
         s = e["sigma"]
         assert calib["cameras"][name]["num_images"] == 16
@@ -173,8 +173,8 @@ def test_observations_resolve_gives_the_same_result(sim, paper_result):
     assert not (out2 / "report").exists()
     assert so.strip().splitlines()[-1].startswith("VERDICT: NOT TRUSTED near the image edges"), so[-2000:]
     assert (out2 / "predicted.yaml").read_text() == sim["predicted"]
-    a = calib_compare.load_calibration(str(paper_result["out"] / "calibration.yaml"))
-    b = calib_compare.load_calibration(str(out2 / "calibration.yaml"))
+    a = sim_truth.load_calibration(str(paper_result["out"] / "calibration.yaml"))
+    b = sim_truth.load_calibration(str(out2 / "calibration.yaml"))
     for n in ("cam0", "cam1"):
         ca, cb = a["cameras"][n], b["cameras"][n]
         for k in ("fx", "fy", "cx", "cy"):
@@ -229,7 +229,7 @@ def test_each_image_encoding(sim, encoding, tmp_path):
     obs = turntable_calibration_files.load_observations(str(out / "observations.yaml"))
     assert len(obs["observations"]) == 16 and not obs["rejected"]
     assert all(c["initial_source"] == "camera_info" for c in obs["cameras"])
-    err = calib_compare.compare(calib_compare.load_calibration(str(out / "calibration.yaml")), sim["truth"])
+    err = sim_truth.compare(sim_truth.load_calibration(str(out / "calibration.yaml")), sim["truth"])
     for name, e in err["cameras"].items():
         assert abs(e["fx"]) < 6 and abs(e["cx"]) < 3 and abs(e["cy"]) < 3, (encoding, name, e)
     assert err["pairs"][0]["trans_mm"] < 4, err["pairs"]
@@ -251,7 +251,7 @@ def test_plain_rosbag_record_without_capture_log(sim, plain_bag):
         rc, so, se = calibrate(["--bag", plain_bag, "--config", config, "--output", out])
         assert rc == 0, se[-3000:]
         assert "cam0: initial intrinsics from " in se and source in se, se
-        err = calib_compare.compare(calib_compare.load_calibration(str(out / "calibration.yaml")), sim["truth"])
+        err = sim_truth.compare(sim_truth.load_calibration(str(out / "calibration.yaml")), sim["truth"])
         assert all(abs(e["fx"]) < 6 for e in err["cameras"].values()), err
 
 
@@ -262,9 +262,9 @@ def test_coverage_plan_calibrates_the_full_model(sim, tmp_path):
     rc, so, se = calibrate(["--bag", bag, "--config", write_config(tmp_path / "c.yaml", fixed=()),
                             "--output", out], timeout=150)
     assert rc == 0, se[-3000:]
-    calib = calib_compare.load_calibration(str(out / "calibration.yaml"))
-    err = calib_compare.compare(calib, sim["truth"])
-    print(calib_compare.format_errors(err))
+    calib = sim_truth.load_calibration(str(out / "calibration.yaml"))
+    err = sim_truth.compare(calib, sim["truth"])
+    print(sim_truth.format_errors(err))
     for name, e in err["cameras"].items():
         for k in ("fx", "fy", "cx", "cy"):
             assert abs(e[k]) < 4 * e["sigma"][k] + 0.05, (name, k, e[k], e["sigma"][k])

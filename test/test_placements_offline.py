@@ -9,9 +9,9 @@ import subprocess
 import numpy as np
 import turntable_calibration_files
 import yaml
+from calibration_validation import sim_truth
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-import sim_rig  # noqa: E402
 
 WORLD = os.path.join(ROOT, "config", "sim_world_placements.yaml")
 
@@ -60,7 +60,7 @@ def test_two_placements_in_one_bag_are_solved_jointly(tmp_path):
     for b in cal.boards:
         t = b.T_base_board[:3, 3]
         assert np.linalg.norm(t - np.array(truth[b.name])) < 2e-3, (b.name, t, truth[b.name])
-    _, rel = sim_rig.report(str(out / "calibration.yaml"), WORLD)
+    _, rel = sim_truth.report(str(out / "calibration.yaml"), WORLD)
     a, b, T, dR, dt, rs, ts = rel[0]
     for i in range(3):
         assert abs(dR[i]) < 4 * rs[i], (dR, rs)

@@ -15,9 +15,9 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from calibration_validation import sim_truth
 
 import harness
-import sim_rig
 
 ROOT = harness.ROOT
 PY = "/usr/bin/python3"
@@ -40,8 +40,8 @@ def run(cmd, timeout=180):
 
 
 def within_3_sigma(calib_path, world):
-    """The camera-to-camera errors against the truth (sim_rig's report) and the worst |error| / sigma."""
-    text, rel = sim_rig.report(str(calib_path), world)
+    """The camera-to-camera errors against the truth (sim_truth.report) and the worst |error| / sigma."""
+    text, rel = sim_truth.report(str(calib_path), world)
     assert rel, text
     worst = max(float(np.max(np.abs(np.concatenate([dR / rs, dt / ts])))) for _, _, _, dR, dt, rs, ts in rel)
     return text, rel, worst
@@ -50,10 +50,10 @@ def within_3_sigma(calib_path, world):
 def lens_errors(calib_path, world):
     """Per camera: (RMS over the frame, max at the image corners) of the lens model against the truth."""
     cal = yaml.safe_load(open(calib_path))
-    truth, _ = sim_rig.truth_from_world(world)
+    truth, _ = sim_truth.truth_from_world(world)
     out = {}
     for name, c in cal["cameras"].items():
-        e = sim_rig.model_error_px(c, truth[name])
+        e = sim_truth.model_error_px(c, truth["cameras"][name])
         out[name] = (float(np.sqrt(np.mean(np.square(e["frame"])))), max(e["corners"]))
     return out
 

@@ -2,7 +2,7 @@
 """Planned grid against the paper's plan and the coverage plan (issue 9): prints figures.
 
     source install/setup.bash   # the core's binding (the predictor in-process) and sweep_planner
-    /usr/bin/python3 scripts/sweep_accuracy_comparison.py [--rig config/rig_nominal.yaml]
+    bench/sweep_accuracy_comparison.py [--rig config/rig_nominal.yaml]
         [--world config/sim_world.yaml] [--seeds 10] [--noise-px 0.05]
 
 Planning uses only the nominal rig (config/rig_nominal.yaml: data-sheet intrinsics, no distortion,

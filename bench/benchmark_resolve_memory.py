@@ -2,10 +2,10 @@
 """Peak memory of a large re-solve (issue 14): prints figures, asserts nothing.
 
     source install/setup.bash
-    /usr/bin/python3 scripts/benchmark_resolve_memory.py [--work DIR] [--images 2000] [--cameras 8] \
+    bench/benchmark_resolve_memory.py [--work DIR] [--images 2000] [--cameras 8] \
         [--baseline OTHER/install/lib/turntable_calibration/calibrate_bag]
 
-An 8-camera world (scripts/make_sim_world.py), the coverage plan at 2.25 deg, --images poses picked
+An 8-camera world (bench/make_sim_world.py), the coverage plan at 2.25 deg, --images poses picked
 evenly from it; their observations.yaml from synthetic corners (`rosrun rig_sim
 make_sim_observations`: the true projections + 0.05 px noise, no rendering), then
 `calibrate_bag --observations` (--no-report) under /usr/bin/time -v: peak RSS, wall and CPU time,
@@ -21,11 +21,10 @@ import tempfile
 import numpy as np
 import yaml
 
+import benchmark_offline  # bench/: the folder of this script is on sys.path
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-import benchmark_offline  # noqa: E402
-import make_sim_bag  # noqa: E402
 
 
 def sh(cmd):
@@ -72,10 +71,10 @@ def main(argv=None):
     world, rig = os.path.join(work, "world.yaml"), os.path.join(work, "rig.yaml")
     sh([sys.executable, os.path.join(HERE, "make_sim_world.py"), "--cameras", args.cameras, "--world", world,
         "--rig", rig])
-    plan = make_sim_bag.plan_poses(rig, "coverage", step_deg=2.25)
+    plan = benchmark_offline.plan_poses(rig, "coverage", step_deg=2.25)
     idx = np.unique(np.round(np.linspace(0, len(plan) - 1, min(args.images, len(plan)))).astype(int))
     poses = os.path.join(work, "poses.txt")
-    make_sim_bag.write_poses(poses, [plan[i] for i in idx])
+    benchmark_offline.write_poses(poses, [plan[i] for i in idx])
     obs = os.path.join(work, "observations.yaml")
     _, se = sh(["rosrun", "rig_sim", "make_sim_observations", "--world", world, "--poses", poses, "--output", obs])
     print(se.strip())

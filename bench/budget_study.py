@@ -2,7 +2,7 @@
 """Predicted and obtained camera-to-camera accuracy of the best plan against the time budget and
 the boards available (issue 19). A study that prints figures, not a test.
 
-    scripts/budget_study.py [--rig config/rig_nominal.yaml] [--world config/sim_world.yaml]
+    bench/budget_study.py [--rig config/rig_nominal.yaml] [--world config/sim_world.yaml]
         [--minutes 5,10,20,30,60] [--boards checker_9x6 --boards charuco_a0 --boards checker_9x6,charuco_a0]
         [--seeds 10] [--obtained-boards checker_9x6,charuco_a0] [--corner-sigma-px S]
 
@@ -26,12 +26,11 @@ import time
 import numpy as np
 import yaml
 
+from sweep_planner import accuracy, best_plan_setup, budget
+from sweep_planner.plan_sweep import select_boards
+from sweep_planner.rig import load_rig
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import best_plan_setup  # noqa: E402
-from sweep_planner import accuracy, budget  # noqa: E402
-from sweep_planner.plan_sweep import select_boards  # noqa: E402
-from sweep_planner.rig import load_rig  # noqa: E402
 
 
 def obtained(rig, world, bp, seeds, sigma):

@@ -3,11 +3,11 @@
 sigmas (issue "live pipeline" acceptance). For each seed the sweep is rendered into a bag
 (scripts/make_sim_bag.py, the sim world's true rig) and calibrated with calibrate_bag.
 
-    scripts/seed_study.py [--plan paper|coverage] [--seeds 10] [--every N] [--workdir DIR]
+    bench/seed_study.py [--plan paper|coverage] [--seeds 10] [--every N] [--workdir DIR]
 
 Prints per seed the rotation / translation errors and sigmas, then the RMS of the errors against
 the RMS of the sigmas per axis, the share of axes within 3 sigma, and the share of the
-projection-uncertainty grid points whose truth lies within 3 sigma (sim_rig.projection_grid_within).
+projection-uncertainty grid points whose truth lies within 3 sigma (calibration_validation.sim_truth.projection_grid_within).
 """
 import argparse
 import os
@@ -19,8 +19,7 @@ import numpy as np
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-import sim_rig  # noqa: E402
+from calibration_validation import sim_truth  # noqa: E402
 
 
 def main():
@@ -53,13 +52,13 @@ def main():
         if r.returncode != 0:
             print("%4d calibrate_bag failed:\n%s" % (seed, r.stdout.decode()[-2000:]))
             continue
-        _, rel = sim_rig.report(os.path.join(out, "calibration.yaml"), args.world)
+        _, rel = sim_truth.report(os.path.join(out, "calibration.yaml"), args.world)
         # The lens model's error against the truth beside the projection uncertainty (issue 16).
         cal = yaml.safe_load(open(os.path.join(out, "calibration.yaml")))
-        truth, world = sim_rig.truth_from_world(args.world)
+        truth, world = sim_truth.truth_from_world(args.world)
         for name, cam in cal["cameras"].items():
-            if name in truth:
-                w, n = sim_rig.projection_grid_within(cam, truth[name], cal["turntable"], world.get("turntable", {}))
+            if name in truth["cameras"]:
+                w, n = sim_truth.projection_grid_within(cam, truth["cameras"][name], cal["turntable"], world.get("turntable", {}))
                 grid[0] += w
                 grid[1] += n
         a, b, T, dR, dt, rs, ts = rel[0]

@@ -2,13 +2,13 @@
 """Benchmark of the offline calibration (issue 5): prints figures, asserts nothing.
 
     source install/setup.bash
-    /usr/bin/python3 scripts/benchmark_offline.py [--work DIR] [--sizes 250,500,1000,2000] [--seeds 10]
+    bench/benchmark_offline.py [--work DIR] [--sizes 250,500,1000,2000] [--seeds 10]
 
 1. The paper's sweep (32 images, 1920x1080, 2 cameras): calibrate_bag end to end, bag to results
    (wall time, where it goes, peak RSS), and how often the core refuses the paper sweep's result
    with k3 free (the 4x4 grid leaves k3 loose, the fitted distortion may fold back) over --seeds
    bags of different noise.
-2. Scaling: an 8-camera world (scripts/make_sim_world.py), coverage plan at 2.25 deg, bags of
+2. Scaling: an 8-camera world (bench/make_sim_world.py), coverage plan at 2.25 deg, bags of
    --sizes images picked evenly from the plan: time and peak RSS of calibrate_bag per size.
 3. The OpenCV-only peer a user would assemble (cv2.calibrateCamera per camera, then
    cv2.calibrateRobotWorldHandEye with the ideal turntable kinematics, then composition), on the
@@ -31,11 +31,32 @@ import turntable_calibration_py as tcp
 import yaml
 import turntable_calibration_files
 
+from calibration_validation import sim_truth
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-import calib_compare  # noqa: E402
-import make_sim_bag  # noqa: E402
+MAKE_SIM_BAG = os.path.join(ROOT, "scripts", "make_sim_bag.py")
+
+
+def plan_poses(rig, plan, step_deg=None):
+    """The poses of the sequencer's `plan` on the nominal `rig`, as the lines of make_sim_bag's poses
+    file: planned and written by the sim entry point (scripts/make_sim_bag.py --dry-run)."""
+    fd, path = tempfile.mkstemp(suffix=".poses.txt")
+    os.close(fd)
+    cmd = [sys.executable, MAKE_SIM_BAG, "--plan", plan, "--rig", rig, "--output", path + ".bag", "--poses", path,
+           "--dry-run"] + (["--step-deg", str(step_deg)] if step_deg else [])
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with open(path) as f:
+        lines = [line for line in f if line.strip() and not line.startswith("#")]
+    os.remove(path)
+    return lines
+
+
+def write_poses(path, lines):
+    """A poses file for `rosrun rig_sim make_sim_bag --poses` of plan_poses() lines."""
+    with open(path, "w") as f:
+        f.write("# make_sim_bag poses: camera outer_rad inner_rad segment [moving]\n")
+        f.writelines(lines)
 
 ARCSEC = math.pi / (180.0 * 3600.0)
 
@@ -102,7 +123,7 @@ def calibrate(bag, config, out):
 def opencv_peer(observations_path):
     """cv2.calibrateCamera per camera, cv2.calibrateRobotWorldHandEye (platform = gripper, board =
     world, ideal kinematics RotY(outer)·RotX(inner)), composition. Returns the calibration in
-    calib_compare's form and the time it took."""
+    sim_truth.load_calibration's form and the time it took."""
     import cv2
     obs = turntable_calibration_files.load_observations(observations_path)
     obs["observations"] = obs["raw_observations"]
@@ -137,7 +158,7 @@ def opencv_peer(observations_path):
 
 
 def side_by_side(ours, peer, truth):
-    eo, ep = calib_compare.compare(ours, truth), calib_compare.compare(peer, truth)
+    eo, ep = sim_truth.compare(ours, truth), sim_truth.compare(peer, truth)
     lines = ["  %-12s %22s %22s" % ("", "calibrate_bag", "OpenCV-only peer")]
     for a, b in zip(eo["pairs"], ep["pairs"]):
         lines.append("  %-12s %9.1f\" %9.3f mm  %9.1f\" %9.3f mm" % (
@@ -171,13 +192,13 @@ def main(argv=None):
 
     # ---------------------------------------------------------------- 1. the paper's sweep
     print("\n== 1. The paper's sweep: 32 images 1920x1080, 2 cameras ==")
-    poses = make_sim_bag.plan_poses(os.path.join(ROOT, "config", "rig_nominal.yaml"), "paper")
+    poses = plan_poses(os.path.join(ROOT, "config", "rig_nominal.yaml"), "paper")
     pp = os.path.join(work, "paper.poses.txt")
-    make_sim_bag.write_poses(pp, poses)
+    write_poses(pp, poses)
     bag, truth_path = os.path.join(work, "paper.bag"), os.path.join(work, "truth2.yaml")
     t = render(world2, pp, bag, truth_path, seed=1)
     print("bag: %d images, %.0f MB, rendered in %.1f s" % (len(poses), os.path.getsize(bag) / 1e6, t))
-    truth2 = calib_compare.load_truth(truth_path)
+    truth2 = sim_truth.load_truth(truth_path)
     cfg_free = write_config(os.path.join(work, "paper_free.yaml"), ["cam0", "cam1"])
     cfg_k3 = write_config(os.path.join(work, "paper_k3.yaml"), ["cam0", "cam1"], fixed=("k3",))
     sh(["cat", bag], check=False)  # warm the page cache like a second run would find it
@@ -190,7 +211,7 @@ def main(argv=None):
                  best["solve"], best["wall"] - best["detect"] - best["solve"], best["user"], best["sys"], best["rss_mb"]))
         last = runs[-1]
     out_k3 = os.path.join(work, "out_paper_%d" % (args.repeats - 1))
-    ours2 = calib_compare.load_calibration(os.path.join(out_k3, "calibration.yaml"))
+    ours2 = sim_truth.load_calibration(os.path.join(out_k3, "calibration.yaml"))
     peer2, tpeer = opencv_peer(os.path.join(out_k3, "observations.yaml"))
     print("errors against the sim truth (paper sweep, k3 fixed for both; the peer took %.2f s on the same detections):"
           % tpeer)
@@ -228,7 +249,7 @@ def main(argv=None):
     print("\n== 2. Scaling: 8 cameras, coverage plan at 2.25 deg ==")
     w8, r8 = os.path.join(work, "world8.yaml"), os.path.join(work, "rig8.yaml")
     sh([sys.executable, os.path.join(HERE, "make_sim_world.py"), "--cameras", 8, "--world", w8, "--rig", r8])
-    plan8 = make_sim_bag.plan_poses(r8, "coverage", step_deg=2.25)
+    plan8 = plan_poses(r8, "coverage", step_deg=2.25)
     names8 = ["cam%d" % i for i in range(8)]
     cfg8 = write_config(os.path.join(work, "cfg8.yaml"), names8)
     truth8_path = os.path.join(work, "truth8.yaml")
@@ -239,7 +260,7 @@ def main(argv=None):
     for n in sizes:
         idx = np.unique(np.round(np.linspace(0, len(plan8) - 1, min(n, len(plan8)))).astype(int))
         pth = os.path.join(work, "scale%d.poses.txt" % n)
-        make_sim_bag.write_poses(pth, [plan8[i] for i in idx])
+        write_poses(pth, [plan8[i] for i in idx])
         b = os.path.join(work, "scale%d.bag" % n)
         tr = render(w8, pth, b, truth8_path, seed=7)
         gb = os.path.getsize(b) / 1e9
@@ -266,8 +287,8 @@ def main(argv=None):
     n, r = rows[-1]
     out = os.path.join(work, "out_scale%d" % n)
     if r["rc"] == 0:
-        truth8 = calib_compare.load_truth(truth8_path)
-        ours8 = calib_compare.load_calibration(os.path.join(out, "calibration.yaml"))
+        truth8 = sim_truth.load_truth(truth8_path)
+        ours8 = sim_truth.load_calibration(os.path.join(out, "calibration.yaml"))
         peer8, tpeer = opencv_peer(os.path.join(out, "observations.yaml"))
         print("\n== 3. %d images of 8 cameras: errors against the sim truth (peer: %.1f s on the same detections) =="
               % (n, tpeer))

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Writes an N-camera sim world (the truth) and the matching nominal rig (for planning).
 
-    scripts/make_sim_world.py --cameras 8 --world /tmp/w8.yaml --rig /tmp/r8.yaml [--seed 5]
+    bench/make_sim_world.py --cameras 8 --world /tmp/w8.yaml --rig /tmp/r8.yaml [--seed 5]
 
 The cameras sit on a ring of --radius-mm around the platform origin, turned about the platform's
 Y axis (the outer axis at zero angles) to headings spread evenly over ±--spread-deg, so that the
@@ -50,7 +50,7 @@ def main(argv=None):
     image = base["cameras"][0]["image"]
     headings = np.linspace(-args.spread_deg, args.spread_deg, n) if n > 1 else np.array([0.0])
     f_nom = 3.6e-3 / 3.0e-6
-    world_lines = ["# %d-camera sim world written by scripts/make_sim_world.py (seed %d)." % (n, args.seed),
+    world_lines = ["# %d-camera sim world written by bench/make_sim_world.py (seed %d)." % (n, args.seed),
                    "seed: %d" % base.get("seed", 1), "turntable:"]
     for k, v in base["turntable"].items():
         world_lines.append("  %s: %s" % (k, v))
@@ -98,7 +98,7 @@ def main(argv=None):
     with open(args.world, "w") as f:
         f.write("\n".join(world_lines) + "\n")
     with open(args.rig, "w") as f:
-        f.write("# Nominal rig of %s (written by scripts/make_sim_world.py)\n" % os.path.basename(args.world))
+        f.write("# Nominal rig of %s (written by bench/make_sim_world.py)\n" % os.path.basename(args.world))
         yaml.safe_dump(rig, f, default_flow_style=None, sort_keys=False)
     print("wrote %s (%d cameras, headings %s deg) and %s" % (args.world, n, ", ".join("%.1f" % h for h in headings),
                                                             args.rig), file=sys.stderr)

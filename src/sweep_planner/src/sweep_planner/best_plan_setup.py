@@ -1,5 +1,5 @@
 """The files of a best plan (issue 19), shared by scripts/sim_rig.py and scripts/real_rig.py
-(--plan best) and scripts/budget_study.py:
+(--plan best) and bench/budget_study.py:
 
     plan_files(rig_file, solver_file, output, options)   the plan (planned once), its plan file and
                                             the solver configuration with its placements

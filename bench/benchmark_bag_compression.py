@@ -2,7 +2,7 @@
 """Benchmark of calibrate_bag on compressed bags (issue 14): prints figures, asserts nothing.
 
     source install/setup.bash
-    /usr/bin/python3 scripts/benchmark_bag_compression.py [--work DIR] [--repeats 3] \
+    bench/benchmark_bag_compression.py [--work DIR] [--repeats 3] \
         [--baseline OTHER/install/lib/turntable_calibration/calibrate_bag]
 
 The paper's sweep (32 images 1920x1080, 2 cameras) rendered by make_sim_bag three times from one
@@ -23,11 +23,10 @@ import sys
 import tempfile
 import time
 
+import benchmark_offline  # bench/: the folder of this script is on sys.path
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-import benchmark_offline  # noqa: E402
-import make_sim_bag  # noqa: E402
 
 
 def sh(cmd):
@@ -60,9 +59,9 @@ def main(argv=None):
     os.makedirs(work, exist_ok=True)
     print("work folder %s; %d cores; load average %s" % (work, os.cpu_count(),
                                                          " ".join("%.2f" % x for x in os.getloadavg())))
-    poses = make_sim_bag.plan_poses(os.path.join(ROOT, "config", "rig_nominal.yaml"), "paper")
+    poses = benchmark_offline.plan_poses(os.path.join(ROOT, "config", "rig_nominal.yaml"), "paper")
     pp = os.path.join(work, "paper.poses.txt")
-    make_sim_bag.write_poses(pp, poses)
+    benchmark_offline.write_poses(pp, poses)
     world = os.path.join(ROOT, "config", "sim_world.yaml")
     cfg = os.path.join(work, "config.yaml")
     with open(cfg, "w") as f:
