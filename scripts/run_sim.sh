@@ -6,7 +6,12 @@
 # scripts/sim_rig.py (see --help).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bash "${ROOT}/scripts/setup.sh"
+# --help on a built workspace answers at once (no install or build step first).
+help=false
+for a in "$@"; do case "$a" in -h|--help) help=true ;; esac; done
+if ! ${help} || [[ ! -f "${ROOT}/install/setup.bash" ]]; then
+  bash "${ROOT}/scripts/setup.sh"
+fi
 # shellcheck disable=SC1091
 source "${ROOT}/scripts/env.sh"
 exec /usr/bin/python3 "${ROOT}/scripts/sim_rig.py" "$@"

@@ -8,6 +8,14 @@
 # Extra arguments go to pytest (e.g. -k driver).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+case "${1:-}" in
+  -h|--help)
+    echo "usage: bash scripts/run_tests.sh [PYTEST_ARGS...]"
+    echo "  installs the missing Debian packages, builds, then runs the C++ unit tests (colcon test),"
+    echo "  the packages' Python unit tests (src/*/test) and the suites in test/ (real roscore)."
+    echo "  PYTEST_ARGS go to pytest, e.g. -k 'readme or driver'."
+    exit 0 ;;
+esac
 bash "${ROOT}/scripts/setup.sh"
 # shellcheck disable=SC1091
 source "${ROOT}/scripts/env.sh"
