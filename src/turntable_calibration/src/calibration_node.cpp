@@ -20,6 +20,7 @@
 
 #include <sys/stat.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <map>
@@ -607,7 +608,28 @@ void CalibrationNode::debugImage(const DetectionRecord& d, const cv::Mat& image)
 
 }  // namespace turntable_calibration
 
+namespace {
+// `calibration_node --help`: the parameters and services, answered without a ROS master.
+const char* const kUsage =
+    "usage: rosrun turntable_calibration calibration_node _config:=FILE [_output_dir:=DIR] [_param:=value ...]\n"
+    "The live calibration: pairs each image with the settled turntable angles, detects the board, solves\n"
+    "at the sequencer's done (or on /calibration/solve) and publishes turntable_platform -> camN on /tf_static.\n"
+    "parameters: ~config (required: the solver configuration, config/solver.yaml), ~output_dir\n"
+    "  ($ROS_HOME/turntable_calibration), ~auto_solve (true), ~resume (true), ~publish_debug_image (true),\n"
+    "  ~detection_threads, ~verify_calibration (~output_dir/calibration.yaml), ~verify_false_alarm_rate (0.01),\n"
+    "  ~auto_verify (false: true verifies ~verify_calibration at the sequencer's done instead of solving),\n"
+    "  ~image_transport (auto | raw | compressed)\n"
+    "services: /calibration/solve, /calibration/verify; status on /calibration/status\n";
+}  // namespace
+
 int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "-h" || arg == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+  }
   ros::init(argc, argv, "calibration_node");
   ros::NodeHandle nh, pnh("~");
   try {
