@@ -13,7 +13,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # The roscore on a free port and the processes: one copy, shared with the entry points
 # (scripts/sim_rig.py, scripts/real_rig.py), installed by the rig_bringup package.
-from rig_bringup.processes import Process, RosMaster, free_port, ros_env  # noqa: E402,F401
+try:
+    from rig_bringup.processes import Process, RosMaster, free_port, ros_env  # noqa: E402,F401
+except ImportError as e:  # not a skip: the suites cannot run without the built workspace
+    raise ImportError("%s: build the workspace (scripts/setup.sh) and source scripts/env.sh" % e) from e
 
 
 def wait_for(predicate, timeout, what, period=0.05):
