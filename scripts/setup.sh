@@ -4,6 +4,7 @@
 #   2. builds every package under src/ with colcon (Release).
 # Sourced by scripts/run_sim.sh and scripts/run_tests.sh; safe to run again and again.
 set -euo pipefail
+case "${1:-}" in -h|--help) sed -n '2,5p' "$0"; exit 0 ;; esac
 # Debian's ROS lives in /usr; a pyenv python first on PATH cannot import catkin_pkg or rospy.
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:${PATH}
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -161,6 +161,32 @@ def test_every_readme_command_answers_help():
     assert not failures, "\n".join(failures)
 
 
+# scripts/ and bench/ hold programs, but for the package list and the file a shell sources.
+NOT_PROGRAMS = ("scripts/debian-packages.txt", "scripts/env.sh")
+
+
+def test_every_program_of_scripts_and_bench_is_executable_and_answers_help():
+    """What a user (scripts/) or a developer (bench/) runs is executable in git's checkout and answers
+    --help without a master, also when the README does not name it."""
+    harness.require_built("calibration_validation", "sweep_planner")
+    env = harness.ros_env("http://127.0.0.1:1")
+    failures = []
+    for folder in ("scripts", "bench"):
+        for name in sorted(os.listdir(os.path.join(ROOT, folder))):
+            rel = "%s/%s" % (folder, name)
+            path = os.path.join(ROOT, rel)
+            if rel in NOT_PROGRAMS or not os.path.isfile(path):
+                continue
+            if not os.access(path, os.X_OK):
+                failures.append("%s: not executable" % rel)
+                continue
+            p = subprocess.run([path, "--help"], env=env, cwd=ROOT, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, timeout=HELP_TIMEOUT_S, stdin=subprocess.DEVNULL)
+            if p.returncode != 0 or not p.stdout.strip():
+                failures.append("%s --help exited %d:\n%s" % (rel, p.returncode, p.stdout.decode()[-800:]))
+    assert not failures, "\n".join(failures)
+
+
 @pytest.mark.parametrize("words, expect", [
     (["rosrun", "turntable_calibration", "no_such_tool"], "rosrun"),
     (["scripts/no_such_script.sh"], "script"),
