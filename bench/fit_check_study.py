@@ -14,7 +14,7 @@ images each camera used (the `used` column of calibrate_bag's summary table), th
 (its first `ERROR: the fit fails` line and the cause in it, or the `WARNING: MISFIT` lines of a result
 written with solver.accept_misfit), the `VERDICT:` line, for a written result the cam0 -> cam1 error
 against the sim truth (arcsec, mm and the largest per-axis |error| / reported 1-sigma,
-scripts/calib_compare.py's comparison), each camera's model and reprojection RMS, and
+calibration_validation.sim_truth's comparison), each camera's model and reprojection RMS, and
 calibration.yaml's `model_choices` when it has them. Prints one line per run and a table per
 scenario; writes every record to WORKDIR/records_*.json.
 
@@ -38,7 +38,7 @@ Scenarios:
                             --encoder-scale outer:0.01); config/solver.yaml as is (scale not estimated)
   clean_paper               the paper sweep, config/solver.yaml
   clean_coverage            the coverage plan of config/rig_nominal.yaml, every 8th pose (as
-                            scripts/seed_study.py --every 8), config/solver.yaml
+                            bench/seed_study.py --every 8), config/solver.yaml
   clean_charuco_near        config/sim_world_charuco.yaml: the paper sweep on the checkerboard, then 2x2
                             poses per camera at 1.5° around each camera's centred pose on its near A0
                             ChArUco placement near_charuco (scripts/sim_rig.py --board charuco's segment,
@@ -58,7 +58,6 @@ copy of every config used. Every run works in its own temporary folder under --w
 studies may share one); its bag is deleted after the solve unless --keep-bags.
 """
 import argparse
-import importlib.util
 import json
 import math
 import os
@@ -106,14 +105,6 @@ CAUSE_KINDS = (("lens", "its lens is not "), ("lens", "its lens model does not f
                ("camera or board moved", "the camera or the board"), ("board moved", "the board moved"),
                ("camera moved", "the camera moved"), ("encoder scale", "encoder's scale is off"),
                ("collateral", "its misfit goes with"), ("turntable model", "its images do not fit the turntable"))
-
-
-def load_script(name):
-    """A module of scripts/ imported from its file (the one place this study imports one)."""
-    spec = importlib.util.spec_from_file_location(name, os.path.join(ROOT, "scripts", name + ".py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def env():
@@ -463,7 +454,7 @@ def main(argv=None):
         os.makedirs(args.workdir, exist_ok=True)
     else:
         args.workdir = tempfile.mkdtemp(prefix="fit_check_study_")
-    compare = load_script("calib_compare")
+    from calibration_validation import sim_truth as compare
     print("fit_check_study: %s, seeds %d..%d, work in %s" % (", ".join(names), args.first_seed,
                                                               args.first_seed + args.seeds - 1, args.workdir),
           flush=True)
