@@ -103,7 +103,10 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
       if (floored)
         R.warnings.push_back("the residuals are smaller than the paired angles' uncertainty alone would make them: "
                              "the angle sigmas (pairing.encoder_noise_arcsec, pairing.angle_accuracy_arcsec) are "
-                             "too large, so the reported sigmas are too");
+                             "too large, so the reported sigmas are too large as well (pessimistic: the angles' "
+                             "share of every sigma is counted at the configured noise, and the corner noise left "
+                             "after it is floored at a tenth of the residual); set pairing.encoder_noise_arcsec to "
+                             "the turntable's measured noise at standstill (the spread of its joint states at rest)");
     }
   }
   if (options.compute_covariance) {
