@@ -39,3 +39,41 @@ def test_verdict_reads_the_images_of_residuals_without_the_corner_rows(tmp_path)
     # Without an outlier image the verdict goes on to the next check (no observations: the lens reach).
     v = V.verdict(_folder(str(tmp_path / "clean"), outlier=False))
     assert "NOT TRUSTED near the image edges" in v.reason, v.reason
+
+
+def _fit_check(passed):
+    cam1 = {"passed": passed, "summary": "cam1: residual 0.728 px over 35 images",
+            "causes": ["its lens is not plumb_bob: plumb_bob leaves 0.728 px of residual, equidistant 0.005 px"],
+            "advice": "use model: equidistant (or model: auto) for cam1"}
+    cam0 = {"passed": passed, "summary": "cam0: residual 0.125 px over 35 images", "collateral_of": "cam1",
+            "causes": ["its misfit goes with cam1's (lens model)"], "advice": cam1["advice"]}
+    return {"passed": passed, "advice": "" if passed else cam1["advice"], "left_out": [],
+            "cameras": {"cam0": cam0, "cam1": cam1}}
+
+
+def test_a_refusal_for_a_misfit_puts_the_fit_first(tmp_path):
+    # calibration_failed.yaml with the fit check (issue 29): the verdict names the camera whose own
+    # fit fails (not the collateral one) and its advice, never advice about the image edges.
+    d = str(tmp_path)
+    yaml.safe_dump({"usable": False, "errors": ["the fit fails, so the result is not reported: cam0 ...",
+                                                "the fit fails, so the result is not reported: cam1 ..."],
+                    "warnings": [], "fit_check": _fit_check(False)}, open(os.path.join(d, "calibration_failed.yaml"), "w"))
+    v = V.verdict(d)
+    assert not v.trusted
+    assert v.reason.startswith("REFUSED, no calibration was written: the fit fails: cam1: residual 0.728 px"), v.reason
+    assert "to do: use model: equidistant (or model: auto) for cam1, then calibrate again" in v.reason, v.reason
+    assert "coverage plan" not in v.reason and "image edges" not in v.reason
+
+
+def test_a_misfit_written_on_request_is_not_trusted_with_the_misfit_first(tmp_path):
+    d = _folder(str(tmp_path), outlier=False)
+    c = yaml.safe_load(open(os.path.join(d, "calibration.yaml")))
+    c["fit_check"] = _fit_check(False)
+    yaml.safe_dump(c, open(os.path.join(d, "calibration.yaml"), "w"))
+    v = V.verdict(d)
+    assert not v.trusted and v.reason.startswith("NOT TRUSTED: the fit fails (written only because "
+                                                 "solver.accept_misfit is set): cam1"), v.reason
+    # A fit that passed changes nothing of the rest of the verdict.
+    c["fit_check"] = _fit_check(True)
+    yaml.safe_dump(c, open(os.path.join(d, "calibration.yaml"), "w"))
+    assert "NOT TRUSTED near the image edges" in V.verdict(d).reason

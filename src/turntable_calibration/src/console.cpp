@@ -100,6 +100,14 @@ std::string summaryTable(const PreparedData& data, const CalibrationResult& R) {
   // How much of the camera-to-camera uncertainty the paired angles make up (observability.cpp).
   for (const auto& l : R.observability_report)
     if (l.rfind("turntable angles: ", 0) == 0) s << l << "\n";
+  // The fit check (fit_check.h): one line per camera that passed; a failure is an error or a
+  // MISFIT warning below.
+  if (R.fit.checked)
+    for (const auto& c : R.fit.cameras)
+      if (c.passed())
+        s << "fit check: " << c.camera << " fits (the turntable model costs " << num(c.pose_ratio, 2)
+          << "x what the noise explains, limit " << num(c.pose_ratio_limit, 1) << "; each image with its own pose "
+          << num(c.free_rms_px, 4) << " px)\n";
   for (const auto& w : R.warnings) s << "WARNING: " << w << "\n";
   for (const auto& e : R.errors) s << "ERROR: " << e << "\n";
   return s.str();
