@@ -280,7 +280,10 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
     }
     const int n_img = static_cast<int>(mine.size());
     const double free_dof = std::max(1.0, 2.0 * ncorner - 6.0 * n_img - cam.num_intrinsics);
-    const double s2 = Fr / free_dof;  // σ_f², weighted units
+    // σ_f², weighted units; never below (1e-4 px)², far below any detector: noise-free data are
+    // judged against the solver's precision, not against a residual of 1e-12 px.
+    constexpr double kFloorPx = 1e-4;
+    const double s2 = std::max(Fr / free_dof, kFloorPx * kFloorPx);
     cf.noise_px = std::sqrt(s2);
     const double share = total_images > 0 ? static_cast<double>(n_img) / total_images : 1.0;
     cf.pose_dof = std::max(1.0, 6.0 * n_img - 6.0 - M.num_shared_parameters * share);
