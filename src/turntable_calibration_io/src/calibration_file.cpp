@@ -329,14 +329,7 @@ std::string calibrationResultYaml(const CalibrationResult& R, const ResultFileCo
     emit::seq(e, m);
     e << YAML::EndMap;
   }
-  if (!R.model_choices.empty()) {
-    e << YAML::Key << "model_choices" << YAML::Value;
-    emit::modelChoices(e, R.model_choices);
-  }
-  if (R.fit.checked) {
-    e << YAML::Key << "fit_check" << YAML::Value;
-    emit::fitCheck(e, R.fit);
-  }
+  emit::choicesAndFit(e, R);
   e << YAML::Key << "num_observations" << YAML::Value << ctx.num_observations;
   e << YAML::Key << "num_residuals" << YAML::Value << R.num_residuals;
   e << YAML::Key << "num_parameters" << YAML::Value << R.num_parameters;
@@ -404,6 +397,17 @@ void fitCheck(YAML::Emitter& e, const FitCheck& f) {
   e << YAML::EndMap << YAML::EndMap;
 }
 
+void choicesAndFit(YAML::Emitter& e, const CalibrationResult& R) {
+  if (!R.model_choices.empty()) {
+    e << YAML::Key << "model_choices" << YAML::Value;
+    modelChoices(e, R.model_choices);
+  }
+  if (R.fit.checked) {
+    e << YAML::Key << "fit_check" << YAML::Value;
+    fitCheck(e, R.fit);
+  }
+}
+
 void modelChoices(YAML::Emitter& e, const std::vector<ModelChoice>& choices) {
   e << YAML::BeginMap;
   for (const auto& m : choices) {
@@ -433,14 +437,7 @@ std::string calibrationFailedYaml(const CalibrationResult& R) {
   e << YAML::EndSeq << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
   for (const auto& s : R.warnings) e << s;
   e << YAML::EndSeq;
-  if (!R.model_choices.empty()) {
-    e << YAML::Key << "model_choices" << YAML::Value;
-    emit::modelChoices(e, R.model_choices);
-  }
-  if (R.fit.checked) {
-    e << YAML::Key << "fit_check" << YAML::Value;
-    emit::fitCheck(e, R.fit);
-  }
+  emit::choicesAndFit(e, R);
   e << YAML::Key << "created" << YAML::Value << isoTimeUtc() << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
 }

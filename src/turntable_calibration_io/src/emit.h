@@ -29,6 +29,8 @@ void seq(YAML::Emitter& e, const V& v) {
 void fitCheck(YAML::Emitter& e, const FitCheck& f);
 /// model: auto's choices as the `model_choices` mapping's value (calibration_file.cpp).
 void modelChoices(YAML::Emitter& e, const std::vector<ModelChoice>& choices);
+/// The `model_choices` and `fit_check` keys of a result, when they ran.
+void choicesAndFit(YAML::Emitter& e, const CalibrationResult& R);
 
 }  // namespace emit
 }  // namespace turntable_calibration
