@@ -39,6 +39,7 @@ Scenarios:
   clean_paper               the paper sweep, config/solver.yaml
   clean_coverage            the coverage plan of config/rig_nominal.yaml, every 8th pose (as
                             bench/seed_study.py --every 8), config/solver.yaml
+  clean_planned             the planner's best 32 poses (make_sim_bag.py --plan planned --max-poses 32)
   clean_charuco_near        config/sim_world_charuco.yaml: the paper sweep on the checkerboard, then 2x2
                             poses per camera at 1.5° around each camera's centred pose on its near A0
                             ChArUco placement near_charuco (scripts/sim_rig.py --board charuco's segment,
@@ -95,6 +96,7 @@ SCENARIOS = {
                           fault="outer encoder reads 1 % large, scale not estimated"),
     "clean_paper": dict(PAPER, fault="none"),
     "clean_coverage": dict(PAPER, plan="coverage", every=8, fault="none"),
+    "clean_planned": dict(PAPER, plan="planned", max_poses=32, fault="none"),
     "clean_charuco_near": dict(PAPER, world="sim_world_charuco.yaml", near="near_charuco", fault="none"),
 }
 FIT_FAILS = "ERROR: the fit fails"
@@ -292,6 +294,8 @@ def one_run(name, sc, seed, args, compare):
                "--world", os.path.join(CONFIG, sc["world"]), "--poses", os.path.join(folder, "poses.txt")] + common
         if sc.get("every"):
             cmd += ["--every", sc["every"]]
+        if sc.get("max_poses"):
+            cmd += ["--max-poses", sc["max_poses"]]
     code, text, rec["render_s"] = run(cmd, os.path.join(folder, "render.log"))
     if code != 0:
         rec.update(error="make_sim_bag failed (%d): %s" % (code, text.strip().splitlines()[-1:]))

@@ -24,7 +24,7 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def plan_poses(rig_path, kind, cameras=None, step_deg=None, limit=0, every=1, calibration=None):
+def plan_poses(rig_path, kind, cameras=None, step_deg=None, limit=0, every=1, calibration=None, max_poses=None):
     """[(camera, outer, inner, segment)] of the sequencer's plan `kind` on the nominal rig (verify:
     the re-verification plan of `calibration`), made as the sequencer makes it (sweep_planner.plan_choice)."""
     from sweep_planner.plan_choice import plan_from_options
@@ -32,7 +32,8 @@ def plan_poses(rig_path, kind, cameras=None, step_deg=None, limit=0, every=1, ca
     rig = load_rig(rig_path)
     if step_deg:
         rig = dataclasses.replace(rig, step=math.radians(step_deg))
-    chosen = plan_from_options(rig, argparse.Namespace(plan=kind, calibration=calibration), cameras)
+    chosen = plan_from_options(rig, argparse.Namespace(plan=kind, calibration=calibration, max_poses=max_poses),
+                               cameras)
     for line in chosen.preamble:
         print(line, file=sys.stderr)
     plan = chosen.plan
@@ -56,7 +57,8 @@ def write_poses(path, poses, header=""):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  epilog="Other options are passed to make_sim_bag.")
-    ap.add_argument("--plan", choices=("paper", "coverage", "verify"), default="paper")
+    ap.add_argument("--plan", choices=("paper", "coverage", "planned", "verify"), default="paper")
+    ap.add_argument("--max-poses", type=int, help="--plan planned: the planner's best N poses")
     ap.add_argument("--calibration", help="--plan verify: the calibration.yaml to verify")
     ap.add_argument("--rig", default=os.path.join(ROOT, "config", "rig_nominal.yaml"),
                     help="nominal rig description for planning")
@@ -73,7 +75,8 @@ def main(argv=None):
     cams = args.cameras.split(",") if args.cameras else None
     if args.plan == "verify" and not args.calibration:
         ap.error("--plan verify needs --calibration FILE")
-    poses = plan_poses(args.rig, args.plan, cams, args.step_deg, args.limit, args.every, args.calibration)
+    poses = plan_poses(args.rig, args.plan, cams, args.step_deg, args.limit, args.every, args.calibration,
+                       args.max_poses)
     poses_path = args.poses or args.output + ".poses.txt"
     write_poses(poses_path, poses, " (%s plan of %s)" % (args.plan, os.path.basename(args.rig)))
     print("%d poses (%s plan) written to %s" % (len(poses), args.plan, poses_path), file=sys.stderr)
