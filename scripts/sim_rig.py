@@ -45,7 +45,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_WORLD = os.path.join(ROOT, "config", "sim_world.yaml")
 CHARUCO_WORLD = os.path.join(ROOT, "config", "sim_world_charuco.yaml")
 APRILGRID_WORLD = os.path.join(ROOT, "config", "sim_world_aprilgrid.yaml")
-CHARUCO_SETTLE_DWELL_S = 0.6
+# The sim turntable rings after a move (config/turntable.yaml sim: 30" decaying with 0.15 s at 5 Hz): at the
+# config's 0.2 s dwell a quarter of the frames are taken while it still rings by arcseconds, their angles
+# get sigmas of 2-2.5" and the angles' expected share exceeds the residuals (a warning that the sigmas
+# are pessimistic). The main job waits until the sim's own ringing is gone.
+SIM_SETTLE_DWELL_S = 0.6
 
 
 def plan_report(bag, predicted, results):
@@ -279,10 +283,10 @@ def main():
                          "axis at this distance; the nominal rig's placement)")
     ap.add_argument("--settle-dwell-s", type=float, default=None,
                     help="the turntable's settle dwell (s; config settle.dwell_s) for this run, written into a "
-                         "copy of --turntable-config in the output folder (default: the config's; with "
-                         "--board charuco %g s: the sim turntable's ringing after a move, 30\" decaying with "
-                         "0.15 s, must be down to a tenth of an arcsecond for the near board's corners)"
-                         % CHARUCO_SETTLE_DWELL_S)
+                         "copy of --turntable-config in the output folder (default %g s: the sim turntable's "
+                         "ringing after a move, 30\" decaying with 0.15 s, is then down to a fraction of an "
+                         "arcsecond, as the pairing's angle sigmas and the near board's corners need)"
+                         % SIM_SETTLE_DWELL_S)
     ap.add_argument("--camera-netns", metavar="NAME",
                     help="run the camera nodes in this network namespace (a second host: a veth pair, "
                          "its own ROS_IP); needs --host-ip and --netns-ip, the two ends' addresses")
@@ -292,11 +296,11 @@ def main():
     if args.board == "charuco":
         args.sim_world = args.sim_world or CHARUCO_WORLD
         args.near_placement = args.near_placement or "near_charuco"
-        if args.settle_dwell_s is None:
-            args.settle_dwell_s = CHARUCO_SETTLE_DWELL_S
     elif args.board == "aprilgrid":
         args.sim_world = args.sim_world or APRILGRID_WORLD
     args.sim_world = os.path.abspath(args.sim_world or DEFAULT_WORLD)
+    if args.settle_dwell_s is None:
+        args.settle_dwell_s = SIM_SETTLE_DWELL_S
     if args.plan_file:
         if not os.path.isfile(args.plan_file):
             ap.error("--plan-file %s: no such file" % args.plan_file)
