@@ -340,7 +340,8 @@ void explainMisfits(const std::vector<CameraSetup>& cameras, const std::vector<P
     const CameraFit& cf = fc->cameras[c];
     const double per_coordinate = cf.free_rms_px / std::sqrt(2.0);
     const bool noisy = cf.corner_sigma_px > 0 && per_coordinate > fo.alternative_above_corner_sigmas * cf.corner_sigma_px;
-    if (cf.passed() && !noisy) continue;
+    const bool pattern = cf.lens_ratio > fo.max_lens_ratio && cf.lens_max_z > 5.0;  // test 3
+    if (cf.passed() && !noisy && !pattern) continue;
     for (CameraModelKind kind : candidateModels()) {
       if (kind == cameras[c].model ||
           (kind == CameraModelKind::kPlumbBob && cameras[c].model == CameraModelKind::kPlumbBobSingleF))

@@ -383,7 +383,8 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       cf.lens_pattern_px = weight > 0 ? std::sqrt(pattern2 / weight) : 0.0;
       const double per_coordinate = cf.free_rms_px / std::sqrt(2.0);
       cf.lens_ratio = per_coordinate > 0 ? cf.lens_pattern_px / per_coordinate : 0.0;
-      cf.lens_misfit = cf.lens_ratio > opt.max_lens_ratio && cf.lens_max_z > 5.0;
+      // A pattern alone fails no camera (a few thousandths of a pixel can be 5 standard errors on
+      // sharp renders): it makes calibrate() fit the other lens models (test 4), which decide.
     }
     // ---- In words: the figures that matter.
     {
@@ -395,26 +396,7 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       if (cf.pose_misfit)
         s << "; the turntable model costs " << fmt(cf.pose_ratio, 1) << "x what the noise explains (limit "
           << fmt(cf.pose_ratio_limit, 1) << ")";
-      if (cf.lens_misfit)
-        s << "; the residuals share a radial pattern of " << fmt(cf.lens_pattern_px, 3) << " px ("
-          << fmt(100.0 * cf.lens_ratio, 0) << " % of the noise)";
       cf.summary = s.str();
-    }
-    if (cf.lens_misfit) {
-      std::ostringstream s;
-      const double outer_ring = cf.ring_radial_px.empty() ? 0.0 : cf.ring_radial_px.back();
-      s << "its lens model does not fit the lens: the residuals share a radial pattern of " << fmt(cf.lens_pattern_px, 3)
-        << " px RMS over the rings of radius (" << fmt(outer_ring, 3) << " px at " << fmt(cf.ring_radius_px.back(), 0)
-        << " px from the centre)";
-      if (cf.corner_sigma_px > 0)
-        s << ", " << fmt(cf.free_rms_px / std::sqrt(2.0) / cf.corner_sigma_px, 0) << "x the corner noise of "
-          << fmt(cf.corner_sigma_px, 3) << " px";
-      const double fov = cam.intrinsics.diagonalFieldOfViewDeg();
-      s << "; the lens is wider than " << toString(cam.model) << " can model";
-      if (std::isfinite(fov)) s << " (" << fmt(fov, 0) << "° across the diagonal as fitted)";
-      s << ": try model: " << widerModelFor(cam) << " (or model: auto)";
-      cf.causes.push_back(s.str());
-      cf.advice = "try model: " + widerModelFor(cam) + " (or model: auto) for " + cam.name;
     }
     if (cf.pose_misfit) {
       cf.causes.push_back("its images do not fit the turntable model: each image fits with its own board pose, not with "

@@ -31,13 +31,15 @@
 //    averaged per ring of radius (rings of equal corner counts) and per image, then over the
 //    images: a pattern common to the images (its mean per ring beyond 5 standard errors of the
 //    image-to-image scatter) that is most of the residual (lens_ratio: its RMS over the free RMS)
-//    is a lens model too weak for the lens, whatever the detector's noise.
+//    may be a lens model too weak for the lens: it fails no camera by itself (a few thousandths of
+//    a pixel are 5 standard errors on sharp renders) but makes calibrate() run test 4, which decides.
 //
-// 4. (calibrate()) A camera that fits far above its corner noise is fitted with the other lens
+// 4. (calibrate()) A camera that fails, fits far above its corner noise or shows test 3's pattern is
+//    fitted with the other lens
 //    models too: one that halves its residual is a lens misfit of the model used (a pose absorbs
 //    much of a wrong lens model's error locally, so test 3 alone misses it).
 //
-// A camera fails the check when test 1, 3 or 4 fails beyond the thresholds of FitCheckOptions;
+// A camera fails the check when test 1 or 4 fails beyond the thresholds of FitCheckOptions;
 // calibrate() then refuses the result (errors) or, with SolveOptions::accept_misfit, reports it
 // with the misfit named first (warnings). Single outlier images (test 1 per image) are left out
 // and the problem solved again (calibrate(), at most a tenth of a camera's images).
