@@ -36,6 +36,18 @@ cv::Mat toGray8(const cv::Mat& image) {
 
 namespace detail {
 
+double fallbackSigma(const std::vector<RefinedCorner>& refined) {
+  std::vector<double> sigmas;
+  for (const auto& rc : refined)
+    if (rc.converged) sigmas.push_back(rc.sigma);
+  double fallback = 0.1;
+  if (!sigmas.empty()) {
+    std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+    fallback = 3.0 * sigmas[sigmas.size() / 2];
+  }
+  return fallback;
+}
+
 std::string contrastRefusal(const cv::Mat& gray, double min_contrast) {
   // The means of 8x8 blocks, by three halvings (OpenCV's fast path for a factor of 2: one
   // reduction by 8 cost ~9 M instructions a 1080p frame, 4 % of an AprilGrid detection).

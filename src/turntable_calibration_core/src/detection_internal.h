@@ -1,6 +1,8 @@
 // Shared steps of the board detectors (core-internal).
 #pragma once
 
+#include "turntable_calibration_core/detection.h"
+
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
@@ -17,6 +19,10 @@ std::string contrastRefusal(const cv::Mat& gray, double min_contrast);
 int countXJunctions(const cv::Mat& gray, int enough);
 /// Mean of the largest gradient magnitude in a small window at each corner (grey levels / px).
 double cornerSharpness(const cv::Mat& gray, const std::vector<cv::Point2f>& corners, double min_spacing);
+
+/// The sigma given to a corner whose edge-model fit failed: 3 times the median sigma of the
+/// converged fits, 0.1 px when none converged.
+double fallbackSigma(const std::vector<RefinedCorner>& refined);
 
 /// Curvature (1/px) at p0 of an image line through a, p0 and b (in that order along it): the
 /// parabola through the three points with its axis normal to the chord a → b, signed as
