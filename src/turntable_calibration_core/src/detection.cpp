@@ -297,6 +297,282 @@ void reverseRows(std::vector<cv::Point2f>* c, int cols, int rows) {
     for (int k = 0; k < cols; ++k) std::swap((*c)[r * cols + k], (*c)[(rows - 1 - r) * cols + k]);
 }
 
+// One rung of the checkerboard search ladder: the finder, its flags and the search copy's scale.
+struct Rung {
+  bool sb;
+  int flags;
+  double scale;
+};
+
+// The search ladder, cheapest first (benchmark_core --section corners prints the times):
+//  1. findChessboardCorners with global thresholds and the fast check on the search copy
+//     (960 px by default: 2-7 ms, finds boards of squares down to ~25 px at full size);
+//  2. the same at twice that resolution (up to full size) for smaller boards (~10 ms);
+//  3. the same with adaptive thresholds (uneven light) on a copy of half the search size;
+//  4. findChessboardCornersSB on that copy, then on the search copy (30-130 ms).
+// Adaptive thresholds only on the small copy: given a checkerboard of another size than
+// configured they cost 0.1 s at 480 px, 0.5 s at 640 px and over a minute at 960 px
+// (OpenCV 4.6), where global thresholds give up within 8-23 ms at 960 px and ~45 ms at full size.
+// A search whose corners do not fit a smooth grid (a corner at another junction) goes on to
+// the next rung.
+std::vector<Rung> searchLadder(const DetectionOptions& options, int longer, double scale0) {
+  std::vector<Rung> ladder;
+  const double coarse = std::min(2.0 * scale0, std::max(1.0, longer / 240.0));
+  const int global = cv::CALIB_CB_FAST_CHECK;
+  const int adaptive = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
+  auto sb = [&](double sc) {
+    ladder.push_back({true, cv::CALIB_CB_NORMALIZE_IMAGE | (sc > 1.0 ? 0 : cv::CALIB_CB_ACCURACY), sc});
+  };
+  if (options.fallback_classic && options.classic_first) {
+    ladder.push_back({false, global, scale0});
+    if (scale0 > 1.5) ladder.push_back({false, global, std::max(1.0, scale0 / 2.0)});
+    ladder.push_back({false, adaptive, coarse});
+  }
+  if (options.use_sector_based) {
+    if (coarse > scale0) sb(coarse);
+    sb(scale0);
+  }
+  if (options.fallback_classic && !options.classic_first) ladder.push_back({false, adaptive, coarse});
+  return ladder;
+}
+
+// The copy of the image the ladder searched last, and its scale (0: none yet).
+struct SearchCopy {
+  cv::Mat image;
+  double scale = 0.0;
+};
+
+// Before the rungs after the first (the expensive ones: 100-1000 ms where no board is, the
+// SB search the most): the search copy must hold at least 3/4 as many X-junctions as the
+// board has corners (detail::countXJunctions), else there is no such board in view — no board
+// at all, or only one with fewer corners. (Measured on benchmark_core's renders, 9x6 and
+// 11x8 boards near, far, tilted, vignetted, defocused by 2 and 4 px: 85-89 junctions of
+// 88, 53-54 of 54; a frame without a board 0, random clutter 8.) Why not, else empty.
+std::string junctionRefusal(const cv::Mat& gray, const BoardSpec& board, const SearchCopy& last, double scale0) {
+  cv::Mat copy = last.scale == scale0 ? last.image : gray;  // the first rung's search copy
+  if (last.scale != scale0 && scale0 > 1.0) cv::resize(gray, copy, cv::Size(), 1.0 / scale0, 1.0 / scale0, cv::INTER_AREA);
+  const int needed = (3 * board.numCorners() + 3) / 4;
+  const int junctions = detail::countXJunctions(copy, needed);
+  if (junctions >= needed) return "";
+  return "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
+         " checkerboard found: " + std::to_string(junctions) + " X-junctions in the image, at least " +
+         std::to_string(needed) + " needed (no board of this size in view: none, or only smaller ones)";
+}
+
+// One rung's search on its copy of the image (made when the scale changes): true when it found
+// a grid of the board's size, its corners in the copy's pixels.
+bool searchRung(const cv::Mat& gray, const BoardSpec& board, const Rung& rung, SearchCopy* copy,
+                std::vector<cv::Point2f>* corners) {
+  const double scale = rung.scale;
+  if (scale != copy->scale) {
+    copy->image = gray;
+    if (scale > 1.0) cv::resize(gray, copy->image, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
+    copy->scale = scale;
+  }
+  const cv::Size pattern(board.cols, board.rows);
+  corners->clear();
+  const bool found = rung.sb ? cv::findChessboardCornersSB(copy->image, pattern, *corners, rung.flags)
+                             : cv::findChessboardCorners(copy->image, pattern, *corners, rung.flags);
+  return found && static_cast<int>(corners->size()) == board.numCorners();
+}
+
+// Corners of a copy reduced by `scale` back to full-resolution coordinates (pixel centres at integers).
+void toFullResolution(double scale, std::vector<cv::Point2f>* corners) {
+  if (scale > 1.0)
+    for (auto& p : *corners) p = cv::Point2f((p.x + 0.5f) * scale - 0.5f, (p.y + 0.5f) * scale - 0.5f);
+}
+
+// The smallest distance between neighbouring corners along the rows and columns of the grid (px).
+double minCornerSpacing(const std::vector<cv::Point2f>& corners, const BoardSpec& board) {
+  double min_spacing = 1e9;
+  for (int r = 0; r < board.rows; ++r)
+    for (int c = 0; c + 1 < board.cols; ++c)
+      min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[r * board.cols + c + 1] - corners[r * board.cols + c])));
+  for (int r = 0; r + 1 < board.rows; ++r)
+    for (int c = 0; c < board.cols; ++c)
+      min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[(r + 1) * board.cols + c] - corners[r * board.cols + c])));
+  return min_spacing;
+}
+
+// cornerSubPix at full resolution, in a window of 0.3 of the smallest square (the SB search's
+// own corners at full size are kept as they are).
+void refineAtFullResolution(const cv::Mat& gray, const DetectionOptions& options, const Rung& rung, double min_spacing,
+                            std::vector<cv::Point2f>* corners) {
+  if (rung.sb && rung.scale <= 1.0) return;
+  const int win = options.refine_half_window > 0 ? options.refine_half_window
+                                                 : std::clamp(static_cast<int>(0.3 * min_spacing), 2, 15);
+  cv::cornerSubPix(gray, *corners, cv::Size(win, win), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+}
+
+// Coarse grid check: every corner within 30 % of a square (at least 2 px) of the smooth map
+// of its neighbours (a corner at another junction is a square off; the edge corners of a
+// strongly tilted and distorted real view, OpenCV's left02.jpg, are up to 17 % off the map).
+bool fitsSmoothGrid(const std::vector<cv::Point2f>& corners, const BoardSpec& board, double min_spacing) {
+  std::vector<Eigen::Vector2d> P(corners.size()), Q(corners.size());
+  for (size_t i = 0; i < corners.size(); ++i) {
+    P[i] = Eigen::Vector2d(static_cast<double>(i % board.cols), static_cast<double>(i / board.cols));
+    Q[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
+  }
+  int off = 0;
+  detail::consistentCorners(P, Q, 1.0, std::vector<double>(P.size(), std::max(2.0, 0.3 * min_spacing)), &off, nullptr);
+  return off == 0;
+}
+
+// What the search ladder found: the grid at full resolution (when found), or why it stopped.
+struct GridSearch {
+  bool found = false;
+  std::vector<cv::Point2f> corners;
+  double min_spacing = 1e9;       // px, of the last grid found
+  std::string method;             // of the last rung that found a grid ("sb", "classic")
+  int inconsistent_searches = 0;  // grids found that did not fit a smooth grid
+  std::string refusal;            // the X-junction gate's reason, when it ended the search
+};
+
+// The search ladder run until a rung finds a grid that fits a smooth grid.
+GridSearch searchGrid(const cv::Mat& gray, const BoardSpec& board, const DetectionOptions& options) {
+  const int longer = std::max(gray.cols, gray.rows);
+  const double scale0 =
+      (options.max_search_dimension > 0 && longer > options.max_search_dimension)
+          ? static_cast<double>(longer) / options.max_search_dimension
+          : 1.0;
+  const std::vector<Rung> ladder = searchLadder(options, longer, scale0);
+  GridSearch g;
+  SearchCopy copy;
+  bool structure_checked = false;
+  for (const Rung& rung : ladder) {
+    if (!structure_checked && &rung != &ladder.front() && options.early_rejection) {
+      structure_checked = true;
+      g.refusal = junctionRefusal(gray, board, copy, scale0);
+      if (!g.refusal.empty()) return g;
+    }
+    if (!searchRung(gray, board, rung, &copy, &g.corners)) continue;
+    g.method = rung.sb ? "sb" : "classic";
+    toFullResolution(rung.scale, &g.corners);
+    g.min_spacing = minCornerSpacing(g.corners, board);
+    refineAtFullResolution(gray, options, rung, g.min_spacing, &g.corners);
+    if (fitsSmoothGrid(g.corners, board, g.min_spacing)) {
+      g.found = true;
+      break;
+    }
+    ++g.inconsistent_searches;
+  }
+  return g;
+}
+
+// Handedness: with x along the columns and y along the rows the board's printed face is seen
+// from the front when (x-direction × y-direction) points into the image (positive in pixel
+// coordinates, y down). A mirrored order is fixed by reversing the rows.
+void orderFrontFacing(const BoardSpec& board, std::vector<cv::Point2f>* corners) {
+  const cv::Point2f o = (*corners)[0], ex = (*corners)[board.cols - 1] - o,
+                    ey = (*corners)[(board.rows - 1) * board.cols] - o;
+  if (ex.x * ey.y - ex.y * ey.x < 0) reverseRows(corners, board.cols, board.rows);
+}
+
+// Colour: the square between corners 0, 1, cols, cols+1 is black (board.h); otherwise the
+// order is the 180°-rotated one. Why the squares cannot be told apart, else empty.
+std::string orderByColour(const cv::Mat& gray, const BoardSpec& board, const DetectionOptions& options,
+                          std::vector<cv::Point2f>* corners) {
+  const double inside = sampleCell(gray, *corners, board.cols, board.rows, 0.5, 0.5);
+  const double next = sampleCell(gray, *corners, board.cols, board.rows, 1.5, 0.5);
+  if (inside < 0 || next < 0) return "board at the image border: its squares cannot be sampled";
+  if (std::abs(inside - next) < 0.5 * options.min_contrast)
+    return "board squares indistinct (too little contrast between neighbouring squares)";
+  if (inside > next) std::reverse(corners->begin(), corners->end());
+  return "";
+}
+
+// Size check: beyond the outer ring of squares there must be no further checker squares
+// (a larger board detected as a smaller one). Sample the cells two beyond the inner corners
+// along each edge: the pattern continues if they alternate in the checker's phase with a
+// contrast like the board's own. Why the board is refused, else empty.
+std::string largerBoardRefusal(const cv::Mat& gray, const BoardSpec& board, const std::vector<cv::Point2f>& corners) {
+  const double inside = sampleCell(gray, corners, board.cols, board.rows, 0.5, 0.5);
+  const double next = sampleCell(gray, corners, board.cols, board.rows, 1.5, 0.5);
+  const double board_contrast = std::abs(next - inside);
+  // (r0, c0) is the top-left inner corner of the first sampled cell; steps along the edge.
+  auto continues = [&](int r0, int c0, int dr, int dc, int n) {
+    double sum_black = 0.0, sum_white = 0.0;
+    int n_black = 0, n_white = 0;
+    std::vector<std::pair<double, bool>> v;
+    for (int k = 0; k < n; ++k) {
+      const int r = r0 + k * dr, c = c0 + k * dc;
+      const double g = sampleCell(gray, corners, board.cols, board.rows, c + 0.5, r + 0.5);
+      if (g < 0) return false;  // outside the image: nothing there to mistake
+      const bool black = BoardSpec::isBlackSquare(r, c);
+      v.emplace_back(g, black);
+      (black ? sum_black : sum_white) += g;
+      ++(black ? n_black : n_white);
+    }
+    if (n_black == 0 || n_white == 0) return false;
+    const double mid = 0.5 * (sum_black / n_black + sum_white / n_white);
+    if (sum_white / n_white - sum_black / n_black < 0.5 * board_contrast) return false;
+    for (const auto& [g, black] : v)
+      if ((g < mid) != black) return false;
+    return true;
+  };
+  const int C = board.cols, R = board.rows;
+  const bool top = continues(-2, 0, 0, 1, C - 1);
+  const bool bottom = continues(R, 0, 0, 1, C - 1);
+  const bool left = continues(0, -2, 1, 0, R - 1);
+  const bool right = continues(0, C, 1, 0, R - 1);
+  if (!(top || bottom || left || right)) return "";
+  return "the checker pattern continues beyond the detected " + std::to_string(C) + "x" +
+         std::to_string(R) + " corners: the board is larger than configured";
+}
+
+// The corners refined by the edge model (with their sigmas), or as cornerSubPix left them.
+struct RefinedGrid {
+  std::vector<Eigen::Vector2d> uv;
+  std::vector<double> sigma;  // empty without the edge model
+};
+
+// The edge-model refinement of every corner; a failed fit keeps its start and the fallback
+// sigma (counted in *failures).
+RefinedGrid refineGrid(const cv::Mat& gray, const BoardSpec& board, const DetectionOptions& options,
+                       const std::vector<cv::Point2f>& corners, int* failures) {
+  RefinedGrid g;
+  g.uv.resize(corners.size());
+  for (size_t i = 0; i < corners.size(); ++i) g.uv[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
+  if (options.refinement != CornerRefinement::kEdgeModel) return g;
+  const auto refined = refineCornersEdgeModel(gray, corners, board.cols, board.rows, options.model_half_window);
+  const double fallback = detail::fallbackSigma(refined);
+  for (size_t i = 0; i < refined.size(); ++i) {
+    g.uv[i] = refined[i].uv;
+    g.sigma.push_back(refined[i].converged ? refined[i].sigma : fallback);
+    *failures += !refined[i].converged;
+  }
+  return g;
+}
+
+// Local consistency of the refined corners (detail::consistentCorners, as for the marker
+// boards): a corner the refinement took more than a fifth of its square (at least 1 px) off
+// the smooth map of its neighbours is not used (its id is left out; a warning counts them).
+// Looser than the marker boards' 1.5 %: the whole grid was found by the search and checked
+// above, and real lenses bend the edge rows of a tilted view by more (left02.jpg: up to 17 % of
+// a square). Returns 1 for the corners kept.
+std::vector<char> consistentGrid(const BoardSpec& board, const std::vector<Eigen::Vector2d>& uv,
+                                 std::vector<std::string>* warnings) {
+  std::vector<Eigen::Vector2d> P(uv.size());
+  std::vector<double> tol(uv.size());
+  for (size_t i = 0; i < uv.size(); ++i) {
+    const int r = static_cast<int>(i) / board.cols, c = static_cast<int>(i) % board.cols;
+    P[i] = Eigen::Vector2d(c, r);
+    double sq = 1e9;
+    if (c > 0) sq = std::min(sq, (uv[i] - uv[i - 1]).norm());
+    if (c + 1 < board.cols) sq = std::min(sq, (uv[i] - uv[i + 1]).norm());
+    if (r > 0) sq = std::min(sq, (uv[i] - uv[i - board.cols]).norm());
+    if (r + 1 < board.rows) sq = std::min(sq, (uv[i] - uv[i + board.cols]).norm());
+    tol[i] = std::max(1.0, 0.2 * sq);
+  }
+  int off = 0, lone = 0;
+  std::vector<char> alive = detail::consistentCorners(P, uv, 1.0, tol, &off, &lone);
+  if (off + lone > 0)
+    warnings->push_back(std::to_string(off + lone) +
+                        " corners off the local fit of their neighbours (by more than a fifth of a square): not used");
+  return alive;
+}
+
 }  // namespace
 
 Detection detectBoard(const cv::Mat& image, const BoardSpec& board, const DetectionOptions& options) {
@@ -318,247 +594,42 @@ Detection detectCheckerboard(const cv::Mat& image, const BoardSpec& board,
   // Contrast gate: dark, saturated or flat images are refused before searching.
   det.reason = detail::contrastRefusal(gray, options.min_contrast);
   if (!det.reason.empty()) return det;
-  const cv::Size pattern(board.cols, board.rows);
-  const int longer = std::max(gray.cols, gray.rows);
-  const double scale0 =
-      (options.max_search_dimension > 0 && longer > options.max_search_dimension)
-          ? static_cast<double>(longer) / options.max_search_dimension
-          : 1.0;
-  // The search ladder, cheapest first (benchmark_core --section corners prints the times):
-  //  1. findChessboardCorners with global thresholds and the fast check on the search copy
-  //     (960 px by default: 2-7 ms, finds boards of squares down to ~25 px at full size);
-  //  2. the same at twice that resolution (up to full size) for smaller boards (~10 ms);
-  //  3. the same with adaptive thresholds (uneven light) on a copy of half the search size;
-  //  4. findChessboardCornersSB on that copy, then on the search copy (30-130 ms).
-  // Adaptive thresholds only on the small copy: given a checkerboard of another size than
-  // configured they cost 0.1 s at 480 px, 0.5 s at 640 px and over a minute at 960 px
-  // (OpenCV 4.6), where global thresholds give up within 8-23 ms at 960 px and ~45 ms at full size.
-  // A search whose corners do not fit a smooth grid (a corner at another junction) goes on to
-  // the next rung.
-  struct Rung {
-    bool sb;
-    int flags;
-    double scale;
-  };
-  std::vector<Rung> ladder;
-  {
-    const double coarse = std::min(2.0 * scale0, std::max(1.0, longer / 240.0));
-    const int global = cv::CALIB_CB_FAST_CHECK;
-    const int adaptive = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
-    auto sb = [&](double sc) {
-      ladder.push_back({true, cv::CALIB_CB_NORMALIZE_IMAGE | (sc > 1.0 ? 0 : cv::CALIB_CB_ACCURACY), sc});
-    };
-    if (options.fallback_classic && options.classic_first) {
-      ladder.push_back({false, global, scale0});
-      if (scale0 > 1.5) ladder.push_back({false, global, std::max(1.0, scale0 / 2.0)});
-      ladder.push_back({false, adaptive, coarse});
-    }
-    if (options.use_sector_based) {
-      if (coarse > scale0) sb(coarse);
-      sb(scale0);
-    }
-    if (options.fallback_classic && !options.classic_first) ladder.push_back({false, adaptive, coarse});
+  // The grid: the search ladder (its X-junction gate), then its order on the board.
+  GridSearch g = searchGrid(gray, board, options);
+  det.method = g.method;
+  if (!g.refusal.empty()) {
+    det.reason = g.refusal;
+    return det;
   }
-  std::vector<cv::Point2f> corners;
-  bool found = false;
-  double scale = scale0;
-  double min_spacing = 1e9;
-  cv::Mat search;
-  double search_scale = 0.0;
-  int inconsistent_searches = 0;
-  bool structure_checked = false;
-  for (const Rung& rung : ladder) {
-    // Before the rungs after the first (the expensive ones: 100-1000 ms where no board is, the
-    // SB search the most): the search copy must hold at least 3/4 as many X-junctions as the
-    // board has corners (detail::countXJunctions), else there is no such board in view — no board
-    // at all, or only one with fewer corners. (Measured on benchmark_core's renders, 9x6 and
-    // 11x8 boards near, far, tilted, vignetted, defocused by 2 and 4 px: 85-89 junctions of
-    // 88, 53-54 of 54; a frame without a board 0, random clutter 8.)
-    if (!structure_checked && &rung != &ladder.front() && options.early_rejection) {
-      structure_checked = true;
-      cv::Mat copy = search_scale == scale0 ? search : gray;  // the first rung's search copy
-      if (search_scale != scale0 && scale0 > 1.0)
-        cv::resize(gray, copy, cv::Size(), 1.0 / scale0, 1.0 / scale0, cv::INTER_AREA);
-      const int needed = (3 * board.numCorners() + 3) / 4;
-      const int junctions = detail::countXJunctions(copy, needed);
-      if (junctions < needed) {
-        det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) +
-                     " checkerboard found: " + std::to_string(junctions) + " X-junctions in the image, at least " +
-                     std::to_string(needed) + " needed (no board of this size in view: none, or only smaller ones)";
-        return det;
-      }
-    }
-    scale = rung.scale;
-    if (scale != search_scale) {
-      search = gray;
-      if (scale > 1.0) cv::resize(gray, search, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
-      search_scale = scale;
-    }
-    corners.clear();
-    found = rung.sb ? cv::findChessboardCornersSB(search, pattern, corners, rung.flags)
-                    : cv::findChessboardCorners(search, pattern, corners, rung.flags);
-    if (!found || static_cast<int>(corners.size()) != board.numCorners()) {
-      found = false;
-      continue;
-    }
-    det.method = rung.sb ? "sb" : "classic";
-    // Back to full-resolution coordinates (pixel centres at integers), then refine there.
-    if (scale > 1.0)
-      for (auto& p : corners) p = cv::Point2f((p.x + 0.5f) * scale - 0.5f, (p.y + 0.5f) * scale - 0.5f);
-    min_spacing = 1e9;
-    for (int r = 0; r < board.rows; ++r)
-      for (int c = 0; c + 1 < board.cols; ++c)
-        min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[r * board.cols + c + 1] - corners[r * board.cols + c])));
-    for (int r = 0; r + 1 < board.rows; ++r)
-      for (int c = 0; c < board.cols; ++c)
-        min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(corners[(r + 1) * board.cols + c] - corners[r * board.cols + c])));
-    if (!rung.sb || scale > 1.0) {
-      const int win = options.refine_half_window > 0 ? options.refine_half_window
-                                                     : std::clamp(static_cast<int>(0.3 * min_spacing), 2, 15);
-      cv::cornerSubPix(gray, corners, cv::Size(win, win), cv::Size(-1, -1),
-                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
-    }
-    // Coarse grid check: every corner within 30 % of a square (at least 2 px) of the smooth map
-    // of its neighbours (a corner at another junction is a square off; the edge corners of a
-    // strongly tilted and distorted real view, OpenCV's left02.jpg, are up to 17 % off the map).
-    std::vector<Eigen::Vector2d> P(corners.size()), Q(corners.size());
-    for (size_t i = 0; i < corners.size(); ++i) {
-      P[i] = Eigen::Vector2d(static_cast<double>(i % board.cols), static_cast<double>(i / board.cols));
-      Q[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
-    }
-    int off = 0;
-    detail::consistentCorners(P, Q, 1.0, std::vector<double>(P.size(), std::max(2.0, 0.3 * min_spacing)), &off, nullptr);
-    if (off == 0) break;
-    ++inconsistent_searches;
-    found = false;
-  }
-  if (!found) {
+  if (!g.found) {
     det.reason = "no " + std::to_string(board.cols) + "x" + std::to_string(board.rows) + " checkerboard found";
-    if (inconsistent_searches > 0)
-      det.reason += " (" + std::to_string(inconsistent_searches) +
+    if (g.inconsistent_searches > 0)
+      det.reason += " (" + std::to_string(g.inconsistent_searches) +
                     " searches found one whose corners do not fit a smooth grid: not used)";
     return det;
   }
-  // Handedness: with x along the columns and y along the rows the board's printed face is seen
-  // from the front when (x-direction × y-direction) points into the image (positive in pixel
-  // coordinates, y down). A mirrored order is fixed by reversing the rows.
-  {
-    const cv::Point2f o = corners[0], ex = corners[board.cols - 1] - o,
-                      ey = corners[(board.rows - 1) * board.cols] - o;
-    if (ex.x * ey.y - ex.y * ey.x < 0) reverseRows(&corners, board.cols, board.rows);
-  }
-  // Colour: the square between corners 0, 1, cols, cols+1 is black (board.h); otherwise the
-  // order is the 180°-rotated one.
-  {
-    const double inside = sampleCell(gray, corners, board.cols, board.rows, 0.5, 0.5);
-    const double next = sampleCell(gray, corners, board.cols, board.rows, 1.5, 0.5);
-    if (inside < 0 || next < 0) {
-      det.reason = "board at the image border: its squares cannot be sampled";
-      return det;
-    }
-    if (std::abs(inside - next) < 0.5 * options.min_contrast) {
-      det.reason = "board squares indistinct (too little contrast between neighbouring squares)";
-      return det;
-    }
-    if (inside > next) std::reverse(corners.begin(), corners.end());
-  }
-  // Size check: beyond the outer ring of squares there must be no further checker squares
-  // (a larger board detected as a smaller one). Sample the cells two beyond the inner corners
-  // along each edge: the pattern continues if they alternate in the checker's phase with a
-  // contrast like the board's own.
-  {
-    const double inside = sampleCell(gray, corners, board.cols, board.rows, 0.5, 0.5);
-    const double next = sampleCell(gray, corners, board.cols, board.rows, 1.5, 0.5);
-    const double board_contrast = std::abs(next - inside);
-    // (r0, c0) is the top-left inner corner of the first sampled cell; steps along the edge.
-    auto continues = [&](int r0, int c0, int dr, int dc, int n) {
-      double sum_black = 0.0, sum_white = 0.0;
-      int n_black = 0, n_white = 0;
-      std::vector<std::pair<double, bool>> v;
-      for (int k = 0; k < n; ++k) {
-        const int r = r0 + k * dr, c = c0 + k * dc;
-        const double g = sampleCell(gray, corners, board.cols, board.rows, c + 0.5, r + 0.5);
-        if (g < 0) return false;  // outside the image: nothing there to mistake
-        const bool black = BoardSpec::isBlackSquare(r, c);
-        v.emplace_back(g, black);
-        (black ? sum_black : sum_white) += g;
-        ++(black ? n_black : n_white);
-      }
-      if (n_black == 0 || n_white == 0) return false;
-      const double mid = 0.5 * (sum_black / n_black + sum_white / n_white);
-      if (sum_white / n_white - sum_black / n_black < 0.5 * board_contrast) return false;
-      for (const auto& [g, black] : v)
-        if ((g < mid) != black) return false;
-      return true;
-    };
-    const int C = board.cols, R = board.rows;
-    const bool top = continues(-2, 0, 0, 1, C - 1);
-    const bool bottom = continues(R, 0, 0, 1, C - 1);
-    const bool left = continues(0, -2, 1, 0, R - 1);
-    const bool right = continues(0, C, 1, 0, R - 1);
-    if (top || bottom || left || right) {
-      det.reason = "the checker pattern continues beyond the detected " + std::to_string(C) + "x" +
-                   std::to_string(R) + " corners: the board is larger than configured";
-      return det;
-    }
-  }
+  std::vector<cv::Point2f>& corners = g.corners;
+  orderFrontFacing(board, &corners);
+  det.reason = orderByColour(gray, board, options, &corners);
+  if (!det.reason.empty()) return det;
+  det.reason = largerBoardRefusal(gray, board, corners);
+  if (!det.reason.empty()) return det;
   // Sharpness: mean gradient magnitude in small windows at the corners.
-  det.sharpness = detail::cornerSharpness(gray, corners, min_spacing);
+  det.sharpness = detail::cornerSharpness(gray, corners, g.min_spacing);
   if (options.min_sharpness > 0 && det.sharpness < options.min_sharpness) {
     det.reason = "image too blurred (corner sharpness " + std::to_string(det.sharpness) + " below " +
                  std::to_string(options.min_sharpness) + ")";
     return det;
   }
-  std::vector<Eigen::Vector2d> uv(corners.size());
-  std::vector<double> sigma;
-  for (size_t i = 0; i < corners.size(); ++i) uv[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
-  if (options.refinement == CornerRefinement::kEdgeModel) {
-    const auto refined = refineCornersEdgeModel(gray, corners, board.cols, board.rows, options.model_half_window);
-    std::vector<double> sigmas;
-    for (const auto& rc : refined)
-      if (rc.converged) sigmas.push_back(rc.sigma);
-    double fallback = 0.1;
-    if (!sigmas.empty()) {
-      std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
-      fallback = 3.0 * sigmas[sigmas.size() / 2];
-    }
-    for (size_t i = 0; i < refined.size(); ++i) {
-      uv[i] = refined[i].uv;
-      sigma.push_back(refined[i].converged ? refined[i].sigma : fallback);
-      det.refinement_failures += !refined[i].converged;
-    }
-  }
-  // Local consistency of the refined corners (detail::consistentCorners, as for the marker
-  // boards): a corner the refinement took more than a fifth of its square (at least 1 px) off
-  // the smooth map of its neighbours is not used (its id is left out). Looser than the marker
-  // boards' 1.5 %: the whole grid was found by the search and checked above, and real lenses
-  // bend the edge rows of a tilted view by more (left02.jpg: up to 17 % of a square).
-  std::vector<char> alive(uv.size(), 1);
-  {
-    std::vector<Eigen::Vector2d> P(uv.size());
-    std::vector<double> tol(uv.size());
-    for (size_t i = 0; i < uv.size(); ++i) {
-      const int r = static_cast<int>(i) / board.cols, c = static_cast<int>(i) % board.cols;
-      P[i] = Eigen::Vector2d(c, r);
-      double sq = 1e9;
-      if (c > 0) sq = std::min(sq, (uv[i] - uv[i - 1]).norm());
-      if (c + 1 < board.cols) sq = std::min(sq, (uv[i] - uv[i + 1]).norm());
-      if (r > 0) sq = std::min(sq, (uv[i] - uv[i - board.cols]).norm());
-      if (r + 1 < board.rows) sq = std::min(sq, (uv[i] - uv[i + board.cols]).norm());
-      tol[i] = std::max(1.0, 0.2 * sq);
-    }
-    int off = 0, lone = 0;
-    alive = detail::consistentCorners(P, uv, 1.0, tol, &off, &lone);
-    if (off + lone > 0)
-      det.warnings.push_back(std::to_string(off + lone) +
-                             " corners off the local fit of their neighbours (by more than a fifth of a square): not used");
-  }
+  // The corners: refined, those off the local fit of their neighbours left out.
+  const RefinedGrid refined = refineGrid(gray, board, options, corners, &det.refinement_failures);
+  const std::vector<char> alive = consistentGrid(board, refined.uv, &det.warnings);
   det.found = true;
-  for (size_t i = 0; i < uv.size(); ++i) {
+  for (size_t i = 0; i < refined.uv.size(); ++i) {
     if (!alive[i]) continue;
-    det.corners.push_back(uv[i]);
+    det.corners.push_back(refined.uv[i]);
     det.ids.push_back(static_cast<int>(i));
-    if (!sigma.empty()) det.corner_sigmas.push_back(sigma[i]);
+    if (!refined.sigma.empty()) det.corner_sigmas.push_back(refined.sigma[i]);
   }
   return det;
 }
