@@ -282,16 +282,21 @@ float Renderer::regionValue(int k, int rx, int ry) const {
   return pat.cellIsBlack(rx, ry) ? 0.0f : 1.0f;
 }
 
-cv::Mat Renderer::renderIrradiance(double outer, double inner) const { return irradiance(outer, inner, 0.0); }
+namespace {
 
-cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) const {
-  // Every standing board: a pixel-corner ray takes the nearest board it hits on its squares or
-  // margin; a ray that hits none sees the background.
+// The tiles of the blur's edge test (px per side).
+constexpr int kTile = 32;
+
+// Step 1: every standing board as the camera sees it in this frame (a pixel-corner ray takes the
+// nearest board it hits on its squares or margin; a ray that hits none sees the background).
+template <typename PatternOf, typename AxisIndexOf>
+std::vector<BoardView> standingBoardViews(const SimWorld& world, const CameraSpec& camera, double outer, double inner,
+                                          bool exhaustive, const PatternOf& pattern, const AxisIndexOf& axisIndex) {
   std::vector<BoardView> views;
-  for (const int p : world_.upPlacements()) {
-    const BoardSpec& b = world_.placements()[p].board;
+  for (const int p : world.upPlacements()) {
+    const BoardSpec& b = world.placements()[p].board;
     if (b.type == turntable_calibration::BoardType::kCheckerboard) {
-      views.push_back({PlaneIntersector(world_.T_camera_board(camera_, outer, inner, p).inverse()),
+      views.push_back({PlaneIntersector(world.T_camera_board(camera, outer, inner, p).inverse()),
                        AxisRegions{b.squaresMinX(), b.squaresMaxX(), 1.0 / b.square_size, b.margin, b.cols + 1},
                        AxisRegions{b.squaresMinY(), b.squaresMaxY(), 1.0 / b.square_size, b.margin, b.rows + 1}});
     } else {
@@ -299,35 +304,29 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       const int nx = static_cast<int>(pat.edgesX().size()) - 1, ny = static_cast<int>(pat.edgesY().size()) - 1;
       if (nx + 4 > kAxisStride || ny + 4 > kAxisStride)
         throw std::invalid_argument("renderer: " + b.describe() + " has too many print cells to render");
-      const AxisIndex &ix = axisIndex(p, 0), &iy = axisIndex(p, 1);
-      views.push_back({PlaneIntersector(world_.T_camera_board(camera_, outer, inner, p).inverse()),
+      const auto &ix = axisIndex(p, 0), &iy = axisIndex(p, 1);
+      views.push_back({PlaneIntersector(world.T_camera_board(camera, outer, inner, p).inverse()),
                        AxisRegions{pat.edgesX().front(), pat.edgesX().back(), 0.0, b.margin, nx, &pat.edgesX(),
-                                   &ix.lo, ix.inv_width, exhaustive_ ? nullptr : &ix.start},
+                                   &ix.lo, ix.inv_width, exhaustive ? nullptr : &ix.start},
                        AxisRegions{pat.edgesY().front(), pat.edgesY().back(), 0.0, b.margin, ny, &pat.edgesY(),
-                                   &iy.lo, iy.inv_width, exhaustive_ ? nullptr : &iy.start}});
+                                   &iy.lo, iy.inv_width, exhaustive ? nullptr : &iy.start}});
     }
   }
-  const float background = static_cast<float>(camera_.image.background_level);
-  auto sampleRay = [&](double x, double y) {
-    int rx, ry;
-    double bx, by;
-    const int k = nearestBoard(views, x, y, &rx, &ry, &bx, &by);
-    return k < 0 ? background : regionValue(k, rx, ry);
-  };
+  return views;
+}
 
-  // Pass 1: every pixel corner's ray hits a board at (bx, by), in region `code`.
-  const int vw = width_ + 1, vh = height_ + 1;
-  const std::size_t nv = static_cast<std::size_t>(vw) * vh;
-  codes_.resize(nv);  // scratch kept between frames (no reallocation per frame)
-  bxs_.resize(nv);
-  bys_.resize(nv);
-  std::vector<int>& codes = codes_;
-  std::vector<float>& bxs = bxs_;
-  std::vector<float>& bys = bys_;
+// Step 2 (pass 1): every pixel corner's ray (ray_x, ray_y) hits a board at (bxs, bys), in
+// region `codes` (kMissed: none). The outputs are scratch kept between frames.
+void traceCornerRays(const std::vector<BoardView>& views, const std::vector<float>& ray_x,
+                     const std::vector<float>& ray_y, std::size_t nv, std::vector<int>& codes,
+                     std::vector<float>& bxs, std::vector<float>& bys) {
+  codes.resize(nv);  // scratch kept between frames (no reallocation per frame)
+  bxs.resize(nv);
+  bys.resize(nv);
   for (std::size_t k = 0; k < nv; ++k) {
     int rx, ry;
     double bx, by;
-    const int b = nearestBoard(views, ray_x_[k], ray_y_[k], &rx, &ry, &bx, &by);
+    const int b = nearestBoard(views, ray_x[k], ray_y[k], &rx, &ry, &bx, &by);
     if (b >= 0) {
       codes[k] = b * kBoardStride + (rx + kAxisOffset) * kAxisStride + (ry + kAxisOffset);
       bxs[k] = static_cast<float>(bx);
@@ -336,86 +335,102 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       codes[k] = kMissed;
     }
   }
+}
 
-  // Value of each code: a small table per standing board; and per board the summed-area table
-  // of its black cells (margin and cells: rx, ry in [-1, n]), for the uniformity test below.
+// Step 3: the value of each code, a small table per standing board (lut); and per board the
+// summed-area table of its black cells (margin and cells: rx, ry in [-1, n]), for the uniformity
+// test. Built once for the set of standing boards (kept while its size holds).
+template <typename RegionValue>
+void buildRegionTables(const std::vector<BoardView>& views, const RegionValue& regionValue, std::vector<float>& lut,
+                       std::vector<std::vector<int>>& black_sat) {
   const std::size_t lut_size = views.size() * kBoardStride;
-  if (lut_.size() != lut_size) {
-    lut_.resize(lut_size);
-    for (std::size_t c = 0; c < lut_size; ++c) lut_[c] = regionValue(static_cast<int>(c));
-    black_sat_.assign(views.size(), {});
-    for (std::size_t b = 0; b < views.size(); ++b) {
-      const int w = views[b].ax.n + 2, h = views[b].ay.n + 2;  // cells -1 .. n per axis
-      std::vector<int>& sat = black_sat_[b];
-      sat.assign(static_cast<std::size_t>(w + 1) * (h + 1), 0);
-      for (int i = 0; i < w; ++i)
-        for (int j = 0; j < h; ++j) {
-          const int black = lut_[b * kBoardStride + (i - 1 + kAxisOffset) * kAxisStride + (j - 1 + kAxisOffset)] == 0.0f;
-          sat[(i + 1) * (h + 1) + j + 1] =
-              black + sat[i * (h + 1) + j + 1] + sat[(i + 1) * (h + 1) + j] - sat[i * (h + 1) + j];
-        }
-    }
+  if (lut.size() == lut_size) return;
+  lut.resize(lut_size);
+  for (std::size_t c = 0; c < lut_size; ++c) lut[c] = regionValue(static_cast<int>(c));
+  black_sat.assign(views.size(), {});
+  for (std::size_t b = 0; b < views.size(); ++b) {
+    const int w = views[b].ax.n + 2, h = views[b].ay.n + 2;  // cells -1 .. n per axis
+    std::vector<int>& sat = black_sat[b];
+    sat.assign(static_cast<std::size_t>(w + 1) * (h + 1), 0);
+    for (int i = 0; i < w; ++i)
+      for (int j = 0; j < h; ++j) {
+        const int black = lut[b * kBoardStride + (i - 1 + kAxisOffset) * kAxisStride + (j - 1 + kAxisOffset)] == 0.0f;
+        sat[(i + 1) * (h + 1) + j + 1] =
+            black + sat[i * (h + 1) + j + 1] + sat[(i + 1) * (h + 1) + j] - sat[i * (h + 1) + j];
+      }
   }
-  const std::vector<float>& lut = lut_;
-  // A pixel lies wholly in one colour when its four corner rays hit the same region (regions are
-  // convex), or, on one board, when every cell of the box of cells its corners fall in has one
-  // colour: the board coordinates over the pixel interpolate its corners' (below), so they stay
-  // within that box. (A marker board's print is a grid of cells, most of them beside cells of
-  // their own colour: without the second case every pixel on a cell line was supersampled.)
-  // Returns whether the pixel is uniform, and then its value.
-  // The cells [xa, xb] x [ya, yb] (-1 .. n: margin and print) of board b all of one colour?
-  auto boxIsUniform = [&](int b, int xa, int xb, int ya, int yb, float* value) {
-    const std::vector<int>& sat = black_sat_[b];
-    const int h1 = views[b].ay.n + 3;
-    ++xa, ++xb, ++ya, ++yb;
-    const int black = sat[(xb + 1) * h1 + yb + 1] - sat[xa * h1 + yb + 1] - sat[(xb + 1) * h1 + ya] + sat[xa * h1 + ya];
-    if (black != 0 && black != (xb - xa + 1) * (yb - ya + 1)) return false;
-    *value = black == 0 ? 1.0f : 0.0f;
-    return true;
-  };
-  auto uniform = [&](std::size_t i00, std::size_t i10, std::size_t i01, std::size_t i11, float* value) {
-    const int c00 = codes[i00], c10 = codes[i10], c01 = codes[i01], c11 = codes[i11];
-    if (c00 == c10 && c00 == c01 && c00 == c11) {
-      *value = c00 == kMissed ? background : lut[c00];
-      return true;
-    }
-    if (exhaustive_ || c00 == kMissed || c10 == kMissed || c01 == kMissed || c11 == kMissed) return false;
-    const int b = c00 / kBoardStride;
-    if (c10 / kBoardStride != b || c01 / kBoardStride != b || c11 / kBoardStride != b) return false;
-    const int r00 = c00 % kBoardStride, r10 = c10 % kBoardStride, r01 = c01 % kBoardStride, r11 = c11 % kBoardStride;
-    const int x00 = r00 / kAxisStride, x10 = r10 / kAxisStride, x01 = r01 / kAxisStride, x11 = r11 / kAxisStride;
-    const int y00 = r00 % kAxisStride, y10 = r10 % kAxisStride, y01 = r01 % kAxisStride, y11 = r11 % kAxisStride;
-    // Cell indices + 1 (codes hold rx + kAxisOffset, rx >= -1 on a board): 0 .. n + 1.
-    const int xa = std::min({x00, x10, x01, x11}) - (kAxisOffset - 1), xb = std::max({x00, x10, x01, x11}) - (kAxisOffset - 1);
-    const int ya = std::min({y00, y10, y01, y11}) - (kAxisOffset - 1), yb = std::max({y00, y10, y01, y11}) - (kAxisOffset - 1);
-    return boxIsUniform(b, xa - 1, xb - 1, ya - 1, yb - 1, value);
-  };
+}
 
-  // Pass 2: uniform pixels take their region's value; pixels that straddle an edge of a board's
-  // print take its exact area coverage (whiteShare): when the four corners are on the same board,
-  // its board coordinates are interpolated bilinearly between the corners (the perspective map is
-  // affine to ~1e-6 px over a pixel), so the pixel (or bin) is a quadrilateral of the board plane.
-  // Across a board's outline (background, or another board) the rays are sampled instead.
-  // F = 1: one value per pixel (its area coverage; outline pixels: S x S samples).
-  // F > 1: F x F bins per pixel (the irradiance at 1/F px, for a blur applied before the pixel's
-  // area integration); each bin of an outline pixel is sampled by a rank-1 lattice of Nb points
-  // (Nb distinct positions along each axis, so an edge along a pixel row or column is not
-  // quantised to the sample rows) shifted by a hash of the bin (Cranley-Patterson rotation: what
-  // is left of the quantisation varies from bin to bin instead of moving a whole edge).
-  const int S = camera_.image.supersampling;
-  // The pixels [x0, x1) x [y0, y1) at F bins per side into out ((y1 - y0)·F x (x1 - x0)·F).
-  // supersample false: the pixels that straddle an edge are left unset (all of them lie in tiles
-  // that the blur renders again).
-  auto fill = [&](int x0, int y0, int x1, int y1, int F, cv::Mat& out, bool supersample) {
+// What passes 2 and the blur read of one frame: the boards, the pixel-corner rays and their hits,
+// and the region tables.
+struct FrameHits {
+  const std::vector<BoardView>& views;
+  const std::vector<float>& ray_x;
+  const std::vector<float>& ray_y;
+  const std::vector<int>& codes;
+  const std::vector<float>& bxs;
+  const std::vector<float>& bys;
+  const std::vector<float>& lut;
+  const std::vector<std::vector<int>>& black_sat;
+  int vw;  // pixel corners per row
+  float background;
+  bool exhaustive;
+};
+
+// Whether the cells [xa, xb] x [ya, yb] (-1 .. n: margin and print) of board b are all of one
+// colour, and then its value.
+bool boxIsUniform(const FrameHits& h, int b, int xa, int xb, int ya, int yb, float* value) {
+  const std::vector<int>& sat = h.black_sat[b];
+  const int h1 = h.views[b].ay.n + 3;
+  ++xa, ++xb, ++ya, ++yb;
+  const int black = sat[(xb + 1) * h1 + yb + 1] - sat[xa * h1 + yb + 1] - sat[(xb + 1) * h1 + ya] + sat[xa * h1 + ya];
+  if (black != 0 && black != (xb - xa + 1) * (yb - ya + 1)) return false;
+  *value = black == 0 ? 1.0f : 0.0f;
+  return true;
+}
+
+// A pixel (corners i00, i10, i01, i11) lies wholly in one colour when its four corner rays hit
+// the same region (regions are convex), or, on one board, when every cell of the box of cells its
+// corners fall in has one colour: the board coordinates over the pixel interpolate its corners'
+// (below), so they stay within that box. (A marker board's print is a grid of cells, most of them
+// beside cells of their own colour: without the second case every pixel on a cell line was
+// supersampled.) Returns whether the pixel is uniform, and then its value.
+bool pixelIsUniform(const FrameHits& h, std::size_t i00, std::size_t i10, std::size_t i01, std::size_t i11,
+                    float* value) {
+  const std::vector<int>& codes = h.codes;
+  const int c00 = codes[i00], c10 = codes[i10], c01 = codes[i01], c11 = codes[i11];
+  if (c00 == c10 && c00 == c01 && c00 == c11) {
+    *value = c00 == kMissed ? h.background : h.lut[c00];
+    return true;
+  }
+  if (h.exhaustive || c00 == kMissed || c10 == kMissed || c01 == kMissed || c11 == kMissed) return false;
+  const int b = c00 / kBoardStride;
+  if (c10 / kBoardStride != b || c01 / kBoardStride != b || c11 / kBoardStride != b) return false;
+  const int r00 = c00 % kBoardStride, r10 = c10 % kBoardStride, r01 = c01 % kBoardStride, r11 = c11 % kBoardStride;
+  const int x00 = r00 / kAxisStride, x10 = r10 / kAxisStride, x01 = r01 / kAxisStride, x11 = r11 / kAxisStride;
+  const int y00 = r00 % kAxisStride, y10 = r10 % kAxisStride, y01 = r01 % kAxisStride, y11 = r11 % kAxisStride;
+  // Cell indices + 1 (codes hold rx + kAxisOffset, rx >= -1 on a board): 0 .. n + 1.
+  const int xa = std::min({x00, x10, x01, x11}) - (kAxisOffset - 1), xb = std::max({x00, x10, x01, x11}) - (kAxisOffset - 1);
+  const int ya = std::min({y00, y10, y01, y11}) - (kAxisOffset - 1), yb = std::max({y00, y10, y01, y11}) - (kAxisOffset - 1);
+  return boxIsUniform(h, b, xa - 1, xb - 1, ya - 1, yb - 1, value);
+}
+
+// The sample positions of the bins of an edge pixel (fractions (fx, fy) of the pixel) at F bins
+// per side. F = 1: the S x S grid; F > 1: a rank-1 lattice of Nb points (Nb distinct positions
+// along each axis, so an edge along a pixel row or column is not quantised to the sample rows)
+// shifted by a hash of the bin (Cranley-Patterson rotation: what is left of the quantisation
+// varies from bin to bin instead of moving a whole edge), wrapped into the bin.
+struct BinSamples {
+  int F, Nb;
+  float inv_samples;
+  std::vector<std::pair<double, double>> base, pos;
+
+  BinSamples(int S, int F_) : F(F_) {
     const int Sb = F == 1 ? S : std::max(2, (S + F - 1) / F);
-    const int Nb = F == 1 ? S * S : Sb * Sb;
+    Nb = F == 1 ? S * S : Sb * Sb;
     int g = static_cast<int>(std::lround(Nb / 1.6180339887498949));  // lattice generator, coprime with Nb
     while (std::gcd(g, Nb) != 1) ++g;
-    const float inv_samples = 1.0f / static_cast<float>(Nb);
-    out.create((y1 - y0) * F, (x1 - x0) * F, CV_32F);
-    // The samples of bin (bi, bj) of pixel (x, y): fractions (fx, fy) of the pixel. F = 1: the
-    // S x S grid; F > 1: the lattice (base) shifted by the bin's hash, wrapped into the bin.
-    std::vector<std::pair<double, double>> base, pos;
+    inv_samples = 1.0f / static_cast<float>(Nb);
     if (F == 1) {
       for (int j = 0; j < S; ++j)
         for (int i = 0; i < S; ++i) base.emplace_back((i + 0.5) / S, (j + 0.5) / S);
@@ -423,168 +438,307 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
       for (int i = 0; i < Nb; ++i) base.emplace_back((i + 0.5) / Nb, ((static_cast<long>(i) * g) % Nb + 0.5) / Nb);
     }
     pos.resize(base.size());
-    std::vector<int> corner_cx(static_cast<std::size_t>((F + 1) * (F + 1))), corner_cy(corner_cx.size());
-    std::vector<double> corner_x(corner_cx.size()), corner_y(corner_cx.size());
-    auto samplePositions = [&](int x, int y, int bi, int bj) -> const std::vector<std::pair<double, double>>& {
-      if (F == 1) return base;
-      std::uint64_t h = (static_cast<std::uint64_t>(y * F + bj) << 32) ^ static_cast<std::uint64_t>(x * F + bi);
-      h += 0x9e3779b97f4a7c15ULL;  // splitmix64
-      h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
-      h = (h ^ (h >> 27)) * 0x94d049bb133111ebULL;
-      h ^= h >> 31;
-      const double sx = static_cast<double>(h & 0xffffffffULL) / 4294967296.0, sy = static_cast<double>(h >> 32) / 4294967296.0;
-      for (int i = 0; i < Nb; ++i) {
-        double ux = base[i].first + sx, uy = base[i].second + sy;  // in (0, 2)
-        if (ux >= 1.0) ux -= 1.0;
-        if (uy >= 1.0) uy -= 1.0;
-        pos[i] = {(bi + ux) / F, (bj + uy) / F};
-      }
-      return pos;
-    };
-    for (int y = y0; y < y1; ++y) {
-      const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
-      for (int x = x0; x < x1; ++x) {
-        const std::size_t i00 = top + x, i10 = i00 + 1, i01 = bottom + x, i11 = i01 + 1;
-        float v;
-        if (uniform(i00, i10, i01, i11, &v)) {
-          for (int bj = 0; bj < F; ++bj) {
-            float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
-            for (int bi = 0; bi < F; ++bi) row[bi] = v;
-          }
-          continue;
-        }
-        if (!supersample) continue;  // a pixel of a tile the blur renders again
-        const int c00 = codes[i00];
-        const int b00 = c00 / kBoardStride;
-        const bool rays = c00 == kMissed || codes[i10] == kMissed || codes[i01] == kMissed ||
-                          codes[i11] == kMissed || codes[i10] / kBoardStride != b00 ||
-                          codes[i01] / kBoardStride != b00 || codes[i11] / kBoardStride != b00;
-        // Bilinear in (fx, fy) between the pixel's corners: rays across an outline, else board
-        // coordinates.
-        const double a00 = rays ? ray_x_[i00] : bxs[i00], a10 = rays ? ray_x_[i10] : bxs[i10];
-        const double a01 = rays ? ray_x_[i01] : bxs[i01], a11 = rays ? ray_x_[i11] : bxs[i11];
-        const double e00 = rays ? ray_y_[i00] : bys[i00], e10 = rays ? ray_y_[i10] : bys[i10];
-        const double e01 = rays ? ray_y_[i01] : bys[i01], e11 = rays ? ray_y_[i11] : bys[i11];
-        const AxisRegions* ax = rays ? nullptr : &views[b00].ax;
-        const AxisRegions* ay = rays ? nullptr : &views[b00].ay;
-        const float* board_lut = rays ? nullptr : lut.data() + static_cast<std::size_t>(b00) * kBoardStride +
-                                                      kAxisOffset * kAxisStride + kAxisOffset;
-        // On one board: the board coordinates and cells of the bins' corners (interpolated as for
-        // the samples). A bin whose box of corner cells lies on the board (margin and print) takes
-        // its exact white share (whiteShare), or, when the box has one colour, that colour; the
-        // others (across the board's outline) are sampled.
-        if (!rays) {
-          for (int q = 0; q <= F; ++q)
-            for (int p = 0; p <= F; ++p) {
-              const double fx = static_cast<double>(p) / F, fy = static_cast<double>(q) / F;
-              const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
-              const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
-              const int k = q * (F + 1) + p;
-              corner_x[k] = xl + fx * (xr - xl);
-              corner_y[k] = yl + fx * (yr - yl);
-              corner_cx[k] = (*ax)(corner_x[k]);
-              corner_cy[k] = (*ay)(corner_y[k]);
-            }
-        }
+  }
+
+  // The samples of bin (bi, bj) of pixel (x, y).
+  const std::vector<std::pair<double, double>>& positions(int x, int y, int bi, int bj) {
+    if (F == 1) return base;
+    std::uint64_t h = (static_cast<std::uint64_t>(y * F + bj) << 32) ^ static_cast<std::uint64_t>(x * F + bi);
+    h += 0x9e3779b97f4a7c15ULL;  // splitmix64
+    h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    h = (h ^ (h >> 27)) * 0x94d049bb133111ebULL;
+    h ^= h >> 31;
+    const double sx = static_cast<double>(h & 0xffffffffULL) / 4294967296.0, sy = static_cast<double>(h >> 32) / 4294967296.0;
+    for (int i = 0; i < Nb; ++i) {
+      double ux = base[i].first + sx, uy = base[i].second + sy;  // in (0, 2)
+      if (ux >= 1.0) ux -= 1.0;
+      if (uy >= 1.0) uy -= 1.0;
+      pos[i] = {(bi + ux) / F, (bj + uy) / F};
+    }
+    return pos;
+  }
+};
+
+// An edge pixel's corners, between which its points are interpolated bilinearly in (fx, fy):
+// rays across a board's outline (rays), else the coordinates on board b00 with its regions
+// and its value table.
+struct EdgePixel {
+  bool rays;
+  int b00;
+  double a00, a10, a01, a11, e00, e10, e01, e11;
+  const AxisRegions* ax;
+  const AxisRegions* ay;
+  const float* board_lut;
+};
+
+// The corners of the pixel with corners i00, i10, i01, i11 that straddles an edge.
+EdgePixel edgePixelCorners(const FrameHits& h, std::size_t i00, std::size_t i10, std::size_t i01, std::size_t i11) {
+  const std::vector<int>& codes = h.codes;
+  const int c00 = codes[i00];
+  const int b00 = c00 / kBoardStride;
+  const bool rays = c00 == kMissed || codes[i10] == kMissed || codes[i01] == kMissed ||
+                    codes[i11] == kMissed || codes[i10] / kBoardStride != b00 ||
+                    codes[i01] / kBoardStride != b00 || codes[i11] / kBoardStride != b00;
+  EdgePixel p;
+  p.rays = rays;
+  p.b00 = b00;
+  p.a00 = rays ? h.ray_x[i00] : h.bxs[i00], p.a10 = rays ? h.ray_x[i10] : h.bxs[i10];
+  p.a01 = rays ? h.ray_x[i01] : h.bxs[i01], p.a11 = rays ? h.ray_x[i11] : h.bxs[i11];
+  p.e00 = rays ? h.ray_y[i00] : h.bys[i00], p.e10 = rays ? h.ray_y[i10] : h.bys[i10];
+  p.e01 = rays ? h.ray_y[i01] : h.bys[i01], p.e11 = rays ? h.ray_y[i11] : h.bys[i11];
+  p.ax = rays ? nullptr : &h.views[b00].ax;
+  p.ay = rays ? nullptr : &h.views[b00].ay;
+  p.board_lut = rays ? nullptr : h.lut.data() + static_cast<std::size_t>(b00) * kBoardStride +
+                                     kAxisOffset * kAxisStride + kAxisOffset;
+  return p;
+}
+
+// The board coordinates (x, y) and cells (cx, cy) of the (F + 1) x (F + 1) bin corners of an
+// edge pixel on one board, interpolated as for the samples.
+struct BinCorners {
+  std::vector<int> cx, cy;
+  std::vector<double> x, y;
+  explicit BinCorners(int F)
+      : cx(static_cast<std::size_t>((F + 1) * (F + 1))), cy(cx.size()), x(cx.size()), y(cx.size()) {}
+};
+
+// Fills c with the bin corners of the edge pixel p (on one board) at F bins per side.
+void interpolateBinCorners(const EdgePixel& p, int F, BinCorners& c) {
+  for (int q = 0; q <= F; ++q)
+    for (int r = 0; r <= F; ++r) {
+      const double fx = static_cast<double>(r) / F, fy = static_cast<double>(q) / F;
+      const double xl = p.a00 + fy * (p.a01 - p.a00), xr = p.a10 + fy * (p.a11 - p.a10);
+      const double yl = p.e00 + fy * (p.e01 - p.e00), yr = p.e10 + fy * (p.e11 - p.e10);
+      const int k = q * (F + 1) + r;
+      c.x[k] = xl + fx * (xr - xl);
+      c.y[k] = yl + fx * (yr - yl);
+      c.cx[k] = (*p.ax)(c.x[k]);
+      c.cy[k] = (*p.ay)(c.y[k]);
+    }
+}
+
+// A bin (bi, bj) of an edge pixel on one board whose box of corner cells lies on the board
+// (margin and print) takes its exact white share (whiteShare), or, when the box has one colour,
+// that colour: returns false for the others (across the board's outline), which are sampled.
+bool boardBinValue(const FrameHits& h, const EdgePixel& p, const BinCorners& c, int F, int bi, int bj, float* value) {
+  const int k00 = bj * (F + 1) + bi, k10 = k00 + 1, k01 = k00 + F + 1, k11 = k01 + 1;
+  const int xa = std::min({c.cx[k00], c.cx[k10], c.cx[k01], c.cx[k11]});
+  const int xb = std::max({c.cx[k00], c.cx[k10], c.cx[k01], c.cx[k11]});
+  const int ya = std::min({c.cy[k00], c.cy[k10], c.cy[k01], c.cy[k11]});
+  const int yb = std::max({c.cy[k00], c.cy[k10], c.cy[k01], c.cy[k11]});
+  if (!(xa >= -1 && ya >= -1 && xb <= p.ax->n && yb <= p.ay->n)) return false;
+  float v;
+  if (!h.exhaustive && boxIsUniform(h, p.b00, xa, xb, ya, yb, &v)) {
+    *value = v;
+  } else {
+    const double qx[4] = {c.x[k00], c.x[k10], c.x[k11], c.x[k01]};
+    const double qy[4] = {c.y[k00], c.y[k10], c.y[k11], c.y[k01]};
+    const float* board_lut = p.board_lut;
+    *value = whiteShare(qx, qy, *p.ax, *p.ay, xa, xb, ya, yb,
+                        [&](int i, int j) { return board_lut[i * kAxisStride + j]; });
+  }
+  return true;
+}
+
+// The mean of the samples of bin (bi, bj) of the edge pixel p at (x, y): rays across an outline
+// (sampleRay), else board points.
+template <typename SampleRay>
+float sampledBinValue(const EdgePixel& p, BinSamples& samples, const SampleRay& sampleRay, int x, int y, int bi,
+                      int bj) {
+  float sum = 0.0f;
+  for (const auto& [fx, fy] : samples.positions(x, y, bi, bj)) {
+    const double xl = p.a00 + fy * (p.a01 - p.a00), xr = p.a10 + fy * (p.a11 - p.a10);
+    const double yl = p.e00 + fy * (p.e01 - p.e00), yr = p.e10 + fy * (p.e11 - p.e10);
+    const double u = xl + fx * (xr - xl), v = yl + fx * (yr - yl);
+    sum += p.rays ? sampleRay(u, v) : p.board_lut[(*p.ax)(u) * kAxisStride + (*p.ay)(v)];
+  }
+  return sum * samples.inv_samples;
+}
+
+// The pixels [x0, x1) x [y0, y1) of the frame.
+struct PixelRect {
+  int x0, y0, x1, y1;
+};
+
+// Step 4 (pass 2): the pixels of r at F bins per side into out ((y1 - y0)·F x (x1 - x0)·F).
+// Uniform pixels take their region's value; pixels that straddle an edge of a board's print take
+// its exact area coverage (whiteShare): when the four corners are on the same board, its board
+// coordinates are interpolated bilinearly between the corners (the perspective map is affine to
+// ~1e-6 px over a pixel), so the pixel (or bin) is a quadrilateral of the board plane. Across a
+// board's outline (background, or another board) the rays are sampled instead (BinSamples).
+// F = 1: one value per pixel (its area coverage; outline pixels: S x S samples). F > 1: the
+// irradiance at 1/F px, for a blur applied before the pixel's area integration.
+// supersample false: the pixels that straddle an edge are left unset (all of them lie in tiles
+// that the blur renders again).
+template <typename SampleRay>
+void fillPixels(const FrameHits& h, int S, const SampleRay& sampleRay, const PixelRect& r, int F, cv::Mat& out,
+                bool supersample) {
+  BinSamples samples(S, F);
+  out.create((r.y1 - r.y0) * F, (r.x1 - r.x0) * F, CV_32F);
+  BinCorners corners(F);
+  for (int y = r.y0; y < r.y1; ++y) {
+    const std::size_t top = static_cast<std::size_t>(y) * h.vw, bottom = top + h.vw;
+    for (int x = r.x0; x < r.x1; ++x) {
+      const std::size_t i00 = top + x, i10 = i00 + 1, i01 = bottom + x, i11 = i01 + 1;
+      float v;
+      if (pixelIsUniform(h, i00, i10, i01, i11, &v)) {
         for (int bj = 0; bj < F; ++bj) {
-          float* row = out.ptr<float>((y - y0) * F + bj) + (x - x0) * F;
-          for (int bi = 0; bi < F; ++bi) {
-            if (!rays) {
-              const int k00 = bj * (F + 1) + bi, k10 = k00 + 1, k01 = k00 + F + 1, k11 = k01 + 1;
-              const int xa = std::min({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
-              const int xb = std::max({corner_cx[k00], corner_cx[k10], corner_cx[k01], corner_cx[k11]});
-              const int ya = std::min({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
-              const int yb = std::max({corner_cy[k00], corner_cy[k10], corner_cy[k01], corner_cy[k11]});
-              if (xa >= -1 && ya >= -1 && xb <= ax->n && yb <= ay->n) {
-                float v;
-                if (!exhaustive_ && boxIsUniform(b00, xa, xb, ya, yb, &v)) {
-                  row[bi] = v;
-                } else {
-                  const double qx[4] = {corner_x[k00], corner_x[k10], corner_x[k11], corner_x[k01]};
-                  const double qy[4] = {corner_y[k00], corner_y[k10], corner_y[k11], corner_y[k01]};
-                  row[bi] = whiteShare(qx, qy, *ax, *ay, xa, xb, ya, yb,
-                                       [&](int i, int j) { return board_lut[i * kAxisStride + j]; });
-                }
-                continue;
-              }
-            }
-            float sum = 0.0f;
-            for (const auto& [fx, fy] : samplePositions(x, y, bi, bj)) {
-              const double xl = a00 + fy * (a01 - a00), xr = a10 + fy * (a11 - a10);
-              const double yl = e00 + fy * (e01 - e00), yr = e10 + fy * (e11 - e10);
-              const double u = xl + fx * (xr - xl), v = yl + fx * (yr - yl);
-              sum += rays ? sampleRay(u, v) : board_lut[(*ax)(u) * kAxisStride + (*ay)(v)];
-            }
-            row[bi] = sum * inv_samples;
-          }
+          float* row = out.ptr<float>((y - r.y0) * F + bj) + (x - r.x0) * F;
+          for (int bi = 0; bi < F; ++bi) row[bi] = v;
+        }
+        continue;
+      }
+      if (!supersample) continue;  // a pixel of a tile the blur renders again
+      const EdgePixel p = edgePixelCorners(h, i00, i10, i01, i11);
+      if (!p.rays) interpolateBinCorners(p, F, corners);
+      for (int bj = 0; bj < F; ++bj) {
+        float* row = out.ptr<float>((y - r.y0) * F + bj) + (x - r.x0) * F;
+        for (int bi = 0; bi < F; ++bi) {
+          if (!p.rays && boardBinValue(h, p, corners, F, bi, bj, &row[bi])) continue;
+          row[bi] = sampledBinValue(p, samples, sampleRay, x, y, bi, bj);
         }
       }
     }
-  };
+  }
+}
 
-  cv::Mat out;
-  fill(0, 0, width_, height_, 1, out, !(blur_sigma > 0.0) || exhaustive_);
-  if (!(blur_sigma > 0.0)) return out;
-  // The blur: the optics blur the light before the pixels integrate it. Where a tile and the
-  // blur's reach around it hold no edge, the blurred light is the tile's one value; elsewhere
-  // the irradiance at 1/F px (F = kBlurSubpixels) is blurred there (a kernel sampled finely
-  // enough to be the continuous Gaussian), then averaged over each pixel's F x F bins.
-  // (Blurring the pixel values instead, with a kernel sampled at whole pixels, is a staircase of
-  // pixel-wide steps rather than a Gaussian: it pulled the corners found on the frames by up to
-  // 0.02 px towards the pixel borders, the same in every frame of the same pose.)
-  const int F = kBlurSubpixels;
+// The blur's Gaussian at F bins per pixel: its sigma (sf) and size (k) in bins, and its reach
+// in px (the kernel's radius and one).
+struct BlurKernel {
+  int F;
+  double sf;
+  int k;
+  int reach;
+};
+
+BlurKernel blurKernel(double blur_sigma, int F) {
   const double sf = blur_sigma * F;
   const int k = 2 * static_cast<int>(std::ceil(4.0 * sf)) + 1;
   const int reach = static_cast<int>(std::ceil(4.0 * blur_sigma)) + 1;  // px: the kernel's radius and one
-  constexpr int kTile = 32;
-  cv::Mat edge(height_, width_, CV_8U);
-  for (int y = 0; y < height_; ++y) {
-    const std::size_t top = static_cast<std::size_t>(y) * vw, bottom = top + vw;
+  return {F, sf, k, reach};
+}
+
+// Step 5: the summed-area table of the pixels that straddle an edge (not uniform).
+cv::Mat edgePixelIntegral(const FrameHits& h, int width, int height) {
+  cv::Mat edge(height, width, CV_8U);
+  for (int y = 0; y < height; ++y) {
+    const std::size_t top = static_cast<std::size_t>(y) * h.vw, bottom = top + h.vw;
     uchar* e = edge.ptr<uchar>(y);
-    for (int x = 0; x < width_; ++x) {
+    for (int x = 0; x < width; ++x) {
       float v;
-      e[x] = !uniform(top + x, top + x + 1, bottom + x, bottom + x + 1, &v);
+      e[x] = !pixelIsUniform(h, top + x, top + x + 1, bottom + x, bottom + x + 1, &v);
     }
   }
   cv::Mat integral;
   cv::integral(edge, integral, CV_32S);
-  // Per row of tiles: the bins of the band the row's edge tiles reach, filled once; each run of
-  // consecutive edge tiles blurred as one window of it (no bin filled or blurred twice along a
-  // row). The window's border lies `reach` px beyond its tiles, farther than the kernel's radius,
-  // so a tile's values do not depend on where its window ends (BORDER_ISOLATED: the window's own
-  // border, replicated, as before at the image's).
+  return integral;
+}
+
+// One row of tiles [ty, ty1) and the rows [py0, py1) that the blur reaches from it.
+struct TileRow {
+  int ty, ty1, py0, py1;
+};
+
+// The tiles of the row whose blur reaches an edge pixel: busy[t] (else uniform: the blur of one
+// value is that value). Returns the first and the last of them (last < 0: none).
+std::pair<int, int> markBusyTiles(const cv::Mat& integral, const TileRow& row, int width, int reach,
+                                  std::vector<char>& busy) {
+  const int n_tx = static_cast<int>(busy.size());
+  int first = n_tx, last = -1;
+  for (int t = 0; t < n_tx; ++t) {
+    const int tx = t * kTile, tx1 = std::min(width, tx + kTile);
+    const int px0 = std::max(0, tx - reach), px1 = std::min(width, tx1 + reach);
+    const int edges = integral.at<int>(row.py1, px1) - integral.at<int>(row.py0, px1) -
+                      integral.at<int>(row.py1, px0) + integral.at<int>(row.py0, px0);
+    busy[t] = edges != 0;  // else uniform: the blur of one value is that value
+    if (busy[t]) { first = std::min(first, t); last = t; }
+  }
+  return {first, last};
+}
+
+// Blurs the run of tiles [t, t1) of a row as one window of the row's band of bins (its columns
+// from px bx0), into blurred: the bins blurred, then averaged over each pixel's F x F bins.
+void blurTileRun(const cv::Mat& band, int bx0, int t, int t1, const TileRow& row, const BlurKernel& kernel, int width,
+                 cv::Mat& sub, cv::Mat& down, cv::Mat& blurred) {
+  const int F = kernel.F, reach = kernel.reach, k = kernel.k;
+  const double sf = kernel.sf;
+  const int ty = row.ty, ty1 = row.ty1, py0 = row.py0, py1 = row.py1;
+  const int rx0 = t * kTile, rx1 = std::min(width, t1 * kTile);
+  const int px0 = std::max(0, rx0 - reach), px1 = std::min(width, rx1 + reach);
+  cv::GaussianBlur(band(cv::Rect((px0 - bx0) * F, 0, (px1 - px0) * F, (py1 - py0) * F)), sub, cv::Size(k, k), sf, sf,
+                   cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+  cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
+  down(cv::Rect(rx0 - px0, ty - py0, rx1 - rx0, ty1 - ty)).copyTo(blurred(cv::Rect(rx0, ty, rx1 - rx0, ty1 - ty)));
+}
+
+// Step 6: the blur. The optics blur the light before the pixels integrate it. Where a tile and
+// the blur's reach around it hold no edge, the blurred light is the tile's one value (from out);
+// elsewhere the irradiance at 1/F px is blurred there (a kernel sampled finely enough to be the
+// continuous Gaussian), then averaged over each pixel's F x F bins. (Blurring the pixel values
+// instead, with a kernel sampled at whole pixels, is a staircase of pixel-wide steps rather than
+// a Gaussian: it pulled the corners found on the frames by up to 0.02 px towards the pixel
+// borders, the same in every frame of the same pose.)
+// Per row of tiles: the bins of the band the row's edge tiles reach, filled once (fill); each
+// run of consecutive edge tiles blurred as one window of it (no bin filled or blurred twice along
+// a row). The window's border lies `reach` px beyond its tiles, farther than the kernel's radius,
+// so a tile's values do not depend on where its window ends (BORDER_ISOLATED: the window's own
+// border, replicated, as before at the image's). exhaustive: one window per tile.
+template <typename Fill>
+cv::Mat blurEdgeTiles(const cv::Mat& out, const cv::Mat& integral, const BlurKernel& kernel, int width, int height,
+                      bool exhaustive, const Fill& fill) {
+  const int reach = kernel.reach;
   cv::Mat blurred = out.clone(), band, sub, down;
-  const int n_tx = (width_ + kTile - 1) / kTile;
+  const int n_tx = (width + kTile - 1) / kTile;
   std::vector<char> busy(static_cast<std::size_t>(n_tx));
-  for (int ty = 0; ty < height_; ty += kTile) {
-    const int ty1 = std::min(height_, ty + kTile);
-    const int py0 = std::max(0, ty - reach), py1 = std::min(height_, ty1 + reach);
-    int first = n_tx, last = -1;
-    for (int t = 0; t < n_tx; ++t) {
-      const int tx = t * kTile, tx1 = std::min(width_, tx + kTile);
-      const int px0 = std::max(0, tx - reach), px1 = std::min(width_, tx1 + reach);
-      const int edges = integral.at<int>(py1, px1) - integral.at<int>(py0, px1) - integral.at<int>(py1, px0) +
-                        integral.at<int>(py0, px0);
-      busy[t] = edges != 0;  // else uniform: the blur of one value is that value
-      if (busy[t]) { first = std::min(first, t); last = t; }
-    }
+  for (int ty = 0; ty < height; ty += kTile) {
+    const int ty1 = std::min(height, ty + kTile);
+    const TileRow row{ty, ty1, std::max(0, ty - reach), std::min(height, ty1 + reach)};
+    const auto [first, last] = markBusyTiles(integral, row, width, reach, busy);
     if (last < 0) continue;
-    const int bx0 = std::max(0, first * kTile - reach), bx1 = std::min(width_, std::min(width_, (last + 1) * kTile) + reach);
-    fill(bx0, py0, bx1, py1, F, band, true);
+    const int bx0 = std::max(0, first * kTile - reach), bx1 = std::min(width, std::min(width, (last + 1) * kTile) + reach);
+    fill(PixelRect{bx0, row.py0, bx1, row.py1}, kernel.F, band, true);
     for (int t = first; t <= last;) {
       if (!busy[t]) { ++t; continue; }
       int t1 = t;
-      while (t1 <= last && busy[t1] && !(exhaustive_ && t1 > t)) ++t1;
-      const int rx0 = t * kTile, rx1 = std::min(width_, t1 * kTile);
-      const int px0 = std::max(0, rx0 - reach), px1 = std::min(width_, rx1 + reach);
-      cv::GaussianBlur(band(cv::Rect((px0 - bx0) * F, 0, (px1 - px0) * F, (py1 - py0) * F)), sub, cv::Size(k, k), sf, sf,
-                       cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
-      cv::resize(sub, down, cv::Size(px1 - px0, py1 - py0), 0.0, 0.0, cv::INTER_AREA);  // exact F x F means
-      down(cv::Rect(rx0 - px0, ty - py0, rx1 - rx0, ty1 - ty)).copyTo(blurred(cv::Rect(rx0, ty, rx1 - rx0, ty1 - ty)));
+      while (t1 <= last && busy[t1] && !(exhaustive && t1 > t)) ++t1;
+      blurTileRun(band, bx0, t, t1, row, kernel, width, sub, down, blurred);
       t = t1;
     }
   }
   return blurred;
+}
+
+}  // namespace
+
+cv::Mat Renderer::renderIrradiance(double outer, double inner) const { return irradiance(outer, inner, 0.0); }
+
+cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) const {
+  const std::vector<BoardView> views = standingBoardViews(
+      world_, camera_, outer, inner, exhaustive_,
+      [this](int p) -> const turntable_calibration::BoardPattern& { return pattern(p); },
+      [this](int p, int axis) -> const AxisIndex& { return axisIndex(p, axis); });
+  const float background = static_cast<float>(camera_.image.background_level);
+  auto sampleRay = [&](double x, double y) {  // the value a ray sees
+    int rx, ry;
+    double bx, by;
+    const int k = nearestBoard(views, x, y, &rx, &ry, &bx, &by);
+    return k < 0 ? background : regionValue(k, rx, ry);
+  };
+
+  const int vw = width_ + 1, vh = height_ + 1;
+  traceCornerRays(views, ray_x_, ray_y_, static_cast<std::size_t>(vw) * vh, codes_, bxs_, bys_);
+  buildRegionTables(views, [this](int code) { return regionValue(code); }, lut_, black_sat_);
+  const FrameHits hits{views, ray_x_, ray_y_, codes_, bxs_, bys_, lut_, black_sat_, vw, background, exhaustive_};
+  const int S = camera_.image.supersampling;
+  auto fill = [&](const PixelRect& r, int F, cv::Mat& out, bool supersample) {
+    fillPixels(hits, S, sampleRay, r, F, out, supersample);
+  };
+
+  cv::Mat out;
+  fill(PixelRect{0, 0, width_, height_}, 1, out, !(blur_sigma > 0.0) || exhaustive_);
+  if (!(blur_sigma > 0.0)) return out;
+  const cv::Mat integral = edgePixelIntegral(hits, width_, height_);
+  return blurEdgeTiles(out, integral, blurKernel(blur_sigma, kBlurSubpixels), width_, height_, exhaustive_, fill);
 }
 
 cv::Mat Renderer::renderMono8(double outer, double inner) {
