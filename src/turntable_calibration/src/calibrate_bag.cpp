@@ -247,310 +247,435 @@ int verify(const Args& args, const PreparedData& data) {
   return 0;
 }
 
-int run(const Args& args) {
-  CalibrationConfig config;
+// What the calibration reads, from the bags or a saved observations.yaml.
+struct Inputs {
+  PreparedData data;
+  std::vector<std::string> clock_warnings, clock_refusals;  // from the bag's header stamps and record times
+  std::string predicted;  // the text of the sequencer's predicted.yaml, if any
+};
+
+// The calibration configuration into *config; the exit code when it cannot be read.
+std::optional<int> loadConfig(const Args& args, CalibrationConfig* config) {
   try {
-    config = loadCalibrationConfig(args.config);
+    *config = loadCalibrationConfig(args.config);
   } catch (const CalibrationError& e) {
     std::fprintf(stderr, "calibrate_bag: configuration error: %s\n", e.what());
     return 2;
   }
-  PreparedData data;
-  std::vector<std::string> clock_warnings, clock_refusals;  // from the bag's header stamps and record times
-  std::string predicted;  // the text of the sequencer's predicted.yaml, if any
-  if (!args.observations.empty()) {
+  return std::nullopt;
+}
+
+// The configuration's lens model (and held parameters) where it names one: the point of a
+// solve from saved detections is often another model than the one they were saved with.
+void useConfiguredLensModels(const CalibrationConfig& config, const std::string& config_path, PreparedData& data) {
+  for (auto& s : data.cameras) {
+    const int c = config.cameraIndex(s.name);
+    if (c < 0 || !config.cameras[c].model_given) continue;
+    const CameraConfig& cc = config.cameras[c];
+    if (cc.model == s.model && cc.auto_model == s.choose_model && cc.fixed == s.fixed) continue;
+    std::fprintf(stderr, "%s: model %s from %s (the observations were saved with %s)\n", s.name.c_str(),
+                 cc.auto_model ? "auto" : toString(cc.model).c_str(), config_path.c_str(), toString(s.model).c_str());
+    s.model = cc.model;
+    s.choose_model = cc.auto_model;
+    s.fixed = cc.fixed;
+    // A start in another lens model's coefficients is no start for this one: the data sheet's
+    // focal length and principal point stay, the distortion starts at zero.
+    if (s.initial.distortion_model != distortionModelOf(s.model)) s.initial.dist.fill(0.0);
+  }
+}
+
+// The predicted.yaml beside a saved observations.yaml (unless it is the output folder's own):
+// its text, or empty.
+std::string readPredictedBesideObservations(const Args& args) {
+  std::string predicted;
+  std::error_code ec;
+  const fs::path beside = fs::path(args.observations).parent_path() / "predicted.yaml";
+  if (fs::is_regular_file(beside, ec) &&
+      !fs::equivalent(beside.parent_path().empty() ? "." : beside.parent_path(), args.output, ec))
     try {
-      data = readObservations(args.observations);
+      predicted = readFileText(beside.string());
     } catch (const CalibrationError& e) {
-      std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
-      return 2;
+      std::fprintf(stderr, "warning: %s\n", e.what());
     }
-    std::fprintf(stderr, "%zu observations of %zu cameras read from %s\n", data.observations.size(), data.cameras.size(),
-                 args.observations.c_str());
-    // The configuration's lens model (and held parameters) where it names one: the point of a
-    // solve from saved detections is often another model than the one they were saved with.
-    for (auto& s : data.cameras) {
-      const int c = config.cameraIndex(s.name);
-      if (c < 0 || !config.cameras[c].model_given) continue;
-      const CameraConfig& cc = config.cameras[c];
-      if (cc.model == s.model && cc.auto_model == s.choose_model && cc.fixed == s.fixed) continue;
-      std::fprintf(stderr, "%s: model %s from %s (the observations were saved with %s)\n", s.name.c_str(),
-                   cc.auto_model ? "auto" : toString(cc.model).c_str(), args.config.c_str(), toString(s.model).c_str());
-      s.model = cc.model;
-      s.choose_model = cc.auto_model;
-      s.fixed = cc.fixed;
-      // A start in another lens model's coefficients is no start for this one: the data sheet's
-      // focal length and principal point stay, the distortion starts at zero.
-      if (s.initial.distortion_model != distortionModelOf(s.model)) s.initial.dist.fill(0.0);
-    }
-    std::error_code ec;
-    const fs::path beside = fs::path(args.observations).parent_path() / "predicted.yaml";
-    if (fs::is_regular_file(beside, ec) &&
-        !fs::equivalent(beside.parent_path().empty() ? "." : beside.parent_path(), args.output, ec))
-      try {
-        predicted = readFileText(beside.string());
-      } catch (const CalibrationError& e) {
-        std::fprintf(stderr, "warning: %s\n", e.what());
-      }
-  } else {
-    // Reindexed copies of damaged bags are removed with the ReadableBag, on every way out.
-    std::vector<std::unique_ptr<ReadableBag>> bags;
-    const int threads = args.threads > 0 ? args.threads : config.detection_threads;
-    const int read_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    try {
-      for (const auto& b : args.bags) bags.push_back(openBag(b));
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
-      return 3;
-    }
-    // Which topics are there?
-    std::set<std::string> present;
-    for (const auto& b : bags) {
-      const auto v = viewOf(*b);
-      for (const auto* c : v->getConnections()) present.insert(c->topic);
-    }
-    // A bag of `rosbag record /camN/image_raw/compressed` for a configured /camN/image_raw: use
-    // the compressed sub-topic and say so.
-    for (auto& c : config.cameras) {
-      if (!present.count(c.image_topic) && present.count(c.image_topic + "/compressed")) {
-        std::fprintf(stderr, "%s: %s is not in the bag; using %s/compressed (sensor_msgs/CompressedImage)\n",
-                     c.name.c_str(), c.image_topic.c_str(), c.image_topic.c_str());
-        c.image_topic += "/compressed";
-      }
-    }
-    CalibrationSession session(config);
-    std::vector<std::string> missing;
-    if (!present.count(config.joint_states_topic)) missing.push_back(config.joint_states_topic + " (turntable joint states)");
-    for (const auto& c : config.cameras)
-      if (!present.count(c.image_topic)) missing.push_back(c.image_topic + " (images of " + c.name + ")");
-    if (!missing.empty()) {
-      std::string m;
-      for (const auto& s : missing) m += "    " + s + "\n";
-      std::fprintf(stderr, "calibrate_bag: the bag(s) lack topics the configuration names:\n%sThe bag(s) hold:\n%s",
-                   m.c_str(), describeBag(bags).c_str());
-      return 1;
-    }
-    // One pass over each bag (ReadableBag::readInParallel: its chunks read and decompressed once,
-    // over the threads): the images are decoded by the thread that read them and queued for
-    // detection, so detection overlaps the decompression of the other chunks; the joint states,
-    // camera_info and the sequencer's capture log are decoded there too and applied in bag-time
-    // order once the bag is read.
-    std::map<std::string, int> info_topic, image_topic;
-    for (size_t c = 0; c < config.cameras.size(); ++c) {
-      info_topic[config.cameras[c].camera_info_topic] = static_cast<int>(c);
-      image_topic[config.cameras[c].image_topic] = static_cast<int>(c);
-    }
-    std::vector<std::string> topics{config.joint_states_topic, config.capture_log_topic, kPredictedTopic};
-    std::vector<std::string> itopics;
-    for (const auto& c : config.cameras) {
-      topics.push_back(c.camera_info_topic);
-      topics.push_back(c.image_topic);
-      itopics.push_back(c.image_topic);
-    }
-    int bad_joint_msgs = 0, zero_stamps = 0;
-    ClockOffsetMonitor clocks(config.clock);
-    clocks.setHistory(std::numeric_limits<double>::infinity());  // a bag: the whole recording
-    ChosenFrames chosen;  // free-running cameras: the frames the capture log names
-    std::string joint_problem;
-    size_t total = 0;
-    for (const auto& b : bags) total += viewOf(*b, itopics)->size();
-    DetectionPool pool(config.placements, config.detection, threads);
-    ProgressBar bar("detecting", total);
-    std::mutex mutex;  // guards what follows, the session, the clocks and the bar
-    size_t read = 0;
-    std::map<std::pair<int, long long>, int> seen;
-    int duplicate_images = 0;
-    std::vector<SmallMessage> small;
-    std::vector<DeferredImage> deferred;
-    size_t current_bag = 0;  // the bag being read (of its deferred frames)
-    // An image read: counted, its clock sample taken; a free-running camera's deferred, a
-    // duplicate skipped, else queued for detection (submit blocks while the queue is full).
-    auto onImage = [&](const BagMessage& m, int c, bool second_read) {
-      DecodedImage decoded = decodeMessageImage(m);  // the adapter the node uses too
-      double stamp = decoded.stamp;
-      if (stamp == 0.0) stamp = m.getTime().toSec();
-      std::unique_lock<std::mutex> lock(mutex);
-      if (!second_read) {
-        session.countImage(c);
-        ++read;
-        if (decoded.stamp != 0.0) clocks.addCamera(c, decoded.stamp, m.getTime().toSec());
-        if (config.cameras[c].free_running) {
-          deferred.push_back({c, stamp, m.getTime(), current_bag});
-          bar.update(read);
-          return;
-        }
-      } else if (!chosen.isChosen(c, stamp)) {
-        return;  // another frame of the same bag time
-      }
-      if (++seen[{c, std::llround(stamp * 1e9)}] > 1) {
-        ++duplicate_images;
-        bar.update(read);
-        return;
-      }
-      if (decoded.gray.empty()) {
-        DetectionRecord d;
-        d.camera = c;
-        d.stamp = stamp;
-        d.reason = m.getTopic() + ": " + decoded.error;
-        session.addDetection(d);
-      } else {
-        char id[128];
-        std::snprintf(id, sizeof(id), "%s@%.6f", config.cameras[c].name.c_str(), stamp);
-        lock.unlock();
-        pool.submit(c, stamp, id, std::move(decoded.gray));
-        lock.lock();
-      }
-      for (auto& d : pool.takeResults()) session.addDetection(d);
-      bar.update(read, std::to_string(pool.processed()) + " detected");
-    };
-    auto onMessage = [&](const BagMessage& m) {
-      const std::string& topic = m.getTopic();
-      if (const auto it = image_topic.find(topic); it != image_topic.end()) return onImage(m, it->second, false);
-      SmallMessage s;
-      s.time = m.getTime();
-      if (topic == config.joint_states_topic) {
-        s.kind = SmallMessage::kJoint;
-        if (!(s.joint = m.instantiate<sensor_msgs::JointState>())) return;
-      } else if (topic == kPredictedTopic) {
-        s.kind = SmallMessage::kPredicted;
-        const auto text = m.instantiate<std_msgs::String>();
-        if (!text) return;
-        s.predicted = text->data;
-      } else if (topic == config.capture_log_topic) {
-        s.kind = SmallMessage::kCaptureLog;
-        if (!(s.entry = decodeMessageCaptureRecord(m))) return;  // CaptureRecord, or the old SequencerProgress
-      } else if (const auto ci = info_topic.find(topic); ci != info_topic.end()) {
-        s.kind = SmallMessage::kCameraInfo;
-        s.camera = ci->second;
-        if (!(s.info = m.instantiate<sensor_msgs::CameraInfo>())) return;
-      } else {
-        return;
-      }
-      s.chunk = m.chunk();
-      s.index = m.index();
-      std::lock_guard<std::mutex> lock(mutex);
-      small.push_back(std::move(s));
-    };
-    auto applySmall = [&](const SmallMessage& s) {
-      switch (s.kind) {
-        case SmallMessage::kJoint: {
-          std::string problem;
-          auto js = decodeJointState(*s.joint, config.outer_joint, config.inner_joint, &problem);
-          if (!js) {
-            ++bad_joint_msgs;
-            if (joint_problem.empty()) joint_problem = problem;
-            return;
-          }
-          if (js->stamp == 0.0) { ++zero_stamps; js->stamp = s.time.toSec(); }
-          else clocks.addReference(js->stamp, s.time.toSec());  // bag time = arrival at the recorder
-          session.joints().add(js->stamp, js->outer, js->inner, js->outer_velocity, js->inner_velocity);
-          return;
-        }
-        case SmallMessage::kPredicted:
-          predicted = s.predicted;  // a resumed run's: the last
-          return;
-        case SmallMessage::kCaptureLog: {
-          const int c = config.cameraIndex(s.entry->camera);
-          if (c >= 0 && !s.entry->segment.empty()) session.setPlacement(c, s.entry->image_stamp, s.entry->segment);
-          if (c >= 0 && config.cameras[c].free_running) chosen.choose(c, s.entry->image_stamp);
-          return;
-        }
-        case SmallMessage::kCameraInfo: {
-          std::array<double, 9> K;
-          for (int k = 0; k < 9; ++k) K[k] = s.info->K[k];
-          session.addCameraInfo(s.camera, s.info->width, s.info->height, K, s.info->D);
-          return;
-        }
-      }
-    };
-    std::vector<std::string> read_notes;  // printed after the progress bar
-    for (size_t i = 0; i < bags.size(); ++i) {
-      ReadableBag* b = bags[i].get();
-      current_bag = i;
-      small.clear();
-      const ReadableBag::ReadReport r = b->readInParallel(read_threads, topics, onMessage);
-      if (!r.summary.empty()) read_notes.push_back(r.summary + ", their images detected meanwhile");
-      if (!r.lost.empty())
-        read_notes.push_back("WARNING: " + args.bags[i] +
-                             ": chunks that cannot be decompressed were left out, the rest is used; lost" + r.lost);
-      std::sort(small.begin(), small.end(), [](const SmallMessage& x, const SmallMessage& y) {
-        return x.time != y.time ? x.time < y.time : x.chunk != y.chunk ? x.chunk < y.chunk : x.index < y.index;
-      });
-      for (const auto& s : small) applySmall(s);
-    }
-    // The free-running cameras' frames the capture log names (the log of every bag: a split
-    // recording's record can be in the next bag), read again: their chunks only.
-    for (size_t i = 0; i < bags.size(); ++i) {
-      std::vector<std::pair<ros::Time, ros::Time>> windows;
-      std::vector<std::string> free_topics;
-      for (const auto& d : deferred) {
-        if (d.bag != i) continue;
-        if (!chosen.isChosen(d.camera, d.stamp)) {
-          chosen.countNotChosen(d.camera);  // taken while moving, or not the first after a settle
-          continue;
-        }
-        windows.push_back({d.time, d.time});
-        free_topics.push_back(config.cameras[d.camera].image_topic);
-      }
-      if (windows.empty()) continue;
-      std::sort(windows.begin(), windows.end());
-      windows.erase(std::unique(windows.begin(), windows.end()), windows.end());
-      std::sort(free_topics.begin(), free_topics.end());
-      free_topics.erase(std::unique(free_topics.begin(), free_topics.end()), free_topics.end());
-      bags[i]->readInParallel(read_threads, free_topics, [&](const BagMessage& m) {
-        onImage(m, image_topic.at(m.getTopic()), true);
-      }, windows);
-    }
-    if (session.joints().size() == 0) {
-      std::fprintf(stderr, "calibrate_bag: no usable joint states on %s%s\n", config.joint_states_topic.c_str(),
-                   joint_problem.empty() ? "" : (": " + joint_problem).c_str());
-      return 1;
-    }
-    if (bad_joint_msgs) std::fprintf(stderr, "warning: %d joint-state messages skipped: %s\n", bad_joint_msgs, joint_problem.c_str());
-    if (zero_stamps) std::fprintf(stderr, "warning: %d joint states had no header stamp; their bag time was used\n", zero_stamps);
-    const auto& J = session.joints();
-    if (J.duplicates() || J.out_of_order() || J.non_finite())
-      std::fprintf(stderr, "warning: joint states: %d duplicate stamps dropped, %d out of order (sorted), %d NaN/inf refused\n",
-                   J.duplicates(), J.out_of_order(), J.non_finite());
-    pool.waitIdle();
-    for (auto& d : pool.takeResults()) session.addDetection(d);
-    bar.finish(std::to_string(pool.threads()) + " detection threads");
-    for (const auto& n : read_notes) std::fprintf(stderr, "%s\n", n.c_str());
-    if (duplicate_images) std::fprintf(stderr, "warning: %d images with a duplicate stamp were skipped\n", duplicate_images);
-    if (read == 0) {
-      std::fprintf(stderr, "calibrate_bag: the bag(s) hold no images on the configured topics\n");
-      return 1;
-    }
-    data = session.prepare();
-    for (size_t c = 0; c < config.cameras.size(); ++c) {
-      const std::string& name = config.cameras[c].name;
-      if (config.cameras[c].free_running) {
-        const int ci = static_cast<int>(c);
-        if (chosen.chosen(ci) == 0)
-          std::fprintf(stderr, "warning: %s is free-running (free_running: true) but no capture-log record on %s "
-                       "names any of its frames: none of its %d frames is used (frames taken while the turntable "
-                       "moved cannot be told apart without the sequencer's log)\n", name.c_str(),
-                       config.capture_log_topic.c_str(), chosen.notChosen(ci));
-        else
-          std::fprintf(stderr, "%s (free-running): %d frames named by the capture log used, %d other frames not used\n",
-                       name.c_str(), chosen.chosen(ci), chosen.notChosen(ci));
-      }
-      const ClockVerdict v = clocks.judge(static_cast<int>(c), name);
-      if (v.refused) clock_refusals.push_back(v.message);
-      else if (v.warn) clock_warnings.push_back(v.message);
-      else if (!v.message.empty()) std::fprintf(stderr, "%s\n", v.message.c_str());
+  return predicted;
+}
+
+// --observations: the saved detections into *in, with the configuration's lens models; the exit
+// code when they cannot be read.
+std::optional<int> readSavedObservations(const Args& args, const CalibrationConfig& config, Inputs* in) {
+  try {
+    in->data = readObservations(args.observations);
+  } catch (const CalibrationError& e) {
+    std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
+    return 2;
+  }
+  std::fprintf(stderr, "%zu observations of %zu cameras read from %s\n", in->data.observations.size(),
+               in->data.cameras.size(), args.observations.c_str());
+  useConfiguredLensModels(config, args.config, in->data);
+  in->predicted = readPredictedBesideObservations(args);
+  return std::nullopt;
+}
+
+// Every bag opened into *bags; the exit code when one cannot be.
+std::optional<int> openBags(const std::vector<std::string>& paths, std::vector<std::unique_ptr<ReadableBag>>* bags) {
+  try {
+    for (const auto& b : paths) bags->push_back(openBag(b));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
+    return 3;
+  }
+  return std::nullopt;
+}
+
+// Which topics are there?
+std::set<std::string> presentTopics(const std::vector<std::unique_ptr<ReadableBag>>& bags) {
+  std::set<std::string> present;
+  for (const auto& b : bags) {
+    const auto v = viewOf(*b);
+    for (const auto* c : v->getConnections()) present.insert(c->topic);
+  }
+  return present;
+}
+
+// A bag of `rosbag record /camN/image_raw/compressed` for a configured /camN/image_raw: use
+// the compressed sub-topic and say so.
+void useCompressedImageTopics(const std::set<std::string>& present, CalibrationConfig& config) {
+  for (auto& c : config.cameras) {
+    if (!present.count(c.image_topic) && present.count(c.image_topic + "/compressed")) {
+      std::fprintf(stderr, "%s: %s is not in the bag; using %s/compressed (sensor_msgs/CompressedImage)\n",
+                   c.name.c_str(), c.image_topic.c_str(), c.image_topic.c_str());
+      c.image_topic += "/compressed";
     }
   }
-  if (!data.rejections.empty()) std::fprintf(stderr, "images not used:\n%s", rejectionReport(data).c_str());
-  // Observations first: nothing detected is lost whatever happens next.
+}
+
+// The topics the configuration names that the bags lack, and what they hold: exit code 1 when any.
+std::optional<int> refuseMissingTopics(const CalibrationConfig& config, const std::set<std::string>& present,
+                                       const std::vector<std::unique_ptr<ReadableBag>>& bags) {
+  std::vector<std::string> missing;
+  if (!present.count(config.joint_states_topic)) missing.push_back(config.joint_states_topic + " (turntable joint states)");
+  for (const auto& c : config.cameras)
+    if (!present.count(c.image_topic)) missing.push_back(c.image_topic + " (images of " + c.name + ")");
+  if (missing.empty()) return std::nullopt;
+  std::string m;
+  for (const auto& s : missing) m += "    " + s + "\n";
+  std::fprintf(stderr, "calibrate_bag: the bag(s) lack topics the configuration names:\n%sThe bag(s) hold:\n%s",
+               m.c_str(), describeBag(bags).c_str());
+  return 1;
+}
+
+// The topics read from the bags, and which camera an image or camera_info topic is of.
+struct BagTopics {
+  std::map<std::string, int> info_camera, image_camera;
+  std::vector<std::string> all;     // joint states, capture log, prediction, every camera's info and images
+  std::vector<std::string> images;  // every camera's images
+};
+
+BagTopics bagTopics(const CalibrationConfig& config) {
+  BagTopics t;
+  for (size_t c = 0; c < config.cameras.size(); ++c) {
+    t.info_camera[config.cameras[c].camera_info_topic] = static_cast<int>(c);
+    t.image_camera[config.cameras[c].image_topic] = static_cast<int>(c);
+  }
+  t.all = {config.joint_states_topic, config.capture_log_topic, kPredictedTopic};
+  for (const auto& c : config.cameras) {
+    t.all.push_back(c.camera_info_topic);
+    t.all.push_back(c.image_topic);
+    t.images.push_back(c.image_topic);
+  }
+  return t;
+}
+
+// The images on the configured topics of every bag.
+size_t countImages(const std::vector<std::unique_ptr<ReadableBag>>& bags, const std::vector<std::string>& images) {
+  size_t total = 0;
+  for (const auto& b : bags) total += viewOf(*b, images)->size();
+  return total;
+}
+
+// One read of the bags: the images are decoded by the thread that read them and queued for
+// detection, so detection overlaps the decompression of the other chunks; the joint states,
+// camera_info and the sequencer's capture log are decoded there too (small) and applied in
+// bag-time order once the bag is read.
+struct BagRead {
+  BagRead(const CalibrationConfig& config_, CalibrationSession& session_, const BagTopics& topics_, size_t total,
+          int threads)
+      : config(config_), session(session_), topics(topics_), clocks(config_.clock),
+        pool(config_.placements, config_.detection, threads), bar("detecting", total) {
+    clocks.setHistory(std::numeric_limits<double>::infinity());  // a bag: the whole recording
+  }
+
+  // An image read: counted, its clock sample taken; a free-running camera's deferred, a
+  // duplicate skipped, else queued for detection (submit blocks while the queue is full).
+  void onImage(const BagMessage& m, int c, bool second_read);
+  // Any message read: an image (onImage), else a small message kept for applySmall.
+  void onMessage(const BagMessage& m);
+  // A small message applied to the session, the clocks and the capture log's choice.
+  void applySmall(const SmallMessage& s);
+
+  const CalibrationConfig& config;
+  CalibrationSession& session;
+  const BagTopics& topics;
+  int bad_joint_msgs = 0, zero_stamps = 0;
+  ClockOffsetMonitor clocks;
+  ChosenFrames chosen;  // free-running cameras: the frames the capture log names
+  std::string joint_problem;
+  DetectionPool pool;
+  ProgressBar bar;
+  std::mutex mutex;  // guards what follows, the session, the clocks and the bar
+  size_t read = 0;
+  std::map<std::pair<int, long long>, int> seen;
+  int duplicate_images = 0;
+  std::vector<SmallMessage> small;
+  std::vector<DeferredImage> deferred;
+  size_t current_bag = 0;  // the bag being read (of its deferred frames)
+  std::string predicted;   // the sequencer's prediction: a resumed run's, the last
+};
+
+void BagRead::onImage(const BagMessage& m, int c, bool second_read) {
+  DecodedImage decoded = decodeMessageImage(m);  // the adapter the node uses too
+  double stamp = decoded.stamp;
+  if (stamp == 0.0) stamp = m.getTime().toSec();
+  std::unique_lock<std::mutex> lock(mutex);
+  if (!second_read) {
+    session.countImage(c);
+    ++read;
+    if (decoded.stamp != 0.0) clocks.addCamera(c, decoded.stamp, m.getTime().toSec());
+    if (config.cameras[c].free_running) {
+      deferred.push_back({c, stamp, m.getTime(), current_bag});
+      bar.update(read);
+      return;
+    }
+  } else if (!chosen.isChosen(c, stamp)) {
+    return;  // another frame of the same bag time
+  }
+  if (++seen[{c, std::llround(stamp * 1e9)}] > 1) {
+    ++duplicate_images;
+    bar.update(read);
+    return;
+  }
+  if (decoded.gray.empty()) {
+    DetectionRecord d;
+    d.camera = c;
+    d.stamp = stamp;
+    d.reason = m.getTopic() + ": " + decoded.error;
+    session.addDetection(d);
+  } else {
+    char id[128];
+    std::snprintf(id, sizeof(id), "%s@%.6f", config.cameras[c].name.c_str(), stamp);
+    lock.unlock();
+    pool.submit(c, stamp, id, std::move(decoded.gray));
+    lock.lock();
+  }
+  for (auto& d : pool.takeResults()) session.addDetection(d);
+  bar.update(read, std::to_string(pool.processed()) + " detected");
+}
+
+void BagRead::onMessage(const BagMessage& m) {
+  const std::string& topic = m.getTopic();
+  if (const auto it = topics.image_camera.find(topic); it != topics.image_camera.end())
+    return onImage(m, it->second, false);
+  SmallMessage s;
+  s.time = m.getTime();
+  if (topic == config.joint_states_topic) {
+    s.kind = SmallMessage::kJoint;
+    if (!(s.joint = m.instantiate<sensor_msgs::JointState>())) return;
+  } else if (topic == kPredictedTopic) {
+    s.kind = SmallMessage::kPredicted;
+    const auto text = m.instantiate<std_msgs::String>();
+    if (!text) return;
+    s.predicted = text->data;
+  } else if (topic == config.capture_log_topic) {
+    s.kind = SmallMessage::kCaptureLog;
+    if (!(s.entry = decodeMessageCaptureRecord(m))) return;  // CaptureRecord, or the old SequencerProgress
+  } else if (const auto ci = topics.info_camera.find(topic); ci != topics.info_camera.end()) {
+    s.kind = SmallMessage::kCameraInfo;
+    s.camera = ci->second;
+    if (!(s.info = m.instantiate<sensor_msgs::CameraInfo>())) return;
+  } else {
+    return;
+  }
+  s.chunk = m.chunk();
+  s.index = m.index();
+  std::lock_guard<std::mutex> lock(mutex);
+  small.push_back(std::move(s));
+}
+
+void BagRead::applySmall(const SmallMessage& s) {
+  switch (s.kind) {
+    case SmallMessage::kJoint: {
+      std::string problem;
+      auto js = decodeJointState(*s.joint, config.outer_joint, config.inner_joint, &problem);
+      if (!js) {
+        ++bad_joint_msgs;
+        if (joint_problem.empty()) joint_problem = problem;
+        return;
+      }
+      if (js->stamp == 0.0) { ++zero_stamps; js->stamp = s.time.toSec(); }
+      else clocks.addReference(js->stamp, s.time.toSec());  // bag time = arrival at the recorder
+      session.joints().add(js->stamp, js->outer, js->inner, js->outer_velocity, js->inner_velocity);
+      return;
+    }
+    case SmallMessage::kPredicted:
+      predicted = s.predicted;  // a resumed run's: the last
+      return;
+    case SmallMessage::kCaptureLog: {
+      const int c = config.cameraIndex(s.entry->camera);
+      if (c >= 0 && !s.entry->segment.empty()) session.setPlacement(c, s.entry->image_stamp, s.entry->segment);
+      if (c >= 0 && config.cameras[c].free_running) chosen.choose(c, s.entry->image_stamp);
+      return;
+    }
+    case SmallMessage::kCameraInfo: {
+      std::array<double, 9> K;
+      for (int k = 0; k < 9; ++k) K[k] = s.info->K[k];
+      session.addCameraInfo(s.camera, s.info->width, s.info->height, K, s.info->D);
+      return;
+    }
+  }
+}
+
+// One pass over each bag (ReadableBag::readInParallel: its chunks read and decompressed once,
+// over the threads), its small messages applied in bag-time order after it. Returns the notes
+// to print after the progress bar.
+std::vector<std::string> readEveryBag(BagRead& r, const std::vector<std::unique_ptr<ReadableBag>>& bags,
+                                      const std::vector<std::string>& paths, int read_threads) {
+  std::vector<std::string> read_notes;  // printed after the progress bar
+  for (size_t i = 0; i < bags.size(); ++i) {
+    ReadableBag* b = bags[i].get();
+    r.current_bag = i;
+    r.small.clear();
+    const ReadableBag::ReadReport rep =
+        b->readInParallel(read_threads, r.topics.all, [&r](const BagMessage& m) { r.onMessage(m); });
+    if (!rep.summary.empty()) read_notes.push_back(rep.summary + ", their images detected meanwhile");
+    if (!rep.lost.empty())
+      read_notes.push_back("WARNING: " + paths[i] +
+                           ": chunks that cannot be decompressed were left out, the rest is used; lost" + rep.lost);
+    std::sort(r.small.begin(), r.small.end(), [](const SmallMessage& x, const SmallMessage& y) {
+      return x.time != y.time ? x.time < y.time : x.chunk != y.chunk ? x.chunk < y.chunk : x.index < y.index;
+    });
+    for (const auto& s : r.small) r.applySmall(s);
+  }
+  return read_notes;
+}
+
+// The free-running cameras' frames the capture log names (the log of every bag: a split
+// recording's record can be in the next bag), read again: their chunks only.
+void readChosenFreeRunningFrames(BagRead& r, const std::vector<std::unique_ptr<ReadableBag>>& bags, int read_threads) {
+  for (size_t i = 0; i < bags.size(); ++i) {
+    std::vector<std::pair<ros::Time, ros::Time>> windows;
+    std::vector<std::string> free_topics;
+    for (const auto& d : r.deferred) {
+      if (d.bag != i) continue;
+      if (!r.chosen.isChosen(d.camera, d.stamp)) {
+        r.chosen.countNotChosen(d.camera);  // taken while moving, or not the first after a settle
+        continue;
+      }
+      windows.push_back({d.time, d.time});
+      free_topics.push_back(r.config.cameras[d.camera].image_topic);
+    }
+    if (windows.empty()) continue;
+    std::sort(windows.begin(), windows.end());
+    windows.erase(std::unique(windows.begin(), windows.end()), windows.end());
+    std::sort(free_topics.begin(), free_topics.end());
+    free_topics.erase(std::unique(free_topics.begin(), free_topics.end()), free_topics.end());
+    bags[i]->readInParallel(read_threads, free_topics, [&](const BagMessage& m) {
+      r.onImage(m, r.topics.image_camera.at(m.getTopic()), true);
+    }, windows);
+  }
+}
+
+// The read's warnings (joint states, duplicates, the read notes) and the last detections
+// awaited; exit code 1 when there are no joint states or no images.
+std::optional<int> finishDetection(BagRead& r, const std::vector<std::string>& read_notes) {
+  const CalibrationConfig& config = r.config;
+  if (r.session.joints().size() == 0) {
+    std::fprintf(stderr, "calibrate_bag: no usable joint states on %s%s\n", config.joint_states_topic.c_str(),
+                 r.joint_problem.empty() ? "" : (": " + r.joint_problem).c_str());
+    return 1;
+  }
+  if (r.bad_joint_msgs)
+    std::fprintf(stderr, "warning: %d joint-state messages skipped: %s\n", r.bad_joint_msgs, r.joint_problem.c_str());
+  if (r.zero_stamps)
+    std::fprintf(stderr, "warning: %d joint states had no header stamp; their bag time was used\n", r.zero_stamps);
+  const auto& J = r.session.joints();
+  if (J.duplicates() || J.out_of_order() || J.non_finite())
+    std::fprintf(stderr, "warning: joint states: %d duplicate stamps dropped, %d out of order (sorted), %d NaN/inf refused\n",
+                 J.duplicates(), J.out_of_order(), J.non_finite());
+  r.pool.waitIdle();
+  for (auto& d : r.pool.takeResults()) r.session.addDetection(d);
+  r.bar.finish(std::to_string(r.pool.threads()) + " detection threads");
+  for (const auto& n : read_notes) std::fprintf(stderr, "%s\n", n.c_str());
+  if (r.duplicate_images)
+    std::fprintf(stderr, "warning: %d images with a duplicate stamp were skipped\n", r.duplicate_images);
+  if (r.read == 0) {
+    std::fprintf(stderr, "calibrate_bag: the bag(s) hold no images on the configured topics\n");
+    return 1;
+  }
+  return std::nullopt;
+}
+
+// Per camera: what a free-running camera's capture log chose, and its clock's verdict (printed,
+// or kept in *in as a warning or a refusal).
+void judgeCameras(BagRead& r, Inputs* in) {
+  const CalibrationConfig& config = r.config;
+  for (size_t c = 0; c < config.cameras.size(); ++c) {
+    const std::string& name = config.cameras[c].name;
+    if (config.cameras[c].free_running) {
+      const int ci = static_cast<int>(c);
+      if (r.chosen.chosen(ci) == 0)
+        std::fprintf(stderr, "warning: %s is free-running (free_running: true) but no capture-log record on %s "
+                     "names any of its frames: none of its %d frames is used (frames taken while the turntable "
+                     "moved cannot be told apart without the sequencer's log)\n", name.c_str(),
+                     config.capture_log_topic.c_str(), r.chosen.notChosen(ci));
+      else
+        std::fprintf(stderr, "%s (free-running): %d frames named by the capture log used, %d other frames not used\n",
+                     name.c_str(), r.chosen.chosen(ci), r.chosen.notChosen(ci));
+    }
+    const ClockVerdict v = r.clocks.judge(static_cast<int>(c), name);
+    if (v.refused) in->clock_refusals.push_back(v.message);
+    else if (v.warn) in->clock_warnings.push_back(v.message);
+    else if (!v.message.empty()) std::fprintf(stderr, "%s\n", v.message.c_str());
+  }
+}
+
+// --bag: the bags read and their images detected into *in (config: the compressed image topics
+// where the bags hold those); the exit code when they cannot be used.
+std::optional<int> readBags(const Args& args, CalibrationConfig& config, Inputs* in) {
+  // Reindexed copies of damaged bags are removed with the ReadableBag, on every way out.
+  std::vector<std::unique_ptr<ReadableBag>> bags;
+  const int threads = args.threads > 0 ? args.threads : config.detection_threads;
+  const int read_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (const auto rc = openBags(args.bags, &bags)) return rc;
+  const std::set<std::string> present = presentTopics(bags);
+  useCompressedImageTopics(present, config);
+  CalibrationSession session(config);
+  if (const auto rc = refuseMissingTopics(config, present, bags)) return rc;
+  const BagTopics topics = bagTopics(config);
+  BagRead r(config, session, topics, countImages(bags, topics.images), threads);
+  const std::vector<std::string> read_notes = readEveryBag(r, bags, args.bags, read_threads);
+  readChosenFreeRunningFrames(r, bags, read_threads);
+  if (const auto rc = finishDetection(r, read_notes)) return rc;
+  in->data = session.prepare();
+  in->predicted = r.predicted;
+  judgeCameras(r, in);
+  return std::nullopt;
+}
+
+// Observations first: nothing detected is lost whatever happens next. Exit code 1 when they
+// cannot be written.
+std::optional<int> saveObservations(const Args& args, const CalibrationConfig& config, const PreparedData& data) {
   try {
     writeObservations(args.output, config, data);
   } catch (const CalibrationError& e) {
     std::fprintf(stderr, "calibrate_bag: %s\n", e.what());
     return 1;
   }
-  if (!args.verify.empty()) return verify(args, data);
-  writePredictedBeside(args.output, predicted);
+  return std::nullopt;
+}
+
+// Every camera's initial intrinsics, and where they come from: exit code 1 for a camera with no
+// usable image.
+std::optional<int> checkInitialIntrinsics(const PreparedData& data) {
   for (size_t c = 0; c < data.cameras.size(); ++c) {
     if (data.cameras[c].initial.width == 0) {
       std::fprintf(stderr, "calibrate_bag: camera '%s' has no usable image at all\n", data.cameras[c].name.c_str());
@@ -559,12 +684,20 @@ int run(const Args& args) {
     std::fprintf(stderr, "%s: initial intrinsics from %s\n", data.cameras[c].name.c_str(),
                  data.intrinsics_source[c].c_str());
   }
-  for (const auto& w : clock_warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
-  if (!clock_refusals.empty()) {
-    for (const auto& r : clock_refusals) std::fprintf(stderr, "calibrate_bag: refused: %s\n", r.c_str());
-    std::fprintf(stderr, "calibrate_bag: the observations are saved in %s/observations.yaml\n", args.output.c_str());
-    return 1;
-  }
+  return std::nullopt;
+}
+
+// The clocks' warnings printed; exit code 1 when a camera's clock is refused.
+std::optional<int> refuseOnClocks(const Args& args, const Inputs& in) {
+  for (const auto& w : in.clock_warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  if (in.clock_refusals.empty()) return std::nullopt;
+  for (const auto& r : in.clock_refusals) std::fprintf(stderr, "calibrate_bag: refused: %s\n", r.c_str());
+  std::fprintf(stderr, "calibrate_bag: the observations are saved in %s/observations.yaml\n", args.output.c_str());
+  return 1;
+}
+
+// The solve, with its progress bar, into *result; exit code 1 when it cannot calibrate.
+std::optional<int> solve(const CalibrationConfig& config, const PreparedData& data, CalibrationResult* result) {
   SolveOptions opt = config.solver;
   ProgressBar solve_bar("solving", static_cast<size_t>(opt.max_iterations));
   opt.progress = [&](int it, double cost) {
@@ -572,15 +705,19 @@ int run(const Args& args) {
     std::snprintf(note, sizeof(note), "cost %.6g", cost);
     solve_bar.update(static_cast<size_t>(it), note);
   };
-  CalibrationResult result;
   try {
-    result = calibrate(data.cameras, data.placements, data.observations, opt);
+    *result = calibrate(data.cameras, data.placements, data.observations, opt);
   } catch (const CalibrationError& e) {
     std::fprintf(stderr, "\ncalibrate_bag: cannot calibrate: %s\n", e.what());
     return 1;
   }
-  solve_bar.finish(std::to_string(result.iterations) + " iterations");
-  for (const auto& w : clock_warnings) result.warnings.push_back(w);
+  solve_bar.finish(std::to_string(result->iterations) + " iterations");
+  return std::nullopt;
+}
+
+// The summary, the results written, then the report and the verdict: the exit code.
+int writeResultsAndReport(const Args& args, const CalibrationConfig& config, const PreparedData& data,
+                          const CalibrationResult& result) {
   std::cout << summaryTable(data, result);
   try {
     const auto written = writeResults(args.output, config, data, result);
@@ -595,6 +732,24 @@ int run(const Args& args) {
   }
   reportAndVerdict(args.output, args.report);
   return 0;
+}
+
+int run(const Args& args) {
+  CalibrationConfig config;
+  if (const auto rc = loadConfig(args, &config)) return *rc;
+  Inputs in;
+  if (const auto rc = args.observations.empty() ? readBags(args, config, &in) : readSavedObservations(args, config, &in))
+    return *rc;
+  if (!in.data.rejections.empty()) std::fprintf(stderr, "images not used:\n%s", rejectionReport(in.data).c_str());
+  if (const auto rc = saveObservations(args, config, in.data)) return *rc;
+  if (!args.verify.empty()) return verify(args, in.data);
+  writePredictedBeside(args.output, in.predicted);
+  if (const auto rc = checkInitialIntrinsics(in.data)) return *rc;
+  if (const auto rc = refuseOnClocks(args, in)) return *rc;
+  CalibrationResult result;
+  if (const auto rc = solve(config, in.data, &result)) return *rc;
+  for (const auto& w : in.clock_warnings) result.warnings.push_back(w);
+  return writeResultsAndReport(args, config, in.data, result);
 }
 
 }  // namespace
