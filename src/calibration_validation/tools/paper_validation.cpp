@@ -39,6 +39,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -387,222 +388,309 @@ void printPoseErrors(const RunResult& rr, const std::vector<CalibrationUnderTest
   }
 }
 
+// The command line: the input files, the output folder and the configuration's overrides.
+struct Options {
+  std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid, tt_file, half_range,
+              trials;
+};
+
+// The command line into *o; the exit code of a bad --trials (the parser exits itself on the others).
+std::optional<int> parseOptions(int argc, char** argv, Options* o) {
+  namespace po = boost::program_options;
+  po::options_description opts(
+      "usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n"
+      "                        [--turntable-calibration calibration.yaml] [--half-range-deg OUTER,INNER] [--trials N]\n"
+      "The paper's Tables 2 and 3 in simulation.\n\noptions");
+  opts.add_options()
+      ("sim-world", po::value<std::string>(&o->world_path), "the sim world YAML")
+      ("config", po::value<std::string>(&o->cfg_path), "the validation configuration YAML")
+      ("out", po::value<std::string>(&o->out_dir), "folder for the result files")
+      ("grid", po::value<std::string>(&o->grid), "coverage or paper (default: the configuration's)")
+      ("turntable-calibration", po::value<std::string>(&o->tt_file), "a calibration.yaml to use instead of solving")
+      ("half-range-deg", po::value<std::string>(&o->half_range), "OUTER,INNER half ranges of the coverage grid, deg")
+      ("trials", po::value<std::string>(&o->trials), "Monte Carlo trials")
+      ("help,h", "this help");
+  tc::parseCommandLine("paper_validation", opts, argc, argv);
+  const std::string& trials = o->trials;
+  try {
+    if (!trials.empty()) {
+      std::size_t used = 0;
+      const int n = std::stoi(trials, &used);
+      if (used != trials.size() || n < 0) throw std::invalid_argument("");
+    }
+  } catch (const std::logic_error&) {
+    std::fprintf(stderr, "paper_validation: --trials: '%s' is not a number of trials\n", trials.c_str());
+    return 2;
+  }
+  return std::nullopt;
+}
+
+// The validation configuration with the command line's --grid, --half-range-deg and --trials.
+Config configWithOverrides(const Options& o) {
+  Config cfg = loadConfig(o.cfg_path);
+  if (!o.grid.empty()) cfg.grid = o.grid;
+  if (!o.half_range.empty() && std::sscanf(o.half_range.c_str(), "%lf,%lf", &cfg.half_outer_deg, &cfg.half_inner_deg) != 2)
+    throw std::runtime_error("--half-range-deg expects OUTER,INNER in degrees, got " + o.half_range);
+  if (!o.trials.empty()) cfg.trials = std::stoi(o.trials);
+  return cfg;
+}
+
+// What the turntable calibration solved here reports: its grid, noise, times and 1-sigmas.
+void printTurntableRun(const rig_sim::SimWorld& world, const Config& cfg, const TurntableRun& tt, double secs) {
+  std::printf("Turntable calibration (core calibrate(), joint solve, shared board pose, axis error model):\n");
+  if (cfg.grid == "coverage")
+    std::printf("  grid: coverage, %.0f deg lattice, outer +-%.0f deg x inner +-%.0f deg around each camera's centred pose,\n",
+                cfg.step_deg, cfg.half_outer_deg, cfg.half_inner_deg);
+  else
+    std::printf("  grid: paper, 4x4 poses per camera at %.0f deg,\n", cfg.step_deg);
+  std::printf("        poses with the whole board %.0f px inside the image: %s\n", cfg.margin_px, tt.grid_text.c_str());
+  std::printf("  corners: rig_sim true projections + %.2f px noise; encoder noise %.2f arcsec; rms %.4f px; %.0f s\n"
+              "  (initial values %.0f s, solve %.0f s, covariance %.0f s)\n",
+              cfg.corner_noise_px, world.turntable().encoder_noise / kArcsec, tt.result.rms_px, secs,
+              tt.result.init_seconds, tt.result.solve_seconds, tt.result.covariance_seconds);
+  for (const auto& rp : tt.result.camera_to_camera)
+    std::printf("  reported 1-sigma of T_%s_%s: rotation %.2f %.2f %.2f arcsec, translation %.4f %.4f %.4f mm\n",
+                rp.from.c_str(), rp.to.c_str(), rp.rotation_sigma[0] / kArcsec, rp.rotation_sigma[1] / kArcsec,
+                rp.rotation_sigma[2] / kArcsec, 1e3 * rp.translation_sigma[0], 1e3 * rp.translation_sigma[1],
+                1e3 * rp.translation_sigma[2]);
+  std::printf("\n");
+}
+
+// Step 1: the turntable calibration, solved here (and printed), or read from tt_file.
+tc::CalibrationFile turntableCalibrationFile(const rig_sim::SimWorld& world, const Config& cfg,
+                                             const std::string& tt_file, std::mt19937& rng) {
+  tc::CalibrationFile ttc;
+  ttc.platform_frame = "turntable_platform";
+  ttc.method = "turntable";
+  if (tt_file.empty()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const TurntableRun tt = turntableCalibration(world, cfg, rng);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    printTurntableRun(world, cfg, tt, secs);
+    for (const auto& c : tt.result.cameras) {
+      tc::CalibrationFileCamera cc;
+      cc.name = c.name;
+      cc.intrinsics = c.intrinsics;
+      cc.T_platform_camera = c.T_platform_camera;
+      ttc.cameras.push_back(cc);
+    }
+  } else {
+    ttc = tc::readCalibrationFile(tt_file);
+    std::printf("Turntable calibration read from %s (not solved again)\n\n", tt_file.c_str());
+  }
+  return ttc;
+}
+
+// The turntable calibration's intrinsics and camera -> cam0 extrinsics, in the rig's camera order.
+CalibrationUnderTest turntableUnderTest(const tc::CalibrationFile& ttc, const TrueRig& rig) {
+  CalibrationUnderTest tt{"Turntable", {}, {}};
+  for (const auto& name : rig.names) {
+    const auto* c = ttc.camera(name);
+    if (!c) throw std::runtime_error("the turntable calibration has no camera " + name);
+    tt.K.push_back(c->intrinsics);
+    tt.T_R_C.push_back(ttc.cameraToCamera(rig.names[0], name));
+  }
+  return tt;
+}
+
+// Step 2: the control field seen from the calibration poses along the rail (intrinsics K_tt).
+std::vector<ControlFieldView> controlFieldViews(const TrueRig& rig, const Field& field, const Config& cfg,
+                                                const std::vector<tc::CameraIntrinsics>& K_tt, std::mt19937& rng) {
+  std::vector<ControlFieldView> views;
+  for (int v = 0; v < cfg.calibration_poses; ++v) {
+    const double s = cfg.calibration_poses > 1 ? (2.0 * v / (cfg.calibration_poses - 1) - 1.0) : 0.0;
+    const double yaw = cfg.spread_yaw_deg * ((v % 2) ? 1.0 : -1.0) * std::abs(s);
+    const Eigen::Isometry3d T = rigPose(cfg, 0.5 * cfg.moves * cfg.step_m + s * cfg.spread_x, yaw);
+    views.push_back({observe(rig, field, T, cfg, K_tt, std::vector<Eigen::Isometry3d>(rig.K.size(), Eigen::Isometry3d::Identity()), rng)});
+  }
+  return views;
+}
+
+// The multi-camera PnP's options (robust, at the target centres' noise).
+PnpOptions positioningOptions(const Config& cfg) {
+  PnpOptions po;
+  po.robust_loss = "huber";
+  po.robust_scale_px = 1.0;
+  po.pixel_sigma = cfg.centre_noise_px;
+  return po;
+}
+
+// The control field and what its calibration found.
+void printControlField(const Config& cfg, const tc::CalibrationFile& cf) {
+  std::printf("Control field: %d points in [%.1f, %.1f] x [%.1f, %.1f] x [%.1f, %.1f] m, catalogue sigma %.2f mm,\n",
+              cfg.num_points, cfg.vmin.x(), cfg.vmax.x(), cfg.vmin.y(), cfg.vmax.y(), cfg.vmin.z(), cfg.vmax.z(),
+              1e3 * cfg.catalogue_sigma);
+  std::printf("  target centres %.2f px noise; control-field calibration from %d rig poses (x +-%.1f m, yaw +-%.0f deg)\n",
+              cfg.centre_noise_px, cf.cameras[1].num_views, cfg.spread_x, cfg.spread_yaw_deg);
+  std::printf("  spread of T_cam0_cam1 over the poses: rotation %.1f arcsec, translation %.3f mm (1-sigma, norm)\n\n",
+              cf.cameras[1].rotation_spread_rad.norm() / kArcsec, 1e3 * cf.cameras[1].translation_spread_m.norm());
+}
+
+// Table 2: T_cam0_cam1 of the control field and the turntable calibrations against the truth.
+void printTable2(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_cf, const Eigen::Isometry3d& T_tt) {
+  const Eigen::Vector3d a_true = rpyDeg(T_true.linear()), a_cf = rpyDeg(T_cf.linear()), a_tt = rpyDeg(T_tt.linear());
+  std::printf("Table 2. Extrinsics RT, camera 2 (cam1) -> camera 1 (cam0): T_cam0_cam1, R = Rz(gamma) Ry(beta) Rx(alpha)\n");
+  std::printf("  %-9s %14s %14s %14s %12s %12s\n", "", "Control field", "Turntable", "Sim truth", "CF error", "TT error");
+  const char* an[3] = {"alpha/deg", "beta/deg", "gamma/deg"};
+  for (int i = 0; i < 3; ++i)
+    std::printf("  %-9s %14.5f %14.5f %14.5f %12.5f %12.5f\n", an[i], a_cf[i], a_tt[i], a_true[i], a_cf[i] - a_true[i],
+                a_tt[i] - a_true[i]);
+  const char* tn[3] = {"Tx/mm", "Ty/mm", "Tz/mm"};
+  for (int i = 0; i < 3; ++i) {
+    const double c = 1e3 * T_cf.translation()[i], t = 1e3 * T_tt.translation()[i], s = 1e3 * T_true.translation()[i];
+    std::printf("  %-9s %14.4f %14.4f %14.4f %12.4f %12.4f\n", tn[i], c, t, s, c - s, t - s);
+  }
+  const double rot_cf = Eigen::AngleAxisd(T_cf.linear() * T_true.linear().transpose()).angle() / kArcsec;
+  const double rot_tt = Eigen::AngleAxisd(T_tt.linear() * T_true.linear().transpose()).angle() / kArcsec;
+  std::printf("  %-9s %14s %14s %14s %12.2f %12.2f\n", "|dR|/\"", "", "", "", rot_cf, rot_tt);
+  std::printf("  %-9s %14s %14s %14s %12.4f %12.4f\n\n", "|dT|/mm", "", "", "",
+              1e3 * (T_cf.translation() - T_true.translation()).norm(), 1e3 * (T_tt.translation() - T_true.translation()).norm());
+}
+
+// What the rail runs share: the true rig, the field, the configuration, the calibrations under
+// test and the PnP's options.
+struct RailSetup {
+  const TrueRig& rig;
+  const Field& field;
+  const Config& cfg;
+  const std::vector<CalibrationUnderTest>& cals;
+  const PnpOptions& po;
+};
+
+// Step 3, run 1: the rig moved along the rail without turning; Table 3 and the pose errors.
+RunResult straightRun(const RailSetup& s, std::mt19937& rng) {
+  const Config& cfg = s.cfg;
+  const RunResult run1 = runRail(s.rig, s.field, cfg, s.cals, false, rng, s.po);
+  std::printf("Table 3. Positioning accuracy: the rig moved %d times by %.0f mm along the rail; displacement of the\n",
+              cfg.moves, 1e3 * cfg.step_m);
+  std::printf("  rig origin (cam0) from the first position, measured with each calibration (mean of %d image set(s) per position;\n", cfg.frames);
+  std::printf("  last column: with the true calibration, the noise floor of the positioning itself)\n");
+  printDisplacementTable(run1, s.cals);
+  std::printf("\nFull pose error against the sim truth at every rail position (run 1, rig not turning):\n");
+  printPoseErrors(run1, s.cals);
+  return run1;
+}
+
+// Step 3, run 2: the rig also turns between positions; its displacements and pose errors.
+RunResult turningRun(const RailSetup& s, std::mt19937& rng) {
+  const RunResult run2 = runRail(s.rig, s.field, s.cfg, s.cals, true, rng, s.po);
+  std::printf("\nRun 2: the rig also turns between positions (yaw about world z, deg:");
+  for (double y : s.cfg.turn_yaw_deg) std::printf(" %+.0f", y);
+  std::printf("); origin displacement:\n");
+  printDisplacementTable(run2, s.cals);
+  std::printf("\nFull pose error, run 2:\n");
+  printPoseErrors(run2, s.cals);
+  return run2;
+}
+
+// Monte Carlo over the positioning noise (the calibrations fixed): the displacement errors'
+// max and rms per calibration, straight and turning.
+void printMonteCarlo(const RailSetup& s, std::mt19937& rng) {
+  const Config& cfg = s.cfg;
+  std::printf("\nMonte Carlo: %d repetitions of the positioning image noise (calibrations fixed): |displacement error| max / rms, mm\n",
+              cfg.trials);
+  std::printf("  %-8s %22s %22s %22s\n", "run", "Control field max/rms", "Turntable max/rms", "True calib max/rms");
+  for (int turn = 0; turn < 2; ++turn) {
+    double mx[3] = {0, 0, 0}, ss[3] = {0, 0, 0};
+    int n = 0;
+    for (int t = 0; t < cfg.trials; ++t) {
+      const RunResult rr = runRail(s.rig, s.field, cfg, s.cals, turn == 1, rng, s.po);
+      for (int k = 1; k <= cfg.moves; ++k, ++n)
+        for (std::size_t c = 0; c < 3; ++c) {
+          const double e = displacementError(rr, c, k, nullptr);
+          mx[c] = std::max(mx[c], std::abs(e));
+          ss[c] += e * e;
+        }
+    }
+    std::printf("  %-8s", turn ? "turning" : "straight");
+    for (int c : {1, 2, 0}) std::printf(" %13.4f / %6.4f", 1e3 * mx[c], 1e3 * std::sqrt(ss[c] / std::max(1, n)));
+    std::printf("\n");
+  }
+}
+
+// The target of issue 6 judged on both runs and printed: whether it is met.
+bool judgeTarget(const Config& cfg, const RunResult& run1, const RunResult& run2) {
+  double worst_tt = 0.0, worst_cf = 0.0;
+  int smaller[2] = {0, 0};
+  const RunResult* runs[2] = {&run1, &run2};
+  for (int r = 0; r < 2; ++r)
+    for (int k = 1; k <= cfg.moves; ++k) {
+      const double ecf = std::abs(displacementError(*runs[r], 1, k, nullptr));
+      const double ett = std::abs(displacementError(*runs[r], 2, k, nullptr));
+      worst_cf = std::max(worst_cf, ecf);
+      worst_tt = std::max(worst_tt, ett);
+      if (ett < ecf) ++smaller[r];
+    }
+  const bool pass = worst_tt <= 2e-4 && worst_tt < worst_cf;
+  std::printf("\nTarget (issue 6): every turntable displacement error <= 0.2 mm, and smaller than the control field's:\n");
+  std::printf("  worst |error| over both runs: turntable %.4f mm (%s 0.2 mm), control field %.4f mm\n", 1e3 * worst_tt,
+              worst_tt <= 2e-4 ? "<=" : ">", 1e3 * worst_cf);
+  std::printf("  rows where the turntable error is the smaller: straight run %d of %d, turning run %d of %d\n",
+              smaller[0], cfg.moves, smaller[1], cfg.moves);
+  std::printf("  -> %s (criterion: <= 0.2 mm and a smaller worst case than the control field)\n",
+              pass ? "MET" : "NOT MET");
+  return pass;
+}
+
+// --out: the two calibrations and the control field's catalogue written into out_dir.
+void writeResultFiles(const std::string& out_dir, const Config& cfg, const tc::CalibrationFile& cf,
+                      const tc::CalibrationFile& ttc, const Field& field) {
+  makeDir(out_dir + "/control_field");
+  makeDir(out_dir + "/turntable");
+  tc::writeCalibrationFile(out_dir + "/control_field/calibration.yaml", cf,
+                       "# Control-field calibration (simulated, paper_validation). The platform frame is cam0:\n"
+                       "# T_platform_camera = T_cam0_camN (camera -> cam0, row-major 4x4, metres).\n");
+  tc::writeCalibrationFile(out_dir + "/turntable/calibration.yaml", ttc,
+                       "# Turntable calibration (simulated, paper_validation): the contract keys of calibration.yaml.\n");
+  TargetDescription td;
+  td.frame_id = cfg.frame_id;
+  td.point_sigma = cfg.catalogue_sigma;
+  for (std::size_t i = 0; i < field.catalogue.size(); ++i) td.points.push_back({static_cast<int>(i + 1), field.catalogue[i]});
+  std::FILE* f = std::fopen((out_dir + "/control_field_targets.yaml").c_str(), "w");
+  if (f) {
+    const std::string y = targetsToYaml(td, "# Simulated control field (catalogue, as measured): [id, x, y, z] in metres.\n");
+    std::fwrite(y.data(), 1, y.size(), f);
+    std::fclose(f);
+  }
+  std::printf("\nwrote %s/{turntable,control_field}/calibration.yaml and control_field_targets.yaml\n", out_dir.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string world_path = MP_DEFAULT_SIM_WORLD, cfg_path = MP_DEFAULT_VALIDATION, out_dir, grid, tt_file, half_range, trials;
-  {
-    namespace po = boost::program_options;
-    po::options_description opts(
-        "usage: paper_validation [--sim-world FILE] [--config FILE] [--grid coverage|paper] [--out DIR]\n"
-        "                        [--turntable-calibration calibration.yaml] [--half-range-deg OUTER,INNER] [--trials N]\n"
-        "The paper's Tables 2 and 3 in simulation.\n\noptions");
-    opts.add_options()
-        ("sim-world", po::value<std::string>(&world_path), "the sim world YAML")
-        ("config", po::value<std::string>(&cfg_path), "the validation configuration YAML")
-        ("out", po::value<std::string>(&out_dir), "folder for the result files")
-        ("grid", po::value<std::string>(&grid), "coverage or paper (default: the configuration's)")
-        ("turntable-calibration", po::value<std::string>(&tt_file), "a calibration.yaml to use instead of solving")
-        ("half-range-deg", po::value<std::string>(&half_range), "OUTER,INNER half ranges of the coverage grid, deg")
-        ("trials", po::value<std::string>(&trials), "Monte Carlo trials")
-        ("help,h", "this help");
-    tc::parseCommandLine("paper_validation", opts, argc, argv);
-    try {
-      if (!trials.empty()) {
-        std::size_t used = 0;
-        const int n = std::stoi(trials, &used);
-        if (used != trials.size() || n < 0) throw std::invalid_argument("");
-      }
-    } catch (const std::logic_error&) {
-      std::fprintf(stderr, "paper_validation: --trials: '%s' is not a number of trials\n", trials.c_str());
-      return 2;
-    }
-  }
+  Options o;
+  if (const auto rc = parseOptions(argc, argv, &o)) return *rc;
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   try {
-    const rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(world_path);
-    Config cfg = loadConfig(cfg_path);
-    if (!grid.empty()) cfg.grid = grid;
-    if (!half_range.empty() && std::sscanf(half_range.c_str(), "%lf,%lf", &cfg.half_outer_deg, &cfg.half_inner_deg) != 2)
-      throw std::runtime_error("--half-range-deg expects OUTER,INNER in degrees, got " + half_range);
-    if (!trials.empty()) cfg.trials = std::stoi(trials);
-    if (world.cameras().size() < 2) throw std::runtime_error(world_path + ": the validation needs two cameras");
+    const rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(o.world_path);
+    const Config cfg = configWithOverrides(o);
+    if (world.cameras().size() < 2) throw std::runtime_error(o.world_path + ": the validation needs two cameras");
     std::mt19937 rng(cfg.seed);
     std::printf("Paper validation in simulation (Xu et al. 2019, Tables 2 and 3)\n");
-    std::printf("  sim world: %s\n  config:    %s\n\n", world_path.c_str(), cfg_path.c_str());
+    std::printf("  sim world: %s\n  config:    %s\n\n", o.world_path.c_str(), o.cfg_path.c_str());
 
-    // 1. Turntable calibration (solved here, or read from a calibration.yaml).
     const TrueRig rig = trueRig(world);
-    std::vector<tc::CameraIntrinsics> K_tt;
-    std::vector<Eigen::Isometry3d> T_R_C_tt;
-    tc::CalibrationFile ttc;
-    ttc.platform_frame = "turntable_platform";
-    ttc.method = "turntable";
-    if (tt_file.empty()) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const TurntableRun tt = turntableCalibration(world, cfg, rng);
-      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::printf("Turntable calibration (core calibrate(), joint solve, shared board pose, axis error model):\n");
-      if (cfg.grid == "coverage")
-        std::printf("  grid: coverage, %.0f deg lattice, outer +-%.0f deg x inner +-%.0f deg around each camera's centred pose,\n",
-                    cfg.step_deg, cfg.half_outer_deg, cfg.half_inner_deg);
-      else
-        std::printf("  grid: paper, 4x4 poses per camera at %.0f deg,\n", cfg.step_deg);
-      std::printf("        poses with the whole board %.0f px inside the image: %s\n", cfg.margin_px, tt.grid_text.c_str());
-      std::printf("  corners: rig_sim true projections + %.2f px noise; encoder noise %.2f arcsec; rms %.4f px; %.0f s\n"
-                  "  (initial values %.0f s, solve %.0f s, covariance %.0f s)\n",
-                  cfg.corner_noise_px, world.turntable().encoder_noise / kArcsec, tt.result.rms_px, secs,
-                  tt.result.init_seconds, tt.result.solve_seconds, tt.result.covariance_seconds);
-      for (const auto& rp : tt.result.camera_to_camera)
-        std::printf("  reported 1-sigma of T_%s_%s: rotation %.2f %.2f %.2f arcsec, translation %.4f %.4f %.4f mm\n",
-                    rp.from.c_str(), rp.to.c_str(), rp.rotation_sigma[0] / kArcsec, rp.rotation_sigma[1] / kArcsec,
-                    rp.rotation_sigma[2] / kArcsec, 1e3 * rp.translation_sigma[0], 1e3 * rp.translation_sigma[1],
-                    1e3 * rp.translation_sigma[2]);
-      std::printf("\n");
-      for (const auto& c : tt.result.cameras) {
-        tc::CalibrationFileCamera cc;
-        cc.name = c.name;
-        cc.intrinsics = c.intrinsics;
-        cc.T_platform_camera = c.T_platform_camera;
-        ttc.cameras.push_back(cc);
-      }
-    } else {
-      ttc = tc::readCalibrationFile(tt_file);
-      std::printf("Turntable calibration read from %s (not solved again)\n\n", tt_file.c_str());
-    }
-    for (const auto& name : rig.names) {
-      const auto* c = ttc.camera(name);
-      if (!c) throw std::runtime_error("the turntable calibration has no camera " + name);
-      K_tt.push_back(c->intrinsics);
-      T_R_C_tt.push_back(ttc.cameraToCamera(rig.names[0], name));
-    }
-
-    // 2. Control field and its calibration (same intrinsics as the turntable calibration).
+    const tc::CalibrationFile ttc = turntableCalibrationFile(world, cfg, o.tt_file, rng);
+    const CalibrationUnderTest tt = turntableUnderTest(ttc, rig);
     const Field field = makeField(cfg, rng);
-    std::vector<ControlFieldView> views;
-    for (int v = 0; v < cfg.calibration_poses; ++v) {
-      const double s = cfg.calibration_poses > 1 ? (2.0 * v / (cfg.calibration_poses - 1) - 1.0) : 0.0;
-      const double yaw = cfg.spread_yaw_deg * ((v % 2) ? 1.0 : -1.0) * std::abs(s);
-      const Eigen::Isometry3d T = rigPose(cfg, 0.5 * cfg.moves * cfg.step_m + s * cfg.spread_x, yaw);
-      views.push_back({observe(rig, field, T, cfg, K_tt, std::vector<Eigen::Isometry3d>(rig.K.size(), Eigen::Isometry3d::Identity()), rng)});
-    }
-    PnpOptions po;
-    po.robust_loss = "huber";
-    po.robust_scale_px = 1.0;
-    po.pixel_sigma = cfg.centre_noise_px;
+    const std::vector<ControlFieldView> views = controlFieldViews(rig, field, cfg, tt.K, rng);
+    const PnpOptions po = positioningOptions(cfg);
     const tc::CalibrationFile cf = calibrateFromControlField(views, po, 2);
     std::vector<Eigen::Isometry3d> T_R_C_cf;
     for (const auto& c : cf.cameras) T_R_C_cf.push_back(c.T_platform_camera);
-    std::printf("Control field: %d points in [%.1f, %.1f] x [%.1f, %.1f] x [%.1f, %.1f] m, catalogue sigma %.2f mm,\n",
-                cfg.num_points, cfg.vmin.x(), cfg.vmax.x(), cfg.vmin.y(), cfg.vmax.y(), cfg.vmin.z(), cfg.vmax.z(),
-                1e3 * cfg.catalogue_sigma);
-    std::printf("  target centres %.2f px noise; control-field calibration from %d rig poses (x +-%.1f m, yaw +-%.0f deg)\n",
-                cfg.centre_noise_px, cf.cameras[1].num_views, cfg.spread_x, cfg.spread_yaw_deg);
-    std::printf("  spread of T_cam0_cam1 over the poses: rotation %.1f arcsec, translation %.3f mm (1-sigma, norm)\n\n",
-                cf.cameras[1].rotation_spread_rad.norm() / kArcsec, 1e3 * cf.cameras[1].translation_spread_m.norm());
+    printControlField(cfg, cf);
+    printTable2(rig.T_R_C[1], T_R_C_cf[1], tt.T_R_C[1]);
 
-    // Table 2.
-    const Eigen::Isometry3d T_true = rig.T_R_C[1], T_cf = T_R_C_cf[1], T_tt = T_R_C_tt[1];
-    const Eigen::Vector3d a_true = rpyDeg(T_true.linear()), a_cf = rpyDeg(T_cf.linear()), a_tt = rpyDeg(T_tt.linear());
-    std::printf("Table 2. Extrinsics RT, camera 2 (cam1) -> camera 1 (cam0): T_cam0_cam1, R = Rz(gamma) Ry(beta) Rx(alpha)\n");
-    std::printf("  %-9s %14s %14s %14s %12s %12s\n", "", "Control field", "Turntable", "Sim truth", "CF error", "TT error");
-    const char* an[3] = {"alpha/deg", "beta/deg", "gamma/deg"};
-    for (int i = 0; i < 3; ++i)
-      std::printf("  %-9s %14.5f %14.5f %14.5f %12.5f %12.5f\n", an[i], a_cf[i], a_tt[i], a_true[i], a_cf[i] - a_true[i],
-                  a_tt[i] - a_true[i]);
-    const char* tn[3] = {"Tx/mm", "Ty/mm", "Tz/mm"};
-    for (int i = 0; i < 3; ++i) {
-      const double c = 1e3 * T_cf.translation()[i], t = 1e3 * T_tt.translation()[i], s = 1e3 * T_true.translation()[i];
-      std::printf("  %-9s %14.4f %14.4f %14.4f %12.4f %12.4f\n", tn[i], c, t, s, c - s, t - s);
-    }
-    const double rot_cf = Eigen::AngleAxisd(T_cf.linear() * T_true.linear().transpose()).angle() / kArcsec;
-    const double rot_tt = Eigen::AngleAxisd(T_tt.linear() * T_true.linear().transpose()).angle() / kArcsec;
-    std::printf("  %-9s %14s %14s %14s %12.2f %12.2f\n", "|dR|/\"", "", "", "", rot_cf, rot_tt);
-    std::printf("  %-9s %14s %14s %14s %12.4f %12.4f\n\n", "|dT|/mm", "", "", "",
-                1e3 * (T_cf.translation() - T_true.translation()).norm(), 1e3 * (T_tt.translation() - T_true.translation()).norm());
-
-    // 3. The rail runs. Calibration 0 is the truth (noise floor), then control field, turntable.
+    // Calibration 0 is the truth (noise floor), then control field, turntable.
     const std::vector<CalibrationUnderTest> cals{{"True calib", rig.K, rig.T_R_C},
-                                                 {"Control field", K_tt, T_R_C_cf},
-                                                 {"Turntable", K_tt, T_R_C_tt}};
-    const RunResult run1 = runRail(rig, field, cfg, cals, false, rng, po);
-    std::printf("Table 3. Positioning accuracy: the rig moved %d times by %.0f mm along the rail; displacement of the\n",
-                cfg.moves, 1e3 * cfg.step_m);
-    std::printf("  rig origin (cam0) from the first position, measured with each calibration (mean of %d image set(s) per position;\n", cfg.frames);
-    std::printf("  last column: with the true calibration, the noise floor of the positioning itself)\n");
-    printDisplacementTable(run1, cals);
-    std::printf("\nFull pose error against the sim truth at every rail position (run 1, rig not turning):\n");
-    printPoseErrors(run1, cals);
-
-    const RunResult run2 = runRail(rig, field, cfg, cals, true, rng, po);
-    std::printf("\nRun 2: the rig also turns between positions (yaw about world z, deg:");
-    for (double y : cfg.turn_yaw_deg) std::printf(" %+.0f", y);
-    std::printf("); origin displacement:\n");
-    printDisplacementTable(run2, cals);
-    std::printf("\nFull pose error, run 2:\n");
-    printPoseErrors(run2, cals);
-
-    // Monte Carlo over the positioning noise (the calibrations fixed).
-    std::printf("\nMonte Carlo: %d repetitions of the positioning image noise (calibrations fixed): |displacement error| max / rms, mm\n",
-                cfg.trials);
-    std::printf("  %-8s %22s %22s %22s\n", "run", "Control field max/rms", "Turntable max/rms", "True calib max/rms");
-    for (int turn = 0; turn < 2; ++turn) {
-      double mx[3] = {0, 0, 0}, ss[3] = {0, 0, 0};
-      int n = 0;
-      for (int t = 0; t < cfg.trials; ++t) {
-        const RunResult rr = runRail(rig, field, cfg, cals, turn == 1, rng, po);
-        for (int k = 1; k <= cfg.moves; ++k, ++n)
-          for (std::size_t c = 0; c < 3; ++c) {
-            const double e = displacementError(rr, c, k, nullptr);
-            mx[c] = std::max(mx[c], std::abs(e));
-            ss[c] += e * e;
-          }
-      }
-      std::printf("  %-8s", turn ? "turning" : "straight");
-      for (int c : {1, 2, 0}) std::printf(" %13.4f / %6.4f", 1e3 * mx[c], 1e3 * std::sqrt(ss[c] / std::max(1, n)));
-      std::printf("\n");
-    }
-
-    double worst_tt = 0.0, worst_cf = 0.0;
-    int smaller[2] = {0, 0};
-    const RunResult* runs[2] = {&run1, &run2};
-    for (int r = 0; r < 2; ++r)
-      for (int k = 1; k <= cfg.moves; ++k) {
-        const double ecf = std::abs(displacementError(*runs[r], 1, k, nullptr));
-        const double ett = std::abs(displacementError(*runs[r], 2, k, nullptr));
-        worst_cf = std::max(worst_cf, ecf);
-        worst_tt = std::max(worst_tt, ett);
-        if (ett < ecf) ++smaller[r];
-      }
-    const bool pass = worst_tt <= 2e-4 && worst_tt < worst_cf;
-    std::printf("\nTarget (issue 6): every turntable displacement error <= 0.2 mm, and smaller than the control field's:\n");
-    std::printf("  worst |error| over both runs: turntable %.4f mm (%s 0.2 mm), control field %.4f mm\n", 1e3 * worst_tt,
-                worst_tt <= 2e-4 ? "<=" : ">", 1e3 * worst_cf);
-    std::printf("  rows where the turntable error is the smaller: straight run %d of %d, turning run %d of %d\n",
-                smaller[0], cfg.moves, smaller[1], cfg.moves);
-    std::printf("  -> %s (criterion: <= 0.2 mm and a smaller worst case than the control field)\n",
-                pass ? "MET" : "NOT MET");
-
-    if (!out_dir.empty()) {
-      makeDir(out_dir + "/control_field");
-      makeDir(out_dir + "/turntable");
-      tc::writeCalibrationFile(out_dir + "/control_field/calibration.yaml", cf,
-                           "# Control-field calibration (simulated, paper_validation). The platform frame is cam0:\n"
-                           "# T_platform_camera = T_cam0_camN (camera -> cam0, row-major 4x4, metres).\n");
-      tc::writeCalibrationFile(out_dir + "/turntable/calibration.yaml", ttc,
-                           "# Turntable calibration (simulated, paper_validation): the contract keys of calibration.yaml.\n");
-      TargetDescription td;
-      td.frame_id = cfg.frame_id;
-      td.point_sigma = cfg.catalogue_sigma;
-      for (std::size_t i = 0; i < field.catalogue.size(); ++i) td.points.push_back({static_cast<int>(i + 1), field.catalogue[i]});
-      std::FILE* f = std::fopen((out_dir + "/control_field_targets.yaml").c_str(), "w");
-      if (f) {
-        const std::string y = targetsToYaml(td, "# Simulated control field (catalogue, as measured): [id, x, y, z] in metres.\n");
-        std::fwrite(y.data(), 1, y.size(), f);
-        std::fclose(f);
-      }
-      std::printf("\nwrote %s/{turntable,control_field}/calibration.yaml and control_field_targets.yaml\n", out_dir.c_str());
-    }
+                                                 {"Control field", tt.K, T_R_C_cf},
+                                                 {"Turntable", tt.K, tt.T_R_C}};
+    const RailSetup rail{rig, field, cfg, cals, po};
+    const RunResult run1 = straightRun(rail, rng);
+    const RunResult run2 = turningRun(rail, rng);
+    printMonteCarlo(rail, rng);
+    const bool pass = judgeTarget(cfg, run1, run2);
+    if (!o.out_dir.empty()) writeResultFiles(o.out_dir, cfg, cf, ttc, field);
     return pass ? 0 : 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "paper_validation: %s\n", e.what());
