@@ -539,118 +539,187 @@ class Sequencer:
             self.pub_log.publish(m)
 
 
-def main(argv=None):
-    argv = list(sys.argv if argv is None else argv)
+class _Refused(Exception):
+    """A step of main refuses the run: its message, printed as 'sequencer: error: ...', and exit code."""
+
+    def __init__(self, msg, code=EXIT_USAGE):
+        Exception.__init__(self, msg)
+        self.code = code
+
+
+class _Run:
+    """What main's steps hand on: the rig and plan chosen, the plan's prediction, the poses a resumed
+    run has captured already, and the bag to record."""
+
+    def __init__(self, chosen):
+        # The rig the plan was made on (a best plan's placements: the segments the sequencer drives).
+        self.rig, self.plan, self.best_plan, self.plan_messages = chosen.rig, chosen.plan, chosen.best, chosen.messages
+        self.prediction, self.not_predicted = None, None
+        self.done, self.resumed_from = set(), []
+        self.bag_path = None
+
+
+def ros_argv(argv):
+    """rospy (None when it cannot be imported) and argv without ROS's remappings."""
     try:
         import rospy
         argv = rospy.myargv(argv)
     except ImportError:
         rospy = None
-    argv_args = argv[1:]
-    args = build_parser().parse_args(argv_args)
-    console = Console()
+    return rospy, argv
 
-    def fail(msg, code=EXIT_USAGE):
-        sys.stderr.write("sequencer: error: %s\n" % msg)
-        return code
 
-    from sweep_planner import accuracy
+def choose_plan(args):
+    """The plan the options name, on the rig (raises _Refused when there is none)."""
+    from sweep_planner import accuracy  # noqa: F401 (the predictor's client, loaded before planning)
     try:
         cams = [c for c in args.cameras.split(",") if c] if args.cameras else None
-        chosen = plan_from_options(load_rig(args.rig), args, cams, with_advice=args.dry_run)
+        return plan_from_options(load_rig(args.rig), args, cams, with_advice=args.dry_run)
     except (ConfigError, PlanningError) as e:
-        return fail(str(e))
+        raise _Refused(str(e))
     except Exception as e:  # the predictor (accuracy.PredictorError) or its answer
-        return fail("%s plan: %s" % (args.plan, e))
-    # The rig the plan was made on (a best plan's placements: the segments the sequencer drives).
-    rig, plan, best_plan, plan_messages = chosen.rig, chosen.plan, chosen.best, chosen.messages
-    args.corner_sigma_px = chosen.corner_sigma_px
-    for line in chosen.preamble:
-        console.say(line)
+        raise _Refused("%s plan: %s" % (args.plan, e))
+
+
+def check_run_options(args, rig):
+    """--limit, --retries, --post-capture-margin and --no-trigger checked (raises _Refused)."""
     if args.limit < 0 or args.retries < 1:
-        return fail("--limit must be >= 0 and --retries >= 1")
+        raise _Refused("--limit must be >= 0 and --retries >= 1")
     if not (args.post_capture_margin >= 0 and math.isfinite(args.post_capture_margin)):
-        return fail("--post-capture-margin must be a finite number of seconds >= 0")
+        raise _Refused("--post-capture-margin must be a finite number of seconds >= 0")
     for c in (x for x in args.no_trigger.split(",") if x):
         if c not in rig.cameras:
-            return fail("--no-trigger: camera %r is not in %s" % (c, args.rig))
-    if args.limit:
-        keep = set(p.key for p in plan.poses()[:args.limit])
-        for s in plan.segments:
-            s.poses = [p for p in s.poses if p.key in keep]
-        plan.segments = [s for s in plan.segments if s.poses]
-        pl = {q.name: q for q in rig.placements}
-        plan.coverage = {(sg, c): coverage_stats(rig, c, pl[sg], [(p.outer, p.inner) for p in plan.poses()
-                                                                   if p.segment == sg and p.camera == c])
-                         for (sg, c) in plan.coverage
-                         if any(p.segment == sg and p.camera == c for p in plan.poses())}
+            raise _Refused("--no-trigger: camera %r is not in %s" % (c, args.rig))
 
-    prediction, not_predicted = None, None
-    if best_plan is not None and not args.limit:
-        prediction = best_plan.prediction  # the core's prediction of this very plan (plan_best)
+
+def limit_plan(plan, rig, limit):
+    """--limit: the plan cut to its first `limit` poses, its coverage recomputed."""
+    keep = set(p.key for p in plan.poses()[:limit])
+    for s in plan.segments:
+        s.poses = [p for p in s.poses if p.key in keep]
+    plan.segments = [s for s in plan.segments if s.poses]
+    pl = {q.name: q for q in rig.placements}
+    plan.coverage = {(sg, c): coverage_stats(rig, c, pl[sg], [(p.outer, p.inner) for p in plan.poses()
+                                                               if p.segment == sg and p.camera == c])
+                     for (sg, c) in plan.coverage
+                     if any(p.segment == sg and p.camera == c for p in plan.poses())}
+
+
+def predict_run(args, run, console):
+    """The plan's predicted 1-sigma into run.prediction, or why it has none into run.not_predicted."""
+    from sweep_planner import accuracy
+    if run.best_plan is not None and not args.limit:
+        run.prediction = run.best_plan.prediction  # the core's prediction of this very plan (plan_best)
     elif args.predict or args.plan_file or args.plan in ("planned", "best"):
         try:
-            prediction = accuracy.predict_plan(rig, plan, args.corner_sigma_px)
+            run.prediction = accuracy.predict_plan(run.rig, run.plan, args.corner_sigma_px)
         except Exception as e:  # predictor missing or failed: say so, the plan itself stands
-            not_predicted = str(e)
+            run.not_predicted = str(e)
             console.say("predicted 1-sigma: not available (%s)" % e)
-    if prediction is not None and not prediction.get("usable"):
-        not_predicted = "; ".join(prediction.get("errors") or ["not usable"])
-    if args.dry_run:
-        console.say(format_plan(plan, rig))
-        if prediction is not None and best_plan is None:  # a best plan's lines carry its prediction
-            console.say(accuracy.format_prediction(prediction, args.corner_sigma_px))
-        for m in plan_messages:
-            console.say(m)
-        if not_predicted is not None:
-            sys.stderr.write("sequencer: the plan cannot be predicted: %s\n" % not_predicted)
-            return EXIT_NOT_PREDICTED
-        return EXIT_OK
-    if not_predicted is not None:
-        console.say("WARNING: the plan cannot be predicted (%s); it is driven all the same" % not_predicted)
+    if run.prediction is not None and not run.prediction.get("usable"):
+        run.not_predicted = "; ".join(run.prediction.get("errors") or ["not usable"])
 
-    done, resumed_from = set(), []
-    if args.resume:
-        try:
-            prev, done, reindexed = bagio.read_resume_state(args.resume)
-        except bagio.ResumeError as e:
-            return fail(str(e))
-        if reindexed:
-            console.say("resume: %s was not indexed (killed run?); reindexed it, original kept as %s"
-                        % (args.resume, os.path.splitext(args.resume)[0] + ".orig.bag"))
-        keys = set(p.key for p in plan.poses())
-        if done and not (done & keys):
-            return fail("%s was recorded with a different plan (%s, digest %s): none of its %d captured poses "
-                        "is in this plan (%s, digest %s)" % (args.resume, prev.get("plan", {}).get("kind"),
-                                                             prev.get("plan", {}).get("digest"), len(done),
-                                                             plan.kind, plan.digest()))
-        resumed_from = [os.path.abspath(args.resume)] + list(prev.get("resumed_from", []))
-        console.say("resume: %d of %d poses already captured in %s" % (len(done & keys), len(keys), args.resume))
-        done &= keys
+
+def print_dry_run(args, run, console):
+    """--dry-run: the plan, its prediction and advice printed; the exit code."""
+    from sweep_planner import accuracy
+    console.say(format_plan(run.plan, run.rig))
+    if run.prediction is not None and run.best_plan is None:  # a best plan's lines carry its prediction
+        console.say(accuracy.format_prediction(run.prediction, args.corner_sigma_px))
+    for m in run.plan_messages:
+        console.say(m)
+    if run.not_predicted is not None:
+        sys.stderr.write("sequencer: the plan cannot be predicted: %s\n" % run.not_predicted)
+        return EXIT_NOT_PREDICTED
+    return EXIT_OK
+
+
+def resume_state(args, run, console):
+    """--resume: the poses the earlier bag captured (of this plan) into run.done, its chain into
+    run.resumed_from (raises _Refused on an unreadable bag or one of another plan)."""
+    try:
+        prev, done, reindexed = bagio.read_resume_state(args.resume)
+    except bagio.ResumeError as e:
+        raise _Refused(str(e))
+    if reindexed:
+        console.say("resume: %s was not indexed (killed run?); reindexed it, original kept as %s"
+                    % (args.resume, os.path.splitext(args.resume)[0] + ".orig.bag"))
+    plan = run.plan
+    keys = set(p.key for p in plan.poses())
+    if done and not (done & keys):
+        raise _Refused("%s was recorded with a different plan (%s, digest %s): none of its %d captured poses "
+                       "is in this plan (%s, digest %s)" % (args.resume, prev.get("plan", {}).get("kind"),
+                                                            prev.get("plan", {}).get("digest"), len(done),
+                                                            plan.kind, plan.digest()))
+    run.resumed_from = [os.path.abspath(args.resume)] + list(prev.get("resumed_from", []))
+    console.say("resume: %d of %d poses already captured in %s" % (len(done & keys), len(keys), args.resume))
+    run.done = done & keys
+
+
+def recording_path(args):
+    """The bag to record: --bag, else the next of --resume (raises _Refused when there is none, it
+    exists or its folder does not)."""
     bag_path = args.bag or (bagio.next_resume_path(args.resume) if args.resume else None)
     if not bag_path:
-        return fail("--bag FILE is required (or --resume BAG, or --dry-run)")
+        raise _Refused("--bag FILE is required (or --resume BAG, or --dry-run)")
     if os.path.exists(bag_path):
-        return fail("%s exists; not overwriting a recording (choose another --bag)" % bag_path)
+        raise _Refused("%s exists; not overwriting a recording (choose another --bag)" % bag_path)
     if not os.path.isdir(os.path.dirname(os.path.abspath(bag_path))):
-        return fail("the folder of %s does not exist" % bag_path)
-    if rospy is None:
-        return fail("rospy cannot be imported (use /usr/bin/python3)")
+        raise _Refused("the folder of %s does not exist" % bag_path)
+    return bag_path
 
-    predicted = None
-    if prediction is not None:
-        from sweep_planner import accuracy
-        extra = None
-        if best_plan is not None:
-            from sweep_planner import budget
-            extra = budget.predicted_extra(best_plan)
-        ppath = accuracy.write_predicted(os.path.splitext(bag_path)[0] + ".predicted.yaml", rig, plan, prediction,
-                                         args.corner_sigma_px, extra=extra)
-        with open(ppath) as f:
-            predicted = f.read()
+
+def write_predicted_beside(args, run):
+    """The prediction written beside the bag (BAG.predicted.yaml): its text, or None without one."""
+    if run.prediction is None:
+        return None
+    from sweep_planner import accuracy
+    extra = None
+    if run.best_plan is not None:
+        from sweep_planner import budget
+        extra = budget.predicted_extra(run.best_plan)
+    ppath = accuracy.write_predicted(os.path.splitext(run.bag_path)[0] + ".predicted.yaml", run.rig, run.plan,
+                                     run.prediction, args.corner_sigma_px, extra=extra)
+    with open(ppath) as f:
+        return f.read()
+
+
+def drive(rospy, args, argv_args, run, console, predicted):
+    """The node: the plan driven and recorded by the Sequencer, its publishers drained; the exit code."""
     rospy.init_node("sequencer")
-    seq = Sequencer(args, argv_args, rig, plan, bag_path, done, resumed_from, console, predicted)
+    seq = Sequencer(args, argv_args, run.rig, run.plan, run.bag_path, run.done, run.resumed_from, console, predicted)
     code = seq.run()
     drain_publishers([seq.pub_progress, seq.pub_log, seq.pub_plan, seq.pub_predicted])
     rospy.signal_shutdown("sequencer finished")
     return code
+
+
+def main(argv=None):
+    rospy, argv = ros_argv(list(sys.argv if argv is None else argv))
+    argv_args = argv[1:]
+    args = build_parser().parse_args(argv_args)
+    console = Console()
+    try:
+        chosen = choose_plan(args)
+        run = _Run(chosen)
+        args.corner_sigma_px = chosen.corner_sigma_px
+        for line in chosen.preamble:
+            console.say(line)
+        check_run_options(args, run.rig)
+        if args.limit:
+            limit_plan(run.plan, run.rig, args.limit)
+        predict_run(args, run, console)
+        if args.dry_run:
+            return print_dry_run(args, run, console)
+        if run.not_predicted is not None:
+            console.say("WARNING: the plan cannot be predicted (%s); it is driven all the same" % run.not_predicted)
+        if args.resume:
+            resume_state(args, run, console)
+        run.bag_path = recording_path(args)
+        if rospy is None:
+            raise _Refused("rospy cannot be imported (use /usr/bin/python3)")
+        predicted = write_predicted_beside(args, run)
+    except _Refused as e:
+        sys.stderr.write("sequencer: error: %s\n" % e)
+        return e.code
+    return drive(rospy, args, argv_args, run, console, predicted)
