@@ -350,12 +350,8 @@ void explainMisfits(const std::vector<CameraSetup>& cameras, const std::vector<P
       h.kind = "lens";
       h.camera = static_cast<int>(c);
       h.model = toString(kind);
-      CameraSetup& s = h.cameras[c];
-      s.model = kind;
-      s.choose_model = false;
-      s.fixed.clear();
-      if (kind == CameraModelKind::kRationalPolynomial) s.fixed = {"k5", "k6"};
-      if (distortionModelOf(kind) != s.initial.distortion_model) s.initial.dist.fill(0.0);
+      h.cameras[c].choose_model = false;
+      detail::setCandidateModel(&h.cameras[c], kind);
       solve(&h, fo);
       if (!h.solved) continue;
       CameraFit& mine = fc->cameras[c];

@@ -34,6 +34,11 @@ void projectionUncertaintyWarnings(const SolveOptions& options, CalibrationResul
 /// placement's shared pose (or, per camera, its own); null when the result has none.
 const PlacementResult* boardPoseOf(const CalibrationResult& r, const PlacementSetup& placement, int camera);
 
+/// Sets a camera to the candidate lens model `kind` as model: auto tries it: nothing held but the
+/// rational model's k5, k6, and a start in another model's coefficients reset to zero distortion
+/// (model_selection.cpp; also the fit check's other-lens hypothesis).
+void setCandidateModel(CameraSetup* camera, CameraModelKind kind);
+
 /// v in fixed notation with `prec` decimals.
 std::string fmt(double v, int prec = 3);
 

@@ -21,7 +21,6 @@ namespace turntable_calibration {
 
 namespace {
 
-using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 // One image's corners as the check uses them (the used ones, with their weights).
 struct ImageData {
@@ -30,9 +29,9 @@ struct ImageData {
   std::vector<double> w;           // sigma_ref / sigma (1 without sigmas)
 };
 
-// The free fit of one image: its board pose T_C_W with the intrinsics held. Returns the weighted
-// residuals' sum of squares, the pose (angle-axis, t) and its information JᵀJ.
-double freeFit(const FittedModel::Camera& cam, const ImageData& d, Pose6* pose, Mat6* info,
+// The free fit of one image: its board pose T_C_W (angle-axis, t) with the intrinsics held.
+// Returns the weighted residuals' sum of squares; `residuals` gets them unweighted.
+double freeFit(const FittedModel::Camera& cam, const ImageData& d, Pose6* pose,
                std::vector<Eigen::Vector2d>* residuals) {
   std::vector<double> K = toParameters(cam.model, cam.intrinsics);
   double T_P_C[6] = {0, 0, 0, 0, 0, 0};
@@ -55,18 +54,10 @@ double freeFit(const FittedModel::Camera& cam, const ImageData& d, Pose6* pose, 
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = {pose->data()};
   double c = 0.0;
   std::vector<double> r;
-  ceres::CRSMatrix J;
-  if (!problem.Evaluate(eo, &c, &r, nullptr, &J)) return std::numeric_limits<double>::infinity();
-  info->setZero();
-  for (int row = 0; row < J.num_rows; ++row) {
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-    for (int k = J.rows[row]; k < J.rows[row + 1]; ++k) g[J.cols[k]] = J.values[k];
-    *info += g * g.transpose();
-  }
+  if (!problem.Evaluate(ceres::Problem::EvaluateOptions(), &c, &r, nullptr, nullptr))
+    return std::numeric_limits<double>::infinity();
   residuals->resize(d.uv.size());
   for (size_t k = 0; k < d.uv.size(); ++k) (*residuals)[k] = Eigen::Vector2d(r[2 * k], r[2 * k + 1]) / d.w[k];
   return 2.0 * c;
@@ -181,9 +172,9 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       }
     }
   }
-  std::vector<double> rss_joint(n_obs, 0.0), rss_free(n_obs, 0.0), angle_rss(n_obs, 0.0);
-  std::vector<Pose6> pred(n_obs), own(n_obs);
-  std::vector<Mat6> info(n_obs, Mat6::Zero());
+  // Per image: weighted sums of squares (joint, free, the angles' expected share) and the joint
+  // sum of squares unweighted.
+  std::vector<double> rss_joint(n_obs, 0.0), rss_free(n_obs, 0.0), angle_rss(n_obs, 0.0), joint_px2(n_obs, 0.0);
   std::vector<std::vector<Eigen::Vector2d>> free_res(n_obs);
   std::vector<char> valid(n_obs, 0);
   auto work = [&](size_t i) {
@@ -199,6 +190,7 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
     const Eigen::VectorXd rj = weightedResiduals(cam, d, T_C_W);
     if (!rj.allFinite()) return;
     rss_joint[i] = rj.squaredNorm();
+    for (size_t k = 0; k < d.uv.size(); ++k) joint_px2[i] += rj.segment<2>(2 * k).squaredNorm() / (d.w[k] * d.w[k]);
     // The paired angles' share: tr(S Aᵀ A), A by central differences.
     const double h = 1e-6;
     const Eigen::VectorXd ro = (weightedResiduals(cam, d, T_C_W_at(o.outer + h, o.inner)) -
@@ -207,9 +199,8 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
                                 weightedResiduals(cam, d, T_C_W_at(o.outer, o.inner - h))) / (2 * h);
     if (ro.allFinite() && ri.allFinite())
       angle_rss[i] = o.outer_sigma * o.outer_sigma * ro.squaredNorm() + o.inner_sigma * o.inner_sigma * ri.squaredNorm();
-    pred[i] = toPose6(T_C_W);
-    own[i] = pred[i];
-    const double rf = freeFit(cam, d, &own[i], &info[i], &free_res[i]);
+    Pose6 own = toPose6(T_C_W);  // the free fit starts at the predicted pose
+    const double rf = freeFit(cam, d, &own, &free_res[i]);
     if (!std::isfinite(rf)) return;
     rss_free[i] = std::min(rf, rss_joint[i]);
     valid[i] = 1;
@@ -242,37 +233,22 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       F.cameras.push_back(cf);
       continue;
     }
-    double J = 0.0, Fr = 0.0, A = 0.0, sw = 0.0, s2_unw = 0.0, s2_joint_unw = 0.0;
+    double J = 0.0, Fr = 0.0, A = 0.0, s2_unw = 0.0, joint_unw = 0.0;
     int ncorner = 0;
     std::vector<double> sig;
     for (int i : mine) {
       J += rss_joint[i];
       Fr += rss_free[i];
       A += angle_rss[i];
+      joint_unw += joint_px2[i];
       ncorner += static_cast<int>(data[i].uv.size());
-      for (size_t k = 0; k < data[i].uv.size(); ++k) {
-        s2_unw += free_res[i][k].squaredNorm();
-        sw += data[i].w[k];
-      }
+      for (const auto& r : free_res[i]) s2_unw += r.squaredNorm();
       const auto& o = observations[i];
       sig.insert(sig.end(), o.corner_sigmas.begin(), o.corner_sigmas.end());
-      s2_joint_unw += rss_joint[i];  // weighted; the unweighted joint RMS is the result's
     }
     cf.num_corners = ncorner;
-    {
-      // The joint RMS per corner (vector length), unweighted, from the predicted poses.
-      double s = 0.0;
-      for (int i : mine) {
-        const auto& o = observations[i];
-        const Eigen::Isometry3d T = fromPose6(pred[i]);
-        for (size_t k = 0; k < data[i].uv.size(); ++k) {
-          Eigen::Vector2d uv;
-          if (cam.intrinsics.project(T * data[i].X[k], &uv)) s += (uv - data[i].uv[k]).squaredNorm();
-        }
-        (void)o;
-      }
-      cf.rms_px = std::sqrt(s / std::max(1, ncorner));
-    }
+    // The joint RMS per corner (vector length), unweighted, from the predicted poses.
+    cf.rms_px = std::sqrt(joint_unw / std::max(1, ncorner));
     cf.free_rms_px = std::sqrt(s2_unw / std::max(1, ncorner));
     if (!sig.empty()) {
       std::nth_element(sig.begin(), sig.begin() + sig.size() / 2, sig.end());
@@ -304,15 +280,9 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       im.outer = o.outer;
       im.inner = o.inner;
       im.num_corners = static_cast<int>(data[i].uv.size());
-      double sj = 0.0;
-      const Eigen::Isometry3d T = fromPose6(pred[i]);
-      for (size_t k = 0; k < data[i].uv.size(); ++k) {
-        Eigen::Vector2d uv;
-        if (cam.intrinsics.project(T * data[i].X[k], &uv)) sj += (uv - data[i].uv[k]).squaredNorm();
-      }
       double sf = 0.0;
       for (const auto& r : free_res[i]) sf += r.squaredNorm();
-      im.joint_rms_px = std::sqrt(sj / std::max(1, im.num_corners));
+      im.joint_rms_px = std::sqrt(joint_px2[i] / std::max(1, im.num_corners));
       im.free_rms_px = std::sqrt(sf / std::max(1, im.num_corners));
       im.pose_ratio = std::max(0.0, rss_joint[i] - rss_free[i]) / (6.0 * s2 + angle_rss[i]);
       im.free_ratio = rss_free[i] / (std::max(1.0, 2.0 * im.num_corners - 6.0) * s2);

@@ -22,6 +22,17 @@ const std::vector<CameraModelKind>& candidateModels() {
 
 namespace detail {
 
+void setCandidateModel(CameraSetup* cam, CameraModelKind kind) {
+  cam->model = kind;
+  // Held parameters are named per model: none, except the rational model's k5, k6 (its six
+  // radial terms are not all determined by any views: numerator and denominator trade, a
+  // relative eigenvalue of ~1e-11 even over a whole 124° image).
+  cam->fixed.clear();
+  if (kind == CameraModelKind::kRationalPolynomial) cam->fixed = {"k5", "k6"};
+  // The start: the setup's data-sheet values (zero distortion converts).
+  if (distortionModelOf(kind) != cam->initial.distortion_model) cam->initial.dist.fill(0.0);
+}
+
 const PlacementResult* boardPoseOf(const CalibrationResult& r, const PlacementSetup& placement, int camera) {
   for (const auto& p : r.placements)
     if (p.name == placement.name && (p.camera < 0 || p.camera == camera)) return &p;
@@ -47,13 +58,7 @@ ModelChoice chooseOne(int c, const std::vector<CameraSetup>& cams, const std::ve
   for (CameraModelKind kind : candidateModels()) {
     std::vector<CameraSetup> trial = cams;
     for (auto& t : trial) t.choose_model = false;  // the others as they stand
-    trial[c].model = kind;
-    // Held parameters are named per model: none while choosing, except the rational model's
-    // k5, k6 (its six radial terms are not all determined by any views: numerator and
-    // denominator trade, a relative eigenvalue of ~1e-11 even over a whole 124° image).
-    trial[c].fixed.clear();
-    if (kind == CameraModelKind::kRationalPolynomial) trial[c].fixed = {"k5", "k6"};
-    if (distortionModelOf(kind) != trial[c].initial.distortion_model) trial[c].initial.dist.fill(0.0);
+    detail::setCandidateModel(&trial[c], kind);
     mc.candidates.push_back(kind);
     double fit = std::numeric_limits<double>::infinity();
     try {
@@ -154,15 +159,6 @@ ModelChoice chooseOne(int c, const std::vector<CameraSetup>& cams, const std::ve
   return mc;
 }
 
-// Sets camera c to the model `kind` as chooseCameraModels leaves it.
-void applyChoice(CameraSetup* cam, CameraModelKind kind) {
-  cam->model = kind;
-  cam->fixed.clear();
-  if (kind == CameraModelKind::kRationalPolynomial) cam->fixed = {"k5", "k6"};
-  // The start of the chosen model: the setup's data-sheet values (zero distortion converts).
-  if (distortionModelOf(kind) != cam->initial.distortion_model) cam->initial.dist.fill(0.0);
-}
-
 }  // namespace
 
 std::vector<ModelChoice> chooseCameraModels(std::vector<CameraSetup>* cameras,
@@ -179,7 +175,7 @@ std::vector<ModelChoice> chooseCameraModels(std::vector<CameraSetup>* cameras,
   for (size_t c = 0; c < cams.size(); ++c)
     if (cams[c].choose_model) {
       todo.push_back(static_cast<int>(c));
-      applyChoice(&cams[c], CameraModelKind::kPlumbBob);  // meanwhile
+      detail::setCandidateModel(&cams[c], CameraModelKind::kPlumbBob);  // meanwhile
     }
   // Every camera is solved jointly with the others, so a camera still at a wrong model (plumb_bob
   // on a fisheye: residuals of a pixel) pulls the shared board pose and turntable model, and with
@@ -199,7 +195,7 @@ std::vector<ModelChoice> chooseCameraModels(std::vector<CameraSetup>* cameras,
       ModelChoice mc = chooseOne(c, cams, placements, observations, quick, folds, tie);
       seen_with[c] = others;
       if (!choice.count(c) || choice[c].chosen != mc.chosen) changed = true;
-      applyChoice(&cams[c], mc.chosen);
+      detail::setCandidateModel(&cams[c], mc.chosen);
       choice[c] = mc;
     }
     if (!changed) break;
