@@ -47,6 +47,7 @@ add_library(${PROJECT_NAME}
   src/verification.cpp
   src/progress.cpp
   src/motion_profile.cpp
+  src/rig_preflight.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${EIGEN3_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
@@ -88,6 +89,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_progress ${PROJECT_NAME})
   catkin_add_gtest(test_motion_profile test/test_motion_profile.cpp test/main.cpp)
   target_link_libraries(test_motion_profile ${PROJECT_NAME})
+  catkin_add_gtest(test_rig_preflight test/test_rig_preflight.cpp test/main.cpp)
+  target_link_libraries(test_rig_preflight ${PROJECT_NAME})
   # On the one file that reads it: an absolute path on a compile line makes ccache miss in another
   # checkout, so test/main.cpp (shared by every test) keeps a line without it.
   set_source_files_properties(test/test_detection.cpp PROPERTIES
