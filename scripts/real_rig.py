@@ -5,6 +5,14 @@ sequencer, from one configuration file (config/real_rig.yaml documents it).
 
     scripts/real_rig.py --config config/real_rig.yaml --output DIR [--dry-run] [--resume BAG] [--no-report]
                         [--plan paper|coverage|planned [--max-poses N | --target-...] | --plan-file FILE]
+                        [--preflight | --use-preflight DIR/preflight/preflight.yaml]
+
+--preflight: before any sweep, a few short moves of each axis and a few exposures of each camera at
+its first pose measure what the configuration assumes (encoder noise, ringing, settle, clocks,
+delivery, the board's view, corner noise); a table on screen and DIR/preflight/preflight.yaml with
+each verdict and the values it proposes; exit 0 go, 5 fix this first. --use-preflight FILE: the
+sweep with those values (copies of the turntable, solver and rig files in DIR), refused while the
+preflight has findings its proposals do not fix (a clock, a camera, the board's place).
 
 The bag of the sweep, the calibration results and the logs of every node go to DIR. The plan is the
 configuration's `plan:` (the sequencer's plan options as on its command line); plan options given
@@ -31,8 +39,13 @@ def main():
     ap.add_argument("--resume", default="", help="continue the sweep recorded in this bag")
     ap.add_argument("--solve-timeout", type=float, default=600.0)
     ap.add_argument("--no-report", action="store_true", help="do not write the HTML report of the result")
+    ap.add_argument("--preflight", action="store_true", help="the preflight only (see above); with --use-preflight "
+                    "on the last preflight's proposals")
+    ap.add_argument("--use-preflight", metavar="FILE", help="the sweep with a preflight.yaml's proposed values")
     plan_options.add_plan_arguments(ap, defaults=False)  # given here: they replace the config's plan
     args = ap.parse_args()
+    if args.preflight and (args.resume or args.dry_run):
+        ap.error("--preflight runs alone (not with --resume or --dry-run)")
     cfg_dir = os.path.dirname(os.path.abspath(args.config))
     try:
         cfg = yaml.safe_load(open(args.config))
@@ -54,9 +67,24 @@ def main():
     except (OSError, KeyError, TypeError, yaml.YAMLError) as e:
         print("real_rig: %s: %s" % (args.config, e), file=sys.stderr)
         return 2
+    turntable_config = rel(turntable["config"])
+    if args.use_preflight:
+        from rig_preflight import files as preflight_files
+        try:
+            # a preflight again on the last one's proposals, or the sweep once nothing is left to fix
+            pre = (preflight_files.read if args.preflight else preflight_files.usable)(args.use_preflight)
+            turntable_config, calibration, rig = preflight_files.apply_all(pre, args.use_preflight, args.output,
+                                                                           turntable_config, calibration, rig)
+        except preflight_files.PreflightFileError as e:
+            print("real_rig: --use-preflight: %s" % e, file=sys.stderr)
+            return 2
+        except preflight_files.PreflightRefused as e:
+            print("real_rig: %s" % e, file=sys.stderr)
+            return 5
+        print("real_rig: with the preflight %s: %s, %s, %s" % (args.use_preflight, turntable_config, calibration, rig))
     if plan.plan_file:
         plan.plan_file = os.path.abspath(plan.plan_file)
-    elif plan.plan == "best" and not args.dry_run:
+    elif plan.plan == "best" and not args.dry_run and not args.preflight:
         # The best plan within --minutes: planned once here; its placements go into the solver
         # configuration the calibration node reads, and the sequencer drives its plan file (a
         # resumed run takes the files the first run wrote into DIR).
@@ -99,7 +127,7 @@ def main():
         os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
         backend = turntable.get("backend", "serial")
         driver_cmd = ["rosrun", "turntable_driver", "turntable_driver_node",
-                      "_config:=" + rel(turntable["config"]), "_backend:=" + backend]
+                      "_config:=" + turntable_config, "_backend:=" + backend]
         if backend in ("serial", "pi_gcs"):   # trajectory: the turntable's own ros_control driver runs already
             driver_cmd.append("_port:=" + str(turntable.get("port", "/dev/ttyUSB0")))
         start("turntable_driver", driver_cmd)
@@ -112,6 +140,10 @@ def main():
                 if k in c:
                     cmd.append("_%s:=%s" % (k, c[k]))
             start("camera_" + c["name"], cmd)
+        if args.preflight:
+            return subprocess.call(["rosrun", "rig_preflight", "preflight", "--rig", rig, "--solver-config",
+                                    calibration, "--turntable-config", turntable_config, "--output",
+                                    os.path.join(args.output, "preflight")] + plan_options.plan_argv(plan), env=env)
         calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
                                            "_config:=" + calibration,
                                            "_output_dir:=" + os.path.join(args.output, "results")])

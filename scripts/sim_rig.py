@@ -255,6 +255,75 @@ def setup_best_plan(args):
     return world_file, solver_file, plan_file
 
 
+def world_for_run(args):
+    """The sim world of this run: args.sim_world, or a copy in the output folder with --seed,
+    --encoder-noise-arcsec and --image-noise applied. Returns its path."""
+    if args.seed is None and args.encoder_noise_arcsec is None and args.image_noise is None:
+        return args.sim_world
+    with open(args.sim_world) as f:
+        world = yaml.safe_load(f)
+    changed = []
+    if args.seed is not None:
+        world["seed"] = int(args.seed)
+        changed.append("seed %d" % args.seed)
+    if args.encoder_noise_arcsec is not None:
+        world["turntable"]["encoder_noise_arcsec"] = float(args.encoder_noise_arcsec)
+        changed.append("turntable.encoder_noise_arcsec %g" % args.encoder_noise_arcsec)
+    if args.image_noise is not None:
+        for c in world["cameras"]:
+            c.setdefault("image", {})["noise_sigma"] = float(args.image_noise)
+        changed.append("cameras[].image.noise_sigma %g" % args.image_noise)
+    base = os.path.dirname(os.path.abspath(args.sim_world))
+    for entry in [world.get("board") or {}] + list(world.get("placements") or []):
+        if isinstance(entry, dict) and isinstance(entry.get("kalibr_target"), str) and \
+                not os.path.isabs(entry["kalibr_target"]):
+            entry["kalibr_target"] = os.path.join(base, entry["kalibr_target"])
+    path = os.path.join(args.output, "sim_world_run.yaml")
+    with open(path, "w") as f:
+        f.write("# %s with %s (scripts/sim_rig.py)\n" % (args.sim_world, ", ".join(changed)))
+        yaml.safe_dump(world, f, sort_keys=False)
+    print("[sim_rig] sim world with %s: %s" % (", ".join(changed), path), flush=True)
+    return path
+
+
+def turntable_for_run(args):
+    """The turntable configuration of this run: --turntable-config, or a copy in the output folder
+    with --settle-dwell-s and --ringing applied. Returns its path."""
+    if args.settle_dwell_s is None and not args.ringing:
+        return args.turntable_config
+    with open(args.turntable_config) as f:
+        tt = yaml.safe_load(f)
+    changed = []
+    if args.settle_dwell_s is not None:
+        tt.setdefault("settle", {})["dwell_s"] = float(args.settle_dwell_s)
+        changed.append("settle.dwell_s %g" % args.settle_dwell_s)
+    if args.ringing:
+        a, f_hz, tau = [float(v) for v in args.ringing.split(",")]
+        tt["sim"].update(ring_amplitude_arcsec=a, ring_frequency_hz=f_hz, ring_time_constant_s=tau)
+        changed.append("sim ringing %g\" at %g Hz, %g s" % (a, f_hz, tau))
+    path = os.path.join(args.output, "turntable.yaml")
+    with open(path, "w") as f:
+        f.write("# %s with %s (scripts/sim_rig.py)\n" % (args.turntable_config, ", ".join(changed)))
+        yaml.safe_dump(tt, f, sort_keys=False)
+    print("[sim_rig] turntable config with %s: %s" % (", ".join(changed), path), flush=True)
+    return path
+
+
+def use_preflight(args):
+    """The preflight.yaml of --use-preflight, or SystemExit while it cannot be used (2) or has
+    findings that its proposals do not fix (5)."""
+    from rig_preflight import files as preflight_files
+    try:
+        # a preflight again on the last one's proposals, or the sweep once nothing is left to fix
+        return (preflight_files.read if args.preflight else preflight_files.usable)(args.use_preflight)
+    except preflight_files.PreflightFileError as e:
+        print("sim_rig: --use-preflight: %s" % e, file=sys.stderr)
+        raise SystemExit(2)
+    except preflight_files.PreflightRefused as e:
+        print("sim_rig: %s" % e, file=sys.stderr)
+        raise SystemExit(5)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     plan_options.add_plan_arguments(ap)  # the sequencer's plan options, forwarded to it (plan_argv)
@@ -287,6 +356,21 @@ def main():
                          "ringing after a move, 30\" decaying with 0.15 s, is then down to a fraction of an "
                          "arcsecond, as the pairing's angle sigmas and the near board's corners need)"
                          % SIM_SETTLE_DWELL_S)
+    ap.add_argument("--preflight", action="store_true",
+                    help="the preflight only (rig_preflight): a few short moves and exposures measure the sim's encoder "
+                         "noise, ringing, each camera's clock and corner noise; the table on screen, "
+                         "DIR/preflight/preflight.yaml; exit 0 go, 5 fix this first")
+    ap.add_argument("--use-preflight", metavar="FILE",
+                    help="run with the values a preflight.yaml proposes (turntable, solver and rig files, copied to "
+                         "the output folder); refused while it has findings its proposals do not fix")
+    ap.add_argument("--seed", type=int, help="the sim world's seed (encoder and image noise) for this run")
+    ap.add_argument("--encoder-noise-arcsec", type=float, help="the sim turntable's encoder noise for this run")
+    ap.add_argument("--image-noise", type=float, metavar="DN", help="every sim camera's image noise for this run")
+    ap.add_argument("--ringing", metavar="A,F,TAU",
+                    help="the sim turntable's ringing after a move for this run: amplitude (arcsec), frequency (Hz), "
+                         "time constant (s)")
+    ap.add_argument("--camera-clock-offset", metavar="CAM:S", action="append", default=[],
+                    help="a sim camera whose clock is S seconds off the turntable host's (repeatable)")
     ap.add_argument("--camera-netns", metavar="NAME",
                     help="run the camera nodes in this network namespace (a second host: a veth pair, "
                          "its own ROS_IP); needs --host-ip and --netns-ip, the two ends' addresses")
@@ -299,8 +383,15 @@ def main():
     elif args.board == "aprilgrid":
         args.sim_world = args.sim_world or APRILGRID_WORLD
     args.sim_world = os.path.abspath(args.sim_world or DEFAULT_WORLD)
-    if args.settle_dwell_s is None:
+    if args.settle_dwell_s is None and not args.use_preflight:
         args.settle_dwell_s = SIM_SETTLE_DWELL_S
+    try:
+        clock_offsets = {c: float(v) for c, v in (x.split(":", 1) for x in args.camera_clock_offset)}
+        ringing = [float(v) for v in args.ringing.split(",")] if args.ringing else None
+        if ringing is not None and (len(ringing) != 3 or ringing[0] < 0 or ringing[1] <= 0 or ringing[2] <= 0):
+            raise ValueError("--ringing expects A,F,TAU with A >= 0, F > 0, TAU > 0")
+    except ValueError as e:
+        ap.error("%s (--camera-clock-offset CAM:SECONDS, --ringing A,F,TAU)" % e)
     if args.plan_file:
         if not os.path.isfile(args.plan_file):
             ap.error("--plan-file %s: no such file" % args.plan_file)
@@ -310,6 +401,10 @@ def main():
         ap.error("--camera-netns needs --host-ip and --netns-ip")
 
     os.makedirs(args.output, exist_ok=True)
+    args.sim_world = world_for_run(args)
+    preflight = None
+    if args.use_preflight:
+        preflight = use_preflight(args)
     multi_placement = False
     if args.plan == "best" and not args.plan_file:
         # The best plan within --minutes: planned once here (its placements make the sim world and
@@ -351,18 +446,13 @@ def main():
             solver_config = solver_config_for_world(args, world, args.near_placement)
         if solver_config != args.calibration_config:
             print("[sim_rig] solver config for the sim world's boards: %s" % solver_config, flush=True)
-        turntable_config = args.turntable_config
-        if args.settle_dwell_s is not None:
-            with open(args.turntable_config) as f:
-                tt = yaml.safe_load(f)
-            tt.setdefault("settle", {})["dwell_s"] = float(args.settle_dwell_s)
-            turntable_config = os.path.join(args.output, "turntable.yaml")
-            with open(turntable_config, "w") as f:
-                f.write("# %s with settle.dwell_s %g (scripts/sim_rig.py --settle-dwell-s)\n"
-                        % (args.turntable_config, args.settle_dwell_s))
-                yaml.safe_dump(tt, f, sort_keys=False)
-            print("[sim_rig] turntable config with settle.dwell_s %g s: %s" % (args.settle_dwell_s, turntable_config),
-                  flush=True)
+        turntable_config = turntable_for_run(args)
+        if preflight is not None:  # the preflight's values over the run's files
+            from rig_preflight import files as preflight_files
+            turntable_config, solver_config, rig_config = preflight_files.apply_all(
+                preflight, args.use_preflight, args.output, turntable_config, solver_config, rig_config)
+            print("[sim_rig] with the preflight %s: %s, %s, %s" % (args.use_preflight, turntable_config, solver_config,
+                                                                   rig_config), flush=True)
         start("turntable_driver", ["rosrun", "turntable_driver", "turntable_driver_node",
                                    "_config:=" + turntable_config, "_backend:=sim",
                                    "_sim_world:=" + args.sim_world])
@@ -370,9 +460,18 @@ def main():
             cmd = ["rosrun", "rig_camera", "camera_node", "_camera_name:=" + c, "_backend:=sim",
                    "_sim_world:=" + args.sim_world,
                    "_camera_info_url:=file://" + os.path.join(args.output, "camera_info", c + ".yaml")]
+            if c in clock_offsets:
+                cmd.append("_clock_offset_s:=%r" % clock_offsets[c])
             if args.camera_netns:   # the second host: its own interface and ROS_IP
                 cmd = ["ip", "netns", "exec", args.camera_netns, "env", "ROS_IP=" + args.netns_ip] + cmd
             start("camera_" + c, cmd)
+        if args.preflight:
+            cmd = ["rosrun", "rig_preflight", "preflight", "--rig", rig_config, "--solver-config", solver_config,
+                   "--turntable-config", turntable_config, "--output", os.path.join(args.output, "preflight")] + plan_argv
+            if args.cameras:
+                cmd += ["--cameras", args.cameras]
+            print("[sim_rig] preflight: " + " ".join(cmd), flush=True)
+            return subprocess.run(cmd, env=env).returncode
         calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
                                            "_config:=" + solver_config, "_output_dir:=" + results_dir,
                                            "_resume:=false"])

@@ -59,12 +59,17 @@ add_executable(calibration_node src/calibration_node.cpp)
 add_dependencies(calibration_node ${catkin_EXPORTED_TARGETS})
 target_link_libraries(calibration_node ${PROJECT_NAME} ${catkin_LIBRARIES})
 
+# What a preflight's bag says of the rig (issue 31; rig_preflight records the bag).
+add_executable(preflight_bag src/preflight_bag.cpp)
+add_dependencies(preflight_bag ${catkin_EXPORTED_TARGETS})
+target_link_libraries(preflight_bag ${PROJECT_NAME} ${catkin_LIBRARIES} Boost::program_options)
+
 # The one /tf_static publisher of a result file.
 add_executable(calibration_tf_publisher src/calibration_tf_publisher_main.cpp)
 add_dependencies(calibration_tf_publisher ${catkin_EXPORTED_TARGETS})
 target_link_libraries(calibration_tf_publisher ${PROJECT_NAME} ${catkin_LIBRARIES})
 
-install(TARGETS ${PROJECT_NAME} calibrate_bag calibration_node calibration_tf_publisher
+install(TARGETS ${PROJECT_NAME} calibrate_bag calibration_node calibration_tf_publisher preflight_bag
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

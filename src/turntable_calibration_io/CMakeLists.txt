@@ -24,6 +24,7 @@ add_library(${PROJECT_NAME}
   src/exports.cpp
   src/sim_truth.cpp
   src/verification_file.cpp
+  src/preflight_file.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(${PROJECT_NAME} SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})

@@ -68,6 +68,9 @@ CameraNodeParams CameraNode::readParameters(const ros::NodeHandle& pnh) {
   optional(pnh, "rate", &p.rate);
   nonNegativeFinite(pnh, "rate", p.rate);
   optional(pnh, "camera_info_url", &p.camera_info_url);
+  optional(pnh, "clock_offset_s", &p.clock_offset_s);
+  if (!std::isfinite(p.clock_offset_s) || std::abs(p.clock_offset_s) > 3600.0)
+    throw ParameterError("parameter " + key(pnh, "clock_offset_s") + " must be a finite number of seconds (|x| <= 3600)");
 
   if (p.backend == "sim") {
     required(pnh, "sim_world", &p.sim.sim_world, "by the sim backend (path of config/sim_world.yaml)");
@@ -135,11 +138,13 @@ CameraNode::CameraNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 
 bool CameraNode::expose(ros::Time* stamp, std::uint32_t* seq, std::string* error) {
   std::lock_guard<std::mutex> lock(expose_mutex_);
-  const ros::Time now = ros::Time::now();  // the exposure (sim time under use_sim_time)
-  if (now.isZero()) {
+  const ros::Time exposed = ros::Time::now();  // the exposure (sim time under use_sim_time)
+  if (exposed.isZero()) {
     *error = "ROS time is zero (use_sim_time is set but no /clock has arrived yet)";
     return false;
   }
+  // The stamp on this camera host's clock (~clock_offset_s: a host whose clock is off).
+  const ros::Time now = params_.clock_offset_s == 0.0 ? exposed : exposed + ros::Duration(params_.clock_offset_s);
   cv::Mat frame;
   if (!backend_->grab(&frame, error)) return false;
 

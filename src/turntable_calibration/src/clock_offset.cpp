@@ -24,8 +24,25 @@ void ClockOffsetMonitor::addReference(double stamp, double arrival) { add(refere
 
 void ClockOffsetMonitor::addCamera(int camera, double stamp, double arrival) { add(cameras_[camera], stamp, arrival); }
 
+void ClockOffsetMonitor::addTrigger(int camera, double sent, double stamp, double answered) {
+  if (!std::isfinite(sent) || !std::isfinite(stamp) || !std::isfinite(answered) || sent <= 0.0 || stamp <= 0.0 ||
+      answered < sent)
+    return;
+  Bracket& b = triggers_[camera];
+  b.upper = std::min(b.upper, stamp - sent);
+  b.lower = std::max(b.lower, stamp - answered);
+  ++b.n;
+}
+
 ClockOffset ClockOffsetMonitor::offset(int camera) const {
   ClockOffset r;
+  auto tb = triggers_.find(camera);
+  if (tb != triggers_.end() && tb->second.n > 0) {
+    r.bracketed = true;
+    r.lower = tb->second.lower;
+    r.upper = tb->second.upper;
+    r.triggers = tb->second.n;
+  }
   auto it = cameras_.find(camera);
   if (it == cameras_.end()) return r;
   r.samples = static_cast<int>(it->second.samples.size());
@@ -35,6 +52,7 @@ ClockOffset ClockOffsetMonitor::offset(int camera) const {
   r.reference_latency = minimum(reference_);
   r.offset = r.reference_latency - r.camera_latency;
   r.measured = true;
+  if (r.bracketed) r.lower = std::max(r.lower, r.offset);
   return r;
 }
 

@@ -48,6 +48,32 @@ TEST(ClockOffset, FiftyMillisecondsAheadIsMeasuredAndNamed) {
   EXPECT_NE(v.message.find("42 ms ahead"), std::string::npos) << v.message;
 }
 
+TEST(ClockOffset, TriggeredExposuresBracketTheOffsetFromBothSides) {
+  // A camera 30 ms BEHIND (the one-way stream alone cannot tell it from delivery time) and one
+  // 50 ms ahead, triggered 8 times: the request takes 0.2..0.8 ms to reach the camera, which
+  // stamps at its arrival and answers after 40..60 ms (exposure, readout, publish).
+  for (const double truth : {-0.030, 0.050}) {
+    ClockOffsetMonitor m = simulate(truth);
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<double> req(0.0002, 0.0008), work(0.040, 0.060);
+    for (int k = 0; k < 8; ++k) {
+      const double sent = 200.0 + k, arrive = sent + req(rng);
+      m.addTrigger(0, sent, arrive + truth, arrive + work(rng));
+    }
+    const auto o = m.offset(0);
+    ASSERT_TRUE(o.bracketed);
+    EXPECT_EQ(o.triggers, 8);
+    EXPECT_LE(o.lower, truth);
+    EXPECT_GE(o.upper, truth);
+    EXPECT_NEAR(o.upper, truth, 0.0008);        // tight: the request's transit
+    EXPECT_GE(o.lower, o.offset);                // at least as tight as the one-way bound
+  }
+  ClockOffsetMonitor m;
+  m.addTrigger(0, 10.0, NAN, 10.1);              // nothing from a bad record
+  m.addTrigger(0, 10.0, 10.0, 9.0);
+  EXPECT_FALSE(m.offset(0).bracketed);
+}
+
 TEST(ClockOffset, OneSecondAheadOrBehindIsRefusedPointingAtChronyAndPtp) {
   auto v = simulate(1.0).judge(0, "cam1");
   EXPECT_TRUE(v.refused);

@@ -187,6 +187,64 @@ def drain_publishers(publishers, timeout=3.0, grace=0.2):
     time.sleep(grace)  # the dispatch thread takes the whole queue before it writes it
 
 
+def connect_turntable(rospy, action, wait_s):
+    """actionlib's plain ActionClient of the driver's move action, each goal followed through its own
+    handle (move_turntable). The SimpleActionClient keeps one "current" handle and assigns it only
+    after the goal has been published, so when the server's first status of a new goal is handled
+    before that assignment (a loaded machine, the bag writer holding the GIL) it logs "[ERROR] Got a
+    transition callback on a goal handle that we're not tracking" and drops the transition.
+    Returns the client, or None when no server answered within wait_s."""
+    import actionlib
+    from turntable_calibration_msgs.msg import MoveTurntableAction
+    client = actionlib.ActionClient(action, MoveTurntableAction)
+    deadline = time.time() + wait_s
+    while time.time() < deadline and not rospy.is_shutdown():
+        if client.wait_for_server(rospy.Duration(0.2)):
+            return client
+    return None
+
+
+def move_turntable(rospy, client, outer, inner, timeout):
+    """One move of the driver's action to (outer, inner) rad; its result, or StepFailed saying why
+    (no settle within `timeout` s: the goal is cancelled; the driver's refusal; non-finite angles)."""
+    from actionlib import CommState, GoalStatus
+    from turntable_calibration_msgs.msg import MoveTurntableGoal
+    done = threading.Event()
+
+    def on_transition(gh):  # this goal's own handle: called from actionlib's threads
+        if gh.get_comm_state() == CommState.DONE:
+            done.set()
+
+    gh = client.send_goal(MoveTurntableGoal(outer=outer, inner=inner), transition_cb=on_transition)
+    deadline = time.time() + timeout
+    while not done.wait(0.05):
+        if rospy.is_shutdown():
+            gh.cancel()
+            raise KeyboardInterrupt
+        if time.time() > deadline:
+            raise StepFailed("the turntable did not settle within %.0f s%s" % (timeout, cancel_goal(gh, done)))
+    r = gh.get_result()
+    if r is None:
+        state = gh.get_goal_status()
+        text = gh.get_goal_status_text()
+        raise StepFailed("the move ended without a result (action state %s%s)"
+                         % (GoalStatus.to_string(state), ": " + text if text else ""))
+    if not r.success:
+        raise StepFailed("the driver reports: %s" % (r.message or "move failed"))
+    if not (math.isfinite(r.outer) and math.isfinite(r.inner)):
+        raise StepFailed("the driver reports non-finite settled angles (%r, %r)" % (r.outer, r.inner))
+    return r
+
+
+def cancel_goal(gh, done, wait=CANCEL_WAIT_S):
+    """Cancels a goal and waits (bounded) for its terminal state, so that a retry's goal is not
+    sent while this one still moves the turntable. Returns what to add to the failure message."""
+    gh.cancel()
+    if done.wait(wait):
+        return "; the goal was cancelled"
+    return "; the goal was cancelled but the driver did not confirm within %.0f s" % wait
+
+
 class Sequencer:
     def __init__(self, args, argv_args, rig, plan, bag_path, done_keys, resumed_from, console, predicted=None):
         import rospy
@@ -288,61 +346,16 @@ class Sequencer:
 
     # -- steps ----------------------------------------------------------------------------------
     def connect(self):
-        import actionlib
-        from turntable_calibration_msgs.msg import MoveTurntableAction
-        # actionlib's plain ActionClient, each goal followed through its own handle (move()). The
-        # SimpleActionClient keeps one "current" handle and assigns it only after the goal has been
-        # published, so when the server's first status of a new goal is handled before that
-        # assignment (a loaded machine, the bag writer holding the GIL) it logs "[ERROR] Got a
-        # transition callback on a goal handle that we're not tracking" and drops the transition.
-        self.client = actionlib.ActionClient(self.args.action, MoveTurntableAction)
-        deadline = time.time() + self.args.wait_servers
-        while time.time() < deadline and not self.rospy.is_shutdown():
-            if self.client.wait_for_server(self.rospy.Duration(0.2)):
-                return True
-        return False
+        self.client = connect_turntable(self.rospy, self.args.action, self.args.wait_servers)
+        return self.client is not None
 
     def move(self, pose):
-        from actionlib import CommState, GoalStatus
-        from turntable_calibration_msgs.msg import MoveTurntableGoal
-        done = threading.Event()
-
-        def on_transition(gh):  # this goal's own handle: called from actionlib's threads
-            if gh.get_comm_state() == CommState.DONE:
-                done.set()
-
-        gh = self.client.send_goal(MoveTurntableGoal(outer=pose.outer, inner=pose.inner), transition_cb=on_transition)
-        deadline = time.time() + self.args.move_timeout
-        while not done.wait(0.05):
-            if self.rospy.is_shutdown():
-                gh.cancel()
-                raise KeyboardInterrupt
-            if time.time() > deadline:
-                raise StepFailed("the turntable did not settle within %.0f s%s"
-                                 % (self.args.move_timeout, self._cancel(gh, done)))
-        r = gh.get_result()
-        if r is None:
-            state = gh.get_goal_status()
-            text = gh.get_goal_status_text()
-            raise StepFailed("the move ended without a result (action state %s%s)"
-                             % (GoalStatus.to_string(state), ": " + text if text else ""))
-        if not r.success:
-            raise StepFailed("the driver reports: %s" % (r.message or "move failed"))
-        if not (math.isfinite(r.outer) and math.isfinite(r.inner)):
-            raise StepFailed("the driver reports non-finite settled angles (%r, %r)" % (r.outer, r.inner))
+        r = move_turntable(self.rospy, self.client, pose.outer, pose.inner, self.args.move_timeout)
         tol = math.radians(self.args.angle_tolerance_deg)
         if abs(r.outer - pose.outer) > tol or abs(r.inner - pose.inner) > tol:
             raise StepFailed("settled at outer %.4f° inner %.4f°, more than %.3f° from the plan"
                              % (math.degrees(r.outer), math.degrees(r.inner), self.args.angle_tolerance_deg))
         return r
-
-    def _cancel(self, gh, done, wait=CANCEL_WAIT_S):
-        """Cancels a goal and waits (bounded) for its terminal state, so that a retry's goal is not
-        sent while this one still moves the turntable. Returns what to add to the failure message."""
-        gh.cancel()
-        if done.wait(wait):
-            return "; the goal was cancelled"
-        return "; the goal was cancelled but the driver did not confirm within %.0f s" % wait
 
     def capture(self, pose, settle_stamp):
         cam = pose.camera

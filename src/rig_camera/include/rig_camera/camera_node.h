@@ -31,6 +31,7 @@ struct CameraNodeParams {
   std::string encoding = "mono8";  // mono8 | bgr8
   double rate = 0.0;             // Hz of the free-running mode (0 = only on /capture)
   std::string camera_info_url;   // camera_info_manager URL ("" = its default location)
+  double clock_offset_s = 0.0;   // added to every stamp: a camera whose host clock is off (sim and tests)
   SimBackendParams sim;
   OpenCvBackendParams opencv;
 };

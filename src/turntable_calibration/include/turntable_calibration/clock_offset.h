@@ -15,6 +15,7 @@
 #pragma once
 
 #include <deque>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -40,6 +41,15 @@ struct ClockOffset {
   double camera_latency = 0.0;  // s: min(a - s) of the camera's images
   double reference_latency = 0.0;  // s: min(a - s) of the joint states
   int samples = 0;              // camera messages used
+  // Triggered exposures (addTrigger) bracket the offset from both sides: the exposure lies between
+  // the trigger's sending and its answer, both on the triggering host's clock (the turntable host:
+  // the sequencer and the preflight run beside the driver), so
+  //     max(stamp - answered) <= offset <= min(stamp - sent).
+  // The upper bound is tight when the camera stamps as the trigger arrives (the request's transit,
+  // well under a millisecond on one host or a LAN); `lower` also takes the one-way bound above.
+  bool bracketed = false;
+  double lower = 0.0, upper = 0.0;  // s, when bracketed
+  int triggers = 0;
 };
 
 struct ClockVerdict {
@@ -56,6 +66,9 @@ class ClockOffsetMonitor {
   void addReference(double stamp, double arrival);
   /// An image of camera `camera`.
   void addCamera(int camera, double stamp, double arrival);
+  /// A triggered exposure of camera `camera`: trigger sent and answered (the triggering host's
+  /// clock, s), the image's stamp (the camera's clock).
+  void addTrigger(int camera, double sent, double stamp, double answered);
 
   ClockOffset offset(int camera) const;
   /// The judgement in words, naming the camera and the offset, and what to do about it.
@@ -73,6 +86,11 @@ class ClockOffsetMonitor {
   ClockOffsetOptions options_;
   Stream reference_;
   std::map<int, Stream> cameras_;
+  struct Bracket {
+    double lower = -std::numeric_limits<double>::infinity(), upper = std::numeric_limits<double>::infinity();
+    int n = 0;
+  };
+  std::map<int, Bracket> triggers_;
 };
 
 }  // namespace turntable_calibration
