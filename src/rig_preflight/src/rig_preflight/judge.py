@@ -25,6 +25,7 @@ GO, FIX, NOTE = "go", "fix this first", "note"
 NOISE_RATIO = 1.3      # measured / assumed encoder noise beyond which the assumption is replaced
 SHARPNESS_MARGIN = 1.5  # sharpness below this many times detection.min_sharpness is a note
 ARCSEC = math.pi / (180.0 * 3600.0)
+QUANTUM_ARCSEC = 0.01   # a per-sample sigma below this: the reading is constant at rest, not noise
 
 
 class Finding:
@@ -88,6 +89,11 @@ def judge_turntable(measured, settle, findings, proposed, resolution_arcsec):
                                     "no standstill to measure: %s" % n.get("note", "")))
             continue
         s, wm, white = n["sample_sigma_arcsec"], n["window_mean_sigma_arcsec"], n["white_window_mean_sigma_arcsec"]
+        if s < QUANTUM_ARCSEC:
+            findings.append(Finding("encoder noise", ax["name"], "%.3f\" (constant at rest)" % s, "%g\"" % a_noise, NOTE,
+                                    "the reported angle does not vary at rest (a quantised or filtered reading, or an "
+                                    "emulator): nothing to measure; the pairing keeps its %g\"" % a_noise))
+            continue
         sigmas.append(s)
         ratio = s / a_noise if a_noise > 0 else float("inf")
         text = "%.2f\" per sample, %.2f\" of a %g s mean (%d windows)" % (s, wm, measured.get("window_s", 0), n["windows"])
