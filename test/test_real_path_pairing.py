@@ -1,4 +1,6 @@
 """Issue 21: on the real path, still images are paired, images exposed during a move are refused.
+Issue 31: the preflight runs through on the real path, against both emulated controllers (ESP301 and
+PI GCS on a pty) with file cameras; its table is printed into the test output.
 
 The real path as a new user runs it: scripts/real_rig.py with the turntable driver on the serial
 backend against the ESP301 emulator on a pty, two OpenCV camera nodes reading image files (the
@@ -59,12 +61,12 @@ def frames(tmp_path_factory):
 
 
 class Emulator:
-    def __init__(self, d, dither):
-        self.link, self.ctl = str(d / "esp301"), str(d / "esp301.ctl")
+    def __init__(self, d, dither, kind="esp301"):
+        self.link, self.ctl = str(d / kind), str(d / (kind + ".ctl"))
         for p in (self.link, self.ctl):
             if os.path.lexists(p):
                 os.unlink(p)
-        cmd = ["rosrun", "turntable_driver", "esp301_emulator", "--link", self.link, "--control", self.ctl]
+        cmd = ["rosrun", "turntable_driver", kind + "_emulator", "--link", self.link, "--control", self.ctl]
         if dither:
             cmd += ["--velocity-dither-deg-s", str(dither)]
         self.proc = harness.Process("esp301_emulator_%s" % d.name, cmd, env())
@@ -75,10 +77,10 @@ class Emulator:
         self.proc.stop()
 
 
-def turntable_config(d, link):
+def turntable_config(d, link, backend="serial"):
     cfg = yaml.safe_load(open(os.path.join(ROOT, "config", "turntable.yaml")))
-    cfg["backend"] = "serial"
-    cfg["serial"]["port"] = link
+    cfg["backend"] = backend
+    cfg["pi_gcs" if backend == "pi_gcs" else "serial"]["port"] = link
     path = d / "turntable.yaml"
     path.write_text(yaml.safe_dump(cfg))
     return path
@@ -176,3 +178,49 @@ def test_capture_during_a_move_is_refused_by_the_angles(frames, tmp_path):
     refused = sorted(r["stamp"] for r in rejected if "moved" in r["reason"])
     np.testing.assert_allclose(refused, moving_stamps, atol=1e-6)
     assert all("evidence: angles" in r["reason"] for r in rejected if "moved" in r["reason"]), rejected
+
+
+@pytest.mark.parametrize("controller", ["esp301", "pi_gcs"])
+def test_preflight_runs_through_on_the_real_path(frames, tmp_path, controller):
+    """real_rig.py --preflight: the driver on the emulated controller, one OpenCV camera node per
+    camera reading its first pose's frame (a file camera delivers the same still scene at every
+    trigger), the paper plan. The preflight drives its moves and exposures, measures and judges;
+    the emulators report exact angles at rest (no encoder noise to measure), the file cameras a
+    perfectly still scene."""
+    backend = "serial" if controller == "esp301" else "pi_gcs"
+    emu = Emulator(tmp_path, 0.02 if controller == "esp301" else 0, kind=controller)
+    try:
+        cfg = {
+            "master_port": 0, "use_master": "",
+            "turntable": {"config": str(turntable_config(tmp_path, emu.link, backend)), "backend": backend,
+                          "port": emu.link},
+            "cameras": [{"name": c, "device": str(frames / ("%s_000.png" % c))} for c in ("cam0", "cam1")],
+            "calibration": os.path.join(ROOT, "config", "solver.yaml"),
+            "rig": os.path.join(ROOT, "config", "rig_nominal.yaml"),
+            "plan": "paper",
+        }
+        cfg_path = tmp_path / "real_rig.yaml"
+        cfg_path.write_text(yaml.safe_dump(cfg))
+        out = tmp_path / "run"
+        t0 = time.time()
+        rc, log = run([PY, os.path.join(ROOT, "scripts", "real_rig.py"), "--config", cfg_path, "--output", out,
+                       "--preflight"], 300, {"ROS_HOME": str(tmp_path / "roshome")})
+    finally:
+        emu.stop()
+    print("preflight on the %s emulator with file cameras (%.0f s):\n%s" % (controller, time.time() - t0,
+                                                                         log[log.find("=== Preflight"):]))
+    assert "=== Preflight ===" in log, log[-4000:]
+    pre = yaml.safe_load(open(out / "preflight" / "preflight.yaml"))["preflight"]
+    assert rc == (0 if pre["verdict"] == "go" else 5), log[-3000:]
+    m = pre["measured"]
+    for ax in m["axes"]:
+        assert ax["noise"]["measured"], ax
+        assert len(ax["moves"]) == 6 and all(mv["success"] for mv in ax["moves"]), ax["moves"]
+        assert all(abs(mv["reached_error_arcsec"]) < 0.1 for mv in ax["moves"]), ax["moves"]
+    for c in m["cameras"]:
+        assert c["captures"] == 8 and c["failed"] == 0, c
+        assert c["board"]["seen"] and c["board"]["corners"] == 54, c
+        assert c["clock"]["bracketed"] and abs(c["clock"]["upper_ms"]) < 10.0, c["clock"]
+        assert c["corner_noise"]["measured"] and c["corner_noise"]["max_shift_px"] < 0.01, c["corner_noise"]
+    # the plan predicted with what was measured, beside what was assumed
+    assert pre["plan"]["assumed"]["camera_to_camera"] and pre["plan"]["measured"]["camera_to_camera"], pre["plan"]

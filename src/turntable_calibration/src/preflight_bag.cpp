@@ -155,7 +155,10 @@ void measureAxes(const Recording& r, double window, tc::PreflightMeasurement* ou
       out->problems.push_back(std::string(names[a]) + " axis: encoder noise not measured: " + e.what());
     }
   }
-  // The step moves: the ringing from the end of the commanded motion to the next move.
+  // The step moves: the ringing from the end of the commanded motion to the next move, fitted
+  // together per axis (one mount, one frequency and time constant: fitRingingJoint).
+  std::vector<tc::RingingTrace> traces[2];
+  std::vector<size_t> trace_move[2];
   for (size_t k = 0; k < r.events.size(); ++k) {
     const YAML::Node& e = r.events[k];
     if (e["event"].as<std::string>() != "move") continue;
@@ -186,20 +189,30 @@ void measureAxes(const Recording& r, double window, tc::PreflightMeasurement* ou
           until = num(r.events[j], "sent");
           break;
         }
-      std::vector<double> t, x;
-      samples(r.joints, a, motion_end, until, &t, &x);
-      const double noise = out->axes[a].noise_measured && out->axes[a].noise.sample_sigma > 0.0
-                               ? out->axes[a].noise.sample_sigma : 1.0 * kArcsec;
-      mv.ringing = tc::fitRinging(t, x, motion_end, noise);
-      mv.left_at_settle = mv.ringing.envelope(mv.settle_time);
+      tc::RingingTrace tr;
+      tr.motion_end = motion_end;
+      samples(r.joints, a, motion_end, until, &tr.t, &tr.angle);
       // the standstill's mean: the last half second before the next move
       double s = 0.0;
       int n = 0;
-      for (size_t i = 0; i < t.size(); ++i)
-        if (t[i] >= until - 0.5) s += x[i], ++n;
+      for (size_t i = 0; i < tr.t.size(); ++i)
+        if (tr.t[i] >= until - 0.5) s += tr.angle[i], ++n;
       mv.reached_error = n ? s / n - mv.target : NAN;
+      traces[a].push_back(tr);
+      trace_move[a].push_back(out->axes[a].moves.size());
     }
     out->axes[a].moves.push_back(mv);
+  }
+  for (int a = 0; a < 2; ++a) {
+    if (traces[a].empty()) continue;
+    const double noise = out->axes[a].noise_measured && out->axes[a].noise.sample_sigma > 0.0
+                             ? out->axes[a].noise.sample_sigma : 1.0 * kArcsec;
+    const std::vector<tc::RingingFit> fits = tc::fitRingingJoint(traces[a], noise);
+    for (size_t i = 0; i < fits.size(); ++i) {
+      tc::PreflightMove& mv = out->axes[a].moves[trace_move[a][i]];
+      mv.ringing = fits[i];
+      mv.left_at_settle = mv.ringing.envelope(mv.settle_time);
+    }
   }
 }
 

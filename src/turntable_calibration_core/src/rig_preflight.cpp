@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 
@@ -158,6 +159,93 @@ RingingFit fitRinging(const std::vector<double>& t, const std::vector<double>& a
   fit.time_constant_s = tau;
   fit.residual_rms = std::sqrt(ssr / std::max(n - 5.0, 1.0)) * noise_sigma;
   return fit;
+}
+
+namespace {
+// One sample of trace k: shared (f, log tau), the trace's (rest, a, b); in units of the noise.
+struct JointRingingResidual {
+  JointRingingResidual(double u, double x) : u_(u), x_(x) {}
+  template <typename T>
+  bool operator()(const T* const shared, const T* const own, T* r) const {
+    const T e = ceres::exp(-T(u_) / ceres::exp(shared[1]));
+    const T w = T(kTwoPi) * shared[0] * T(u_);
+    r[0] = T(x_) - (own[0] + e * (own[1] * ceres::sin(w) + own[2] * ceres::cos(w)));
+    return true;
+  }
+  double u_, x_;
+};
+}  // namespace
+
+std::vector<RingingFit> fitRingingJoint(const std::vector<RingingTrace>& traces, double noise_sigma) {
+  std::vector<RingingFit> single;
+  for (const auto& tr : traces) single.push_back(fitRinging(tr.t, tr.angle, tr.motion_end, noise_sigma));
+  std::vector<double> fs, taus;
+  for (const auto& f : single)
+    if (f.resolved) fs.push_back(f.frequency_hz), taus.push_back(f.time_constant_s);
+  if (fs.empty() || traces.size() < 2) return single;
+  std::sort(fs.begin(), fs.end());
+  std::sort(taus.begin(), taus.end());
+  double shared[2] = {fs[fs.size() / 2], std::log(taus[taus.size() / 2])};
+  std::vector<std::array<double, 3>> own(traces.size());
+  std::vector<std::vector<double>> us(traces.size()), xs(traces.size());
+  double span = 0.0, dt = 1.0;
+  ceres::Problem problem;
+  for (size_t k = 0; k < traces.size(); ++k) {
+    const auto& tr = traces[k];
+    for (size_t i = 0; i < tr.t.size(); ++i)
+      if (tr.t[i] >= tr.motion_end) us[k].push_back(tr.t[i] - tr.motion_end), xs[k].push_back(tr.angle[i] / noise_sigma);
+    if (us[k].size() < 12) continue;
+    span = std::max(span, us[k].back());
+    dt = std::min(dt, us[k].back() / static_cast<double>(us[k].size() - 1));
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    linearFit(us[k], xs[k], shared[0], std::exp(shared[1]), &c);
+    own[k] = {c[0], c[1], c[2]};
+    for (size_t i = 0; i < us[k].size(); ++i)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<JointRingingResidual, 1, 2, 3>(
+                                   new JointRingingResidual(us[k][i], xs[k][i])),
+                               nullptr, shared, own[k].data());
+  }
+  if (problem.NumResidualBlocks() == 0) return single;
+  problem.SetParameterLowerBound(shared, 0, 0.25 / span);
+  problem.SetParameterUpperBound(shared, 0, 0.5 / dt);
+  problem.SetParameterLowerBound(shared, 1, std::log(dt));
+  problem.SetParameterUpperBound(shared, 1, std::log(10.0 * span));
+  ceres::Solver::Options opt;
+  opt.max_num_iterations = 200;
+  opt.function_tolerance = 1e-12;
+  opt.parameter_tolerance = 1e-12;
+  opt.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(opt, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return single;
+  const double tau = std::exp(shared[1]);
+  std::vector<RingingFit> out = single;
+  for (size_t k = 0; k < traces.size(); ++k) {
+    if (us[k].size() < 12) continue;
+    RingingFit& f = out[k];
+    double ssr = 0.0, mean = 0.0, ssr_null = 0.0;
+    for (double v : xs[k]) mean += v;
+    mean /= static_cast<double>(xs[k].size());
+    for (size_t i = 0; i < us[k].size(); ++i) {
+      const double e = std::exp(-us[k][i] / tau), w = kTwoPi * shared[0] * us[k][i];
+      const double r = xs[k][i] - (own[k][0] + e * (own[k][1] * std::sin(w) + own[k][2] * std::cos(w)));
+      ssr += r * r;
+      ssr_null += (xs[k][i] - mean) * (xs[k][i] - mean);
+    }
+    const double n = static_cast<double>(us[k].size());
+    // this trace's own evidence with the shared shape: 2 added parameters (its amplitude, phase)
+    const double F = ((ssr_null - ssr) / 2.0) / (ssr / std::max(n - 3.0, 1.0));
+    f.resolved = F > kRingingF;
+    f.note = f.resolved ? "" : "no oscillation above the noise with the axis' shared shape";
+    f.frequency_hz = shared[0];
+    f.time_constant_s = tau;
+    f.rest = own[k][0] * noise_sigma;
+    f.amplitude = std::hypot(own[k][1], own[k][2]) * noise_sigma;
+    f.phase = std::atan2(own[k][2], own[k][1]);
+    f.residual_rms = std::sqrt(ssr / std::max(n - 3.0, 1.0)) * noise_sigma;
+    f.samples = static_cast<int>(n);
+  }
+  return out;
 }
 
 StandstillNoise measureStandstillNoise(const std::vector<std::vector<std::pair<double, double>>>& segments,

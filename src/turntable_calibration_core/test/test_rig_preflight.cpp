@@ -65,6 +65,31 @@ TEST(RigPreflight, RingingWithAPhaseAndOtherFrequencies) {
   }
 }
 
+TEST(RigPreflight, SeveralMovesFittedTogetherTellTheEnvelopeAtTheSettle) {
+  // 2" noise, 20" at 6 Hz with 0.2 s: the envelope 0.6 s after the motion (1.0") is an
+  // extrapolation; six moves with one shape pin it down far better than each alone.
+  double worst_single = 0.0, worst_joint = 0.0;
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    std::vector<RingingTrace> traces(6);
+    for (unsigned k = 0; k < traces.size(); ++k) {
+      trace(20.0, 6.0, 0.2, 2.0, 2.5, 100 * seed + k, &traces[k].t, &traces[k].angle);
+      traces[k].motion_end = 10.0;
+    }
+    const auto joint = fitRingingJoint(traces, 2.0 * kArcsec);
+    const double truth = 20.0 * std::exp(-0.6 / 0.2);
+    for (size_t k = 0; k < traces.size(); ++k) {
+      const RingingFit one = fitRinging(traces[k].t, traces[k].angle, 10.0, 2.0 * kArcsec);
+      ASSERT_TRUE(joint[k].resolved) << joint[k].note;
+      worst_single = std::max(worst_single, std::abs(one.envelope(0.6) / kArcsec / truth - 1.0));
+      worst_joint = std::max(worst_joint, std::abs(joint[k].envelope(0.6) / kArcsec / truth - 1.0));
+      EXPECT_NEAR(joint[k].time_constant_s, 0.2, 0.02);
+      EXPECT_NEAR(joint[k].frequency_hz, 6.0, 0.1);
+    }
+  }
+  EXPECT_LT(worst_joint, 0.2) << "single traces: " << worst_single;
+  EXPECT_LT(worst_joint, worst_single);
+}
+
 TEST(RigPreflight, NoRingingIsNotInventedFromNoise) {
   for (unsigned seed = 1; seed <= 10; ++seed) {
     std::vector<double> t, x;

@@ -22,7 +22,7 @@ class Options:
     """How long and how much (the command's options)."""
 
     def __init__(self, captures=8, step_deg=3.0, hold_s=6.0, quiet_s=2.0, trace_s=2.5, capture_spacing_s=0.2,
-                 move_timeout=60.0, capture_timeout=10.0, steps_per_axis=2):
+                 move_timeout=60.0, capture_timeout=10.0, steps_per_axis=3):
         self.captures, self.step_deg, self.hold_s, self.quiet_s = captures, step_deg, hold_s, quiet_s
         self.trace_s, self.capture_spacing_s = trace_s, capture_spacing_s
         self.move_timeout, self.capture_timeout = move_timeout, capture_timeout

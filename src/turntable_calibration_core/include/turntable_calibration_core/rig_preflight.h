@@ -46,6 +46,18 @@ struct RingingFit {
 RingingFit fitRinging(const std::vector<double>& t, const std::vector<double>& angle, double motion_end,
                       double noise_sigma);
 
+/// One move's samples for fitRingingJoint().
+struct RingingTrace {
+  std::vector<double> t, angle;
+  double motion_end = 0.0;
+};
+
+/// The ringing of several moves of one axis, fitted together: one frequency and time constant (the
+/// mount's), each move its own rest, amplitude and phase. Far better determined than one trace
+/// (the time constant, and so the envelope left at the settle, from every move at once). Starts
+/// from fitRinging() of each trace; when fewer than one trace resolves alone, returns those fits.
+std::vector<RingingFit> fitRingingJoint(const std::vector<RingingTrace>& traces, double noise_sigma);
+
 struct StandstillNoise {
   double sample_sigma = 0.0;       // rad: 1-sigma of one sample about its segment's mean
   double window_mean_sigma = 0.0;  // rad: 1-sigma of the mean over `window_s` about its segment's mean
