@@ -113,6 +113,13 @@ def test_a_clock_fifty_ms_ahead_a_board_not_seen_and_a_silent_camera_block_the_s
     assert "BEHIND" in by(findings, "clock")[0].todo
 
 
+def test_identical_frames_are_not_a_corner_noise_of_zero():
+    m = measured([axis("outer", 1.0), axis("inner", 1.0)], [camera("cam0", sigma_px=0.0, shift=0.0)])
+    findings, proposed = judge.judge(m, SETTLE, F_PX, 0.02)
+    assert "one frame" in by(findings, "corner noise")[0].measured
+    assert "corner_sigma_px" not in (proposed.get("rig") or {}).get("planning", {})
+
+
 def test_a_scene_that_moves_between_exposures_is_named():
     m = measured([axis("outer", 1.0), axis("inner", 1.0)], [camera("cam0", shift=0.3)])
     findings, _ = judge.judge(m, SETTLE, F_PX, 0.02)

@@ -20,6 +20,8 @@ constexpr double kTwoPi = 6.283185307179586;
 // Significance of the ringing: (drop of the residual sum of squares per added parameter) over the
 // fit's residual variance. F(4, n) at 1e-4 is about 6 for the hundreds of samples of a trace.
 constexpr double kRingingF = 6.0;
+// An envelope below 0.01" is no ringing whatever the statistics say (an exact reading, an emulator).
+constexpr double kMinAmplitude = 0.01 * 3.14159265358979323846 / (180.0 * 3600.0);
 
 // angle(u) = rest + exp(-u/tau)·(a·sin(2πfu) + b·cos(2πfu)), in units of the noise.
 struct RingingResidual {
@@ -151,6 +153,10 @@ RingingFit fitRinging(const std::vector<double>& t, const std::vector<double>& a
                " s beyond the " + std::to_string(span).substr(0, 5) + " s recorded): creep, not ringing";
     return fit;
   }
+  if (std::hypot(p[1], p[2]) * noise_sigma < kMinAmplitude) {
+    fit.note = "no oscillation: its amplitude is below 0.01 arcsec";
+    return fit;
+  }
   fit.resolved = true;
   fit.rest = p[0] * noise_sigma;
   fit.amplitude = std::hypot(p[1], p[2]) * noise_sigma;
@@ -235,7 +241,7 @@ std::vector<RingingFit> fitRingingJoint(const std::vector<RingingTrace>& traces,
     const double n = static_cast<double>(us[k].size());
     // this trace's own evidence with the shared shape: 2 added parameters (its amplitude, phase)
     const double F = ((ssr_null - ssr) / 2.0) / (ssr / std::max(n - 3.0, 1.0));
-    f.resolved = F > kRingingF;
+    f.resolved = F > kRingingF && std::hypot(own[k][1], own[k][2]) * noise_sigma >= kMinAmplitude;
     f.note = f.resolved ? "" : "no oscillation above the noise with the axis' shared shape";
     f.frequency_hz = shared[0];
     f.time_constant_s = tau;

@@ -20,7 +20,8 @@ constexpr double kArcsec = M_PI / (180.0 * 3600.0);
 void trace(double amp_arcsec, double f, double tau, double noise_arcsec, double seconds, unsigned seed,
            std::vector<double>* t, std::vector<double>* x, double lead = 0.0) {
   std::mt19937 rng(seed);
-  std::normal_distribution<double> n(0.0, noise_arcsec * kArcsec);
+  std::normal_distribution<double> n(0.0, noise_arcsec > 0.0 ? noise_arcsec * kArcsec : 1.0);
+  const double on = noise_arcsec > 0.0 ? 1.0 : 0.0;
   Ringing r;
   r.amplitude = amp_arcsec * kArcsec, r.frequency_hz = f, r.time_constant_s = tau;
   t->clear(), x->clear();
@@ -28,7 +29,7 @@ void trace(double amp_arcsec, double f, double tau, double noise_arcsec, double 
     double o, v;
     r.at(u + lead, &o, &v);
     t->push_back(10.0 + u);
-    x->push_back(0.3 + o + n(rng));
+    x->push_back(0.3 + o + on * n(rng));
   }
 }
 }  // namespace
@@ -98,6 +99,13 @@ TEST(RigPreflight, NoRingingIsNotInventedFromNoise) {
     EXPECT_FALSE(f.resolved) << seed << ": " << f.amplitude / kArcsec << "\" at " << f.frequency_hz << " Hz";
     EXPECT_EQ(f.envelope(0.2), 0.0);
     EXPECT_NEAR(f.residual_rms / kArcsec, 1.0, 0.15);
+  }
+  // an exact reading (an emulator): nothing, not a ringing of 0"
+  {
+    std::vector<double> t, x;
+    trace(0.0, 5.0, 0.15, 0.0, 1.5, 1, &t, &x);
+    x[40] += 1e-12;
+    EXPECT_FALSE(fitRinging(t, x, 10.0, kArcsec).resolved);
   }
   // only samples before the end of the motion, or mismatched input
   std::vector<double> t, x;

@@ -26,6 +26,7 @@ NOISE_RATIO = 1.3      # measured / assumed encoder noise beyond which the assum
 SHARPNESS_MARGIN = 1.5  # sharpness below this many times detection.min_sharpness is a note
 ARCSEC = math.pi / (180.0 * 3600.0)
 QUANTUM_ARCSEC = 0.01   # a per-sample sigma below this: the reading is constant at rest, not noise
+IDENTICAL_PX = 1e-4     # a corner spread below this: the exposures are one frame (a file camera, a repeated frame)
 
 
 class Finding:
@@ -69,7 +70,8 @@ def corner_resolution_arcsec(measured, f_px, assumed_corner_px):
         if not f:
             continue
         cn = c.get("corner_noise") or {}
-        sigma = cn.get("sigma_px") if cn.get("measured") and finite(cn.get("sigma_px")) else assumed_corner_px
+        sigma = cn["sigma_px"] if cn.get("measured") and finite(cn.get("sigma_px")) and \
+            cn["sigma_px"] >= IDENTICAL_PX else assumed_corner_px
         n = max(int((c.get("board") or {}).get("corners") or 0), 1)
         r = sigma / f / math.sqrt(n) / ARCSEC
         best = r if best is None else min(best, r)
@@ -266,7 +268,12 @@ def judge_camera(c, assumed, corner_sigma_px, findings):
         s, shift = cn["sigma_px"], cn["max_shift_px"]
         text = "%.4f px over %d exposures (the detector says %.4f px)" % (s, cn["images"], cn.get("detector_sigma_px",
                                                                                               float("nan")))
-        if shift > max(5.0 * s, 0.05):
+        if s < IDENTICAL_PX:
+            findings.append(Finding("corner noise", name, "%.5f px: the exposures are one frame" % s,
+                                    "%g px" % corner_sigma_px, NOTE, "identical images (a file camera, or a camera "
+                                    "that repeats its last frame): no corner noise to measure; the planner keeps %g px"
+                                    % corner_sigma_px))
+        elif shift > max(5.0 * s, 0.05):
             findings.append(Finding("corner noise", name, text + "; the scene moved by %.3f px" % shift,
                                     "%g px" % corner_sigma_px, FIX,
                                     "the corners moved between exposures at one standstill: fix the board and the "
@@ -286,7 +293,7 @@ def judge(measured, settle, f_px, corner_sigma_px):
     for p in measured.get("problems") or []:
         findings.append(Finding("measurement", "preflight", p, "", NOTE))
     sigmas = [c["corner_noise"]["sigma_px"] for c in measured.get("cameras") or []
-              if (c.get("corner_noise") or {}).get("measured")]
+              if (c.get("corner_noise") or {}).get("measured") and c["corner_noise"]["sigma_px"] >= IDENTICAL_PX]
     if sigmas:
         proposed.setdefault("rig", {}).setdefault("planning", {})["corner_sigma_px"] = sig2(max(sigmas))
     resolution = corner_resolution_arcsec(measured, f_px, max(sigmas) if sigmas else corner_sigma_px)
