@@ -247,8 +247,9 @@ def camera_netns():
         for cmd in steps:
             r = subprocess.run(cmd, capture_output=True, text=True)
             if r.returncode != 0:
-                pytest.fail("cannot set up the camera host's network namespace (%s: %s); this test needs root "
-                            "(ip netns)" % (" ".join(cmd), r.stderr.strip()), pytrace=False)
+                pytest.fail("cannot set up the camera host's network namespace (%s: %s); `ip netns` needs root and "
+                            "mount namespaces, with / a mount point (in a plain chroot it is not: bind-mount the "
+                            "root onto itself)" % (" ".join(cmd), r.stderr.strip()), pytrace=False)
         yield name, host_if, host_ip, ns_ip
     finally:
         subprocess.run(["ip", "link", "del", host_if], capture_output=True)
