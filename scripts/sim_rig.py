@@ -278,11 +278,15 @@ def world_for_run(args):
         if isinstance(entry, dict) and isinstance(entry.get("kalibr_target"), str) and \
                 not os.path.isabs(entry["kalibr_target"]):
             entry["kalibr_target"] = os.path.join(base, entry["kalibr_target"])
-    path = os.path.join(args.output, "sim_world_run.yaml")
+    return write_run_copy(os.path.join(args.output, "sim_world_run.yaml"), args.sim_world, world, changed, "sim world")
+
+
+def write_run_copy(path, source, doc, changed, what):
+    """Writes `doc` (a configuration file `source` with the `changed` keys) to `path`; returns it."""
     with open(path, "w") as f:
-        f.write("# %s with %s (scripts/sim_rig.py)\n" % (args.sim_world, ", ".join(changed)))
-        yaml.safe_dump(world, f, sort_keys=False)
-    print("[sim_rig] sim world with %s: %s" % (", ".join(changed), path), flush=True)
+        f.write("# %s with %s (scripts/sim_rig.py)\n" % (source, ", ".join(changed)))
+        yaml.safe_dump(doc, f, sort_keys=False)
+    print("[sim_rig] %s with %s: %s" % (what, ", ".join(changed), path), flush=True)
     return path
 
 
@@ -301,12 +305,8 @@ def turntable_for_run(args):
         a, f_hz, tau = [float(v) for v in args.ringing.split(",")]
         tt["sim"].update(ring_amplitude_arcsec=a, ring_frequency_hz=f_hz, ring_time_constant_s=tau)
         changed.append("sim ringing %g\" at %g Hz, %g s" % (a, f_hz, tau))
-    path = os.path.join(args.output, "turntable.yaml")
-    with open(path, "w") as f:
-        f.write("# %s with %s (scripts/sim_rig.py)\n" % (args.turntable_config, ", ".join(changed)))
-        yaml.safe_dump(tt, f, sort_keys=False)
-    print("[sim_rig] turntable config with %s: %s" % (", ".join(changed), path), flush=True)
-    return path
+    return write_run_copy(os.path.join(args.output, "turntable.yaml"), args.turntable_config, tt, changed,
+                          "turntable config")
 
 
 def use_preflight(args):

@@ -37,6 +37,16 @@ struct RingingResidual {
   double u_, x_;
 };
 
+// The fits here are small and well started: solved to the last digit.
+ceres::Solver::Options preciseOptions() {
+  ceres::Solver::Options opt;
+  opt.max_num_iterations = 200;
+  opt.function_tolerance = 1e-12;
+  opt.parameter_tolerance = 1e-12;
+  opt.logging_type = ceres::SILENT;
+  return opt;
+}
+
 // Linear least squares of (rest, a, b) at one (f, tau): the residual sum of squares.
 double linearFit(const std::vector<double>& u, const std::vector<double>& x, double f, double tau,
                  Eigen::Vector3d* coef) {
@@ -129,13 +139,8 @@ RingingFit fitRinging(const std::vector<double>& t, const std::vector<double>& a
   problem.SetParameterUpperBound(p, 3, 0.5 / dt);  // Nyquist
   problem.SetParameterLowerBound(p, 4, std::log(0.5 * tau_lo));
   problem.SetParameterUpperBound(p, 4, std::log(10.0 * tau_hi));
-  ceres::Solver::Options opt;
-  opt.max_num_iterations = 200;
-  opt.function_tolerance = 1e-12;
-  opt.parameter_tolerance = 1e-12;
-  opt.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
-  ceres::Solve(opt, &problem, &summary);
+  ceres::Solve(preciseOptions(), &problem, &summary);
   double ssr = 2.0 * summary.final_cost;
   if (!std::isfinite(ssr) || ssr > best) {  // keep the grid's answer when the refinement got lost
     ssr = best;
@@ -216,13 +221,8 @@ std::vector<RingingFit> fitRingingJoint(const std::vector<RingingTrace>& traces,
   problem.SetParameterUpperBound(shared, 0, 0.5 / dt);
   problem.SetParameterLowerBound(shared, 1, std::log(dt));
   problem.SetParameterUpperBound(shared, 1, std::log(10.0 * span));
-  ceres::Solver::Options opt;
-  opt.max_num_iterations = 200;
-  opt.function_tolerance = 1e-12;
-  opt.parameter_tolerance = 1e-12;
-  opt.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
-  ceres::Solve(opt, &problem, &summary);
+  ceres::Solve(preciseOptions(), &problem, &summary);
   if (!summary.IsSolutionUsable()) return single;
   const double tau = std::exp(shared[1]);
   std::vector<RingingFit> out = single;
