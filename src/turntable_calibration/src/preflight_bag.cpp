@@ -218,8 +218,13 @@ void measureAxes(const Recording& r, double window, tc::PreflightMeasurement* ou
 
 void measureCameras(Recording& r, const tc::CalibrationConfig& config, tc::PreflightMeasurement* out) {
   const tc::BoardSpec& board = config.placements.at(0).board;
+  std::vector<std::string> driven;  // the cameras the preflight exposed (its start event); all when not said
+  for (const auto& e : r.events)
+    if (e["event"].as<std::string>() == "start" && e["cameras"])
+      for (const auto& c : e["cameras"]) driven.push_back(c.as<std::string>());
   for (size_t ci = 0; ci < config.cameras.size(); ++ci) {
     const int c = static_cast<int>(ci);
+    if (!driven.empty() && std::find(driven.begin(), driven.end(), config.cameras[ci].name) == driven.end()) continue;
     tc::PreflightCamera cam;
     cam.name = config.cameras[ci].name;
     cam.corners_total = static_cast<int>(board.numCorners());
