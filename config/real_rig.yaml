@@ -26,3 +26,9 @@ plan: coverage                   # the sequencer's plan options as on its comman
                                  # paper, coverage, "planned --max-poses 32", "planned --target-rotation-arcsec 20
                                  # --target-translation-mm 0.25", "--plan-file my_plan.yaml" (plan_sweep --output;
                                  # relative to this folder); real_rig.py's own plan options replace it
+preflight:                       # real_rig.py --preflight: its options (rosrun rig_preflight preflight --help)
+  captures: 8                    # exposures per camera at its first pose (their spread: the corner noise)
+  step_deg: 3.0                  # the short moves of each axis
+  steps_per_axis: 3              # how many (and back): the ringing is fitted over all of them
+  hold_s: 6.0                    # the standstill the encoder noise is measured over
+  trace_s: 2.5                   # recorded after each move: its ringing

@@ -141,9 +141,14 @@ def main():
                     cmd.append("_%s:=%s" % (k, c[k]))
             start("camera_" + c["name"], cmd)
         if args.preflight:
+            # the configuration's `preflight:` keys are the preflight's options (captures: 8 -> --captures 8)
+            extra = []
+            for k, v in (cfg.get("preflight") or {}).items():
+                extra += ["--" + str(k).replace("_", "-"), str(v)]
             return subprocess.call(["rosrun", "rig_preflight", "preflight", "--rig", rig, "--solver-config",
                                     calibration, "--turntable-config", turntable_config, "--output",
-                                    os.path.join(args.output, "preflight")] + plan_options.plan_argv(plan), env=env)
+                                    os.path.join(args.output, "preflight")] + plan_options.plan_argv(plan) + extra,
+                                   env=env)
         calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
                                            "_config:=" + calibration,
                                            "_output_dir:=" + os.path.join(args.output, "results")])

@@ -198,6 +198,8 @@ def test_preflight_runs_through_on_the_real_path(frames, tmp_path, controller):
             "calibration": os.path.join(ROOT, "config", "solver.yaml"),
             "rig": os.path.join(ROOT, "config", "rig_nominal.yaml"),
             "plan": "paper",
+            # shorter than the defaults: the emulators neither ring nor have noise to measure
+            "preflight": {"captures": 4, "steps_per_axis": 1, "hold_s": 3.0, "trace_s": 1.5},
         }
         cfg_path = tmp_path / "real_rig.yaml"
         cfg_path.write_text(yaml.safe_dump(cfg))
@@ -215,10 +217,10 @@ def test_preflight_runs_through_on_the_real_path(frames, tmp_path, controller):
     m = pre["measured"]
     for ax in m["axes"]:
         assert ax["noise"]["measured"], ax
-        assert len(ax["moves"]) == 6 and all(mv["success"] for mv in ax["moves"]), ax["moves"]
+        assert len(ax["moves"]) == 2 and all(mv["success"] for mv in ax["moves"]), ax["moves"]
         assert all(abs(mv["reached_error_arcsec"]) < 0.1 for mv in ax["moves"]), ax["moves"]
     for c in m["cameras"]:
-        assert c["captures"] == 8 and c["failed"] == 0, c
+        assert c["captures"] == 4 and c["failed"] == 0, c
         assert c["board"]["seen"] and c["board"]["corners"] == 54, c
         assert c["clock"]["bracketed"] and abs(c["clock"]["upper_ms"]) < 10.0, c["clock"]
         assert c["corner_noise"]["measured"] and c["corner_noise"]["max_shift_px"] < 0.01, c["corner_noise"]

@@ -36,6 +36,7 @@ def build_parser():
     ap.add_argument("--step-deg", type=float, default=3.0, help="the short moves of each axis (deg)")
     ap.add_argument("--hold-s", type=float, default=6.0, help="the standstill the encoder noise is measured over (s)")
     ap.add_argument("--trace-s", type=float, default=2.5, help="recorded after each short move (s): its ringing")
+    ap.add_argument("--steps-per-axis", type=int, default=3, help="short moves (and back) of each axis")
     ap.add_argument("--analyse", metavar="BAG", help="judge this preflight bag again; drive nothing")
     return ap
 
@@ -53,7 +54,8 @@ def record(args, rig, poses, bag):
     import rospy
     from .drive import Drive, Options
     rospy.init_node("preflight", anonymous=True, disable_signals=True)
-    opt = Options(captures=args.captures, step_deg=args.step_deg, hold_s=args.hold_s, trace_s=args.trace_s)
+    opt = Options(captures=args.captures, step_deg=args.step_deg, hold_s=args.hold_s, trace_s=args.trace_s,
+                  steps_per_axis=args.steps_per_axis)
     d = Drive(rospy, rig, list(poses), bag, opt)
     from sweep_planner import planning
     try:
@@ -130,6 +132,8 @@ def main(argv=None):
         plan = plan_from_options(rig, args, cams).plan
         if args.captures < 2:
             raise ValueError("--captures must be at least 2 (the corner noise is their spread)")
+        if args.steps_per_axis < 1 or not (args.hold_s > 0 and args.trace_s > 0 and args.step_deg > 0):
+            raise ValueError("--steps-per-axis must be at least 1 and --hold-s, --trace-s, --step-deg > 0")
     except Exception as e:  # noqa: BLE001 - ConfigError, PlanningError, ValueError: their words name the file/key
         print("preflight: %s" % e, file=sys.stderr)
         return 2
