@@ -54,15 +54,25 @@ def test_the_sims_ringing_at_a_short_dwell_asks_for_the_dwell_that_the_corners_n
     findings, proposed = judge.judge(m, SETTLE, F_PX, 0.02)
     r = by(findings, "ringing")[0]
     assert r.verdict == judge.FIX and r.fixed_by_proposal
-    # corners resolve 0.004 / 1256 / sqrt(54) rad = 0.089"; 30" decays to it 0.15 ln(30/0.089) = 0.873 s after
-    # the motion; the band was entered at 0.47 - 0.2 = 0.27 s: the dwell 0.603 s, rounded up to 0.65 s
-    res = 0.004 / 1256.0 / math.sqrt(54) / judge.ARCSEC
-    need = 0.15 * math.log(30.0 / res) - 0.27
+    # corners resolve 0.004 / 1256 / sqrt(54) rad = 0.089", half the window mean's noise 0.5 / sqrt(10) = 0.158":
+    # the larger; 30" decays to it 0.15 ln(30/0.158) = 0.787 s after the motion; the band was entered at
+    # 0.47 - 0.2 = 0.27 s: the dwell 0.517 s, rounded up to 0.55 s
+    target = max(0.004 / 1256.0 / math.sqrt(54) / judge.ARCSEC, 0.5 / math.sqrt(10))
+    need = 0.15 * math.log(30.0 / target) - 0.27
     assert proposed["turntable"]["settle"]["dwell_s"] == pytest.approx(math.ceil(need / 0.05) * 0.05)
-    assert "settle.dwell_s 0.65" in r.todo
+    assert "settle.dwell_s 0.55" in r.todo
     assert judge.verdict(findings) == judge.FIX
     assert judge.verdict(findings, proposals_taken=True) == judge.GO
     assert by(findings, "encoder noise", "outer")[0].verdict == judge.GO
+
+
+def test_the_main_jobs_dwell_leaves_nothing_to_fix():
+    # 0.6 s dwell: 30" exp(-0.87/0.15) = 0.09" left, below half the window noise (0.16"): go
+    m = measured([axis("outer", 1.0, moves=[ring_move(settle_time=0.87)]), axis("inner", 1.0)],
+                 [camera("cam0"), camera("cam1")])
+    findings, proposed = judge.judge(m, dict(SETTLE, dwell_s=0.6), F_PX, 0.02)
+    assert by(findings, "ringing")[0].verdict == judge.GO
+    assert "dwell_s" not in (proposed.get("turntable") or {}).get("settle", {})
 
 
 def test_noise_three_times_the_assumed_is_a_fix_and_a_tight_tolerance_too():

@@ -10,8 +10,9 @@ Rules (each finding's `todo` says them in words):
   noise (a window's mean keeps more than white noise would) is proposed as
   pairing.angle_accuracy_arcsec, the part no averaging removes.
 - ringing: what is left of it when the driver declares the move settled must be smaller than what
-  one image's corners resolve (corner noise / focal length / sqrt(corners)); otherwise the dwell that
-  gets there is proposed. The tolerance must lie outside the noise (4 sigma + the reached error).
+  one image's corners resolve (corner noise / focal length / sqrt(corners)) or half of what its angles
+  are known to anyway (the window mean's encoder noise), whichever is larger; otherwise the dwell
+  that gets there is proposed. The tolerance must lie outside the noise (4 sigma + the reached error).
 - clock: triggered exposures bracket each camera's clock (clock_offset.h); beyond
   clock.warn_offset_s it is a fix (chrony / PTP): the pairing takes the angles at the image stamp.
 - cameras: every exposure delivered, the board seen at the camera's first pose of the plan, the
@@ -127,10 +128,16 @@ def judge_turntable(measured, settle, findings, proposed, resolution_arcsec):
         proposed.setdefault("rig", {}).setdefault("turntable", {})["encoder_sigma_arcsec"] = s
     if excess:
         proposed.setdefault("solver", {}).setdefault("pairing", {})["angle_accuracy_arcsec"] = max(a_acc, sig2(max(excess)))
-    judge_settle(measured, settle, findings, proposed, resolution_arcsec, max(sigmas) if sigmas else a_noise)
+    # What a left-over ringing must stay below: what one image's corners resolve, or half of what the
+    # angles of an image are known to anyway (the window mean's encoder noise; a ringing of half of it
+    # adds 12 % in quadrature), whichever is larger.
+    means = [ax["noise"]["window_mean_sigma_arcsec"] for ax in measured.get("axes") or []
+             if (ax.get("noise") or {}).get("measured") and ax["noise"]["sample_sigma_arcsec"] >= QUANTUM_ARCSEC]
+    target = max([resolution_arcsec] + [0.5 * m for m in means])
+    judge_settle(measured, settle, findings, proposed, target, max(sigmas) if sigmas else a_noise)
 
 
-def judge_settle(measured, settle, findings, proposed, resolution_arcsec, noise_arcsec):
+def judge_settle(measured, settle, findings, proposed, target_arcsec, noise_arcsec):
     dwell, tol = float(settle["dwell_s"]), float(settle["tolerance_arcsec"])
     moves = list(_step_moves(measured))
     failed = [(a, m) for a, m in moves if not m.get("success")]
@@ -173,7 +180,7 @@ def judge_settle(measured, settle, findings, proposed, resolution_arcsec, noise_
     for _, m in resolved:
         r = m["ringing"]
         amp, tau = r["amplitude_arcsec"], r["time_constant_s"]
-        u_req = tau * math.log(amp / resolution_arcsec) if amp > resolution_arcsec else 0.0
+        u_req = tau * math.log(amp / target_arcsec) if amp > target_arcsec else 0.0
         entry = max(m["settle_time_s"] - dwell, 0.0)          # the band's entry, measured
         if new_tol > tol:
             entry = max(entry - tau * math.log(new_tol / tol), 0.0)
@@ -182,15 +189,16 @@ def judge_settle(measured, settle, findings, proposed, resolution_arcsec, noise_
     rings = sorted(resolved, key=lambda am: am[1]["left_at_settle_arcsec"])[-1][1]["ringing"]
     text = "%.2f\" left at the settle (%.1f\" %.1f Hz tau %.2f s; settled %.2f s after the motion)" % (
         left, rings["amplitude_arcsec"], rings["frequency_hz"], rings["time_constant_s"], st_med)
-    if left > resolution_arcsec and new_dwell > dwell:
+    if left > target_arcsec and new_dwell > dwell:
         findings.append(Finding("ringing", "turntable", text, "dwell %g s" % dwell, FIX,
-                                "one image's corners resolve %.2f\": the angles would be off by the ringing; take "
-                                "settle.dwell_s %g (--use-preflight)" % (resolution_arcsec, new_dwell), True))
+                                "more than the %.2f\" an image's angles may take (what its corners resolve, or half "
+                                "the encoders' window noise): take settle.dwell_s %g (--use-preflight)"
+                                % (target_arcsec, new_dwell), True))
         proposed.setdefault("turntable", {}).setdefault("settle", {})["dwell_s"] = new_dwell
     elif new_dwell < dwell - 0.1:
         findings.append(Finding("ringing", "turntable", text, "dwell %g s" % dwell, NOTE,
-                                "gone below what the corners resolve (%.2f\") earlier: settle.dwell_s %g would save "
-                                "%.2f s a pose (--use-preflight)" % (resolution_arcsec, new_dwell, dwell - new_dwell),
+                                "below the %.2f\" an image's angles may take earlier: settle.dwell_s %g would save "
+                                "%.2f s a pose (--use-preflight)" % (target_arcsec, new_dwell, dwell - new_dwell),
                                 True))
         proposed.setdefault("turntable", {}).setdefault("settle", {})["dwell_s"] = new_dwell
     else:
