@@ -45,6 +45,8 @@ cameras:
       white_level: 225           # DN of a white square at the image centre
       background_level: 0.45     # reflectance of the grey background, 0 (black) to 1 (white)
       supersampling: 8           # samples per side on pixels across the board's outline (1 to 32); the print is integrated exactly
+      exposure_s: 0.0            # exposure time (s) integrated over the turntable's motion (motion blur); 0 = an instant (optional, default 0)
+      rolling_shutter_line_delay_us: 0.0  # rolling shutter: row r exposed r x this (µs) after row 0; 0 = global shutter (optional, default 0)
   - name: cam1                   # second camera: turned ~31° about its y axis, ~(-88, -0.5, -19) mm from cam0
     width: 1920                  # image width (px)
     height: 1080                 # image height (px)
@@ -64,3 +66,5 @@ cameras:
       white_level: 225           # DN of a white square at the image centre
       background_level: 0.45     # reflectance of the grey background
       supersampling: 8           # samples per side on outline pixels
+      exposure_s: 0.0            # exposure time (s) over the motion; 0 = an instant
+      rolling_shutter_line_delay_us: 0.0  # µs per row of a rolling shutter; 0 = global shutter

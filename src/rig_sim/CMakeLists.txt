@@ -24,6 +24,7 @@ catkin_package(
 add_library(${PROJECT_NAME}
   src/sim_world.cpp
   src/renderer.cpp
+  src/joint_path.cpp
   src/synthetic_observations.cpp
   src/faults.cpp
 )
@@ -123,7 +124,7 @@ install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
   find_package(GTest REQUIRED)
-  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults)
+  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults test_motion_exposure)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
     target_link_libraries(${t} rig_sim_build_paths)

@@ -742,8 +742,11 @@ cv::Mat Renderer::irradiance(double outer, double inner, double blur_sigma) cons
 }
 
 cv::Mat Renderer::renderMono8(double outer, double inner) {
+  return sensor(irradiance(outer, inner, blur_ ? camera_.image.blur_sigma : 0.0));
+}
+
+cv::Mat Renderer::sensor(const cv::Mat& e) {
   const ImageModel& m = camera_.image;
-  const cv::Mat e = irradiance(outer, inner, blur_ ? m.blur_sigma : 0.0);
   cv::Mat noise;
   const bool with_noise = noise_ && m.noise_sigma > 0.0;
   if (with_noise) {
@@ -771,6 +774,164 @@ cv::Mat Renderer::renderBgr8(double outer, double inner) {
   cv::Mat mono = renderMono8(outer, inner), bgr;
   cv::cvtColor(mono, bgr, cv::COLOR_GRAY2BGR);
   return bgr;
+}
+
+// ------------------------------------------------------------------ exposure over the motion
+
+Exposure Renderer::exposure() const {
+  Exposure x;
+  x.duration = camera_.image.exposure_s;
+  x.line_delay = camera_.image.rolling_shutter_line_delay_us * 1e-6;
+  return x;
+}
+
+cv::Mat Renderer::renderIrradiance(const JointPath& path, const Exposure& exposure) const {
+  return irradiance(path, exposure, 0.0);
+}
+
+cv::Mat Renderer::renderMono8(const JointPath& path, const Exposure& exposure) {
+  return sensor(irradiance(path, exposure, blur_ ? camera_.image.blur_sigma : 0.0));
+}
+
+cv::Mat Renderer::renderBgr8(const JointPath& path, const Exposure& exposure) {
+  cv::Mat mono = renderMono8(path, exposure), bgr;
+  cv::cvtColor(mono, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+namespace {
+
+// Probe intervals of the travel estimate: the motion over an exposure is smooth (a trapezoid
+// profile, a ringing of a few Hz), so its peak speed is found on 8 parts of the span.
+constexpr int kTravelProbes = 8;
+
+// Pixels per side of the grid whose board points join the corners and the outline in the
+// travel estimate (a board seen only in part, its corners outside the image).
+constexpr int kTravelGrid = 9;
+
+// The integral over [a, b] of the hat function of a grid point s_k with spacing h (1 at s_k, 0
+// from s_k ± h on): the weight of sub-frame k in a row exposed over [a, b].
+double hatIntegral(double a, double b, double s_k, double h) {
+  auto H = [](double u) {  // the integral of the unit hat from -inf to u
+    if (u <= -1.0) return 0.0;
+    if (u <= 0.0) return 0.5 * (u + 1.0) * (u + 1.0);
+    if (u <= 1.0) return 1.0 - 0.5 * (1.0 - u) * (1.0 - u);
+    return 1.0;
+  };
+  return h * (H((b - s_k) / h) - H((a - s_k) / h));
+}
+
+}  // namespace
+
+double Renderer::peakImageTravel(const JointPath& path, double s0, double s1) const {
+  if (!(s1 > s0)) return 0.0;
+  const auto& in = camera_.intrinsics;
+  // The board points to follow, per standing placement (board frame): the corners, the outline's
+  // four corners, and the points that a grid of pixels sees at the middle of the span.
+  const JointAngles mid = path(0.5 * (s0 + s1));
+  std::vector<std::pair<int, Eigen::Vector3d>> points;
+  for (const int p : world_.upPlacements()) {
+    const BoardSpec& b = world_.placements()[p].board;
+    for (const auto& X : b.corners()) points.emplace_back(p, X);
+    const double x0 = b.squaresMinX() - b.margin, x1 = b.squaresMaxX() + b.margin;
+    const double y0 = b.squaresMinY() - b.margin, y1 = b.squaresMaxY() + b.margin;
+    for (const auto& X : {Eigen::Vector3d(x0, y0, 0), Eigen::Vector3d(x1, y0, 0), Eigen::Vector3d(x0, y1, 0),
+                          Eigen::Vector3d(x1, y1, 0)})
+      points.emplace_back(p, X);
+    const PlaneIntersector plane(world_.T_camera_board(camera_, mid.outer, mid.inner, p).inverse());
+    for (int gy = 0; gy < kTravelGrid; ++gy)
+      for (int gx = 0; gx < kTravelGrid; ++gx) {
+        const Eigen::Vector3d ray =
+            in.unproject(Eigen::Vector2d((width_ - 1.0) * gx / (kTravelGrid - 1), (height_ - 1.0) * gy / (kTravelGrid - 1)));
+        double bx, by;
+        if (plane.intersect(ray.x() / ray.z(), ray.y() / ray.z(), &bx, &by) && bx >= x0 && bx <= x1 && by >= y0 &&
+            by <= y1)
+          points.emplace_back(p, Eigen::Vector3d(bx, by, 0.0));
+      }
+  }
+  // Each point's image at the probe times; a step counts when it ends or starts near the image
+  // (and both ends lie within half an image of it: far outside, a polynomial lens maps nonsense).
+  auto near = [&](const Eigen::Vector2d& uv, double margin) {
+    return uv.x() >= -margin && uv.y() >= -margin && uv.x() <= width_ - 1 + margin && uv.y() <= height_ - 1 + margin;
+  };
+  const double far = 0.5 * std::max(width_, height_);
+  std::vector<Eigen::Isometry3d> T_C_W;  // per probe time, per standing placement
+  const std::vector<int>& up = world_.upPlacements();
+  for (int j = 0; j <= kTravelProbes; ++j) {
+    const JointAngles a = path(s0 + (s1 - s0) * j / kTravelProbes);
+    for (const int p : up) T_C_W.push_back(world_.T_camera_board(camera_, a.outer, a.inner, p));
+  }
+  auto slot = [&](int p) { return static_cast<std::size_t>(std::find(up.begin(), up.end(), p) - up.begin()); };
+  double peak = 0.0;
+  for (const auto& [p, X] : points) {
+    const std::size_t k = slot(p);
+    Eigen::Vector2d prev;
+    bool prev_ok = false;
+    for (int j = 0; j <= kTravelProbes; ++j) {
+      Eigen::Vector2d uv;
+      const bool ok = in.project(T_C_W[j * up.size() + k] * X, &uv) && near(uv, far);
+      if (ok && prev_ok && (near(uv, 2.0) || near(prev, 2.0))) peak = std::max(peak, (uv - prev).norm());
+      prev = uv;
+      prev_ok = ok;
+    }
+  }
+  return peak * kTravelProbes;
+}
+
+cv::Mat Renderer::irradiance(const JointPath& path, const Exposure& x, double blur_sigma) const {
+  if (x.instantaneous()) {
+    last_subframes_ = 1;
+    const JointAngles a = path(0.0);
+    return irradiance(a.outer, a.inner, blur_sigma);
+  }
+  const double span = x.span(height_);
+  const double step = x.max_step_px > 0.0 ? x.max_step_px : std::max(0.1, blur_sigma / 3.0);
+  const double travel = peakImageTravel(path, 0.0, span);
+  if (!(travel > 0.0)) {  // nothing moves: any instant is the frame
+    last_subframes_ = 1;
+    const JointAngles a = path(0.5 * x.duration);
+    return irradiance(a.outer, a.inner, blur_sigma);
+  }
+  const int n = static_cast<int>(std::clamp(std::ceil(travel / step - 1e-9), 1.0, static_cast<double>(kMaxSubframes)));
+  cv::Mat sum = cv::Mat::zeros(height_, width_, CV_32F);
+  if (!(x.line_delay > 0.0)) {  // global shutter: the midpoint rule
+    last_subframes_ = n;
+    if (n == 1) {
+      const JointAngles a = path(0.5 * x.duration);
+      return irradiance(a.outer, a.inner, blur_sigma);
+    }
+    for (int k = 0; k < n; ++k) {
+      const JointAngles a = path((k + 0.5) * x.duration / n);
+      sum += irradiance(a.outer, a.inner, blur_sigma);
+    }
+    return sum * (1.0 / n);
+  }
+  // Rolling shutter: sub-frames at s_k = k·h, k = 0..n, interpolated linearly in time; row r takes
+  // the integral of that interpolation over its exposure (duration 0: its value at r·line_delay).
+  last_subframes_ = n + 1;
+  const double h = span / n;
+  std::vector<float> weight(static_cast<std::size_t>(height_));
+  for (int k = 0; k <= n; ++k) {
+    const double s_k = k * h;
+    bool any = false;
+    for (int r = 0; r < height_; ++r) {
+      const double a = r * x.line_delay;
+      const double w = x.duration > 0.0 ? hatIntegral(a, a + x.duration, s_k, h) / x.duration
+                                        : std::max(0.0, 1.0 - std::abs(a - s_k) / h);
+      weight[r] = static_cast<float>(w);
+      any = any || w > 0.0;
+    }
+    if (!any) continue;
+    const JointAngles a = path(s_k);
+    const cv::Mat frame = irradiance(a.outer, a.inner, blur_sigma);
+    for (int r = 0; r < height_; ++r) {
+      if (weight[r] == 0.0f) continue;
+      const float* f = frame.ptr<float>(r);
+      float* o = sum.ptr<float>(r);
+      for (int c = 0; c < width_; ++c) o[c] += weight[r] * f[c];
+    }
+  }
+  return sum;
 }
 
 }  // namespace rig_sim

@@ -208,6 +208,10 @@ ImageModel parseImageModel(const Key& cam) {
   const long long s = asInteger(ss);
   if (s < 1 || s > 32) throw InvalidValueError(ss.path, "must be an integer in [1, 32]");
   m.supersampling = static_cast<int>(s);
+  if (has(k, "exposure_s")) m.exposure_s = numberInRange(k, "exposure_s", 0.0, 1.0, "in [0, 1] s");
+  if (has(k, "rolling_shutter_line_delay_us"))
+    m.rolling_shutter_line_delay_us =
+        numberInRange(k, "rolling_shutter_line_delay_us", 0.0, 1000.0, "in [0, 1000] µs per row");
   return m;
 }
 

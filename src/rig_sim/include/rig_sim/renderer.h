@@ -21,8 +21,24 @@
 //     the blur acts on the light before the pixel's area integration, as in a camera;
 //   - then the sensor: vignetting, levels, Gaussian noise, 8-bit rounding.
 // Pixel centres are at integer coordinates (OpenCV's convention), as in the core's project().
+//
+// An exposure over the turntable's motion (issue 32; Exposure, a JointPath of the true angles):
+// the light is integrated over each row's exposure time by sub-frames, each rendered as above at
+// its instant (the optical blur is linear, so it commutes with the time integral; the sensor acts
+// once, on the integrated light). Global shutter: the mean of n sub-frames at the midpoints of n
+// equal parts of the exposure. Rolling shutter (row r exposed over [r·line_delay, r·line_delay +
+// duration]): sub-frames on a uniform grid over the whole frame's span, each row the integral over
+// its exposure of their piecewise-linear interpolation in time (with duration 0: the
+// interpolation at the row's instant). n is chosen so that no board point in the image moves more
+// than Exposure::max_step_px between sub-frames (default a third of the optical blur's sigma σ):
+// the midpoint rule's error on a moving edge blurred by σ is at most step²/24 times the edge
+// profile's largest curvature, 0.242/σ², i.e. 0.01·(step/σ)² of the black-white step (0.1 % at
+// σ/3, 0.2 DN), and symmetric about the exposure's midpoint (it narrows the blur by a variance of
+// step²/12, it shifts no edge). An instantaneous exposure (duration 0, line delay 0) is the frame
+// of renderMono8(outer, inner) bit for bit, and so is an exposure of a turntable at rest.
 #pragma once
 
+#include "rig_sim/joint_path.h"
 #include "rig_sim/sim_world.h"
 
 #include <opencv2/core.hpp>
@@ -32,6 +48,23 @@
 #include <vector>
 
 namespace rig_sim {
+
+/// How a frame integrates the light over time. Row r (0 = the top row) is exposed over
+/// [r·line_delay, r·line_delay + duration] after the frame's start (s = 0 of its JointPath): a
+/// frame stamped at its start has its global-shutter midpoint at stamp + duration / 2 and row r's
+/// at stamp + r·line_delay + duration / 2.
+struct Exposure {
+  double duration = 0.0;    // s, each row's exposure; 0 = an instant
+  double line_delay = 0.0;  // s between the exposure starts of successive rows; 0 = global shutter
+  // The most any board point in the image moves between two sub-frames (px); 0 = automatic:
+  // a third of the optical blur's sigma, at least 0.1 px (without blur only the pixel's own area
+  // smooths the sub-frames' steps).
+  double max_step_px = 0.0;
+
+  /// From the frame's start to the end of its last row's exposure (s).
+  double span(int rows) const { return duration + line_delay * (rows - 1); }
+  bool instantaneous() const { return !(duration > 0.0) && !(line_delay > 0.0); }
+};
 
 /// Not thread-safe (per-frame scratch and the noise generator): use one Renderer per thread.
 class Renderer {
@@ -52,6 +85,27 @@ class Renderer {
   cv::Mat renderMono8(double outer, double inner);
   /// The same frame as BGR (CV_8UC3, grey).
   cv::Mat renderBgr8(double outer, double inner);
+
+  /// The camera's exposure in the sim world file (image.exposure_s,
+  /// image.rolling_shutter_line_delay_us; both 0 = an instant, global shutter).
+  Exposure exposure() const;
+  /// The frame exposed over the turntable's motion: `path` gives the true angles at s seconds
+  /// after the frame's start (see Exposure and the method above). renderIrradiance: no blur,
+  /// vignetting or noise, as renderIrradiance(outer, inner).
+  cv::Mat renderIrradiance(const JointPath& path, const Exposure& exposure) const;
+  cv::Mat renderMono8(const JointPath& path, const Exposure& exposure);
+  /// With the camera's own exposure().
+  cv::Mat renderMono8(const JointPath& path) { return renderMono8(path, exposure()); }
+  cv::Mat renderBgr8(const JointPath& path, const Exposure& exposure);
+  cv::Mat renderBgr8(const JointPath& path) { return renderBgr8(path, exposure()); }
+  /// The sub-frames the last render integrated (1: one instant).
+  int lastSubframes() const { return last_subframes_; }
+  /// How far the board's points in the image (its corners, its outline, the points seen by a grid
+  /// of pixels) move at most over [s0, s1] of `path`, as if at the peak speed throughout (px): the
+  /// number of sub-frames is this over max_step_px.
+  double peakImageTravel(const JointPath& path, double s0, double s1) const;
+  /// At most this many sub-frames per frame (a faster motion is integrated more coarsely).
+  static constexpr int kMaxSubframes = 4000;
 
   /// Puts exactly these board placements of the world up (the board moved, or several boards
   /// standing at once; the nearest board hides those behind it). Throws UnknownPlacementError.
@@ -81,6 +135,10 @@ class Renderer {
   // The irradiance per pixel, blurred by a Gaussian of blur_sigma px before the pixels' area
   // integration (0: none, renderIrradiance()).
   cv::Mat irradiance(double outer, double inner, double blur_sigma) const;
+  // The same integrated over the exposure of the motion `path` (the method in the file comment).
+  cv::Mat irradiance(const JointPath& path, const Exposure& exposure, double blur_sigma) const;
+  // The sensor: vignetting, levels, noise (fresh from rng_), 8-bit rounding.
+  cv::Mat sensor(const cv::Mat& irradiance);
   float regionValue(int code) const;
   float regionValue(int board, int rx, int ry) const;  // board: index into the up placements
   const turntable_calibration::BoardPattern& pattern(int placement) const;  // its print, built once
@@ -100,6 +158,7 @@ class Renderer {
   mutable std::vector<std::vector<int>> black_sat_;  // per up board: summed-area table of its black cells
   mutable std::vector<turntable_calibration::BoardPattern> patterns_;  // per placement of the world
   mutable std::vector<AxisIndex> axis_index_;  // per placement of the world: x, then y
+  mutable int last_subframes_ = 1;
 };
 
 }  // namespace rig_sim

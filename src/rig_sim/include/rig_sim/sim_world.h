@@ -66,6 +66,9 @@ struct ImageModel {
   double white_level = 220.0;      // DN of a white square / the margin at the image centre
   double background_level = 0.45;  // reflectance of the background, 0 = black, 1 = white
   int supersampling = 8;           // samples per pixel side on pixels across a board's outline
+  // The exposure over the turntable's motion (issue 32; Renderer::exposure(), optional keys):
+  double exposure_s = 0.0;                     // s each row integrates the light; 0 = an instant
+  double rolling_shutter_line_delay_us = 0.0;  // µs between successive rows' starts; 0 = global shutter
 };
 
 /// One simulated camera: true intrinsics, true mount, image model.
