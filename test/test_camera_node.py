@@ -246,6 +246,97 @@ def test_stamp_is_sim_time_under_use_sim_time(rospy_client, nodes, ros_master):
     assert res.stamp == rospy.Time(1234, 500000000)
 
 
+def test_sim_camera_exposes_over_the_motion(rospy_client, nodes, tmp_path):
+    """Issue 32: a sim camera with an exposure time renders the board over the turntable's motion
+    during [stamp, stamp + exposure], from the true joint states it received (interpolated): its
+    edges are blurred by the motion's length and centred on their place at the exposure's
+    midpoint, i.e. where an instantaneous camera sees them at the midpoint's angles. Sim time is
+    frozen at T, and the motion's states are published ahead of it."""
+    import numpy as np
+    import yaml
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Image, JointState
+    rospy = rospy_client
+    exposure, rate, T = 0.01, math.radians(25.0), 1000.0
+    worlds = {}
+    for name, e in (("blurred", exposure), ("sharp", 0.0)):
+        with open(CONFIG) as f:
+            world = yaml.safe_load(f)
+        world["cameras"][0]["image"].update({"exposure_s": e, "noise_sigma": 0.0})
+        worlds[name] = tmp_path / ("%s.yaml" % name)
+        worlds[name].write_text(yaml.safe_dump(world))
+    rospy.set_param("/test_motion/use_sim_time", True)
+    clock_pub = rospy.Publisher("/test_motion/clock", Clock, queue_size=1, latch=True)
+    clock_pub.publish(Clock(clock=rospy.Time.from_sec(T)))
+    moving = rospy.Publisher("/test_motion/moving_joint_states", JointState, queue_size=100)
+    still = rospy.Publisher("/test_motion/still_joint_states", JointState, queue_size=1, latch=True)
+    q0 = math.radians(-1.0)
+
+    def state(t, q, v):
+        msg = JointState()
+        msg.header.stamp = rospy.Time.from_sec(t)
+        msg.name = ["turntable_outer", "turntable_inner"]
+        msg.position = [q, 0.0]
+        msg.velocity = [v, 0.0]
+        return msg
+
+    still.publish(state(T, q0 + rate * 0.5 * exposure, 0.0))  # the midpoint's angles
+    procs, captures, images = {}, {}, {}
+    for name, topic in (("blurred", "moving"), ("sharp", "still")):
+        camera = name + "0"
+        procs[name] = nodes.rosrun(camera, "rig_camera", "camera_node", "_camera_name:=%s" % camera,
+                                   "_sim_camera:=cam0", "_backend:=sim", "_sim_world:=%s" % worlds[name],
+                                   "_true_joint_states_topic:=/test_motion/%s_joint_states" % topic,
+                                   "_board_placements_topic:=", "/use_sim_time:=/test_motion/use_sim_time",
+                                   "/clock:=/test_motion/clock")
+        captures[name] = capture_proxy(rospy, procs[name], camera)
+        images[name] = Collector(rospy, "/%s/image_raw" % camera, Image)
+        wait_connected(images[name].sub)
+    wait_connected(moving)
+    for k in range(-10, 11):  # 100 Hz from T - 0.1 s to T + 0.1 s
+        t = T + 0.01 * k
+        moving.publish(state(t, q0 + rate * (t - T), rate))
+    time.sleep(0.5)
+    frames = {}
+    for name in ("blurred", "sharp"):
+        harness.wait_for(lambda: captures[name]("motion").success, 20.0, "a %s capture" % name)
+        res = captures[name]("motion")
+        assert res.success and res.stamp == rospy.Time.from_sec(T), res.message
+        harness.wait_for(lambda: any(m.header.seq == res.seq for m in images[name].snapshot()), 10.0,
+                         "the %s image" % name)
+        frames[name] = next(as_array(m) for m in images[name].snapshot()
+                            if m.header.seq == res.seq).astype(float)
+        images[name].close()
+
+    # The vertical edges crossing rows near the image centre, away from any corner: their centroid
+    # and width (px). The blur is f·ω·e, 5.5 px, and 5 % more: the camera sits 45 mm before the
+    # axis, the board 0.9 m away.
+    blur_length = 1.05 * 1254.3 * rate * exposure
+    checked = 0
+    for row in (500, 540, 580):
+        sharp_d = np.abs(np.diff(frames["sharp"][row]))
+        blurred_d = np.abs(np.diff(frames["blurred"][row]))
+        for u in np.nonzero(sharp_d > 60)[0]:
+            if u < 700 or u > 1220 or sharp_d[u] < sharp_d[max(0, u - 3):u + 4].max():
+                continue
+            w = np.arange(u - 14, u + 15)
+            if np.abs(frames["sharp"][row - 4, w] - frames["sharp"][row + 4, w]).max() > 10:
+                continue  # a horizontal edge nearby: a corner, smeared along the row by the motion
+            moments = []
+            for d in (sharp_d, blurred_d):
+                m = np.maximum(d[w] - 1.0, 0.0)  # the centroid: a 1 DN step is a level's rounding
+                c = float((m * (w + 0.5)).sum() / m.sum())
+                m = d[w] / d[w].sum()  # the width: the whole profile, tails and all
+                moments.append((c, float((m * (w + 0.5 - (m * (w + 0.5)).sum()) ** 2).sum())))
+            (c_s, v_s), (c_b, v_b) = moments
+            assert abs(c_b - c_s) < 0.03, "row %d, edge at %d: %.3f px from the midpoint's" % (row, u, c_b - c_s)
+            assert math.sqrt(12.0 * (v_b - v_s)) == pytest.approx(blur_length, rel=0.05), (row, u)
+            checked += 1
+    assert checked >= 6
+    for p in procs.values():
+        assert p.alive()
+
+
 def test_bad_parameters_fail_loudly(rospy_client, nodes):
     p = nodes.rosrun("cam5", "rig_camera", "camera_node", "_camera_name:=cam5", "_backend:=sim")
     harness.wait_for(lambda: not p.alive(), 20.0, "the node to exit")

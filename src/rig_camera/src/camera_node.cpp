@@ -146,7 +146,7 @@ bool CameraNode::expose(ros::Time* stamp, std::uint32_t* seq, std::string* error
   // The stamp on this camera host's clock (~clock_offset_s: a host whose clock is off).
   const ros::Time now = params_.clock_offset_s == 0.0 ? exposed : exposed + ros::Duration(params_.clock_offset_s);
   cv::Mat frame;
-  if (!backend_->grab(&frame, error)) return false;
+  if (!backend_->grab(exposed, &frame, error)) return false;
 
   if (params_.encoding == "mono8" && frame.channels() == 3)
     cv::cvtColor(frame, frame, cv::COLOR_BGR2GRAY);

@@ -73,7 +73,7 @@ bool OpenCvBackend::tryOpen(std::string* error) {
   return true;
 }
 
-bool OpenCvBackend::grab(cv::Mat* image, std::string* error) {
+bool OpenCvBackend::grab(const ros::Time& /*exposure_start: the device's own*/, cv::Mat* image, std::string* error) {
   if (!capture_.isOpened() && !tryOpen(error)) return false;
   cv::Mat frame;
   bool ok = false;

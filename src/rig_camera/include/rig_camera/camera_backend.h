@@ -2,6 +2,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <ros/time.h>
 
 #include <stdexcept>
 #include <string>
@@ -21,9 +22,11 @@ class CameraBackend {
   virtual std::string kind() const = 0;
   /// One line for the log: what the backend is connected to.
   virtual std::string describe() const = 0;
-  /// Takes one exposure now: an 8-bit image, CV_8UC1 or CV_8UC3 (BGR). On failure returns false
-  /// and says why in *error (the node answers the capture with it; it must never block long).
-  virtual bool grab(cv::Mat* image, std::string* error) = 0;
+  /// Takes one exposure that starts now, at `exposure_start` (ROS time, sim time under
+  /// use_sim_time; the camera's true time, before any ~clock_offset_s): an 8-bit image, CV_8UC1
+  /// or CV_8UC3 (BGR). It may return once the exposure has ended. On failure returns false and
+  /// says why in *error (the node answers the capture with it; it must never block long).
+  virtual bool grab(const ros::Time& exposure_start, cv::Mat* image, std::string* error) = 0;
 };
 
 }  // namespace rig_camera

@@ -4,7 +4,8 @@
 //   serves     <ns>/<camera_name>/capture          turntable_calibration_msgs/Capture
 //              <ns>/<camera_name>/set_camera_info  (camera_info_manager; stores camera_info YAML
 //                                                   at ~camera_info_url)
-// Every image is stamped with ros::Time::now() at the exposure (sim time under use_sim_time).
+// Every image is stamped with ros::Time::now() at the start of its exposure (sim time under
+// use_sim_time; + ~clock_offset_s); the sim backend delivers it after the exposure's end.
 // Parameters: see README.md; readParameters() throws ParameterError naming the key.
 #pragma once
 

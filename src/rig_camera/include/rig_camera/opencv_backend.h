@@ -31,7 +31,7 @@ class OpenCvBackend : public CameraBackend {
 
   std::string kind() const override { return "opencv"; }
   std::string describe() const override;
-  bool grab(cv::Mat* image, std::string* error) override;
+  bool grab(const ros::Time& exposure_start, cv::Mat* image, std::string* error) override;
 
  private:
   bool tryOpen(std::string* error);
