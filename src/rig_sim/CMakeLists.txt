@@ -70,6 +70,13 @@ add_executable(corner_noise_study bench/corner_noise_study.cpp)
 target_link_libraries(corner_noise_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
                       rig_sim_build_paths)
 
+# motion_blur_study (issue 32): the corner error and sigma of frames exposed while the turntable
+# turns, per angular speed and exposure time.
+#   rosrun rig_sim motion_blur_study [--world FILE] [--seeds N] [--axis outer|inner] [--speeds L] [--exposures L]
+add_executable(motion_blur_study bench/motion_blur_study.cpp)
+target_link_libraries(motion_blur_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
+                      rig_sim_build_paths)
+
 # make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
 # A tool of this package, not part of the library: it alone links rosbag and the messages, so the
 # library stays ROS-free (`rosrun rig_sim make_sim_bag`).
@@ -110,7 +117,7 @@ install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS render_benchmark board_render_benchmark corner_noise_study placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS render_benchmark board_render_benchmark corner_noise_study motion_blur_study placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # The sim world files (they stay in config/ at the repository root), for the tools' defaults and
 # for other packages' tools (share/rig_sim/config/).
