@@ -16,6 +16,8 @@
 //                            turntable_inner; position = encoder reading (true controller angle +
 //                            Gaussian noise of the sim world's encoder_noise_arcsec), velocity
 //   /camN/image_raw          the frame rendered by rig_sim at the TRUE angles at the exposure stamp
+//                            (a sim world camera with image.exposure_s / a rolling shutter: over the
+//                            motion of [stamp, stamp + exposure + readout], the stamp its start)
 //                            (or /camN/image_raw/compressed, sensor_msgs/CompressedImage, PNG/JPEG)
 //   /camN/camera_info        same stamp; K from the data sheet (--focal-length-mm / --pixel-size-um),
 //                            all zeros (--camera-info zeros) or not written (none)
@@ -314,7 +316,7 @@ class Trajectory {
 struct Frame {
   int index = 0;
   std::string camera;
-  double outer_true = 0, inner_true = 0;  // controller-space angles at the exposure
+  rig_sim::JointPath path;                // controller-space true angles from the exposure's start on
   std::string segment;                    // the pose's segment: the sim placement rendered, if it names one
   int world = 0;                          // index into FaultSchedule::worlds: the truth at this image
 };
@@ -381,7 +383,7 @@ class RenderPool {
           renderer->setUpPlacements({f.segment});
         const std::uint64_t base = args_.seed ? args_.seed : w.seed();
         renderer->setNoiseSeed(base * 1000003ULL + 7919ULL * static_cast<std::uint64_t>(i) + 1);
-        img = renderer->renderMono8(f.outer_true, f.inner_true);
+        img = renderer->renderMono8(f.path);  // over the camera's exposure (an instant: at the stamp)
         if (args_.encoding == "compressed") {  // encoded here, in parallel; a 1 x N byte matrix
           std::vector<uchar> buf;
           std::vector<int> params;
@@ -572,10 +574,11 @@ int run(const Args& args) {
     f.camera = p.camera;
     f.segment = p.segment;
     f.world = schedule.world_of_image[i];
-    double q[2], dq[2];
-    traj.state(stamp, q, dq);
-    f.outer_true = q[0];
-    f.inner_true = q[1];
+    f.path = [&traj, stamp](double s) {  // rendered once the timeline is complete
+      double q[2], dq[2];
+      traj.state(stamp + s, q, dq);
+      return rig_sim::JointAngles{q[0], q[1]};
+    };
     frames.push_back(f);
     caps.push_back({stamp, t_end + args.settle});
     t = std::max(stamp, t_end) + args.hold;
