@@ -208,6 +208,40 @@ TEST(MotionExposure, RollingShutterShiftsRowsByLineDelayTimesVelocity) {
   EXPECT_GE(checked, 3);
 }
 
+// A rolling shutter with an exposure: row r is the global-shutter exposure of the motion from
+// r·line_delay on.
+TEST(MotionExposure, RollingShutterRowsAreExposuresOfTheirOwnTime) {
+  const SimWorld& w = smallWorld();
+  Renderer r(w, "cam0");
+  const auto& cam = r.camera();
+  Exposure x;
+  x.line_delay = 40e-6;
+  x.duration = 0.004;
+  const auto path = rig_sim::constantRatePath(0.0, 0.0, 15.0 * kDeg, 0.0);
+  const cv::Mat e = r.renderIrradiance(path, x);
+  const double s = w.board().square_size;
+  int checked = 0;
+  for (int col = 2; col <= 7; col += 5)
+    for (int k = 1; k <= 5; k += 2) {
+      Eigen::Vector2d uv;
+      cam.intrinsics.project(w.T_camera_board(cam, 0, 0) * Eigen::Vector3d(col * s, (k - 0.5) * s, 0.0), &uv);
+      const int row = static_cast<int>(std::round(uv.y()));
+      if (row < 5 || row > 474 || uv.x() < 30 || uv.x() > 609) continue;
+      const double t = row * x.line_delay;
+      Exposure global;
+      global.duration = x.duration;
+      const cv::Mat g = r.renderIrradiance([&](double q) { return path(t + q); }, global);
+      double c, v, cg, vg;
+      edgeMoments(e, row, static_cast<int>(uv.x()) - 15, static_cast<int>(uv.x()) + 15, &c, &v);
+      edgeMoments(g, row, static_cast<int>(uv.x()) - 15, static_cast<int>(uv.x()) + 15, &cg, &vg);
+      EXPECT_NEAR(c, cg, 0.01) << "row " << row;
+      EXPECT_NEAR(std::sqrt(v), std::sqrt(vg), 0.01 * std::sqrt(vg)) << "row " << row;
+      EXPECT_GT(std::sqrt(12.0 * vg - 2.0), 1.0);  // the exposure's blur is there
+      ++checked;
+    }
+  EXPECT_GE(checked, 4);
+}
+
 // The automatic sub-frame step (a third of the optical blur) against one three times finer: the
 // frames agree to a grey level, and the number of sub-frames follows the image travel.
 TEST(MotionExposure, SubframesConvergeAndFollowTheTravel) {
