@@ -24,6 +24,7 @@ catkin_package(
 add_library(${PROJECT_NAME}
   src/sim_world.cpp
   src/renderer.cpp
+  src/joint_path.cpp
   src/synthetic_observations.cpp
   src/faults.cpp
 )
@@ -69,6 +70,13 @@ add_executable(corner_noise_study bench/corner_noise_study.cpp)
 target_link_libraries(corner_noise_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
                       rig_sim_build_paths)
 
+# motion_blur_study (issue 32): the corner error and sigma of frames exposed while the turntable
+# turns, per angular speed and exposure time.
+#   rosrun rig_sim motion_blur_study [--world FILE] [--seeds N] [--axis outer|inner] [--speeds L] [--exposures L]
+add_executable(motion_blur_study bench/motion_blur_study.cpp)
+target_link_libraries(motion_blur_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
+                      rig_sim_build_paths)
+
 # make_sim_bag: the bag of a simulated sequencer run, written without a ROS master (issue 5).
 # A tool of this package, not part of the library: it alone links rosbag and the messages, so the
 # library stays ROS-free (`rosrun rig_sim make_sim_bag`).
@@ -109,7 +117,7 @@ install(TARGETS ${PROJECT_NAME}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS render_benchmark board_render_benchmark corner_noise_study placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS render_benchmark board_render_benchmark corner_noise_study motion_blur_study placements_benchmark target_coverage_study make_sim_bag make_sim_observations verification_study RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # The sim world files (they stay in config/ at the repository root), for the tools' defaults and
 # for other packages' tools (share/rig_sim/config/).
@@ -123,7 +131,7 @@ install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
   find_package(GTest REQUIRED)
-  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults)
+  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults test_motion_exposure)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
     target_link_libraries(${t} rig_sim_build_paths)
