@@ -57,8 +57,9 @@ turntable:
     outer: [-90.0, 90.0]          # outer axis (about base Y), [min, max] (config/turntable.yaml: joints.outer)
     inner: [-60.0, 60.0]          # inner axis (about platform X), [min, max] (config/turntable.yaml: joints.inner)
   step_deg: 3.0                   # lattice step of both axes
-  encoder_sigma_arcsec: 1.0       # 1-sigma noise of each reported angle (data sheet; the sim's encoder noise): the
-                                  # solve takes the angles as exact, so the predictions add its effect (0 = none)
+  encoder_sigma_arcsec: 1.0       # 1-sigma noise of an image's angles (0 = none): the solve takes them as exact, so
+                                  # the predictions add its effect. The data sheet's per-sample noise is pessimistic:
+                                  # the pairing averages a window of samples; the preflight measures that mean's noise
 
 planning:
   paper_grid: [4, 4]              # paper plan: poses per camera along [outer, inner]

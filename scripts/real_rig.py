@@ -147,7 +147,8 @@ def main():
                 extra += ["--" + str(k).replace("_", "-"), str(v)]
             return subprocess.call(["rosrun", "rig_preflight", "preflight", "--rig", rig, "--solver-config",
                                     calibration, "--turntable-config", turntable_config, "--output",
-                                    os.path.join(args.output, "preflight")] + plan_options.plan_argv(plan) + extra,
+                                    os.path.join(args.output, "preflight")] + plan_options.plan_argv(plan) + extra
+                                   + (["--previous", os.path.abspath(args.use_preflight)] if args.use_preflight else []),
                                    env=env)
         calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
                                            "_config:=" + calibration,

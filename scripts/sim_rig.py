@@ -383,7 +383,7 @@ def main():
     elif args.board == "aprilgrid":
         args.sim_world = args.sim_world or APRILGRID_WORLD
     args.sim_world = os.path.abspath(args.sim_world or DEFAULT_WORLD)
-    if args.settle_dwell_s is None and not args.use_preflight:
+    if args.settle_dwell_s is None:   # a preflight's proposed dwell, if any, goes over it
         args.settle_dwell_s = SIM_SETTLE_DWELL_S
     try:
         clock_offsets = {c: float(v) for c, v in (x.split(":", 1) for x in args.camera_clock_offset)}
@@ -468,6 +468,8 @@ def main():
         if args.preflight:
             cmd = ["rosrun", "rig_preflight", "preflight", "--rig", rig_config, "--solver-config", solver_config,
                    "--turntable-config", turntable_config, "--output", os.path.join(args.output, "preflight")] + plan_argv
+            if args.use_preflight:   # the files carry its proposals: they stay in this run's
+                cmd += ["--previous", os.path.abspath(args.use_preflight)]
             if args.cameras:
                 cmd += ["--cameras", args.cameras]
             print("[sim_rig] preflight: " + " ".join(cmd), flush=True)

@@ -81,7 +81,8 @@ def test_noise_three_times_the_assumed_is_a_fix_and_a_tight_tolerance_too():
     assert by(findings, "encoder noise", "outer")[0].verdict == judge.FIX
     assert proposed["solver"]["pairing"]["encoder_noise_arcsec"] == 3.0   # the larger axis
     assert proposed["turntable"]["settle"]["encoder_noise_arcsec"] == 3.0
-    assert proposed["rig"]["turntable"]["encoder_sigma_arcsec"] == 3.0
+    # the planner's: an image's angles, the window mean's noise (3" / sqrt(10) here)
+    assert proposed["rig"]["turntable"]["encoder_sigma_arcsec"] == 0.95
     tol = by(findings, "settle tolerance")[0]
     assert tol.verdict == judge.FIX and proposed["turntable"]["settle"]["tolerance_arcsec"] == 12.0  # 4 x 3"
     # no short move settled: the ringing is not measured, and that is not fixed by a proposal
@@ -135,6 +136,24 @@ def test_a_scene_that_moves_between_exposures_is_named():
     findings, _ = judge.judge(m, SETTLE, F_PX, 0.02)
     f = by(findings, "corner noise")[0]
     assert f.verdict == judge.FIX and "vibration" in f.todo
+
+
+def test_a_second_preflight_keeps_the_first_ones_proposals():
+    first = {"turntable": {"settle": {"tolerance_arcsec": 12.5, "encoder_noise_arcsec": 3.0}},
+             "solver": {"pairing": {"encoder_noise_arcsec": 3.0}}}
+    second = {"turntable": {"settle": {"dwell_s": 0.55, "tolerance_arcsec": 13.0}}}
+    m = judge.merge_proposals(first, second)
+    assert m["turntable"]["settle"] == {"tolerance_arcsec": 13.0, "encoder_noise_arcsec": 3.0, "dwell_s": 0.55}
+    assert m["solver"]["pairing"]["encoder_noise_arcsec"] == 3.0
+    assert judge.round_up(0.7, 0.05) == 0.7 and repr(judge.round_up(0.81, 0.05)) == "0.85"
+
+
+def test_a_camera_whose_first_pose_was_not_reached_says_so():
+    m = measured([axis("outer", 1.0), axis("inner", 1.0)], [camera("cam1", captures=0)])
+    m["failed_moves"] = ["the move to outer 10 deg inner 0 deg failed: did not settle"]
+    findings, _ = judge.judge(m, SETTLE, F_PX, 0.02)
+    f = by(findings, "exposures", "cam1")[0]
+    assert f.verdict == judge.FIX and "first pose" in f.todo and "running" not in f.todo
 
 
 def test_the_file_round_trip_and_its_use(tmp_path):

@@ -38,6 +38,8 @@ def build_parser():
     ap.add_argument("--trace-s", type=float, default=2.5, help="recorded after each short move (s): its ringing")
     ap.add_argument("--steps-per-axis", type=int, default=3, help="short moves (and back) of each axis")
     ap.add_argument("--analyse", metavar="BAG", help="judge this preflight bag again; drive nothing")
+    ap.add_argument("--previous", metavar="FILE", help="the preflight.yaml whose proposals the configuration files "
+                    "given already carry: its proposals are kept under this run's")
     return ap
 
 
@@ -157,6 +159,12 @@ def main(argv=None):
     corner_sigma = accuracy.corner_sigma(rig, args.corner_sigma_px)
     findings, proposed = judge.judge(measured, tt["settle"], {c: rig.cameras[c].f_px for c in rig.cameras},
                                      corner_sigma)
+    if args.previous:
+        try:
+            proposed = judge.merge_proposals(files.read(args.previous).get("proposed"), proposed)
+        except files.PreflightFileError as e:
+            print("preflight: --previous: %s" % e, file=sys.stderr)
+            return 2
     plan_doc = predict(rig, plan, list(poses), corner_sigma, proposed)
     plan_doc["description"] = plan_options.describe(args)
     verdict = judge.verdict(findings)

@@ -41,7 +41,12 @@ class Finding:
 
 
 def round_up(x, step):
-    return math.ceil(x / step - 1e-9) * step
+    return round(math.ceil(x / step - 1e-9) * step, 6)
+
+
+def median(values):
+    v = sorted(values)
+    return v[len(v) // 2] if v else float("nan")
 
 
 def sig2(x):
@@ -84,7 +89,7 @@ def judge_turntable(measured, settle, findings, proposed, resolution_arcsec):
     assumed = measured.get("assumed") or {}
     a_noise = float(assumed.get("encoder_noise_arcsec", float("nan")))
     a_acc = float(assumed.get("angle_accuracy_arcsec", 0.0) or 0.0)
-    sigmas, excess = [], []
+    sigmas, excess, window_means = [], [], []
     for ax in measured.get("axes") or []:
         n = ax.get("noise") or {}
         if not n.get("measured"):
@@ -98,6 +103,7 @@ def judge_turntable(measured, settle, findings, proposed, resolution_arcsec):
                                     "emulator): nothing to measure; the pairing keeps its %g\"" % a_noise))
             continue
         sigmas.append(s)
+        window_means.append(wm)
         ratio = s / a_noise if a_noise > 0 else float("inf")
         text = "%.2f\" per sample, %.2f\" of a %g s mean (%d windows)" % (s, wm, measured.get("window_s", 0), n["windows"])
         if ratio > NOISE_RATIO:
@@ -125,7 +131,9 @@ def judge_turntable(measured, settle, findings, proposed, resolution_arcsec):
         s = sig2(max(sigmas))
         proposed.setdefault("solver", {}).setdefault("pairing", {})["encoder_noise_arcsec"] = s
         proposed.setdefault("turntable", {}).setdefault("settle", {})["encoder_noise_arcsec"] = s
-        proposed.setdefault("rig", {}).setdefault("turntable", {})["encoder_sigma_arcsec"] = s
+        # The planner's angle noise of one image: the pairing averages the window's samples, so an
+        # image's angles carry the window mean's noise (measured: correlations included), not one sample's.
+        proposed.setdefault("rig", {}).setdefault("turntable", {})["encoder_sigma_arcsec"] = sig2(max(window_means))
     if excess:
         proposed.setdefault("solver", {}).setdefault("pairing", {})["angle_accuracy_arcsec"] = max(a_acc, sig2(max(excess)))
     # What a left-over ringing must stay below: what one image's corners resolve, or half of what the
@@ -154,8 +162,8 @@ def judge_settle(measured, settle, findings, proposed, target_arcsec, noise_arcs
     new_tol = tol
     if tol < need_tol:
         new_tol = need_tol
-        findings.append(Finding("settle tolerance", "turntable", "noise %.2f\", reached within %.2f\"" % (
-            noise_arcsec, reached), "%g\"" % tol, FIX,
+        findings.append(Finding("settle tolerance", "turntable", "noise %.2f\"%s" % (
+            noise_arcsec, ", reached within %.2f\"" % reached if errs else " (no move settled)"), "%g\"" % tol, FIX,
             "the band lies inside the encoder noise: the driver may never settle; take settle.tolerance_arcsec %g "
             "(--use-preflight)" % need_tol, True))
     elif ok:
@@ -174,9 +182,11 @@ def judge_settle(measured, settle, findings, proposed, target_arcsec, noise_arcs
         findings.append(Finding("ringing", "turntable", "none above the noise (settle %.2f s after the motion)" % st_med,
                                 "dwell %g s" % dwell, GO))
         return
-    left = max(m["left_at_settle_arcsec"] for _, m in resolved)
-    # the dwell that gets each move's envelope below the corners' resolution, at the new tolerance
-    need = 0.0
+    # The median move: each move's left-over is an extrapolation of the fit to a few time constants,
+    # and the largest of a dozen is the one the noise inflated most.
+    left = median(m["left_at_settle_arcsec"] for _, m in resolved)
+    # the dwell that gets the envelope below the target, at the new tolerance
+    needs = []
     for _, m in resolved:
         r = m["ringing"]
         amp, tau = r["amplitude_arcsec"], r["time_constant_s"]
@@ -184,9 +194,9 @@ def judge_settle(measured, settle, findings, proposed, target_arcsec, noise_arcs
         entry = max(m["settle_time_s"] - dwell, 0.0)          # the band's entry, measured
         if new_tol > tol:
             entry = max(entry - tau * math.log(new_tol / tol), 0.0)
-        need = max(need, u_req - entry)
-    new_dwell = max(round_up(need, 0.05), float(settle.get("standstill_window_s", 0.1)))
-    rings = sorted(resolved, key=lambda am: am[1]["left_at_settle_arcsec"])[-1][1]["ringing"]
+        needs.append(u_req - entry)
+    new_dwell = max(round_up(max(median(needs), 0.0), 0.05), float(settle.get("standstill_window_s", 0.1)))
+    rings = sorted(resolved, key=lambda am: am[1]["left_at_settle_arcsec"])[len(resolved) // 2][1]["ringing"]
     text = "%.2f\" left at the settle (%.1f\" %.1f Hz tau %.2f s; settled %.2f s after the motion)" % (
         left, rings["amplitude_arcsec"], rings["frequency_hz"], rings["time_constant_s"], st_med)
     if left > target_arcsec and new_dwell > dwell:
@@ -208,9 +218,13 @@ def judge_settle(measured, settle, findings, proposed, target_arcsec, noise_arcs
         proposed["turntable"]["settle"].setdefault("dwell_s", new_dwell)
 
 
-def judge_camera(c, assumed, corner_sigma_px, findings):
+def judge_camera(c, assumed, corner_sigma_px, findings, failed_moves=()):
     name = c["name"]
     pose = "outer %.2f° inner %.2f°" % tuple(c.get("first_pose_deg") or (0.0, 0.0))
+    if c["captures"] == 0 and failed_moves:
+        findings.append(Finding("exposures", name, "none: its first pose was not reached", "", FIX,
+                                "the move to %s's first pose (%s) failed (see the turntable's findings)" % (name, pose)))
+        return
     if c["captures"] == 0 or c["failed"] >= c["captures"]:
         why = (c.get("failures") or ["no exposure was asked of it"])[0]
         findings.append(Finding("exposures", name, "%d of %d failed" % (c["failed"], c["captures"]), "", FIX,
@@ -307,8 +321,19 @@ def judge(measured, settle, f_px, corner_sigma_px):
     resolution = corner_resolution_arcsec(measured, f_px, max(sigmas) if sigmas else corner_sigma_px)
     judge_turntable(measured, settle, findings, proposed, resolution or 1.0)
     for c in measured.get("cameras") or []:
-        judge_camera(c, measured.get("assumed") or {}, corner_sigma_px, findings)
+        judge_camera(c, measured.get("assumed") or {}, corner_sigma_px, findings, measured.get("failed_moves") or [])
     return findings, proposed
+
+
+def merge_proposals(previous, proposed):
+    """The proposals of a preflight run on a previous one's proposals: the previous values, with this
+    run's over them (so that --use-preflight on the last one applies everything both found)."""
+    out = {}
+    for src in (previous or {}, proposed or {}):
+        for section, keys in src.items():
+            for group, values in keys.items():
+                out.setdefault(section, {}).setdefault(group, {}).update(values)
+    return out
 
 
 def verdict(findings, proposals_taken=False):
