@@ -4,6 +4,7 @@ sigmas (issue "live pipeline" acceptance). For each seed the sweep is rendered i
 (scripts/make_sim_bag.py, the sim world's true rig) and calibrated with calibrate_bag.
 
     bench/seed_study.py [--plan paper|coverage] [--seeds 10] [--every N] [--workdir DIR]
+                        [--world W.yaml] [--config SOLVER.yaml] [--json FILE]
 
 Prints per seed the rotation / translation errors and sigmas, then the RMS of the errors against
 the RMS of the sigmas per axis, the share of axes within 3 sigma, and the share of the
@@ -30,15 +31,18 @@ def main():
     ap.add_argument("--world", default=os.path.join(ROOT, "config", "sim_world.yaml"))
     ap.add_argument("--config", default=os.path.join(ROOT, "config", "solver.yaml"))
     ap.add_argument("--workdir", default="")
+    ap.add_argument("--first-seed", type=int, default=1, help="seeds first-seed .. first-seed + seeds - 1")
+    ap.add_argument("--json", metavar="FILE", help="also write the per-seed errors and sigmas (arcsec, mm) and the "
+                    "per-axis figures to FILE (bench/preflight_study.py reads it)")
     args = ap.parse_args()
     work = args.workdir or tempfile.mkdtemp(prefix="seed_study_")
     os.makedirs(work, exist_ok=True)
     ARC = 180 / np.pi * 3600
-    errs, sigs = [], []
+    errs, sigs, used = [], [], []
     grid = [0, 0]  # projection-uncertainty grid points within 3 sigma of the truth, all
     print("plan %s, %d seeds, work in %s" % (args.plan, args.seeds, work))
     print("%4s %28s %28s %28s %28s" % ("seed", "rot err (arcsec) x y z", "rot sigma", "trans err (mm) x y z", "trans sigma"))
-    for seed in range(1, args.seeds + 1):
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
         bag = os.path.join(work, "%s_%d.bag" % (args.plan, seed))
         out = os.path.join(work, "%s_%d" % (args.plan, seed))
         cmd = [sys.executable, os.path.join(ROOT, "scripts", "make_sim_bag.py"), "--plan", args.plan, "--output", bag,
@@ -64,6 +68,7 @@ def main():
         a, b, T, dR, dt, rs, ts = rel[0]
         errs.append(np.concatenate([dR * ARC, dt * 1e3]))
         sigs.append(np.concatenate([rs * ARC, ts * 1e3]))
+        used.append(seed)
         f = lambda v: " ".join("%8.3f" % x for x in v)  # noqa: E731
         print("%4d %28s %28s %28s %28s" % (seed, f(dR * ARC), f(rs * ARC), f(dt * 1e3), f(ts * 1e3)))
     if not errs:
@@ -72,13 +77,22 @@ def main():
     rms_e = np.sqrt((E ** 2).mean(axis=0))
     rms_s = np.sqrt((S ** 2).mean(axis=0))
     names = ["rot x", "rot y", "rot z", "t x", "t y", "t z"]
-    print("\n%-6s %12s %12s %8s" % ("axis", "RMS error", "RMS sigma", "ratio"))
+    rms_es = np.sqrt(((E / S) ** 2).mean(axis=0))
+    print("\n%-6s %12s %12s %8s %14s" % ("axis", "RMS error", "RMS sigma", "ratio", "RMS(err/sig)"))
     for i, n in enumerate(names):
         u = "arcsec" if i < 3 else "mm"
-        print("%-6s %9.4f %s %9.4f %s %8.2f" % (n, rms_e[i], u[:2], rms_s[i], u[:2], rms_e[i] / rms_s[i]))
+        print("%-6s %9.4f %s %9.4f %s %8.2f %14.2f" % (n, rms_e[i], u[:2], rms_s[i], u[:2], rms_e[i] / rms_s[i],
+                                                      rms_es[i]))
     within = (np.abs(E) < 3 * S).mean()
     print("axes within 3 sigma: %.0f %% of %d; overall RMS(error/sigma) = %.2f" % (
         100 * within, E.size, np.sqrt(((E / S) ** 2).mean())))
+    if args.json:
+        import json
+        with open(args.json, "w") as f:
+            json.dump({"plan": args.plan, "world": os.path.abspath(args.world), "config": os.path.abspath(args.config),
+                       "seeds": used, "axes": names, "errors": E.tolist(), "sigmas": S.tolist(),
+                       "rms_error": rms_e.tolist(), "rms_sigma": rms_s.tolist(), "rms_error_over_sigma": rms_es.tolist(),
+                       "within_3_sigma": float(within), "grid_within": grid}, f, indent=1)
     if grid[1]:
         print("lens model against the truth within 3 sigma of the projection uncertainty: %.1f %% of %d grid points "
               "(every camera and seed, the whole image, corners included)" % (100.0 * grid[0] / grid[1], grid[1]))
