@@ -3,13 +3,19 @@
 command lines it ran; asserts nothing.
 
     nice -n 10 bench/preflight_study.py [--parts A,B,C,D] [--seeds 10] [--a-seeds 2] [--d-seeds 3]
-                                        [--workdir DIR] [--reuse] [--baseline]
+                                        [--a-reruns 3] [--b-seeds 3] [--b-reference] [--baseline]
+                                        [--workdir DIR] [--reuse]
+
+The figures of the study's first run (2ca4635): --baseline --b-seeds 3 --b-reference, the rest at
+the defaults; about 75 minutes on the 2-core machine (B about 10, C about 30).
 
 A. the preflight's measurements against the sim truth (`scripts/sim_rig.py --preflight` with the
    encoder noise, ringing, camera clock offset and dwell set): per-sample encoder noise, ringing
    amplitude and time constant, the ringing left at the settle against the model's envelope
    A·exp(-settle_time/tau) at each move's measured settle time, the clock offset (the bracket's upper
-   bound, which the judge reports) against the camera's ~clock_offset_s.
+   bound, which the judge reports) against the camera's ~clock_offset_s. A6: the preflight again on
+   the last one's proposals (--preflight --use-preflight) at 1" and 3" until it says go (--a-reruns),
+   and at 3" a 3-pose sweep with the proposals of the first preflight that drove with them all.
 B. the near-ChArUco run at a 0.2 s dwell, its preflight and the run with the proposed values
    (`sim_rig.py --board charuco ...`; several minutes each): camera-to-camera error / reported sigma.
 C. with the preflight's proposed solver.pairing values (one preflight per sim encoder noise, the A
@@ -18,7 +24,8 @@ C. with the preflight's proposed solver.pairing values (one preflight per sim en
    component (want 0.7-1.4). --baseline: the same with config/solver.yaml (1" assumed).
 D. with the measured corner noise: the preflight's plan.measured camera-to-camera 1-sigma against
    the reported 1-sigma of the sweeps (--d-seeds seeds, RMS of the sigma's norm) at sim image noise
-   1.5, 4 and 8 DN, paper and coverage plan (want within 1.5x).
+   1.5, 4 and 8 DN, paper and coverage plan (want within 1.5x). A diagnostic beside it: the same
+   prediction with the encoder sigma per image taken as the measured mean over the pairing's window.
 
 Every run's folder is under --workdir (default /tmp/preflight_study); --reuse takes the result of a
 run whose output is already there (the command is printed all the same, marked "reused").
