@@ -77,6 +77,9 @@ std::string observationsYaml(const PreparedData& data, const std::string& turnta
         << YAML::EndSeq;
       if (o.angle_group >= 0) e << YAML::Key << "angle_group" << YAML::Value << o.angle_group;
     }
+    if (o.outer_rate != 0.0 || o.inner_rate != 0.0)  // rad/s at the angles' moment (paired at speed)
+      e << YAML::Key << "angle_rates" << YAML::Value << YAML::Flow << YAML::BeginSeq << o.outer_rate << o.inner_rate
+        << YAML::EndSeq;
     e << YAML::Key << "ids" << YAML::Value;
     emit::seq(e, o.corner_ids);
     e << YAML::Key << "corners" << YAML::Value << YAML::Flow << YAML::BeginSeq;
@@ -186,6 +189,15 @@ PreparedData parseObservationsYaml(const std::string& text_in, const std::string
     }
     if (has(o, "angle_group")) {
       ob.angle_group = integer(child(o, "angle_group"));
+    }
+    if (has(o, "angle_rates")) {  // absent (older files, images paired at a standstill): 0
+      const Key rk = child(o, "angle_rates");
+      const auto v = numbers(rk);
+      if (v.size() != 2) rk.fail("expected [outer, inner] (rad/s)");
+      for (const double x : v)
+        if (!std::isfinite(x)) rk.fail("an angular velocity must be finite (rad/s)");
+      ob.outer_rate = v[0];
+      ob.inner_rate = v[1];
     }
     ob.corner_ids = integers(child(o, "ids"));
     const Key ck2 = child(o, "corners");

@@ -184,15 +184,30 @@ TEST(ObservationsFile, RoundTripAndErrorsNameTheKey) {
   o.corner_ids = {0, 1};
   o.corners = {Eigen::Vector2d(10.25, 20.5), Eigen::Vector2d(30.125, 40.0)};
   d.observations.push_back(o);
+  // An image paired at speed: its angles' sigmas, group and angular velocities.
+  o.image_id = "cam0@12.7";
+  o.outer_sigma = 2.5e-6;
+  o.inner_sigma = 2.0e-6;
+  o.angle_group = 3;
+  o.outer_rate = 0.0349065850;
+  o.inner_rate = -0.0087266463;
+  d.observations.push_back(o);
   d.rejections.push_back({"cam0", 13.0, "no board"});
   const std::string text = observationsYaml(d, "turntable_platform");
   const PreparedData b = parseObservationsYaml(text);
-  ASSERT_EQ(b.observations.size(), 1u);
+  ASSERT_EQ(b.observations.size(), 2u);
+  EXPECT_EQ(b.observations[0].outer_rate, 0.0);  // a standstill image: no angle_rates key, 0
+  EXPECT_EQ(b.observations[0].inner_rate, 0.0);
+  EXPECT_EQ(text.find("angle_rates"), text.rfind("angle_rates"));  // written for the second only
+  EXPECT_DOUBLE_EQ(b.observations[1].outer_rate, o.outer_rate);
+  EXPECT_DOUBLE_EQ(b.observations[1].inner_rate, o.inner_rate);
+  EXPECT_DOUBLE_EQ(b.observations[1].outer_sigma, o.outer_sigma);
+  EXPECT_EQ(b.observations[1].angle_group, 3);
   EXPECT_EQ(b.observations[0].stamp, o.stamp);
   EXPECT_EQ(b.observations[0].corners[1], o.corners[1]);
   EXPECT_EQ(b.cameras[0].fixed, s.fixed);
   EXPECT_EQ(b.intrinsics_source[0], "data sheet");
-  EXPECT_EQ(b.stats[0].used, 1);
+  EXPECT_EQ(b.stats[0].used, 2);
   // Placements and observations are written back byte for byte (stats and rejections are not read).
   const std::string again = observationsYaml(b, "turntable_platform");
   auto part = [](const std::string& t) { return t.substr(t.find("placements:"), t.find("rejected:") - t.find("placements:")); };

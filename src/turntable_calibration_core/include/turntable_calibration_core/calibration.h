@@ -41,6 +41,11 @@ struct Observation {
   // -1: this image's error is its own.
   double outer_sigma = 0.0, inner_sigma = 0.0;
   int angle_group = -1;
+  // rad/s: the angular velocities of the two axes at the moment `outer` / `inner` are of (the
+  // exposure's midpoint, when the pairing interpolated them during a sweep: pairing.mode moving,
+  // exposure_interpolation.h); 0 for an image paired at a standstill. What an error dt of the
+  // image's time does to its angles: (outer_rate, inner_rate) · dt.
+  double outer_rate = 0.0, inner_rate = 0.0;
 };
 
 struct CameraSetup {

@@ -357,6 +357,20 @@ def load_calibration(path):
     return CalibrationFile(path)
 
 
+def _pair(ob, key, where):
+    """An optional [outer, inner] of an observation: two finite numbers, (0.0, 0.0) when absent."""
+    v = ob.get(key)
+    if v is None:
+        return (0.0, 0.0)
+    try:
+        a = [float(x) for x in v]
+    except (TypeError, ValueError):
+        a = []
+    if len(a) != 2 or not all(np.isfinite(a)):
+        raise ResultFolderError("%s: %s: expected [outer, inner], two finite numbers" % (where, key))
+    return (a[0], a[1])
+
+
 def parse_observations(o, path):
     """The observations of an observations.yaml mapping: dicts with numpy ids and corners (N x 2)."""
     out = []
@@ -369,10 +383,17 @@ def parse_observations(o, path):
         sigmas = np.asarray(ob.get("sigmas") or [], dtype=float)
         if sigmas.size and sigmas.size != ids.size:
             raise ResultFolderError("%s: sigmas and ids differ in length" % where)
+        # The paired angles' 1-sigma (rad) and their angular velocities (rad/s, images paired at
+        # speed): absent in older files and for exact angles / a standstill, then 0.
+        angle_sigmas = _pair(ob, "angle_sigmas", where)
+        angle_rates = _pair(ob, "angle_rates", where)
         out.append({
             "image": str(_key(ob, "image", where)), "camera": str(_key(ob, "camera", where)),
             "placement": str(ob.get("placement", "")), "stamp": float(ob.get("stamp", 0.0)),
             "outer": float(_key(ob, "outer", where)), "inner": float(_key(ob, "inner", where)),
+            "outer_sigma": angle_sigmas[0], "inner_sigma": angle_sigmas[1],
+            "angle_group": int(ob.get("angle_group", -1)),
+            "outer_rate": angle_rates[0], "inner_rate": angle_rates[1],
             "ids": ids, "corners": corners.reshape(-1, 2), "sigmas": sigmas})
     return out
 

@@ -8,7 +8,10 @@
 //              initial_distortion [5], fixed [names], initial_source, stats {...}}]
 //   placements: [{name, inner_corners [cols, rows], square_size}]
 //   observations: [{image, camera, placement, stamp, outer, inner (rad), ids [n],
-//                   corners [u0, v0, u1, v1, ...]}]
+//                   corners [u0, v0, u1, v1, ...], optional: sigmas [n] (px),
+//                   angle_sigmas [outer, inner] (rad), angle_group, angle_rates [outer, inner]
+//                   (rad/s: the angular velocities at the angles' moment, written when not both
+//                   0, i.e. for an image paired at speed; absent: 0)}]
 //   rejected: [{camera, stamp, reason}]
 #pragma once
 
