@@ -44,6 +44,7 @@ add_library(${PROJECT_NAME}
   src/covariance.cpp
   src/result_assembly.cpp
   src/standstill.cpp
+  src/exposure_interpolation.cpp
   src/verification.cpp
   src/progress.cpp
   src/motion_profile.cpp

@@ -37,6 +37,11 @@ const char* toString(StandstillEvidence e) {
   return "?";
 }
 
+double chiSquare99PerDof(double k) {
+  const double z = 2.326, h = 2.0 / (9.0 * k);
+  return std::pow(1.0 - h + z * std::sqrt(h), 3);
+}
+
 StandstillVerdict judgeWindow(const StandstillCriterion& c, const std::vector<EncoderSample>& window,
                               double window_start, double window_end) {
   StandstillVerdict v;
@@ -95,10 +100,8 @@ StandstillVerdict judgeWindow(const StandstillCriterion& c, const std::vector<En
   if (v.samples > 1) {
     vo /= n - 1;
     vi /= n - 1;
-    // The 99 % chi-square quantile over k = n - 1 degrees of freedom, divided by k
-    // (Wilson-Hilferty), beyond which the spread is not noise.
-    const double k = n - 1, z = 2.326, h = 2.0 / (9.0 * k);
-    const double q = std::pow(1.0 - h + z * std::sqrt(h), 3);
+    // The spread beyond which it is not noise (over n - 1 degrees of freedom).
+    const double q = chiSquare99PerDof(n - 1);
     // A smooth motion inside W puts the exposure's angle further from the mean than the samples'
     // spread: a drift √3 standard deviations at the end of W, the end of a half-period ringing
     // about 1.3: counted as twice its variance.

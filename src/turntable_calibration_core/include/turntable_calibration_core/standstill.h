@@ -79,6 +79,10 @@ struct StandstillVerdict {
   std::string reason;                            // in words, when not still: which evidence and by how much
 };
 
+/// The 99 % quantile of a chi-square over k degrees of freedom, divided by k (Wilson-Hilferty): a
+/// sample variance over k degrees of freedom above this times the noise variance is not noise.
+double chiSquare99PerDof(double k);
+
 /// Judges the exposure [t, t + exposure] from `samples` (time-ordered; any span: the window is
 /// selected here). No sample in W: not still, reason says so (the caller may fall back to the
 /// nearest sample within its own gap limit by passing it alone as a window of its own).
