@@ -41,30 +41,50 @@ cameras:
     free_running: false          # true: its driver streams frames (no capture service); only the frame
                                  # the sequencer's capture log names (the first exposed after each
                                  # settle) is used, never one taken while the turntable moves
-    # exposure_s: 0.01           # optional: exposure time of its images, s (default pairing.exposure_s)
+    # exposure_s: 0.01           # optional: exposure time of its images, s (default pairing.exposure_s);
+                                 # pairing.mode moving takes the angles at stamp + exposure_s / 2
   - name: cam1
     image_topic: /cam1/image_raw
     focal_length_mm: 3.6
     pixel_size_um: 3.0
 
-pairing:                         # an image is used when the turntable stood still at its exposure: the
-                                 # one standstill definition (turntable_calibration_core/standstill.h),
-                                 # also the driver's settle test (config/turntable.yaml settle.*)
+pairing:                         # which turntable angles an image is given (turntable_calibration joint_state_buffer.h)
+  mode: standstill               # standstill: an image is used when the turntable stood still at its exposure:
+                                 # the one standstill definition (turntable_calibration_core/standstill.h), also
+                                 # the driver's settle test (config/turntable.yaml settle.*); images exposed
+                                 # while it moves are refused. moving: a sweep at constant speed: every image's
+                                 # angles interpolated at its exposure's midpoint (stamp + exposure_s / 2) by a
+                                 # local quadratic fit over the joint states around it, with their 1-sigma and the
+                                 # angular velocities there (core exposure_interpolation.h); an image exposed
+                                 # while the velocity changes, or at a gap in the joint states, is refused.
+                                 # Images at a standstill get their standstill angles within their sigmas and
+                                 # a velocity of ~0. The keys below are the standstill mode's unless marked
   window: 0.1                    # s: the angles must stand still from this long before the exposure to its end
                                  # (joint states after the end of the exposure are never used)
   exposure_s: 0.0                # s: exposure time of an image when its camera has no cameras[].exposure_s
-  encoder_noise_arcsec: 1.0      # 1-sigma encoder noise of one joint state (the driver's settle.encoder_noise_arcsec)
+  encoder_noise_arcsec: 1.0      # 1-sigma encoder noise of one joint state (the driver's settle.encoder_noise_arcsec;
+                                 # moving too: the noise of the fit)
   noise_sigmas: 8.0              # angles (the main evidence): per axis the angle range over the window above
                                  # noise_sigmas x encoder noise + max_velocity x window length means "moving"
   max_velocity: 1.0e-3           # rad/s (~0.06°/s): the slowest motion that counts as moving; the reported
                                  # velocity (a second witness: servos dither at rest) refuses only when the
   min_samples: 3                 # window holds fewer than min_samples joint states
   max_gap: 0.1                   # s: with no joint state in the window, the nearest must be this close
+                                 # (moving too: a larger gap between the joint states around the exposure
+                                 # refuses the image, naming the gap)
+  moving_window: 0.2             # moving: s: the joint states within +- half this of the exposure's midpoint are
+                                 # fitted (and at least two on each side of the exposure; 0.2 s: the noise of the
+                                 # standstill window's mean); where they show a change of acceleration outside
+                                 # the exposure, only those before or after it are
+  max_acceleration: 0.02         # moving: rad/s^2 (~1.1 deg/s^2): an exposure inside a velocity change with a
+                                 # larger acceleration (by more than its noise) is refused as moving; up to it
+                                 # the image is used (the fit models a constant acceleration)
   angle_accuracy_arcsec: 0.0     # 1-sigma of the encoders' reading at a standstill that averaging does not
                                  # remove (the turntable's accuracy: scale/interpolation error, repeatability).
-                                 # Every image's angles carry a 1-sigma from their window (the mean's encoder
-                                 # noise, any motion left inside it) and this, in quadrature; the sigmas of the
-                                 # result include what it does (images of one standstill share one error)
+                                 # Every image's angles carry a 1-sigma from their window (the mean's or, moving,
+                                 # the fit's encoder noise, any motion left inside it) and this, in quadrature;
+                                 # the sigmas of the result include what it does (images of one standstill
+                                 # share one error)
                                  # (old key max_spread_arcsec: a fixed angle band instead of the noise band)
 
 clock:                           # each camera's clock against the turntable host's (several hosts)

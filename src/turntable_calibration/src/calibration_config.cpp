@@ -233,8 +233,23 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     const YAML::Node p = root["pairing"];
     constexpr double kArcsec = M_PI / (180.0 * 3600.0);
     StandstillCriterion& st = c.pairing.standstill;
-    checkKeys(p, where, "pairing", {"window", "max_gap", "max_velocity", "max_spread_arcsec", "encoder_noise_arcsec",
-                                    "noise_sigmas", "min_samples", "exposure_s", "angle_accuracy_arcsec"});
+    checkKeys(p, where, "pairing", {"mode", "window", "max_gap", "max_velocity", "max_spread_arcsec",
+                                    "encoder_noise_arcsec", "noise_sigmas", "min_samples", "exposure_s",
+                                    "angle_accuracy_arcsec", "moving_window", "max_acceleration"});
+    if (p["mode"]) {
+      // standstill: images at a standstill only (standstill.h); moving: every image's angles
+      // interpolated at its exposure's midpoint (exposure_interpolation.h).
+      const std::string mode = get<std::string>(p, "mode", where, "pairing", "standstill");
+      if (mode == "standstill") c.pairing.mode = PairingMode::kStandstill;
+      else if (mode == "moving") c.pairing.mode = PairingMode::kMoving;
+      else fail(where, "pairing.mode", "must be standstill or moving, got '" + mode + "'");
+    }
+    c.pairing.moving_window = getNumber(p, "moving_window", where, "pairing", c.pairing.moving_window);
+    if (!(c.pairing.moving_window >= 0) || !std::isfinite(c.pairing.moving_window))
+      fail(where, "pairing.moving_window", "must be a finite number >= 0 (seconds)");
+    c.pairing.max_acceleration = getNumber(p, "max_acceleration", where, "pairing", c.pairing.max_acceleration);
+    if (!(c.pairing.max_acceleration >= 0) || !std::isfinite(c.pairing.max_acceleration))
+      fail(where, "pairing.max_acceleration", "must be a finite number >= 0 (rad/s^2)");
     st.before = getNumber(p, "window", where, "pairing", st.before, true);
     c.pairing.max_gap = getNumber(p, "max_gap", where, "pairing", c.pairing.max_gap, true);
     st.max_velocity = getNumber(p, "max_velocity", where, "pairing", st.max_velocity, true);

@@ -280,6 +280,8 @@ PreparedData CalibrationSession::prepare() const {
     o.inner = pr.inner;
     o.outer_sigma = pr.outer_sigma;
     o.inner_sigma = pr.inner_sigma;
+    o.outer_rate = pr.outer_rate;
+    o.inner_rate = pr.inner_rate;
     o.corners = d.corners;
     o.corner_ids = d.ids;
     o.corner_sigmas = d.sigmas;

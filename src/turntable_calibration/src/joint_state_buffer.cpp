@@ -32,14 +32,60 @@ void JointStateBuffer::dropBefore(double stamp) {
   while (!samples_.empty() && samples_.front().t < stamp) samples_.pop_front();
 }
 
+const char* toString(PairingMode m) { return m == PairingMode::kMoving ? "moving" : "standstill"; }
+
+InterpolationCriterion PairingOptions::interpolation() const {
+  InterpolationCriterion c;
+  c.window = moving_window;
+  c.encoder_noise = standstill.encoder_noise;
+  c.max_gap = max_gap;
+  c.max_acceleration = max_acceleration;
+  return c;
+}
+
 PairingResult JointStateBuffer::pair(double t, double exposure) const {
-  PairingResult r;
-  char buf[256];
   if (samples_.empty()) {
+    PairingResult r;
     r.reason = "no turntable joint states at all";
     return r;
   }
   if (!(exposure >= 0.0)) exposure = options_.exposure;
+  return options_.mode == PairingMode::kMoving ? pairMoving(t, exposure) : pairStill(t, exposure);
+}
+
+PairingResult JointStateBuffer::pairMoving(double t, double exposure) const {
+  // The samples the interpolation can reach: within its half window and max_gap of the exposure,
+  // and two more on each side (the window holds at least two beyond each end of the exposure).
+  const InterpolationCriterion c = options_.interpolation();
+  const double reach = 0.5 * c.window + c.max_gap;
+  auto lo = std::lower_bound(samples_.begin(), samples_.end(), t - reach,
+                             [](const EncoderSample& a, double b) { return a.t < b; });
+  auto hi = std::upper_bound(samples_.begin(), samples_.end(), t + exposure + reach,
+                             [](double b, const EncoderSample& a) { return b < a.t; });
+  for (int k = 0; k < 2 && lo != samples_.begin(); ++k) --lo;
+  for (int k = 0; k < 2 && hi != samples_.end(); ++k) ++hi;
+  PairingResult r;
+  r.interpolated = interpolateExposure(c, std::vector<EncoderSample>(lo, hi), t, exposure);
+  const ExposureAngles& e = r.interpolated;
+  r.samples = e.samples;
+  if (!e.ok) {
+    r.moving = e.moving;
+    r.reason = e.reason;
+    return r;
+  }
+  r.ok = true;
+  r.outer = e.outer;
+  r.inner = e.inner;
+  r.outer_rate = e.outer_rate;
+  r.inner_rate = e.inner_rate;
+  r.outer_sigma = std::hypot(e.outer_sigma, options_.angle_accuracy);
+  r.inner_sigma = std::hypot(e.inner_sigma, options_.angle_accuracy);
+  return r;
+}
+
+PairingResult JointStateBuffer::pairStill(double t, double exposure) const {
+  PairingResult r;
+  char buf[256];
   const StandstillCriterion& c = options_.standstill;
   const double t0 = t - c.before, t1 = t + exposure;
   auto lo = std::lower_bound(samples_.begin(), samples_.end(), t0, [](const EncoderSample& a, double b) { return a.t < b; });
