@@ -82,6 +82,8 @@ catkin_install_python(PROGRAMS scripts/reindex_bag DESTINATION ${CATKIN_PACKAGE_
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_turntable_calibration test/test_session.cpp)
   target_link_libraries(test_turntable_calibration ${PROJECT_NAME} ${catkin_LIBRARIES})
+  catkin_add_gtest(test_pairing_at_speed test/test_pairing_at_speed.cpp)
+  target_link_libraries(test_pairing_at_speed ${PROJECT_NAME} ${catkin_LIBRARIES})
   catkin_add_gtest(test_message_adapter test/test_message_adapter.cpp)
   target_link_libraries(test_message_adapter ${PROJECT_NAME} ${catkin_LIBRARIES})
   catkin_add_gtest(test_clock_and_frames test/test_clock_and_frames.cpp)
