@@ -175,6 +175,53 @@ def test_observations_resolve_gives_the_same_result(sim, paper_result):
         np.testing.assert_allclose(ca["dist"], cb["dist"], atol=1e-6)
 
 
+def test_moving_pairing_of_a_stop_and_go_bag_gives_the_same_result(sim, paper_result):
+    """pairing.mode moving (issue 32: every image's angles interpolated at its exposure's midpoint)
+    on the stop-and-go bag: the standstill images interpolate to their windows' means within the
+    sigmas, with a velocity of ~0, and the calibration is the standstill mode's within its sigmas."""
+    assert paper_result["rc"] == 0
+    out = sim["dir"] / "out_moving"
+    cfg = write_config(sim["dir"] / "config_moving.yaml", extra="pairing: {mode: moving}\n")
+    rc, so, se = calibrate(["--bag", sim["bag"], "--config", cfg, "--output", out])
+    assert rc == 0, se[-3000:]
+    still = turntable_calibration_files.load_observations(str(paper_result["out"] / "observations.yaml"))
+    moving = turntable_calibration_files.load_observations(str(out / "observations.yaml"))
+    assert [o["image"] for o in moving["observations"]] == [o["image"] for o in still["observations"]]
+    worst_angle = worst_rate = 0.0
+    for a, b in zip(still["observations"], moving["observations"]):
+        assert a["outer_rate"] == a["inner_rate"] == 0.0  # the standstill mode writes no rates
+        assert "angle_rates" in next(r for r in moving["raw_observations"] if r["image"] == b["image"])
+        for k in ("outer", "inner"):
+            s = np.hypot(a[k + "_sigma"], b[k + "_sigma"])
+            assert s > 0
+            worst_angle = max(worst_angle, abs(a[k] - b[k]) / s)
+            worst_rate = max(worst_rate, abs(b[k + "_rate"]))
+    print("moving pairing of standstill images: largest angle difference %.2f sigma, largest |velocity| %.2e rad/s"
+          % (worst_angle, worst_rate))
+    assert worst_angle < 3.0
+    assert worst_rate < 1e-3  # rad/s (the moves run at up to 0.17 rad/s)
+    # The two results differ by what the two pairings' angle errors do (here the angles make 70-85 %
+    # of the camera-to-camera variance, and the two modes' angles differ by about their sigma): of
+    # the order of one sigma, never beyond three; and the moving mode's sigmas are the same size.
+    a = sim_truth.load_calibration(str(paper_result["out"] / "calibration.yaml"))
+    b = sim_truth.load_calibration(str(out / "calibration.yaml"))
+    worst, ratios = 0.0, []
+    for n in ("cam0", "cam1"):
+        ca, cb = a["cameras"][n], b["cameras"][n]
+        for k in ("fx", "fy", "cx", "cy"):
+            worst = max(worst, abs(ca[k] - cb[k]) / ca["sigma"][k])
+        ratios += [cb["sigma"][k] / ca["sigma"][k] for k in ca["sigma"]]
+    (pa,), (pb,) = a["pairs"], b["pairs"]
+    dt = pb["T"][:3, 3] - pa["T"][:3, 3]
+    dr = sim_truth.rotation_vector(pa["T"][:3, :3].T @ pb["T"][:3, :3])
+    pair = max(np.max(np.abs(dt) / pa["trans_sigma"]), np.max(np.abs(dr) / pa["rot_sigma"]))
+    ratios += list(pb["trans_sigma"] / pa["trans_sigma"]) + list(pb["rot_sigma"] / pa["rot_sigma"])
+    print("moving against standstill pairing: largest intrinsic difference %.2f sigma, camera-to-camera %.2f sigma; "
+          "the moving mode's sigmas %.2f .. %.2f x the standstill mode's" % (worst, pair, min(ratios), max(ratios)))
+    assert worst < 3.0 and pair < 3.0
+    assert 0.8 < min(ratios) and max(ratios) < 1.25
+
+
 def _observations(path):
     o = turntable_calibration_files.load_observations(str(path))
     return [(x["camera"], x["stamp"], x["outer"], x["inner"], list(x["ids"]), list(x["corners"]))
