@@ -272,6 +272,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     if (!(c.pairing.exposure >= 0)) fail(where, "pairing.exposure_s", "must be >= 0 (seconds)");
     try {
       st.validate();
+      c.pairing.interpolation().validate();
     } catch (const InvalidInput& e) {
       fail(where, "pairing", e.what());
     }
