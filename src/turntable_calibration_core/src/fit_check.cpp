@@ -76,15 +76,6 @@ Eigen::VectorXd weightedResiduals(const FittedModel::Camera& cam, const ImageDat
 
 std::string fmt(double v, int prec) { return detail::fmt(v, prec); }
 
-// The model a lens of this field of view wants, for the advice.
-std::string widerModelFor(const FittedModel::Camera& cam) {
-  const double fov = cam.intrinsics.diagonalFieldOfViewDeg();
-  if (cam.model == CameraModelKind::kEquidistant) return "rational_polynomial";
-  if (std::isfinite(fov) && fov > 120.0) return "equidistant";
-  if (cam.model == CameraModelKind::kRationalPolynomial) return "equidistant";
-  return "rational_polynomial";
-}
-
 }  // namespace
 
 FittedModel FittedModel::fromResult(const CalibrationResult& R, const std::vector<PlacementSetup>& placements,
