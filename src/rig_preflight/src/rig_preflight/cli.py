@@ -165,6 +165,11 @@ def main(argv=None):
         except files.PreflightFileError as e:
             print("preflight: --previous: %s" % e, file=sys.stderr)
             return 2
+    later = sorted(set(p.segment for p in plan.poses()) - {plan.poses()[0].segment})
+    if later:
+        findings.append(judge.Finding("later placements", "plan", ", ".join(later), "", judge.NOTE,
+                                      "the preflight looks at each camera's first pose on the first board only: "
+                                      "the boards of the plan's later segments (%s) are not checked" % ", ".join(later)))
     plan_doc = predict(rig, plan, list(poses), corner_sigma, proposed)
     plan_doc["description"] = plan_options.describe(args)
     verdict = judge.verdict(findings)
