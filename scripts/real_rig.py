@@ -71,8 +71,7 @@ def main():
     if args.use_preflight:
         from rig_preflight import files as preflight_files
         try:
-            # a preflight again on the last one's proposals, or the sweep once nothing is left to fix
-            pre = (preflight_files.read if args.preflight else preflight_files.usable)(args.use_preflight)
+            pre = preflight_files.for_run(args.use_preflight, args.preflight)
             turntable_config, calibration, rig = preflight_files.apply_all(pre, args.use_preflight, args.output,
                                                                            turntable_config, calibration, rig)
         except preflight_files.PreflightFileError as e:

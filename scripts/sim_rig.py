@@ -39,6 +39,7 @@ from calibration_report.finish import print_verdict, write_report
 from calibration_validation.sim_truth import report
 from capture_sequencer import plan_options
 from rig_bringup.processes import RosMaster
+from rig_preflight import files as preflight_files
 from sweep_planner import best_plan_setup as best_plan
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -125,10 +126,7 @@ def sim_delivery_latency(config, output):
         text = f.read()
     solver = yaml.safe_load(text) or {}
     allow_sim_delivery_latency(solver)
-    base = os.path.dirname(os.path.abspath(config))
-    for entry in [solver.get("board") or {}] + list(solver.get("placements") or []):
-        if isinstance(entry, dict) and "kalibr_target" in entry:  # relative to the file it came from
-            entry["kalibr_target"] = os.path.join(base, entry["kalibr_target"])
+    preflight_files.absolute_board_files(solver, os.path.dirname(os.path.abspath(config)))
     path = config if os.path.dirname(os.path.abspath(config)) == os.path.abspath(output) else \
         os.path.join(output, "solver.yaml")
     with open(path, "w") as f:
@@ -273,11 +271,7 @@ def world_for_run(args):
         for c in world["cameras"]:
             c.setdefault("image", {})["noise_sigma"] = float(args.image_noise)
         changed.append("cameras[].image.noise_sigma %g" % args.image_noise)
-    base = os.path.dirname(os.path.abspath(args.sim_world))
-    for entry in [world.get("board") or {}] + list(world.get("placements") or []):
-        if isinstance(entry, dict) and isinstance(entry.get("kalibr_target"), str) and \
-                not os.path.isabs(entry["kalibr_target"]):
-            entry["kalibr_target"] = os.path.join(base, entry["kalibr_target"])
+    preflight_files.absolute_board_files(world, os.path.dirname(os.path.abspath(args.sim_world)))
     return write_run_copy(os.path.join(args.output, "sim_world_run.yaml"), args.sim_world, world, changed, "sim world")
 
 
@@ -312,10 +306,8 @@ def turntable_for_run(args):
 def use_preflight(args):
     """The preflight.yaml of --use-preflight, or SystemExit while it cannot be used (2) or has
     findings that its proposals do not fix (5)."""
-    from rig_preflight import files as preflight_files
     try:
-        # a preflight again on the last one's proposals, or the sweep once nothing is left to fix
-        return (preflight_files.read if args.preflight else preflight_files.usable)(args.use_preflight)
+        return preflight_files.for_run(args.use_preflight, args.preflight)
     except preflight_files.PreflightFileError as e:
         print("sim_rig: --use-preflight: %s" % e, file=sys.stderr)
         raise SystemExit(2)
@@ -448,7 +440,6 @@ def main():
             print("[sim_rig] solver config for the sim world's boards: %s" % solver_config, flush=True)
         turntable_config = turntable_for_run(args)
         if preflight is not None:  # the preflight's values over the run's files
-            from rig_preflight import files as preflight_files
             turntable_config, solver_config, rig_config = preflight_files.apply_all(
                 preflight, args.use_preflight, args.output, turntable_config, solver_config, rig_config)
             print("[sim_rig] with the preflight %s: %s, %s, %s" % (args.use_preflight, turntable_config, solver_config,

@@ -44,6 +44,7 @@ namespace {
 
 constexpr const char* kRecordTopic = "/preflight/record";
 constexpr double kArcsec = 3.14159265358979323846 / (180.0 * 3600.0);
+constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
 
 struct Joint {
   double t, outer, inner;
@@ -87,24 +88,34 @@ Recording read(tc::ReadableBag& bag, const tc::CalibrationConfig& config) {
   Recording r;
   r.clocks.setHistory(std::numeric_limits<double>::infinity());
   std::map<std::string, int> cam_of_topic;
-  std::vector<std::string> topics = {kRecordTopic, config.joint_states_topic};
+  std::vector<std::string> topics = {config.joint_states_topic};
   for (size_t c = 0; c < config.cameras.size(); ++c) {
     cam_of_topic[config.cameras[c].image_topic] = static_cast<int>(c);
     topics.push_back(config.cameras[c].image_topic);
   }
-  rosbag::View view(bag.bag(), rosbag::TopicQuery(topics));
-  for (const rosbag::MessageInstance& m : view) {
-    const double arrival = m.getTime().toSec();
-    if (m.getTopic() == kRecordTopic) {
+  // The events first: they name the images measured, the only ones whose pixels are kept (a
+  // streaming camera records far more frames than the preflight exposes).
+  std::map<std::string, std::vector<double>> wanted;  // camera name -> stamps of its captures
+  {
+    rosbag::View events(bag.bag(), rosbag::TopicQuery(std::vector<std::string>{kRecordTopic}));
+    for (const rosbag::MessageInstance& m : events) {
       const auto s = m.instantiate<std_msgs::String>();
       if (!s) continue;
       try {
         r.events.push_back(YAML::Load(s->data));  // JSON is YAML
       } catch (const YAML::Exception& e) {
-        throw tc::FileFormatError(std::string(kRecordTopic) + " at " + std::to_string(arrival) +
+        throw tc::FileFormatError(std::string(kRecordTopic) + " at " + std::to_string(m.getTime().toSec()) +
                                   ": not a JSON event: " + e.what());
       }
-    } else if (m.getTopic() == config.joint_states_topic) {
+      const YAML::Node& e = r.events.back();
+      if (e["event"].as<std::string>() == "capture" && e["success"].as<bool>() && e["stamp"] && !e["stamp"].IsNull())
+        wanted[e["camera"].as<std::string>()].push_back(e["stamp"].as<double>());
+    }
+  }
+  rosbag::View view(bag.bag(), rosbag::TopicQuery(topics));
+  for (const rosbag::MessageInstance& m : view) {
+    const double arrival = m.getTime().toSec();
+    if (m.getTopic() == config.joint_states_topic) {
       const auto js = m.instantiate<sensor_msgs::JointState>();
       std::string problem;
       if (!js) continue;
@@ -116,7 +127,9 @@ Recording read(tc::ReadableBag& bag, const tc::CalibrationConfig& config) {
       const int c = cam_of_topic.at(m.getTopic());
       tc::DecodedImage d = tc::decodeMessageImage(m);
       r.clocks.addCamera(c, d.stamp, arrival);
-      r.images[c].push_back({d.stamp, arrival, d.gray, d.error});
+      const auto& w = wanted[config.cameras[c].name];
+      const bool keep = std::any_of(w.begin(), w.end(), [&](double st) { return std::abs(st - d.stamp) < 1e-6; });
+      r.images[c].push_back({d.stamp, arrival, keep ? d.gray : cv::Mat(), d.error});
     }
   }
   std::sort(r.joints.begin(), r.joints.end(), [](const Joint& a, const Joint& b) { return a.t < b.t; });
@@ -166,8 +179,8 @@ void measureAxes(const Recording& r, double window, tc::PreflightMeasurement* ou
       if (!e["success"].as<bool>()) {
         const auto t = pair(e, "target");
         char buf[128];
-        std::snprintf(buf, sizeof(buf), "the move to outer %.3f deg inner %.3f deg failed: ", t.first / kArcsec / 3600.0,
-                      t.second / kArcsec / 3600.0);
+        std::snprintf(buf, sizeof(buf), "the move to outer %.3f deg inner %.3f deg failed: ", t.first * kDegPerRad,
+                      t.second * kDegPerRad);
         out->failed_moves.push_back(buf + (e["message"] ? e["message"].as<std::string>() : std::string("?")));
       }
       continue;

@@ -93,6 +93,21 @@ def blocking(pre):
     return [f for f in pre["findings"] if f["verdict"] == "fix this first" and not f.get("fixed_by_proposal")]
 
 
+def absolute_board_files(doc, base):
+    """A configuration document (solver configuration, sim world) copied away from its folder `base`:
+    its boards' files (`kalibr_target`, relative to that folder) made absolute, in place."""
+    for entry in [doc.get("board") or {}] + list(doc.get("placements") or []):
+        if isinstance(entry, dict) and isinstance(entry.get("kalibr_target"), str) and \
+                not os.path.isabs(entry["kalibr_target"]):
+            entry["kalibr_target"] = os.path.join(base, entry["kalibr_target"])
+
+
+def for_run(path, remeasure):
+    """The preflight.yaml for a run on its proposals: a preflight again (`remeasure`) takes it as it is,
+    a sweep only while nothing is left that its proposals do not fix (usable)."""
+    return read(path) if remeasure else usable(path)
+
+
 def _merge(doc, changes, where, path=""):
     for k, v in changes.items():
         if isinstance(v, dict):
@@ -113,11 +128,7 @@ def apply(pre, source, section, out_dir, preflight_path):
     with open(source) as f:
         doc = yaml.safe_load(f)
     _merge(doc, changes, source)
-    base = os.path.dirname(os.path.abspath(source))
-    for entry in [doc.get("board") or {}] + list(doc.get("placements") or []):
-        if isinstance(entry, dict) and isinstance(entry.get("kalibr_target"), str) and \
-                not os.path.isabs(entry["kalibr_target"]):
-            entry["kalibr_target"] = os.path.join(base, entry["kalibr_target"])
+    absolute_board_files(doc, os.path.dirname(os.path.abspath(source)))
     os.makedirs(out_dir, exist_ok=True)
     name, ext = os.path.splitext(os.path.basename(source))
     out = os.path.join(out_dir, "%s_preflight%s" % (name, ext))
