@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.10)
 project(turntable_calibration_msgs)
 find_package(catkin REQUIRED COMPONENTS message_generation std_msgs sensor_msgs geometry_msgs actionlib_msgs)
-add_message_files(FILES CalibrationStatus.msg SequencerProgress.msg CaptureRecord.msg)
+add_message_files(FILES CalibrationStatus.msg SequencerProgress.msg CaptureRecord.msg SweepRecord.msg)
 add_service_files(FILES Solve.srv Capture.srv Verify.srv)
 add_action_files(FILES MoveTurntable.action)
 generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs actionlib_msgs)

@@ -58,6 +58,79 @@ class Pose:
 
 
 @dataclass
+class SweepRow:
+    """One row of a continuous plan (issue 32): the turntable runs along one axis at constant speed
+    while the free-running cameras stream. The sequencer moves (at full speed, settled) to
+    `approach`, publishes a SweepRecord "start", moves to `depart` at `speed` on the swept axis,
+    then publishes "end". [start, end] is the useful constant-speed span; approach/depart lie
+    `run_up` beyond it on the swept axis (acceleration and deceleration happen outside the span).
+    make_sim_bag's sweep file has one line per row (SweepRow.to_line / from_line)."""
+    index: int                    # 0-based position of the row in the plan
+    segment: str                  # board placement name
+    camera: str                   # the camera whose block the row belongs to (it faces the board)
+    axis: str                     # "outer" or "inner": the axis swept; the other stands still
+    start: Tuple[float, float]    # (outer, inner) rad: start of the useful constant-speed span
+    end: Tuple[float, float]      # (outer, inner) rad: its end (differs from start on `axis` only)
+    speed: float                  # rad/s along the row (> 0)
+    run_up: float                 # rad before start / after end on `axis` (accelerate, decelerate)
+    cameras: Tuple[str, ...] = ()  # cameras whose frames are wanted along the row (default: camera)
+
+    def _direction(self):
+        k = 0 if self.axis == "outer" else 1
+        return 1.0 if self.end[k] >= self.start[k] else -1.0, k
+
+    @property
+    def approach(self):
+        d, k = self._direction()
+        p = list(self.start)
+        p[k] -= d * self.run_up
+        return tuple(p)
+
+    @property
+    def depart(self):
+        d, k = self._direction()
+        p = list(self.end)
+        p[k] += d * self.run_up
+        return tuple(p)
+
+    @property
+    def wanted(self):
+        return tuple(self.cameras) if self.cameras else (self.camera,)
+
+    @property
+    def key(self):
+        """Identity of the row, independent of its position in the plan (used by --resume)."""
+        return "%s/%s/sweep/%s/%+.4f/%+.4f/%+.4f/%+.4f" % (
+            self.segment, self.camera, self.axis, math.degrees(self.start[0]), math.degrees(self.start[1]),
+            math.degrees(self.end[0]), math.degrees(self.end[1]))
+
+    def seconds_useful(self):
+        k = 0 if self.axis == "outer" else 1
+        return abs(self.end[k] - self.start[k]) / self.speed
+
+    def to_dict(self):
+        return {"index": self.index, "segment": self.segment, "camera": self.camera, "axis": self.axis,
+                "start": list(self.start), "end": list(self.end), "speed": self.speed, "run_up": self.run_up,
+                "cameras": list(self.wanted), "key": self.key}
+
+    def to_line(self):
+        """`segment camera axis start_outer start_inner end_outer end_inner speed run_up cams` (rad,
+        rad/s; cams comma-separated): make_sim_bag's --sweep file."""
+        return "%s %s %s %.12f %.12f %.12f %.12f %.12f %.12f %s" % (
+            self.segment, self.camera, self.axis, self.start[0], self.start[1], self.end[0], self.end[1],
+            self.speed, self.run_up, ",".join(self.wanted))
+
+    @staticmethod
+    def from_line(index, line):
+        w = line.split()
+        if len(w) != 10 or w[2] not in ("outer", "inner"):
+            raise PlanningError("sweep row %d: expected `segment camera outer|inner start_outer start_inner "
+                                "end_outer end_inner speed run_up cams`, got %r" % (index + 1, line))
+        v = [float(x) for x in w[3:9]]
+        return SweepRow(index, w[0], w[1], w[2], (v[0], v[1]), (v[2], v[3]), v[4], v[5], tuple(w[9].split(",")))
+
+
+@dataclass
 class Segment:
     name: str
     prompt: str
@@ -69,18 +142,26 @@ class Plan:
     kind: str
     segments: List[Segment]
     coverage: Dict[Tuple[str, str], dict] = field(default_factory=dict)  # (segment, camera) -> stats
+    rows: List[SweepRow] = field(default_factory=list)  # a continuous plan's rows (kind "continuous"); empty: stop-and-go
+
+    @property
+    def continuous(self):
+        return bool(self.rows)
 
     def poses(self):
         return [p for s in self.segments for p in s.poses]
 
     def digest(self):
-        keys = [p.key for p in self.poses()]
+        keys = [p.key for p in self.poses()] + [r.key for r in self.rows]
         return hashlib.sha1(json.dumps([self.kind] + keys).encode()).hexdigest()[:16]
 
     def to_dict(self):
-        return {"kind": self.kind, "digest": self.digest(),
-                "segments": [{"name": s.name, "prompt": s.prompt,
-                              "poses": [p.to_dict() for p in s.poses]} for s in self.segments]}
+        d = {"kind": self.kind, "digest": self.digest(),
+             "segments": [{"name": s.name, "prompt": s.prompt,
+                           "poses": [p.to_dict() for p in s.poses]} for s in self.segments]}
+        if self.rows:
+            d["rows"] = [r.to_dict() for r in self.rows]
+        return d
 
 
 # ---------------------------------------------------------------------------------------------
