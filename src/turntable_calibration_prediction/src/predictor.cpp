@@ -6,6 +6,7 @@
 
 #include "turntable_calibration_core/covariance.h"
 #include "turntable_calibration_core/exceptions.h"
+#include "turntable_calibration_core/exposure_interpolation.h"
 #include "turntable_calibration_core/parameter_layout.h"
 #include "turntable_calibration_core/pose.h"
 #include "turntable_calibration_core/projection_uncertainty.h"
@@ -18,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <random>
 
@@ -91,6 +93,37 @@ int RigDescription::placementIndex(const std::string& name) const {
   throw tc::InvalidInput("unknown board placement '" + name + "'");
 }
 
+std::vector<std::pair<long, double>> movingAngleWeights(const RigDescription::MovingPairing& mv, double t) {
+  if (!(mv.joint_state_rate_hz > 0) || !std::isfinite(mv.joint_state_rate_hz))
+    throw tc::InvalidInput("moving pairing: joint_state_rate_hz must be > 0 for poses with a time");
+  if (!std::isfinite(t)) throw tc::InvalidInput("moving pairing: the pose's time is not finite");
+  const double dt = 1.0 / mv.joint_state_rate_hz, e = std::max(0.0, mv.exposure), tm = t + 0.5 * e;
+  tc::InterpolationCriterion c;  // the core's fit; its tests see only the tiny changes below
+  c.window = mv.window;
+  c.encoder_noise = 1.0;         // unit noise: a change of 1e-6 is far inside every test's limit
+  c.max_gap = 1.5 * dt;          // joint states at a steady rate (the pairing's max_gap is the rig's to meet)
+  c.validate();
+  const long lo = static_cast<long>(std::floor(std::min(t, tm - 0.5 * c.window) / dt)) - 3;
+  const long hi = static_cast<long>(std::ceil(std::max(t + e, tm + 0.5 * c.window) / dt)) + 3;
+  std::vector<tc::EncoderSample> s(static_cast<size_t>(hi - lo + 1));
+  for (long m = lo; m <= hi; ++m) s[static_cast<size_t>(m - lo)].t = static_cast<double>(m) * dt;
+  const tc::ExposureAngles base = tc::interpolateExposure(c, s, t, e);
+  if (!base.ok) throw tc::InvalidInput("moving pairing: " + base.reason);
+  constexpr double kImpulse = 1e-6;
+  std::vector<std::pair<long, double>> w;
+  for (long m = lo; m <= hi; ++m) {
+    const size_t j = static_cast<size_t>(m - lo);
+    if (s[j].t < base.window_start - 1e-9 || s[j].t > base.window_end + 1e-9) continue;
+    s[j].outer = kImpulse;
+    const tc::ExposureAngles r = tc::interpolateExposure(c, s, t, e);
+    s[j].outer = 0.0;
+    if (!r.ok || r.window != base.window)
+      throw tc::InvalidInput("moving pairing: internal: the fit's window changed under a change of one sample");
+    w.emplace_back(m, (r.outer - base.outer) / kImpulse);
+  }
+  return w;
+}
+
 tc::Observation exactObservation(const RigDescription& rig, const PlannedPose& pose, std::string* why) {
   if (pose.camera < 0 || pose.camera >= static_cast<int>(rig.cameras.size()) || pose.placement < 0 ||
       pose.placement >= static_cast<int>(rig.placements.size()))
@@ -127,6 +160,11 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
   const auto t0 = std::chrono::steady_clock::now();
   Prediction out;
   out.method = "core";
+  for (size_t k = 0; k < poses.size(); ++k)
+    if (poses[k].timed())
+      throw tc::InvalidInput("poses[" + std::to_string(k) + "].time_s: poses exposed while the turntable moves "
+                             "(their angle errors correlated through shared joint states) are predicted by "
+                             "the information model (method information), not the core's solve");
   const std::vector<tc::CameraSetup> setups = cameraSetups(rig);
   std::vector<tc::Observation> obs;
   // Exact corners, but for a 1e-6 px jitter: perfectly consistent data can make the core's
@@ -213,10 +251,22 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
   // The exact corners of every candidate, in the core's problem at the nominal values: the
   // Jacobian of each candidate's residual block in the core's parameter layout.
   std::vector<tc::Observation> obs;
+  bool any_angle_sigma = false;
   for (const auto& pose : candidates) {
     std::string why;
     obs.push_back(exactObservation(rig, pose, &why));
     obs.back().outer_sigma = obs.back().inner_sigma = rig.encoder_sigma_rad;  // each image its own error
+    weights_.emplace_back();
+    if (pose.timed()) {
+      // Paired in motion: its error is Σ_m w_m n_m over the joint states of its fit (encoderTerm);
+      // the sigma here (σ_s √Σw², the image's own) only marks it for the angle derivatives.
+      any_timed_ = true;
+      weights_.back() = movingAngleWeights(rig.moving, pose.time);
+      double w2 = 0.0;
+      for (const auto& mw : weights_.back()) w2 += mw.second * mw.second;
+      obs.back().outer_sigma = obs.back().inner_sigma = rig.moving.encoder_noise_rad * std::sqrt(w2);
+    }
+    any_angle_sigma = any_angle_sigma || obs.back().outer_sigma > 0.0;
     cam_of_.push_back(pose.camera);
     corners_.push_back(static_cast<int>(obs.back().corners.size()));
     notes_.push_back(why);
@@ -236,7 +286,7 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
   for (const auto& o : obs) total += o.corners.size();
   const std::vector<char> use(total, 1);
   tc::ProblemOptions po;
-  po.angle_sensitivity = rig.encoder_sigma_rad > 0.0;
+  po.angle_sensitivity = any_angle_sigma;
   tc::BuiltProblem B = tc::buildProblem(values, setups, placements, obs, units, use, solveOptions(rig), po);
   const tc::ParameterLayout& layout = *B.layout;
 
@@ -295,12 +345,15 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
     }
     H_.push_back(w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]}));
   }
-  if (rig.encoder_sigma_rad > 0.0) {
-    // The encoder noise's share (the core's angle-noise term, covariance.h): each candidate its
-    // own group, so its entry is Jₖᵀ Aₖ, in the information's units (times w).
-    // Every candidate has the sigma, so group k is candidate k.
+  if (any_angle_sigma) {
+    // The encoder noise's share (the core's angle-noise term, covariance.h): each candidate with
+    // an angle sigma its own group (numbered in candidate order), so its entry is Jₖᵀ Aₖ, in the
+    // information's units (times w).
+    std::vector<int> cand_of_group;
+    for (size_t k = 0; k < obs.size(); ++k)
+      if (obs[k].outer_sigma > 0 || obs[k].inner_sigma > 0) cand_of_group.push_back(static_cast<int>(k));
     const tc::AngleNoise an = tc::angleNoise(B, obs);
-    for (size_t e = 0; e < an.B.size(); ++e) Benc_.at(an.group[e]) = w * an.B[e];
+    for (size_t e = 0; e < an.B.size(); ++e) Benc_.at(cand_of_group.at(an.group[e])) = w * an.B[e];
   }
 
   // d(relative pose)/d(pose0, posec), numerically, in the core's convention (RelativePose).
@@ -315,8 +368,23 @@ Eigen::MatrixXd InformationModel::encoderTerm(const std::vector<int>& subset) co
   const int p = numParameters();
   Eigen::MatrixXd G = Eigen::MatrixXd::Zero(p, p);
   const double s2 = rig_.encoder_sigma_rad * rig_.encoder_sigma_rad;
-  if (s2 <= 0.0) return G;
-  for (int k : subset) G += s2 * Benc_.at(k) * Benc_.at(k).transpose();
+  const double m2 = rig_.moving.encoder_noise_rad * rig_.moving.encoder_noise_rad;
+  // Timed poses: U_m = Σ_k w_k,m B_k per joint state m (both axes: their noises are independent,
+  // the fit's weights the same), G += σ_s² Σ_m U_m U_mᵀ.
+  std::map<long, Eigen::Matrix<double, Eigen::Dynamic, 2>> U;
+  for (int k : subset) {
+    if (!weights_.at(k).empty()) {
+      if (m2 <= 0.0) continue;
+      for (const auto& mw : weights_[k]) {
+        auto it = U.find(mw.first);
+        if (it == U.end()) it = U.emplace(mw.first, Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(p, 2)).first;
+        it->second += mw.second * Benc_[k];
+      }
+    } else if (s2 > 0.0) {
+      G += s2 * Benc_.at(k) * Benc_.at(k).transpose();
+    }
+  }
+  for (const auto& u : U) G += m2 * u.second * u.second.transpose();
   return G;
 }
 
@@ -484,6 +552,9 @@ Selection selectGrid(const InformationModel& model, const SelectionRequest& req)
   const auto t0 = std::chrono::steady_clock::now();
   Selection sel;
   const int K = model.numCandidates();
+  if (model.anyTimed())
+    throw tc::InvalidInput("select: the candidates include poses exposed while the turntable moves (time_s); the "
+                           "greedy takes standstill poses only (predict a continuous plan with mode predict)");
   const bool has_target = req.target_rotation > 0 || req.target_translation > 0;
   if (!has_target && req.max_poses <= 0)
     throw tc::InvalidInput("select: give a target (rotation and/or translation) or a pose budget (max_poses)");

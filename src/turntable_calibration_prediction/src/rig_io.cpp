@@ -164,6 +164,19 @@ RigDescription parseRig(const YAML::Node& r, const std::string& where) {
   rig.min_corners = opt<int>(r, "min_corners", 4, where);
   rig.encoder_sigma_rad = opt<double>(r, "encoder_sigma_arcsec", 0.0, where) * kArcsec;
   if (!(rig.encoder_sigma_rad >= 0)) bad(where + ".encoder_sigma_arcsec", "must be >= 0");
+  if (r["moving_pairing"]) {
+    // Images exposed while the turntable moves (poses with time_s): predictor.h RigDescription::moving.
+    const YAML::Node m = r["moving_pairing"];
+    const std::string w = where + ".moving_pairing";
+    rig.moving.joint_state_rate_hz = num(need(m, "joint_state_rate_hz", w), w + ".joint_state_rate_hz");
+    rig.moving.window = opt<double>(m, "window_s", rig.moving.window, w);
+    rig.moving.exposure = opt<double>(m, "exposure_s", 0.0, w);
+    rig.moving.encoder_noise_rad = opt<double>(m, "encoder_noise_arcsec", 0.0, w) * kArcsec;
+    if (!(rig.moving.joint_state_rate_hz > 0)) bad(w + ".joint_state_rate_hz", "must be > 0");
+    if (!(rig.moving.window >= 0)) bad(w + ".window_s", "must be >= 0");
+    if (!(rig.moving.exposure >= 0)) bad(w + ".exposure_s", "must be >= 0");
+    if (!(rig.moving.encoder_noise_rad >= 0)) bad(w + ".encoder_noise_arcsec", "must be >= 0");
+  }
   if (rig.min_corners < 1) bad(where + ".min_corners", "must be >= 1");
   if (!(rig.corner_sigma_px > 0)) bad(where + ".corner_sigma_px", "must be > 0");
   return rig;
@@ -179,6 +192,11 @@ std::vector<PlannedPose> parsePoses(const YAML::Node& n, const RigDescription& r
     p.placement = n[i]["placement"] ? rig.placementIndex(n[i]["placement"].as<std::string>()) : 0;
     p.outer = num(need(n[i], "outer", w), w + ".outer");
     p.inner = num(need(n[i], "inner", w), w + ".inner");
+    if (n[i]["time_s"]) {
+      p.time = num(n[i]["time_s"], w + ".time_s");
+      if (!(rig.moving.joint_state_rate_hz > 0))
+        bad(w + ".time_s", "a pose exposed while the turntable moves needs rig.moving_pairing (joint_state_rate_hz, ...)");
+    }
     out.push_back(p);
   }
   return out;
@@ -252,6 +270,11 @@ Request parseRequest(const YAML::Node& doc) {
   if (q.method != "core" && q.method != "information" && q.method != "both") bad("method", "expected core, information or both");
   q.rig = parseRig(need(doc, "rig", ""), "rig");
   q.poses = parsePoses(need(doc, "poses", ""), q.rig, "poses");
+  for (size_t k = 0; k < q.poses.size(); ++k)
+    if (q.poses[k].timed() && (q.mode != "predict" || q.method != "information"))
+      bad("poses[" + std::to_string(k) + "].time_s",
+          "poses exposed while the turntable moves are predicted with mode predict, method information only "
+          "(their correlated angle errors are the information model's)");
   if (doc["select"]) {
     const YAML::Node s = doc["select"];
     q.select.target_rotation = opt<double>(s, "target_rotation_arcsec", 0.0, "select") * kArcsec;
@@ -333,6 +356,37 @@ std::string answerRequest(const Request& q) {
     for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
     const Eigen::MatrixXd G = m.encoderTerm(all);
     Prediction p = m.sigmasFrom(m.information(all), &G);
+    if (m.anyTimed()) {
+      // What the moving pairing gives each image: its own angle noise, and how far it is shared.
+      double w2 = 0.0, shared = 0.0;
+      int n = 0;
+      for (size_t k = 0; k < q.poses.size(); ++k) {
+        const auto& w = m.movingWeights(static_cast<int>(k));
+        if (w.empty()) continue;
+        double s2 = 0.0;
+        for (const auto& x : w) s2 += x.second * x.second;
+        w2 += s2;
+        ++n;
+      }
+      for (size_t k = 1; k < q.poses.size(); ++k) {
+        const auto &a = m.movingWeights(static_cast<int>(k - 1)), &b = m.movingWeights(static_cast<int>(k));
+        if (a.empty() || b.empty()) continue;
+        double ab = 0.0, aa = 0.0, bb = 0.0;
+        for (const auto& x : a) aa += x.second * x.second;
+        for (const auto& y : b) bb += y.second * y.second;
+        for (const auto& x : a)
+          for (const auto& y : b)
+            if (x.first == y.first) ab += x.second * y.second;
+        shared = std::max(shared, ab / std::sqrt(aa * bb));
+      }
+      std::ostringstream o;
+      o << std::setprecision(3) << n << " images paired in motion: angle noise "
+        << q.rig.moving.encoder_noise_rad * std::sqrt(w2 / std::max(1, n)) / kArcsec << " arcsec per image (RMS; "
+        << q.rig.moving.encoder_noise_rad / kArcsec << " arcsec per joint state at " << q.rig.moving.joint_state_rate_hz
+        << " Hz, the pairing's quadratic over " << q.rig.moving.window << " s), correlation of consecutive images "
+        << "up to " << shared << ": counted in every sigma";
+      p.warnings.push_back(o.str());
+    }
     for (size_t k = 0; k < q.poses.size(); ++k) {
       p.corners_per_pose.push_back(m.corners(static_cast<int>(k)));
       p.pose_notes.push_back(m.note(static_cast<int>(k)));

@@ -2,6 +2,7 @@
 #include "turntable_calibration_prediction/predictor.h"
 #include "turntable_calibration_prediction/rig_io.h"
 
+#include "turntable_calibration_core/exposure_interpolation.h"
 #include "turntable_calibration_core/pose.h"
 
 #include <gtest/gtest.h>
@@ -237,4 +238,96 @@ TEST(Predictor, EncoderNoiseEntersThePrediction) {
   }
   EXPECT_NEAR(std::sqrt(ratio_ss / 6), 1.0, 0.2);  // over the six axes
   EXPECT_GT(quiet_max, 2.0);                        // without the term: far too optimistic
+}
+
+// The moving pairing's weights (issue 32): read from the core's fit, they reproduce a constant and
+// a ramp at the exposure's midpoint (an unbiased fit at constant speed), and their Σw² is the
+// noise the core's fit reports for its angles.
+TEST(Predictor, MovingPairingWeightsAreTheCoresFit) {
+  RigDescription::MovingPairing mv;
+  mv.joint_state_rate_hz = 100.0;
+  mv.window = 0.2;
+  mv.exposure = 0.002;
+  const double t = 1.2345;
+  const auto w = movingAngleWeights(mv, t);
+  ASSERT_GE(w.size(), 20u);
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+  for (const auto& x : w) {
+    s0 += x.second;
+    s1 += x.second * (x.first / mv.joint_state_rate_hz);
+    s2 += x.second * x.second;
+  }
+  EXPECT_NEAR(s0, 1.0, 1e-9);
+  EXPECT_NEAR(s1, t + 0.5 * mv.exposure, 1e-9);
+  // The core's own noise figure of the same fit.
+  tc::InterpolationCriterion c;
+  c.encoder_noise = kArcsec;
+  std::vector<tc::EncoderSample> s;
+  for (int m = 100; m <= 150; ++m) s.push_back({m / 100.0, 0.01 * m / 100.0, 0.0, 0.01, 0.0});
+  const tc::ExposureAngles r = tc::interpolateExposure(c, s, t, mv.exposure);
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_NEAR(std::sqrt(s2) * kArcsec, r.outer_noise_sigma, 1e-3 * r.outer_noise_sigma);
+  mv.joint_state_rate_hz = 0.0;
+  EXPECT_THROW(movingAngleWeights(mv, t), tc::InvalidInput);
+}
+
+// Timed poses' encoder term is the double sum Σ_k Σ_l B_k C_kl B_lᵀ, C_kl = σ_s² Σ_m w_k,m w_l,m I:
+// consecutive 30 Hz images share most of their joint states, and the term says so; a pose without
+// a time keeps its own error (the standstill term); the core's solve and the greedy refuse timed poses.
+TEST(Predictor, TimedPosesShareTheirAngleErrors) {
+  RigDescription rig = paperRig();
+  rig.encoder_sigma_rad = 1.0 * kArcsec;
+  rig.moving.joint_state_rate_hz = 100.0;
+  rig.moving.exposure = 0.002;
+  rig.moving.encoder_noise_rad = 1.0 * kArcsec;
+  std::vector<PlannedPose> poses = grid(4, 4);  // standstill poses (both cameras)
+  const size_t n_still = poses.size();
+  for (int k = 0; k < 12; ++k) {                // a row of cam0 at 6°/s, 30 Hz
+    PlannedPose p;
+    p.camera = 0;
+    p.outer = -4.5 * kDeg + k * (6.0 * kDeg / 30.0);
+    p.inner = 1.5 * kDeg;
+    p.time = 10.0 + k / 30.0;
+    poses.push_back(p);
+  }
+  InformationModel m(rig, poses);
+  const std::vector<int> every = all(poses.size());
+  const Eigen::MatrixXd G = m.encoderTerm(every);
+  const int p = m.numParameters();
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(p, p);
+  const double s2 = rig.encoder_sigma_rad * rig.encoder_sigma_rad, m2 = s2;
+  for (size_t k = 0; k < poses.size(); ++k) {
+    if (!poses[k].timed()) {
+      E += s2 * m.encoderResponse(k) * m.encoderResponse(k).transpose();
+      continue;
+    }
+    for (size_t l = n_still; l < poses.size(); ++l) {
+      double c = 0.0;
+      for (const auto& a : m.movingWeights(k))
+        for (const auto& b : m.movingWeights(l))
+          if (a.first == b.first) c += a.second * b.second;
+      E += m2 * c * m.encoderResponse(k) * m.encoderResponse(l).transpose();
+    }
+  }
+  EXPECT_LT((G - E).norm(), 1e-9 * E.norm());
+  // Consecutive images: correlated far beyond independence.
+  double ab = 0.0, aa = 0.0;
+  for (const auto& a : m.movingWeights(n_still)) {
+    aa += a.second * a.second;
+    for (const auto& b : m.movingWeights(n_still + 1))
+      if (a.first == b.first) ab += a.second * b.second;
+  }
+  EXPECT_GT(ab / aa, 0.5);
+  // The standstill poses alone: the term as before (each image its own error).
+  std::vector<int> still(n_still);
+  for (size_t k = 0; k < n_still; ++k) still[k] = static_cast<int>(k);
+  RigDescription plain = paperRig();
+  plain.encoder_sigma_rad = rig.encoder_sigma_rad;
+  const std::vector<PlannedPose> still_poses(poses.begin(), poses.begin() + static_cast<long>(n_still));
+  InformationModel m0(plain, still_poses);
+  EXPECT_LT((m.encoderTerm(still) - m0.encoderTerm(still)).norm(), 1e-9 * m0.encoderTerm(still).norm());
+  EXPECT_THROW(predict(rig, poses), tc::InvalidInput);
+  SelectionRequest sr;
+  sr.max_poses = 10;
+  EXPECT_THROW(selectGrid(m, sr), tc::InvalidInput);
 }

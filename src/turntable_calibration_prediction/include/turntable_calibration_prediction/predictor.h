@@ -24,6 +24,9 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <cmath>
+#include <utility>
+
 #include <string>
 #include <vector>
 
@@ -65,6 +68,21 @@ struct RigDescription {
   // the least-squares estimate): the core's angle-noise term (covariance.h, AngleNoise), each
   // image with its own error.
   double encoder_sigma_rad = 0.0;
+  // The pairing of images exposed while the turntable moves (issue 32; config/solver.yaml pairing.mode
+  // moving, the core's exposure_interpolation.h): a pose with a time (PlannedPose::time) is given the
+  // angles of a local quadratic fit over the joint states within ± window / 2 of its exposure's
+  // midpoint, joint states every 1 / joint_state_rate_hz s on the plan's clock, each with its own
+  // encoder noise (1-sigma encoder_noise_rad per axis). Its angle error is then Σ_m w_m n_m, with
+  // w the fit's weights at the midpoint (movingAngleWeights) and n_m the noise of joint state m:
+  // the images whose windows share joint states have correlated errors, and the encoder term
+  // counts them so (InformationModel::encoderTerm). Poses without a time are paired at a standstill
+  // (encoder_sigma_rad, each image its own error).
+  struct MovingPairing {
+    double joint_state_rate_hz = 0.0;  // > 0 when any pose has a time
+    double window = 0.2;               // s: pairing.moving_window
+    double exposure = 0.0;             // s: the exposure time (the angles are of its midpoint)
+    double encoder_noise_rad = 0.0;    // 1-sigma noise of one joint state's angle (0: exact)
+  } moving;
 
   int cameraIndex(const std::string& name) const;     // throws tc::InvalidInput
   int placementIndex(const std::string& name) const;  // throws tc::InvalidInput
@@ -74,7 +92,17 @@ struct PlannedPose {
   int camera = 0;
   int placement = 0;
   double outer = 0.0, inner = 0.0;  // rad
+  // s: the start of the exposure on the plan's clock (joint state m at m / joint_state_rate_hz) when
+  // the image is exposed while the turntable moves (RigDescription::moving); NaN: at a standstill.
+  double time = NAN;
+  bool timed() const { return std::isfinite(time); }
 };
+
+/// The weights w_m of the moving pairing's fit (the core's interpolateExposure over joint states
+/// every 1 / rate s, m = joint-state index) at the midpoint of the exposure [t, t + exposure]: the
+/// fitted angle is Σ_m w_m θ_m. Read from the core's fit itself (its value is linear in the samples:
+/// w_m is its response to a small change of sample m alone). Throws InvalidInput for a rate <= 0.
+std::vector<std::pair<long, double>> movingAngleWeights(const RigDescription::MovingPairing& moving, double t);
 
 /// The exact corners a pose would give (empty corners: the pose contributes nothing; `why`
 /// then says why: behind, back side of the board, outside the image).
@@ -132,8 +160,14 @@ class InformationModel {
   /// Covariance of the (rotation, translation) of every pair from N (6x6 each); false if singular.
   bool pairCovariances(const Eigen::MatrixXd& N, std::vector<Eigen::Matrix<double, 6, 6>>* out,
                        const Eigen::MatrixXd* G = nullptr) const;
-  /// The encoder noise's term of a subset: Σ_k σ_enc² B_k B_kᵀ (zero without encoder noise).
+  /// The encoder noise's term of a subset: Σ_k σ_enc² B_k B_kᵀ over the poses paired at a
+  /// standstill (zero without encoder noise), plus for the timed poses (moving pairing) their
+  /// correlated errors: σ_s² Σ_m U_m U_mᵀ, U_m = Σ_k w_k,m B_k over the subset's timed poses whose
+  /// fit uses joint state m (= Σ_k Σ_l B_k C_kl B_lᵀ with C_kl = σ_s² Σ_m w_k,m w_l,m I₂).
   Eigen::MatrixXd encoderTerm(const std::vector<int>& subset) const;
+  /// Timed pose k's fit weights (movingAngleWeights; empty for a pose paired at a standstill).
+  const std::vector<std::pair<long, double>>& movingWeights(int k) const { return weights_[k]; }
+  bool anyTimed() const { return any_timed_; }
   /// B_k (numParameters x 2): J_kᵀ A_k / σ², the corners' response to the candidate's two angles.
   const Eigen::Matrix<double, Eigen::Dynamic, 2>& encoderResponse(int k) const { return Benc_[k]; }
   double encoderSigma() const { return rig_.encoder_sigma_rad; }
@@ -156,6 +190,8 @@ class InformationModel {
   std::vector<double> distance_;             // per camera: mean range of the board centres seen, m
   std::vector<Eigen::MatrixXd> H_;
   std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> Benc_;
+  std::vector<std::vector<std::pair<long, double>>> weights_;  // per candidate (timed ones only)
+  bool any_timed_ = false;
   std::vector<int> corners_;
   std::vector<std::string> notes_;
   std::vector<int> cam_of_;
