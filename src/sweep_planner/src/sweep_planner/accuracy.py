@@ -113,11 +113,38 @@ def candidates(rig, cameras=None):
 
 
 def predict_plan(rig, plan, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, cameras=None, method="core"):
-    """The predicted 1-sigma of a Plan (dict: cameras, camera_to_camera, warnings, errors)."""
+    """The predicted 1-sigma of a Plan (dict: cameras, camera_to_camera, warnings, errors). A
+    continuous plan: predict_continuous."""
+    if plan.continuous:
+        return predict_continuous(rig, plan, corner_sigma_px, cameras)
     cams = cameras or sorted(set(p.camera for p in plan.poses()), key=list(rig.cameras).index)
     req = {"mode": "predict", "method": method, "rig": rig_request(rig, corner_sigma_px, cams),
            "poses": _pose_dicts(plan.poses())}
     return run_predictor(req)
+
+
+def moving_pairing_request(rig):
+    """The predictor's moving pairing (rig.moving_pairing) from planning.continuous: the joint-state
+    rate, the fit window, the exposure, the noise of one joint state."""
+    c = rig.continuous
+    return {"joint_state_rate_hz": float(c["joint_state_rate_hz"]), "window_s": float(c["moving_window_s"]),
+            "exposure_s": float(c["exposure_s"]), "encoder_noise_arcsec": float(c["encoder_noise_arcsec"])}
+
+
+def predict_continuous(rig, plan, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, cameras=None, frames=None):
+    """The predicted 1-sigma of a continuous plan: the frames the live node will use
+    (continuous.used_frames: planning.continuous.detect_fps), each with the angles of its exposure's
+    midpoint and their error from the moving pairing's fit (per image the encoder noise through the
+    fit's weights, correlated between images whose windows share joint states): the information
+    model (the core's Jacobians and covariance at the nominal values) with that correlated angle
+    term. `frames` [(pose, exposure start s)] replaces the used frames."""
+    from . import continuous
+    used = continuous.used_frames(rig, plan) if frames is None else frames
+    cams = cameras or sorted(set(p.camera for p, _ in used), key=list(rig.cameras).index)
+    rq = rig_request(rig, corner_sigma_px, cams)
+    rq["moving_pairing"] = moving_pairing_request(rig)
+    poses = [dict(d, time_s=float(t)) for d, (_, t) in zip(_pose_dicts([p for p, _ in used]), used)]
+    return run_predictor({"mode": "predict", "method": "information", "rig": rq, "poses": poses})
 
 
 def _worst(pred):

@@ -113,6 +113,7 @@ class Rig:
     corner_sigma_px: Optional[float] = None            # planning.corner_sigma_px (None: not given)
     best: dict = field(default_factory=dict)           # planning.best (the time-budget plan)
     encoder_sigma_arcsec: float = 0.0                  # turntable.encoder_sigma_arcsec (0: not counted)
+    continuous: dict = field(default_factory=dict)     # planning.continuous (the continuous sweep, issue 32)
 
     def board_points(self):
         """Inner corners in the board frame, (N, 3): corner (r, c) at (c·s, r·s, 0)."""
@@ -149,6 +150,18 @@ BEST_DEFAULTS = {
     "max_placements": 6,                 # placements the search may choose at most
     "target_rotation_arcsec": 5.0,       # the goal: what "best" weighs rotation and translation by
     "target_translation_mm": 0.02,
+}
+
+# planning.continuous: the continuous sweep (--plan continuous, issue 32), every key with its default.
+CONTINUOUS_DEFAULTS = {
+    "frame_rate_hz": 30.0,          # the free-running cameras' frame rate
+    "exposure_s": 0.002,            # their exposure time
+    "max_blur_px": 1.0,             # the motion blur (focal length x angular speed x exposure) the corners carry
+    "joint_state_rate_hz": 100.0,   # the turntable's joint-state rate (config/turntable.yaml rate_hz)
+    "encoder_noise_arcsec": 1.0,    # 1-sigma noise of one joint state (config/solver.yaml pairing.encoder_noise_arcsec)
+    "moving_window_s": 0.2,         # the pairing's fit window (config/solver.yaml pairing.moving_window)
+    "detect_fps": 0.0,              # frames per second the live node detects in all (0 = every frame, offline)
+    "lattice": "paper",             # the stop-and-go plan whose lattice blocks are swept (paper or coverage)
 }
 
 BOARD_TYPE_KEYS = {
@@ -308,7 +321,7 @@ def parse_rig(data, source="<rig>", defaults_only=False):
 
     pl = data.get("planning", {}) or {}
     ck.mapping(pl, "planning", (), ("paper_grid", "margin_px", "coverage_cells", "coverage_select",
-                                    "search_range_deg", "corner_sigma_px", "best"))
+                                    "search_range_deg", "corner_sigma_px", "best", "continuous"))
     corner_sigma = None
     if "corner_sigma_px" in pl:
         corner_sigma = ck.number(pl["corner_sigma_px"], "planning.corner_sigma_px", positive=True)
@@ -333,6 +346,21 @@ def parse_rig(data, source="<rig>", defaults_only=False):
                     ck.fail(path, "must be >= 0")
             else:
                 best[k] = ck.number(v, path, positive=True)
+    continuous = dict(CONTINUOUS_DEFAULTS)
+    if "continuous" in pl:
+        cd = ck.mapping(pl["continuous"], "planning.continuous", (), tuple(CONTINUOUS_DEFAULTS))
+        for k, v in cd.items():
+            path = "planning.continuous." + k
+            if k == "lattice":
+                continuous[k] = ck.string(v, path)
+                if continuous[k] not in ("paper", "coverage"):
+                    ck.fail(path, "expected paper or coverage, got %r" % (v,))
+            elif k in ("encoder_noise_arcsec", "detect_fps", "moving_window_s"):
+                continuous[k] = ck.number(v, path)
+                if continuous[k] < 0:
+                    ck.fail(path, "must be >= 0")
+            else:
+                continuous[k] = ck.number(v, path, positive=True)
     if best["partial_step_deg"] < 1e-3:
         ck.fail("planning.best.partial_step_deg", "must be a positive angle")
     paper_grid = ck.vector(pl.get("paper_grid", [4, 4]), "planning.paper_grid", 2, "integer")
@@ -350,7 +378,7 @@ def parse_rig(data, source="<rig>", defaults_only=False):
                step=math.radians(step), paper_grid=tuple(paper_grid), margin_px=margin,
                coverage_cells=tuple(cells), coverage_select=select, search_range=math.radians(search),
                source=source, raw=data, boards=boards, corner_sigma_px=corner_sigma, best=best,
-               encoder_sigma_arcsec=encoder_sigma)
+               encoder_sigma_arcsec=encoder_sigma, continuous=continuous)
 
 
 def load_rig(path):
