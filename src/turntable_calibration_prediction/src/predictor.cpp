@@ -245,7 +245,9 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
 
 // ------------------------------------------------------------- information model
 
-InformationModel::InformationModel(const RigDescription& rig, const std::vector<PlannedPose>& candidates) : rig_(rig) {
+InformationModel::InformationModel(const RigDescription& rig, const std::vector<PlannedPose>& candidates,
+                                   bool keep_candidates)
+    : rig_(rig), keep_candidates_(keep_candidates) {
   const int nc = static_cast<int>(rig.cameras.size());
   if (nc < 1) throw tc::InvalidInput("the rig has no cameras");
   // The exact corners of every candidate, in the core's problem at the nominal values: the
@@ -337,13 +339,16 @@ InformationModel::InformationModel(const RigDescription& rig, const std::vector<
   for (size_t b = 0; b < B.block_ids.size(); ++b)
     if (B.block_observation[b] >= 0) block_of[B.block_observation[b]] = static_cast<int>(b);
   const double w = 1.0 / (rig.corner_sigma_px * rig.corner_sigma_px);
+  H_all_ = Eigen::MatrixXd::Zero(p, p);
   for (size_t k = 0; k < candidates.size(); ++k) {
     Benc_.push_back(Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(p, 2));
     if (block_of[k] < 0) {
-      H_.push_back(Eigen::MatrixXd::Zero(p, p));
+      if (keep_candidates_) H_.push_back(Eigen::MatrixXd::Zero(p, p));
       continue;
     }
-    H_.push_back(w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]}));
+    Eigen::MatrixXd Hk = w * tc::normalMatrix(*B.problem, B.free_blocks, {B.block_ids[block_of[k]]});
+    H_all_ += Hk;
+    if (keep_candidates_) H_.push_back(std::move(Hk));
   }
   if (any_angle_sigma) {
     // The encoder noise's share (the core's angle-noise term, covariance.h): each candidate with
@@ -390,9 +395,19 @@ Eigen::MatrixXd InformationModel::encoderTerm(const std::vector<int>& subset) co
 
 Eigen::MatrixXd InformationModel::information(const std::vector<int>& subset) const {
   const int p = numParameters();
+  if (!keep_candidates_) {
+    if (static_cast<int>(subset.size()) != numCandidates())
+      throw tc::InvalidInput("internal: an information model without its candidates' terms sums every candidate only");
+    return H_all_;
+  }
   Eigen::MatrixXd N = Eigen::MatrixXd::Zero(p, p);
   for (int k : subset) N += H_.at(k);
   return N;
+}
+
+const Eigen::MatrixXd& InformationModel::candidateInformation(int k) const {
+  if (!keep_candidates_) throw tc::InvalidInput("internal: the information model was built without its candidates' terms");
+  return H_.at(k);
 }
 
 namespace {

@@ -351,7 +351,7 @@ Request parseRequestText(const std::string& text, const std::string& source) {
 std::string answerRequest(const Request& q) {
   if (q.mode == "predict") {
     if (q.method == "core") return toJson(predict(q.rig, q.poses), q.rig);
-    InformationModel m(q.rig, q.poses);
+    InformationModel m(q.rig, q.poses, false);  // every pose together: their sum only
     std::vector<int> all(q.poses.size());
     for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
     const Eigen::MatrixXd G = m.encoderTerm(all);

@@ -7,7 +7,8 @@ without a second list. A plan option added here is taken and forwarded by all of
 
     add_plan_arguments(parser)        # --plan, --plan-file, --target-*, --max-poses, --calibration,
                                       # --false-alarm-rate, --corner-sigma-px, --minutes,
-                                      # --operator-seconds, --boards
+                                      # --operator-seconds, --boards, --mode,
+                                      # --continuous-lattice
     plan_argv(args)                   # the sequencer arguments that give that plan
     parse_plan_options("planned --max-poses 32", where="real_rig.yaml: plan")
 """
@@ -16,7 +17,9 @@ import shlex
 
 from sweep_planner.accuracy import DEFAULT_CORNER_SIGMA_PX
 
-PLANS = ("paper", "coverage", "planned", "verify", "best")
+PLANS = ("paper", "coverage", "planned", "verify", "best", "continuous")
+MODES = ("stop-and-go", "continuous", "auto")
+LATTICES = ("paper", "coverage")
 DEFAULT_PLAN = "paper"
 
 
@@ -37,7 +40,9 @@ def add_plan_arguments(p, defaults=True):
                             "within --max-poses), from the predicted uncertainty; verify: a few poses per "
                             "camera to re-verify --calibration FILE (minimum detectable change printed first); "
                             "best: the best camera-to-camera accuracy within --minutes M (placements of the rig's "
-                            "boards, poses and order, turntable and operator time counted)"),
+                            "boards, poses and order, turntable and operator time counted); continuous: the "
+                            "lattice of --continuous-lattice (paper or coverage) swept at constant speed while the "
+                            "cameras stream (rows, serpentine; the rig description's planning.continuous)"),
         p.add_argument("--plan-file",
                        help="take the poses from this plan file (plan_sweep --output) instead of --plan"),
         p.add_argument("--target-rotation-arcsec", type=float,
@@ -59,6 +64,12 @@ def add_plan_arguments(p, defaults=True):
                             "planning.best.operator_s, 60 s)"),
         p.add_argument("--boards",
                        help="--plan best: comma-separated subset of the rig description's boards (default all)"),
+        p.add_argument("--mode", choices=MODES,
+                       help="--plan best: stop-and-go, continuous, or auto (default): the one predicted better "
+                            "within --minutes"),
+        p.add_argument("--continuous-lattice", choices=LATTICES,
+                       help="--plan continuous: the stop-and-go lattice whose rows are swept (default the rig "
+                            "description's planning.continuous.lattice, paper)"),
     ]
 
 

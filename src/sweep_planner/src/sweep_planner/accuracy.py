@@ -442,6 +442,8 @@ def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_S
                       "inner_deg": math.degrees(p.inner)} for p in plan.poses()]}
     if placements:
         doc["placements"] = [placement_dict(p) for p in placements]
+    if plan.rows:  # a continuous plan: its rows (the poses are their expected exposures)
+        doc["rows"] = [r.to_dict() for r in plan.rows]
     if pred is not None:
         doc["predicted"] = {"camera_to_camera": pred.get("camera_to_camera"), "usable": pred.get("usable")}
     with open(path, "w") as f:
@@ -465,6 +467,12 @@ def load_plan_file(path, rig):
     extra = placements_from_file(doc, path, rig)
     if extra:  # a best plan: its own placements replace the rig's
         rig.placements = extra
+    if doc.get("rows") is not None:  # a continuous plan: the rows, their exposures made again from them
+        from . import continuous
+        if not isinstance(doc["rows"], list) or not doc["rows"]:
+            raise PlanningError("%s: rows: expected a non-empty list of sweep rows" % path)
+        rows = [continuous.row_from_dict(d, "%s: rows[%d]" % (path, k)) for k, d in enumerate(doc["rows"])]
+        return continuous.plan_from_rows(rig, rows, "%s: rows" % path)
     names = [p.name for p in rig.placements]
     for k, p in enumerate(doc["poses"]):
         where = "%s: poses[%d]" % (path, k)

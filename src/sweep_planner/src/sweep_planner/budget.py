@@ -21,7 +21,12 @@ The search is greedy and every score comes from the predictor through the bindin
      (score: the worst camera pair's max(rotation / goal, translation / goal), per axis, with the
      goals planning.best.target_rotation_arcsec / target_translation_mm), while one lowers it;
   4. the chosen plan is predicted again with the core (calibrate() and its covariance), including
-     the lens model's projection uncertainty over the whole frame.
+     the lens model's projection uncertainty over the whole frame;
+  5. (issue 32, mode continuous or auto) the same placements' lattices swept continuously
+     (continuous.py: rows at constant speed while the cameras stream) within the same minutes: one
+     pass over every lattice row, thinned to every k-th inner row of each block when it does not
+     fit, repeated (each pass backwards) while another fits; predicted with the moving pairing's
+     correlated angle errors (accuracy.predict_continuous). Auto takes the one whose score is lower.
 """
 import copy
 import math
@@ -29,7 +34,7 @@ import math
 import numpy as np
 import turntable_calibration_py as tcp
 
-from . import accuracy
+from . import accuracy, continuous
 from .planning import PlanningError, _lattice_candidates
 from .rig import Placement
 
@@ -256,25 +261,140 @@ def plan_placements(rig, placements, seconds, sigma, cams, log=None, cand_cache=
     return trial
 
 
+MODES = ("stop-and-go", "continuous", "auto")
+
+
+class ContinuousTrial:
+    """The continuous version of a set of placements within the budget."""
+
+    def __init__(self, plan, prediction, turntable_s, operator_s, passes, row_step, score, budget_s):
+        self.plan, self.prediction = plan, prediction
+        self.turntable_s, self.operator_s = turntable_s, operator_s
+        self.passes, self.row_step, self.score, self.budget_s = passes, row_step, score, budget_s
+
+    @property
+    def total_s(self):
+        return self.turntable_s + self.operator_s
+
+
+def _thinned(blocks, k):
+    """Every k-th inner row (lattice index j) of each block, the middle ones kept first."""
+    if k <= 1:
+        return blocks
+    out = {}
+    for key, blk in blocks.items():
+        js = sorted(set(j for (_, j, _, _) in blk))
+        keep = set(js[(len(js) % k) // 2::k])
+        out[key] = [p for p in blk if p[1] in keep]
+    return out
+
+
+def continuous_version(rig, placements, seconds, sigma, cams, log=None):
+    """The placements' lattices (placement_candidates: the stop-and-go search's) swept continuously
+    within `seconds` of turntable + operator time: a ContinuousTrial, or None when not even every
+    k-th row fits."""
+    r = rig_with(rig, placements)
+    op = rig.best["operator_s"] * max(0, len(placements) - 1)
+    budget_s = seconds - op
+    if budget_s <= 0:
+        return None
+    blocks = {}
+    for pl in placements:
+        for (pn, cam, i, j, b, a) in placement_candidates(rig, pl, cams):
+            blocks.setdefault((pn, cam), []).append((i, j, b, a))
+    if not blocks:
+        return None
+    speeds = continuous.block_speeds(r, blocks)
+
+    def make(blk, passes):
+        try:
+            pl = continuous.make_continuous_plan(r, cameras=cams, blocks=blk, passes=passes, speeds=speeds,
+                                                 with_coverage=False)
+        except PlanningError:
+            return None, float("inf")
+        return pl, continuous.continuous_seconds(r, pl)
+
+    k = 1
+    plan, tt = make(blocks, 1)
+    while plan is not None and tt > budget_s and k < 64:
+        k += 1
+        plan, tt = make(_thinned(blocks, k), 1)
+    if plan is None or tt > budget_s:
+        return None
+    blk = _thinned(blocks, k)
+    passes = 1
+    while True:
+        p2, t2 = make(blk, passes + 1)
+        if p2 is None or t2 > budget_s:
+            break
+        plan, tt, passes = p2, t2, passes + 1
+    if log:
+        log("  continuous: %d rows (every %d. inner row, %d pass(es)), %d frames, turntable %.1f min"
+            % (len(plan.rows), k, passes, len(plan.poses()), tt / 60))
+    plan = continuous.make_continuous_plan(r, cameras=cams, blocks=blk, passes=passes, speeds=speeds)
+    pred = accuracy.predict_continuous(r, plan, sigma, cams)
+    return ContinuousTrial(plan, pred, tt, op, passes, k, _score(pred, rig.best), seconds)
+
+
+def _worst_pair(pred):
+    return accuracy._worst(pred)
+
+
+def compare_modes(stop, stop_pred, cont):
+    """Lines comparing the stop-and-go plan with its continuous version: usable images per minute of
+    turntable time, the worst camera-to-camera 1-sigma, which wins and by how much."""
+    out = []
+    sr, st_ = _worst_pair(stop_pred)
+    s_img = stop_pred.get("num_images", len(stop.plan.poses()))
+    out.append("stop-and-go: %d usable images in %.1f min of turntable time (%.0f per minute); camera-to-camera "
+               "1-sigma up to %.2f arcsec, %.4f mm (score %.3f)"
+               % (s_img, stop.turntable_s / 60, 60 * s_img / max(stop.turntable_s, 1e-9), sr, st_, stop.score))
+    if cont is None:
+        out.append("continuous: no continuous version of these placements fits in the budget")
+        return out
+    cr, ct = _worst_pair(cont.prediction)
+    c_img = cont.prediction.get("num_images", 0)
+    out.append("continuous:  %d usable images in %.1f min of turntable time (%.0f per minute; %d rows, every %s inner "
+               "row, %d pass(es)); camera-to-camera 1-sigma up to %.2f arcsec, %.4f mm (score %.3f)"
+               % (c_img, cont.turntable_s / 60, 60 * c_img / max(cont.turntable_s, 1e-9), len(cont.plan.rows),
+                  "" if cont.row_step == 1 else "%d." % cont.row_step, cont.passes, cr, ct, cont.score))
+    if math.isfinite(cont.score) and math.isfinite(stop.score):
+        win = "continuous" if cont.score < stop.score else "stop-and-go"
+        ratio = (stop.score / cont.score) if win == "continuous" else (cont.score / stop.score)
+        rate = (c_img / max(cont.turntable_s, 1e-9)) / max(s_img / max(stop.turntable_s, 1e-9), 1e-12)
+        out.append("%s wins: its score is %.2f x lower; continuous gives %.1f x the usable images per minute of turntable "
+                   "time, rotation 1-sigma x %.2f, translation x %.2f of stop-and-go's"
+                   % (win, ratio, rate, cr / sr if sr else float("nan"), ct / st_ if st_ else float("nan")))
+    return out
+
+
 class BestPlan:
-    def __init__(self, trial, prediction, history, messages, corner_sigma_px, minutes):
+    def __init__(self, trial, prediction, history, messages, corner_sigma_px, minutes, continuous_trial=None,
+                 mode="stop-and-go", stop_prediction=None, comparison=()):
         self.trial, self.prediction, self.history = trial, prediction, history
         self.messages, self.corner_sigma_px, self.minutes = messages, corner_sigma_px, minutes
+        self.continuous, self.mode = continuous_trial, mode
+        self.stop_prediction = prediction if stop_prediction is None else stop_prediction
+        self.comparison = list(comparison)
 
     @property
     def plan(self):
-        return self.trial.plan
+        return self.continuous.plan if self.mode == "continuous" else self.trial.plan
 
     @property
     def placements(self):
         return self.trial.placements
 
 
-def plan_best(rig, minutes, boards=None, corner_sigma_px=None, cameras=None, operator_s=None, log=None):
-    """The best plan within `minutes` (turntable + operator time): a BestPlan. Raises PlanningError
-    when no plan fits."""
+def plan_best(rig, minutes, boards=None, corner_sigma_px=None, cameras=None, operator_s=None, log=None,
+              mode="stop-and-go"):
+    """The best plan within `minutes` (turntable + operator time): a BestPlan. mode "continuous" or
+    "auto" also plans the same placements swept continuously (continuous_version) and takes it
+    (auto: when its score is lower). Raises PlanningError when no plan fits."""
     if not minutes or minutes <= 0:
         raise PlanningError("best plan: give --minutes M (> 0), the time budget")
+    if mode not in MODES:
+        raise PlanningError("best plan: mode must be one of %s, got %r" % (", ".join(MODES), mode))
     sigma = accuracy.corner_sigma(rig, corner_sigma_px)
     cams = list(rig.cameras) if cameras is None else list(cameras)
     if len(cams) < 2:
@@ -330,7 +450,21 @@ def plan_best(rig, minutes, boards=None, corner_sigma_px=None, cameras=None, ope
                             % "; ".join(e.replace("\n", " ") for e in pred.get("errors") or ["not usable"])]
         pred = info
     msgs += limiting(rig, current, pred, sigma, seconds, history)
-    return BestPlan(current, pred, history, msgs, sigma, minutes)
+    if mode == "stop-and-go":
+        return BestPlan(current, pred, history, msgs, sigma, minutes)
+    ct = continuous_version(rig, current.placements, seconds, sigma, cams, log)
+    stop_score = _score(pred, rig.best)
+    stop = copy.copy(current)
+    stop.score = stop_score
+    comparison = compare_modes(stop, pred, ct)
+    if mode == "continuous" and ct is None:
+        raise PlanningError("best plan, mode continuous: no continuous sweep of the placements %s fits in %.1f minutes"
+                            % (", ".join(p.name for p in current.placements), minutes))
+    take = "continuous" if (ct is not None and (mode == "continuous" or ct.score < stop_score)) else "stop-and-go"
+    comparison.append("taken: %s (--mode %s)" % (take, mode))
+    if take == "continuous":
+        return BestPlan(current, ct.prediction, history, msgs, sigma, minutes, ct, "continuous", pred, comparison)
+    return BestPlan(current, pred, history, msgs, sigma, minutes, ct, "stop-and-go", pred, comparison)
 
 
 def limiting(rig, trial, pred, sigma, seconds, history):
@@ -406,22 +540,34 @@ def limiting(rig, trial, pred, sigma, seconds, history):
 
 def format_best(bp, rig=None):
     """The lines plan_sweep --minutes and sequencer --plan best print under the plan."""
-    lines = ["best plan for %.1f minutes: %d placement(s), %d poses" % (bp.minutes, len(bp.placements),
-                                                                       len(bp.plan.poses()))]
+    cont = bp.mode == "continuous"
+    lines = ["best plan for %.1f minutes (%s): %d placement(s), %d %s" % (
+        bp.minutes, bp.mode, len(bp.placements), len(bp.plan.rows) if cont else len(bp.plan.poses()),
+        "rows" if cont else "poses")]
     for seg in bp.plan.segments:
         pl = next(p for p in bp.placements if p.name == seg.name)
         t = pl.T_base_board
-        lines.append("  placement %s: %d poses; board %s; corner (0,0) at (%.3f, %.3f, %.3f) m in turntable_base"
-                     % (seg.name, len(seg.poses), pl.board.describe() if pl.board else "board", t[0, 3], t[1, 3],
-                        t[2, 3]))
+        n = (("%d rows, %d frames" % (sum(1 for r in bp.plan.rows if r.segment == seg.name), len(seg.poses))) if cont
+             else "%d poses" % len(seg.poses))
+        lines.append("  placement %s: %s; board %s; corner (0,0) at (%.3f, %.3f, %.3f) m in turntable_base"
+                     % (seg.name, n, pl.board.describe() if pl.board else "board", t[0, 3], t[1, 3], t[2, 3]))
         lines.append("    operator: %s" % pl.prompt)
-    lines.append(accuracy.format_prediction(bp.prediction, bp.corner_sigma_px, "predicted 1-sigma of the best plan"))
+    if bp.continuous is not None or bp.comparison:
+        lines.append(accuracy.format_prediction(bp.stop_prediction, bp.corner_sigma_px,
+                                                "predicted 1-sigma of the stop-and-go plan"))
+        if bp.continuous is not None:
+            lines.append(accuracy.format_prediction(bp.continuous.prediction, bp.corner_sigma_px,
+                                                    "predicted 1-sigma of the continuous plan (information model, the "
+                                                    "moving pairing's correlated angle errors)"))
+    else:
+        lines.append(accuracy.format_prediction(bp.prediction, bp.corner_sigma_px, "predicted 1-sigma of the best plan"))
     for c in bp.prediction.get("cameras") or []:
         mx, rms = c.get("projection_sigma_max_px"), c.get("projection_sigma_rms_px")
         if mx is not None:
             lines.append("  %s lens model over the whole frame (projection 1-sigma, 16 x 9 grid, corners included): "
                          "RMS %.4f px, max %.4f px" % (c["name"], rms, mx))
-    lines.extend(bp.messages)
+    lines.extend(("stop-and-go " + m) if bp.comparison and m.startswith("time:") else m for m in bp.messages)
+    lines.extend(bp.comparison)
     lines.append("placement search: " + "; ".join("round %d %s score %.3f%s" % (r, n, s, "" if k else " (not taken)")
                                                   for (r, n, s, k) in bp.history))
     return "\n".join(lines)
@@ -429,8 +575,9 @@ def format_best(bp, rig=None):
 
 def predicted_extra(bp):
     """predicted.yaml's extra keys of a best plan: the budget, the times, the lens models."""
-    return {"budget": {"minutes": bp.minutes, "turntable_s": round(bp.trial.turntable_s, 1),
-                       "operator_s": round(bp.trial.operator_s, 1), "placements": [p.name for p in bp.placements]},
+    chosen = bp.continuous if bp.mode == "continuous" else bp.trial
+    return {"budget": {"minutes": bp.minutes, "mode": bp.mode, "turntable_s": round(chosen.turntable_s, 1),
+                       "operator_s": round(chosen.operator_s, 1), "placements": [p.name for p in bp.placements]},
             "lens_model_projection_sigma_px": {
                 c["name"]: {"rms": c.get("projection_sigma_rms_px"), "max": c.get("projection_sigma_max_px")}
                 for c in bp.prediction.get("cameras") or []},

@@ -143,10 +143,27 @@ def lattice_blocks(rig, lattice, cameras=None, placements=None):
     return out
 
 
-def make_continuous_plan(rig, lattice=None, cameras=None, blocks=None, passes=1, kind="continuous"):
+def block_speeds(rig, blocks, st=None):
+    """{(placement, camera): SpeedChoice} of lattice blocks: the corners' image speed at the ends of
+    the block's rows (where a corner is nearest the image border; at most 16 rows looked at)."""
+    st = st or settings(rig)
+    by_pl = {p.name: p for p in rig.placements}
+    out = {}
+    for (pn, cam), blk in blocks.items():
+        rows = _rows_of_block(blk)
+        js = sorted(rows)
+        js = js[::max(1, int(math.ceil(len(js) / 16.0)))] + js[-1:] if js else js
+        angles = [(rows[j][x], rows[j][2]) for j in js for x in (0, 1)]
+        out[(pn, cam)] = choose_speed(rig, image_speed_px_per_rad(rig, cam, by_pl[pn], angles), st)
+    return out
+
+
+def make_continuous_plan(rig, lattice=None, cameras=None, blocks=None, passes=1, kind="continuous", speeds=None,
+                         with_coverage=True):
     """The continuous plan over the lattice blocks (default: those of planning.continuous.lattice,
     "paper"; or `blocks` {(placement, camera): [(i, j, outer, inner)]}), swept `passes` times (each
-    pass the rows of the one before backwards). Returns a Plan of kind "continuous" with rows."""
+    pass the rows of the one before backwards). Returns a Plan of kind "continuous" with rows;
+    `speeds` (block_speeds) when known; with_coverage=False leaves the coverage figures out."""
     st = settings(rig)
     lattice = lattice or st["lattice"]
     names = list(rig.cameras) if cameras is None else list(cameras)
@@ -156,7 +173,7 @@ def make_continuous_plan(rig, lattice=None, cameras=None, blocks=None, passes=1,
                                 % (n, rig.source, ", ".join(rig.cameras)))
     if blocks is None:
         blocks = lattice_blocks(rig, lattice, names)
-    by_pl = {p.name: p for p in rig.placements}
+    given_speeds = speeds
     segments, coverage, rows, speeds = [], {}, [], {}
     here = (0.0, 0.0)
     for pl in rig.placements:
@@ -164,9 +181,12 @@ def make_continuous_plan(rig, lattice=None, cameras=None, blocks=None, passes=1,
         if not pblocks:
             continue
         for cam, blk in pblocks.items():
-            coverage[(pl.name, cam)] = coverage_stats(rig, cam, pl, [(b, a) for (_, _, b, a) in blk])
-            sc = choose_speed(rig, image_speed_px_per_rad(rig, cam, pl, [(b, a) for (_, _, b, a) in blk]), st)
-            speeds[(pl.name, cam)] = sc
+            if with_coverage:
+                coverage[(pl.name, cam)] = coverage_stats(rig, cam, pl, [(b, a) for (_, _, b, a) in blk])
+            if given_speeds is not None and (pl.name, cam) in given_speeds:
+                speeds[(pl.name, cam)] = given_speeds[(pl.name, cam)]
+            else:
+                speeds.update(block_speeds(rig, {(pl.name, cam): blk}, st))
         seg_rows = []
         remaining = list(pblocks)
         while remaining:
@@ -336,3 +356,45 @@ def format_continuous(rig, plan, per_row=True):
         lines.append("coverage %s/%s (the lattice swept): %d of %d cells, corners seen u %.0f..%.0f v %.0f..%.0f px"
                      % (seg, cam, cs["cells_hit"], cs["cells_total"], ext[0], ext[2], ext[1], ext[3]))
     return "\n".join(lines)
+
+
+def row_from_dict(d, where):
+    """A SweepRow from its to_dict() (a plan file's rows: entry); PlanningError naming `where`."""
+    try:
+        row = SweepRow(int(d.get("index", 0)), str(d["segment"]), str(d["camera"]), str(d["axis"]),
+                       tuple(float(x) for x in d["start"]), tuple(float(x) for x in d["end"]), float(d["speed"]),
+                       float(d["run_up"]), tuple(str(c) for c in d.get("cameras") or ()))
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise PlanningError("%s: expected segment, camera, axis, start, end, speed, run_up, cameras (%s)" % (where, e))
+    if row.axis not in ("outer", "inner") or len(row.start) != 2 or len(row.end) != 2:
+        raise PlanningError("%s: axis must be outer or inner, start and end [outer, inner] (rad)" % where)
+    if not (row.speed > 0 and math.isfinite(row.speed)) or not (row.run_up >= 0):
+        raise PlanningError("%s: speed must be > 0 and run_up >= 0" % where)
+    return row
+
+
+def plan_from_rows(rig, rows, where="rows"):
+    """A continuous Plan from rows (a plan file's): checked against the rig (cameras, placements, the
+    soft limits of every approach and depart), its expected exposures filled in."""
+    from .planning import within_limits
+    names = [p.name for p in rig.placements]
+    segs = []
+    for k, r in enumerate(rows):
+        w = "%s[%d]" % (where, k)
+        for c in (r.camera,) + tuple(r.wanted):
+            if c not in rig.cameras:
+                raise PlanningError("%s: camera %r is not in %s" % (w, c, rig.source))
+        if r.segment not in names:
+            raise PlanningError("%s: segment %r is not a placement of %s (%s)" % (w, r.segment, rig.source,
+                                                                                 ", ".join(names)))
+        for what, q in (("approach", r.approach), ("depart", r.depart)):
+            if not within_limits(rig, q[0], q[1]):
+                raise PlanningError("%s: its %s, outer %.3f° inner %.3f°, is beyond the soft limits"
+                                    % (w, what, math.degrees(q[0]), math.degrees(q[1])))
+        r.index = k
+        if r.segment not in segs:
+            segs.append(r.segment)
+    by = {p.name: p for p in rig.placements}
+    plan = Plan("continuous", [Segment(s, by[s].prompt, []) for s in segs], {}, list(rows))
+    _fill_poses(rig, plan, settings(rig))
+    return plan

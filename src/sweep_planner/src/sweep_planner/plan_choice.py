@@ -12,7 +12,8 @@ gives one plan and one set of figures wherever it is given.
 
 `options` is any object with the plan options' attributes (capture_sequencer.plan_options' names:
 plan, plan_file, target_rotation_arcsec, target_translation_mm, max_poses, calibration,
-false_alarm_rate, corner_sigma_px, minutes, operator_seconds, boards); a missing attribute is the
+false_alarm_rate, corner_sigma_px, minutes, operator_seconds, boards, mode, continuous_lattice); a
+missing attribute is the
 option not given. The corner noise not given is the rig description's planning.corner_sigma_px
 (accuracy.corner_sigma). Bad options raise PlanningError naming the option; the predictor's failure
 raises accuracy.PredictorError.
@@ -22,7 +23,8 @@ import math
 from . import accuracy
 from .planning import PlanningError, make_plan
 
-KINDS = ("paper", "coverage", "planned", "verify", "best")
+KINDS = ("paper", "coverage", "planned", "verify", "best", "continuous")
+MODES = ("stop-and-go", "continuous", "auto")  # --plan best / --minutes: which sweep (budget.plan_best)
 DEFAULT_KIND = "paper"
 
 
@@ -63,13 +65,22 @@ def plan_from_options(rig, options, cameras=None, log=None, with_advice=True):
         vp = verification.plan_verification(rig, calibration, sigma, far, cameras=cameras)
         return ChosenPlan(kind, vp.plan, rig, sigma, preamble=verification.format_verification(vp).split("\n"),
                           verification=vp)
+    if kind == "continuous":
+        from . import continuous
+        lattice = _option(options, "continuous_lattice", rig.continuous["lattice"])
+        plan = continuous.make_continuous_plan(rig, lattice, cameras)
+        return ChosenPlan(kind, plan, rig, sigma, preamble=continuous.format_continuous(rig, plan, per_row=False)
+                          .split("\n")[1:])
     if kind == "best":
         from . import budget
         minutes = _option(options, "minutes")
         if minutes is None or not minutes > 0:
             raise PlanningError("--plan best needs --minutes M (> 0), the time budget")
+        mode = _option(options, "mode", "auto")
+        if mode not in MODES:
+            raise PlanningError("--mode: expected one of %s, got %r" % (", ".join(MODES), mode))
         bp = budget.plan_best(rig, minutes, budget.select_boards(rig, _option(options, "boards")), sigma, cameras,
-                              _option(options, "operator_seconds"), log=log)
+                              _option(options, "operator_seconds"), log=log, mode=mode)
         return ChosenPlan(kind, bp.plan, budget.rig_with(rig, bp.placements), sigma,
                           messages=budget.format_best(bp, rig).split("\n"), prediction=bp.prediction, best=bp)
     if kind == "planned":

@@ -29,6 +29,9 @@ def build_parser(prog="rosrun sweep_planner plan_sweep"):
     p.add_argument("--operator-seconds", type=float,
                    help="--minutes: the operator's time per placement change (default planning.best.operator_s, 60)")
     p.add_argument("--boards", help="--minutes: comma-separated subset of the rig's boards: (default every board)")
+    p.add_argument("--mode", choices=("stop-and-go", "continuous", "auto"), default="auto",
+                   help="--minutes: stop-and-go, continuous (the same placements' lattices swept at constant speed, "
+                        "planning.continuous), or auto (default): both predicted, the better taken")
     p.add_argument("--corner-sigma-px", type=float, default=None,
                    help="assumed corner noise, px per coordinate (default the rig's planning.corner_sigma_px, "
                         "else %g)" % accuracy.DEFAULT_CORNER_SIGMA_PX)
@@ -92,8 +95,9 @@ def main(argv=None, prog="rosrun sweep_planner plan_sweep"):
 def main_best(a, chosen):
     """plan_sweep --minutes M: the best plan within the time budget (chosen: plan_choice's)."""
     from . import budget
+    from . import continuous
     bp, r = chosen.best, chosen.rig
-    text = format_plan(bp.plan, r)
+    text = continuous.format_continuous(r, bp.plan) if bp.plan.continuous else format_plan(bp.plan, r)
     if a.quiet:
         text = "\n".join(l for l in text.split("\n") if not l.startswith("  "))
     print(text)

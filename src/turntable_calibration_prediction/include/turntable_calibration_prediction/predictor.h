@@ -144,14 +144,17 @@ Prediction predict(const RigDescription& rig, const std::vector<PlannedPose>& po
 /// Fisher information of candidate poses with the core's cost functor; scores any subset.
 class InformationModel {
  public:
-  InformationModel(const RigDescription& rig, const std::vector<PlannedPose>& candidates);
+  /// keep_candidates = false keeps only the sum of the candidates' information (a prediction of
+  /// every candidate together: thousands of frames of a continuous plan in bounded memory);
+  /// information() then takes every candidate only and candidateInformation() is not available.
+  InformationModel(const RigDescription& rig, const std::vector<PlannedPose>& candidates, bool keep_candidates = true);
   int numParameters() const { return static_cast<int>(names_.size()); }
-  int numCandidates() const { return static_cast<int>(H_.size()); }
+  int numCandidates() const { return static_cast<int>(corners_.size()); }
   int corners(int k) const { return corners_[k]; }
   const std::string& note(int k) const { return notes_[k]; }
   /// Information (JᵀJ / σ²) of a subset (indices into the candidates).
   Eigen::MatrixXd information(const std::vector<int>& subset) const;
-  const Eigen::MatrixXd& candidateInformation(int k) const { return H_[k]; }
+  const Eigen::MatrixXd& candidateInformation(int k) const;
   /// A weak prior (rough knowledge of every parameter) that keeps early greedy steps defined.
   const Eigen::VectorXd& priorInformation() const { return prior_; }
   /// Sigmas from an information matrix (pairs and intrinsics); usable=false when singular. With G
@@ -188,7 +191,9 @@ class InformationModel {
   std::vector<std::vector<int>> pose_cols_;  // per camera: its 6 pose columns (-1 held)
   std::vector<int> tt_cols_;                 // the turntable model's columns (-1 held)
   std::vector<double> distance_;             // per camera: mean range of the board centres seen, m
-  std::vector<Eigen::MatrixXd> H_;
+  std::vector<Eigen::MatrixXd> H_;  // per candidate (keep_candidates), else empty
+  Eigen::MatrixXd H_all_;           // their sum
+  bool keep_candidates_ = true;
   std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2>> Benc_;
   std::vector<std::vector<std::pair<long, double>>> weights_;  // per candidate (timed ones only)
   bool any_timed_ = false;
