@@ -29,7 +29,7 @@ def test_dry_run_prints_the_best_plan_and_refuses_no_budget(ros_master, tmp_path
     rig = small_rig(tmp_path)
     env = dict(ros_master.env)
     out = subprocess.run(["rosrun", "capture_sequencer", "sequencer", "--plan", "best", "--minutes", "2",
-                          "--operator-seconds", "30", "--rig", rig, "--dry-run"],
+                          "--mode", "stop-and-go", "--operator-seconds", "30", "--rig", rig, "--dry-run"],
                          env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert "plan best:" in out.stdout and "best plan for 2.0 minutes" in out.stdout
@@ -44,7 +44,7 @@ def test_best_plan_killed_mid_run_resumes_without_recapturing(nodes, rospy_clien
     rig = small_rig(tmp_path, distances=(0.9,))
     start_fakes(nodes, rospy_client, "--move-time", "0.3")
     bag = str(tmp_path / "run.bag")
-    args = ["--plan", "best", "--minutes", "1", "--rig", rig, "--limit", "10", "--no-pause"]
+    args = ["--plan", "best", "--minutes", "1", "--mode", "stop-and-go", "--rig", rig, "--limit", "10", "--no-pause"]
     kill_sequencer_after(nodes, rospy_client, args + ["--bag", bag], 3, 240.0)
     code, out = run_sequencer(nodes, *(args + ["--resume", bag]), timeout=240, name="sequencer_resumed")
     assert code == 0, out

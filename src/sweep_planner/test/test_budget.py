@@ -106,7 +106,7 @@ def test_plan_sweep_minutes_prints_and_writes_a_plan_file(tmp_path, capsys):
     rig_file.write_text(yaml.safe_dump(doc))
     out = str(tmp_path / "best.yaml")
     code = plan_sweep.main(["--rig", str(rig_file), "--minutes", "2", "--boards", "checker_9x6", "--quiet",
-                            "--output", out, "--predicted", str(tmp_path / "predicted.yaml")])
+                            "--mode", "stop-and-go", "--output", out, "--predicted", str(tmp_path / "predicted.yaml")])
     text = capsys.readouterr().out
     assert code == 0, text
     assert "best plan for 2.0 minutes: 1 placement(s)" in text and "operator: put the board checker_9x6" in text

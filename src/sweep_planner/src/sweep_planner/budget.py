@@ -541,9 +541,9 @@ def limiting(rig, trial, pred, sigma, seconds, history):
 def format_best(bp, rig=None):
     """The lines plan_sweep --minutes and sequencer --plan best print under the plan."""
     cont = bp.mode == "continuous"
-    lines = ["best plan for %.1f minutes (%s): %d placement(s), %d %s" % (
-        bp.minutes, bp.mode, len(bp.placements), len(bp.plan.rows) if cont else len(bp.plan.poses()),
-        "rows" if cont else "poses")]
+    lines = ["best plan for %.1f minutes%s: %d placement(s), %d %s" % (
+        bp.minutes, " (continuous)" if cont else "", len(bp.placements),
+        len(bp.plan.rows) if cont else len(bp.plan.poses()), "rows" if cont else "poses")]
     for seg in bp.plan.segments:
         pl = next(p for p in bp.placements if p.name == seg.name)
         t = pl.T_base_board
