@@ -88,3 +88,17 @@ planning:
     max_placements: 6             # placements the search may choose at most
     target_rotation_arcsec: 5.0   # the goal (1-sigma per axis, camera to camera): weighs rotation against
     target_translation_mm: 0.02   # translation in the search's score and is reported met or not
+  continuous:                     # --plan continuous, and --minutes' continuous version: the turntable sweeps the lattice's
+                                  # rows at constant speed while the free-running cameras stream (issue 32)
+    lattice: paper                # the stop-and-go lattice swept: paper (4 x 4 per camera) or coverage; --continuous-lattice
+    frame_rate_hz: 30.0           # the cameras' frame rate: a frame every 1 / frame_rate along each row's useful span
+    exposure_s: 0.002             # their exposure time (the pairing takes the angles at its midpoint)
+    max_blur_px: 1.0              # the speed keeps every corner's motion during one exposure within this (px; about focal
+                                  # length x angular speed x exposure): the blur today's corner sigma carries (`rosrun
+                                  # rig_sim motion_blur_study`); planning.best.max_velocity_deg_s caps the speed too
+    joint_state_rate_hz: 100.0    # the turntable's joint-state rate (config/turntable.yaml rate_hz)
+    encoder_noise_arcsec: 1.0     # 1-sigma noise of ONE joint state's angle (config/solver.yaml pairing.encoder_noise_arcsec):
+                                  # the prediction carries it through the pairing's fit to every image, correlated
+    moving_window_s: 0.2          # the pairing's fit window (config/solver.yaml pairing.moving_window): also sets the run-up
+    detect_fps: 0.0               # frames per second the live node detects in all (it skips the rest evenly); the
+                                  # prediction uses only those. 0 = every frame (offline, calibrate_bag)

@@ -160,8 +160,10 @@ def _worst(pred):
 
 def format_prediction(pred, corner_sigma_px, title="predicted 1-sigma"):
     """Human-readable prediction (the dry run prints it under the plan)."""
-    lines = ["%s (corner noise %.3g px, calibration core's covariance on the nominal rig; %d images, %d corners):"
-             % (title, corner_sigma_px, pred.get("num_images", 0), pred.get("num_corners", 0))]
+    how = ("the information model: the core's Jacobians and covariance at the nominal values"
+           if pred.get("method") == "information" else "calibration core's covariance on the nominal rig")
+    lines = ["%s (corner noise %.3g px, %s; %d images, %d corners):"
+             % (title, corner_sigma_px, how, pred.get("num_images", 0), pred.get("num_corners", 0))]
 
     def f(v, fmt):
         return "   n/a" if v is None else fmt % v

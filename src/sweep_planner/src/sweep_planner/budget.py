@@ -557,8 +557,8 @@ def format_best(bp, rig=None):
                                                 "predicted 1-sigma of the stop-and-go plan"))
         if bp.continuous is not None:
             lines.append(accuracy.format_prediction(bp.continuous.prediction, bp.corner_sigma_px,
-                                                    "predicted 1-sigma of the continuous plan (information model, the "
-                                                    "moving pairing's correlated angle errors)"))
+                                                    "predicted 1-sigma of the continuous plan (the moving "
+                                                    "pairing's correlated angle errors)"))
     else:
         lines.append(accuracy.format_prediction(bp.prediction, bp.corner_sigma_px, "predicted 1-sigma of the best plan"))
     for c in bp.prediction.get("cameras") or []:
