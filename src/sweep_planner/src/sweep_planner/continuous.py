@@ -30,7 +30,6 @@ times on the plan's clock (frame_times) are what the predictor's moving pairing 
 """
 import math
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 import turntable_calibration_py as tcp
