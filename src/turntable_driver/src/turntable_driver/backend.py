@@ -5,8 +5,15 @@ rotation about the turntable_base Y axis, inner the rotation about the platform 
 Times are seconds on the clock given to the backend (the node passes ROS time, so sim time works).
 
 Safety contract: ``move()`` refuses (raises GoalRejected, commands nothing) any target that is not
-finite or lies outside the soft limits, and backends never command a speed above the configured
-maximum. Subclasses implement ``_move``; the check lives here so no backend can skip it.
+finite or lies outside the soft limits, and any per-axis speed limit of the move that is negative,
+not finite or above the configured maximum; backends never command a speed above it. Subclasses
+implement ``_move(outer, inner, velocities)``; the checks live here so no backend can skip them.
+
+Speed of a move (issue 32, MoveTurntable's outer_velocity / inner_velocity): ``move(outer, inner,
+outer_velocity, inner_velocity)`` in rad/s per axis, 0 (the default) = the configured max_velocity.
+``_move`` receives the resolved speeds (rad/s, each in (0, max_velocity]) and moves each axis at
+most that fast, with the configured acceleration; a move at the configured speeds commands exactly
+what it did before speeds existed.
 """
 import math
 from collections import namedtuple
@@ -60,6 +67,29 @@ def check_target(limits, outer, inner):
     limits[1].check(inner)
 
 
+def check_velocity(limit, value):
+    """The speed (rad/s) a move of this axis may reach: ``value``, or the configured max_velocity
+    for 0; raises GoalRejected for a negative, non-finite or too high value."""
+    if not isinstance(value, (int, float)) or math.isnan(value):
+        raise GoalRejected("%s velocity is NaN; refused, no motion" % limit.name)
+    if math.isinf(value):
+        raise GoalRejected("%s velocity is infinite; refused, no motion" % limit.name)
+    if value < 0:
+        raise GoalRejected("%s velocity %.6f rad/s is negative (a speed limit: 0 = the configured maximum, "
+                           "else > 0); refused, no motion" % (limit.name, value))
+    if value > limit.max_velocity:
+        raise GoalRejected("%s velocity %.6f rad/s (%.4f deg/s) is above the configured max_velocity %.6f rad/s "
+                           "(%.4f deg/s); refused, no motion"
+                           % (limit.name, value, math.degrees(value), limit.max_velocity,
+                              math.degrees(limit.max_velocity)))
+    return float(value) if value > 0 else limit.max_velocity
+
+
+def check_velocities(limits, outer_velocity, inner_velocity):
+    """(outer, inner) speeds of a move, resolved by check_velocity (0 = the configured maximum)."""
+    return check_velocity(limits[0], outer_velocity), check_velocity(limits[1], inner_velocity)
+
+
 class Backend:
     """Abstract turntable backend. All methods are called with the node's backend lock held."""
 
@@ -93,12 +123,15 @@ class Backend:
         """Read the encoders now; returns a Sample. Raises ConnectionLost / BackendError."""
         raise NotImplementedError
 
-    def move(self, outer, inner):
-        """Command an absolute move of both axes (rad). Refuses unsafe targets with no motion."""
+    def move(self, outer, inner, outer_velocity=0.0, inner_velocity=0.0):
+        """Command an absolute move of both axes (rad), each no faster than its speed (rad/s; 0 = the
+        configured max_velocity). Refuses unsafe targets and speeds with no motion."""
         check_target(self.limits, outer, inner)
-        self._move(float(outer), float(inner))
+        velocities = check_velocities(self.limits, outer_velocity, inner_velocity)
+        self._move(float(outer), float(inner), velocities)
 
-    def _move(self, outer, inner):
+    def _move(self, outer, inner, velocities):
+        """The move, checked: velocities = (outer, inner) rad/s, each in (0, max_velocity]."""
         raise NotImplementedError
 
     def stop(self):

@@ -13,6 +13,11 @@ commands; axis number first, angles in the controller's unit, degrees):
     nTV?         tell actual velocity     nMD?         motion done: 1 done, 0 moving
     TB?          oldest error: "code, timestamp, MESSAGE" (0 = no error); TE? code only
 
+Speed of a move: the configured max_velocity is set with VA on connect; a move with a lower speed
+limit (a sweep at constant speed) first sets VA to it (read back with VA?), and the next ordinary
+move sets the configured one again. VA is sent only when it changes, so ordinary moves command
+exactly "nPA" as before.
+
 Errors are not answered directly; they queue in the controller's error buffer, so every set
 command that matters is followed by TB?. Codes >= 100 are axis errors: code = 100 * axis + n.
 """
@@ -152,6 +157,7 @@ class Esp301Backend(Backend):
         self.faults = []          # controller errors seen while polling, for the node to act on
         self._line_factory = line_factory
         self._last_error_poll = -float("inf")
+        self._velocity = [None, None]  # the VA text each axis holds (set on connect and by moves); None: unknown
 
     # -- connection -------------------------------------------------------------------------
     @property
@@ -187,6 +193,7 @@ class Esp301Backend(Backend):
             raise
         self.line = line
         self.stale_errors = stale
+        self._velocity = ["%.6f" % math.degrees(lim.max_velocity) for lim in self.limits]
 
     def close(self):
         if self.line is not None:
@@ -235,8 +242,22 @@ class Esp301Backend(Backend):
             return Sample(stamp, pos[0], pos[1], vel[0], vel[1], done, None, None, None, None)
         return self._guard(read)
 
-    def _move(self, outer, inner):
+    def _move(self, outer, inner, velocities):
         def go(line):
+            speeds = ["%.6f" % math.degrees(v) for v in velocities]
+            changed = [(k, a) for k, a in enumerate(self.axes) if speeds[k] != self._velocity[k]]
+            if changed:
+                commands = ["%dVA%s" % (a, speeds[k]) for k, a in changed]
+                for (k, _), c in zip(changed, commands):
+                    self._velocity[k] = None   # unknown until confirmed
+                    line.write(c)
+                self._check(line, "'%s'" % "', '".join(commands))
+                for k, a in changed:
+                    va = line.query_float("%dVA?" % a)
+                    if abs(va - float(speeds[k])) > 1e-6 * max(1.0, abs(va)):
+                        raise BackendError("axis %d reports velocity %.6f deg/s after '%dVA%s'; no motion"
+                                           % (a, va, a, speeds[k]))
+                    self._velocity[k] = speeds[k]
             commands = ["%dPA%.6f" % (a, math.degrees(q)) for a, q in zip(self.axes, (outer, inner))]
             for c in commands:
                 line.write(c)

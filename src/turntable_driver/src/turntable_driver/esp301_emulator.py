@@ -2,7 +2,8 @@
 
 The emulator owns a pty pair and publishes the slave device under a stable symlink (``link``),
 the way udev names a USB serial adapter, so a client can reopen the same path after the line
-drops. Its axes move with trapezoidal profiles in degrees on the wall (monotonic) clock.
+drops. Its axes move with trapezoidal profiles in degrees on the wall (monotonic) clock, each move
+at the velocity VA held when its PA arrived (and the acceleration AC/AG).
 
 Faults it can be told to produce (methods, or lines on the control socket of the script):
     drop SECONDS      unplug the line: close the pty and remove the link; replug after SECONDS
@@ -13,7 +14,8 @@ Faults it can be told to produce (methods, or lines on the control socket of the
                       axis keeps oscillating and MD? never answers 1, until never_settle off
     velocity_dither DEG_S  at standstill TV? reports a velocity dithering uniformly within ±DEG_S
                       (a servo's velocity estimate at rest); the position does not move (0 = off)
-    state             one line: JSON of positions, targets, moving flags and counters
+    state             one line: JSON of positions, targets, moving flags and counters, and per axis
+                      its last moves as [target, velocity setting] (the VA each one ran at)
     commands [FROM]   one line: JSON list of every command received (from index FROM), for tests
 """
 import math
@@ -43,6 +45,7 @@ class EmulatedAxis:
         self.motor_on = False
         self.profile = rest_profile(t0, 0.0)
         self.max_commanded_velocity = 0.0  # the fastest VA a client ever made a move with
+        self.moves = []             # (target, velocity setting) of the last 100 moves, for tests
         self.unsettled = False      # moved while never_settle was on: never reports done
 
     def state(self, t):
@@ -52,6 +55,8 @@ class EmulatedAxis:
         p, v = self.profile.state(t)
         self.profile = Profile(t, p, v, target, self.velocity, min(self.acceleration, self.deceleration))
         self.max_commanded_velocity = max(self.max_commanded_velocity, self.velocity)
+        self.moves.append((target, self.velocity))
+        del self.moves[:-100]
 
     def stop(self, t):
         p, v = self.profile.state(t)
@@ -203,6 +208,7 @@ class Esp301Emulator(PtyEmulator):
             return {str(n): {"position": self._position(a, t), "target": a.profile.target,
                              "moving": not a.profile.done(t), "velocity_setting": a.velocity,
                              "max_commanded_velocity": a.max_commanded_velocity,
+                             "moves": [list(m) for m in a.moves],
                              "low": a.low, "high": a.high, "motor_on": a.motor_on}
                     for n, a in self.axes.items()}
 

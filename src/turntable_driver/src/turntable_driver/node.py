@@ -6,6 +6,8 @@ Graph (names are the contract of DESIGN.md §3):
                tf turntable_base -> turntable_platform  (measured: RotY(outer) · RotX(inner))
                /diagnostics                       diagnostic_msgs/DiagnosticArray
     action     /turntable/move                    turntable_calibration_msgs/MoveTurntable
+                                                  (goal outer/inner rad; outer_velocity/inner_velocity
+                                                  rad/s, this move's speed per axis, 0 = max_velocity)
 """
 import math
 import threading
@@ -21,7 +23,7 @@ from sensor_msgs.msg import JointState
 from turntable_calibration_msgs.msg import MoveTurntableAction, MoveTurntableFeedback, MoveTurntableResult
 
 from . import config
-from .backend import BackendError, ConnectionLost, GoalRejected, check_target
+from .backend import BackendError, ConnectionLost, GoalRejected, check_target, check_velocities
 from .esp301 import Esp301Backend
 from .kinematics import platform_quaternion
 from .pi_gcs import PiGcsBackend
@@ -281,6 +283,7 @@ class TurntableDriverNode:
             latest = self.latest
         try:
             check_target(self.limits, goal.outer, goal.inner)
+            velocities = check_velocities(self.limits, goal.outer_velocity, goal.inner_velocity)
         except GoalRejected as e:
             self._finish("aborted", "goal refused: %s" % e, latest)
             return
@@ -291,7 +294,7 @@ class TurntableDriverNode:
                 return
             try:
                 self.backend.take_faults()
-                self.backend.move(goal.outer, goal.inner)
+                self.backend.move(goal.outer, goal.inner, goal.outer_velocity, goal.inner_velocity)
             except GoalRejected as e:
                 self._finish("aborted", "goal refused: %s" % e, latest)
                 return
@@ -343,7 +346,7 @@ class TurntableDriverNode:
                 continue
             if supervisor is None:
                 supervisor = MoveSupervisor(target, sample, self.limits, self.tolerance, self.dwell,
-                                            self.settle_timeout, self.standstill)
+                                            self.settle_timeout, self.standstill, velocities)
             progress = supervisor.update(sample)
             self.motion_state = progress.state
             feedback.outer, feedback.inner = sample.outer, sample.inner

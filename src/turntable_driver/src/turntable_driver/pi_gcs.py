@@ -23,6 +23,11 @@ Syntax: one command per line, terminated by LF; arguments separated by spaces. R
 query: one line per axis, "<axis>=<value>", every line but the last ending with a space before
 the LF. Set commands have no reply, so errors are read with ERR?.
 
+Speed of a move: the configured max_velocity is set with VEL on connect; a move with a lower speed
+limit (a sweep at constant speed) first sets VEL to it (one line for the axes that change, read
+back with VEL?), and the next ordinary move sets the configured one again. VEL is sent only when
+it changes, so ordinary moves command exactly "MOV" as before.
+
 Velocity: GCS has no actual-velocity query on these controllers; the sample's velocity is the
 difference of successive positions over their stamps.
 """
@@ -139,6 +144,7 @@ class PiGcsBackend(Backend):
         self._last_error_poll = -float("inf")
         self._previous = None          # (stamp, outer, inner) for the velocity estimate
         self._halted = False           # we sent HLT: error 10 that follows is ours
+        self._velocity = [None, None]  # the VEL text each axis holds (set on connect and by moves); None: unknown
 
     @property
     def connected(self):
@@ -197,6 +203,7 @@ class PiGcsBackend(Backend):
         self.line = line
         self._previous = None
         self._halted = False
+        self._velocity = ["%.6f" % math.degrees(lim.max_velocity) for lim in self.limits]
 
     def close(self):
         if self.line is not None:
@@ -242,12 +249,25 @@ class PiGcsBackend(Backend):
             return Sample(stamp, outer, inner, vo, vi, all(ont.values()), None, None, None, None)
         return self._guard(read)
 
-    def _move(self, outer, inner):
+    def _move(self, outer, inner, velocities):
         def go(line):
             code = line.read_error()      # clear an old error (e.g. our own HLT's 10) before the move
             if code not in (0, STOPPED_BY_COMMAND):
                 self.faults.append("PI GCS error %d (%s) before the move" % (code, describe_error(code)))
             self._halted = False
+            speeds = ["%.6f" % math.degrees(v) for v in velocities]
+            changed = [(k, a) for k, a in enumerate(self.axes) if speeds[k] != self._velocity[k]]
+            if changed:
+                text = "VEL %s" % " ".join("%s %s" % (a, speeds[k]) for k, a in changed)
+                for k, _ in changed:
+                    self._velocity[k] = None   # unknown until confirmed
+                line.write(text)
+                self._check(line, "'%s'" % text)
+                vel = line.query_axes("VEL?", [a for _, a in changed], _finite)
+                for k, a in changed:
+                    if abs(vel[a] - float(speeds[k])) > 1e-6 * max(1.0, abs(vel[a])):
+                        raise BackendError("axis %s reports velocity %.6f after '%s'; no motion" % (a, vel[a], text))
+                    self._velocity[k] = speeds[k]
             text = "MOV %s %.6f %s %.6f" % (self.axes[0], math.degrees(outer), self.axes[1], math.degrees(inner))
             line.write(text)
             try:

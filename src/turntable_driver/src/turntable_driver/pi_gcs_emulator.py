@@ -6,14 +6,15 @@ error variable (the last error; ERR? returns it and resets it to 0), a line that
 executed entirely is not executed at all (e.g. MOV with one axis beyond its soft limit moves
 neither axis), moves refused with servo off or on an unreferenced axis (error 5) and beyond the
 soft limits (error 7), HLT stops smoothly and sets error 10. Axes "1", "2" by default, degrees,
-trapezoidal profiles on the monotonic clock; on target (ONT?) once the profile is done and the
+trapezoidal profiles on the monotonic clock, each MOV at the velocity VEL held when it arrived; on target (ONT?) once the profile is done and the
 position has stayed within the settling window for the delay time.
 
 Faults (methods, or lines on the control socket of the script), as the ESP301 emulator's:
     drop SECONDS | silent on|off | error CODE [N] (next N MOV fail with CODE, no motion) |
     never_settle on|off (after a move the axis keeps oscillating outside the settling window,
     ONT? stays 0) | unreferenced AXIS (FRF? = 0 for that axis) | garbage on|off (POS? answers
-    a malformed line) | state | commands [FROM]
+    a malformed line) | state (per axis also its last moves as [target, velocity setting]) |
+    commands [FROM]
 """
 import math
 import re
@@ -43,12 +44,15 @@ class GcsAxis:
         self.nlm, self.plm = -180.0, 180.0
         self.profile = rest_profile(t0, 0.0)
         self.max_commanded_velocity = 0.0
+        self.moves = []             # (target, velocity setting) of the last 100 moves, for tests
         self.unsettled = False
 
     def move(self, t, target):
         p, v = self.profile.state(t)
         self.profile = Profile(t, p, v, target, self.velocity, min(self.acceleration, self.deceleration))
         self.max_commanded_velocity = max(self.max_commanded_velocity, self.velocity)
+        self.moves.append((target, self.velocity))
+        del self.moves[:-100]
 
     def halt(self, t):
         p, v = self.profile.state(t)
@@ -211,7 +215,8 @@ class PiGcsEmulator(PtyEmulator):
             t = self.clock()
             return {a: {"position": self._position(x, t), "target": x.profile.target,
                         "moving": not x.profile.done(t), "velocity_setting": x.velocity,
-                        "max_commanded_velocity": x.max_commanded_velocity, "nlm": x.nlm, "plm": x.plm,
+                        "max_commanded_velocity": x.max_commanded_velocity,
+                        "moves": [list(m) for m in x.moves], "nlm": x.nlm, "plm": x.plm,
                         "servo": x.servo, "error": self.error}
                     for a, x in self.axes.items()}
 

@@ -14,7 +14,8 @@ an image exposed after the settle lies in a stretch the driver already called st
 
 A move times out when it has not settled ``timeout`` seconds after the end of the motion. A
 controller that never reports the motion done is given the planned motion time (trapezoid at the
-configured max velocity and acceleration) times 1.5 plus 1 s before the timeout clock starts.
+move's speeds, by default the configured max velocity, and the acceleration) times 1.5 plus 1 s
+before the timeout clock starts.
 """
 import math
 from collections import deque, namedtuple
@@ -39,7 +40,7 @@ def standstill_criterion(encoder_noise, window):
 
 
 class MoveSupervisor:
-    def __init__(self, target, start_sample, limits, tolerance, dwell, timeout, standstill=None):
+    def __init__(self, target, start_sample, limits, tolerance, dwell, timeout, standstill=None, velocities=None):
         self.target = target  # (outer, inner) rad
         self.tolerance = tolerance
         self.dwell = dwell
@@ -48,8 +49,9 @@ class MoveSupervisor:
         self.recent = deque()  # (t, outer, inner, v_outer, v_inner) of the last standstill window
         self.last_verdict = None
         self.start = start_sample.stamp
-        planned = max(trapezoidMoveSeconds(t - p, lim.max_velocity, lim.acceleration)
-                      for t, p, lim in zip(target, (start_sample.outer, start_sample.inner), limits))
+        speeds = velocities if velocities is not None else [lim.max_velocity for lim in limits]
+        planned = max(trapezoidMoveSeconds(t - p, v, lim.acceleration)
+                      for t, p, lim, v in zip(target, (start_sample.outer, start_sample.inner), limits, speeds))
         self.planned_end = self.start + 1.5 * planned + 1.0
         self.motion_end = None
         self.within_since = None

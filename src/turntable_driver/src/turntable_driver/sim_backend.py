@@ -1,7 +1,7 @@
 """Simulated turntable (ROS-free).
 
-Each axis follows a trapezoidal velocity profile (limits.max_velocity, limits.acceleration) in
-controller space q. When a profile ends the axis rings: a damped oscillation
+Each axis follows a trapezoidal velocity profile (the move's speed, by default limits.max_velocity;
+limits.acceleration) in controller space q. When a profile ends the axis rings: a damped oscillation
 A·exp(-t/tau)·sin(2·pi·f·t), in the direction of the motion, decays onto the target.
 
 Truth and measurement (the sim world's ``turntable:`` section):
@@ -62,10 +62,11 @@ class SimAxis:
     def commanded(self, t):
         return self.profile.state(t)
 
-    def move(self, t, target):
+    def move(self, t, target, vmax=None):
         self._update_rings(t)
         p, v = self.profile.state(t)
-        self.profile = Profile(t, p, v, target, self.limits.max_velocity, self.limits.acceleration)
+        self.profile = Profile(t, p, v, target, self.limits.max_velocity if vmax is None else vmax,
+                               self.limits.acceleration)
         direction = 1.0 if target > p else -1.0
         self._ring_pending = direction * self.ring_amplitude if target != p else None
 
@@ -130,10 +131,10 @@ class SimBackend(Backend):
         return Sample(t, meas[0], meas[1], q[0][1], q[1][1], return_done,
                       true[0], true[1], true_v[0], true_v[1])
 
-    def _move(self, outer, inner):
+    def _move(self, outer, inner, velocities):
         t = self.clock()
-        self.axes[0].move(t, outer)
-        self.axes[1].move(t, inner)
+        self.axes[0].move(t, outer, velocities[0])
+        self.axes[1].move(t, inner, velocities[1])
 
     def stop(self):
         t = self.clock()

@@ -14,9 +14,10 @@ Joint names are mapped in the config (``trajectory.outer_joint``, ``trajectory.i
 the controller's names of the joints that are turntable_outer and turntable_inner).
 
 Motion: a move is sent as one trajectory sampled from the same trapezoidal profile the other
-backends use (profile.py; max velocity and acceleration of the config), one point every
-``trajectory.point_period_s`` with positions and velocities, so the controller's spline never
-commands more than the configured speed. ``motion_done`` is true once the controller's state
+backends use (profile.py; the move's speed, by default the configured max velocity, and the
+configured acceleration), one point every ``trajectory.point_period_s`` with positions and
+velocities, so the controller's spline never commands more than that speed: a sweep's move at
+constant speed is timed from its speed. ``motion_done`` is true once the controller's state
 stamp has passed the trajectory's end; settling (tolerance held for the dwell, the settle
 timeout) is then judged by the node's MoveSupervisor from the controller's measured positions,
 exactly as for the serial backends.
@@ -126,12 +127,12 @@ class TrajectoryBackend(Backend):
         self.last_stamp = state.stamp
         return Sample(state.stamp, po, pi, vo, vi, done, None, None, None, None)
 
-    def _move(self, outer, inner):
+    def _move(self, outer, inner, velocities):
         self._require()
         state = self._fresh_state()
         (po, vo), (pi, vi) = self._extract(state)
-        profiles = [Profile(0.0, p, v, q, lim.max_velocity, lim.acceleration)
-                    for p, v, q, lim in zip((po, pi), (vo, vi), (outer, inner), self.limits)]
+        profiles = [Profile(0.0, p, v, q, vmax, lim.acceleration)
+                    for p, v, q, lim, vmax in zip((po, pi), (vo, vi), (outer, inner), self.limits, velocities)]
         duration = max(pr.duration for pr in profiles)
         step = self.cfg["point_period_s"]
         n = max(1, int(math.ceil(duration / step)))
