@@ -18,6 +18,7 @@ is closed and the file flushed, so a kill loses at most the last second of joint
 then unindexed, and read_resume_state() reindexes it with turntable_calibration's reindex_bag (the
 suite's one reindex; the original is kept as <bag>.orig.bag, like `rosbag reindex`).
 """
+import collections
 import json
 import os
 import shutil
@@ -30,6 +31,7 @@ PLAN_TOPIC = "/sequencer/plan"
 PREDICTED_TOPIC = "/sequencer/predicted"
 PROGRESS_TOPIC = "/sequencer/progress"
 CAPTURE_LOG_TOPIC = "/sequencer/capture_log"
+SWEEP_LOG_TOPIC = "/sequencer/sweep_log"
 LOG_FORMAT = 1            # of the /sequencer/plan record
 OLD_LOG_TYPE = "turntable_calibration_msgs/SequencerProgress"
 
@@ -79,6 +81,74 @@ class BagRecorder:
             if not self._closed:
                 self._closed = True
                 self._bag.close()
+
+
+class FrameGate:
+    """Which frames of a continuous sweep go into the bag: a camera's frame is recorded when its
+    stamp lies within [start, end] of a row that wants that camera (end open while the row runs).
+    A frame that arrives before its row opens (a camera clock ahead of the turntable's) waits in a
+    short queue of the camera's last `pending` frames; every other frame is counted, not recorded,
+    so the memory held is bounded by `pending` frames per camera. Stamps are compared as they are
+    (SweepRecord: the turntable host's time against the frames' stamps). Thread-safe."""
+
+    def __init__(self, cameras, pending=3):
+        self._lock = threading.Lock()
+        self._windows = {c: [] for c in cameras}   # [start, end or None] (rospy Time)
+        self._pending = {c: collections.deque(maxlen=pending) for c in cameras}
+        self.received = collections.Counter()
+        self.recorded = collections.Counter()
+
+    def _inside(self, camera, stamp):
+        return any(w[0] <= stamp and (w[1] is None or stamp <= w[1]) for w in self._windows[camera])
+
+    def offer(self, camera, stamp, item):
+        """A frame received: True when it is to be recorded now; else it is held (pending)."""
+        with self._lock:
+            self.received[camera] += 1
+            if self._inside(camera, stamp):
+                self.recorded[camera] += 1
+                return True
+            self._pending[camera].append((stamp, item))
+            return False
+
+    def open(self, cameras, start):
+        """A row opens at `start` for `cameras`: returns the held frames now inside it (to record)."""
+        out = []
+        with self._lock:
+            for c in cameras:
+                self._windows[c].append([start, None])
+                keep = collections.deque(maxlen=self._pending[c].maxlen)
+                for stamp, item in self._pending[c]:
+                    if self._inside(c, stamp):
+                        self.recorded[c] += 1
+                        out.append(item)
+                    else:
+                        keep.append((stamp, item))
+                self._pending[c] = keep
+        return out
+
+    def close(self, cameras, end):
+        """The open row of `cameras` ends at `end` (frames stamped up to it still arrive and count)."""
+        with self._lock:
+            for c in cameras:
+                for w in self._windows[c]:
+                    if w[1] is None:
+                        w[1] = end
+
+    def not_recorded(self):
+        """{camera: frames received but not recorded}."""
+        with self._lock:
+            return {c: self.received[c] - self.recorded[c] for c in self._windows}
+
+
+def sweep_record(msg):
+    """The dict of one SweepRecord: state, segment, cameras, row_index, row_count, key, plan_digest,
+    axis, from (outer, inner), to (outer, inner), speed, start, end (s), elapsed, remaining."""
+    return {"state": msg.state, "segment": msg.segment, "cameras": list(msg.cameras), "row_index": msg.row_index,
+            "row_count": msg.row_count, "key": msg.key, "plan_digest": msg.plan_digest, "axis": msg.axis,
+            "from": (msg.from_outer, msg.from_inner), "to": (msg.to_outer, msg.to_inner), "speed": msg.speed,
+            "start": msg.start.to_sec(), "end": msg.end.to_sec(), "stamp": msg.header.stamp.to_sec(),
+            "elapsed": msg.elapsed, "remaining": msg.remaining}
 
 
 def reindex_helper():
@@ -149,13 +219,18 @@ def capture_record(msg):
     return rec
 
 
-def read_capture_log(path):
+def read_capture_log(path, sweeps=None):
     """(plan record dict or None, [capture record dicts], reindexed?) of a sequencer bag; the
-    records as capture_record() gives them."""
+    records as capture_record() gives them. `sweeps`, a list, receives the sweep log's records
+    (sweep_record())."""
     bag, reindexed = _open_readable(path)
     plan, captures = None, []
     try:
-        for topic, msg, _ in bag.read_messages(topics=[PLAN_TOPIC, CAPTURE_LOG_TOPIC]):
+        for topic, msg, _ in bag.read_messages(topics=[PLAN_TOPIC, CAPTURE_LOG_TOPIC, SWEEP_LOG_TOPIC]):
+            if topic == SWEEP_LOG_TOPIC:
+                if sweeps is not None:
+                    sweeps.append(sweep_record(msg))
+                continue
             if topic == PLAN_TOPIC and plan is None:
                 try:
                     plan = json.loads(msg.data)
@@ -171,14 +246,17 @@ def read_capture_log(path):
 
 
 def read_resume_state(path):
-    """What --resume needs: (plan record, set of captured pose keys, reindexed?)."""
-    plan, captures, reindexed = read_capture_log(path)
+    """What --resume needs: (plan record, set of the keys of the poses captured and the rows swept
+    to their "end", reindexed?)."""
+    sweeps = []
+    plan, captures, reindexed = read_capture_log(path, sweeps)
     if plan is None:
         raise ResumeError("%s: no %s record: not a bag written by the capture sequencer" % (path, PLAN_TOPIC))
     done = set(plan.get("already_captured", []))
     for c in captures:
         if "key" in c:
             done.add(c["key"])
+    done.update(r["key"] for r in sweeps if r["state"] == "end")
     return plan, done, reindexed
 
 

@@ -1,6 +1,11 @@
 """The sequencer node: drives /turntable/move and the camera triggers over the planned grid,
 records the run to a bag as it goes, reports progress. See the package README for the interface.
 
+A continuous plan (Plan.rows, issue 32) is driven row by row: the move to the row's approach at
+full speed and settled, a SweepRecord "start" on /sequencer/sweep_log, the move to its depart with
+the swept axis at the row's speed, then "end" (a failed move: "aborted"); the free-running cameras
+stream throughout and no capture is called.
+
 Exit codes: 0 done; 1 stopped on a failed pose (the message names the pose and prints the command
 that resumes); 2 bad arguments / rig description / resume bag; 3 the turntable action server is
 not available; 4 --dry-run: the plan cannot be predicted (the predictor failed or its answer is not
@@ -43,7 +48,8 @@ def build_parser():
                                                   "(and in the runs it resumed) are skipped")
     p.add_argument("--dry-run", action="store_true", help="print the plan and exit (no ROS needed)")
     p.add_argument("--cameras", help="comma-separated subset of the rig's cameras to plan for")
-    p.add_argument("--limit", type=int, default=0, help="only the first N poses of the plan (0 = all)")
+    p.add_argument("--limit", type=int, default=0,
+                   help="only the first N poses (a continuous plan: rows) of the plan (0 = all)")
     p.add_argument("--action", default="/turntable/move", help="MoveTurntable action (default %(default)s)")
     p.add_argument("--retries", type=int, default=3,
                    help="attempts per step (move, capture) before stopping (default %(default)s)")
@@ -110,11 +116,11 @@ class Console:
         from turntable_calibration_py.progress import ProgressLine
         self.line = ProgressLine(stream or sys.stdout)
 
-    def bar(self, k, n, text, elapsed, remaining):
+    def bar(self, k, n, text, elapsed, remaining, unit="pose"):
         width = 30
         filled = int(round(width * k / float(max(n, 1))))
-        self.line.show(k, n, "[%s%s] pose %d of %d | %s | elapsed %s | left %s" % (
-            "#" * filled, "-" * (width - filled), k, n, text, fmt_duration(elapsed),
+        self.line.show(k, n, "[%s%s] %s %d of %d | %s | elapsed %s | left %s" % (
+            "#" * filled, "-" * (width - filled), unit, k, n, text, fmt_duration(elapsed),
             "?" if remaining is None else "~" + fmt_duration(remaining)), elapsed)
 
     def say(self, text):
@@ -122,7 +128,11 @@ class Console:
 
 
 class StepFailed(Exception):
-    pass
+    """A step failed; `stamp` (rospy Time or None): when the move ended, if the driver said."""
+
+    def __init__(self, message, stamp=None):
+        Exception.__init__(self, message)
+        self.stamp = stamp
 
 
 class ImageWatch:
@@ -204,9 +214,10 @@ def connect_turntable(rospy, action, wait_s):
     return None
 
 
-def move_turntable(rospy, client, outer, inner, timeout):
-    """One move of the driver's action to (outer, inner) rad; its result, or StepFailed saying why
-    (no settle within `timeout` s: the goal is cancelled; the driver's refusal; non-finite angles)."""
+def move_turntable(rospy, client, outer, inner, timeout, outer_velocity=0.0, inner_velocity=0.0):
+    """One move of the driver's action to (outer, inner) rad, each axis no faster than its velocity
+    (rad/s; 0 = the driver's max_velocity); its result, or StepFailed saying why (no settle within
+    `timeout` s: the goal is cancelled; the driver's refusal; non-finite angles)."""
     from actionlib import CommState, GoalStatus
     from turntable_calibration_msgs.msg import MoveTurntableGoal
     done = threading.Event()
@@ -215,7 +226,8 @@ def move_turntable(rospy, client, outer, inner, timeout):
         if gh.get_comm_state() == CommState.DONE:
             done.set()
 
-    gh = client.send_goal(MoveTurntableGoal(outer=outer, inner=inner), transition_cb=on_transition)
+    gh = client.send_goal(MoveTurntableGoal(outer=outer, inner=inner, outer_velocity=outer_velocity,
+                                            inner_velocity=inner_velocity), transition_cb=on_transition)
     deadline = time.time() + timeout
     while not done.wait(0.05):
         if rospy.is_shutdown():
@@ -230,7 +242,8 @@ def move_turntable(rospy, client, outer, inner, timeout):
         raise StepFailed("the move ended without a result (action state %s%s)"
                          % (GoalStatus.to_string(state), ": " + text if text else ""))
     if not r.success:
-        raise StepFailed("the driver reports: %s" % (r.message or "move failed"))
+        raise StepFailed("the driver reports: %s" % (r.message or "move failed"),
+                         r.stamp if not r.stamp.is_zero() else None)
     if not (math.isfinite(r.outer) and math.isfinite(r.inner)):
         raise StepFailed("the driver reports non-finite settled angles (%r, %r)" % (r.outer, r.inner))
     return r
@@ -250,7 +263,7 @@ class Sequencer:
         import rospy
         from sensor_msgs.msg import CameraInfo, Image, JointState
         from std_msgs.msg import String
-        from turntable_calibration_msgs.msg import CaptureRecord, SequencerProgress
+        from turntable_calibration_msgs.msg import CaptureRecord, SequencerProgress, SweepRecord
         self.rospy = rospy
         self.args, self.argv_args = args, argv_args
         self.rig, self.plan = rig, plan
@@ -260,8 +273,14 @@ class Sequencer:
         self.no_trigger = set(c for c in args.no_trigger.split(",") if c)
         self.poses = plan.poses()
         self.todo = [p for p in self.poses if p.key not in self.done_keys]
+        self.rows = list(plan.rows)              # a continuous plan's rows (empty: stop-and-go)
+        self.todo_rows = [r for r in self.rows if r.key not in self.done_keys]
+        self.row_times = []
+        # a continuous sweep records a camera's frames only within the rows that want it
+        self.gate = bagio.FrameGate(list(rig.cameras)) if self.rows else None
         self.SequencerProgress = SequencerProgress
         self.CaptureRecord = CaptureRecord
+        self.SweepRecord = SweepRecord
         self.t0 = time.time()
         self.captured_now = 0
         self.pose_times = []
@@ -269,6 +288,7 @@ class Sequencer:
         self.bag = bagio.BagRecorder(bag_path)
         self.pub_progress = rospy.Publisher("~progress", SequencerProgress, queue_size=10, latch=True)
         self.pub_log = rospy.Publisher("~capture_log", CaptureRecord, queue_size=100, latch=True)
+        self.pub_sweep = rospy.Publisher("~sweep_log", SweepRecord, queue_size=100, latch=True)
         self.pub_plan = rospy.Publisher("~plan", String, queue_size=1, latch=True)
         self.pub_predicted = rospy.Publisher("~predicted", String, queue_size=1, latch=True)
 
@@ -308,23 +328,32 @@ class Sequencer:
         self.bag.write(topic, msg, self._now(stamp))
 
     def _on_image(self, msg, camera):
-        self.bag.write("/%s/image_raw" % camera, msg, self._now(msg.header.stamp))
+        topic, t = "/%s/image_raw" % camera, self._now(msg.header.stamp)
+        if self.gate is None or self.gate.offer(camera, msg.header.stamp, (topic, msg, t)):
+            self.bag.write(topic, msg, t)
         self.watch[camera].add(msg.header.stamp, msg.header.seq)
 
     # -- progress -------------------------------------------------------------------------------
     def _remaining(self):
+        if self.rows:
+            left = [r for r in self.todo_rows if r.key not in self.done_keys]
+            if self.row_times:
+                return len(left) * (sum(self.row_times) / len(self.row_times))
+            return None
         left = len([p for p in self.todo if p.key not in self.done_keys])
         if not self.pose_times:
             return None
         return left * (sum(self.pose_times) / len(self.pose_times))
 
     def _progress_msg(self, pose, state, message, stamp=None):
+        """`pose`: a Pose, or a continuous plan's SweepRow (its planned start as the angles)."""
         m = self.SequencerProgress()
         m.header.stamp = stamp if stamp is not None else self._now()
         if pose is not None:
-            m.pose_index, m.camera, m.outer, m.inner, m.segment = (pose.index + 1, pose.camera, pose.outer,
-                                                                   pose.inner, pose.segment)
-        m.pose_count = len(self.poses)
+            outer, inner = (pose.start if self.rows else (pose.outer, pose.inner))
+            m.pose_index, m.camera, m.outer, m.inner, m.segment = (pose.index + 1, pose.camera, outer, inner,
+                                                                   pose.segment)
+        m.pose_count = len(self.rows) if self.rows else len(self.poses)
         m.elapsed = time.time() - self.t0
         r = self._remaining()
         m.remaining = -1.0 if r is None else (0.0 if state == "done" else r)
@@ -432,7 +461,10 @@ class Sequencer:
             time.sleep(0.005)
 
     def attempt(self, pose, what, fn):
+        """fn() tried --retries times; `pose` a Pose or a continuous plan's SweepRow."""
         last = None
+        unit, count, name = (("row", len(self.rows), pose.key) if self.rows else
+                             ("pose", len(self.poses), pose.pose_id))
         for k in range(1, self.args.retries + 1):
             if self.rospy.is_shutdown():
                 raise KeyboardInterrupt
@@ -440,10 +472,10 @@ class Sequencer:
                 return fn(), k
             except StepFailed as e:
                 last = str(e)
-                self.console.say("pose %d of %d (%s, %s): %s attempt %d of %d failed: %s"
-                                 % (pose.index + 1, len(self.poses), pose.camera, pose.segment, what, k,
+                self.console.say("%s %d of %d (%s, %s): %s attempt %d of %d failed: %s"
+                                 % (unit, pose.index + 1, count, pose.camera, pose.segment, what, k,
                                     self.args.retries, last))
-                self.rospy.logwarn("pose %s: %s attempt %d failed: %s", pose.pose_id, what, k, last)
+                self.rospy.logwarn("%s %s: %s attempt %d failed: %s", unit, name, what, k, last)
                 if k < self.args.retries:
                     time.sleep(self.args.retry_delay)
         raise StepFailed("%s failed %d times; last: %s" % (what, self.args.retries, last))
@@ -471,24 +503,45 @@ class Sequencer:
 
     # -- the run --------------------------------------------------------------------------------
     def stop_message(self, pose, why):
-        where = ("pose %d of %d (%s, camera %s, outer %+.3f°, inner %+.3f°)"
-                 % (pose.index + 1, len(self.poses), pose.segment, pose.camera, math.degrees(pose.outer),
-                    math.degrees(pose.inner))) if pose is not None else "start"
-        return ("STOPPED at %s: %s\n  %d of %d poses captured; the bag so far is %s\n  to resume:\n    %s"
-                % (where, why, len(self.done_keys), len(self.poses), self.bag_path,
-                   resume_command(self.argv_args, self.bag_path)))
+        if pose is None:
+            where = "start"
+        elif self.rows:
+            where = ("row %d of %d (%s, camera %s, %s from %+.3f°/%+.3f° to %+.3f°/%+.3f° at %.3f°/s)"
+                     % (pose.index + 1, len(self.rows), pose.segment, pose.camera, pose.axis,
+                        math.degrees(pose.start[0]), math.degrees(pose.start[1]), math.degrees(pose.end[0]),
+                        math.degrees(pose.end[1]), math.degrees(pose.speed)))
+        else:
+            where = ("pose %d of %d (%s, camera %s, outer %+.3f°, inner %+.3f°)"
+                     % (pose.index + 1, len(self.poses), pose.segment, pose.camera, math.degrees(pose.outer),
+                        math.degrees(pose.inner)))
+        done, total, what = ((len([r for r in self.rows if r.key in self.done_keys]), len(self.rows), "rows swept")
+                             if self.rows else (len(self.done_keys), len(self.poses), "poses captured"))
+        return ("STOPPED at %s: %s\n  %d of %d %s; the bag so far is %s\n  to resume:\n    %s"
+                % (where, why, done, total, what, self.bag_path, resume_command(self.argv_args, self.bag_path)))
 
     def run(self):
         pose = None
         try:
-            self.console.say("sequencer: plan %s, %d poses (%d already captured), bag %s"
-                             % (self.plan.kind, len(self.poses), len(self.poses) - len(self.todo), self.bag_path))
+            if self.rows:
+                self.console.say("sequencer: plan %s, %d rows swept continuously (%d already swept), bag %s"
+                                 % (self.plan.kind, len(self.rows), len(self.rows) - len(self.todo_rows),
+                                    self.bag_path))
+            else:
+                self.console.say("sequencer: plan %s, %d poses (%d already captured), bag %s"
+                                 % (self.plan.kind, len(self.poses), len(self.poses) - len(self.todo),
+                                    self.bag_path))
             if not self.connect():
                 msg = "the turntable action server %s is not available after %.0f s" % (
                     self.args.action, self.args.wait_servers)
                 self.progress(None, "failed", msg, durable=True)
                 self.console.say(self.stop_message(None, msg))
                 return EXIT_NO_SERVER
+            if self.rows:
+                self.current = None
+                try:
+                    return self.run_rows()
+                finally:
+                    pose = self.current
             started_segments = set(p.segment for p in self.poses if p.key in self.done_keys)
             first_segment = self.plan.segments[0].name if self.plan.segments else None
             for seg in self.plan.segments:
@@ -535,6 +588,110 @@ class Sequencer:
                 s.unregister()
             self.bag.close()
 
+    # -- a continuous plan ----------------------------------------------------------------------
+    def run_rows(self):
+        """The rows of a continuous plan, in order (resumed: those without an "end" record); an
+        operator's pause before each later segment, as for poses. Returns the exit code."""
+        started = set(r.segment for r in self.rows if r.key in self.done_keys)
+        first = self.rows[0].segment
+        prompts = {s.name: s for s in self.plan.segments}
+        segment = None
+        for row in self.todo_rows:
+            self.current = row
+            if row.segment != segment:
+                segment = row.segment
+                if segment != first and segment not in started and not self.args.no_pause:
+                    seg = prompts.get(segment)
+                    self.wait_operator(seg if seg is not None else _Segment(segment, ""))
+                started.add(segment)
+            t_row = time.time()
+            self.attempt(row, "sweep", lambda: self.sweep_row(row))
+            self.done_keys.add(row.key)
+            self.row_times.append(time.time() - t_row)
+            self._row_bar(row, "swept")
+        self.current = None
+        skipped = self.gate.not_recorded()
+        msg = "all %d rows swept; frames not recorded (outside the rows that want them): %s" % (
+            len(self.rows), ", ".join("%s %d" % (c, n) for c, n in sorted(skipped.items())) or "none")
+        self.progress(None, "done", msg, durable=True)
+        self.console.say("DONE: %s in %s; bag %s" % (msg, fmt_duration(time.time() - self.t0), self.bag_path))
+        return EXIT_OK
+
+    def sweep_row(self, row):
+        """One attempt at a row: to its approach at full speed and settled, "start", the row's move to
+        its depart at row.speed on the swept axis (the other axis stands still), "end"; a failed row
+        move: "aborted" (with the time it ended), then StepFailed."""
+        self.progress(row, "moving")
+        self._row_bar(row, "to the row's start")
+        self.move_to(row.approach, self.args.move_timeout)
+        k = 0 if row.axis == "outer" else 1
+        speeds = [0.0, 0.0]
+        speeds[k] = row.speed
+        start = self.rospy.Time.now()
+        for item in self.gate.open(row.wanted, start):   # frames already here, stamped from start on
+            self.bag.write(*item)
+        self._sweep_record(row, "start", start, None)
+        self.progress(row, "sweeping")
+        self._row_bar(row, "sweeping at %.3f°/s" % math.degrees(row.speed))
+        # the row's own time on top of the timeout of an ordinary move
+        timeout = self.args.move_timeout + abs(row.depart[k] - row.approach[k]) / row.speed
+        try:
+            r = self.move_to(row.depart, timeout, speeds)
+        except StepFailed as e:
+            # the driver's stamp of the move's end; a goal refused before any motion carries the
+            # last sample before the goal: then the row ended now
+            end = e.stamp if e.stamp is not None and e.stamp >= start else self.rospy.Time.now()
+            self.gate.close(row.wanted, end)
+            self._sweep_record(row, "aborted", start, end)
+            raise
+        except KeyboardInterrupt:
+            end = self.rospy.Time.now()
+            self.gate.close(row.wanted, end)
+            self._sweep_record(row, "aborted", start, end)
+            raise
+        self.gate.close(row.wanted, r.stamp)
+        self._sweep_record(row, "end", start, r.stamp)
+        return r
+
+    def move_to(self, target, timeout, speeds=(0.0, 0.0)):
+        """A move to (outer, inner) rad at `speeds` (rad/s per axis, 0 = full), settled within the
+        --angle-tolerance-deg; its result, or StepFailed."""
+        r = move_turntable(self.rospy, self.client, target[0], target[1], timeout, speeds[0], speeds[1])
+        tol = math.radians(self.args.angle_tolerance_deg)
+        if abs(r.outer - target[0]) > tol or abs(r.inner - target[1]) > tol:
+            raise StepFailed("settled at outer %.4f° inner %.4f°, more than %.3f° from the plan's %.4f°, %.4f°"
+                             % (math.degrees(r.outer), math.degrees(r.inner), self.args.angle_tolerance_deg,
+                                math.degrees(target[0]), math.degrees(target[1])), r.stamp)
+        return r
+
+    def _sweep_record(self, row, state, start, end):
+        m = self.SweepRecord()
+        m.header.stamp = self._now()
+        m.header.frame_id = row.camera
+        m.state, m.segment, m.cameras = state, row.segment, list(row.wanted)
+        m.row_index, m.row_count, m.key, m.plan_digest = row.index + 1, len(self.rows), row.key, self.plan.digest()
+        m.axis = row.axis
+        m.from_outer, m.from_inner = row.start
+        m.to_outer, m.to_inner = row.end
+        m.speed = row.speed
+        m.start = start
+        if end is not None:
+            m.end = end
+        m.elapsed = time.time() - self.t0
+        r = self._remaining()
+        m.remaining = -1.0 if r is None else r
+        self.bag.write(bagio.SWEEP_LOG_TOPIC, m, self._now(), durable=True)
+        if not self.rospy.is_shutdown():
+            self.pub_sweep.publish(m)
+        return m
+
+    def _row_bar(self, row, what):
+        k = len([r for r in self.rows if r.key in self.done_keys])
+        self.console.bar(k, len(self.rows), "%s %s %s %+.3f°..%+.3f° %s" % (
+            row.segment, "+".join(row.wanted), row.axis, math.degrees(row.start[0 if row.axis == "outer" else 1]),
+            math.degrees(row.end[0 if row.axis == "outer" else 1]), what),
+            time.time() - self.t0, self._remaining(), unit="row")
+
     def _log_capture(self, pose, stamp, seq, triggered, result, attempts):
         p = self._progress_msg(pose, "captured", "", stamp=stamp)
         m = self.CaptureRecord()
@@ -550,6 +707,13 @@ class Sequencer:
         self.bag.write(bagio.CAPTURE_LOG_TOPIC, m, self._now(stamp), durable=True)
         if not self.rospy.is_shutdown():
             self.pub_log.publish(m)
+
+
+class _Segment:
+    """A segment a continuous plan's rows name without one in plan.segments: its name, no prompt."""
+
+    def __init__(self, name, prompt):
+        self.name, self.prompt = name, prompt
 
 
 class _Refused(Exception):
@@ -605,8 +769,31 @@ def check_run_options(args, rig):
             raise _Refused("--no-trigger: camera %r is not in %s" % (c, args.rig))
 
 
+def check_continuous_cameras(args, rig, plan):
+    """A continuous plan's cameras must stream (raises _Refused naming a triggered one): the sweep
+    calls no capture; the frames of a free-running camera along a row are the images."""
+    no_trigger = set(c for c in args.no_trigger.split(",") if c)
+    for row in plan.rows:
+        for c in row.wanted:
+            if c not in rig.cameras:
+                raise _Refused("continuous plan: row %d wants camera %r, which is not in %s" % (row.index + 1, c, args.rig))
+            cam = rig.cameras[c]
+            if c in no_trigger:
+                continue
+            if cam.trigger or cam.trigger_service or cam.trigger_topic:
+                how = ("trigger: true" if cam.trigger else "its driver's trigger %s"
+                       % (cam.trigger_service or cam.trigger_topic))
+                raise _Refused("continuous plan: camera %s is triggered (%s in %s), but a continuous sweep needs "
+                               "free-running cameras (the frames streamed along each row are the images; no capture "
+                               "is called): set the camera free-running (trigger: false, a frame rate) or give "
+                               "--no-trigger %s if it streams" % (c, how, args.rig, c))
+
+
 def limit_plan(plan, rig, limit):
-    """--limit: the plan cut to its first `limit` poses, its coverage recomputed."""
+    """--limit: the plan cut to its first `limit` poses (a continuous plan: rows), its coverage recomputed."""
+    if plan.rows:
+        plan.rows = plan.rows[:limit]
+        return
     keep = set(p.key for p in plan.poses()[:limit])
     for s in plan.segments:
         s.poses = [p for p in s.poses if p.key in keep]
@@ -633,10 +820,45 @@ def predict_run(args, run, console):
         run.not_predicted = "; ".join(run.prediction.get("errors") or ["not usable"])
 
 
+def row_seconds(rig, row, here):
+    """Turntable seconds of one row as the sequencer drives it, from `here` (outer, inner): the
+    move to its approach at full speed and its settle, the row's move at its speed and its settle
+    (the rig description's planning.best turntable figures; the core's motion model)."""
+    from sweep_planner.budget import move_seconds
+    b = rig.best
+    vmax, acc, settle = b["max_velocity_deg_s"], b["acceleration_deg_s2"], b["settle_s"]
+    k = 0 if row.axis == "outer" else 1
+    to_start = max(move_seconds(row.approach[0] - here[0], vmax, acc), move_seconds(row.approach[1] - here[1], vmax, acc))
+    sweep = move_seconds(row.depart[k] - row.approach[k], math.degrees(row.speed), acc)
+    return to_start + settle, sweep + settle
+
+
+def format_rows(plan, rig):
+    """The continuous plan's rows as the sequencer drives them, and the turntable time."""
+    lines = ["continuous plan %s: %d rows, digest %s" % (plan.kind, len(plan.rows), plan.digest()),
+             "   row  segment  camera  cameras      axis   from (outer, inner) deg  to (outer, inner) deg    "
+             "speed deg/s  run-up deg  useful s  turntable s"]
+    here, total, useful = (0.0, 0.0), 0.0, 0.0
+    for r in plan.rows:
+        approach, sweep = row_seconds(rig, r, here)
+        here = r.depart
+        total += approach + sweep
+        useful += r.seconds_useful()
+        lines.append("  %4d  %-7s  %-6s  %-11s  %-5s  %+8.3f %+8.3f        %+8.3f %+8.3f        %8.3f  %9.3f  %8.2f  %10.2f"
+                     % (r.index + 1, r.segment, r.camera, ",".join(r.wanted), r.axis, math.degrees(r.start[0]),
+                        math.degrees(r.start[1]), math.degrees(r.end[0]), math.degrees(r.end[1]),
+                        math.degrees(r.speed), math.degrees(r.run_up), r.seconds_useful(), approach + sweep))
+    lines.append("turntable time %.1f s (%.1f s of it along the rows' useful spans; approach at %g°/s, "
+                 "%g°/s², %.2f s settle per move: the rig description's planning.best)"
+                 % (total, useful, rig.best["max_velocity_deg_s"], rig.best["acceleration_deg_s2"],
+                    rig.best["settle_s"]))
+    return "\n".join(lines)
+
+
 def print_dry_run(args, run, console):
     """--dry-run: the plan, its prediction and advice printed; the exit code."""
     from sweep_planner import accuracy
-    console.say(format_plan(run.plan, run.rig))
+    console.say(format_rows(run.plan, run.rig) if run.plan.rows else format_plan(run.plan, run.rig))
     if run.prediction is not None and run.best_plan is None:  # a best plan's lines carry its prediction
         console.say(accuracy.format_prediction(run.prediction, args.corner_sigma_px))
     for m in run.plan_messages:
@@ -658,14 +880,16 @@ def resume_state(args, run, console):
         console.say("resume: %s was not indexed (killed run?); reindexed it, original kept as %s"
                     % (args.resume, os.path.splitext(args.resume)[0] + ".orig.bag"))
     plan = run.plan
-    keys = set(p.key for p in plan.poses())
+    keys = set(p.key for p in plan.poses()) | set(r.key for r in plan.rows)
     if done and not (done & keys):
         raise _Refused("%s was recorded with a different plan (%s, digest %s): none of its %d captured poses "
                        "is in this plan (%s, digest %s)" % (args.resume, prev.get("plan", {}).get("kind"),
                                                             prev.get("plan", {}).get("digest"), len(done),
                                                             plan.kind, plan.digest()))
     run.resumed_from = [os.path.abspath(args.resume)] + list(prev.get("resumed_from", []))
-    console.say("resume: %d of %d poses already captured in %s" % (len(done & keys), len(keys), args.resume))
+    console.say("resume: %d of %d %s already %s in %s" % (len(done & keys), len(keys),
+                                                        "rows" if plan.rows else "poses",
+                                                        "swept" if plan.rows else "captured", args.resume))
     run.done = done & keys
 
 
@@ -719,6 +943,8 @@ def main(argv=None):
         for line in chosen.preamble:
             console.say(line)
         check_run_options(args, run.rig)
+        if run.plan.rows:
+            check_continuous_cameras(args, run.rig, run.plan)
         if args.limit:
             limit_plan(run.plan, run.rig, args.limit)
         predict_run(args, run, console)

@@ -407,12 +407,20 @@ def placements_from_file(doc, path, rig):
 def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_SIGMA_PX, messages=(),
                     placements=None):
     """A plan file the sequencer takes with --plan-file: the poses (degrees) and the prediction; a
-    best plan's placements (board, nominal pose, the operator's instruction) too."""
+    best plan's placements (board, nominal pose, the operator's instruction) too; a continuous plan's
+    rows (`rows: [{segment, camera, axis, start_outer_deg, start_inner_deg, end_outer_deg,
+    end_inner_deg, speed_deg_s, run_up_deg, cameras}]`)."""
     doc = {"kind": plan.kind, "rig": os.path.abspath(rig.source) if rig.source else "",
            "digest": plan.digest(), "corner_sigma_px": float(corner_sigma_px),
            "messages": list(messages),
            "poses": [{"segment": p.segment, "camera": p.camera, "outer_deg": math.degrees(p.outer),
                       "inner_deg": math.degrees(p.inner)} for p in plan.poses()]}
+    if plan.rows:
+        doc["rows"] = [{"segment": r.segment, "camera": r.camera, "axis": r.axis,
+                        "start_outer_deg": math.degrees(r.start[0]), "start_inner_deg": math.degrees(r.start[1]),
+                        "end_outer_deg": math.degrees(r.end[0]), "end_inner_deg": math.degrees(r.end[1]),
+                        "speed_deg_s": math.degrees(r.speed), "run_up_deg": math.degrees(r.run_up),
+                        "cameras": list(r.wanted)} for r in plan.rows]
     if placements:
         doc["placements"] = [placement_dict(p) for p in placements]
     if pred is not None:
@@ -424,14 +432,71 @@ def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_S
     return path
 
 
+def _continuous_plan_from_file(doc, path, rig, names, chosen):
+    """The continuous Plan of a plan file's `rows` (and its poses, if any); PlanningError naming the row."""
+    from .planning import SweepRow, within_limits
+    if not isinstance(doc["rows"], list) or not doc["rows"]:
+        raise PlanningError("%s: rows: expected a non-empty list of {segment, camera, axis, start_outer_deg, "
+                            "start_inner_deg, end_outer_deg, end_inner_deg, speed_deg_s, run_up_deg, cameras}" % path)
+    rows = []
+    for k, r in enumerate(doc["rows"]):
+        where = "%s: rows[%d]" % (path, k)
+        try:
+            seg, cam, axis = r.get("segment", names[0]), r["camera"], r["axis"]
+            start = (math.radians(float(r["start_outer_deg"])), math.radians(float(r["start_inner_deg"])))
+            end = (math.radians(float(r["end_outer_deg"])), math.radians(float(r["end_inner_deg"])))
+            speed, run_up = math.radians(float(r["speed_deg_s"])), math.radians(float(r["run_up_deg"]))
+            cams = r.get("cameras") or [cam]
+            if not isinstance(cams, list) or not all(isinstance(c, str) for c in cams):
+                raise TypeError("cameras: expected a list of camera names, got %r" % (cams,))
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
+            raise PlanningError("%s: expected segment, camera, axis, start_outer_deg, start_inner_deg, end_outer_deg, "
+                                "end_inner_deg, speed_deg_s, run_up_deg, cameras (%s)" % (where, e))
+        for c in [cam] + cams:
+            if c not in rig.cameras:
+                raise PlanningError("%s: camera %r is not in %s" % (where, c, rig.source))
+        if seg not in names:
+            raise PlanningError("%s: segment %r is not a placement of %s (%s)" % (where, seg, rig.source,
+                                                                                 ", ".join(names)))
+        if axis not in ("outer", "inner"):
+            raise PlanningError("%s: axis %r: expected outer or inner" % (where, axis))
+        i = 0 if axis == "outer" else 1
+        if not all(math.isfinite(v) for v in start + end + (speed, run_up)):
+            raise PlanningError("%s: every angle and the speed must be finite" % where)
+        if start[1 - i] != end[1 - i] or start[i] == end[i]:
+            raise PlanningError("%s: a row moves along its axis (%s) only: start and end must differ there and "
+                                "nowhere else" % (where, axis))
+        if not (speed > 0 and run_up >= 0):
+            raise PlanningError("%s: speed_deg_s must be > 0 and run_up_deg >= 0" % where)
+        row = SweepRow(k, seg, cam, axis, start, end, speed, run_up, tuple(cams))
+        for name, q in (("approach (start - run-up)", row.approach), ("depart (end + run-up)", row.depart)):
+            if not within_limits(rig, q[0], q[1]):
+                raise PlanningError("%s: the %s outer %.3f° inner %.3f° is beyond the soft limits"
+                                    % (where, name, math.degrees(q[0]), math.degrees(q[1])))
+        rows.append(row)
+    plan = plan_from_poses(rig, "continuous", chosen) if chosen else None
+    segments = plan.segments if plan is not None else []
+    have = set(s.name for s in segments)
+    prompts = {p.name: p.prompt for p in rig.placements}
+    for r in rows:   # every placement the rows name is a segment (the operator's prompt between them)
+        if r.segment not in have:
+            segments.append(Segment(r.segment, prompts.get(r.segment, ""), []))
+            have.add(r.segment)
+    return Plan("continuous", segments, plan.coverage if plan is not None else {}, rows)
+
+
 def load_plan_file(path, rig):
-    """The Plan of a plan file; poses must use the rig's cameras and placements and stay within limits."""
+    """The Plan of a plan file; poses must use the rig's cameras and placements and stay within limits.
+    A file with `rows` is a continuous plan (kind "continuous"; its poses may be empty): each row's
+    span and its run-up beyond it within the limits, moving along its axis only."""
     try:
         with open(path) as f:
             doc = yaml.safe_load(f)
     except (OSError, yaml.YAMLError) as e:
         raise PlanningError("%s: cannot read the plan file: %s" % (path, e))
-    if not isinstance(doc, dict) or not isinstance(doc.get("poses"), list) or not doc["poses"]:
+    has_rows = isinstance(doc, dict) and doc.get("rows") is not None
+    if not isinstance(doc, dict) or not isinstance(doc.get("poses", [] if has_rows else None), list) \
+            or not (doc.get("poses") or has_rows):
         raise PlanningError("%s: poses: expected a non-empty list of {segment, camera, outer_deg, inner_deg}" % path)
     from .planning import within_limits
     chosen = []
@@ -439,7 +504,7 @@ def load_plan_file(path, rig):
     if extra:  # a best plan: its own placements replace the rig's
         rig.placements = extra
     names = [p.name for p in rig.placements]
-    for k, p in enumerate(doc["poses"]):
+    for k, p in enumerate(doc.get("poses") or []):
         where = "%s: poses[%d]" % (path, k)
         try:
             seg, cam = p.get("segment", names[0]), p["camera"]
@@ -455,6 +520,8 @@ def load_plan_file(path, rig):
             raise PlanningError("%s: outer %.3f° inner %.3f° is beyond the soft limits" % (where, math.degrees(b),
                                                                                            math.degrees(a)))
         chosen.append((seg, cam, k, 0, b, a))
+    if has_rows:
+        return _continuous_plan_from_file(doc, path, rig, names, chosen)
     plan = plan_from_poses(rig, "file", chosen)
     # keep the file's order (the planner already ordered it)
     order = {(c[0], c[1], round(c[4], 9), round(c[5], 9)): i for i, c in enumerate(chosen)}
