@@ -15,6 +15,8 @@ cameras:                         # one camera node per entry (rig_camera, opencv
     width: 1920                  # requested resolution
     height: 1080
     exposure: -1                 # device exposure; < 0 leaves the device's setting
+    rate: 0                      # > 0: free-running at this frame rate (Hz; the sequencer's --no-trigger);
+                                 # a continuous plan (rows) needs it; 0: triggered per pose
   - name: cam1
     device: "1"
     width: 1920

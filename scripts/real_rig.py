@@ -5,7 +5,12 @@ sequencer, from one configuration file (config/real_rig.yaml documents it).
 
     scripts/real_rig.py --config config/real_rig.yaml --output DIR [--dry-run] [--resume BAG] [--no-report]
                         [--plan paper|coverage|planned [--max-poses N | --target-...] | --plan-file FILE]
-                        [--preflight | --use-preflight DIR/preflight/preflight.yaml]
+                        [--preflight | --use-preflight DIR/preflight/preflight.yaml] [--record-only]
+
+A camera with `rate:` (Hz, > 0) in the configuration streams free-running (its node's ~rate) and
+the sequencer treats it so (--no-trigger): a continuous plan (a plan file with `rows`, issue 32)
+needs such cameras; the solver configuration's `free_running` says the same to the calibration.
+--record-only: the sweep and its bag only, no calibration node (calibrate_bag it later).
 
 --preflight: before any sweep, a few short moves of each axis and a few exposures of each camera at
 its first pose measure what the configuration assumes (encoder noise, ringing, settle, clocks,
@@ -42,6 +47,8 @@ def main():
     ap.add_argument("--preflight", action="store_true", help="the preflight only (see above); with --use-preflight "
                     "on the last preflight's proposals")
     ap.add_argument("--use-preflight", metavar="FILE", help="the sweep with a preflight.yaml's proposed values")
+    ap.add_argument("--record-only", action="store_true",
+                    help="record the sweep's bag only (no calibration node; calibrate_bag it later)")
     plan_options.add_plan_arguments(ap, defaults=False)  # given here: they replace the config's plan
     args = ap.parse_args()
     if args.preflight and (args.resume or args.dry_run):
@@ -100,8 +107,13 @@ def main():
             except Exception as e:  # noqa: BLE001 - the planner's words (no plan fits, bad boards, ...)
                 print("real_rig: best plan: %s" % e, file=sys.stderr)
                 return 2
+    try:
+        streaming = [c["name"] for c in cameras if float(c.get("rate", 0) or 0) > 0]
+    except (TypeError, ValueError) as e:
+        print("real_rig: %s: cameras: rate: %s" % (args.config, e), file=sys.stderr)
+        return 2
     seq_cmd = (["rosrun", "capture_sequencer", "sequencer"] + plan_options.plan_argv(plan)
-               + ["--rig", rig, "--predict"])
+               + ["--rig", rig, "--predict"] + (["--no-trigger", ",".join(streaming)] if streaming else []))
     if args.dry_run:
         return subprocess.call(seq_cmd + ["--dry-run"])
     os.makedirs(os.path.join(args.output, "logs"), exist_ok=True)
@@ -138,6 +150,8 @@ def main():
             for k in ("width", "height", "exposure"):
                 if k in c:
                     cmd.append("_%s:=%s" % (k, c[k]))
+            if c["name"] in streaming:
+                cmd.append("_rate:=%r" % float(c["rate"]))
             start("camera_" + c["name"], cmd)
         if args.preflight:
             # the configuration's `preflight:` keys are the preflight's options (captures: 8 -> --captures 8)
@@ -149,14 +163,19 @@ def main():
                                     os.path.join(args.output, "preflight")] + plan_options.plan_argv(plan) + extra
                                    + (["--previous", os.path.abspath(args.use_preflight)] if args.use_preflight else []),
                                    env=env)
-        calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
-                                           "_config:=" + calibration,
-                                           "_output_dir:=" + os.path.join(args.output, "results")])
+        if not args.record_only:
+            calib = start("calibration_node", ["rosrun", "turntable_calibration", "calibration_node",
+                                               "_config:=" + calibration,
+                                               "_output_dir:=" + os.path.join(args.output, "results")])
         bag = args.resume or os.path.join(args.output, "sweep.bag")
         code = subprocess.call(seq_cmd + (["--resume", bag] if args.resume else ["--bag", bag]), env=env)
         if code != 0:
             print("real_rig: the sequencer stopped (exit %d); the bag so far is %s" % (code, bag), file=sys.stderr)
             return code
+        if args.record_only:
+            print("real_rig: the sweep is recorded in %s; calibrate it with: rosrun turntable_calibration "
+                  "calibrate_bag --bag %s --config %s --output DIR" % (bag, bag, calibration))
+            return 0
         import rospy
         from turntable_calibration_msgs.msg import CalibrationStatus
         rospy.init_node("real_rig", anonymous=True, disable_signals=True)

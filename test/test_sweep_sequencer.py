@@ -106,9 +106,11 @@ def test_two_row_continuous_plan_with_the_sim_driver(sweep_rig, tmp_path):
     # Frames: cam0's only within row 1, cam1's only within row 2 (20 Hz streams); the rest counted.
     for cam, k in (("cam0", 0), ("cam1", 1)):
         f = np.array(b["frames"][cam])
-        start, end = recs[2 * k]["start"], recs[2 * k + 1]["end"]
+        start, end, closed = recs[2 * k]["start"], recs[2 * k + 1]["end"], recs[2 * k + 1]["stamp"]
         assert len(f) > 0.8 * 20 * (end - start), (cam, len(f), end - start)
-        assert np.all((f >= start) & (f <= end)), cam
+        # recorded while the row is open: from its start to the publication of its end record
+        assert np.all((f >= start) & (f <= closed)), (cam, f[(f < start) | (f > closed)] - start, end - start)
+        assert closed - end < 0.5
     done = b["progress"][-1]
     assert done.state == "done" and "frames not recorded" in done.message
     skipped = dict(w.split() for w in done.message.split(": ")[-1].split(", "))

@@ -85,7 +85,9 @@ class BagRecorder:
 
 class FrameGate:
     """Which frames of a continuous sweep go into the bag: a camera's frame is recorded when its
-    stamp lies within [start, end] of a row that wants that camera (end open while the row runs).
+    stamp lies within [start, end] of a row that wants that camera, the end open while the row runs
+    (until its "end" record: frames stamped after the move's settled stamp that arrive before the
+    sequencer has it are recorded too).
     A frame that arrives before its row opens (a camera clock ahead of the turntable's) waits in a
     short queue of the camera's last `pending` frames; every other frame is counted, not recorded,
     so the memory held is bounded by `pending` frames per camera. Stamps are compared as they are
