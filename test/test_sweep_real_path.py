@@ -88,6 +88,10 @@ def test_continuous_plan_on_the_real_path(tmp_path, controller):
         assert len(inside) > 20, len(inside)
         slope = np.polyfit(inside[:, 0] - inside[0, 0], inside[:, 1 + i], 1)[0]
         assert abs(slope) == pytest.approx(row.speed, rel=0.02), (math.degrees(slope), math.degrees(row.speed))
+        print("%s emulator, row %d (%s): planned %.4f deg/s, controller's setting %.4f, joint states %.4f deg/s"
+              % (controller, k + 1, row.axis, math.degrees(row.speed),
+                 [m for m in state[axes[i]]["moves"] if abs(m[0] - math.degrees(row.depart[i])) < 1e-6][-1][1],
+                 math.degrees(abs(slope))))
         assert np.ptp(inside[:, 2 - i]) < 1e-9                     # the other axis stands still
         cam = row.camera
         f = np.array(b["frames"][cam])

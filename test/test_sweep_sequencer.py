@@ -98,6 +98,8 @@ def test_two_row_continuous_plan_with_the_sim_driver(sweep_rig, tmp_path):
         assert len(inside) > 0.8 * 100 * row.seconds_useful(), len(inside)   # joint states at ~100 Hz
         slope = np.polyfit(inside[:, 0] - inside[0, 0], inside[:, 1 + i], 1)[0]
         assert abs(slope) == pytest.approx(row.speed, rel=2e-3), (math.degrees(slope), math.degrees(row.speed))
+        print("sim driver, row %d (%s): planned %.4f deg/s, measured %.4f deg/s over %d joint states"
+              % (k + 1, row.axis, math.degrees(row.speed), math.degrees(abs(slope)), len(inside)))
         assert np.all(np.abs(np.abs(inside[:, 3 + i]) - row.speed) < 1e-3 * row.speed)   # reported velocity
         assert np.ptp(inside[:, 2 - i]) < 10 * ARCSEC
         assert inside[0, 0] > start["start"] and inside[-1, 0] < end["end"]
@@ -115,6 +117,7 @@ def test_two_row_continuous_plan_with_the_sim_driver(sweep_rig, tmp_path):
     assert done.state == "done" and "frames not recorded" in done.message
     skipped = dict(w.split() for w in done.message.split(": ")[-1].split(", "))
     assert int(skipped["cam0"]) > 20 and int(skipped["cam1"]) > 20, done.message   # the other row, the moves
+    print("frames recorded %s, not recorded %s" % ({c: len(v) for c, v in b["frames"].items()}, skipped))
     # the joint states throughout, at the driver's rate (config/turntable.yaml rate_hz: 100)
     span = js[-1, 0] - js[0, 0]
     assert len(js) > 0.8 * 100 * span, (len(js), span)
