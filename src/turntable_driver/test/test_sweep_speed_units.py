@@ -289,7 +289,8 @@ def test_supervisor_plans_with_the_moves_speed():
     limits = config.axis_limits(config.validate(base_config()))
     start = Sample(0.0, 0.0, 0.0, 0.0, 0.0, False, None, None, None, None)
     fast = MoveSupervisor((4 * DEG, 0.0), start, limits, 5 * ARCSEC, 0.2, 1.0)
-    slow = MoveSupervisor((4 * DEG, 0.0), start, limits, 5 * ARCSEC, 0.2, 1.0, velocities=(0.5 * DEG, limits[1].max_velocity))
+    slow = MoveSupervisor((4 * DEG, 0.0), start, limits, 5 * ARCSEC, 0.2, 1.0,
+                          velocities=(0.5 * DEG, limits[1].max_velocity))
     acc = limits[0].acceleration
     assert fast.planned_end == pytest.approx(1.5 * move_duration(4 * DEG, limits[0].max_velocity, acc) + 1.0)
     assert slow.planned_end == pytest.approx(1.5 * move_duration(4 * DEG, 0.5 * DEG, acc) + 1.0)

@@ -776,7 +776,8 @@ def check_continuous_cameras(args, rig, plan):
     for row in plan.rows:
         for c in row.wanted:
             if c not in rig.cameras:
-                raise _Refused("continuous plan: row %d wants camera %r, which is not in %s" % (row.index + 1, c, args.rig))
+                raise _Refused("continuous plan: row %d wants camera %r, which is not in %s"
+                               % (row.index + 1, c, args.rig))
             cam = rig.cameras[c]
             if c in no_trigger:
                 continue
@@ -828,7 +829,8 @@ def row_seconds(rig, row, here):
     b = rig.best
     vmax, acc, settle = b["max_velocity_deg_s"], b["acceleration_deg_s2"], b["settle_s"]
     k = 0 if row.axis == "outer" else 1
-    to_start = max(move_seconds(row.approach[0] - here[0], vmax, acc), move_seconds(row.approach[1] - here[1], vmax, acc))
+    to_start = max(move_seconds(row.approach[0] - here[0], vmax, acc),
+                   move_seconds(row.approach[1] - here[1], vmax, acc))
     sweep = move_seconds(row.depart[k] - row.approach[k], math.degrees(row.speed), acc)
     return to_start + settle, sweep + settle
 
@@ -844,7 +846,8 @@ def format_rows(plan, rig):
         here = r.depart
         total += approach + sweep
         useful += r.seconds_useful()
-        lines.append("  %4d  %-7s  %-6s  %-11s  %-5s  %+8.3f %+8.3f        %+8.3f %+8.3f        %8.3f  %9.3f  %8.2f  %10.2f"
+        lines.append("  %4d  %-7s  %-6s  %-11s  %-5s  %+8.3f %+8.3f        %+8.3f %+8.3f        "
+                     "%8.3f  %9.3f  %8.2f  %10.2f"
                      % (r.index + 1, r.segment, r.camera, ",".join(r.wanted), r.axis, math.degrees(r.start[0]),
                         math.degrees(r.start[1]), math.degrees(r.end[0]), math.degrees(r.end[1]),
                         math.degrees(r.speed), math.degrees(r.run_up), r.seconds_useful(), approach + sweep))
