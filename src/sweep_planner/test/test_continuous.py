@@ -3,6 +3,8 @@ prediction with the moving pairing's correlated angle errors, and plan_sweep --m
 mode. ROS-free; the installed package and the core's binding (`source install/setup.bash` first)."""
 import copy
 import math
+
+import numpy as np
 import os
 
 import pytest
@@ -101,13 +103,15 @@ def test_plan_file_round_trips_the_rows(rig, tmp_path):
     accuracy.write_plan_file(path, rig, plan)
     back = accuracy.load_plan_file(path, copy.copy(rig))
     assert back.continuous and back.kind == "continuous"
-    assert [r.to_dict() for r in back.rows] == [r.to_dict() for r in plan.rows]
+    assert [r.key for r in back.rows] == [r.key for r in plan.rows]  # the file keeps degrees: equal to rounding
+    for a, b in zip(back.rows, plan.rows):
+        assert np.allclose(a.start + a.end + (a.speed, a.run_up), b.start + b.end + (b.speed, b.run_up), atol=1e-12)
     assert back.digest() == plan.digest() and len(back.poses()) == len(plan.poses())
     # a row beyond the soft limits is refused, naming it
     import yaml
     with open(path) as f:
         doc = yaml.safe_load(f)
-    doc["rows"][2]["run_up"] = 10.0
+    doc["rows"][2]["run_up_deg"] = 600.0
     with open(path, "w") as f:
         yaml.safe_dump(doc, f)
     with pytest.raises(PlanningError, match=r"rows\[2\].*soft limits"):

@@ -25,7 +25,9 @@ def test_rows_round_trip_with_their_keys_and_the_digest(tmp_path):
     plan = plan_of_rows()
     path = accuracy.write_plan_file(str(tmp_path / "plan.yaml"), load_rig(RIG), plan)
     back = accuracy.load_plan_file(path, load_rig(RIG))
-    assert back.kind == "continuous" and back.continuous and back.poses() == []
+    assert back.kind == "continuous" and back.continuous
+    # its poses are the rows' expected exposures, made again from the rows
+    assert back.poses() and set(p.camera for p in back.poses()) <= set(c for r in back.rows for c in r.wanted)
     assert [s.name for s in back.segments] == ["board0"]
     assert [r.key for r in back.rows] == [r.key for r in plan.rows] and back.digest() == plan.digest()
     for a, b in zip(back.rows, plan.rows):

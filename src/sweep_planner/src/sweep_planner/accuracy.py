@@ -452,8 +452,6 @@ def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_S
                         "cameras": list(r.wanted)} for r in plan.rows]
     if placements:
         doc["placements"] = [placement_dict(p) for p in placements]
-    if plan.rows:  # a continuous plan: its rows (the poses are their expected exposures)
-        doc["rows"] = [r.to_dict() for r in plan.rows]
     if pred is not None:
         doc["predicted"] = {"camera_to_camera": pred.get("camera_to_camera"), "usable": pred.get("usable")}
     with open(path, "w") as f:
@@ -463,9 +461,11 @@ def write_plan_file(path, rig, plan, pred=None, corner_sigma_px=DEFAULT_CORNER_S
     return path
 
 
-def _continuous_plan_from_file(doc, path, rig, names, chosen):
-    """The continuous Plan of a plan file's `rows` (and its poses, if any); PlanningError naming the row."""
-    from .planning import SweepRow, within_limits
+def _rows_from_file(doc, path, rig):
+    """The SweepRows of a plan file's `rows` (degrees, as write_plan_file writes them); PlanningError
+    naming the row and the field."""
+    from .planning import SweepRow
+    names = [p.name for p in rig.placements]
     if not isinstance(doc["rows"], list) or not doc["rows"]:
         raise PlanningError("%s: rows: expected a non-empty list of {segment, camera, axis, start_outer_deg, "
                             "start_inner_deg, end_outer_deg, end_inner_deg, speed_deg_s, run_up_deg, cameras}" % path)
@@ -483,12 +483,6 @@ def _continuous_plan_from_file(doc, path, rig, names, chosen):
         except (KeyError, TypeError, ValueError, AttributeError) as e:
             raise PlanningError("%s: expected segment, camera, axis, start_outer_deg, start_inner_deg, end_outer_deg, "
                                 "end_inner_deg, speed_deg_s, run_up_deg, cameras (%s)" % (where, e))
-        for c in [cam] + cams:
-            if c not in rig.cameras:
-                raise PlanningError("%s: camera %r is not in %s" % (where, c, rig.source))
-        if seg not in names:
-            raise PlanningError("%s: segment %r is not a placement of %s (%s)" % (where, seg, rig.source,
-                                                                                 ", ".join(names)))
         if axis not in ("outer", "inner"):
             raise PlanningError("%s: axis %r: expected outer or inner" % (where, axis))
         i = 0 if axis == "outer" else 1
@@ -499,21 +493,8 @@ def _continuous_plan_from_file(doc, path, rig, names, chosen):
                                 "nowhere else" % (where, axis))
         if not (speed > 0 and run_up >= 0):
             raise PlanningError("%s: speed_deg_s must be > 0 and run_up_deg >= 0" % where)
-        row = SweepRow(k, seg, cam, axis, start, end, speed, run_up, tuple(cams))
-        for name, q in (("approach (start - run-up)", row.approach), ("depart (end + run-up)", row.depart)):
-            if not within_limits(rig, q[0], q[1]):
-                raise PlanningError("%s: the %s outer %.3f° inner %.3f° is beyond the soft limits"
-                                    % (where, name, math.degrees(q[0]), math.degrees(q[1])))
-        rows.append(row)
-    plan = plan_from_poses(rig, "continuous", chosen) if chosen else None
-    segments = plan.segments if plan is not None else []
-    have = set(s.name for s in segments)
-    prompts = {p.name: p.prompt for p in rig.placements}
-    for r in rows:   # every placement the rows name is a segment (the operator's prompt between them)
-        if r.segment not in have:
-            segments.append(Segment(r.segment, prompts.get(r.segment, ""), []))
-            have.add(r.segment)
-    return Plan("continuous", segments, plan.coverage if plan is not None else {}, rows)
+        rows.append(SweepRow(k, seg, cam, axis, start, end, speed, run_up, tuple(cams)))
+    return rows
 
 
 def load_plan_file(path, rig):
@@ -536,10 +517,7 @@ def load_plan_file(path, rig):
         rig.placements = extra
     if doc.get("rows") is not None:  # a continuous plan: the rows, their exposures made again from them
         from . import continuous
-        if not isinstance(doc["rows"], list) or not doc["rows"]:
-            raise PlanningError("%s: rows: expected a non-empty list of sweep rows" % path)
-        rows = [continuous.row_from_dict(d, "%s: rows[%d]" % (path, k)) for k, d in enumerate(doc["rows"])]
-        return continuous.plan_from_rows(rig, rows, "%s: rows" % path)
+        return continuous.plan_from_rows(rig, _rows_from_file(doc, path, rig), "%s: rows" % path)
     names = [p.name for p in rig.placements]
     for k, p in enumerate(doc.get("poses") or []):
         where = "%s: poses[%d]" % (path, k)
@@ -557,8 +535,6 @@ def load_plan_file(path, rig):
             raise PlanningError("%s: outer %.3f° inner %.3f° is beyond the soft limits" % (where, math.degrees(b),
                                                                                            math.degrees(a)))
         chosen.append((seg, cam, k, 0, b, a))
-    if has_rows:
-        return _continuous_plan_from_file(doc, path, rig, names, chosen)
     plan = plan_from_poses(rig, "file", chosen)
     # keep the file's order (the planner already ordered it)
     order = {(c[0], c[1], round(c[4], 9), round(c[5], 9)): i for i, c in enumerate(chosen)}

@@ -357,21 +357,6 @@ def format_continuous(rig, plan, per_row=True):
     return "\n".join(lines)
 
 
-def row_from_dict(d, where):
-    """A SweepRow from its to_dict() (a plan file's rows: entry); PlanningError naming `where`."""
-    try:
-        row = SweepRow(int(d.get("index", 0)), str(d["segment"]), str(d["camera"]), str(d["axis"]),
-                       tuple(float(x) for x in d["start"]), tuple(float(x) for x in d["end"]), float(d["speed"]),
-                       float(d["run_up"]), tuple(str(c) for c in d.get("cameras") or ()))
-    except (KeyError, TypeError, ValueError, AttributeError) as e:
-        raise PlanningError("%s: expected segment, camera, axis, start, end, speed, run_up, cameras (%s)" % (where, e))
-    if row.axis not in ("outer", "inner") or len(row.start) != 2 or len(row.end) != 2:
-        raise PlanningError("%s: axis must be outer or inner, start and end [outer, inner] (rad)" % where)
-    if not (row.speed > 0 and math.isfinite(row.speed)) or not (row.run_up >= 0):
-        raise PlanningError("%s: speed must be > 0 and run_up >= 0" % where)
-    return row
-
-
 def plan_from_rows(rig, rows, where="rows"):
     """A continuous Plan from rows (a plan file's): checked against the rig (cameras, placements, the
     soft limits of every approach and depart), its expected exposures filled in."""
@@ -386,9 +371,9 @@ def plan_from_rows(rig, rows, where="rows"):
         if r.segment not in names:
             raise PlanningError("%s: segment %r is not a placement of %s (%s)" % (w, r.segment, rig.source,
                                                                                  ", ".join(names)))
-        for what, q in (("approach", r.approach), ("depart", r.depart)):
+        for what, q in (("approach (start - run-up)", r.approach), ("depart (end + run-up)", r.depart)):
             if not within_limits(rig, q[0], q[1]):
-                raise PlanningError("%s: its %s, outer %.3f° inner %.3f°, is beyond the soft limits"
+                raise PlanningError("%s: the %s outer %.3f° inner %.3f° is beyond the soft limits"
                                     % (w, what, math.degrees(q[0]), math.degrees(q[1])))
         r.index = k
         if r.segment not in segs:

@@ -152,7 +152,8 @@ class Plan:
         return [p for s in self.segments for p in s.poses]
 
     def digest(self):
-        keys = [p.key for p in self.poses()] + [r.key for r in self.rows]
+        # a continuous plan is its rows (its poses are the exposures expected along them)
+        keys = [r.key for r in self.rows] if self.rows else [p.key for p in self.poses()]
         return hashlib.sha1(json.dumps([self.kind] + keys).encode()).hexdigest()[:16]
 
     def to_dict(self):
