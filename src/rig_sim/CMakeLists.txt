@@ -27,6 +27,8 @@ add_library(${PROJECT_NAME}
   src/joint_path.cpp
   src/synthetic_observations.cpp
   src/faults.cpp
+  src/turntable_motion.cpp
+  src/sweep_timeline.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR}
@@ -131,7 +133,7 @@ install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
   find_package(GTest REQUIRED)
-  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults test_motion_exposure)
+  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults test_motion_exposure test_sweep_timeline)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
     target_link_libraries(${t} rig_sim_build_paths)

@@ -25,7 +25,26 @@
 //   /sequencer/capture_log   turntable_calibration_msgs/CaptureRecord, header.stamp = the image
 //                            stamp, segment = placement (see the capture_sequencer README);
 //                            omitted with --no-capture-log
-// Bag (receive) time = stamp + a small transport latency, as `rosbag record` would store it.
+// Bag (receive) time = the true exposure start + a small transport latency, as `rosbag record`
+// (on the turntable host's clock) would store it.
+//
+// A continuous sweep (issue 32), `--sweep FILE` instead of --poses (rig_sim/sweep_timeline.h has
+// the timeline): per row of the file (sweep_planner.planning.SweepRow.to_line: `segment camera
+// outer|inner start_outer start_inner end_outer end_inner speed run_up cams`) the turntable moves at
+// full speed to the row's approach, settles (--settle), then moves to its depart with the swept
+// axis limited to the row's speed, while every camera of `cams` streams frames at --frame-rate Hz
+// from the move's start to its end (each camera on its own fixed grid of exposure starts), each
+// rendered over its exposure's motion. Written instead of the capture log:
+//   /sequencer/plan          the plan JSON with kind "continuous" (unless --plan-kind) and its
+//                            `rows` (SweepRow.to_dict); omitted with --no-capture-log
+//   /sequencer/sweep_log     turntable_calibration_msgs/SweepRecord: per row "start" (header.stamp
+//                            = start = the row's move commanded) and "end" (at the move's end,
+//                            `end` set), as the sequencer publishes them; omitted with
+//                            --no-capture-log
+// --camera-clock-offset CAM:S (both modes): CAM's image stamps are the true exposure start + S
+// (camera clock minus turntable clock, the sign of the sim camera node's ~clock_offset_s); what is
+// rendered, the bag time and the joint states are unchanged. The truth file's camera_timing
+// records every camera's clock offset, rolling-shutter line delay and exposure time.
 // Faults (issue 29; rig_sim/faults.h): --move-board (the board bumped from an image of the bag on),
 // --knock-camera (a camera's mount changed from one of its images on), --encoder-scale (an encoder
 // reading off scale); the images are rendered with the world of their moment, the joint states and
@@ -35,9 +54,12 @@
 #include <rig_sim/faults.h>
 #include <rig_sim/renderer.h>
 #include <rig_sim/sim_world.h>
+#include <rig_sim/sweep_timeline.h>
+#include <rig_sim/turntable_motion.h>
 #include <turntable_calibration_io/sim_truth.h>
 
 #include <turntable_calibration_msgs/CaptureRecord.h>
+#include <turntable_calibration_msgs/SweepRecord.h>
 
 #include <turntable_calibration_core/command_line.h>
 #include <turntable_calibration_core/motion_profile.h>
@@ -57,6 +79,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -77,7 +100,8 @@ namespace {
 constexpr double kArcsec = M_PI / (180.0 * 3600.0);
 
 struct Args {
-  std::string world, poses, output, truth;
+  std::string world, poses, sweep, output, truth;
+  std::map<std::string, double> clock_offsets;  // --camera-clock-offset CAM:S
   std::vector<std::string> changes;  // --change-camera CAM:RX,RY,RZ,TX,TY,TZ[,DF]
   std::vector<rig_sim::BoardMove> board_moves;      // --move-board AFTER:RX,RY,RZ,TX,TY,TZ
   std::vector<rig_sim::CameraKnock> camera_knocks;  // --knock-camera CAM:AFTER:RX,RY,RZ,TX,TY,TZ
@@ -90,6 +114,7 @@ struct Args {
   bool capture_log = true;
   std::uint64_t seed = 0;  // 0: the sim world's seed
   double rate = 100.0;
+  double frame_rate = 30.0;  // --sweep: every streaming camera's frames per second
   double start_time = 1700000000.0;
   double settle = 0.5;
   double hold = 0.1;
@@ -109,13 +134,22 @@ namespace po = boost::program_options;
 Args parseArgs(int argc, char** argv) {
   Args a;
   double seed = 0;
-  std::vector<std::string> moves, knocks, scales;
+  std::vector<std::string> moves, knocks, scales, offsets;
   po::options_description opts(
-      "usage: make_sim_bag --world SIM_WORLD.yaml --poses FILE --output BAG [options]\n"
-      "Poses file: `camera outer_rad inner_rad [segment] [moving]` per line, '#' comments.\n\noptions");
+      "usage: make_sim_bag --world SIM_WORLD.yaml (--poses FILE | --sweep FILE) --output BAG [options]\n"
+      "Poses file (stop-and-go): `camera outer_rad inner_rad [segment] [moving]` per line, '#' comments.\n"
+      "Sweep file (continuous, issue 32): `segment camera outer|inner start_outer start_inner end_outer end_inner\n"
+      "speed run_up cams` per line (rad, rad/s; sweep_planner.planning.SweepRow.to_line), '#' comments.\n\noptions");
   opts.add_options()
       ("world", po::value<std::string>(&a.world), "the sim world YAML (required)")
-      ("poses", po::value<std::string>(&a.poses), "the poses file (required)")
+      ("poses", po::value<std::string>(&a.poses), "the poses file: a stop-and-go run (this or --sweep)")
+      ("sweep", po::value<std::string>(&a.sweep),
+       "the sweep file: a continuous run (each row swept at its speed while its cams stream at --frame-rate; "
+       "/sequencer/sweep_log records, no capture log)")
+      ("frame-rate", po::value<double>(&a.frame_rate), "--sweep: frames per second of every streaming camera (30)")
+      ("camera-clock-offset", po::value<std::vector<std::string>>(&offsets)->composing(),
+       "CAM:S: CAM's clock is S seconds ahead of the turntable's (its image stamps = true exposure start + S; "
+       "what is rendered is unchanged), e.g. cam1:0.02; repeatable; the truth file records it")
       ("output", po::value<std::string>(&a.output), "the bag to write (required)")
       ("encoding", po::value<std::string>(&a.encoding), "mono8 (default), mono16, bgr8, rgb8, bayer_rggb8, compressed")
       ("compressed-format", po::value<std::string>(&a.compressed_format), "png (default) or jpeg (with --encoding compressed)")
@@ -160,7 +194,7 @@ Args parseArgs(int argc, char** argv) {
   a.capture_log = !vm.count("no-capture-log");
   a.quiet = vm.count("quiet") > 0;
   for (const double v : {a.focal_length_mm, a.pixel_size_um, seed, a.rate, a.start_time, a.settle, a.hold,
-                         a.max_velocity_deg, a.acceleration_deg}) {
+                         a.max_velocity_deg, a.acceleration_deg, a.frame_rate}) {
     if (!std::isfinite(v)) {
       std::fprintf(stderr, "make_sim_bag: a numeric option is not finite\n");
       std::exit(2);
@@ -179,11 +213,31 @@ Args parseArgs(int argc, char** argv) {
     std::fprintf(stderr, "make_sim_bag: %s\n", e.what());
     std::exit(2);
   }
-  if (a.world.empty() || a.poses.empty() || a.output.empty()) {
-    std::fprintf(stderr, "make_sim_bag: --world, --poses and --output are required\n");
+  for (const auto& spec : offsets) {
+    const auto colon = spec.rfind(':');
+    char* end = nullptr;
+    const double s = colon == std::string::npos ? NAN : std::strtod(spec.c_str() + colon + 1, &end);
+    if (colon == std::string::npos || colon == 0 || colon + 1 == spec.size() || *end != '\0' || !std::isfinite(s) ||
+        std::abs(s) > 3600.0) {
+      std::fprintf(stderr, "make_sim_bag: --camera-clock-offset '%s': expected CAM:S (seconds, |S| <= 3600), "
+                   "e.g. cam1:0.02\n", spec.c_str());
+      std::exit(2);
+    }
+    if (!a.clock_offsets.emplace(spec.substr(0, colon), s).second) {
+      std::fprintf(stderr, "make_sim_bag: --camera-clock-offset: camera '%s' given twice\n", spec.substr(0, colon).c_str());
+      std::exit(2);
+    }
+  }
+  if (a.world.empty() || (a.poses.empty() == a.sweep.empty()) || a.output.empty()) {
+    std::fprintf(stderr, "make_sim_bag: --world, --output and one of --poses or --sweep are required\n");
     std::cerr << opts << "\n";
     std::exit(2);
   }
+  if (!(a.frame_rate > 0) || a.frame_rate > 1000) {
+    std::fprintf(stderr, "make_sim_bag: --frame-rate must be in (0, 1000] Hz\n");
+    std::exit(2);
+  }
+  if (!a.sweep.empty() && !vm.count("plan-kind")) a.plan_kind = "continuous";
   const std::vector<std::string> encodings{"mono8", "mono16", "bgr8", "rgb8", "bayer_rggb8", "compressed"};
   if (std::find(encodings.begin(), encodings.end(), a.encoding) == encodings.end()) {
     std::fprintf(stderr, "make_sim_bag: --encoding: '%s' is not one of mono8, mono16, bgr8, rgb8, bayer_rggb8, compressed\n",
@@ -246,76 +300,12 @@ std::vector<PoseLine> readPoses(const std::string& path, const rig_sim::SimWorld
   return out;
 }
 
-// ------------------------------------------------------------------------- motion
-// A move of both axes (the core's motion model, motion_profile.h: a trapezoidal profile per axis),
-// with the damped ringing (in the direction of motion) once it ends.
-struct Move {
-  turntable_calibration::TrapezoidMove axis[2];
-  double t_start = 0, t_end = 0;
-  double ring_amp[2] = {0, 0};
-};
-
-class Trajectory {
- public:
-  Trajectory(double ring_amplitude, double ring_frequency, double ring_tau)
-      : ring_amp_(ring_amplitude), ring_frequency_(ring_frequency), tau_(ring_tau) {}
-
-  // Appends a move from the current end position to (outer, inner) starting at t; returns the end time.
-  double moveTo(double t, double outer, double inner, double vmax, double acc) {
-    Move m;
-    m.t_start = t;
-    const double target[2] = {outer, inner};
-    double longest = 0;
-    for (int k = 0; k < 2; ++k) {
-      m.axis[k] = turntable_calibration::TrapezoidMove(t, here_[k], target[k], vmax, acc);
-      longest = std::max(longest, m.axis[k].duration);
-      const double d = target[k] - here_[k];
-      m.ring_amp[k] = std::abs(d) > 1e-9 ? (d > 0 ? ring_amp_ : -ring_amp_) : 0.0;
-      here_[k] = target[k];
-    }
-    m.t_end = t + longest;
-    moves_.push_back(m);
-    return m.t_end;
-  }
-
-  // Controller-space (encoder-nominal, noise-free) angle and velocity of both axes at t.
-  void state(double t, double q[2], double dq[2]) const {
-    q[0] = q[1] = 0;
-    dq[0] = dq[1] = 0;
-    if (moves_.empty()) return;
-    // The last move started at or before t.
-    auto it = std::upper_bound(moves_.begin(), moves_.end(), t, [](double x, const Move& m) { return x < m.t_start; });
-    if (it == moves_.begin()) {
-      q[0] = moves_.front().axis[0].from;
-      q[1] = moves_.front().axis[1].from;
-      return;
-    }
-    const Move& m = *std::prev(it);
-    for (int k = 0; k < 2; ++k) m.axis[k].state(t, &q[k], &dq[k]);
-    // Ringing of this move's and the previous move's ends (older ones have died out).
-    for (auto r = std::prev(it);; --r) {
-      for (int k = 0; k < 2; ++k) {
-        const double u = t - r->axis[k].end();
-        if (r->ring_amp[k] == 0.0 || u <= 0 || u > 20 * tau_) continue;
-        double offset, rate;
-        turntable_calibration::Ringing{r->ring_amp[k], ring_frequency_, tau_}.at(u, &offset, &rate);
-        q[k] += offset;
-        dq[k] += rate;
-      }
-      if (r == moves_.begin() || std::prev(it) - r >= 1) break;
-    }
-  }
-
- private:
-  double ring_amp_, ring_frequency_, tau_;
-  double here_[2] = {0, 0};
-  std::vector<Move> moves_;
-};
-
 // ------------------------------------------------------------------------- rendering
 struct Frame {
   int index = 0;
   std::string camera;
+  double exposure_start = 0;              // true (turntable) time of the exposure's start, s
+  double stamp = 0;                       // the image stamp: exposure_start on the camera's clock
   rig_sim::JointPath path;                // controller-space true angles from the exposure's start on
   std::string segment;                    // the pose's segment: the sim placement rendered, if it names one
   int world = 0;                          // index into FaultSchedule::worlds: the truth at this image
@@ -324,6 +314,7 @@ struct Frame {
 // Renders frames in worker threads, handed out in order, at most `window` ahead of the writer.
 class RenderPool {
  public:
+  static constexpr std::size_t kRenderersPerThread = 4;
   RenderPool(const std::vector<rig_sim::SimWorld>& worlds, const std::vector<Frame>& frames, const Args& args,
              int threads)
       : worlds_(worlds), frames_(frames), args_(args), window_(static_cast<size_t>(2 * threads + 2)) {
@@ -356,7 +347,11 @@ class RenderPool {
 
  private:
   void run() {
-    std::unique_ptr<rig_sim::Renderer> renderer;
+    // This thread's renderers, one per camera of the current world (a sweep's cameras alternate
+    // frame by frame; a stop-and-go plan is grouped by camera), the most recently used first and at
+    // most kRenderersPerThread of them (each holds tens of MB), all rebuilt when a fault changes
+    // the world (a moved board, a knocked camera).
+    std::vector<std::unique_ptr<rig_sim::Renderer>> renderers;
     int renderer_world = -1;
     while (true) {
       size_t i;
@@ -369,13 +364,19 @@ class RenderPool {
       const Frame& f = frames_[i];
       cv::Mat img;
       try {
-        // One renderer per thread, rebuilt when the camera changes (plans are grouped by camera)
-        // or a fault changes the world (a moved board, a knocked camera).
-        if (!renderer || renderer->camera().name != f.camera || renderer_world != f.world) {
-          renderer.reset();
-          renderer = std::make_unique<rig_sim::Renderer>(worlds_.at(f.world), f.camera);
+        if (renderer_world != f.world) {
+          renderers.clear();
           renderer_world = f.world;
         }
+        auto it = std::find_if(renderers.begin(), renderers.end(),
+                               [&f](const std::unique_ptr<rig_sim::Renderer>& r) { return r->camera().name == f.camera; });
+        if (it == renderers.end()) {
+          if (renderers.size() >= kRenderersPerThread) renderers.pop_back();
+          renderers.insert(renderers.begin(), std::make_unique<rig_sim::Renderer>(worlds_.at(f.world), f.camera));
+        } else {
+          std::rotate(renderers.begin(), it, it + 1);
+        }
+        rig_sim::Renderer* renderer = renderers.front().get();
         const rig_sim::SimWorld& w = worlds_[f.world];
         // A segment that names a placement of the sim world: that board stands (the operator
         // moved it there); otherwise the world file's placements_up stand.
@@ -450,7 +451,7 @@ std::string fmt(const char* f, double v) {
 }
 
 void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const std::string& world_path,
-                const std::vector<rig_sim::AppliedFault>& faults) {
+                const std::vector<rig_sim::AppliedFault>& faults, const std::map<std::string, double>& clock_offsets) {
   // Written by the result-file library: the cameras with calibration.yaml's contract keys.
   namespace tc = turntable_calibration;
   tc::SimTruth t;
@@ -472,6 +473,13 @@ void writeTruth(const std::string& path, const rig_sim::SimWorld& world, const s
     cc.intrinsics = c.intrinsics;
     cc.T_platform_camera = c.T_platform_camera;
     t.rig.cameras.push_back(cc);
+    tc::SimTruthCameraTiming timing;  // issue 32: the camera's clock, rolling shutter and exposure
+    timing.camera = c.name;
+    const auto off = clock_offsets.find(c.name);
+    timing.clock_offset_s = off == clock_offsets.end() ? 0.0 : off->second;
+    timing.rolling_shutter_line_delay_us = c.image.rolling_shutter_line_delay_us;
+    timing.exposure_s = c.image.exposure_s;
+    t.camera_timing.push_back(timing);
   }
   for (const auto& f : faults) {
     tc::SimTruthFault o;
@@ -523,68 +531,172 @@ void applyChanges(rig_sim::SimWorld& world, const std::vector<std::string>& chan
   }
 }
 
+// The written sweep's records (/sequencer/sweep_log), as the sequencer publishes them.
+turntable_calibration_msgs::SweepRecord sweepRecord(const rig_sim::SweepRow& r, const rig_sim::SweepRowTimes& times,
+                                                     bool end, int row_count, double run_start, double run_end) {
+  turntable_calibration_msgs::SweepRecord m;
+  const double at = end ? times.move_end : times.move_start;
+  m.header.stamp = ros::Time(at);
+  m.state = end ? "end" : "start";
+  m.segment = r.segment;
+  m.cameras = r.cameras;
+  m.row_index = r.index + 1;
+  m.row_count = row_count;
+  m.key = r.key();
+  m.plan_digest = "sim";
+  m.axis = r.axisName();
+  m.from_outer = r.start.outer;
+  m.from_inner = r.start.inner;
+  m.to_outer = r.end.outer;
+  m.to_inner = r.end.inner;
+  m.speed = r.speed;
+  m.start = ros::Time(times.move_start);
+  if (end) m.end = ros::Time(times.move_end);
+  m.elapsed = at - run_start;
+  m.remaining = run_end - at;
+  return m;
+}
+
+std::string planJson(const Args& args, const std::vector<PoseLine>& poses, const std::vector<rig_sim::SweepRow>& rows) {
+  std::ostringstream js;
+  js << "{\"format\": 1, \"source\": \"make_sim_bag\", \"world\": \"" << jsonEscape(args.world)
+     << "\", \"plan\": {\"kind\": \"" << jsonEscape(args.plan_kind) << "\", ";
+  if (rows.empty()) {
+    js << "\"poses\": [";
+    for (size_t i = 0; i < poses.size(); ++i)
+      js << (i ? ", " : "") << "{\"index\": " << i << ", \"segment\": \"" << jsonEscape(poses[i].segment)
+         << "\", \"camera\": \"" << jsonEscape(poses[i].camera) << "\", \"outer\": " << fmt("%.12g", poses[i].outer)
+         << ", \"inner\": " << fmt("%.12g", poses[i].inner) << "}";
+    js << "]}}";
+    return js.str();
+  }
+  // A continuous plan: its rows as sweep_planner.planning.SweepRow.to_dict writes them.
+  js << "\"digest\": \"sim\", \"segments\": [], \"rows\": [";
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    js << (i ? ", " : "") << "{\"index\": " << r.index << ", \"segment\": \"" << jsonEscape(r.segment)
+       << "\", \"camera\": \"" << jsonEscape(r.camera) << "\", \"axis\": \"" << r.axisName() << "\", \"start\": ["
+       << fmt("%.12g", r.start.outer) << ", " << fmt("%.12g", r.start.inner) << "], \"end\": ["
+       << fmt("%.12g", r.end.outer) << ", " << fmt("%.12g", r.end.inner) << "], \"speed\": " << fmt("%.12g", r.speed)
+       << ", \"run_up\": " << fmt("%.12g", r.run_up) << ", \"cameras\": [";
+    for (size_t k = 0; k < r.cameras.size(); ++k) js << (k ? ", " : "") << "\"" << jsonEscape(r.cameras[k]) << "\"";
+    js << "], \"key\": \"" << jsonEscape(r.key()) << "\"}";
+  }
+  js << "]}}";
+  return js.str();
+}
+
 int run(const Args& args) {
   rig_sim::SimWorld loaded = rig_sim::SimWorld::loadFile(args.world);
   applyChanges(loaded, args.changes);
-  const std::vector<PoseLine> poses = readPoses(args.poses, loaded);
+  for (const auto& [camera, offset] : args.clock_offsets) loaded.camera(camera);  // UnknownCameraError lists them
+  const bool sweep = !args.sweep.empty();
+  const double vmax = args.max_velocity_deg * M_PI / 180.0, acc = args.acceleration_deg * M_PI / 180.0;
+  auto clockOffset = [&args](const std::string& camera) {
+    const auto it = args.clock_offsets.find(camera);
+    return it == args.clock_offsets.end() ? 0.0 : it->second;
+  };
+
+  // The timeline: each image's camera, segment, true exposure start and stamp; the motion.
+  std::vector<PoseLine> poses;
+  std::vector<rig_sim::SweepRow> rows;
+  std::unique_ptr<rig_sim::SweepTimeline> timeline;  // --sweep
+  std::unique_ptr<rig_sim::TurntableMotion> stop_and_go;  // --poses
+  struct Capture {
+    double settle_stamp;
+  };
+  std::vector<Frame> frames;
+  std::vector<Capture> caps;
+  double t_last;
+  if (sweep) {
+    rows = rig_sim::readSweepFile(args.sweep, loaded);
+    rig_sim::SweepOptions o;
+    o.start_time = args.start_time;
+    o.settle = args.settle;
+    o.hold = args.hold;
+    o.max_velocity = vmax;
+    o.acceleration = acc;
+    o.frame_rate = args.frame_rate;
+    o.clock_offsets = args.clock_offsets;
+    o.ring_amplitude = args.ring_arcsec * kArcsec;
+    try {
+      timeline = std::make_unique<rig_sim::SweepTimeline>(rig_sim::planSweep(rows, loaded, o));
+    } catch (const std::invalid_argument& e) {
+      std::fprintf(stderr, "make_sim_bag: %s: %s\n", args.sweep.c_str(), e.what());
+      return 2;
+    }
+    for (size_t i = 0; i < rows.size(); ++i)
+      if (timeline->rows[i].run_up_too_short && !args.quiet)
+        std::fprintf(stderr, "make_sim_bag: %s:%d: warning: the run-up %.4f deg is shorter than the %.4f deg the "
+                     "axis needs to reach %.4f deg/s: part of the useful span is swept while accelerating\n",
+                     args.sweep.c_str(), rows[i].line, rows[i].run_up * 180 / M_PI,
+                     rows[i].speed * rows[i].speed / (2 * acc) * 180 / M_PI, rows[i].speed * 180 / M_PI);
+    for (const auto& sf : timeline->frames) {
+      Frame f;
+      f.index = static_cast<int>(frames.size());
+      f.camera = sf.camera;
+      f.segment = sf.segment;
+      f.exposure_start = sf.exposure_start;
+      f.stamp = sf.stamp;
+      frames.push_back(f);
+    }
+    if (frames.empty()) {
+      std::fprintf(stderr, "make_sim_bag: %s: no frame falls within any row's move\n", args.sweep.c_str());
+      return 2;
+    }
+    t_last = timeline->end_time + 0.5;
+  } else {
+    poses = readPoses(args.poses, loaded);
+    stop_and_go = std::make_unique<rig_sim::TurntableMotion>(args.ring_arcsec * kArcsec, 4.0, 0.08);
+    double t = args.start_time + 1.0;
+    for (size_t i = 0; i < poses.size(); ++i) {
+      const PoseLine& p = poses[i];
+      const double t_move = t;
+      const double t_end = stop_and_go->moveTo(t, p.outer, p.inner, vmax, acc);
+      double start;
+      if (p.moving && t_end > t_move) {
+        start = 0.5 * (t_move + t_end);  // the camera exposes half-way through the move
+      } else {
+        start = t_end + args.settle + 0.02;  // settle, trigger, exposure latency
+      }
+      // Round to microseconds, as a camera driver's clock would.
+      start = std::round(start * 1e6) / 1e6;
+      Frame f;
+      f.index = static_cast<int>(i);
+      f.camera = p.camera;
+      f.segment = p.segment;
+      f.exposure_start = start;
+      f.stamp = start + clockOffset(p.camera);
+      frames.push_back(f);
+      caps.push_back({t_end + args.settle});
+      t = std::max(start, t_end) + args.hold;
+    }
+    t_last = t + 0.5;
+  }
+  const rig_sim::TurntableMotion& motion = sweep ? timeline->motion : *stop_and_go;
+  for (auto& f : frames) f.path = motion.framePath(f.exposure_start);  // the motion is complete
+
   // The faults (issue 29): the world of every image (the encoder scale already in the first).
-  std::vector<std::string> pose_cameras, pose_segments;
-  for (const auto& p : poses) {
-    pose_cameras.push_back(p.camera);
-    pose_segments.push_back(p.segment);
+  std::vector<std::string> image_cameras, image_segments;
+  for (const auto& f : frames) {
+    image_cameras.push_back(f.camera);
+    image_segments.push_back(f.segment);
   }
   rig_sim::FaultSchedule schedule;
   try {
-    schedule = rig_sim::scheduleFaults(loaded, pose_cameras, pose_segments, args.board_moves, args.camera_knocks,
+    schedule = rig_sim::scheduleFaults(loaded, image_cameras, image_segments, args.board_moves, args.camera_knocks,
                                        args.encoder_scales);
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "make_sim_bag: %s\n", e.what());
     return 2;
   }
+  for (size_t i = 0; i < frames.size(); ++i) frames[i].world = schedule.world_of_image[i];
   const rig_sim::SimWorld& world = schedule.worlds.front();
   if (!args.quiet)
     for (const auto& f : schedule.applied) std::fprintf(stderr, "make_sim_bag: fault: %s\n", f.description.c_str());
-  if (!args.truth.empty()) writeTruth(args.truth, world, args.world, schedule.applied);
+  if (!args.truth.empty()) writeTruth(args.truth, world, args.world, schedule.applied, args.clock_offsets);
 
-  const double vmax = args.max_velocity_deg * M_PI / 180.0, acc = args.acceleration_deg * M_PI / 180.0;
-  Trajectory traj(args.ring_arcsec * kArcsec, 4.0, 0.08);
   const double dt_js = 1.0 / args.rate;
-  // The timeline: exposure stamps and true angles.
-  struct Capture {
-    double stamp;
-    double settle_stamp;
-  };
-  std::vector<Frame> frames;
-  std::vector<Capture> caps;
-  double t = args.start_time + 1.0;
-  for (size_t i = 0; i < poses.size(); ++i) {
-    const PoseLine& p = poses[i];
-    const double t_move = t;
-    const double t_end = traj.moveTo(t, p.outer, p.inner, vmax, acc);
-    double stamp;
-    if (p.moving && t_end > t_move) {
-      stamp = 0.5 * (t_move + t_end);  // the camera exposes half-way through the move
-    } else {
-      stamp = t_end + args.settle + 0.02;  // settle, trigger, exposure latency
-    }
-    // Round to microseconds, as a camera driver's clock would.
-    stamp = std::round(stamp * 1e6) / 1e6;
-    Frame f;
-    f.index = static_cast<int>(i);
-    f.camera = p.camera;
-    f.segment = p.segment;
-    f.world = schedule.world_of_image[i];
-    f.path = [&traj, stamp](double s) {  // rendered once the timeline is complete
-      double q[2], dq[2];
-      traj.state(stamp + s, q, dq);
-      return rig_sim::JointAngles{q[0], q[1]};
-    };
-    frames.push_back(f);
-    caps.push_back({stamp, t_end + args.settle});
-    t = std::max(stamp, t_end) + args.hold;
-  }
-  const double t_last = t + 0.5;
-
   const int threads = args.threads > 0 ? args.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   rosbag::Bag bag;
   bag.open(args.output, rosbag::bagmode::Write);
@@ -599,16 +711,8 @@ int run(const Args& args) {
   const double noise = world.turntable().encoder_noise;
 
   if (args.capture_log) {
-    std::ostringstream js;
-    js << "{\"format\": 1, \"source\": \"make_sim_bag\", \"world\": \"" << jsonEscape(args.world)
-       << "\", \"plan\": {\"kind\": \"" << jsonEscape(args.plan_kind) << "\", \"poses\": [";
-    for (size_t i = 0; i < poses.size(); ++i)
-      js << (i ? ", " : "") << "{\"index\": " << i << ", \"segment\": \"" << jsonEscape(poses[i].segment)
-         << "\", \"camera\": \"" << jsonEscape(poses[i].camera) << "\", \"outer\": " << fmt("%.12g", poses[i].outer)
-         << ", \"inner\": " << fmt("%.12g", poses[i].inner) << "}";
-    js << "]}}";
     std_msgs::String s;
-    s.data = js.str();
+    s.data = planJson(args, poses, rows);
     bag.write("/sequencer/plan", ros::Time(args.start_time), s);
   }
 
@@ -617,7 +721,7 @@ int run(const Args& args) {
   auto writeJointStatesUntil = [&](double until) {
     while (next_js <= until) {
       double q[2], dq[2];
-      traj.state(next_js, q, dq);
+      motion.state(next_js, q, dq);
       sensor_msgs::JointState js;
       js.header.seq = js_seq++;
       js.header.stamp = ros::Time(next_js);
@@ -629,19 +733,41 @@ int run(const Args& args) {
       next_js += dt_js;
     }
   };
+  // The sweep's records, in time order: row i's "start" is record 2i, its "end" 2i + 1.
+  size_t next_record = 0, records_written = 0;
+  auto writeRecordsUntil = [&](double until) {
+    if (!sweep || !args.capture_log) return;
+    while (next_record < 2 * rows.size()) {
+      const size_t r = next_record / 2;
+      const bool end = next_record % 2 == 1;
+      const auto& times = timeline->rows[r];
+      const double at = end ? times.move_end : times.move_start;
+      if (at > until) return;
+      writeJointStatesUntil(at);
+      const auto m = sweepRecord(rows[r], times, end, static_cast<int>(rows.size()), args.start_time, timeline->end_time);
+      bag.write("/sequencer/sweep_log", ros::Time(at + 0.001), m);
+      ++next_record;
+      ++records_written;
+    }
+  };
 
   RenderPool pool(schedule.worlds, frames, args, threads);
   std::map<std::string, uint32_t> image_seq;
   std::unique_ptr<turntable_calibration::ProgressBar> bar;
   if (!args.quiet) bar = std::make_unique<turntable_calibration::ProgressBar>("make_sim_bag: rendering", frames.size());
+  const auto render_start = std::chrono::steady_clock::now();
+  std::size_t bytes_images = 0;
   for (size_t i = 0; i < frames.size(); ++i) {
     const Frame& f = frames[i];
-    const double stamp = caps[i].stamp;
-    const double receive = stamp + 0.015 + 0.02 * jitter(rng);
+    const double stamp = f.stamp;
+    // Received (bag time, the recorder's clock = the turntable's) after the exposure and transfer.
+    const double receive = f.exposure_start + 0.015 + 0.02 * jitter(rng);
+    writeRecordsUntil(receive);
     writeJointStatesUntil(receive);
     std::string error;
     cv::Mat mono = pool.take(i, &error);
     if (mono.empty()) throw std::runtime_error(error.empty() ? "rendering failed" : error);
+    bytes_images += mono.total() * mono.elemSize();
     const auto& cam = world.camera(f.camera);
     std_msgs::Header h;
     h.seq = image_seq[f.camera]++;
@@ -681,7 +807,7 @@ int run(const Args& args) {
       }  // zeros: an uncalibrated camera_info_manager publishes K = 0
       bag.write(ns + "/camera_info", ros::Time(receive + 0.0001), info);
     }
-    if (args.capture_log) {
+    if (args.capture_log && !sweep) {
       const PoseLine& p = poses[i];
       turntable_calibration_msgs::CaptureRecord log;
       log.header.stamp = ros::Time(stamp);
@@ -701,25 +827,31 @@ int run(const Args& args) {
       log.outer = p.outer;
       log.inner = p.inner;
       double q[2], dq[2];
-      traj.state(caps[i].settle_stamp, q, dq);
+      motion.state(caps[i].settle_stamp, q, dq);
       log.measured_outer = q[0];
       log.measured_inner = q[1];
       log.settle_stamp = ros::Time(caps[i].settle_stamp);
       log.image_seq = h.seq;
       log.triggered = true;
       log.attempts = 1;
-      log.elapsed = stamp - args.start_time;
-      log.remaining = (caps.back().stamp - stamp);
+      log.elapsed = f.exposure_start - args.start_time;
+      log.remaining = (frames.back().exposure_start - f.exposure_start);
       bag.write("/sequencer/capture_log", ros::Time(receive + 0.002), log);
     }
     if (bar) bar->update(i + 1);
   }
   if (bar) bar->finish("images");
+  const double render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - render_start).count();
+  writeRecordsUntil(t_last);
   writeJointStatesUntil(t_last);
   bag.close();
-  if (!args.quiet)
-    std::fprintf(stderr, "make_sim_bag: wrote %s: %zu images, %u joint states, %.1f s of data\n", args.output.c_str(),
-                 frames.size(), js_seq, t_last - args.start_time);
+  if (!args.quiet) {
+    std::fprintf(stderr, "make_sim_bag: wrote %s: %zu images", args.output.c_str(), frames.size());
+    if (sweep) std::fprintf(stderr, " along %zu sweep rows (%zu sweep_log records)", rows.size(), records_written);
+    std::fprintf(stderr, ", %u joint states, %.1f s of data; rendered and written in %.1f s (%.2f frames/s, %d threads, "
+                 "%.1f MB of image data)\n", js_seq, t_last - args.start_time, render_s, frames.size() / render_s, threads,
+                 bytes_images / 1e6);
+  }
   return 0;
 }
 

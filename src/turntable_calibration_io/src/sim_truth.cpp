@@ -65,6 +65,17 @@ std::string simTruthYaml(const SimTruth& t) {
     e << YAML::EndMap;
   }
   e << YAML::EndSeq;
+  if (!t.camera_timing.empty()) {
+    e << YAML::Key << "camera_timing" << YAML::Value << YAML::BeginMap;
+    for (const auto& c : t.camera_timing) {
+      e << YAML::Key << c.camera << YAML::Value << YAML::Flow << YAML::BeginMap;
+      e << YAML::Key << "clock_offset_s" << YAML::Value << c.clock_offset_s;
+      e << YAML::Key << "rolling_shutter_line_delay_us" << YAML::Value << c.rolling_shutter_line_delay_us;
+      e << YAML::Key << "exposure_s" << YAML::Value << c.exposure_s;
+      e << YAML::EndMap;
+    }
+    e << YAML::EndMap;
+  }
   e << YAML::EndMap;
   // The cameras: the calibration.yaml writer itself (contract keys, exact doubles).
   return "# The sim world's truth (written by make_sim_bag from " + t.source + ")\n" + std::string(e.c_str()) + "\n" +

@@ -12,7 +12,7 @@
 - yaml_keys: the key-path validator (Checker) every Python config reader uses.
 Errors are ResultFolderError (a ValueError) naming the file and the key.
 """
-from .results import (Board, Camera, CalibrationFailed, CalibrationFile, Estimate, FailedFolder, FitCheck,  # noqa: F401
+from .results import (Board, Camera, CameraTiming, CalibrationFailed, CalibrationFile, Estimate, FailedFolder, FitCheck,  # noqa: F401
                       ObservedCamera, Relative, ResultFolder, ResultFolderError, Truth, load_calibration,
                       Verification, VerifiedCamera, load_observations, load_truth, read_verification)
 from . import yaml_keys  # noqa: F401

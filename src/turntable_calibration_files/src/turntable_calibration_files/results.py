@@ -414,9 +414,33 @@ def load_observations(path, required=True):
     return o
 
 
+class CameraTiming:
+    """A sim camera's timing (issue 32), the truth file's camera_timing.<camera>: clock_offset_s
+    (camera clock minus turntable clock: its stamps = true exposure start + this),
+    rolling_shutter_line_delay_us (row r starts its exposure r x this after row 0; 0 = global
+    shutter) and exposure_s (each row's; 0 = an instant). All 0 for a truth file without it."""
+
+    KEYS = ("clock_offset_s", "rolling_shutter_line_delay_us", "exposure_s")
+
+    def __init__(self, name, d, where):
+        if not isinstance(d, dict):
+            raise ResultFolderError("%s: expected a mapping" % where)
+        self.name = name
+        for k in self.KEYS:
+            v = d.get(k, 0.0)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v):
+                raise ResultFolderError("%s.%s: expected a finite number, got %r" % (where, k, v))
+            setattr(self, k, float(v))
+
+    @property
+    def line_delay_s(self):
+        return self.rolling_shutter_line_delay_us * 1e-6
+
+
 class Truth:
     """The sim truth written by `make_sim_bag --truth FILE`: cameras (the contract keys of
-    calibration.yaml, read by Camera), turntable, board, placements, injected (raw mappings)."""
+    calibration.yaml, read by Camera), turntable, board, placements, injected (raw mappings),
+    camera_timing ({camera: CameraTiming}, every camera, all 0 when the file has none)."""
 
     def __init__(self, path):
         t = _load(path)
@@ -429,6 +453,14 @@ class Truth:
         self.board = t.get("board", {}) or {}
         self.placements = list(t.get("placements") or [])
         self.injected = list(t.get("injected") or [])  # make_sim_bag's faults (issue 29), [] when clean
+        timing = t.get("camera_timing") or {}
+        if not isinstance(timing, dict):
+            raise ResultFolderError("%s: camera_timing: expected a mapping of cameras" % path)
+        unknown = sorted(set(timing) - set(cams))
+        if unknown:
+            raise ResultFolderError("%s: camera_timing: %s not among the cameras (%s)" % (
+                path, ", ".join(map(str, unknown)), ", ".join(cams)))
+        self.camera_timing = {n: CameraTiming(n, timing.get(n, {}), "%s: camera_timing.%s" % (path, n)) for n in cams}
         self.raw = t
 
 

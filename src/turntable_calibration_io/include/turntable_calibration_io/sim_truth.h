@@ -5,6 +5,12 @@
 //   board: {inner_corners, square_size, T_base_board}
 //   placements: [{name, inner_corners, square_size, T_base_board}]
 //   turntable_frame, cameras: as calibration.yaml (calibration_file.h)
+//   camera_timing: {CAM: {clock_offset_s, rolling_shutter_line_delay_us, exposure_s}} per camera
+//     (issue 32): the camera's clock minus the turntable's (its image stamps = true exposure start
+//     + clock_offset_s; make_sim_bag --camera-clock-offset), its rolling shutter's delay between
+//     successive rows' exposure starts (0 = global shutter) and each row's exposure time (0 = an
+//     instant), from the sim world's image.rolling_shutter_line_delay_us / image.exposure_s.
+//     Absent in truth files written before it: read as all 0.
 //   injected: [{kind, description, from_image, ...}]: the faults make_sim_bag injected (issue 29:
 //     --move-board, --knock-camera, --encoder-scale; [] for a clean bag). The cameras, board and
 //     turntable above are the truth of the bag's FIRST image (with an encoder scale already in
@@ -47,6 +53,14 @@ struct SimTruthFault {
   double true_per_reading = 1.0;  // true angle / reading (the turntable's 1 + <axis>_scale)
 };
 
+/// A camera's timing (issue 32; the sim world's image model and make_sim_bag's clock offsets).
+struct SimTruthCameraTiming {
+  std::string camera;
+  double clock_offset_s = 0.0;                 // camera clock minus turntable clock
+  double rolling_shutter_line_delay_us = 0.0;  // row r starts its exposure r x this after row 0
+  double exposure_s = 0.0;                     // each row's exposure time
+};
+
 struct SimTruth {
   std::string source;  // the sim world file it comes from (a comment)
   CalibrationFile rig;
@@ -55,6 +69,7 @@ struct SimTruth {
   SimTruthBoard board;
   std::vector<SimTruthBoard> placements;
   std::vector<SimTruthFault> injected;
+  std::vector<SimTruthCameraTiming> camera_timing;  // per camera (none: not written)
 };
 
 /// The truth as YAML text (17 significant digits: exact doubles).
