@@ -73,8 +73,10 @@ target_link_libraries(corner_noise_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::p
                       rig_sim_build_paths)
 
 # motion_blur_study (issue 32): the corner error and sigma of frames exposed while the turntable
-# turns, per angular speed and exposure time.
+# turns, per angular speed, exposure time and rolling-shutter line delay; or of a sweep file's frames.
 #   rosrun rig_sim motion_blur_study [--world FILE] [--seeds N] [--axis outer|inner] [--speeds L] [--exposures L]
+#       [--line-delays L]
+#   rosrun rig_sim motion_blur_study --world FILE --sweep SWEEP_FILE [--every N] [--frame-rate HZ]
 add_executable(motion_blur_study bench/motion_blur_study.cpp)
 target_link_libraries(motion_blur_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
                       rig_sim_build_paths)
