@@ -37,9 +37,10 @@ target_link_libraries(${PROJECT_NAME} PUBLIC ${catkin_LIBRARIES} ${OpenCV_LIBS} 
 target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 
 # Benchmark (DESIGN.md §6.4: a program that prints figures, not a timed test):
-#   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR]
+#   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR] [--size WxH]
+#       [--exposure-ms E --speed-deg W [--line-delay-us D]]
 add_executable(render_benchmark bench/render_benchmark.cpp)
-target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
+target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp)
 # The default sim worlds of the tools are the installed copies (below): no path into the sources.
 # Both folders are compiled into one generated file (build_paths/), not into -D definitions, so
 # that a build of another checkout of the same code hits ccache for every other file.

@@ -887,9 +887,9 @@ cv::Mat Renderer::irradiance(const JointPath& path, const Exposure& x, double bl
   const double span = x.span(height_);
   const double step = x.max_step_px > 0.0 ? x.max_step_px : std::max(0.1, blur_sigma / 3.0);
   const double travel = peakImageTravel(path, 0.0, span);
-  if (!(travel > 0.0)) {  // nothing moves: any instant is the frame
+  if (!(travel > kStillTravelPx)) {  // nothing moves (or all but): the frame at the span's midpoint
     last_subframes_ = 1;
-    const JointAngles a = path(0.5 * x.duration);
+    const JointAngles a = path(0.5 * span);
     return irradiance(a.outer, a.inner, blur_sigma);
   }
   const int n = static_cast<int>(std::clamp(std::ceil(travel / step - 1e-9), 1.0, static_cast<double>(kMaxSubframes)));

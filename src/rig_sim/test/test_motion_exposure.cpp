@@ -119,6 +119,30 @@ TEST(MotionExposure, StillExposureEqualsTheInstantFrame) {
                      cv::NORM_INF), 0.0);
 }
 
+// A settling turntable's last ringing (hundredths of an arcsec a second) moves the board less than
+// kStillTravelPx over a rolling shutter's frame: the one frame at the span's midpoint. A motion a
+// hundred times as fast is integrated over sub-frames.
+TEST(MotionExposure, AnAllButStillRollingShutterFrameIsTheFrameAtItsMidpoint) {
+  Renderer a(smallWorld(), "cam0"), b(smallWorld(), "cam0");
+  const double outer = 0.6 * kDeg, inner = -0.4 * kDeg;
+  Exposure rolling;
+  rolling.duration = 0.002;
+  rolling.line_delay = 20e-6;
+  const double span = rolling.span(smallWorld().camera("cam0").intrinsics.height);
+  const double creep = 0.05 / 3600 * kDeg;  // rad/s: 0.05"/s, ~4e-6 px over the 11.6 ms span
+  const auto path = rig_sim::constantRatePath(outer, inner, creep, 0.0);
+  EXPECT_LT(b.peakImageTravel(path, 0.0, span), Renderer::kStillTravelPx);
+  a.setNoiseSeed(3);
+  b.setNoiseSeed(3);
+  const cv::Mat mid = a.renderMono8(outer + creep * 0.5 * span, inner);
+  EXPECT_EQ(cv::norm(mid, b.renderMono8(path, rolling), cv::NORM_INF), 0.0);
+  EXPECT_EQ(b.lastSubframes(), 1);
+  const auto faster = rig_sim::constantRatePath(outer, inner, 2000 * creep, 0.0);  // 100"/s: 0.01 px
+  EXPECT_GT(b.peakImageTravel(faster, 0.0, span), Renderer::kStillTravelPx);
+  b.renderMono8(faster, rolling);
+  EXPECT_GE(b.lastSubframes(), 2);
+}
+
 // A long exposure of a moving edge: its profile along a row is the pixel's box widened by the box
 // of the motion, of the width L the motion predicts, centred on the edge's position at the
 // exposure's midpoint. (The pixel differences along the row are samples of box(1) * box(1) *

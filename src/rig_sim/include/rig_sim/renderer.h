@@ -35,7 +35,8 @@
 // profile's largest curvature, 0.242/σ², i.e. 0.01·(step/σ)² of the black-white step (0.1 % at
 // σ/3, 0.2 DN), and symmetric about the exposure's midpoint (it narrows the blur by a variance of
 // step²/12, it shifts no edge). An instantaneous exposure (duration 0, line delay 0) is the frame
-// of renderMono8(outer, inner) bit for bit, and so is an exposure of a turntable at rest.
+// of renderMono8(outer, inner) bit for bit, and so is an exposure of a turntable at rest (or
+// moving less than kStillTravelPx over the frame: the frame at its span's midpoint).
 #pragma once
 
 #include "rig_sim/joint_path.h"
@@ -106,6 +107,11 @@ class Renderer {
   double peakImageTravel(const JointPath& path, double s0, double s1) const;
   /// At most this many sub-frames per frame (a faster motion is integrated more coarsely).
   static constexpr int kMaxSubframes = 4000;
+  /// A frame whose board points move at most this far over its whole span (px) is the one frame at
+  /// the span's midpoint (no row off by more than half of it): a turntable settling, its last
+  /// ringing of a few hundredths of an arcsec (a rolling shutter's frame would otherwise take two
+  /// sub-frames, twice the time, for a difference of 1e-4 px).
+  static constexpr double kStillTravelPx = 1e-3;
 
   /// Puts exactly these board placements of the world up (the board moved, or several boards
   /// standing at once; the nearest board hides those behind it). Throws UnknownPlacementError.
