@@ -337,6 +337,102 @@ def test_sim_camera_exposes_over_the_motion(rospy_client, nodes, tmp_path):
         assert p.alive()
 
 
+def test_sim_camera_rolling_shutter_exposes_each_row_at_its_time(rospy_client, nodes, tmp_path):
+    """Issue 32: a rolling-shutter sim camera (the sim world's image.rolling_shutter_line_delay_us)
+    in the node: row r is exposed r x line delay after the frame's stamp, at the angles the true
+    joint states give there. Two cameras see the same motion (25 deg/s of the outer axis), both
+    instantaneous per row, one with a 20 us line delay: in row r the rolling shutter's vertical
+    edges are shifted along the row by the image speed x r x 20 us from the global shutter's
+    (-4.8 to -7.6 px over rows 420 to 660), in proportion to r. Sim time is frozen at T."""
+    import numpy as np
+    import yaml
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Image, JointState
+    rospy = rospy_client
+    rate, T, line_delay = math.radians(25.0), 1000.0, 20e-6
+    worlds = {}
+    for name, d in (("rolling", line_delay * 1e6), ("global", 0.0)):
+        with open(CONFIG) as f:
+            world = yaml.safe_load(f)
+        world["cameras"][0]["image"].update({"exposure_s": 0.0, "noise_sigma": 0.0,
+                                             "rolling_shutter_line_delay_us": d})
+        worlds[name] = tmp_path / ("%s.yaml" % name)
+        worlds[name].write_text(yaml.safe_dump(world))
+    rospy.set_param("/test_rolling/use_sim_time", True)
+    clock_pub = rospy.Publisher("/test_rolling/clock", Clock, queue_size=1, latch=True)
+    clock_pub.publish(Clock(clock=rospy.Time.from_sec(T)))
+    moving = rospy.Publisher("/test_rolling/joint_states", JointState, queue_size=100)
+    q0 = math.radians(-1.0)
+
+    def state(t):
+        msg = JointState()
+        msg.header.stamp = rospy.Time.from_sec(t)
+        msg.name = ["turntable_outer", "turntable_inner"]
+        msg.position = [q0 + rate * (t - T), 0.0]
+        msg.velocity = [rate, 0.0]
+        return msg
+
+    procs, captures, images = {}, {}, {}
+    for name in ("rolling", "global"):
+        camera = name + "0"
+        procs[name] = nodes.rosrun(camera, "rig_camera", "camera_node", "_camera_name:=%s" % camera,
+                                   "_sim_camera:=cam0", "_backend:=sim", "_sim_world:=%s" % worlds[name],
+                                   "_true_joint_states_topic:=/test_rolling/joint_states",
+                                   "_board_placements_topic:=", "/use_sim_time:=/test_rolling/use_sim_time",
+                                   "/clock:=/test_rolling/clock")
+        captures[name] = capture_proxy(rospy, procs[name], camera)
+        images[name] = Collector(rospy, "/%s/image_raw" % camera, Image)
+        wait_connected(images[name].sub)
+    harness.wait_for(lambda: moving.get_num_connections() >= 2, 10.0, "both cameras subscribed")
+    for k in range(-10, 11):  # 100 Hz from T - 0.1 s to T + 0.1 s (the frame spans 21.6 ms)
+        moving.publish(state(T + 0.01 * k))
+    time.sleep(0.5)
+    frames = {}
+    for name in ("rolling", "global"):
+        harness.wait_for(lambda: captures[name]("rolling").success, 20.0, "a %s capture" % name)
+        res = captures[name]("rolling")
+        assert res.success and res.stamp == rospy.Time.from_sec(T), res.message
+        harness.wait_for(lambda: any(m.header.seq == res.seq for m in images[name].snapshot()), 10.0,
+                         "the %s image" % name)
+        frames[name] = next(as_array(m) for m in images[name].snapshot()
+                            if m.header.seq == res.seq).astype(float)
+        images[name].close()
+
+    # The image speed of the vertical edges near the centre: f·ω and ~5 % more (the camera sits
+    # 45 mm before the axis, the board 0.9 m away), 574 px/s, towards smaller u as the outer
+    # angle grows.
+    speed = -1.05 * 1254.3 * rate
+
+    def centroid(d, lo, hi):
+        w = np.arange(lo, hi)
+        m = np.maximum(d[w] - 1.0, 0.0)
+        return float((m * (w + 0.5)).sum() / m.sum())
+
+    shifts = {}
+    for row in (420, 520, 660):  # rows that cross no horizontal edge of the board
+        g = frames["global"]
+        gd, rd = np.abs(np.diff(g[row])), np.abs(np.diff(frames["rolling"][row]))
+        expected = speed * row * line_delay
+        found = []
+        for u in np.nonzero(gd > 60)[0]:
+            if u < 700 or u > 1200 or gd[u] < gd[max(0, u - 3):u + 4].max():
+                continue
+            w = np.arange(u - 14, u + 15)
+            if np.abs(g[row - 4, w] - g[row + 4, w]).max() > 10:
+                continue  # a horizontal edge nearby: a corner
+            c_g = centroid(gd, u - 5, u + 6)
+            v = int(round(u + expected))
+            found.append(centroid(rd, v - 5, v + 6) - c_g)
+        assert len(found) >= 2, "row %d: no clean vertical edge" % row
+        shifts[row] = float(np.median(found))
+        # Each row where the board was r·line_delay after the stamp (the speed known to ~5 %).
+        assert shifts[row] == pytest.approx(expected, rel=0.08), (row, found)
+    # ... in proportion to the row (the speed's approximation cancels).
+    assert shifts[660] / shifts[420] == pytest.approx(660.0 / 420.0, rel=0.03), shifts
+    for p in procs.values():
+        assert p.alive()
+
+
 def test_bad_parameters_fail_loudly(rospy_client, nodes):
     p = nodes.rosrun("cam5", "rig_camera", "camera_node", "_camera_name:=cam5", "_backend:=sim")
     harness.wait_for(lambda: not p.alive(), 20.0, "the node to exit")
