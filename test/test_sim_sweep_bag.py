@@ -190,3 +190,21 @@ def test_bad_sweep_input_is_refused_with_the_line(setup, tmp_path):
                         "--camera-clock-offset", "cam1=0.02", "--output", str(tmp_path / "x.bag")], env=env(),
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60)
     assert p.returncode == 2 and "expected CAM:S" in p.stderr.decode()
+
+
+def test_a_truth_file_without_camera_timing_reads_as_zeros_and_a_bad_one_is_refused(plain, tmp_path):
+    import turntable_calibration_files as tcf
+    d = dict(plain["truth"])
+    del d["camera_timing"]
+    old = tmp_path / "old_truth.yaml"
+    old.write_text(yaml.safe_dump(d))
+    t = tcf.load_truth(str(old)).camera_timing
+    assert sorted(t) == ["cam0", "cam1"]
+    assert all(c.clock_offset_s == 0.0 and c.rolling_shutter_line_delay_us == 0.0 and c.exposure_s == 0.0
+               for c in t.values())
+    for bad, message in (({"cam7": {"clock_offset_s": 0.0}}, "cam7 not among the cameras"),
+                         ({"cam0": {"clock_offset_s": "soon"}}, "camera_timing.cam0.clock_offset_s")):
+        d["camera_timing"] = bad
+        old.write_text(yaml.safe_dump(d))
+        with pytest.raises(tcf.ResultFolderError, match=message):
+            tcf.load_truth(str(old))
