@@ -120,7 +120,7 @@ SweepTimeline planSweep(const std::vector<SweepRow>& rows, const SimWorld& world
   double t = o.start_time + 1.0;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const SweepRow& r = rows[i];
-    if (r.speed > o.max_velocity * (1 + 1e-12))
+    if (r.speed > o.max_velocity * (1 + 1e-9))  // the file's 12 decimals may round the maximum up
       throw std::invalid_argument("sweep row " + std::to_string(r.index + 1) + " (" + r.key() + "): its speed " +
                                   std::to_string(r.speed * 180 / M_PI) + " deg/s is above the turntable's maximum " +
                                   std::to_string(o.max_velocity * 180 / M_PI) + " deg/s");
