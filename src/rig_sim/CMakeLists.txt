@@ -27,6 +27,8 @@ add_library(${PROJECT_NAME}
   src/joint_path.cpp
   src/synthetic_observations.cpp
   src/faults.cpp
+  src/turntable_motion.cpp
+  src/sweep_timeline.cpp
 )
 target_include_directories(${PROJECT_NAME} PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR}
@@ -35,9 +37,10 @@ target_link_libraries(${PROJECT_NAME} PUBLIC ${catkin_LIBRARIES} ${OpenCV_LIBS} 
 target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 
 # Benchmark (DESIGN.md §6.4: a program that prints figures, not a timed test):
-#   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR]
+#   rosrun rig_sim render_benchmark [sim_world.yaml] [--frames N] [--png DIR] [--size WxH]
+#       [--exposure-ms E --speed-deg W [--line-delay-us D]]
 add_executable(render_benchmark bench/render_benchmark.cpp)
-target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options)
+target_link_libraries(render_benchmark ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp)
 # The default sim worlds of the tools are the installed copies (below): no path into the sources.
 # Both folders are compiled into one generated file (build_paths/), not into -D definitions, so
 # that a build of another checkout of the same code hits ccache for every other file.
@@ -71,8 +74,10 @@ target_link_libraries(corner_noise_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::p
                       rig_sim_build_paths)
 
 # motion_blur_study (issue 32): the corner error and sigma of frames exposed while the turntable
-# turns, per angular speed and exposure time.
+# turns, per angular speed, exposure time and rolling-shutter line delay; or of a sweep file's frames.
 #   rosrun rig_sim motion_blur_study [--world FILE] [--seeds N] [--axis outer|inner] [--speeds L] [--exposures L]
+#       [--line-delays L]
+#   rosrun rig_sim motion_blur_study --world FILE --sweep SWEEP_FILE [--every N] [--frame-rate HZ]
 add_executable(motion_blur_study bench/motion_blur_study.cpp)
 target_link_libraries(motion_blur_study ${PROJECT_NAME} ${OpenCV_LIBS} Boost::program_options yaml-cpp
                       rig_sim_build_paths)
@@ -131,7 +136,7 @@ install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/../../config/sim_world.yaml
 if(CATKIN_ENABLE_TESTING)
   # Plain GTest (built with `all`, run by ctest / colcon test), results where catkin expects them.
   find_package(GTest REQUIRED)
-  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults test_motion_exposure)
+  foreach(t test_sim_world test_renderer test_placements test_synthetic_observations test_marker_boards test_faults test_motion_exposure test_sweep_timeline)
     add_executable(${t} test/${t}.cpp)
     target_link_libraries(${t} ${PROJECT_NAME} ${OpenCV_LIBS} GTest::gtest_main yaml-cpp)
     target_link_libraries(${t} rig_sim_build_paths)
