@@ -303,6 +303,55 @@ def turntable_for_run(args):
                           "turntable config")
 
 
+def is_continuous(args):
+    """True when the run drives a continuous sweep: --plan continuous, or a plan file with rows."""
+    if args.plan_file:
+        with open(args.plan_file) as f:
+            return bool((yaml.safe_load(f) or {}).get("rows"))
+    return args.plan == "continuous"
+
+
+def continuous_setup(args, rig_config, solver_config, cams):
+    """A continuous sweep (issue 32) on the sim: the sim cameras stream at the rig description's
+    planning.continuous.frame_rate_hz with its exposure_s (a copy of the sim world when its cameras
+    expose in an instant), and a copy of the solver configuration whose cameras are free-running with
+    that exposure, paired in pairing.mode moving, each camera's clock offset estimated in the solve.
+    Returns (sim world, solver configuration, frame rate)."""
+    from sweep_planner import continuous
+    from sweep_planner.rig import load_rig
+    st = continuous.settings(load_rig(rig_config))
+    rate, exposure = float(st["frame_rate_hz"]), float(st["exposure_s"])
+    with open(args.sim_world) as f:
+        world = yaml.safe_load(f)
+    changed = []
+    for c in world["cameras"]:
+        img = c.setdefault("image", {})
+        if float(img.get("exposure_s", 0.0)) <= 0.0:
+            img["exposure_s"] = exposure
+            changed.append("%s image.exposure_s %g" % (c["name"], exposure))
+    if changed:
+        preflight_files.absolute_board_files(world, os.path.dirname(os.path.abspath(args.sim_world)))
+        world_path = write_run_copy(os.path.join(args.output, "sim_world_continuous.yaml"), args.sim_world, world,
+                                    changed, "sim world")
+    else:
+        world_path = args.sim_world
+    with open(solver_config) as f:
+        solver = yaml.safe_load(f)
+    exposures = {c["name"]: float((c.get("image") or {}).get("exposure_s", exposure)) for c in world["cameras"]}
+    for c in solver.get("cameras") or []:
+        if c.get("name") in cams:
+            c["free_running"] = True
+            c["exposure_s"] = exposures.get(c["name"], exposure)
+    solver.setdefault("pairing", {})["mode"] = "moving"
+    solver.setdefault("solver", {})["estimate_time_offset"] = True
+    allow_sim_delivery_latency(solver)
+    preflight_files.absolute_board_files(solver, os.path.dirname(os.path.abspath(solver_config)))
+    solver_path = write_run_copy(os.path.join(args.output, "solver_continuous.yaml"), solver_config, solver,
+                                 ["cameras free-running, their exposure_s", "pairing.mode moving",
+                                  "solver.estimate_time_offset true"], "solver config")
+    return world_path, solver_path, rate
+
+
 def use_preflight(args):
     """The preflight.yaml of --use-preflight, or SystemExit while it cannot be used (2) or has
     findings that its proposals do not fix (5)."""
@@ -439,6 +488,11 @@ def main():
         if solver_config != args.calibration_config:
             print("[sim_rig] solver config for the sim world's boards: %s" % solver_config, flush=True)
         turntable_config = turntable_for_run(args)
+        frame_rate = None
+        if is_continuous(args) and not args.preflight:
+            args.sim_world, solver_config, frame_rate = continuous_setup(args, rig_config, solver_config, cams)
+            print("[sim_rig] continuous sweep: the sim cameras stream at %g Hz (each frame rendered over its "
+                  "exposure's motion, as fast as this machine renders)" % frame_rate, flush=True)
         if preflight is not None:  # the preflight's values over the run's files
             turntable_config, solver_config, rig_config = preflight_files.apply_all(
                 preflight, args.use_preflight, args.output, turntable_config, solver_config, rig_config)
@@ -453,6 +507,8 @@ def main():
                    "_camera_info_url:=file://" + os.path.join(args.output, "camera_info", c + ".yaml")]
             if c in clock_offsets:
                 cmd.append("_clock_offset_s:=%r" % clock_offsets[c])
+            if frame_rate:
+                cmd.append("_rate:=%r" % frame_rate)
             if args.camera_netns:   # the second host: its own interface and ROS_IP
                 cmd = ["ip", "netns", "exec", args.camera_netns, "env", "ROS_IP=" + args.netns_ip] + cmd
             start("camera_" + c, cmd)
@@ -491,6 +547,8 @@ def main():
             seq_cmd.append("--no-pause")
         if args.limit:
             seq_cmd += ["--limit", str(args.limit)]
+        if frame_rate:
+            seq_cmd += ["--no-trigger", ",".join(cams)]
         if args.cameras:
             seq_cmd += ["--cameras", args.cameras]
         print("[sim_rig] sweep: " + " ".join(seq_cmd), flush=True)
