@@ -92,6 +92,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_motion_profile ${PROJECT_NAME})
   catkin_add_gtest(test_rig_preflight test/test_rig_preflight.cpp test/main.cpp)
   target_link_libraries(test_rig_preflight ${PROJECT_NAME})
+  catkin_add_gtest(test_time_offset test/test_time_offset.cpp test/main.cpp)
+  target_link_libraries(test_time_offset ${PROJECT_NAME})
   # On the one file that reads it: an absolute path on a compile line makes ccache miss in another
   # checkout, so test/main.cpp (shared by every test) keeps a line without it.
   set_source_files_properties(test/test_detection.cpp PROPERTIES

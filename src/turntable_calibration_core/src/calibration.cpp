@@ -30,11 +30,19 @@ std::vector<Eigen::Vector2d> projectBoardCorners(const CameraIntrinsics& K, cons
   return out;
 }
 
+Eigen::Vector2d exposureAngles(const Observation& o, double row, double time_offset_s, double line_delay_us) {
+  const double dt = row * line_delay_us * 1e-6 - time_offset_s;
+  return Eigen::Vector2d(o.outer + o.outer_rate * dt, o.inner + o.inner_rate * dt);
+}
+
 std::vector<ParameterEstimate> CalibrationResult::allParameters() const {
   std::vector<ParameterEstimate> all;
   for (const auto& c : cameras) {
     all.insert(all.end(), c.intrinsic_parameters.begin(), c.intrinsic_parameters.end());
     all.insert(all.end(), c.pose_parameters.begin(), c.pose_parameters.end());
+    // A camera's time, when it is modelled (named).
+    for (const ParameterEstimate* e : {&c.time_offset, &c.line_delay})
+      if (!e->name.empty()) all.push_back(*e);
   }
   for (const auto& p : placements) all.insert(all.end(), p.pose_parameters.begin(), p.pose_parameters.end());
   all.insert(all.end(), turntable_parameters.begin(), turntable_parameters.end());
@@ -49,6 +57,30 @@ const CameraResult* CalibrationResult::camera(const std::string& name) const {
 
 namespace {
 
+// The observability report's lines on the cameras' time (clock offset, line delay) where it is
+// modelled: the value, its 1-sigma or that it was given, and the motion it was seen through.
+void timeReport(const std::vector<Observation>& observations, const SolveOptions& options, CalibrationResult* R) {
+  for (size_t c = 0; c < R->cameras.size(); ++c) {
+    const CameraResult& cr = R->cameras[c];
+    if (cr.time_offset.name.empty()) continue;
+    double max_rate = 0.0;
+    for (const auto& o : observations)
+      if (o.camera == static_cast<int>(c))
+        max_rate = std::max({max_rate, std::abs(o.outer_rate), std::abs(o.inner_rate)});
+    auto said = [](const ParameterEstimate& e, double scale, const char* unit, int prec) {
+      std::string s = detail::fmt(e.value * scale, prec) + " " + unit;
+      if (e.fixed) return s + " (given, held)";
+      if (!e.observable || !std::isfinite(e.sigma)) return s + " (NOT constrained by the data)";
+      return s + " +- " + detail::fmt(e.sigma * scale, prec) + " " + unit + " (estimated)";
+    };
+    std::string line = cr.name + ": clock offset " + said(cr.time_offset, 1e3, "ms", 3);
+    if (options.estimate_rolling_shutter || cr.line_delay.value != 0.0)
+      line += ", rolling-shutter line delay " + said(cr.line_delay, 1.0, "us per row", 3);
+    line += "; its images' angular rates up to " + detail::fmt(max_rate * 180.0 / M_PI, 3) + " deg/s";
+    R->observability_report.push_back(line);
+  }
+}
+
 // One joint solve: validation, initialisation, hand-eye, the solve passes, observability,
 // covariance and the result (one file each, calibration_internal.h).
 CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
@@ -62,6 +94,7 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
   ParameterValues P;
   const BoardUnits units = BoardUnits::assign(observations, options.shared_board_pose);
   P.scale.assign(placements.size(), std::array<double, 1>{{0.0}});
+  for (const auto& c : cameras) P.time.push_back({{c.time_offset_s, c.rolling_shutter_line_delay_us}});
   const std::vector<CameraIntrinsics> K = initialIntrinsics(cameras, placements, observations, obs_of_cam, options, &P);
   initialPoses(cameras, placements, observations, obs_of_cam, units, K, &P);
   R.init_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
@@ -120,6 +153,7 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
   assembleResult(P, B, S.use, cov_all, have_cov, cameras, placements, observations, options, &R);
   // What each placement constrains, and what the boards' printed scale costs.
   observabilityReport(R, P, B, O.N, cameras, placements, observations, options, O.deficiency, O.angles);
+  timeReport(observations, options, &R);
   assembleResiduals(S, observations, &R);
   return R;
 }

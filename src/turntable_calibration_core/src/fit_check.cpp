@@ -87,6 +87,8 @@ FittedModel FittedModel::fromResult(const CalibrationResult& R, const std::vecto
     m.model = c.model;
     m.intrinsics = c.intrinsics;
     m.T_platform_camera = c.T_platform_camera;
+    m.time_offset_s = c.time_offset.value;
+    m.line_delay_us = c.line_delay.value;
     for (const auto& p : c.intrinsic_parameters)
       if (!p.fixed) ++m.num_intrinsics;
     M.cameras.push_back(m);
@@ -151,13 +153,33 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
   // ---- Each image: its corners, the predicted pose, the joint and free fits, the angles' share.
   const size_t n_obs = observations.size();
   std::vector<ImageData> data(n_obs);
+  // The angles each image is checked at: its exposure's at row 0 with its camera's clock offset
+  // (the paired ones without a time model); a rolling shutter's later rows are brought to row 0's
+  // exposure by the model's own prediction of what that delay does to each corner.
+  std::vector<Eigen::Vector2d> angles(n_obs);
   {
     size_t f = 0;
     for (size_t i = 0; i < n_obs; ++i) {
       const auto& o = observations[i];
+      const bool cam_ok = o.camera >= 0 && o.camera < nc;
+      const double delta = cam_ok ? M.cameras[o.camera].time_offset_s : 0.0;
+      const double line = cam_ok ? M.cameras[o.camera].line_delay_us : 0.0;
+      angles[i] = Eigen::Vector2d(o.outer, o.inner);
+      if (delta != 0.0) angles[i] = exposureAngles(o, 0.0, delta, 0.0);
+      const bool rolling = cam_ok && line != 0.0 && (o.outer_rate != 0.0 || o.inner_rate != 0.0);
       for (size_t k = 0; k < o.corners.size(); ++k, ++f) {
         if (!M.use.empty() && (f >= M.use.size() || !M.use[f])) continue;
-        data[i].uv.push_back(o.corners[k]);
+        Eigen::Vector2d uv = o.corners[k];
+        if (rolling) {
+          const auto& cam = M.cameras[o.camera];
+          const Eigen::Vector2d at = exposureAngles(o, o.corners[k].y(), delta, line);
+          const auto p = projectBoardCorners(cam.intrinsics, cam.T_platform_camera, M.T_base_board[i], M.turntable,
+                                             at[0], at[1], M.board[i], {o.corner_ids[k]});
+          const auto p0 = projectBoardCorners(cam.intrinsics, cam.T_platform_camera, M.T_base_board[i], M.turntable,
+                                              angles[i][0], angles[i][1], M.board[i], {o.corner_ids[k]});
+          if (p[0].allFinite() && p0[0].allFinite()) uv -= p[0] - p0[0];
+        }
+        data[i].uv.push_back(uv);
         data[i].X.push_back(M.board[i].cornerPosition(o.corner_ids[k]));
         data[i].w.push_back(o.corner_sigmas.empty() || !(sigma_ref > 0) ? 1.0 : sigma_ref / o.corner_sigmas[k]);
       }
@@ -177,17 +199,18 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       return Eigen::Isometry3d(cam.T_platform_camera.inverse() * platformPose(outer, inner, M.turntable).inverse() *
                                M.T_base_board[i]);
     };
-    const Eigen::Isometry3d T_C_W = T_C_W_at(o.outer, o.inner);
+    const double outer = angles[i][0], inner = angles[i][1];
+    const Eigen::Isometry3d T_C_W = T_C_W_at(outer, inner);
     const Eigen::VectorXd rj = weightedResiduals(cam, d, T_C_W);
     if (!rj.allFinite()) return;
     rss_joint[i] = rj.squaredNorm();
     for (size_t k = 0; k < d.uv.size(); ++k) joint_px2[i] += rj.segment<2>(2 * k).squaredNorm() / (d.w[k] * d.w[k]);
     // The paired angles' share: tr(S Aᵀ A), A by central differences.
     const double h = 1e-6;
-    const Eigen::VectorXd ro = (weightedResiduals(cam, d, T_C_W_at(o.outer + h, o.inner)) -
-                                weightedResiduals(cam, d, T_C_W_at(o.outer - h, o.inner))) / (2 * h);
-    const Eigen::VectorXd ri = (weightedResiduals(cam, d, T_C_W_at(o.outer, o.inner + h)) -
-                                weightedResiduals(cam, d, T_C_W_at(o.outer, o.inner - h))) / (2 * h);
+    const Eigen::VectorXd ro = (weightedResiduals(cam, d, T_C_W_at(outer + h, inner)) -
+                                weightedResiduals(cam, d, T_C_W_at(outer - h, inner))) / (2 * h);
+    const Eigen::VectorXd ri = (weightedResiduals(cam, d, T_C_W_at(outer, inner + h)) -
+                                weightedResiduals(cam, d, T_C_W_at(outer, inner - h))) / (2 * h);
     if (ro.allFinite() && ri.allFinite())
       angle_rss[i] = o.outer_sigma * o.outer_sigma * ro.squaredNorm() + o.inner_sigma * o.inner_sigma * ri.squaredNorm();
     Pose6 own = toPose6(T_C_W);  // the free fit starts at the predicted pose

@@ -5,6 +5,7 @@
 #include "turntable_calibration_core/exceptions.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 namespace turntable_calibration {
@@ -38,8 +39,23 @@ const double* ParameterValues::data(BlockKind kind, int index) const {
     case BlockKind::kBoardPose: return T_B_W.at(index).data();
     case BlockKind::kBoardScale: return scale.at(index).data();
     case BlockKind::kTurntable: return turntable.data();
+    case BlockKind::kCameraTime: return time.at(index).data();
   }
   return nullptr;
+}
+
+bool timeModelled(const CameraSetup& c, const SolveOptions& o) {
+  return o.estimate_time_offset || o.estimate_rolling_shutter || c.time_offset_s != 0.0 ||
+         c.rolling_shutter_line_delay_us != 0.0;
+}
+
+bool cameraMoves(const std::vector<Observation>& observations, int camera, const std::vector<char>& used) {
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const auto& o = observations[i];
+    if (o.camera != camera || (!used.empty() && !used[i])) continue;
+    if (std::abs(o.outer_rate) >= kMinObservableRate || std::abs(o.inner_rate) >= kMinObservableRate) return true;
+  }
+  return false;
 }
 
 std::vector<int> turntableFreeIndices(const SolveOptions& o) {
@@ -117,6 +133,14 @@ ParameterLayout::ParameterLayout(const std::vector<CameraSetup>& cameras,
   for (size_t p = 0; p < placements.size(); ++p)
     if (placement_used[p] && scaleEstimated(placements[p])) add(BlockKind::kBoardScale, static_cast<int>(p), 1, {0});
   add(BlockKind::kTurntable, 0, TurntableErrorModel::kNumParams, turntableFreeIndices(options));
+  for (int c = 0; c < nc; ++c) {
+    if (!cam_used[c] || !timeModelled(cameras[c], options)) continue;
+    std::vector<int> free;
+    const bool moves = cameraMoves(observations, c, observation_used);
+    if (options.estimate_time_offset && moves) free.push_back(0);
+    if (options.estimate_rolling_shutter && moves) free.push_back(1);
+    add(BlockKind::kCameraTime, c, 2, free);
+  }
 
   for (size_t b = 0; b < blocks_.size(); ++b) {
     LayoutBlock& blk = blocks_[b];
@@ -187,6 +211,12 @@ std::vector<ParameterInfo> ParameterLayout::info(BlockKind kind, int index) cons
       for (int j = 0; j < 3; ++j)
         out.push_back({nm + ".T_base_board.t" + std::string(1, "xyz"[j]),
                        "position of board " + nm + " along the base " + axes[j] + " axis" + axis_role[j], "m"});
+      return out;
+    }
+    case BlockKind::kCameraTime: {
+      const std::string& cam = camera_names_.at(index);
+      out.push_back({cam + ".time_offset", cam + " clock offset (camera clock minus turntable clock)", "s"});
+      out.push_back({cam + ".rolling_shutter_line_delay", cam + " rolling-shutter line delay (per image row)", "us"});
       return out;
     }
     case BlockKind::kIntrinsics: {

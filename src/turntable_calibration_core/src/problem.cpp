@@ -23,10 +23,17 @@ ceres::CostFunction* imageCost(std::vector<Eigen::Vector2d> uv, std::vector<Eige
       ImageReprojectionError<Model>(std::move(uv), std::move(X), outer, inner, std::move(w)), n);
 }
 
+// The same for a camera whose time is modelled (Timed: the time block last).
+template <typename Model>
+ceres::CostFunction* timedImageCost(ImageReprojectionError<Model> f, bool scaled) {
+  const int n = static_cast<int>(f.observed_.size());
+  return Timed<ImageReprojectionError<Model>>::template CreateImage<Model::kNumParams>(std::move(f), n, scaled);
+}
+
 // The residuals of imageCost / cornerCost as a function of the angles too (AngleSensitivity).
 template <typename Model, typename Functor>
-ceres::CostFunction* angleCost(Functor f, bool scaled, int num_residuals) {
-  return AngleSensitivity<Functor>::Create(std::move(f), scaled, Model::kNumParams, num_residuals);
+ceres::CostFunction* angleCost(Functor f, bool scaled, bool timed, int num_residuals) {
+  return AngleSensitivity<Functor>::Create(std::move(f), scaled, timed, Model::kNumParams, num_residuals);
 }
 
 template <typename Model>
@@ -77,14 +84,23 @@ BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& ca
   auto weight = [&](const Observation& o, size_t k) {
     return o.corner_sigmas.empty() || !(sigma_ref > 0) ? 1.0 : sigma_ref / o.corner_sigmas[k];
   };
+  // Cameras whose time is modelled (parameter_layout.h timeModelled): their residuals take the
+  // time block too (Timed), and a rolling shutter's per-corner angles.
+  std::vector<char> timed(cameras.size(), 0), rolling(cameras.size(), 0);
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    timed[c] = timeModelled(cameras[c], options);
+    rolling[c] = options.estimate_rolling_shutter || cameras[c].rolling_shutter_line_delay_us != 0.0;
+  }
   for (size_t i = 0; i < observations.size(); ++i) {
     const auto& o = observations[i];
     const BoardSpec& board = placements[o.placement].board;
     const bool scaled = scaleEstimated(placements[o.placement]);
-    double* blocks[5] = {P.data(BlockKind::kIntrinsics, o.camera), P.data(BlockKind::kCameraPose, o.camera),
+    const bool is_timed = timed[o.camera];
+    double* blocks[6] = {P.data(BlockKind::kIntrinsics, o.camera), P.data(BlockKind::kCameraPose, o.camera),
                          P.data(BlockKind::kBoardPose, units.of_observation[i]), P.data(BlockKind::kTurntable),
-                         P.data(BlockKind::kBoardScale, o.placement)};
-    const int nblocks = scaled ? 5 : 4;
+                         scaled ? P.data(BlockKind::kBoardScale, o.placement) : nullptr, nullptr};
+    int nblocks = scaled ? 5 : 4;
+    if (is_timed) blocks[nblocks++] = P.data(BlockKind::kCameraTime, o.camera);
     const CameraModelKind model = cameras[o.camera].model;
     if (!po.robust) {
       // One block per image.
@@ -102,12 +118,18 @@ BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& ca
         const int nr = 2 * static_cast<int>(uv.size());
         B.angle_costs.emplace_back(withCameraModel(model, [&](auto m) {
           using M = decltype(m);
-          return angleCost<M>(ImageReprojectionError<M>(uv, X, o.outer, o.inner, w), scaled, nr);
+          ImageReprojectionError<M> f(uv, X, o.outer, o.inner, w);
+          f.withRates(o.outer_rate, o.inner_rate, rolling[o.camera]);
+          return angleCost<M>(std::move(f), scaled, is_timed, nr);
         }));
         B.block_parameters.emplace_back(blocks, blocks + nblocks);
       }
       ceres::CostFunction* cost = withCameraModel(model, [&](auto m) {
-        return imageCost<decltype(m)>(std::move(uv), std::move(X), o.outer, o.inner, scaled, std::move(w));
+        using M = decltype(m);
+        if (!is_timed) return imageCost<M>(std::move(uv), std::move(X), o.outer, o.inner, scaled, std::move(w));
+        ImageReprojectionError<M> f(std::move(uv), std::move(X), o.outer, o.inner, std::move(w));
+        f.withRates(o.outer_rate, o.inner_rate, rolling[o.camera]);
+        return timedImageCost<M>(std::move(f), scaled);
       });
       B.block_ids.push_back(B.problem->AddResidualBlock(cost, nullptr, blocks, nblocks));
       B.block_placement.push_back(o.placement);
@@ -123,12 +145,19 @@ BuiltProblem buildProblem(ParameterValues& P, const std::vector<CameraSetup>& ca
       if (po.angle_sensitivity) {
         B.angle_costs.emplace_back(withCameraModel(model, [&](auto m) {
           using M = decltype(m);
-          return angleCost<M>(ReprojectionError<M>(o.corners[k], Xk, o.outer, o.inner, wk), scaled, 2);
+          ReprojectionError<M> f(o.corners[k], Xk, o.outer, o.inner, wk);
+          f.withRates(o.outer_rate, o.inner_rate);
+          return angleCost<M>(std::move(f), scaled, is_timed, 2);
         }));
         B.block_parameters.emplace_back(blocks, blocks + nblocks);
       }
-      ceres::CostFunction* cost = withCameraModel(
-          model, [&](auto m) { return cornerCost<decltype(m)>(o.corners[k], Xk, o.outer, o.inner, scaled, wk); });
+      ceres::CostFunction* cost = withCameraModel(model, [&](auto m) {
+        using M = decltype(m);
+        if (!is_timed) return cornerCost<M>(o.corners[k], Xk, o.outer, o.inner, scaled, wk);
+        ReprojectionError<M> f(o.corners[k], Xk, o.outer, o.inner, wk);
+        f.withRates(o.outer_rate, o.inner_rate);
+        return Timed<ReprojectionError<M>>::template CreateCorner<M::kNumParams>(std::move(f), scaled);
+      });
       B.block_ids.push_back(B.problem->AddResidualBlock(cost, makeLoss(options.robust_loss, options.robust_scale_px),
                                                         blocks, nblocks));
       B.block_placement.push_back(o.placement);

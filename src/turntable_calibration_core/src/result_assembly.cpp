@@ -71,6 +71,28 @@ void assembleResult(const ParameterValues& P, const BuiltProblem& B, const std::
       if (!e.observable) R->errors.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
     for (const auto& e : cr.pose_parameters)
       if (!e.observable) R->errors.push_back(e.name + " (" + e.description + ") is not constrained by the data; no value is reported");
+    // The camera's time (clock offset, line delay), when it is modelled.
+    if (const LayoutBlock* tb = layout.block(BlockKind::kCameraTime, c)) {
+      std::vector<int> held;
+      for (int j = 0; j < 2; ++j)
+        if (!std::binary_search(tb->free.begin(), tb->free.end(), j)) held.push_back(j);
+      const auto t = makeEstimates(BlockKind::kCameraTime, c, 2, held);
+      cr.time_offset = t[0];
+      cr.line_delay = t[1];
+      for (const auto& e : t)
+        if (!e.observable)
+          R->errors.push_back(e.name + " (" + e.description + ") is not constrained by the data: its images' motion "
+                              "does not tell it apart from the camera's mount (a row swept one way at one speed "
+                              "shifts every image's angle alike); sweep the rows both ways, or give it "
+                              "(cameras[].time_offset_s, rolling_shutter_line_delay_us) and do not estimate it");
+      const bool wanted = options.estimate_time_offset || options.estimate_rolling_shutter;
+      if (wanted && tb->free.empty())
+        R->warnings.push_back(cr.name + ": its images were all paired at a standstill (angular rates below " +
+                              fmt(kMinObservableRate * 180.0 / M_PI * 3600.0, 1) + " arcsec/s), so its time "
+                              "(clock offset, rolling-shutter line delay) changes none of their angles and cannot be "
+                              "estimated from them: held at the given " + fmt(cameras[c].time_offset_s * 1e3, 3) +
+                              " ms and " + fmt(cameras[c].rolling_shutter_line_delay_us, 3) + " us per row");
+    }
     R->cameras.push_back(cr);
   }
   // ---- Board units.

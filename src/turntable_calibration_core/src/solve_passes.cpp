@@ -103,10 +103,20 @@ SolveOutcome solvePasses(ParameterValues& P, const std::vector<CameraSetup>& cam
       const auto& o = observations[i];
       CameraIntrinsics Ki = cameras[o.camera].initial;
       fromParameters(cameras[o.camera].model, P.intrinsics[o.camera].data(), &Ki);
-      const auto proj = projectBoardCorners(Ki, fromPose6(P.T_P_C[o.camera]), fromPose6(P.T_B_W[units.of_observation[i]]),
-                                            TurntableErrorModel::fromArray(P.turntable.data()), o.outer, o.inner,
-                                            placements[o.placement].board, o.corner_ids);
-      for (size_t k = 0; k < o.corners.size(); ++k, ++f) (*res)[f] = proj[k] - o.corners[k];
+      const Eigen::Isometry3d T_P_C = fromPose6(P.T_P_C[o.camera]), T_B_W = fromPose6(P.T_B_W[units.of_observation[i]]);
+      const TurntableErrorModel tt = TurntableErrorModel::fromArray(P.turntable.data());
+      const BoardSpec& board = placements[o.placement].board;
+      if (!timeModelled(cameras[o.camera], options)) {
+        const auto proj = projectBoardCorners(Ki, T_P_C, T_B_W, tt, o.outer, o.inner, board, o.corner_ids);
+        for (size_t k = 0; k < o.corners.size(); ++k, ++f) (*res)[f] = proj[k] - o.corners[k];
+        continue;
+      }
+      // Each corner at the angles of its exposure (the camera's clock offset, its row's delay).
+      const auto& time = P.time.at(o.camera);
+      for (size_t k = 0; k < o.corners.size(); ++k, ++f) {
+        const Eigen::Vector2d a = exposureAngles(o, o.corners[k].y(), time[0], time[1]);
+        (*res)[f] = projectBoardCorners(Ki, T_P_C, T_B_W, tt, a[0], a[1], board, {o.corner_ids[k]})[0] - o.corners[k];
+      }
     }
   };
   std::vector<Eigen::Vector2d>& res = S.res;

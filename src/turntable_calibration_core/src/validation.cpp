@@ -35,6 +35,9 @@ void validateInput(const std::vector<CameraSetup>& cameras, const std::vector<Pl
       throw InvalidInput("calibrate: camera '" + c.name + "' has no image size");
     if (!c.initial.isFinite())
       throw InvalidInput("calibrate: camera '" + c.name + "' has NaN or infinite initial intrinsics");
+    if (!std::isfinite(c.time_offset_s) || !std::isfinite(c.rolling_shutter_line_delay_us))
+      throw InvalidInput("calibrate: camera '" + c.name + "': time_offset_s / rolling_shutter_line_delay_us is NaN "
+                         "or infinite");
     const auto known = parameterNames(c.model);
     for (const auto& f : c.fixed)
       if (std::find(known.begin(), known.end(), f) == known.end())
@@ -53,6 +56,9 @@ void validateInput(const std::vector<CameraSetup>& cameras, const std::vector<Pl
     if (!std::isfinite(o.outer) || !std::isfinite(o.inner))
       throw InvalidInput(where + ": turntable angle is NaN or infinite (outer " + fmt(o.outer, 6) +
                          ", inner " + fmt(o.inner, 6) + ")");
+    if (!std::isfinite(o.outer_rate) || !std::isfinite(o.inner_rate))
+      throw InvalidInput(where + ": angular rate is NaN or infinite (outer " + fmt(o.outer_rate, 6) + ", inner " +
+                         fmt(o.inner_rate, 6) + " rad/s)");
     if (std::abs(o.outer) > 2 * M_PI || std::abs(o.inner) > 2 * M_PI)
       throw InvalidInput(where + ": turntable angle beyond ±2π rad; angles must be in radians");
     if (o.corners.size() != o.corner_ids.size())

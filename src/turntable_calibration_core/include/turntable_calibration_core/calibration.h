@@ -61,6 +61,14 @@ struct CameraSetup {
   bool has_initial_pose = false;
   bool pose_fixed = false;
   Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
+  // Time: the camera's clock offset δ (camera clock minus turntable clock, s) and its rolling
+  // shutter's line delay ℓ (µs per image row: row v starts its exposure v·ℓ after row 0). A corner
+  // observed at row v was exposed at the angles θ_paired + rate·(v·ℓ − δ) (Observation::outer_rate,
+  // inner_rate; exposureAngles). Given values, held; with SolveOptions::estimate_time_offset /
+  // estimate_rolling_shutter the start of their estimate (0: none; the clock monitor's measured
+  // offset when at hand).
+  double time_offset_s = 0.0;
+  double rolling_shutter_line_delay_us = 0.0;
 };
 
 struct PlacementSetup {
@@ -82,6 +90,12 @@ struct SolveOptions {
   bool estimate_axis_offset = true;
   bool estimate_outer_scale = false;
   bool estimate_inner_scale = false;
+  // Each camera's clock offset δ and rolling-shutter line delay ℓ (CameraSetup) estimated in the
+  // joint solve, through the angular rates of its images (images paired during a sweep). A camera
+  // whose images were all taken at a standstill (rates ~0) keeps its given value: a warning says
+  // that its δ / ℓ cannot be told from its images. Off: the given values are held.
+  bool estimate_time_offset = false;
+  bool estimate_rolling_shutter = false;
   // Initial intrinsics: cv::calibrateCamera on each camera's views, started from the setup's
   // (data-sheet) intrinsics; if it fails or lands far from them, the setup's values are used.
   // A setup with fx = 0 always goes through cv::calibrateCamera.
@@ -144,6 +158,10 @@ struct CameraResult {
   std::vector<ParameterEstimate> pose_parameters;        // rx ry rz (angle-axis) tx ty tz
   Eigen::MatrixXd intrinsics_covariance;                 // model order
   Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  // The camera's clock offset δ ("camN.time_offset", s) and rolling-shutter line delay ℓ
+  // ("camN.rolling_shutter_line_delay", us per row): estimated (fixed false, with their 1-sigma)
+  // or given (fixed, CameraSetup's values).
+  ParameterEstimate time_offset, line_delay;
   int num_images = 0;
   int num_corners = 0;
   double rms_px = 0.0;
@@ -264,6 +282,15 @@ struct CalibrationResult {
   std::vector<ParameterEstimate> allParameters() const;
   const CameraResult* camera(const std::string& name) const;
 };
+
+/// Below this angular rate (rad/s, both axes) an image shows no motion: its time does not change its
+/// angles, so a camera whose images all are below it has no observable clock offset.
+constexpr double kMinObservableRate = 1e-5;
+
+/// The turntable angles (outer, inner) at which a point of `o` observed at image row `row` was
+/// exposed by a camera of clock offset `time_offset_s` and line delay `line_delay_us` (µs per row):
+/// (o.outer, o.inner) + (o.outer_rate, o.inner_rate) · (row · line_delay − time_offset).
+Eigen::Vector2d exposureAngles(const Observation& o, double row, double time_offset_s, double line_delay_us);
 
 /// Initial board pose of one observation by cv::solvePnP (IPPE, then iterative refinement).
 /// Returns T_camera_board. Throws InvalidInput if the observation has fewer than 4 corners.

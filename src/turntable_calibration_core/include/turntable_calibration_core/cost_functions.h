@@ -8,6 +8,7 @@
 #include <ceres/dynamic_autodiff_cost_function.h>
 #include <ceres/rotation.h>
 
+#include <algorithm>
 #include <vector>
 
 namespace turntable_calibration {
@@ -91,6 +92,16 @@ struct ReprojectionError {
     return true;
   }
 
+  // With the camera's time [2] = (δ s, ℓ µs per row) (Timed below): the corner was exposed at the
+  // angles (outer, inner) + rate · (v·ℓ − δ), v its observed row (calibration.h exposureAngles).
+  template <typename T>
+  bool evaluateTimed(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
+                     const T& outer, const T& inner, const T* time, T* residual) const {
+    const T dt = T(observed_.y()) * time[1] * T(1e-6) - time[0];
+    return evaluateAt(intrinsics, T_P_C, T_B_W, turntable, board_scale, outer + T(outer_rate_) * dt,
+                      inner + T(inner_rate_) * dt, residual);
+  }
+
   static ceres::CostFunction* Create(const Eigen::Vector2d& observed, const Eigen::Vector3d& X_W,
                                      double outer, double inner, double weight = 1.0) {
     return new ceres::AutoDiffCostFunction<ReprojectionError, 2, Model::kNumParams, 6, 6,
@@ -98,10 +109,18 @@ struct ReprojectionError {
         new ReprojectionError(observed, X_W, outer, inner, weight));
   }
 
+  /// The image's angular rates (rad/s), for evaluateTimed.
+  ReprojectionError& withRates(double outer_rate, double inner_rate) {
+    outer_rate_ = outer_rate;
+    inner_rate_ = inner_rate;
+    return *this;
+  }
+
   Eigen::Vector2d observed_;
   Eigen::Vector3d X_W_;
   double outer_, inner_;
   double weight_ = 1.0;
+  double outer_rate_ = 0.0, inner_rate_ = 0.0;
 };
 
 // All corners of one image in one residual block (same parameters and chain as
@@ -133,26 +152,86 @@ struct ImageReprojectionError {
   template <typename T>
   bool evaluateAt(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
                   const T& outer, const T& inner, T* residual) const {
-    // The chain is affine in X_W: X_C = A X_W + c, with c the image of the board origin and
-    // A's columns the images of the board axes less c (boardToCamera, so kinematics.h's).
+    T A[3][3], c[3];
+    compose(T_P_C, T_B_W, turntable, outer, inner, A, c);
+    for (size_t k = 0; k < X_W_.size(); ++k)
+      if (!project(intrinsics, A, c, board_scale, k, residual)) return false;
+    return true;
+  }
+
+  // With the camera's time [2] = (δ s, ℓ µs per row) (Timed below): a corner observed at row v was
+  // exposed at the angles (outer, inner) + rate · (v·ℓ − δ). Without a line delay (withRates'
+  // rolling_shutter false) every corner has the angles of the image's first corner row. With one,
+  // the chain is composed at the angles of the first and of the last corner row of the image and
+  // interpolated linearly per corner by its row: the chain is smooth in the angles, so the error is
+  // of the second order in the angle change over the image (rate · rows · ℓ, well under a
+  // milliradian: below 1e-5 px, test_time_offset shows it against ReprojectionError's exact angles).
+  template <typename T>
+  bool evaluateTimed(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T& board_scale,
+                     const T& outer, const T& inner, const T* time, T* residual) const {
+    const T line = time[1] * T(1e-6);
+    const T dt0 = T(row_min_) * line - time[0];
+    T A0[3][3], c0[3];
+    compose(T_P_C, T_B_W, turntable, outer + T(outer_rate_) * dt0, inner + T(inner_rate_) * dt0, A0, c0);
+    if (!rolling_shutter_ || !(row_max_ > row_min_)) {
+      for (size_t k = 0; k < X_W_.size(); ++k)
+        if (!project(intrinsics, A0, c0, board_scale, k, residual)) return false;
+      return true;
+    }
+    const T dt1 = T(row_max_) * line - time[0];
+    T A1[3][3], c1[3];
+    compose(T_P_C, T_B_W, turntable, outer + T(outer_rate_) * dt1, inner + T(inner_rate_) * dt1, A1, c1);
+    for (size_t k = 0; k < X_W_.size(); ++k) {
+      const double t = (observed_[k].y() - row_min_) / (row_max_ - row_min_);
+      T A[3][3], c[3];
+      for (int i = 0; i < 3; ++i) {
+        c[i] = c0[i] + T(t) * (c1[i] - c0[i]);
+        for (int j = 0; j < 3; ++j) A[i][j] = A0[i][j] + T(t) * (A1[i][j] - A0[i][j]);
+      }
+      if (!project(intrinsics, A, c, board_scale, k, residual)) return false;
+    }
+    return true;
+  }
+
+  /// The image's angular rates (rad/s) and whether its camera has a rolling shutter (a line delay
+  /// given or estimated), for evaluateTimed.
+  ImageReprojectionError& withRates(double outer_rate, double inner_rate, bool rolling_shutter) {
+    outer_rate_ = outer_rate;
+    inner_rate_ = inner_rate;
+    rolling_shutter_ = rolling_shutter;
+    row_min_ = row_max_ = observed_.empty() ? 0.0 : observed_.front().y();
+    for (const auto& p : observed_) {
+      row_min_ = std::min(row_min_, p.y());
+      row_max_ = std::max(row_max_, p.y());
+    }
+    return *this;
+  }
+
+  // The chain is affine in X_W: X_C = A X_W + c, with c the image of the board origin and A's
+  // columns the images of the board axes less c (boardToCamera, so kinematics.h's).
+  template <typename T>
+  static void compose(const T* T_P_C, const T* T_B_W, const T* turntable, const T& outer, const T& inner, T A[3][3],
+                      T c[3]) {
     const T X4[12] = {T(0.0), T(0.0), T(0.0), T(1.0), T(0.0), T(0.0),
                       T(0.0), T(1.0), T(0.0), T(0.0), T(0.0), T(1.0)};
     T C4[12];
     boardToCamera<4>(T_P_C, T_B_W, turntable, outer, inner, X4, C4);
-    const T* c = C4;
-    T A[3][3];
+    for (int i = 0; i < 3; ++i) c[i] = C4[i];
     for (int j = 0; j < 3; ++j)
       for (int i = 0; i < 3; ++i) A[i][j] = C4[3 * (j + 1) + i] - c[i];
-    for (size_t k = 0; k < X_W_.size(); ++k) {
-      const double x = X_W_[k].x(), y = X_W_[k].y(), z = X_W_[k].z();
-      T X_C[3];
-      for (int i = 0; i < 3; ++i) X_C[i] = board_scale * (A[i][0] * x + A[i][1] * y + A[i][2] * z) + c[i];
-      T uv[2];
-      if (!Model::project(intrinsics, X_C, uv)) return false;
-      const T w(weights_.empty() ? 1.0 : weights_[k]);
-      residual[2 * k] = w * (uv[0] - T(observed_[k].x()));
-      residual[2 * k + 1] = w * (uv[1] - T(observed_[k].y()));
-    }
+  }
+
+  // Corner k's weighted residual through X_C = A X_W + c.
+  template <typename T>
+  bool project(const T* intrinsics, const T A[3][3], const T c[3], const T& board_scale, size_t k, T* residual) const {
+    const double x = X_W_[k].x(), y = X_W_[k].y(), z = X_W_[k].z();
+    T X_C[3];
+    for (int i = 0; i < 3; ++i) X_C[i] = board_scale * (A[i][0] * x + A[i][1] * y + A[i][2] * z) + c[i];
+    T uv[2];
+    if (!Model::project(intrinsics, X_C, uv)) return false;
+    const T w(weights_.empty() ? 1.0 : weights_[k]);
+    residual[2 * k] = w * (uv[0] - T(observed_[k].x()));
+    residual[2 * k + 1] = w * (uv[1] - T(observed_[k].y()));
     return true;
   }
 
@@ -168,6 +247,9 @@ struct ImageReprojectionError {
   std::vector<Eigen::Vector3d> X_W_;
   double outer_, inner_;
   std::vector<double> weights_;  // per corner; empty = 1
+  double outer_rate_ = 0.0, inner_rate_ = 0.0;
+  bool rolling_shutter_ = false;
+  double row_min_ = 0.0, row_max_ = 0.0;  // the rows of its first and last corner row
 };
 
 // A board whose printed scale is a parameter: the same residuals as the wrapped functor
@@ -201,37 +283,88 @@ struct BoardScaled {
   Functor f_;
 };
 
+// A camera whose time is modelled (clock offset δ, rolling-shutter line delay ℓ; CameraSetup): the
+// residuals of the wrapped functor (ReprojectionError or ImageReprojectionError, their rates set
+// by withRates) at the angles of each corner's exposure (evaluateTimed), the board's printed scale
+// a parameter or not. Parameter blocks: those of the wrapped functor, the scale [1] when `scaled`
+// (as BoardScaled), then time [2] = (δ s, ℓ µs per row).
+template <typename Functor>
+struct Timed {
+  explicit Timed(Functor f) : f_(std::move(f)) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T* time,
+                  T* residual) const {
+    return f_.evaluateTimed(intrinsics, T_P_C, T_B_W, turntable, T(1.0), T(f_.outer_), T(f_.inner_), time, residual);
+  }
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* T_P_C, const T* T_B_W, const T* turntable, const T* scale,
+                  const T* time, T* residual) const {
+    return f_.evaluateTimed(intrinsics, T_P_C, T_B_W, turntable, T(1.0) + scale[0], T(f_.outer_), T(f_.inner_), time,
+                            residual);
+  }
+
+  /// One corner (ReprojectionError): 2 residuals.
+  template <int kNumIntrinsics>
+  static ceres::CostFunction* CreateCorner(Functor f, bool scaled) {
+    if (scaled)
+      return new ceres::AutoDiffCostFunction<Timed, 2, kNumIntrinsics, 6, 6, TurntableErrorModel::kNumParams, 1, 2>(
+          new Timed(std::move(f)));
+    return new ceres::AutoDiffCostFunction<Timed, 2, kNumIntrinsics, 6, 6, TurntableErrorModel::kNumParams, 2>(
+        new Timed(std::move(f)));
+  }
+  /// One image (ImageReprojectionError): 2 residuals per corner.
+  template <int kNumIntrinsics>
+  static ceres::CostFunction* CreateImage(Functor f, int num_corners, bool scaled) {
+    if (scaled)
+      return new ceres::AutoDiffCostFunction<Timed, ceres::DYNAMIC, kNumIntrinsics, 6, 6,
+                                             TurntableErrorModel::kNumParams, 1, 2>(new Timed(std::move(f)),
+                                                                                    2 * num_corners);
+    return new ceres::AutoDiffCostFunction<Timed, ceres::DYNAMIC, kNumIntrinsics, 6, 6,
+                                           TurntableErrorModel::kNumParams, 2>(new Timed(std::move(f)),
+                                                                               2 * num_corners);
+  }
+
+  Functor f_;
+};
+
 // The residuals of a reprojection functor (ReprojectionError or ImageReprojectionError) as a
 // function of the encoder angles as well: the derivative of an image's residuals with respect to
 // its paired angles, for the covariance's angle-noise term (covariance.h, AngleNoise). Parameter
 // blocks: the functor's four (intrinsics, T_P_C, T_B_W, turntable), the board's scale [1] when
-// `scaled` (as BoardScaled), then angles [2] = (β, α). Built as a DynamicAutoDiffCostFunction
-// (see Create) so that only the angles' Jacobian need be asked for.
+// `scaled` (as BoardScaled), the camera's time [2] when `timed` (as Timed), then angles [2] =
+// (β, α), the paired ones. Built as a DynamicAutoDiffCostFunction (see Create) so that only the
+// angles' Jacobian need be asked for.
 template <typename Functor>
 struct AngleSensitivity {
-  AngleSensitivity(Functor f, bool scaled) : f_(std::move(f)), scaled_(scaled) {}
+  AngleSensitivity(Functor f, bool scaled, bool timed) : f_(std::move(f)), scaled_(scaled), timed_(timed) {}
 
   template <typename T>
   bool operator()(T const* const* p, T* residual) const {
-    const T scale = scaled_ ? T(1.0) + p[4][0] : T(1.0);
-    const T* angles = p[scaled_ ? 5 : 4];
+    int at = 4;
+    const T scale = scaled_ ? T(1.0) + p[at++][0] : T(1.0);
+    const T* time = timed_ ? p[at++] : nullptr;
+    const T* angles = p[at];
+    if (time) return f_.evaluateTimed(p[0], p[1], p[2], p[3], scale, angles[0], angles[1], time, residual);
     return f_.evaluateAt(p[0], p[1], p[2], p[3], scale, angles[0], angles[1], residual);
   }
 
-  static ceres::CostFunction* Create(Functor f, bool scaled, int num_intrinsics, int num_residuals) {
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<AngleSensitivity, 8>(new AngleSensitivity(std::move(f), scaled));
+  static ceres::CostFunction* Create(Functor f, bool scaled, bool timed, int num_intrinsics, int num_residuals) {
+    auto* cost =
+        new ceres::DynamicAutoDiffCostFunction<AngleSensitivity, 8>(new AngleSensitivity(std::move(f), scaled, timed));
     cost->AddParameterBlock(num_intrinsics);
     cost->AddParameterBlock(6);
     cost->AddParameterBlock(6);
     cost->AddParameterBlock(TurntableErrorModel::kNumParams);
     if (scaled) cost->AddParameterBlock(1);
+    if (timed) cost->AddParameterBlock(2);
     cost->AddParameterBlock(2);
     cost->SetNumResiduals(num_residuals);
     return cost;
   }
 
   Functor f_;
-  bool scaled_;
+  bool scaled_, timed_;
 };
 
 // Prior on a board's relative scale error e (the printed square size's tolerance):

@@ -70,6 +70,10 @@ struct FittedModel {
     CameraIntrinsics intrinsics;
     Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
     int num_intrinsics = 0;  // intrinsic parameters estimated from these images (0: held)
+    // The camera's time (CameraSetup::time_offset_s, rolling_shutter_line_delay_us; as fitted or
+    // given): each image is checked at the angles of its exposure (calibration.h exposureAngles at
+    // row 0), its corners moved by what the model predicts their rows' later exposure does to them.
+    double time_offset_s = 0.0, line_delay_us = 0.0;
   };
   std::vector<Camera> cameras;
   TurntableErrorModel turntable;

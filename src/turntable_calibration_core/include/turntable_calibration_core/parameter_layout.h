@@ -15,12 +15,19 @@
 //   turntable   one             [TurntableErrorModel::kNumParams] in TurntableErrorModel::Index
 //                                                        order; free coordinates from
 //                                                        SolveOptions::estimate_*
+//   time        per camera      [2] (δ s, ℓ µs per row)  clock offset and rolling-shutter line
+//                                                        delay (CameraSetup); only for a camera
+//                                                        whose time is modelled (timeModelled);
+//                                                        δ free with estimate_time_offset, ℓ with
+//                                                        estimate_rolling_shutter, each only when
+//                                                        the camera's images move (cameraMoves)
 // A block is in the layout when an observation that takes part touches it. A block in the layout
 // with no free coordinate is held constant.
 //
 // Columns (the tangent space: the Jacobian's columns, the normal matrix, its covariance): the free
 // coordinates of the free blocks, coordinates ascending, blocks in the order every camera's
-// intrinsics, every camera's pose, every board unit, every scale, the turntable. The ambient
+// intrinsics, every camera's pose, every board unit, every scale, the turntable, every camera's
+// time (last, so that a solve without time models has the columns it always had). The ambient
 // vector (ceres::Covariance) is the free blocks' full storage in the same block order.
 #pragma once
 
@@ -34,7 +41,7 @@
 
 namespace turntable_calibration {
 
-enum class BlockKind { kIntrinsics, kCameraPose, kBoardPose, kBoardScale, kTurntable };
+enum class BlockKind { kIntrinsics, kCameraPose, kBoardPose, kBoardScale, kTurntable, kCameraTime };
 
 /// A parameter in words: name (e.g. "cam0.fx"), description, unit ("px", "m", "rad", "").
 struct ParameterInfo {
@@ -59,6 +66,7 @@ struct ParameterValues {
   std::vector<Pose6> T_B_W;                     // per board unit
   std::vector<std::array<double, 1>> scale;     // per placement
   std::array<double, TurntableErrorModel::kNumParams> turntable{};
+  std::vector<std::array<double, 2>> time;      // per camera (δ s, ℓ µs per row); empty without time models
 
   double* data(BlockKind kind, int index = 0);
   const double* data(BlockKind kind, int index = 0) const;
@@ -66,6 +74,12 @@ struct ParameterValues {
 
 /// True when the printed scale of the placement is estimated (square_size_sigma > 0).
 inline bool scaleEstimated(const PlacementSetup& p) { return p.square_size_sigma > 0.0; }
+/// True when the camera's time is part of the problem: estimated, or given non-zero.
+bool timeModelled(const CameraSetup& camera, const SolveOptions& options);
+/// True when some observation of `camera` that takes part (observation_used; empty: all) moves
+/// (an angular rate of at least kMinObservableRate): its time changes its angles.
+bool cameraMoves(const std::vector<Observation>& observations, int camera,
+                 const std::vector<char>& observation_used = {});
 /// The free coordinates of the turntable block (TurntableErrorModel::Index), ascending.
 std::vector<int> turntableFreeIndices(const SolveOptions& options);
 /// The model parameters a camera holds, as indices, ascending. Throws InvalidInput naming an

@@ -5,7 +5,9 @@
 // Residual blocks: without a robust loss one block per image (ImageReprojectionError: all its
 // corners); with a robust loss one block per corner (ReprojectionError), so that the loss acts on
 // each corner. A placement whose printed scale is estimated wraps them in BoardScaled and adds one
-// ScalePrior block (weighted like a reprojection residual of `scale_sigma_ref_px`). Only the
+// ScalePrior block (weighted like a reprojection residual of `scale_sigma_ref_px`). A camera whose
+// time is modelled (timeModelled: a clock offset or line delay given or estimated) has its blocks
+// wrapped in Timed, its time block last (each corner at the angles of its exposure). Only the
 // corners with `use` set take part; an observation without such corners adds nothing.
 // Each corner residual is weighted by sigma_ref / sigma (Observation::corner_sigmas; sigma_ref
 // their median over the observations given; 1 for observations without sigmas).
