@@ -403,7 +403,31 @@ void explainMisfits(const std::vector<CameraSetup>& cameras, const std::vector<P
     if (fc->cameras[c].pose_misfit && (worst < 0 || fc->cameras[c].pose_ratio > fc->cameras[worst].pose_ratio))
       worst = static_cast<int>(c);
   const bool lens_found = !tried.empty();
-  if (worst >= 0 && !lens_found) {
+  // A camera clock off the turntable's: images paired during a sweep, their cameras' clock offsets
+  // not estimated. Tried first (one solve, with them estimated); when it makes every camera pass,
+  // the moves are not searched.
+  bool clock_found = false;
+  const bool sweep = std::any_of(observations.begin(), observations.end(), [](const Observation& o) {
+    return std::abs(o.outer_rate) >= kMinObservableRate || std::abs(o.inner_rate) >= kMinObservableRate;
+  });
+  if (worst >= 0 && !lens_found && sweep && !options.estimate_time_offset) {
+    Hypothesis h = base;
+    h.kind = "time_offset";
+    h.options.estimate_time_offset = true;
+    solve(&h, fo);
+    if (h.solved) {
+      // The camera it is about: the largest offset found.
+      double largest = -1.0;
+      for (size_t c = 0; c < h.result.cameras.size() && c < nc; ++c)
+        if (std::abs(h.result.cameras[c].time_offset.value) > largest) {
+          largest = std::abs(h.result.cameras[c].time_offset.value);
+          h.camera = static_cast<int>(c);
+        }
+      clock_found = h.fit.passed() && h.camera >= 0;
+      tried.push_back(std::move(h));
+    }
+  }
+  if (worst >= 0 && !lens_found && !clock_found) {
     std::vector<int> mine;
     for (size_t i = 0; i < observations.size(); ++i)
       if (observations[i].camera == worst) mine.push_back(static_cast<int>(i));
@@ -517,6 +541,15 @@ void explainMisfits(const std::vector<CameraSetup>& cameras, const std::vector<P
     advice = either  ? "check " + cf.camera + "'s mount and the board's stand, then capture the sweep again"
              : board ? "fix the board's stand and capture the sweep again"
                      : "check " + cf.camera + "'s mount (a knock, a loose screw) and capture the sweep again";
+  } else if (chosen->kind == "time_offset") {
+    std::string offsets;
+    for (const auto& cr : chosen->result.cameras)
+      offsets += (offsets.empty() ? "" : ", ") + cr.name + " " + detail::fmt(cr.time_offset.value * 1e3, 1) + " ms";
+    cause = cf.camera + "'s clock is off the turntable's by " +
+            detail::fmt(chosen->result.cameras[c].time_offset.value * 1e3, 1) + " ms (camera minus turntable): its "
+            "images were paired with the angles of another moment of the sweep; with the cameras' clock offsets "
+            "estimated (" + offsets + ") the images fit (" + pct + ")";
+    advice = "set solver.estimate_time_offset: true (or synchronise " + cf.camera + "'s clock) and calibrate again";
   } else {
     const bool outer = chosen->kind == "outer_scale";
     const std::string axis = outer ? "outer" : "inner";
@@ -532,6 +565,7 @@ void explainMisfits(const std::vector<CameraSetup>& cameras, const std::vector<P
   const std::string label = chosen->kind == "lens" ? "lens model"
                             : chosen->kind.find("moved") != std::string::npos
                                 ? "move between " + chosen->before + " and " + chosen->after
+                            : chosen->kind == "time_offset" ? std::string("clock offset")
                                 : std::string(chosen->kind == "outer_scale" ? "outer" : "inner") + " encoder scale";
   // The other cameras that failed and pass under it failed because of it.
   for (size_t o = 0; o < nc; ++o) {

@@ -169,10 +169,13 @@ TEST(TimeOffset, UnestimatedOffsetIsAMisfit) {
   const CalibrationResult r = calibrate(setups(rig), placementsOf(rig), obs, quickOptions());
   EXPECT_FALSE(r.fit.passed());
   EXPECT_FALSE(r.usable());
-  bool names_cam1 = false;
-  for (const auto& e : r.errors) names_cam1 = names_cam1 || e.find("cam1") != std::string::npos;
-  EXPECT_TRUE(names_cam1);
-  if (!r.errors.empty()) std::cout << r.errors[0] << "\n";
+  // The cause named: cam1's clock, with the advice to estimate it.
+  bool named = false;
+  for (const auto& e : r.errors)
+    named = named || e.find("cam1's clock is off the turntable's by 20.0 ms") != std::string::npos;
+  EXPECT_TRUE(named);
+  EXPECT_NE(r.fit.advice().find("solver.estimate_time_offset: true"), std::string::npos) << r.fit.advice();
+  for (const auto& e : r.errors) std::cout << e << "\n";
 }
 
 // Given, not estimated: a known 20 ms offset held, the calibration fits.

@@ -23,6 +23,8 @@
 // 2. (calibrate()) Where a camera fails, the single changes of the model that could explain it are
 //    solved in the joint problem, each in turn: the camera moved between two consecutive images of
 //    its sweep (its later images get their own board pose), the board moved at that moment (every
+//    camera's later images get one; for images paired during a sweep, first: the cameras' clock
+//    offsets estimated, which when it makes them pass ends the search)
 //    camera's later images get one), the outer or the inner encoder's scale, each other lens model
 //    of candidateModels(). The one with the least residual that makes the cameras pass (or that
 //    explains most of the misfit, at least 60 % of the turntable model's excess cost) is named,
@@ -138,7 +140,9 @@ struct CameraFit {
   double lens_max_z = 0.0;         // the largest ring mean in standard errors
   std::vector<double> ring_radius_px, ring_radial_px;  // the rings' mean radius and radial mean
   // Where test 1 failed: the change of the model that explains it (calibrate(), test 2):
-  // "camera_moved", "board_moved", "outer_scale", "inner_scale", "lens" or "" (none found), the
+  // "camera_moved", "board_moved", "outer_scale", "inner_scale", "lens", "time_offset" (a camera
+  // clock off the turntable's, images paired during a sweep: tried first, with the cameras' clock
+  // offsets estimated) or "" (none found), the
   // share of the turntable model's excess cost it removes, and for a move the images on either
   // side and the size of the move (the board pose the later images show against the earlier one,
   // in the camera frame, at the first later image).
