@@ -270,6 +270,10 @@ std::optional<int> loadConfig(const Args& args, CalibrationConfig* config) {
 void useConfiguredLensModels(const CalibrationConfig& config, const std::string& config_path, PreparedData& data) {
   for (auto& s : data.cameras) {
     const int c = config.cameraIndex(s.name);
+    if (c >= 0) {  // the camera's time (clock offset, line delay): the configuration's
+      s.time_offset_s = config.cameras[c].time_offset_s;
+      s.rolling_shutter_line_delay_us = config.cameras[c].rolling_shutter_line_delay_us;
+    }
     if (c < 0 || !config.cameras[c].model_given) continue;
     const CameraConfig& cc = config.cameras[c];
     if (cc.model == s.model && cc.auto_model == s.choose_model && cc.fixed == s.fixed) continue;

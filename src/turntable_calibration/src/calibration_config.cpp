@@ -189,7 +189,8 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     const std::string path = "cameras[" + std::to_string(i) + "]";
     const YAML::Node n = root["cameras"][i];
     checkKeys(n, where, path, {"name", "image_topic", "camera_info_topic", "model", "fixed", "focal_length_mm",
-                               "pixel_size_um", "default_fov_deg", "free_running", "exposure_s"});
+                               "pixel_size_um", "default_fov_deg", "free_running", "exposure_s", "time_offset_s",
+                               "rolling_shutter_line_delay_us"});
     CameraConfig cc;
     cc.name = get<std::string>(n, "name", where, path, "", true);
     cc.image_topic = get<std::string>(n, "image_topic", where, path, "", true);
@@ -226,6 +227,12 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     cc.free_running = get<bool>(n, "free_running", where, path, false);
     cc.exposure = getNumber(n, "exposure_s", where, path, -1.0);
     if (n["exposure_s"] && !(cc.exposure >= 0)) fail(where, path + ".exposure_s", "must be >= 0 (seconds)");
+    cc.time_offset_s = getNumber(n, "time_offset_s", where, path, 0.0);
+    if (!std::isfinite(cc.time_offset_s) || std::abs(cc.time_offset_s) > 10.0)
+      fail(where, path + ".time_offset_s", "must be a finite number of seconds within +-10 (camera clock minus turntable clock)");
+    cc.rolling_shutter_line_delay_us = getNumber(n, "rolling_shutter_line_delay_us", where, path, 0.0);
+    if (!std::isfinite(cc.rolling_shutter_line_delay_us) || std::abs(cc.rolling_shutter_line_delay_us) > 1000.0)
+      fail(where, path + ".rolling_shutter_line_delay_us", "must be a finite number of microseconds per row within +-1000");
     c.cameras.push_back(cc);
   }
   if (root["pairing"]) {
@@ -293,13 +300,16 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
                             "estimate_outer_scale", "estimate_inner_scale", "init_with_calibrate_camera",
                             "robust_loss", "robust_scale_px", "outlier_sigmas", "max_iterations", "threads",
                             "min_images_per_camera", "projection_uncertainty_distance_m",
-                            "projection_uncertainty_limit_px", "check_fit", "accept_misfit"});
+                            "projection_uncertainty_limit_px", "check_fit", "accept_misfit", "estimate_time_offset",
+                            "estimate_rolling_shutter"});
     auto& o = c.solver;
     o.shared_board_pose = get<bool>(s, "shared_board_pose", where, P, o.shared_board_pose);
     o.estimate_non_orthogonality = get<bool>(s, "estimate_non_orthogonality", where, P, o.estimate_non_orthogonality);
     o.estimate_axis_offset = get<bool>(s, "estimate_axis_offset", where, P, o.estimate_axis_offset);
     o.estimate_outer_scale = get<bool>(s, "estimate_outer_scale", where, P, o.estimate_outer_scale);
     o.estimate_inner_scale = get<bool>(s, "estimate_inner_scale", where, P, o.estimate_inner_scale);
+    o.estimate_time_offset = get<bool>(s, "estimate_time_offset", where, P, o.estimate_time_offset);
+    o.estimate_rolling_shutter = get<bool>(s, "estimate_rolling_shutter", where, P, o.estimate_rolling_shutter);
     o.init_with_calibrate_camera = get<bool>(s, "init_with_calibrate_camera", where, P, o.init_with_calibrate_camera);
     o.robust_loss = get<std::string>(s, "robust_loss", where, P, o.robust_loss);
     if (o.robust_loss != "none" && o.robust_loss != "huber" && o.robust_loss != "cauchy")
@@ -338,6 +348,8 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     checkKeys(root["output"], where, "output", {"turntable_frame"});
     c.turntable_frame = get<std::string>(root["output"], "turntable_frame", where, "output", c.turntable_frame);
   }
+  // The clock check says an offset is estimated in the solve rather than a clock to fix.
+  c.clock.estimated_in_solve = c.solver.estimate_time_offset;
   return c;
 }
 

@@ -296,6 +296,8 @@ PreparedData CalibrationSession::prepare() const {
     s.model = config_.cameras[c].model;
     s.choose_model = config_.cameras[c].auto_model;
     s.fixed = config_.cameras[c].fixed;
+    s.time_offset_s = config_.cameras[c].time_offset_s;
+    s.rolling_shutter_line_delay_us = config_.cameras[c].rolling_shutter_line_delay_us;
     int w = width[c], h = height[c];
     const std::array<double, 9>* K = nullptr;
     const std::vector<double>* D = nullptr;

@@ -80,6 +80,13 @@ ClockVerdict ClockOffsetMonitor::judge(int camera, const std::string& name) cons
                   "hosts' clock synchronisation (chronyc tracking; PTP for hardware-stamped cameras)",
                   name.c_str(), o.camera_latency * 1e3, o.reference_latency * 1e3, -ms, options_.max_offset * 1e3,
                   options_.max_latency * 1e3);
+  } else if (o.offset > options_.warn_offset && options_.estimated_in_solve) {
+    v.warn = true;
+    std::snprintf(buf, sizeof(buf),
+                  "camera '%s': its clock reads %.0f ms ahead of the turntable host's (within the %.0f ms "
+                  "clock.max_offset_s); its offset is estimated in the joint solve (solver.estimate_time_offset), "
+                  "the value in the result (time_offset_s)",
+                  name.c_str(), ms, options_.max_offset * 1e3);
   } else if (o.offset > options_.warn_offset) {
     v.warn = true;
     std::snprintf(buf, sizeof(buf),

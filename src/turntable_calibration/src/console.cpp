@@ -98,8 +98,10 @@ std::string summaryTable(const PreparedData& data, const CalibrationResult& R) {
                 R.num_parameters, R.solve_seconds + R.covariance_seconds);
   s << line;
   // How much of the camera-to-camera uncertainty the paired angles make up (observability.cpp).
+  // And each camera's time where it is modelled: clock offset, rolling-shutter line delay (core
+  // calibration.cpp's time report).
   for (const auto& l : R.observability_report)
-    if (l.rfind("turntable angles: ", 0) == 0) s << l << "\n";
+    if (l.rfind("turntable angles: ", 0) == 0 || l.find(": clock offset ") != std::string::npos) s << l << "\n";
   // The fit check (fit_check.h): one line per camera that passed; a failure is an error or a
   // MISFIT warning below.
   if (R.fit.checked)

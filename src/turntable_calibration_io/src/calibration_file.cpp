@@ -129,6 +129,13 @@ CalibrationFile parseCalibrationYaml(const std::string& text_in, const std::stri
     }
     cc.image_topic = yaml_keys::text(k, "image_topic", "");
     cc.num_views = yaml_keys::integer(k, "num_views", 0);
+    cc.time_offset_s = yaml_keys::number(k, "time_offset_s", 0.0);
+    cc.time_offset_sigma_s = yaml_keys::number(k, "time_offset_sigma_s", cc.time_offset_sigma_s);
+    cc.time_offset_estimated = yaml_keys::boolean(k, "time_offset_estimated", false);
+    cc.rolling_shutter_line_delay_us = yaml_keys::number(k, "rolling_shutter_line_delay_us", 0.0);
+    cc.rolling_shutter_line_delay_sigma_us =
+        yaml_keys::number(k, "rolling_shutter_line_delay_sigma_us", cc.rolling_shutter_line_delay_sigma_us);
+    cc.rolling_shutter_line_delay_estimated = yaml_keys::boolean(k, "rolling_shutter_line_delay_estimated", false);
     if (has(k, "rotation_spread_rad")) {
       const auto v = numbers(child(k, "rotation_spread_rad"), 3);
       cc.rotation_spread_rad = Eigen::Vector3d(v[0], v[1], v[2]);
@@ -249,6 +256,17 @@ std::string calibrationResultYaml(const CalibrationResult& R, const ResultFileCo
     e << YAML::Key << "rms_px" << YAML::Value << c.rms_px;
     e << YAML::Key << "num_images" << YAML::Value << c.num_images;
     e << YAML::Key << "num_corners" << YAML::Value << c.num_corners;
+    if (!c.time_offset.name.empty()) {
+      // The camera's time, where it is modelled (given or estimated; CameraResult).
+      auto emitTime = [&](const ParameterEstimate& p, const std::string& key, const std::string& unit) {
+        e << YAML::Key << key + "_" + unit << YAML::Value << p.value;
+        if (!p.fixed && p.observable && std::isfinite(p.sigma))
+          e << YAML::Key << key + "_sigma_" + unit << YAML::Value << p.sigma;
+        e << YAML::Key << key + "_estimated" << YAML::Value << !p.fixed;
+      };
+      emitTime(c.time_offset, "time_offset", "s");
+      emitTime(c.line_delay, "rolling_shutter_line_delay", "us");
+    }
     e << YAML::Key << "intrinsics" << YAML::Value << YAML::BeginMap;
     for (const auto& p : c.intrinsic_parameters) emitEstimate(e, p);
     e << YAML::EndMap;

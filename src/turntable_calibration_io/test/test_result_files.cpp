@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -317,6 +318,59 @@ TEST(CalibrationFile, ReadsTheModelCovarianceAndAnOlderFileWithoutIt) {
   } catch (const FileFormatError& e) {
     EXPECT_NE(std::string(e.what()).find("model_covariance.matrix"), std::string::npos) << e.what();
   }
+}
+
+// The cameras' time (issue 32): a clock offset estimated with its 1-sigma, a line delay given;
+// written where modelled, read back; a camera without a time model has none of the keys and
+// reads as 0, not estimated.
+TEST(CalibrationFile, WritesAndReadsTheCamerasTime) {
+  CalibrationResult R;
+  const CalibrationFile contract = twoCameras();
+  for (const auto& c : contract.cameras) {
+    CameraResult cr;
+    cr.name = c.name;
+    cr.intrinsics = c.intrinsics;
+    cr.T_platform_camera = c.T_platform_camera;
+    R.cameras.push_back(cr);
+  }
+  ParameterEstimate d;
+  d.name = "cam1.time_offset";
+  d.unit = "s";
+  d.value = 0.0201;
+  d.sigma = 2.5e-5;
+  ParameterEstimate l;
+  l.name = "cam1.rolling_shutter_line_delay";
+  l.unit = "us";
+  l.value = 15.0;
+  l.fixed = true;
+  R.cameras[1].time_offset = d;
+  R.cameras[1].line_delay = l;
+  const std::string text = calibrationResultYaml(R, ResultFileContext());
+  EXPECT_EQ(text.find("time_offset_s"), text.rfind("time_offset_s"));  // cam1 only
+  const CalibrationFile f = parseCalibrationYaml(text);
+  ASSERT_EQ(f.cameras.size(), 2u);
+  EXPECT_DOUBLE_EQ(f.cameras[1].time_offset_s, 0.0201);
+  EXPECT_DOUBLE_EQ(f.cameras[1].time_offset_sigma_s, 2.5e-5);
+  EXPECT_TRUE(f.cameras[1].time_offset_estimated);
+  EXPECT_DOUBLE_EQ(f.cameras[1].rolling_shutter_line_delay_us, 15.0);
+  EXPECT_TRUE(std::isnan(f.cameras[1].rolling_shutter_line_delay_sigma_us));
+  EXPECT_FALSE(f.cameras[1].rolling_shutter_line_delay_estimated);
+  EXPECT_DOUBLE_EQ(f.cameras[0].time_offset_s, 0.0);
+  EXPECT_FALSE(f.cameras[0].time_offset_estimated);
+  EXPECT_TRUE(std::isnan(f.cameras[0].time_offset_sigma_s));
+  // The Python reader (turntable_calibration_files) reads the same keys.
+  const std::string dir = tempDir();
+  {
+    std::ofstream(dir + "/calibration.yaml") << text;
+  }
+  const std::string cmd =
+      "/usr/bin/python3 -c \"import sys; from turntable_calibration_files.results import load_calibration; "
+      "c = load_calibration(sys.argv[1]); a, b = c.camera('cam0'), c.camera('cam1'); "
+      "ok = (b.time_offset_s == 0.0201 and b.time_offset_sigma_s == 2.5e-5 and b.time_offset_estimated and "
+      "b.rolling_shutter_line_delay_us == 15.0 and b.rolling_shutter_line_delay_sigma_us is None and "
+      "not b.rolling_shutter_line_delay_estimated and a.time_offset_s == 0.0 and not a.time_offset_estimated); "
+      "sys.exit(0 if ok else 1)\" " + dir + "/calibration.yaml";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
 }
 
 TEST(AtomicFile, KeepsThePreviousAndNeverLeavesAPartialFile) {

@@ -30,6 +30,10 @@ struct CameraConfig {
   bool free_running = false;           // its driver streams (no capture service): only the frames the
                                        // sequencer's capture log names are used (frame_selection.h)
   double exposure = -1.0;              // s: exposure time of its images (< 0: pairing.exposure)
+  double time_offset_s = 0.0;          // s: its clock minus the turntable's (core CameraSetup), held
+                                       // unless solver.estimate_time_offset (then the start)
+  double rolling_shutter_line_delay_us = 0.0;  // us per image row (0: a global shutter), held unless
+                                               // solver.estimate_rolling_shutter (then the start)
 };
 
 struct CalibrationConfig {

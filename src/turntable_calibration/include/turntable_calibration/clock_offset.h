@@ -32,6 +32,9 @@ struct ClockOffsetOptions {
   double max_latency = 0.5;   // s: images arriving this much later than their stamps (beyond max_offset)
                               //    are refused: the camera clock runs behind, or its driver is that late
   int min_samples = 5;        // messages of each stream before a camera's offset counts as measured
+  bool estimated_in_solve = false;  // the joint solve estimates each camera's clock offset
+                                    // (solver.estimate_time_offset): an offset within max_offset is
+                                    // reported as estimated there, not as a clock to fix
   double history = 60.0;      // s of arrivals the minima are taken over (clocks are stepped or drift)
 };
 

@@ -123,6 +123,17 @@ class Camera:
         self.rms_px = float(d.get("rms_px", float("nan")))
         self.num_images = int(d.get("num_images", 0))
         self.num_corners = int(d.get("num_corners", 0))
+        # The camera's time where the calibration modelled it (absent: 0, not estimated): its clock
+        # offset (s, camera clock minus turntable clock) and rolling-shutter line delay (us per
+        # image row), their 1-sigma when estimated (None otherwise), whether each was estimated.
+        self.time_offset_s = float(d.get("time_offset_s", 0.0))
+        sigma = d.get("time_offset_sigma_s")
+        self.time_offset_sigma_s = float(sigma) if sigma is not None else None
+        self.time_offset_estimated = bool(d.get("time_offset_estimated", False))
+        self.rolling_shutter_line_delay_us = float(d.get("rolling_shutter_line_delay_us", 0.0))
+        sigma = d.get("rolling_shutter_line_delay_sigma_us")
+        self.rolling_shutter_line_delay_sigma_us = float(sigma) if sigma is not None else None
+        self.rolling_shutter_line_delay_estimated = bool(d.get("rolling_shutter_line_delay_estimated", False))
         self.intrinsics = _estimates(d.get("intrinsics"), where + ".intrinsics")
         self.pose_parameters = _estimates(d.get("T_platform_camera_parameters"),
                                           where + ".T_platform_camera_parameters")

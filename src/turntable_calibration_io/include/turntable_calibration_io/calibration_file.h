@@ -10,7 +10,10 @@
 //            T_platform_camera [16, row-major 4x4, camera → platform, metres]}
 // Extensions written by the calibration (readers ignore what they do not need): per camera model,
 // image_topic, rms_px, num_images, num_corners, intrinsics / T_platform_camera_parameters
-// ({value, sigma, fixed, unit}); camera_to_camera, turntable, boards, rms_px, sigma0_px,
+// ({value, sigma, fixed, unit}); where the camera's time is modelled (a clock offset or line delay
+// given or estimated): time_offset_s (camera clock minus turntable clock), time_offset_sigma_s
+// (when estimated), time_offset_estimated, rolling_shutter_line_delay_us (per image row),
+// rolling_shutter_line_delay_sigma_us, rolling_shutter_line_delay_estimated; camera_to_camera, turntable, boards, rms_px, sigma0_px,
 // num_observations, num_residuals, num_parameters, rank, num_outliers, warnings, created,
 // model_covariance (the joint covariance of the camera and turntable parameters).
 // The control-field calibration writes the contract keys with `turntable_frame: cam0` (its
@@ -24,6 +27,7 @@
 
 #include <Eigen/Geometry>
 
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -36,6 +40,14 @@ struct CalibrationFileCamera {
   CameraIntrinsics intrinsics;
   Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
   std::string image_topic;  // extension key, "" if absent
+  // Extension keys (0 / NaN / false if absent: the time was not modelled): the camera's clock
+  // offset (s, camera minus turntable) and rolling-shutter line delay (us per row), their 1-sigma
+  // when estimated, and whether each was estimated (else given).
+  double time_offset_s = 0.0, time_offset_sigma_s = std::numeric_limits<double>::quiet_NaN();
+  bool time_offset_estimated = false;
+  double rolling_shutter_line_delay_us = 0.0;
+  double rolling_shutter_line_delay_sigma_us = std::numeric_limits<double>::quiet_NaN();
+  bool rolling_shutter_line_delay_estimated = false;
   // Written by the control-field calibration: the number of rig poses and the spread over them.
   int num_views = 0;
   Eigen::Vector3d rotation_spread_rad = Eigen::Vector3d::Zero();
