@@ -43,6 +43,12 @@ cameras:
                                  # settle) is used, never one taken while the turntable moves
     # exposure_s: 0.01           # optional: exposure time of its images, s (default pairing.exposure_s);
                                  # pairing.mode moving takes the angles at stamp + exposure_s / 2
+    # time_offset_s: 0.0         # optional: its clock minus the turntable's, s; held as given, or with
+                                 # solver.estimate_time_offset the start of its estimate (images paired
+                                 # during a sweep take the angles at stamp - time_offset_s)
+    # rolling_shutter_line_delay_us: 0.0  # optional: rolling shutter, us per image row (row v exposed
+                                 # v x this after row 0; 0 = global shutter); held, or with
+                                 # solver.estimate_rolling_shutter the start of its estimate
   - name: cam1
     image_topic: /cam1/image_raw
     focal_length_mm: 3.6
@@ -91,7 +97,9 @@ clock:                           # each camera's clock against the turntable hos
   max_offset_s: 0.1              # s: a camera clock measured ahead by more is refused (images would be
                                  # paired with angles from the wrong moment; the settle dwell and the
                                  # sequencer's wait after a capture are about this long)
-  warn_offset_s: 0.01            # s: a camera clock ahead by more is reported as a warning
+  warn_offset_s: 0.01            # s: a camera clock ahead by more is reported as a warning (with
+                                 # solver.estimate_time_offset: as estimated in the solve, its value in
+                                 # the result; beyond max_offset_s still refused)
   max_latency_s: 0.5             # s: images arriving later than max_offset_s + this after their stamps
                                  # are refused (a clock behind, or a driver that late)
 
@@ -101,6 +109,12 @@ solver:
   estimate_axis_offset: true     # offset between the axes along Z
   estimate_outer_scale: false    # outer encoder scale error
   estimate_inner_scale: false    # inner encoder scale error
+  estimate_time_offset: false    # each camera's clock offset (camera minus turntable, s) estimated through
+                                 # its images' angular rates (pairing.mode moving, a sweep: rows swept
+                                 # both ways); a camera seen at standstills only keeps cameras[].time_offset_s.
+                                 # calibration.yaml: time_offset_s, time_offset_sigma_s
+  estimate_rolling_shutter: false  # each camera's rolling-shutter line delay (us per row) estimated the
+                                 # same way (calibration.yaml: rolling_shutter_line_delay_us, _sigma_us)
   init_with_calibrate_camera: true  # initial intrinsics by cv::calibrateCamera (else the data sheet)
   robust_loss: none              # none, huber or cauchy (against bad corners)
   robust_scale_px: 1.0           # scale of the robust loss (px)

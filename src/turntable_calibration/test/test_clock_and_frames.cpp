@@ -153,6 +153,42 @@ TEST(SolverConfig, FreeRunningAndClockKeys) {
   }
 }
 
+// Time in the solve (issue 32): the keys, and the clock check when the offset is estimated: an
+// offset within max_offset_s is said to be estimated in the solve (not a clock to fix); beyond it
+// still refused.
+TEST(SolverConfig, TimeOffsetKeysAndTheClockCheckWhenEstimated) {
+  const std::string base =
+      "board: {inner_corners: [9, 6], square_size: 0.05}\n"
+      "cameras:\n  - {name: cam0, image_topic: /cam0/image_raw, time_offset_s: 0.02, "
+      "rolling_shutter_line_delay_us: 15}\n";
+  auto c = parseCalibrationConfig(base, "t");
+  EXPECT_DOUBLE_EQ(c.cameras[0].time_offset_s, 0.02);
+  EXPECT_DOUBLE_EQ(c.cameras[0].rolling_shutter_line_delay_us, 15.0);
+  EXPECT_FALSE(c.solver.estimate_time_offset);
+  EXPECT_FALSE(c.solver.estimate_rolling_shutter);
+  EXPECT_FALSE(c.clock.estimated_in_solve);
+  c = parseCalibrationConfig(base + "solver: {estimate_time_offset: true, estimate_rolling_shutter: true}\n", "t");
+  EXPECT_TRUE(c.solver.estimate_time_offset);
+  EXPECT_TRUE(c.solver.estimate_rolling_shutter);
+  EXPECT_TRUE(c.clock.estimated_in_solve);
+  try {
+    parseCalibrationConfig(
+        "board: {inner_corners: [9, 6], square_size: 0.05}\n"
+        "cameras:\n  - {name: cam0, image_topic: /cam0/image_raw, time_offset_s: .nan}\n", "t.yaml");
+    FAIL() << "a NaN offset accepted";
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("cameras[0].time_offset_s"), std::string::npos) << e.what();
+  }
+  const auto plain = simulate(0.050).judge(0, "cam1");
+  EXPECT_NE(plain.message.find("synchronise"), std::string::npos) << plain.message;
+  const auto v = simulate(0.050, 5.0, c.clock).judge(0, "cam1");
+  EXPECT_TRUE(v.warn);
+  EXPECT_FALSE(v.refused);
+  EXPECT_NE(v.message.find("estimated in the joint solve"), std::string::npos) << v.message;
+  EXPECT_EQ(v.message.find("synchronise"), std::string::npos) << v.message;
+  EXPECT_TRUE(simulate(1.0, 5.0, c.clock).judge(0, "cam1").refused);
+}
+
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();

@@ -346,7 +346,7 @@ TEST(CalibrationFile, WritesAndReadsTheCamerasTime) {
   R.cameras[1].time_offset = d;
   R.cameras[1].line_delay = l;
   const std::string text = calibrationResultYaml(R, ResultFileContext());
-  EXPECT_EQ(text.find("time_offset_s"), text.rfind("time_offset_s"));  // cam1 only
+  EXPECT_EQ(text.find("time_offset_s:"), text.rfind("time_offset_s:"));  // cam1 only
   const CalibrationFile f = parseCalibrationYaml(text);
   ASSERT_EQ(f.cameras.size(), 2u);
   EXPECT_DOUBLE_EQ(f.cameras[1].time_offset_s, 0.0201);
