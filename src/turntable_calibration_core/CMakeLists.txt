@@ -59,7 +59,11 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 add_executable(benchmark_core bench/benchmark_core.cpp)
 target_link_libraries(benchmark_core ${PROJECT_NAME} Boost::program_options)
 
-install(TARGETS ${PROJECT_NAME} benchmark_core
+# Study (prints figures): the clock offset and line delay estimated over seeds.
+add_executable(time_offset_study bench/time_offset_study.cpp)
+target_link_libraries(time_offset_study ${PROJECT_NAME} Boost::program_options)
+
+install(TARGETS ${PROJECT_NAME} benchmark_core time_offset_study
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -282,6 +282,11 @@ PreparedData CalibrationSession::prepare() const {
     o.inner_sigma = pr.inner_sigma;
     o.outer_rate = pr.outer_rate;
     o.inner_rate = pr.inner_rate;
+    // Paired at speed: the joint-state samples of its fit and their weights (their noise shared
+    // with the images whose fits used them; core covariance.h AngleNoise).
+    o.angle_sample_stamps = pr.interpolated.sample_times;
+    o.angle_sample_weights = pr.interpolated.sample_weights;
+    if (!o.angle_sample_stamps.empty()) o.angle_sample_sigma = config_.pairing.interpolation().encoder_noise;
     o.corners = d.corners;
     o.corner_ids = d.ids;
     o.corner_sigmas = d.sigmas;

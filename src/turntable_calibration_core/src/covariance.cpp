@@ -243,6 +243,30 @@ GroupSums groupSums(const AngleNoise& a, int without) {
   }
   return g;
 }
+
+// The joint-state samples' share of G: Σ_j σ_j² C_j C_jᵀ per axis, C_j = Σ_e w_ej B_e over the
+// entries that used sample j (without placement `without`, >= 0), in chunks of samples.
+Eigen::MatrixXd sampleTerm(const AngleNoise& a, int without) {
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(a.num_columns, a.num_columns);
+  constexpr size_t kChunk = 256;
+  Eigen::MatrixXd C(a.num_columns, 2 * kChunk);
+  for (size_t j0 = 0; j0 < a.sample_users.size(); j0 += kChunk) {
+    const size_t m = std::min(kChunk, a.sample_users.size() - j0);
+    C.setZero();
+    for (size_t q = 0; q < m; ++q) {
+      const size_t j = j0 + q;
+      for (const auto& [e, w] : a.sample_users[j]) {
+        if (a.placement[e] == without) continue;
+        C.col(2 * q) += (a.sample_sigma[j] * w) * a.B[e].col(0);
+        C.col(2 * q + 1) += (a.sample_sigma[j] * w) * a.B[e].col(1);
+      }
+    }
+    const auto Cm = C.leftCols(2 * m);
+    G.noalias() += Cm * Cm.transpose();
+  }
+  return G;
+}
+
 }  // namespace
 
 Eigen::MatrixXd AngleNoise::term(int without_placement) const {
@@ -250,6 +274,7 @@ Eigen::MatrixXd AngleNoise::term(int without_placement) const {
   const GroupSums g = groupSums(*this, without_placement);
   for (int k = 0; k < num_groups; ++k)
     if (g.B[k].size()) G += g.B[k] * g.sigma[k].cwiseAbs2().asDiagonal() * g.B[k].transpose();
+  if (!sample_users.empty()) G += sampleTerm(*this, without_placement);
   return G;
 }
 
@@ -260,6 +285,12 @@ double AngleNoise::expectedResidualSquares(const Eigen::MatrixXd& Ninv) const {
     if (g.B[k].size() == 0) continue;
     const Eigen::Matrix2d M = g.AtA[k] - g.B[k].transpose() * Ninv * g.B[k];
     total += g.sigma[k][0] * g.sigma[k][0] * M(0, 0) + g.sigma[k][1] * g.sigma[k][1] * M(1, 1);
+  }
+  if (!sample_users.empty()) {
+    // The samples' share: each image's own rows carry its samples' variance (Σ w² σ_s² AᵀA: the
+    // images' residual rows are disjoint), less what the fit absorbs, tr(N⁻¹ G_samples).
+    for (size_t e = 0; e < B.size(); ++e) total += sample_variance[e] * (AtA[e](0, 0) + AtA[e](1, 1));
+    total -= (Ninv.cwiseProduct(sampleTerm(*this, -1))).sum();
   }
   return std::max(0.0, total);
 }
@@ -274,8 +305,13 @@ double AngleNoise::cornerSigma(double sum_squares, int dof, const Eigen::MatrixX
 
 AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observations) {
   AngleNoise out;
+  auto hasSamples = [](const Observation& o) {
+    return o.angle_sample_sigma > 0 && !o.angle_sample_stamps.empty() &&
+           o.angle_sample_stamps.size() == o.angle_sample_weights.size();
+  };
+  auto noisy = [&](const Observation& o) { return o.outer_sigma > 0 || o.inner_sigma > 0 || hasSamples(o); };
   bool any = false;
-  for (const auto& o : observations) any = any || o.outer_sigma > 0 || o.inner_sigma > 0;
+  for (const auto& o : observations) any = any || noisy(o);
   if (!any) return out;
   if (P.angle_costs.size() != P.block_ids.size())
     throw InvalidInput("internal: angleNoise needs a problem built with ProblemOptions::angle_sensitivity");
@@ -289,8 +325,8 @@ AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observati
   std::vector<int> group_of_obs(observations.size(), -1);
   for (size_t i = 0; i < observations.size(); ++i) {
     const auto& o = observations[i];
-    if (!(o.outer_sigma > 0 || o.inner_sigma > 0)) continue;
-    if (o.angle_group >= 0) {
+    if (!noisy(o)) continue;
+    if (o.angle_group >= 0 && !hasSamples(o)) {
       auto it = group_of_angle_group.find(o.angle_group);
       if (it == group_of_angle_group.end()) it = group_of_angle_group.emplace(o.angle_group, out.num_groups++).first;
       group_of_obs[i] = it->second;
@@ -299,6 +335,7 @@ AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observati
     }
   }
   std::map<std::pair<int, int>, int> entry_of;  // (group, placement) → entry
+  std::map<double, int> sample_of;              // a joint-state sample (its stamp) → its index
 
   ceres::Problem::EvaluateOptions eo;
   eo.parameter_blocks = P.free_blocks;
@@ -354,9 +391,34 @@ AngleNoise angleNoise(BuiltProblem& P, const std::vector<Observation>& observati
         out.placement.push_back(o.placement);
         out.sigma.push_back(Eigen::Vector2d::Zero());
         out.AtA.push_back(Eigen::Matrix2d::Zero());
+        out.sample_variance.push_back(0.0);
+        if (hasSamples(o)) {
+          // The image's samples: each a source of its own, shared with every image that used it.
+          double w2 = 0.0;
+          for (size_t j = 0; j < o.angle_sample_stamps.size(); ++j) {
+            auto sj = sample_of.find(o.angle_sample_stamps[j]);
+            if (sj == sample_of.end()) {
+              sj = sample_of.emplace(o.angle_sample_stamps[j], static_cast<int>(out.sample_users.size())).first;
+              out.sample_users.emplace_back();
+              out.sample_sigma.push_back(0.0);
+            }
+            out.sample_users[sj->second].emplace_back(it->second, o.angle_sample_weights[j]);
+            out.sample_sigma[sj->second] = std::max(out.sample_sigma[sj->second], o.angle_sample_sigma);
+            w2 += o.angle_sample_weights[j] * o.angle_sample_weights[j];
+          }
+          out.sample_variance.back() = w2 * o.angle_sample_sigma * o.angle_sample_sigma;
+        }
       }
       auto& Be = out.B[it->second];
-      out.sigma[it->second] = out.sigma[it->second].cwiseMax(Eigen::Vector2d(o.outer_sigma, o.inner_sigma));
+      {
+        // Its own error: what its sigma holds beyond its samples' share.
+        const double s2 = out.sample_variance[it->second];
+        const Eigen::Vector2d own =
+            s2 > 0 ? Eigen::Vector2d(std::sqrt(std::max(0.0, o.outer_sigma * o.outer_sigma - s2)),
+                                     std::sqrt(std::max(0.0, o.inner_sigma * o.inner_sigma - s2)))
+                   : Eigen::Vector2d(o.outer_sigma, o.inner_sigma);
+        out.sigma[it->second] = out.sigma[it->second].cwiseMax(own);
+      }
       Eigen::Matrix2d& AtA = out.AtA[it->second];
       for (int r = 0; r < nr; ++r, ++row) {
         const double a0 = scale * jac[2 * r], a1 = scale * jac[2 * r + 1];

@@ -310,6 +310,30 @@ ExposureAngles interpolateExposure(const InterpolationCriterion& c, const std::v
 
   r.outer_curvature_sigma = curv[0];
   r.inner_curvature_sigma = curv[1];
+  // The fit's weights at t_m: w_j = e0ᵀ (XᵀX)⁻¹ x_j over the window used (one degree for both axes).
+  {
+    const int p = f.axis[0].degree + 1;
+    double scale = 0.0;
+    for (int j = f.lo; j <= f.hi; ++j) scale = std::max(scale, std::abs(s[j].t - tm));
+    if (!(scale > 0)) scale = 1.0;
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(p, p);
+    Eigen::VectorXd x(p);
+    auto basis = [&](int j) {
+      const double u = (s[j].t - tm) / scale;
+      x(0) = 1.0;
+      for (int d = 1; d < p; ++d) x(d) = x(d - 1) * u;
+    };
+    for (int j = f.lo; j <= f.hi; ++j) {
+      basis(j);
+      M += x * x.transpose();
+    }
+    const Eigen::VectorXd e0 = M.inverse().col(0);
+    for (int j = f.lo; j <= f.hi; ++j) {
+      basis(j);
+      r.sample_times.push_back(s[j].t);
+      r.sample_weights.push_back(e0.dot(x));
+    }
+  }
   return r;
 }
 

@@ -66,7 +66,7 @@ inline std::vector<Observation> sweepObservations(const SyntheticRig& rig, const
         if (s.joint_state_rate_hz > 0) {
           for (double t = -1.0; t <= duration + 1.0; t += 1.0 / s.joint_state_rate_hz) {
             EncoderSample e;
-            e.t = t;
+            e.t = clock + t;  // the turntable clock: every sample of the sweep its own stamp
             const Eigen::Vector2d a = angles(t);
             e.outer = a[0] + s.angle_noise_rad * g(rng);
             e.inner = a[1] + s.angle_noise_rad * g(rng);
@@ -92,7 +92,7 @@ inline std::vector<Observation> sweepObservations(const SyntheticRig& rig, const
           o.inner_rate = rate[1];
           if (s.joint_state_rate_hz > 0) {
             // Paired as the pairing at speed pairs it (exposure_interpolation.h), from the noisy samples.
-            const ExposureAngles p = interpolateExposure(crit, js, t + delta, 0.0);
+            const ExposureAngles p = interpolateExposure(crit, js, clock + t + delta, 0.0);
             if (!p.ok) continue;
             o.outer = p.outer;
             o.inner = p.inner;
@@ -100,6 +100,9 @@ inline std::vector<Observation> sweepObservations(const SyntheticRig& rig, const
             o.inner_rate = p.inner_rate;
             o.outer_sigma = p.outer_sigma;
             o.inner_sigma = p.inner_sigma;
+            o.angle_sample_stamps = p.sample_times;
+            o.angle_sample_weights = p.sample_weights;
+            o.angle_sample_sigma = s.angle_noise_rad;
           } else if (s.angle_noise_rad > 0) {
             o.outer += s.angle_noise_rad * g(rng);
             o.inner += s.angle_noise_rad * g(rng);

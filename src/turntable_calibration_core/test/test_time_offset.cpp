@@ -4,15 +4,20 @@
 // a rolling shutter against the exact per-corner angles; a 20 ms offset estimated within 0.2 ms and
 // 3 sigma with the calibration as good as without it; a 15 us/row line delay within 3 sigma; a 20 ms
 // offset NOT estimated flagged by the fit check; standstill images leave δ unobservable (said, and
-// the result unchanged).
+// the result unchanged). And the covariance's angle term on a dense sweep whose images share
+// joint-state samples (covariance.h AngleNoise): its sigmas against a Monte-Carlo spread.
 #include "synthetic_sweep.h"
 #include "turntable_calibration_core/cost_functions.h"
 #include "turntable_calibration_core/exceptions.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
+#include <thread>
 
 using namespace turntable_calibration;
 using namespace turntable_calibration::testing;
@@ -238,4 +243,120 @@ TEST(TimeOffset, OneWaySweepOfTheInnerAxisIsUnobservable) {
   for (const auto& e : r.errors) said = said || e.find("time_offset") != std::string::npos;
   EXPECT_TRUE(said);
   EXPECT_FALSE(std::isfinite(r.cameras[0].time_offset.sigma));
+}
+
+// The angles of a dense sweep (30 Hz images, joint states at 100 Hz with 2 arcsec noise, each
+// image's angles fitted over 0.2 s by the pairing: consecutive images share ~85 % of their samples):
+// the reported 1-sigma of the quantities the angle noise dominates (the cameras' positions, most of
+// their variance from the angles) matches their spread over 40 Monte-Carlo repetitions, where the
+// images' angle errors counted as independent make it clearly too small (~0.65 of the spread).
+// (At 40 repetitions the spread itself is known to ~11 %: every quantity is held to 0.7 .. 1.5, the
+// positions to 0.8 .. 1.25; at 80 repetitions all twelve pose parameters come out at 0.95 .. 1.08.)
+TEST(CorrelatedAngles, DenseSweepSigmasMatchTheMonteCarloSpread) {
+  const SyntheticRig rig = paperRig();
+  SweepOptions s;
+  s.rate_hz = 30.0;
+  s.joint_state_rate_hz = 100.0;
+  s.window_s = 0.2;
+  s.angle_noise_rad = 2.0 * kArcsec;
+  s.corner_noise_px = 0.005;
+  s.half_span = 2.5 * kDeg;
+  s.offsets = {0.0};
+  std::vector<CameraSetup> cams = setups(rig);
+  for (size_t c = 0; c < cams.size(); ++c) cams[c].initial = rig.intrinsics[c];
+  SolveOptions o = quickOptions();
+  o.init_with_calibrate_camera = false;
+  o.check_fit = false;
+  o.covariance_sigma_px = s.corner_noise_px;
+  o.num_threads = 1;
+  const auto placements = placementsOf(rig);
+  // The quantities: every camera pose parameter (cam0 rx ry rz tx ty tz, then cam1's).
+  auto poseOf = [](const CalibrationResult& r, bool sigma) {
+    std::vector<double> q;
+    for (const auto& c : r.cameras)
+      for (const auto& e : c.pose_parameters) q.push_back(sigma ? e.sigma : e.value);
+    return q;
+  };
+  const auto first = sweepObservations(rig, s, 1000);
+  const CalibrationResult reported = calibrate(cams, placements, first, o);
+  ASSERT_TRUE(reported.usable()) << (reported.errors.empty() ? "" : reported.errors[0]);
+  // The same images, their angle errors taken as independent (no samples), and without any angle
+  // error (the corners' share alone).
+  auto independent_obs = first, exact_obs = first;
+  for (auto& ob : independent_obs) ob.angle_sample_stamps.clear(), ob.angle_sample_weights.clear();
+  for (auto& ob : exact_obs) ob.angle_sample_stamps.clear(), ob.angle_sample_weights.clear(), ob.outer_sigma = ob.inner_sigma = 0.0;
+  const CalibrationResult independent = calibrate(cams, placements, independent_obs, o);
+  const CalibrationResult corners_only = calibrate(cams, placements, exact_obs, o);
+  ASSERT_TRUE(independent.usable());
+  ASSERT_TRUE(corners_only.usable());
+  std::cout << first.size() << " images, solve " << reported.solve_seconds << " s\n";
+  // The repetitions (no covariance), in two threads.
+  const int kReps = std::getenv("TC_REPS") ? std::atoi(std::getenv("TC_REPS")) : 40;
+  std::vector<std::vector<double>> est(kReps);
+  SolveOptions quiet = o;
+  quiet.compute_covariance = false;
+  auto run = [&](int from) {
+    for (int k = from; k < kReps; k += 2)
+      est[k] = poseOf(calibrate(cams, placements, sweepObservations(rig, s, k + 1), quiet), false);
+  };
+  std::thread t1(run, 0), t2(run, 1);
+  t1.join();
+  t2.join();
+  const auto sr = poseOf(reported, true), si = poseOf(independent, true), sc = poseOf(corners_only, true);
+  const char* names[6] = {"rx", "ry", "rz", "tx", "ty", "tz"};
+  double independent_ratio = 0.0;  // the mean over the positions of independent / spread
+  for (size_t j = 0; j < sr.size(); ++j) {
+    double mean = 0.0, var = 0.0;
+    for (const auto& e : est) mean += e[j] / kReps;
+    for (const auto& e : est) var += (e[j] - mean) * (e[j] - mean) / (kReps - 1);
+    const double spread = std::sqrt(var), share = 1.0 - (sc[j] * sc[j]) / (sr[j] * sr[j]);
+    const bool position = j % 6 >= 3;
+    std::printf("cam%zu %s: reported/spread %.3f, independent/spread %.3f (angles' share of the variance %.0f %%)\n",
+                j / 6, names[j % 6], sr[j] / spread, si[j] / spread, 100.0 * share);
+    EXPECT_GT(sr[j] / spread, 0.7);
+    EXPECT_LT(sr[j] / spread, 1.5);
+    if (position) {
+      EXPECT_GT(share, 0.5);
+      EXPECT_GT(sr[j] / spread, 0.8);
+      EXPECT_LT(sr[j] / spread, 1.25);
+      // The independent treatment: clearly too small, against the correlated one and the spread.
+      EXPECT_LT(si[j] / sr[j], 0.75);
+      independent_ratio += si[j] / spread / 6.0;
+    }
+  }
+  EXPECT_LT(independent_ratio, 0.8);
+}
+
+// The pairing's weights (ExposureAngles::sample_weights): the angles are their weighted sum of the
+// samples, and the encoder noise through them is the sigma the pairing reports.
+TEST(CorrelatedAngles, FitWeightsReproduceTheAnglesAndTheirSigma) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<EncoderSample> js;
+  for (double t = 10.0; t < 11.0; t += 0.01) {
+    EncoderSample e;
+    e.t = t;
+    e.outer = 0.1 + 0.035 * (t - 10.0) + 2.0 * kArcsec * g(rng);
+    e.inner = -0.2 + 0.3 * kArcsec * g(rng);
+    js.push_back(e);
+  }
+  InterpolationCriterion c;
+  c.encoder_noise = 2.0 * kArcsec;
+  const ExposureAngles a = interpolateExposure(c, js, 10.5013, 0.002);
+  ASSERT_TRUE(a.ok) << a.reason;
+  ASSERT_EQ(a.sample_times.size(), a.sample_weights.size());
+  ASSERT_EQ(static_cast<int>(a.sample_times.size()), a.samples);
+  double outer = 0.0, inner = 0.0, w2 = 0.0, sum = 0.0;
+  for (size_t j = 0; j < a.sample_times.size(); ++j) {
+    const auto it = std::find_if(js.begin(), js.end(), [&](const EncoderSample& e) { return e.t == a.sample_times[j]; });
+    ASSERT_NE(it, js.end());
+    outer += a.sample_weights[j] * it->outer;
+    inner += a.sample_weights[j] * it->inner;
+    w2 += a.sample_weights[j] * a.sample_weights[j];
+    sum += a.sample_weights[j];
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-12);
+  EXPECT_NEAR(outer, a.outer, 1e-12);
+  EXPECT_NEAR(inner, a.inner, 1e-12);
+  EXPECT_NEAR(c.encoder_noise * std::sqrt(w2), a.outer_noise_sigma, 1e-15);
 }

@@ -41,6 +41,16 @@ struct Observation {
   // -1: this image's error is its own.
   double outer_sigma = 0.0, inner_sigma = 0.0;
   int angle_group = -1;
+  // Paired during a sweep (exposure_interpolation.h): the joint-state samples the fit took the
+  // angles from, their stamps (turntable clock, s; a sample is known by its stamp) and the fit's
+  // weights (same length), and the encoder noise of one sample (rad, 1-sigma). The angles' error is
+  // then the weighted sum of those samples' noises: images whose fits share samples (consecutive
+  // images of a sweep, the cameras exposed at one moment) have correlated errors, and the
+  // covariance counts each sample's noise once, through every image that used it (covariance.h
+  // AngleNoise); what outer_sigma / inner_sigma hold beyond angle_sample_sigma · |w| (the encoders'
+  // accuracy, a curvature) stays this image's own. Empty: as above.
+  std::vector<double> angle_sample_stamps, angle_sample_weights;
+  double angle_sample_sigma = 0.0;
   // rad/s: the angular velocities of the two axes at the moment `outer` / `inner` are of (the
   // exposure's midpoint, when the pairing interpolated them during a sweep: pairing.mode moving,
   // exposure_interpolation.h); 0 for an image paired at a standstill. What an error dt of the

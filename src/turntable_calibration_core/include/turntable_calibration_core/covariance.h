@@ -87,6 +87,13 @@ bool ambientCovariance(ceres::Problem& problem, const std::vector<double*>& free
 /// its residuals with respect to its two angles (autodiff, cost_functions.h AngleSensitivity).
 /// With Bg = Σ_{k in group g} Jₖᵀ Aₖ, G = Σ_g Bg diag(σ_outer², σ_inner²) Bgᵀ, and the
 /// covariance of the estimate is sigma² N⁻¹ + N⁻¹ G N⁻¹.
+/// Images paired during a sweep from joint-state samples (Observation::angle_sample_stamps): an
+/// image's angle error is Σ_j w_kj n_j, n_j the noise of sample j (σ_s per axis, independent), so
+/// the samples are the independent sources: with C_j = Σ_k w_kj Bₖ (the images that used sample j),
+/// G gains Σ_j σ_s² C_j C_jᵀ (per axis), and the image's own group keeps only what its sigma holds
+/// beyond σ_s |w_k| (the encoders' accuracy, a curvature). Consecutive 30 Hz images of a 0.2 s
+/// window share most of their samples: counted as independent their errors would make the sigmas
+/// of a dense sweep several times too small.
 struct AngleNoise {
   int num_columns = 0;
   // One entry per (group, placement): Σ Jₖᵀ Aₖ over the group's images of that placement
@@ -96,6 +103,11 @@ struct AngleNoise {
   std::vector<Eigen::Vector2d> sigma;
   std::vector<Eigen::Matrix2d> AtA;  // per entry: Σ Aₖᵀ Aₖ over its images
   int num_groups = 0;
+  // The joint-state samples: per sample its noise σ_s (rad) and the entries that used it with
+  // their weights; per entry Σ_j w_j² σ_s² (its samples' share of its variance, per axis alike).
+  std::vector<double> sample_sigma;
+  std::vector<std::vector<std::pair<int, double>>> sample_users;
+  std::vector<double> sample_variance;  // per entry (0 without samples)
   bool empty() const { return B.empty(); }
   /// G over every image, or without the images of placement `without_placement` (>= 0).
   Eigen::MatrixXd term(int without_placement = -1) const;

@@ -60,7 +60,9 @@
 // reading itself is off by (their accuracy) is the caller's to add, as for a standstill.
 //
 // The angles of images whose windows share samples have correlated errors (consecutive images of
-// a camera at 30 Hz share 85 % of a 0.2 s window); the caller's angle_group does not say so.
+// a camera at 30 Hz share 85 % of a 0.2 s window): ExposureAngles gives the fit's weights on its
+// samples, which the covariance's angle term takes (covariance.h AngleNoise, Observation's
+// angle_sample_stamps / angle_sample_weights).
 #pragma once
 
 #include "turntable_calibration_core/standstill.h"
@@ -109,6 +111,11 @@ struct ExposureAngles {
   int samples = 0;                             // samples in the window used
   double window_start = 0.0, window_end = 0.0; // s: the first and last of them
   double largest_gap = 0.0;                    // s: the largest gap between the samples around the exposure
+  // The fit's weights at t_m over the samples of the window used (their stamps, same length): the
+  // angles are Σ_j w_j · angle_j (both axes: one fit). The encoder noise of the angles is
+  // encoder_noise · |w|; images whose windows share samples share that noise (Observation's
+  // angle_sample_stamps: the covariance counts each sample once).
+  std::vector<double> sample_times, sample_weights;
 };
 
 /// The angles of the exposure [t, t + exposure] from `samples` (time-ordered, any span: the window
