@@ -80,6 +80,18 @@ std::string observationsYaml(const PreparedData& data, const std::string& turnta
     if (o.outer_rate != 0.0 || o.inner_rate != 0.0)  // rad/s at the angles' moment (paired at speed)
       e << YAML::Key << "angle_rates" << YAML::Value << YAML::Flow << YAML::BeginSeq << o.outer_rate << o.inner_rate
         << YAML::EndSeq;
+    if (!o.angle_sample_stamps.empty()) {
+      // Paired at speed: the joint-state samples of the fit (their stamps: a sample is known by
+      // its stamp), its weights and one sample's noise (rad): the covariance's shared angle errors.
+      e << YAML::Key << "angle_samples" << YAML::Value << YAML::Flow << YAML::BeginMap;
+      e << YAML::Key << "stamps" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (const double t : o.angle_sample_stamps) e << YAML::DoublePrecision(17) << t;
+      e << YAML::EndSeq;
+      e << YAML::Key << "weights" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (const double w : o.angle_sample_weights) e << YAML::DoublePrecision(17) << w;
+      e << YAML::EndSeq;
+      e << YAML::Key << "sigma" << YAML::Value << o.angle_sample_sigma << YAML::EndMap;
+    }
     e << YAML::Key << "ids" << YAML::Value;
     emit::seq(e, o.corner_ids);
     e << YAML::Key << "corners" << YAML::Value << YAML::Flow << YAML::BeginSeq;
@@ -198,6 +210,15 @@ PreparedData parseObservationsYaml(const std::string& text_in, const std::string
         if (!std::isfinite(x)) rk.fail("an angular velocity must be finite (rad/s)");
       ob.outer_rate = v[0];
       ob.inner_rate = v[1];
+    }
+    if (has(o, "angle_samples")) {  // absent (older files, images paired at a standstill): none
+      const Key sk = child(o, "angle_samples");
+      ob.angle_sample_stamps = numbers(child(sk, "stamps"));
+      ob.angle_sample_weights = numbers(child(sk, "weights"));
+      if (ob.angle_sample_weights.size() != ob.angle_sample_stamps.size())
+        sk.fail("stamps and weights differ in length");
+      ob.angle_sample_sigma = number(child(sk, "sigma"));
+      if (!(ob.angle_sample_sigma >= 0)) sk.fail("sigma must be >= 0 (rad)");
     }
     ob.corner_ids = integers(child(o, "ids"));
     const Key ck2 = child(o, "corners");

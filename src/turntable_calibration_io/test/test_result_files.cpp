@@ -192,6 +192,9 @@ TEST(ObservationsFile, RoundTripAndErrorsNameTheKey) {
   o.angle_group = 3;
   o.outer_rate = 0.0349065850;
   o.inner_rate = -0.0087266463;
+  o.angle_sample_stamps = {1766566800.123456789, 1766566800.133456789, 1766566800.143456789};
+  o.angle_sample_weights = {0.25, 0.5000000000000001, 0.25};
+  o.angle_sample_sigma = 4.8e-6;
   d.observations.push_back(o);
   d.rejections.push_back({"cam0", 13.0, "no board"});
   const std::string text = observationsYaml(d, "turntable_platform");
@@ -204,6 +207,10 @@ TEST(ObservationsFile, RoundTripAndErrorsNameTheKey) {
   EXPECT_DOUBLE_EQ(b.observations[1].inner_rate, o.inner_rate);
   EXPECT_DOUBLE_EQ(b.observations[1].outer_sigma, o.outer_sigma);
   EXPECT_EQ(b.observations[1].angle_group, 3);
+  EXPECT_EQ(b.observations[1].angle_sample_stamps, o.angle_sample_stamps);  // exactly: a sample is its stamp
+  EXPECT_EQ(b.observations[1].angle_sample_weights, o.angle_sample_weights);
+  EXPECT_DOUBLE_EQ(b.observations[1].angle_sample_sigma, o.angle_sample_sigma);
+  EXPECT_TRUE(b.observations[0].angle_sample_stamps.empty());
   EXPECT_EQ(b.observations[0].stamp, o.stamp);
   EXPECT_EQ(b.observations[0].corners[1], o.corners[1]);
   EXPECT_EQ(b.cameras[0].fixed, s.fixed);

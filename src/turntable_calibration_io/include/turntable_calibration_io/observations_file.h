@@ -11,7 +11,9 @@
 //                   corners [u0, v0, u1, v1, ...], optional: sigmas [n] (px),
 //                   angle_sigmas [outer, inner] (rad), angle_group, angle_rates [outer, inner]
 //                   (rad/s: the angular velocities at the angles' moment, written when not both
-//                   0, i.e. for an image paired at speed; absent: 0)}]
+//                   0, i.e. for an image paired at speed; absent: 0), angle_samples {stamps [m],
+//                   weights [m], sigma} (paired at speed: the joint-state samples of its fit, the
+//                   fit's weights and one sample's noise, rad; absent: none)}]
 //   rejected: [{camera, stamp, reason}]
 #pragma once
 
