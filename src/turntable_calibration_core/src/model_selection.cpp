@@ -90,8 +90,19 @@ ModelChoice chooseOne(int c, const std::vector<CameraSetup>& cams, const std::ve
           const auto& o = test[t];
           const PlacementResult* pr = detail::boardPoseOf(r, placements[o.placement], c);
           if (!pr) continue;
-          const auto uv = projectBoardCorners(cr.intrinsics, cr.T_platform_camera, pr->T_base_board, r.turntable,
-                                              o.outer, o.inner, placements[o.placement].board, o.corner_ids);
+          std::vector<Eigen::Vector2d> uv;
+          if (cr.time_offset.name.empty()) {
+            uv = projectBoardCorners(cr.intrinsics, cr.T_platform_camera, pr->T_base_board, r.turntable, o.outer,
+                                     o.inner, placements[o.placement].board, o.corner_ids);
+          } else {
+            // Each corner at the angles of its exposure (the camera's fitted clock offset, line delay).
+            for (size_t k = 0; k < o.corners.size(); ++k) {
+              const Eigen::Vector2d a =
+                  exposureAngles(o, o.corners[k].y(), cr.time_offset.value, cr.line_delay.value);
+              uv.push_back(projectBoardCorners(cr.intrinsics, cr.T_platform_camera, pr->T_base_board, r.turntable,
+                                               a[0], a[1], placements[o.placement].board, {o.corner_ids[k]})[0]);
+            }
+          }
           double image2 = 0.0;
           for (size_t k = 0; k < uv.size(); ++k) {
             const double e2 = (uv[k] - o.corners[k]).squaredNorm();
