@@ -59,7 +59,11 @@ target_compile_options(${PROJECT_NAME} PRIVATE -Wall -Wextra)
 add_executable(benchmark_core bench/benchmark_core.cpp)
 target_link_libraries(benchmark_core ${PROJECT_NAME} Boost::program_options)
 
-install(TARGETS ${PROJECT_NAME} benchmark_core
+# Study (prints figures): the clock offset and line delay estimated over seeds.
+add_executable(time_offset_study bench/time_offset_study.cpp)
+target_link_libraries(time_offset_study ${PROJECT_NAME} Boost::program_options)
+
+install(TARGETS ${PROJECT_NAME} benchmark_core time_offset_study
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -92,6 +96,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_motion_profile ${PROJECT_NAME})
   catkin_add_gtest(test_rig_preflight test/test_rig_preflight.cpp test/main.cpp)
   target_link_libraries(test_rig_preflight ${PROJECT_NAME})
+  catkin_add_gtest(test_time_offset test/test_time_offset.cpp test/main.cpp)
+  target_link_libraries(test_time_offset ${PROJECT_NAME})
   # On the one file that reads it: an absolute path on a compile line makes ccache miss in another
   # checkout, so test/main.cpp (shared by every test) keeps a line without it.
   set_source_files_properties(test/test_detection.cpp PROPERTIES

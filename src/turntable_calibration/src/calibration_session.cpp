@@ -282,6 +282,11 @@ PreparedData CalibrationSession::prepare() const {
     o.inner_sigma = pr.inner_sigma;
     o.outer_rate = pr.outer_rate;
     o.inner_rate = pr.inner_rate;
+    // Paired at speed: the joint-state samples of its fit and their weights (their noise shared
+    // with the images whose fits used them; core covariance.h AngleNoise).
+    o.angle_sample_stamps = pr.interpolated.sample_times;
+    o.angle_sample_weights = pr.interpolated.sample_weights;
+    if (!o.angle_sample_stamps.empty()) o.angle_sample_sigma = config_.pairing.interpolation().encoder_noise;
     o.corners = d.corners;
     o.corner_ids = d.ids;
     o.corner_sigmas = d.sigmas;
@@ -296,6 +301,8 @@ PreparedData CalibrationSession::prepare() const {
     s.model = config_.cameras[c].model;
     s.choose_model = config_.cameras[c].auto_model;
     s.fixed = config_.cameras[c].fixed;
+    s.time_offset_s = config_.cameras[c].time_offset_s;
+    s.rolling_shutter_line_delay_us = config_.cameras[c].rolling_shutter_line_delay_us;
     int w = width[c], h = height[c];
     const std::array<double, 9>* K = nullptr;
     const std::vector<double>* D = nullptr;

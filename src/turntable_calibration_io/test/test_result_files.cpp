@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -191,6 +192,9 @@ TEST(ObservationsFile, RoundTripAndErrorsNameTheKey) {
   o.angle_group = 3;
   o.outer_rate = 0.0349065850;
   o.inner_rate = -0.0087266463;
+  o.angle_sample_stamps = {1766566800.123456789, 1766566800.133456789, 1766566800.143456789};
+  o.angle_sample_weights = {0.25, 0.5000000000000001, 0.25};
+  o.angle_sample_sigma = 4.8e-6;
   d.observations.push_back(o);
   d.rejections.push_back({"cam0", 13.0, "no board"});
   const std::string text = observationsYaml(d, "turntable_platform");
@@ -203,6 +207,10 @@ TEST(ObservationsFile, RoundTripAndErrorsNameTheKey) {
   EXPECT_DOUBLE_EQ(b.observations[1].inner_rate, o.inner_rate);
   EXPECT_DOUBLE_EQ(b.observations[1].outer_sigma, o.outer_sigma);
   EXPECT_EQ(b.observations[1].angle_group, 3);
+  EXPECT_EQ(b.observations[1].angle_sample_stamps, o.angle_sample_stamps);  // exactly: a sample is its stamp
+  EXPECT_EQ(b.observations[1].angle_sample_weights, o.angle_sample_weights);
+  EXPECT_DOUBLE_EQ(b.observations[1].angle_sample_sigma, o.angle_sample_sigma);
+  EXPECT_TRUE(b.observations[0].angle_sample_stamps.empty());
   EXPECT_EQ(b.observations[0].stamp, o.stamp);
   EXPECT_EQ(b.observations[0].corners[1], o.corners[1]);
   EXPECT_EQ(b.cameras[0].fixed, s.fixed);
@@ -317,6 +325,59 @@ TEST(CalibrationFile, ReadsTheModelCovarianceAndAnOlderFileWithoutIt) {
   } catch (const FileFormatError& e) {
     EXPECT_NE(std::string(e.what()).find("model_covariance.matrix"), std::string::npos) << e.what();
   }
+}
+
+// The cameras' time (issue 32): a clock offset estimated with its 1-sigma, a line delay given;
+// written where modelled, read back; a camera without a time model has none of the keys and
+// reads as 0, not estimated.
+TEST(CalibrationFile, WritesAndReadsTheCamerasTime) {
+  CalibrationResult R;
+  const CalibrationFile contract = twoCameras();
+  for (const auto& c : contract.cameras) {
+    CameraResult cr;
+    cr.name = c.name;
+    cr.intrinsics = c.intrinsics;
+    cr.T_platform_camera = c.T_platform_camera;
+    R.cameras.push_back(cr);
+  }
+  ParameterEstimate d;
+  d.name = "cam1.time_offset";
+  d.unit = "s";
+  d.value = 0.0201;
+  d.sigma = 2.5e-5;
+  ParameterEstimate l;
+  l.name = "cam1.rolling_shutter_line_delay";
+  l.unit = "us";
+  l.value = 15.0;
+  l.fixed = true;
+  R.cameras[1].time_offset = d;
+  R.cameras[1].line_delay = l;
+  const std::string text = calibrationResultYaml(R, ResultFileContext());
+  EXPECT_EQ(text.find("time_offset_s:"), text.rfind("time_offset_s:"));  // cam1 only
+  const CalibrationFile f = parseCalibrationYaml(text);
+  ASSERT_EQ(f.cameras.size(), 2u);
+  EXPECT_DOUBLE_EQ(f.cameras[1].time_offset_s, 0.0201);
+  EXPECT_DOUBLE_EQ(f.cameras[1].time_offset_sigma_s, 2.5e-5);
+  EXPECT_TRUE(f.cameras[1].time_offset_estimated);
+  EXPECT_DOUBLE_EQ(f.cameras[1].rolling_shutter_line_delay_us, 15.0);
+  EXPECT_TRUE(std::isnan(f.cameras[1].rolling_shutter_line_delay_sigma_us));
+  EXPECT_FALSE(f.cameras[1].rolling_shutter_line_delay_estimated);
+  EXPECT_DOUBLE_EQ(f.cameras[0].time_offset_s, 0.0);
+  EXPECT_FALSE(f.cameras[0].time_offset_estimated);
+  EXPECT_TRUE(std::isnan(f.cameras[0].time_offset_sigma_s));
+  // The Python reader (turntable_calibration_files) reads the same keys.
+  const std::string dir = tempDir();
+  {
+    std::ofstream(dir + "/calibration.yaml") << text;
+  }
+  const std::string cmd =
+      "/usr/bin/python3 -c \"import sys; from turntable_calibration_files.results import load_calibration; "
+      "c = load_calibration(sys.argv[1]); a, b = c.camera('cam0'), c.camera('cam1'); "
+      "ok = (b.time_offset_s == 0.0201 and b.time_offset_sigma_s == 2.5e-5 and b.time_offset_estimated and "
+      "b.rolling_shutter_line_delay_us == 15.0 and b.rolling_shutter_line_delay_sigma_us is None and "
+      "not b.rolling_shutter_line_delay_estimated and a.time_offset_s == 0.0 and not a.time_offset_estimated); "
+      "sys.exit(0 if ok else 1)\" " + dir + "/calibration.yaml";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
 }
 
 TEST(AtomicFile, KeepsThePreviousAndNeverLeavesAPartialFile) {

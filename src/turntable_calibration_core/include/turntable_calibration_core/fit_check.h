@@ -23,6 +23,8 @@
 // 2. (calibrate()) Where a camera fails, the single changes of the model that could explain it are
 //    solved in the joint problem, each in turn: the camera moved between two consecutive images of
 //    its sweep (its later images get their own board pose), the board moved at that moment (every
+//    camera's later images get one; for images paired during a sweep, first: the cameras' clock
+//    offsets estimated, which when it makes them pass ends the search)
 //    camera's later images get one), the outer or the inner encoder's scale, each other lens model
 //    of candidateModels(). The one with the least residual that makes the cameras pass (or that
 //    explains most of the misfit, at least 60 % of the turntable model's excess cost) is named,
@@ -70,6 +72,10 @@ struct FittedModel {
     CameraIntrinsics intrinsics;
     Eigen::Isometry3d T_platform_camera = Eigen::Isometry3d::Identity();
     int num_intrinsics = 0;  // intrinsic parameters estimated from these images (0: held)
+    // The camera's time (CameraSetup::time_offset_s, rolling_shutter_line_delay_us; as fitted or
+    // given): each image is checked at the angles of its exposure (calibration.h exposureAngles at
+    // row 0), its corners moved by what the model predicts their rows' later exposure does to them.
+    double time_offset_s = 0.0, line_delay_us = 0.0;
   };
   std::vector<Camera> cameras;
   TurntableErrorModel turntable;
@@ -134,7 +140,9 @@ struct CameraFit {
   double lens_max_z = 0.0;         // the largest ring mean in standard errors
   std::vector<double> ring_radius_px, ring_radial_px;  // the rings' mean radius and radial mean
   // Where test 1 failed: the change of the model that explains it (calibrate(), test 2):
-  // "camera_moved", "board_moved", "outer_scale", "inner_scale", "lens" or "" (none found), the
+  // "camera_moved", "board_moved", "outer_scale", "inner_scale", "lens", "time_offset" (a camera
+  // clock off the turntable's, images paired during a sweep: tried first, with the cameras' clock
+  // offsets estimated) or "" (none found), the
   // share of the turntable model's excess cost it removes, and for a move the images on either
   // side and the size of the move (the board pose the later images show against the earlier one,
   // in the camera frame, at the first later image).
