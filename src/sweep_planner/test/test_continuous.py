@@ -178,8 +178,18 @@ def test_minutes_considers_both_modes_and_takes_the_better(small):
     auto = budget.plan_best(rig, 2.0, boards, mode="auto")
     assert auto.continuous is not None and auto.comparison
     cont_score, stop_score = auto.continuous.score, budget._score(auto.stop_prediction, rig.best)
-    assert auto.mode == ("continuous" if cont_score < stop_score else "stop-and-go")
+    better = "continuous" if cont_score < stop_score else "stop-and-go"
+    triggered = any(c.trigger or c.trigger_service or c.trigger_topic for c in rig.cameras.values())
+    # triggered cameras cannot stream a sweep: auto names the better mode but keeps stop-and-go
+    assert auto.mode == ("stop-and-go" if triggered else better)
     assert auto.plan.continuous == (auto.mode == "continuous")
+    if triggered and better == "continuous":
+        assert "needs free-running cameras" in budget.format_best(auto)
+        import dataclasses
+        free = copy.copy(rig)
+        free.cameras = {n: dataclasses.replace(c, trigger=False) for n, c in rig.cameras.items()}
+        streaming = budget.plan_best(free, 2.0, boards, mode="auto")
+        assert streaming.mode == "continuous" and streaming.plan.continuous
     ct = auto.continuous
     assert ct.turntable_s + ct.operator_s <= 120.0
     text = budget.format_best(auto)

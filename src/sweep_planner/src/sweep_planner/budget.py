@@ -461,7 +461,17 @@ def plan_best(rig, minutes, boards=None, corner_sigma_px=None, cameras=None, ope
         raise PlanningError("best plan, mode continuous: no continuous sweep of the placements %s fits in %.1f minutes"
                             % (", ".join(p.name for p in current.placements), minutes))
     take = "continuous" if (ct is not None and (mode == "continuous" or ct.score < stop_score)) else "stop-and-go"
-    comparison.append("taken: %s (--mode %s)" % (take, mode))
+    triggered = [c for c in (cams or list(rig.cameras)) if rig.cameras[c].trigger or rig.cameras[c].trigger_service
+                 or rig.cameras[c].trigger_topic]
+    if take == "continuous" and mode == "auto" and triggered:
+        # a continuous sweep streams its frames: triggered cameras cannot run it as they are
+        comparison.append("taken: stop-and-go (--mode auto): continuous is predicted better, but it needs free-running "
+                          "cameras and %s %s triggered in %s (set trigger: false and a frame rate, or give --mode "
+                          "continuous with cameras that stream)" % (", ".join(triggered),
+                                                                    "is" if len(triggered) == 1 else "are", rig.source))
+        take = "stop-and-go"
+    else:
+        comparison.append("taken: %s (--mode %s)" % (take, mode))
     if take == "continuous":
         return BestPlan(current, ct.prediction, history, msgs, sigma, minutes, ct, "continuous", pred, comparison)
     return BestPlan(current, pred, history, msgs, sigma, minutes, ct, "stop-and-go", pred, comparison)
