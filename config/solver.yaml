@@ -87,6 +87,24 @@ pairing:                         # which turntable angles an image is given (tur
                                  # share one error)
                                  # (old key max_spread_arcsec: a fixed angle band instead of the noise band)
 
+sweep:                           # continuous sweeps (issue 32): which frames of the free-running cameras are
+                                 # detected (turntable_calibration frame_selection.h). A frame stamped inside a
+                                 # row's span of the sequencer's sweep log (a "start" record to its "end") that
+                                 # wants its camera is a candidate; detection cannot keep up with every camera
+                                 # at full rate, so each camera's candidates are thinned evenly over the row to
+                                 # r frames/s (r: the measured detection throughput shared among the cameras in
+                                 # open rows). Every frame is counted: detected, skipped by the load, outside the
+                                 # sweep, not chosen, not decodable (CalibrationStatus, observations.yaml).
+                                 # Needs pairing.mode: moving (calibrate_bag refuses standstill for such a bag)
+  log_topic: /sequencer/sweep_log  # turntable_calibration_msgs/SweepRecord of the sequencer
+  max_frames_per_second: 0       # per camera, a fixed cap on the frames detected along a row (0 = none: the
+                                 # live node adapts to the detection throughput; calibrate_bag detects every
+                                 # frame of a row); given, both keep at most this many, spread evenly
+  wait_s: 0.5                    # s (of the stamps): how long a frame in no known row waits for its record
+                                 # (records and frames cross on the network) once a sweep log is seen
+  wait_buffer_mb: 256            # MiB: the waiting frames of all cameras hold at most this many pixels (the
+                                 # oldest are counted outside the sweep / not chosen and dropped)
+
 clock:                           # each camera's clock against the turntable host's (several hosts)
   max_offset_s: 0.1              # s: a camera clock measured ahead by more is refused (images would be
                                  # paired with angles from the wrong moment; the settle dwell and the

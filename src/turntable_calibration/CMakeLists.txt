@@ -88,6 +88,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_message_adapter ${PROJECT_NAME} ${catkin_LIBRARIES})
   catkin_add_gtest(test_clock_and_frames test/test_clock_and_frames.cpp)
   target_link_libraries(test_clock_and_frames ${PROJECT_NAME} ${catkin_LIBRARIES})
+  catkin_add_gtest(test_frame_selection test/test_frame_selection.cpp)
+  target_link_libraries(test_frame_selection ${PROJECT_NAME} ${catkin_LIBRARIES})
   # camN.yaml read back and rectified by image_geometry, as other ROS tools use it
   find_package(image_geometry REQUIRED)
   catkin_add_gtest(test_camera_info_rectification test/test_camera_info_rectification.cpp)

@@ -139,18 +139,20 @@ std::unique_ptr<rosbag::View> viewOf(ReadableBag& b, const std::vector<std::stri
 // One message of the bag other than an image, decoded by the thread that read it and applied to
 // the session in bag-time order once the bag is read.
 struct SmallMessage {
-  enum Kind { kJoint, kPredicted, kCaptureLog, kCameraInfo } kind;
+  enum Kind { kJoint, kPredicted, kCaptureLog, kCameraInfo, kSweepLog } kind;
   ros::Time time;          // bag time
   size_t chunk = 0, index = 0;  // ties broken by the bag's order
   sensor_msgs::JointState::ConstPtr joint;
   std::string predicted;
   std::optional<CaptureEntry> entry;
+  std::optional<SweepEntry> sweep;
   sensor_msgs::CameraInfo::ConstPtr info;
   int camera = -1;
 };
 
-// An image of a free-running camera: used only when the capture log names it, which the log can
-// do after the image; read again (its chunk only) once the whole log is known.
+// An image of a free-running camera: used only when the capture log names it or a row of the
+// sweep log wants it (frame_selection.h), which the logs can say after the image; read again (its
+// chunk only) once the whole logs are known.
 struct DeferredImage {
   int camera;
   double stamp;            // header stamp, else bag time
@@ -364,6 +366,17 @@ std::optional<int> refuseMissingTopics(const CalibrationConfig& config, const st
   return 1;
 }
 
+// A bag of a continuous sweep (a sweep log) with pairing.mode standstill: every frame was taken
+// at speed and would be refused as moving. Exit code 2 (the configuration).
+std::optional<int> refuseStandstillSweep(const CalibrationConfig& config, const std::set<std::string>& present) {
+  if (!present.count(config.sweep_log_topic) || config.pairing.mode == PairingMode::kMoving) return std::nullopt;
+  std::fprintf(stderr, "calibrate_bag: configuration error: the bag(s) hold a continuous sweep's log (%s: the frames "
+               "were taken while the turntable turned) but the solver configuration's pairing.mode is standstill, "
+               "which refuses every such frame as moving: set pairing.mode: moving in the solver configuration\n",
+               config.sweep_log_topic.c_str());
+  return 2;
+}
+
 // The topics read from the bags, and which camera an image or camera_info topic is of.
 struct BagTopics {
   std::map<std::string, int> info_camera, image_camera;
@@ -377,7 +390,7 @@ BagTopics bagTopics(const CalibrationConfig& config) {
     t.info_camera[config.cameras[c].camera_info_topic] = static_cast<int>(c);
     t.image_camera[config.cameras[c].image_topic] = static_cast<int>(c);
   }
-  t.all = {config.joint_states_topic, config.capture_log_topic, kPredictedTopic};
+  t.all = {config.joint_states_topic, config.capture_log_topic, kPredictedTopic, config.sweep_log_topic};
   for (const auto& c : config.cameras) {
     t.all.push_back(c.camera_info_topic);
     t.all.push_back(c.image_topic);
@@ -401,8 +414,16 @@ struct BagRead {
   BagRead(const CalibrationConfig& config_, CalibrationSession& session_, const BagTopics& topics_, size_t total,
           int threads)
       : config(config_), session(session_), topics(topics_), clocks(config_.clock),
-        pool(config_.placements, config_.detection, threads), bar("detecting", total) {
+        frames(offlineSelection(config_)), pool(config_.placements, config_.detection, threads),
+        bar("detecting", total) {
     clocks.setHistory(std::numeric_limits<double>::infinity());  // a bag: the whole recording
+  }
+  // Offline: every row of the log kept, every candidate detected unless sweep.max_frames_per_second.
+  static FrameSelectionOptions offlineSelection(const CalibrationConfig& config) {
+    FrameSelectionOptions o = config.frames;
+    o.max_rows = 0;
+    o.load.adaptive = false;
+    return o;
   }
 
   // An image read: counted, its clock sample taken; a free-running camera's deferred, a
@@ -418,7 +439,10 @@ struct BagRead {
   const BagTopics& topics;
   int bad_joint_msgs = 0, zero_stamps = 0;
   ClockOffsetMonitor clocks;
-  ChosenFrames chosen;  // free-running cameras: the frames the capture log names
+  FrameSelection frames;  // free-running cameras: the frames the capture log names or the sweep log's rows want
+  std::set<std::pair<int, long long>> selected;  // (camera, stamp in ns) of the frames read again
+  int sweep_records = 0, bad_sweep_records = 0;
+  std::string sweep_problem;
   std::string joint_problem;
   DetectionPool pool;
   ProgressBar bar;
@@ -446,7 +470,7 @@ void BagRead::onImage(const BagMessage& m, int c, bool second_read) {
       bar.update(read);
       return;
     }
-  } else if (!chosen.isChosen(c, stamp)) {
+  } else if (!selected.count({c, std::llround(stamp * 1e9)})) {
     return;  // another frame of the same bag time
   }
   if (++seen[{c, std::llround(stamp * 1e9)}] > 1) {
@@ -488,6 +512,16 @@ void BagRead::onMessage(const BagMessage& m) {
   } else if (topic == config.capture_log_topic) {
     s.kind = SmallMessage::kCaptureLog;
     if (!(s.entry = decodeMessageCaptureRecord(m))) return;  // CaptureRecord, or the old SequencerProgress
+  } else if (topic == config.sweep_log_topic) {
+    s.kind = SmallMessage::kSweepLog;
+    const auto rec = m.instantiate<turntable_calibration_msgs::SweepRecord>();
+    std::string problem;
+    if (!rec || !(s.sweep = decodeSweepRecord(*rec, &problem))) {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++bad_sweep_records;
+      if (sweep_problem.empty()) sweep_problem = rec ? problem : "not a turntable_calibration_msgs/SweepRecord";
+      return;
+    }
   } else if (const auto ci = topics.info_camera.find(topic); ci != topics.info_camera.end()) {
     s.kind = SmallMessage::kCameraInfo;
     s.camera = ci->second;
@@ -522,7 +556,21 @@ void BagRead::applySmall(const SmallMessage& s) {
     case SmallMessage::kCaptureLog: {
       const int c = config.cameraIndex(s.entry->camera);
       if (c >= 0 && !s.entry->segment.empty()) session.setPlacement(c, s.entry->image_stamp, s.entry->segment);
-      if (c >= 0 && config.cameras[c].free_running) chosen.choose(c, s.entry->image_stamp);
+      if (c >= 0 && config.cameras[c].free_running) frames.name(c, s.entry->image_stamp);
+      return;
+    }
+    case SmallMessage::kSweepLog: {
+      ++sweep_records;
+      RowSpan row;
+      row.key = s.sweep->key;
+      row.segment = s.sweep->segment;
+      row.start = s.sweep->start;
+      for (const auto& name : s.sweep->cameras) {
+        const int c = config.cameraIndex(name);
+        if (c >= 0 && config.cameras[c].free_running) row.cameras.push_back(c);
+      }
+      if (s.sweep->state == "start") frames.rowStarted(row);
+      else frames.rowEnded(row.key, s.sweep->start, s.sweep->end, row.cameras, row.segment);
       return;
     }
     case SmallMessage::kCameraInfo: {
@@ -558,18 +606,25 @@ std::vector<std::string> readEveryBag(BagRead& r, const std::vector<std::unique_
   return read_notes;
 }
 
-// The free-running cameras' frames the capture log names (the log of every bag: a split
-// recording's record can be in the next bag), read again: their chunks only.
+// The free-running cameras' frames the capture log names or the sweep log's rows want (the logs
+// of every bag: a split recording's record can be in the next bag; frame_selection.h), read again:
+// their chunks only.
 void readChosenFreeRunningFrames(BagRead& r, const std::vector<std::unique_ptr<ReadableBag>>& bags, int read_threads) {
+  // The load rule takes each camera's frames in stamp order.
+  std::stable_sort(r.deferred.begin(), r.deferred.end(), [](const DeferredImage& a, const DeferredImage& b) {
+    return a.camera != b.camera ? a.camera < b.camera : a.stamp < b.stamp;
+  });
   for (size_t i = 0; i < bags.size(); ++i) {
     std::vector<std::pair<ros::Time, ros::Time>> windows;
     std::vector<std::string> free_topics;
     for (const auto& d : r.deferred) {
       if (d.bag != i) continue;
-      if (!r.chosen.isChosen(d.camera, d.stamp)) {
-        r.chosen.countNotChosen(d.camera);  // taken while moving, or not the first after a settle
-        continue;
-      }
+      std::string segment;
+      // Not chosen: taken while moving, or not the first after a settle; outside the sweep: in
+      // no row; or skipped by sweep.max_frames_per_second.
+      if (!r.frames.decide(d.camera, d.stamp, &segment)) continue;
+      r.selected.insert({d.camera, std::llround(d.stamp * 1e9)});
+      if (!segment.empty()) r.session.setPlacement(d.camera, d.stamp, segment);
       windows.push_back({d.time, d.time});
       free_topics.push_back(r.config.cameras[d.camera].image_topic);
     }
@@ -593,6 +648,9 @@ std::optional<int> finishDetection(BagRead& r, const std::vector<std::string>& r
                  r.joint_problem.empty() ? "" : (": " + r.joint_problem).c_str());
     return 1;
   }
+  if (r.bad_sweep_records)
+    std::fprintf(stderr, "warning: %d records on %s skipped: %s\n", r.bad_sweep_records,
+                 config.sweep_log_topic.c_str(), r.sweep_problem.c_str());
   if (r.bad_joint_msgs)
     std::fprintf(stderr, "warning: %d joint-state messages skipped: %s\n", r.bad_joint_msgs, r.joint_problem.c_str());
   if (r.zero_stamps)
@@ -622,14 +680,24 @@ void judgeCameras(BagRead& r, Inputs* in) {
     const std::string& name = config.cameras[c].name;
     if (config.cameras[c].free_running) {
       const int ci = static_cast<int>(c);
-      if (r.chosen.chosen(ci) == 0)
+      const FrameCounts f = r.frames.counts(ci);
+      if (f.detected() == 0)
         std::fprintf(stderr, "warning: %s is free-running (free_running: true) but no capture-log record on %s "
-                     "names any of its frames: none of its %d frames is used (frames taken while the turntable "
+                     "names any of its frames%s: none of its %d frames is used (frames taken while the turntable "
                      "moved cannot be told apart without the sequencer's log)\n", name.c_str(),
-                     config.capture_log_topic.c_str(), r.chosen.notChosen(ci));
-      else
+                     config.capture_log_topic.c_str(),
+                     r.frames.sweepSeen() ? (" and no row of " + config.sweep_log_topic + " wants them").c_str() : "",
+                     f.total());
+      else if (!r.frames.sweepSeen())
         std::fprintf(stderr, "%s (free-running): %d frames named by the capture log used, %d other frames not used\n",
-                     name.c_str(), r.chosen.chosen(ci), r.chosen.notChosen(ci));
+                     name.c_str(), f.named, f.not_chosen);
+      else
+        std::fprintf(stderr, "%s (free-running, continuous sweep): %d frames in the rows detected, %d skipped by "
+                     "sweep.max_frames_per_second, %d outside the rows; %d named by the capture log, %d not chosen\n",
+                     name.c_str(), f.kept, f.skipped_load, f.outside_sweep, f.named, f.not_chosen);
+      in->data.stats[c].skipped_load = f.skipped_load;
+      in->data.stats[c].outside_sweep = f.outside_sweep;
+      in->data.stats[c].not_chosen = f.not_chosen;
     }
     const ClockVerdict v = r.clocks.judge(static_cast<int>(c), name);
     if (v.refused) in->clock_refusals.push_back(v.message);
@@ -650,6 +718,7 @@ std::optional<int> readBags(const Args& args, CalibrationConfig& config, Inputs*
   useCompressedImageTopics(present, config);
   CalibrationSession session(config);
   if (const auto rc = refuseMissingTopics(config, present, bags)) return rc;
+  if (const auto rc = refuseStandstillSweep(config, present)) return rc;
   const BagTopics topics = bagTopics(config);
   BagRead r(config, session, topics, countImages(bags, topics.images), threads);
   const std::vector<std::string> read_notes = readEveryBag(r, bags, args.bags, read_threads);

@@ -127,7 +127,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
   refuseResultFile(root, where);
   CalibrationConfig c;
   checkKeys(root, where, "", {"board", "placements", "turntable", "cameras", "pairing", "clock", "solver", "detection",
-                              "output"});
+                              "output", "sweep"});
   // Board(s).
   if (!root["board"]) fail(where, "board", "missing (required)");
   checkKeys(root["board"], where, "board", withBoardKeys({"name", "square_size_sigma"}));
@@ -333,6 +333,22 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     c.detection.min_sharpness = getNumber(d, "min_sharpness", where, "detection", c.detection.min_sharpness);
     c.detection.fallback_classic = get<bool>(d, "fallback_classic", where, "detection", c.detection.fallback_classic);
     c.detection_threads = get<int>(d, "threads", where, "detection", 0);
+  }
+  if (root["sweep"]) {
+    const YAML::Node w = root["sweep"];
+    checkKeys(w, where, "sweep", {"log_topic", "max_frames_per_second", "wait_s", "wait_buffer_mb"});
+    c.sweep_log_topic = get<std::string>(w, "log_topic", where, "sweep", c.sweep_log_topic);
+    if (c.sweep_log_topic.empty()) fail(where, "sweep.log_topic", "must not be empty");
+    auto& f = c.frames;
+    f.load.max_frames_per_second = getNumber(w, "max_frames_per_second", where, "sweep", 0.0);
+    if (!(f.load.max_frames_per_second >= 0) || !std::isfinite(f.load.max_frames_per_second))
+      fail(where, "sweep.max_frames_per_second", "must be a finite number >= 0 (frames/s per camera; 0 = no cap)");
+    f.sweep_wait = getNumber(w, "wait_s", where, "sweep", f.sweep_wait);
+    if (!(f.sweep_wait > 0) || !std::isfinite(f.sweep_wait))
+      fail(where, "sweep.wait_s", "must be a finite number > 0 (seconds)");
+    const double mb = getNumber(w, "wait_buffer_mb", where, "sweep", static_cast<double>(f.max_bytes >> 20));
+    if (!(mb >= 1) || !std::isfinite(mb)) fail(where, "sweep.wait_buffer_mb", "must be a finite number >= 1 (MiB)");
+    f.max_bytes = static_cast<size_t>(mb * 1048576.0);
   }
   if (root["output"]) {
     checkKeys(root["output"], where, "output", {"turntable_frame"});

@@ -59,12 +59,19 @@ CalibrationNode::CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : nh
   readParameters();
   session_ = std::make_unique<CalibrationSession>(config_);
   clocks_ = std::make_unique<ClockOffsetMonitor>(config_.clock);
-  dropped_.assign(config_.cameras.size(), 0);
   undecodable_.assign(config_.cameras.size(), 0);
+  submitted_.assign(config_.cameras.size(), 0);
   raw_seen_.reset(new std::atomic<bool>[config_.cameras.size()]);
   compressed_announced_.reset(new std::atomic<bool>[config_.cameras.size()]);
   for (size_t c = 0; c < config_.cameras.size(); ++c) raw_seen_[c] = compressed_announced_[c] = false;
-  pool_ = std::make_unique<DetectionPool>(config_.placements, config_.detection, threads_, 32);
+  constexpr size_t kDetectionQueue = 32;
+  pool_ = std::make_unique<DetectionPool>(config_.placements, config_.detection, threads_, kDetectionQueue);
+  {
+    FrameSelectionOptions fo = config_.frames;
+    fo.load.adaptive = true;  // live: the load rule follows the detection throughput
+    fo.load.queue_capacity = kDetectionQueue;
+    frames_ = std::make_unique<FrameSelection>(fo);
+  }
   if (publish_debug_) {
     debug_pub_ = it_.advertise("calibration/debug_image", 1);
     pool_->on_detection = [this](const DetectionRecord& d, const cv::Mat& img) { debugImage(d, img); };
@@ -93,6 +100,7 @@ CalibrationNode::CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : nh
   log_sub_ = nh_.subscribe<topic_tools::ShapeShifter>(config_.capture_log_topic, 100,
                                                       &CalibrationNode::captureLogCallback, this);
   predicted_sub_ = nh_.subscribe(kPredictedTopic, 1, &CalibrationNode::predictedCallback, this);
+  sweep_sub_ = nh_.subscribe(config_.sweep_log_topic, 100, &CalibrationNode::sweepLogCallback, this);
   status_pub_ = nh_.advertise<turntable_calibration_msgs::CalibrationStatus>("calibration/status", 1, true);
   solve_srv_ = nh_.advertiseService("calibration/solve", &CalibrationNode::solveService, this);
   verify_srv_ = nh_.advertiseService("calibration/verify", &CalibrationNode::verifyService, this);
@@ -223,25 +231,58 @@ void CalibrationNode::imageCallback(int camera, bool compressed_topic, const top
   std::snprintf(id, sizeof(id), "%s@%.6f", name.c_str(), d.stamp);
   PendingFrame frame{d.stamp, id, d.gray};
   if (config_.cameras[camera].free_running) {
-    // Only the frame the sequencer's capture log names is detected (frame_selection.h).
-    std::optional<PendingFrame> chosen;
+    // Only the frames the sequencer's capture log names, or its sweep log's rows want under the
+    // load rule, are detected (frame_selection.h).
+    std::vector<SelectedFrame> selected;
     {
       std::lock_guard<std::mutex> lk(mutex_);
-      chosen = chosen_.offer(camera, std::move(frame));
+      frames_->observeDetection(ros::WallTime::now().toSec(), pool_->processed(),
+                                submitted_total_ - std::min(submitted_total_, pool_->processed()));
+      selected = frames_->offer(camera, std::move(frame));
     }
-    if (chosen) submitFrame(camera, std::move(*chosen));
+    submitFrames(std::move(selected));
     return;
   }
-  submitFrame(camera, std::move(frame));
+  std::vector<SelectedFrame> one;
+  one.push_back({camera, std::move(frame), std::string(), true});
+  submitFrames(std::move(one));
 }
 
-void CalibrationNode::submitFrame(int camera, PendingFrame frame) {
-  if (!pool_->trySubmit(camera, frame.stamp, frame.image_id, frame.image)) {
+void CalibrationNode::submitFrames(std::vector<SelectedFrame> frames) {
+  for (auto& f : frames) {
+    if (!f.segment.empty()) {
+      std::lock_guard<std::mutex> lk(mutex_);
+      session_->setPlacement(f.camera, f.frame.stamp, f.segment);
+    }
+    bool queued = true;
+    if (f.needed)
+      pool_->submit(f.camera, f.frame.stamp, f.frame.image_id, f.frame.image);  // what the plan needs: never skipped
+    else
+      queued = pool_->trySubmit(f.camera, f.frame.stamp, f.frame.image_id, f.frame.image);
     std::lock_guard<std::mutex> lk(mutex_);
-    ++dropped_[camera];
-    ROS_WARN_THROTTLE(2.0, "%s: detection is behind (queue full); image at %.3f skipped",
-                      config_.cameras[camera].name.c_str(), frame.stamp);
+    if (queued) {
+      ++submitted_[f.camera];
+      ++submitted_total_;
+    } else {
+      frames_->queueFull(f);  // the load rule's rate overshot: counted skipped by the load
+    }
   }
+}
+
+std::string CalibrationNode::frameAccounting() {
+  std::vector<std::string> names;
+  std::vector<FrameCounts> counts;
+  std::vector<int> received;
+  const PreparedData data = prepared();
+  std::lock_guard<std::mutex> lk(mutex_);
+  for (size_t c = 0; c < config_.cameras.size(); ++c) {
+    names.push_back(config_.cameras[c].name);
+    FrameCounts f = frames_->counts(static_cast<int>(c));
+    if (!config_.cameras[c].free_running) f.named = submitted_[c];
+    counts.push_back(f);
+    received.push_back(data.stats[c].images);
+  }
+  return frameAccountingTable(names, counts, received, undecodable_);
 }
 
 std::vector<std::string> CalibrationNode::judgeClocks(std::vector<std::string>* warnings) {
@@ -280,13 +321,46 @@ void CalibrationNode::captureLogCallback(const topic_tools::ShapeShifter::ConstP
   if (!e) return;
   const int c = config_.cameraIndex(e->camera);
   if (c < 0) return;
-  std::optional<PendingFrame> chosen;
+  std::vector<SelectedFrame> chosen;
   {
     std::lock_guard<std::mutex> lk(mutex_);
     if (!e->segment.empty()) session_->setPlacement(c, e->image_stamp, e->segment);
-    if (config_.cameras[c].free_running) chosen = chosen_.choose(c, e->image_stamp);
+    if (config_.cameras[c].free_running) chosen = frames_->name(c, e->image_stamp);
   }
-  if (chosen) submitFrame(c, std::move(*chosen));
+  submitFrames(std::move(chosen));
+}
+
+void CalibrationNode::sweepLogCallback(const turntable_calibration_msgs::SweepRecord::ConstPtr& msg) {
+  std::string problem;
+  const auto e = decodeSweepRecord(*msg, &problem);
+  if (!e) {
+    ROS_WARN_THROTTLE(10.0, "%s: %s; ignored", config_.sweep_log_topic.c_str(), problem.c_str());
+    return;
+  }
+  RowSpan row;
+  row.key = e->key;
+  row.segment = e->segment;
+  row.start = e->start;
+  for (const auto& name : e->cameras) {
+    const int c = config_.cameraIndex(name);
+    if (c >= 0 && config_.cameras[c].free_running) row.cameras.push_back(c);
+  }
+  std::vector<SelectedFrame> selected;
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    if (config_.pairing.mode != PairingMode::kMoving && !warned_standstill_) {
+      warned_standstill_ = true;
+      message_ = "the sequencer sweeps continuously (" + config_.sweep_log_topic +
+                 ") but the solver configuration's pairing.mode is standstill: the frames were taken at speed and "
+                 "will be refused as moving; set pairing.mode: moving";
+      ROS_ERROR("%s", message_.c_str());
+    }
+    if (e->state == "start")
+      selected = frames_->rowStarted(row);
+    else
+      frames_->rowEnded(row.key, e->start, e->end, row.cameras, row.segment);
+  }
+  submitFrames(std::move(selected));
 }
 
 void CalibrationNode::predictedCallback(const std_msgs::String::ConstPtr& msg) {
@@ -440,6 +514,13 @@ PreparedData CalibrationNode::prepared() {
   {
     std::lock_guard<std::mutex> lk(mutex_);
     data = session_->prepare();
+    for (size_t c = 0; c < data.stats.size() && c < config_.cameras.size(); ++c) {
+      const FrameCounts f = frames_->counts(static_cast<int>(c));
+      data.stats[c].skipped_load = f.skipped_load;
+      data.stats[c].outside_sweep = f.outside_sweep;
+      data.stats[c].not_chosen = f.not_chosen;
+      data.stats[c].undecodable = undecodable_[c];
+    }
   }
   mergeLoaded(loaded_, config_, &data);
   return data;
@@ -489,8 +570,18 @@ void CalibrationNode::publishStatus(const PreparedData& data) {
       st.clock_offset_s.push_back(o.measured ? o.offset : std::numeric_limits<double>::quiet_NaN());
       const ClockVerdict v = clocks_->judge(static_cast<int>(c), config_.cameras[c].name);
       if (v.refused || v.warn) st.clock_warnings.push_back(v.message);
-      st.frames_not_chosen.push_back(chosen_.notChosen(static_cast<int>(c)));
+      const FrameCounts f = frames_->counts(static_cast<int>(c));
+      st.frames_not_chosen.push_back(f.not_chosen);
+      st.frames_detected.push_back(submitted_[c]);
+      st.frames_skipped_load.push_back(f.skipped_load);
+      st.frames_outside_sweep.push_back(f.outside_sweep);
+      st.frames_undecodable.push_back(undecodable_[c]);
+      st.frames_pending.push_back(f.waiting);
+      st.frames_per_second.push_back(config_.cameras[c].free_running
+                                         ? frames_->load().rate(std::max<int>(1, frames_->rows().openCameras().size()))
+                                         : std::numeric_limits<double>::infinity());
     }
+    st.detection_rate = frames_->load().throughput();
   }
   status_pub_.publish(st);
 }
@@ -505,6 +596,8 @@ bool CalibrationNode::solve(const std::string& output_dir, std::string* message,
   publishStatus();
   pool_->waitIdle();
   collect();
+  ROS_INFO_STREAM("frames per camera (received = detected + skipped by the load + outside the sweep + not chosen + "
+                  "undecodable + waiting):\n" << frameAccounting());
   PreparedData data = prepared();
   bool ok = false;
   std::vector<std::string> clock_warnings;

@@ -91,4 +91,25 @@ std::optional<CaptureEntry> decodeCaptureRecord(const turntable_calibration_msgs
   return CaptureEntry{msg.header.stamp.toSec(), msg.camera, msg.segment};
 }
 
+std::optional<SweepEntry> decodeSweepRecord(const turntable_calibration_msgs::SweepRecord& msg, std::string* problem) {
+  SweepEntry e;
+  e.state = msg.state;
+  e.key = msg.key;
+  e.segment = msg.segment;
+  e.cameras = msg.cameras;
+  e.start = msg.start.toSec();
+  e.end = msg.end.toSec();
+  auto refuse = [&](const std::string& why) -> std::optional<SweepEntry> {
+    if (problem) *problem = "sweep record of row '" + msg.key + "' (" + std::to_string(msg.row_index) + "/" +
+                            std::to_string(msg.row_count) + "): " + why;
+    return std::nullopt;
+  };
+  if (e.state != "start" && e.state != "end" && e.state != "aborted")
+    return refuse("state '" + e.state + "' is not start, end or aborted");
+  if (e.state == "start" && !(e.start > 0.0)) return refuse("a start record without its start time");
+  if (e.state != "start" && !(e.end > 0.0)) return refuse("an " + e.state + " record without its end time");
+  if (e.state != "start" && e.start > 0.0 && e.end < e.start) return refuse("end before start");
+  return e;
+}
+
 }  // namespace turntable_calibration

@@ -1,7 +1,6 @@
-// The clock-offset monitor and the free-running frame selection (ROS-free).
+// The clock-offset monitor (ROS-free); the frame selection: test_frame_selection.cpp.
 #include "turntable_calibration/calibration_config.h"
 #include "turntable_calibration/clock_offset.h"
-#include "turntable_calibration/frame_selection.h"
 
 #include <turntable_calibration_core/exceptions.h>
 
@@ -107,27 +106,6 @@ TEST(ClockOffset, TooFewSamplesIsNotMeasuredAndHistoryForgetsAStep) {
   for (double t = 3; t < 6; t += 0.01) h.addReference(t, t + 0.001);
   for (double t = 3; t < 6; t += 0.05) h.addCamera(0, t, t + 0.01);         // ... then chrony stepped it
   EXPECT_FALSE(h.judge(0, "c").refused);
-}
-
-TEST(ChosenFrames, OnlyNamedFramesComeOutWhicheverArrivesFirst) {
-  ChosenFrames f(1.0, 10);
-  auto frame = [](double s) { return PendingFrame{s, "id", cv::Mat()}; };
-  EXPECT_FALSE(f.offer(0, frame(10.000)));
-  EXPECT_FALSE(f.offer(0, frame(10.033)));
-  auto got = f.choose(0, 10.033);                       // the log after the frame
-  ASSERT_TRUE(got);
-  EXPECT_DOUBLE_EQ(got->stamp, 10.033);
-  EXPECT_FALSE(f.choose(0, 10.033));                    // a repeated record: nothing twice
-  EXPECT_FALSE(f.choose(0, 11.0));                      // the log before the frame
-  got = f.offer(0, frame(11.0));
-  ASSERT_TRUE(got);
-  EXPECT_FALSE(f.offer(0, frame(11.0)));                // the same frame again
-  EXPECT_FALSE(f.offer(1, frame(11.0)));                // another camera's frame of that stamp
-  for (int k = 1; k <= 40; ++k) f.offer(0, frame(11.0 + k / 30.0));
-  EXPECT_EQ(f.notChosen(0), 1 + 40 - 10);               // 10.000, and all but the 10 newest
-  EXPECT_EQ(f.chosen(0), 2);
-  EXPECT_TRUE(f.isChosen(0, 10.033));
-  EXPECT_FALSE(f.isChosen(0, 10.000));
 }
 
 TEST(SolverConfig, FreeRunningAndClockKeys) {

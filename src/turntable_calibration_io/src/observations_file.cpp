@@ -52,6 +52,11 @@ std::string observationsYaml(const PreparedData& data, const std::string& turnta
         << st.images << YAML::Key << "detected" << YAML::Value << st.detected << YAML::Key << "no_board" << YAML::Value
         << st.no_board << YAML::Key << "rejected_moving" << YAML::Value << st.rejected_moving << YAML::Key
         << "unpaired" << YAML::Value << st.unpaired << YAML::Key << "used" << YAML::Value << st.used << YAML::EndMap;
+      if (st.skipped_load || st.outside_sweep || st.not_chosen || st.undecodable)  // a free-running camera's frames
+        e << YAML::Key << "frames" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "skipped_load"
+          << YAML::Value << st.skipped_load << YAML::Key << "outside_sweep" << YAML::Value << st.outside_sweep
+          << YAML::Key << "not_chosen" << YAML::Value << st.not_chosen << YAML::Key << "undecodable" << YAML::Value
+          << st.undecodable << YAML::EndMap;
     }
     e << YAML::EndMap;
   }

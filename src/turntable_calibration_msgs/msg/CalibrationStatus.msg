@@ -12,3 +12,14 @@ float64[] clock_offset_s     # per camera: its clock minus the turntable host's 
                              # against arrival times; a lower bound), NaN until measured
 string[] clock_warnings      # cameras whose clock offset is reported or refused, in words
 int32[] frames_not_chosen    # per camera (free-running): frames no capture-log record named, not used
+# Frame accounting (issue 32; turntable_calibration frame_selection.h), per camera:
+# images_received = frames_detected + frames_skipped_load + frames_outside_sweep + frames_not_chosen
+#                   + frames_undecodable + frames_pending
+int32[] frames_detected      # given to detection (board found or not): every frame of a triggered camera,
+                             # a free-running camera's frames the capture log names or the load rule kept
+int32[] frames_skipped_load  # in a sweep row, skipped by the load rule (detection cannot keep up)
+int32[] frames_outside_sweep # in no sweep row of the sweep log (a sweep log seen), not used
+int32[] frames_undecodable   # the message could not be decoded
+int32[] frames_pending       # waiting for their record (frame_selection's short wait)
+float64 detection_rate       # frames/s detection was measured to complete (the load rule's throughput)
+float64[] frames_per_second  # per camera: the rate the load rule keeps now (inf: every frame)

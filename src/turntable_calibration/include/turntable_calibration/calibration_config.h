@@ -4,6 +4,7 @@
 #pragma once
 
 #include "turntable_calibration/clock_offset.h"
+#include "turntable_calibration/frame_selection.h"
 #include "turntable_calibration/joint_state_buffer.h"
 
 #include <turntable_calibration_core/board.h>
@@ -45,6 +46,10 @@ struct CalibrationConfig {
   SolveOptions solver;
   DetectionOptions detection;
   int detection_threads = 0;  // 0 = all cores
+  // Continuous sweeps (`sweep:`): the sequencer's sweep log, and which free-running frames are
+  // detected (frame_selection.h: the load rule's cap, the wait for a record).
+  std::string sweep_log_topic = "/sequencer/sweep_log";
+  FrameSelectionOptions frames;
 
   int cameraIndex(const std::string& name) const;
   int placementIndex(const std::string& name) const;

@@ -11,6 +11,7 @@
 #include <turntable_calibration_core/calibration.h>
 #include <turntable_calibration_msgs/CalibrationStatus.h>
 #include <turntable_calibration_msgs/SequencerProgress.h>
+#include <turntable_calibration_msgs/SweepRecord.h>
 #include <turntable_calibration_msgs/Solve.h>
 #include <turntable_calibration_msgs/Verify.h>
 #include <turntable_calibration_core/verification.h>
@@ -48,6 +49,8 @@ class CalibrationNode {
   void cameraInfoCallback(int camera, const sensor_msgs::CameraInfo::ConstPtr& msg);
   void progressCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg);
   void captureLogCallback(const topic_tools::ShapeShifter::ConstPtr& msg);
+  /// The sequencer's sweep log (SweepRecord): the rows whose frames are candidates.
+  void sweepLogCallback(const turntable_calibration_msgs::SweepRecord::ConstPtr& msg);
   /// The sequencer's predicted.yaml text (kPredictedTopic): written beside the results.
   void predictedCallback(const std_msgs::String::ConstPtr& msg);
   bool solveService(turntable_calibration_msgs::Solve::Request& req, turntable_calibration_msgs::Solve::Response& res);
@@ -89,11 +92,20 @@ class CalibrationNode {
   PreparedData loaded_;  // observations reloaded from a previous run of the node
   std::mutex mutex_;     // guards session_ and the counters
   std::mutex solve_mutex_;
-  std::vector<int> dropped_;
   std::vector<int> undecodable_;              // per camera: images the adapter could not decode
-  ChosenFrames chosen_;                       // free-running cameras: the frames the capture log names
+  std::vector<int> submitted_;                // per camera: frames given to detection
+  size_t submitted_total_ = 0;
+  // Free-running cameras: the frames the capture log names, or the sweep log's rows want under
+  // the load rule (frame_selection.h); guarded by mutex_.
+  std::unique_ptr<FrameSelection> frames_;
+  bool warned_standstill_ = false;
   std::unique_ptr<ClockOffsetMonitor> clocks_;  // each camera's clock against the turntable's
-  void submitFrame(int camera, PendingFrame frame);
+  /// Gives the selected frames to detection: needed ones (a triggered camera's, a frame the
+  /// capture log names) blocking, a sweep's candidates only when the queue has room (else
+  /// counted skipped by the load).
+  void submitFrames(std::vector<SelectedFrame> frames);
+  /// The frame accounting table of every camera (the final summary).
+  std::string frameAccounting();
   /// The clock judgement of every camera; returns the refusals (empty: none).
   std::vector<std::string> judgeClocks(std::vector<std::string>* warnings);
   std::unique_ptr<std::atomic<bool>[]> raw_seen_, compressed_announced_;
@@ -104,7 +116,7 @@ class CalibrationNode {
   std::string predicted_;  // the latest prediction of the sequencer's plan (guarded by mutex_)
 
   image_transport::ImageTransport it_;
-  ros::Subscriber joint_sub_, progress_sub_, log_sub_, predicted_sub_;
+  ros::Subscriber joint_sub_, progress_sub_, log_sub_, predicted_sub_, sweep_sub_;
   std::vector<ros::Subscriber> image_subs_, compressed_subs_;
   std::vector<ros::Subscriber> info_subs_;
   ros::Publisher status_pub_, diagnostics_pub_;

@@ -9,6 +9,7 @@
 //   joint states sensor_msgs/JointState with the configured outer and inner joint names
 //   capture log  turntable_calibration_msgs/CaptureRecord; the old form (SequencerProgress, state
 //                "captured", JSON details in `message`) of bags recorded before it still reads
+//   sweep log    turntable_calibration_msgs/SweepRecord (a continuous sweep's rows, issue 32)
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -18,9 +19,11 @@
 #include <sensor_msgs/JointState.h>
 #include <turntable_calibration_msgs/CaptureRecord.h>
 #include <turntable_calibration_msgs/SequencerProgress.h>
+#include <turntable_calibration_msgs/SweepRecord.h>
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace turntable_calibration {
 
@@ -67,6 +70,17 @@ std::optional<CaptureEntry> decodeCaptureRecord(const turntable_calibration_msgs
 /// A capture-log message of either type (see decodeMessageImage).
 template <class Any>
 std::optional<CaptureEntry> decodeMessageCaptureRecord(const Any& m);
+
+/// What the frame selection takes from one sweep-log record (frame_selection.h's RowSpan).
+struct SweepEntry {
+  std::string state;                 // "start", "end" or "aborted"
+  std::string key, segment;
+  std::vector<std::string> cameras;
+  double start = 0.0, end = 0.0;     // s; end 0 in a "start" record (open)
+};
+
+/// The entry, or nullopt with `problem` saying what is wrong (an unknown state, no start).
+std::optional<SweepEntry> decodeSweepRecord(const turntable_calibration_msgs::SweepRecord& msg, std::string* problem);
 
 // ------------------------------------------------------------------------- implementation
 namespace detail {

@@ -5,7 +5,9 @@
 //   format: 1
 //   turntable_frame: turntable_platform
 //   cameras: [{name, model, image_width, image_height, initial_camera_matrix [9],
-//              initial_distortion [5], fixed [names], initial_source, stats {...}}]
+//              initial_distortion [5], fixed [names], initial_source, stats {...},
+//              optional: frames {skipped_load, outside_sweep, not_chosen, undecodable}: a
+//              free-running camera's frames not given to detection, written when any)}]
 //   placements: [{name, inner_corners [cols, rows], square_size}]
 //   observations: [{image, camera, placement, stamp, outer, inner (rad), ids [n],
 //                   corners [u0, v0, u1, v1, ...], optional: sigmas [n] (px),
@@ -29,6 +31,11 @@ struct CameraStats {
   int rejected_moving = 0;   // taken while the turntable moved
   int unpaired = 0;          // no joint state near the stamp
   int used = 0;              // in the solve
+  // Free-running cameras (turntable_calibration frame_selection.h): frames not given to detection.
+  int skipped_load = 0;      // in a sweep row, skipped by the load rule
+  int outside_sweep = 0;     // in no row of the sweep log
+  int not_chosen = 0;        // named by no capture-log record
+  int undecodable = 0;       // the message could not be decoded
 };
 
 struct Rejection {
