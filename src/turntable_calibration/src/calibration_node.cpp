@@ -61,6 +61,7 @@ CalibrationNode::CalibrationNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : nh
   clocks_ = std::make_unique<ClockOffsetMonitor>(config_.clock);
   undecodable_.assign(config_.cameras.size(), 0);
   submitted_.assign(config_.cameras.size(), 0);
+  received_.assign(config_.cameras.size(), 0);
   raw_seen_.reset(new std::atomic<bool>[config_.cameras.size()]);
   compressed_announced_.reset(new std::atomic<bool>[config_.cameras.size()]);
   for (size_t c = 0; c < config_.cameras.size(); ++c) raw_seen_[c] = compressed_announced_[c] = false;
@@ -212,6 +213,7 @@ void CalibrationNode::imageCallback(int camera, bool compressed_topic, const top
     {
       std::lock_guard<std::mutex> lk(mutex_);
       session_->countImage(camera);
+      ++received_[camera];
       DetectionRecord r;
       r.camera = camera;
       r.stamp = d.stamp;
@@ -226,6 +228,7 @@ void CalibrationNode::imageCallback(int camera, bool compressed_topic, const top
   {
     std::lock_guard<std::mutex> lk(mutex_);
     session_->countImage(camera);
+    ++received_[camera];
   }
   char id[128];
   std::snprintf(id, sizeof(id), "%s@%.6f", name.c_str(), d.stamp);
@@ -538,16 +541,31 @@ void CalibrationNode::saveObservations(const PreparedData& data) {
 
 void CalibrationNode::statusTimer(const ros::TimerEvent&) {
   collect();
-  // One pairing pass a tick serves both the saved observations and the status.
+  const double begin = ros::WallTime::now().toSec();
+  if (begin < next_prepare_ && !last_stats_.empty()) {
+    publishStatus(last_stats_);
+    publishDiagnostics();
+    return;
+  }
+  // One pairing pass serves both the saved observations and the status.
   const PreparedData data = prepared();
   if (state_ != "solving") saveObservations(data);
   publishStatus(data);
   publishDiagnostics();
+  next_prepare_ = begin + 20.0 * (ros::WallTime::now().toSec() - begin);
 }
 
 void CalibrationNode::publishStatus() { publishStatus(prepared()); }
 
 void CalibrationNode::publishStatus(const PreparedData& data) {
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    last_stats_ = data.stats;
+  }
+  publishStatus(data.stats);
+}
+
+void CalibrationNode::publishStatus(const std::vector<CameraStats>& stats) {
   turntable_calibration_msgs::CalibrationStatus st;
   st.header.stamp = ros::Time::now();
   {
@@ -558,10 +576,9 @@ void CalibrationNode::publishStatus(const PreparedData& data) {
   }
   for (size_t c = 0; c < config_.cameras.size(); ++c) {
     st.cameras.push_back(config_.cameras[c].name);
-    st.images_received.push_back(data.stats[c].images);
-    st.images_detected.push_back(data.stats[c].detected);
-    st.images_rejected_moving.push_back(data.stats[c].rejected_moving);
-    st.images_no_board.push_back(data.stats[c].no_board);
+    st.images_detected.push_back(stats[c].detected);
+    st.images_rejected_moving.push_back(stats[c].rejected_moving);
+    st.images_no_board.push_back(stats[c].no_board);
   }
   {
     std::lock_guard<std::mutex> lk(mutex_);
@@ -570,6 +587,7 @@ void CalibrationNode::publishStatus(const PreparedData& data) {
       st.clock_offset_s.push_back(o.measured ? o.offset : std::numeric_limits<double>::quiet_NaN());
       const ClockVerdict v = clocks_->judge(static_cast<int>(c), config_.cameras[c].name);
       if (v.refused || v.warn) st.clock_warnings.push_back(v.message);
+      st.images_received.push_back(received_[c]);
       const FrameCounts f = frames_->counts(static_cast<int>(c));
       st.frames_not_chosen.push_back(f.not_chosen);
       st.frames_detected.push_back(submitted_[c]);

@@ -113,7 +113,7 @@ bool LoadRule::keep(int camera, double stamp, int sharing) {
   if (r == kInf) return true;
   // One gap between frames earns at most one frame: no burst after a pause.
   st.credit += std::min(r * dt, 1.0);
-  if (st.credit >= 1.0 - 1e-9) {
+  if (st.credit >= 1.0 - 1e-6) {  // (stamps of whole nanoseconds: 6 x 5 x 1/30 s is 1 - 1e-8)
     st.credit = std::max(0.0, st.credit - 1.0);
     return true;
   }

@@ -74,6 +74,8 @@ class CalibrationNode {
   void saveObservations(const PreparedData& data);
   void publishStatus();
   void publishStatus(const PreparedData& data);
+  /// With the per-camera counts of the last pairing pass (`stats`) and the live frame counts.
+  void publishStatus(const std::vector<CameraStats>& stats);
 
   ros::NodeHandle nh_, pnh_;
   std::string config_path_, output_dir_;
@@ -113,6 +115,12 @@ class CalibrationNode {
   double last_rms_ = 0.0;
   bool solved_for_done_ = false;
   size_t saved_observations_ = 0;
+  // The status timer's pairing pass and observations.yaml grow with the detections (a long
+  // sweep: thousands): they run at most every 20 times their own duration (5 % of the time),
+  // the status in between with the last pass's counts.
+  double next_prepare_ = 0.0;
+  std::vector<CameraStats> last_stats_;
+  std::vector<int> received_;  // per camera: images received (the status's images_received, live)
   std::string predicted_;  // the latest prediction of the sequencer's plan (guarded by mutex_)
 
   image_transport::ImageTransport it_;
