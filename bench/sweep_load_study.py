@@ -385,6 +385,7 @@ def main():
         feed_s = time.time() - t_feed
         time.sleep(3.0)  # the last frames, the status
         hwm_feed = max(s[2] for s in mem.samples)
+        rss = [s[1] for s in mem.samples if s[0] <= t_feed + feed_s]  # while fed
         st = status.get("last")
         t_solve = time.time()
         res = rospy.ServiceProxy("/calibration/solve", Solve)(output_dir="")
@@ -395,7 +396,6 @@ def main():
         mem.join(2.0)
         final = mem.read()
         hwm = max([s[2] for s in mem.samples] + ([final[1]] if final else []))
-        rss = [s[1] for s in mem.samples]
         n = len(rss)
         print("\n=== sweep load study: %d cameras x %g Hz, %dx%d, %.1f min fed (%.0f s), detection threads %s ===" %
               (a.cameras, a.rate, w, h, a.minutes, feed_s, a.threads or "all"))

@@ -120,8 +120,14 @@ bool LoadRule::keep(int camera, double stamp, int sharing) {
   return false;
 }
 
-void LoadRule::observe(double now, size_t completed, size_t in_flight) {
+void LoadRule::observe(double now, size_t completed, size_t in_flight, bool active) {
   if (!options_.adaptive) return;
+  if (!active) {
+    // Between rows the detector drains its queue and idles: what it completes then says nothing
+    // of its capacity, and a rate grown from the empty queue would crowd the next row's start.
+    measuring_ = false;
+    return;
+  }
   if (!measuring_) {
     measuring_ = true;
     last_time_ = now;

@@ -35,6 +35,10 @@ void expectAccounted(const FrameSelection& f, int camera, int offered) {
                                 << " waiting " << c.waiting;
 }
 
+RowSpan row_span_for_test(const std::string& key, double start, std::vector<int> cameras) {
+  return row(key, start, std::move(cameras));
+}
+
 }  // namespace
 
 // Stop-and-go: only the frames the capture log names come out, whichever arrives first (the
@@ -269,6 +273,57 @@ TEST(FrameSelection, AdaptsToTheDetectionThroughputEvenlyOverTheSweep) {
     EXPECT_EQ(f.counts(c).kept, static_cast<int>(kept[c].size()));
     EXPECT_GT(f.counts(c).skipped_load, 0);
   }
+}
+
+// Rows of 1.2 s with 0.8 s between them (a serpentine's turns): the rate is held between rows,
+// so each row's frames are spread over the whole row, not crowded at its start.
+TEST(FrameSelection, RowsWithTurnsBetweenThemAreEachCoveredEvenly) {
+  const int cameras = 8;
+  const double capacity = 20.0, rate = 30.0, dt = 1.0 / rate;
+  FrameSelectionOptions o;
+  o.load.adaptive = true;
+  o.load.queue_capacity = 32;
+  FrameSelection f(o);
+  std::vector<int> all;
+  for (int c = 0; c < cameras; ++c) all.push_back(c);
+  std::deque<double> queue;
+  size_t completed = 0;
+  double credit = 0.0;
+  int first_half = 0, second_half = 0, offered = 0;
+  for (int k = 0; k < static_cast<int>(120 * rate); ++k) {
+    const double t = k * dt;
+    const double u = std::fmod(t, 2.0);
+    const int row = static_cast<int>(t / 2.0);
+    if (k == static_cast<int>(std::round(row * 2.0 * rate)))  // the row's start record, just before it
+      for (auto& s : f.rowStarted(row_span_for_test("r" + std::to_string(row), row * 2.0, all))) queue.push_back(s.frame.stamp);
+    if (k == static_cast<int>(std::round((row * 2.0 + 1.25) * rate)))
+      f.rowEnded("r" + std::to_string(row), row * 2.0, row * 2.0 + 1.2, all, "");
+    credit += capacity * dt;
+    while (credit >= 1.0 && !queue.empty()) {
+      queue.pop_front();
+      ++completed;
+      credit -= 1.0;
+    }
+    if (queue.empty()) credit = std::min(credit, 1.0);
+    f.observeDetection(t, completed, queue.size());
+    for (int c = 0; c < cameras; ++c) {
+      ++offered;
+      for (auto& s : f.offer(c, frame(t + 0.001 * c))) {
+        if (queue.size() >= o.load.queue_capacity) {
+          f.queueFull(s);
+          continue;
+        }
+        queue.push_back(s.frame.stamp);
+        if (t > 20.0) ++(u < 0.6 ? first_half : second_half);
+      }
+    }
+  }
+  ASSERT_GT(first_half + second_half, 500);
+  EXPECT_LT(std::abs(first_half - second_half), 0.15 * (first_half + second_half))
+      << first_half << " in the rows' first halves, " << second_half << " in their second";
+  int total = 0;
+  for (int c = 0; c < cameras; ++c) total += f.counts(c).total();
+  EXPECT_EQ(total, offered);
 }
 
 // A frame the capture log names is never subject to the load rule, even inside a row.

@@ -122,8 +122,9 @@ class LoadRule {
   /// `sharing` cameras (those in open rows, >= 1) competing for detection?
   bool keep(int camera, double stamp, int sharing);
   /// The detector's progress at wall time `now`: frames completed so far, frames queued or
-  /// being detected. Adapts the total rate (adaptive only).
-  void observe(double now, size_t completed, size_t in_flight);
+  /// being detected. Adapts the total rate (adaptive only) while `active` (candidates are coming:
+  /// a row is open); between rows the rate is held and the measurement starts afresh.
+  void observe(double now, size_t completed, size_t in_flight, bool active = true);
   /// Frames per second of one camera when `sharing` cameras compete (inf: every frame).
   double rate(int sharing) const;
   /// Total frames per second detection is given (inf: unlimited).
@@ -198,7 +199,9 @@ class FrameSelection {
   /// A selected frame the detection queue had no room for: counted skipped by the load.
   void queueFull(const SelectedFrame& f);
   /// The detector's progress (LoadRule::observe).
-  void observeDetection(double now, size_t completed, size_t in_flight) { load_.observe(now, completed, in_flight); }
+  void observeDetection(double now, size_t completed, size_t in_flight) {
+    load_.observe(now, completed, in_flight, !rows_.openCameras().empty());
+  }
   /// Every waiting frame decided (the end of the data): outside the sweep / not chosen.
   void flush();
 
