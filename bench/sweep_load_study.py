@@ -42,6 +42,7 @@ import argparse
 import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -361,6 +362,8 @@ def main():
     out = os.path.join(run, "out")
 
     from rig_bringup.processes import RosMaster
+    for sig in (signal.SIGINT, signal.SIGTERM):  # stopped: the node and the roscore stopped too
+        signal.signal(sig, lambda *_: sys.exit("stopped"))
     master = RosMaster(log_dir=run)
     try:
         os.environ.update(master.env)

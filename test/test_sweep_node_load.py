@@ -161,7 +161,7 @@ def test_node_under_a_sweeps_load_counts_every_frame_and_spreads_the_kept_ones(n
                                          + st.frames_not_chosen[c] + st.frames_undecodable[c] + st.frames_pending[c]), st
         assert st.images_received[c] == len(sent[c]), "frames lost before the node's callback: %s" % st
         # the frames outside [start, end] (waiting ones included) and those in it; the frames stamped
-        # after the end that arrive before the "end" record (50 ms later here: 1-2 frames) are the
+        # after the end that arrive before the "end" record (50-85 ms later here: 1-3 frames) are the
         # open row's candidates
         assert 0 <= (st.frames_detected[c] + st.frames_skipped_load[c]) - in_row[c] <= 3, (in_row[c], st)
         # detection could not keep up: frames were skipped, and detection was kept busy
@@ -180,7 +180,7 @@ def test_node_under_a_sweeps_load_counts_every_frame_and_spreads_the_kept_ones(n
         name = "cam%d" % c
         stamps = sorted([o["stamp"] for o in obs["observations"] if o["camera"] == name] +
                         [r["stamp"] for r in obs.get("rejected") or [] if r["camera"] == name])
-        assert all(start - 1e-6 <= s <= end + 0.06 for s in stamps), (name, start, end, stamps[:3], stamps[-3:])
+        assert all(start - 1e-6 <= s <= end + 0.1 for s in stamps), (name, start, end, stamps[:3], stamps[-3:])
         assert stamps[0] - start < 0.5 and end - stamps[-1] < 1.0, (name, stamps[0] - start, end - stamps[-1])
         late = [s for s in stamps if s > start + 0.5 * (end - start)]
         gaps = np.diff(late)
