@@ -99,7 +99,10 @@ sweep:                           # continuous sweeps (issue 32): which frames of
   log_topic: /sequencer/sweep_log  # turntable_calibration_msgs/SweepRecord of the sequencer
   max_frames_per_second: 0       # per camera, a fixed cap on the frames detected along a row (0 = none: the
                                  # live node adapts to the detection throughput; calibrate_bag detects every
-                                 # frame of a row); given, both keep at most this many, spread evenly
+                                 # frame of a row); given, both keep at most this many, spread evenly. Each
+                                 # detection kept costs the node ~10-25 KB until the solve, and the solve's
+                                 # size: where detection keeps up with every camera (small frames), a long
+                                 # sweep needs this cap (docs/results.md, "The live node under a sweep's load")
   wait_s: 0.5                    # s (of the stamps): how long a frame in no known row waits for its record
                                  # (records and frames cross on the network) once a sweep log is seen
   wait_buffer_mb: 256            # MiB: the waiting frames of all cameras hold at most this many pixels (the
