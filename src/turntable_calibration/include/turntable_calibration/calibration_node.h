@@ -11,6 +11,7 @@
 #include <turntable_calibration_core/calibration.h>
 #include <turntable_calibration_msgs/CalibrationStatus.h>
 #include <turntable_calibration_msgs/SequencerProgress.h>
+#include <turntable_calibration_msgs/SweepRecord.h>
 #include <turntable_calibration_msgs/Solve.h>
 #include <turntable_calibration_msgs/Verify.h>
 #include <turntable_calibration_core/verification.h>
@@ -48,6 +49,8 @@ class CalibrationNode {
   void cameraInfoCallback(int camera, const sensor_msgs::CameraInfo::ConstPtr& msg);
   void progressCallback(const turntable_calibration_msgs::SequencerProgress::ConstPtr& msg);
   void captureLogCallback(const topic_tools::ShapeShifter::ConstPtr& msg);
+  /// The sequencer's sweep log (SweepRecord): the rows whose frames are candidates.
+  void sweepLogCallback(const turntable_calibration_msgs::SweepRecord::ConstPtr& msg);
   /// The sequencer's predicted.yaml text (kPredictedTopic): written beside the results.
   void predictedCallback(const std_msgs::String::ConstPtr& msg);
   bool solveService(turntable_calibration_msgs::Solve::Request& req, turntable_calibration_msgs::Solve::Response& res);
@@ -71,6 +74,8 @@ class CalibrationNode {
   void saveObservations(const PreparedData& data);
   void publishStatus();
   void publishStatus(const PreparedData& data);
+  /// With the per-camera counts of the last pairing pass (`stats`) and the live frame counts.
+  void publishStatus(const std::vector<CameraStats>& stats);
 
   ros::NodeHandle nh_, pnh_;
   std::string config_path_, output_dir_;
@@ -89,11 +94,20 @@ class CalibrationNode {
   PreparedData loaded_;  // observations reloaded from a previous run of the node
   std::mutex mutex_;     // guards session_ and the counters
   std::mutex solve_mutex_;
-  std::vector<int> dropped_;
   std::vector<int> undecodable_;              // per camera: images the adapter could not decode
-  ChosenFrames chosen_;                       // free-running cameras: the frames the capture log names
+  std::vector<int> submitted_;                // per camera: frames given to detection
+  size_t submitted_total_ = 0;
+  // Free-running cameras: the frames the capture log names, or the sweep log's rows want under
+  // the load rule (frame_selection.h); guarded by mutex_.
+  std::unique_ptr<FrameSelection> frames_;
+  bool warned_standstill_ = false;
   std::unique_ptr<ClockOffsetMonitor> clocks_;  // each camera's clock against the turntable's
-  void submitFrame(int camera, PendingFrame frame);
+  /// Gives the selected frames to detection: needed ones (a triggered camera's, a frame the
+  /// capture log names) blocking, a sweep's candidates only when the queue has room (else
+  /// counted skipped by the load).
+  void submitFrames(std::vector<SelectedFrame> frames);
+  /// The frame accounting table of every camera (the final summary).
+  std::string frameAccounting();
   /// The clock judgement of every camera; returns the refusals (empty: none).
   std::vector<std::string> judgeClocks(std::vector<std::string>* warnings);
   std::unique_ptr<std::atomic<bool>[]> raw_seen_, compressed_announced_;
@@ -101,10 +115,16 @@ class CalibrationNode {
   double last_rms_ = 0.0;
   bool solved_for_done_ = false;
   size_t saved_observations_ = 0;
+  // The status timer's pairing pass and observations.yaml grow with the detections (a long
+  // sweep: thousands): they run at most every 20 times their own duration (5 % of the time),
+  // the status in between with the last pass's counts.
+  double next_prepare_ = 0.0;
+  std::vector<CameraStats> last_stats_;
+  std::vector<int> received_;  // per camera: images received (the status's images_received, live)
   std::string predicted_;  // the latest prediction of the sequencer's plan (guarded by mutex_)
 
   image_transport::ImageTransport it_;
-  ros::Subscriber joint_sub_, progress_sub_, log_sub_, predicted_sub_;
+  ros::Subscriber joint_sub_, progress_sub_, log_sub_, predicted_sub_, sweep_sub_;
   std::vector<ros::Subscriber> image_subs_, compressed_subs_;
   std::vector<ros::Subscriber> info_subs_;
   ros::Publisher status_pub_, diagnostics_pub_;
