@@ -68,9 +68,21 @@ def plan_report(bag, predicted, results):
     for seg in rec.get("plan", {}).get("segments", []):
         for q in seg.get("poses", []):
             per_cam[q["camera"]] = per_cam.get(q["camera"], 0) + 1
-    lines.append("%s plan: %d poses (%s), %d captured" % (
-        rec.get("plan", {}).get("kind", "?"), sum(per_cam.values()),
-        ", ".join("%s %d" % kv for kv in sorted(per_cam.items())), len(captures)))
+    rows = rec.get("plan", {}).get("rows") or []
+    if rows:  # a continuous plan: its poses are the frames expected along the rows
+        used = {}
+        try:
+            with open(os.path.join(os.path.dirname(bag), "results", "calibration.yaml")) as f:
+                used = {n: c.get("num_images", 0) for n, c in (yaml.safe_load(f).get("cameras") or {}).items()}
+        except (OSError, yaml.YAMLError, AttributeError):
+            pass
+        lines.append("continuous plan: %d rows, %d frames expected (%s), images used %s" % (
+            len(rows), sum(per_cam.values()), ", ".join("%s %d" % kv for kv in sorted(per_cam.items())),
+            ", ".join("%s %d" % kv for kv in sorted(used.items())) or "?"))
+    else:
+        lines.append("%s plan: %d poses (%s), %d captured" % (
+            rec.get("plan", {}).get("kind", "?"), sum(per_cam.values()),
+            ", ".join("%s %d" % kv for kv in sorted(per_cam.items())), len(captures)))
     lines.append("sequencer arguments: %s" % " ".join(rec.get("arguments", [])))
     try:
         with open(predicted) as f:
@@ -92,6 +104,24 @@ def plan_report(bag, predicted, results):
                                                          np.linalg.norm(dt) * 1e3))
     lines.append("(1-sigma and error: norm over the three axes%s)" % assumed)
     return "\n".join(lines)
+
+
+def print_camera_times(calibration, clock_offsets):
+    """Each camera's clock offset (and line delay) the solve estimated, beside what the sim camera was
+    given (--camera-clock-offset): nothing when the calibration modelled no camera's time."""
+    with open(calibration) as f:
+        cams = (yaml.safe_load(f) or {}).get("cameras") or {}
+    lines = []
+    for name, c in cams.items():
+        if "time_offset_s" not in c:
+            continue
+        given = 1e3 * clock_offsets.get(name, 0.0)
+        est, sig = 1e3 * float(c["time_offset_s"]), 1e3 * float(c.get("time_offset_sigma_s", 0.0))
+        lines.append("%s: clock offset %s %.3f ms +- %.3f ms; the sim camera's clock is %.3f ms ahead (error %+.3f ms)"
+                     % (name, "estimated" if c.get("time_offset_estimated") else "held at", est, sig, given,
+                        est - given))
+    if lines:
+        print("\n=== Camera clocks against the turntable's ===\n" + "\n".join(lines))
 
 
 def finish_results(results_dir, env):
@@ -586,6 +616,7 @@ def main():
             tf_T[:3, 3] = [tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z]
         text, rel = report(os.path.join(results_dir, "calibration.yaml"), args.sim_world, tf_T)
         print(text)
+        print_camera_times(os.path.join(results_dir, "calibration.yaml"), clock_offsets)
         print(plan_report(os.path.join(args.output, "sweep.bag"), os.path.join(args.output, "sweep.predicted.yaml"),
                           rel))
         print("sweep (turntable) time: %.1f s, the sequencer's run from its start to its last capture (wall clock)"
