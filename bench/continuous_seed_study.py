@@ -16,7 +16,8 @@ Per seed and mode the sweep is rendered into a bag by rig_sim's make_sim_bag fro
                a copy of --config with pairing.mode moving, the cameras' exposure_s, and each
                camera's clock offset estimated (solver.estimate_time_offset, unless
                --no-estimate-time-offset) and, with --line-delay-us, the rolling shutter's line delay
-               given or estimated (--estimate-rolling-shutter).
+               given or estimated (--estimate-rolling-shutter), or left out of the configuration
+               (--unmodelled-rolling-shutter: what the fit check must catch).
 Prints per run the turntable time (the bag's span less make_sim_bag's one-second rest), the images
 used, the camera-to-camera errors against the truth beside the reported 1-sigma, and for the
 continuous runs each camera's estimated clock offset and line delay against the truth; then per
@@ -89,7 +90,7 @@ def continuous_files(args, work, seed):
         solver = yaml.safe_load(f)
     for c in solver["cameras"]:
         c["exposure_s"] = float(st["exposure_s"])
-        if args.line_delay_us and not args.estimate_rolling_shutter:
+        if args.line_delay_us and not args.estimate_rolling_shutter and not args.unmodelled_rolling_shutter:
             c["rolling_shutter_line_delay_us"] = float(args.line_delay_us)
     solver.setdefault("pairing", {})["mode"] = "moving"
     solver.setdefault("solver", {})["estimate_time_offset"] = not args.no_estimate_time_offset
@@ -121,8 +122,12 @@ def one_run(args, work, mode, seed, files):
     cmd += ["--seed", str(seed), "--truth", truth, "--quiet"]
     run(cmd, out + ".render.log")
     seconds = bag_seconds(bag)
-    run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", bag, "--config", config, "--output", out,
-         "--no-report"], out + ".calibrate.log")
+    try:
+        run(["rosrun", "turntable_calibration", "calibrate_bag", "--bag", bag, "--config", config, "--output", out,
+             "--no-report"], out + ".calibrate.log")
+    finally:
+        if not args.keep_bags and os.path.exists(bag) and not os.path.exists(os.path.join(out, "calibration.yaml")):
+            os.remove(bag)
     if not args.keep_bags:
         os.remove(bag)
     _, rel = sim_truth.report(os.path.join(out, "calibration.yaml"), world)
@@ -204,6 +209,8 @@ def main():
                     help="continuous: a camera's clock ahead of the turntable's by S seconds (repeatable)")
     ap.add_argument("--line-delay-us", type=float, default=0.0, help="continuous: every camera a rolling shutter")
     ap.add_argument("--estimate-rolling-shutter", action="store_true")
+    ap.add_argument("--unmodelled-rolling-shutter", action="store_true",
+                    help="with --line-delay-us: the solver configuration knows no rolling shutter (the fit check's case)")
     ap.add_argument("--no-estimate-time-offset", action="store_true")
     ap.add_argument("--rig", default=os.path.join(ROOT, "config", "rig_nominal.yaml"))
     ap.add_argument("--world", default=os.path.join(ROOT, "config", "sim_world.yaml"))
