@@ -9,6 +9,27 @@
 
 namespace turntable_calibration {
 
+// An image paired at speed whose camera's time is modelled (a clock offset estimated or given, a
+// rolling shutter): its corners' angles are the paired ones plus rate x (row x line delay - offset),
+// which holds while the speed is constant over that time. An image whose pairing window saw the
+// speed change (a one-sided fit, or a widened one: next to a row's acceleration or ringing) would
+// carry the change into that correction (at 20 deg/s^2, 20 ms off is 14 arcsec): refused, as
+// moving. The reason, or nullptr when the image is usable.
+static const char* nearSpeedChange(const CalibrationConfig& config, int camera, const PairingResult& pr) {
+  const ExposureAngles& e = pr.interpolated;
+  if (config.pairing.mode != PairingMode::kMoving || !e.ok) return nullptr;
+  const CameraConfig& cam = config.cameras[camera];
+  const bool timed = config.solver.estimate_time_offset || config.solver.estimate_rolling_shutter ||
+                     cam.time_offset_s != 0.0 || cam.rolling_shutter_line_delay_us != 0.0;
+  if (!timed) return nullptr;
+  const double rate = std::hypot(e.outer_rate, e.inner_rate);
+  if (rate <= config.pairing.standstill.max_velocity) return nullptr;  // at rest: no time correction to speak of
+  if (e.window == InterpolationWindow::kFull && e.described) return nullptr;
+  return "paired next to a change of the turntable's speed (its joint states do not follow one constant "
+         "acceleration over pairing.moving_window): with the camera's time modelled (clock offset, rolling "
+         "shutter) its angles at another moment than the stamp's cannot be taken from this fit";
+}
+
 // ------------------------------------------------------------------ DetectionPool
 DetectionPool::DetectionPool(BoardSpec board, DetectionOptions options, int threads, size_t max_queue)
     : board_(board), options_(options) {
@@ -260,6 +281,11 @@ PreparedData CalibrationSession::prepare() const {
     if (!pr.ok) {
       (pr.moving ? st.rejected_moving : st.unpaired)++;
       P.rejections.push_back({cam, d.stamp, pr.reason});
+      continue;
+    }
+    if (const char* why = nearSpeedChange(config_, d.camera, pr)) {
+      ++st.rejected_moving;
+      P.rejections.push_back({cam, d.stamp, why});
       continue;
     }
     int placement = d.placement >= 0 ? d.placement : 0;

@@ -883,7 +883,8 @@ def resume_state(args, run, console):
         console.say("resume: %s was not indexed (killed run?); reindexed it, original kept as %s"
                     % (args.resume, os.path.splitext(args.resume)[0] + ".orig.bag"))
     plan = run.plan
-    keys = set(p.key for p in plan.poses()) | set(r.key for r in plan.rows)
+    # a continuous plan is its rows (its poses are the frames expected along them)
+    keys = set(r.key for r in plan.rows) if plan.rows else set(p.key for p in plan.poses())
     if done and not (done & keys):
         raise _Refused("%s was recorded with a different plan (%s, digest %s): none of its %d captured poses "
                        "is in this plan (%s, digest %s)" % (args.resume, prev.get("plan", {}).get("kind"),
