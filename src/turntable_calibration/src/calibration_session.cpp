@@ -13,8 +13,9 @@ namespace turntable_calibration {
 // rolling shutter): its corners' angles are the paired ones plus rate x (row x line delay - offset),
 // which holds while the speed is constant over that time. An image whose pairing window saw the
 // speed change (a one-sided fit, or a widened one: next to a row's acceleration or ringing) would
-// carry the change into that correction (at 20 deg/s^2, 20 ms off is 14 arcsec): refused, as
-// moving. The reason, or nullptr when the image is usable.
+// carry the change into that correction (at 20 deg/s^2, 20 ms off is 14 arcsec; a frame at the
+// start of a row's move, paired at rest, cost 7x the noise): refused, as moving. The reason, or
+// nullptr when the image is usable.
 static const char* nearSpeedChange(const CalibrationConfig& config, int camera, const PairingResult& pr) {
   const ExposureAngles& e = pr.interpolated;
   if (config.pairing.mode != PairingMode::kMoving || !e.ok) return nullptr;
@@ -22,8 +23,8 @@ static const char* nearSpeedChange(const CalibrationConfig& config, int camera, 
   const bool timed = config.solver.estimate_time_offset || config.solver.estimate_rolling_shutter ||
                      cam.time_offset_s != 0.0 || cam.rolling_shutter_line_delay_us != 0.0;
   if (!timed) return nullptr;
-  const double rate = std::hypot(e.outer_rate, e.inner_rate);
-  if (rate <= config.pairing.standstill.max_velocity) return nullptr;  // at rest: no time correction to speak of
+  // (at rest too: an image at the start of a row's move, or in the ringing after the move to it, is
+  // paired at a standstill its true exposure, offset by the clock, was not at)
   if (e.window == InterpolationWindow::kFull && e.described) return nullptr;
   return "paired next to a change of the turntable's speed (its joint states do not follow one constant "
          "acceleration over pairing.moving_window): with the camera's time modelled (clock offset, rolling "
