@@ -43,20 +43,21 @@ InterpolationCriterion PairingOptions::interpolation() const {
   return c;
 }
 
-PairingResult JointStateBuffer::pair(double t, double exposure) const {
+PairingResult JointStateBuffer::pair(double t, double exposure, bool time_modelled) const {
   if (samples_.empty()) {
     PairingResult r;
     r.reason = "no turntable joint states at all";
     return r;
   }
   if (!(exposure >= 0.0)) exposure = options_.exposure;
-  return options_.mode == PairingMode::kMoving ? pairMoving(t, exposure) : pairStill(t, exposure);
+  return options_.mode == PairingMode::kMoving ? pairMoving(t, exposure, time_modelled) : pairStill(t, exposure);
 }
 
-PairingResult JointStateBuffer::pairMoving(double t, double exposure) const {
+PairingResult JointStateBuffer::pairMoving(double t, double exposure, bool time_modelled) const {
   // The samples the interpolation can reach: within its half window and max_gap of the exposure,
   // and two more on each side (the window holds at least two beyond each end of the exposure).
-  const InterpolationCriterion c = options_.interpolation();
+  InterpolationCriterion c = options_.interpolation();
+  c.require_constant_speed = time_modelled;
   const double reach = 0.5 * c.window + c.max_gap;
   auto lo = std::lower_bound(samples_.begin(), samples_.end(), t - reach,
                              [](const EncoderSample& a, double b) { return a.t < b; });

@@ -218,6 +218,53 @@ TEST(PairingAtSpeed, AnExposureInsideAVelocityChangeIsRefusedAndOnesNextToItAreN
   EXPECT_LT(std::sqrt(near_err.z2 / near_err.n), 1.3);
 }
 
+TEST(PairingAtSpeed, WithTheCameraTimeModelledOnlyAFullWindowAtOneAccelerationPairs) {
+  // A row's start: at rest until t = 2 s, then 10°/s² for 1 s to 10°/s. Without the camera's time
+  // modelled an image just before or after the start is paired from a one-sided window; with it
+  // (a clock offset, a rolling shutter: the angles are then moved by rate x time) such an image is
+  // refused as moving, at rest too, and the reason says why. Far from the start both pair alike.
+  const double a = 10.0 * kDeg, t1 = 2.0, t2 = 3.0, noise = 1.0 * kArcsec, exposure = 0.002;
+  auto angle = [&](double t) {
+    const double u = std::clamp(t - t1, 0.0, t2 - t1);
+    return 0.5 * a * u * u + a * (t2 - t1) * std::max(0.0, t - t2);
+  };
+  auto rate = [&](double t) { return a * std::clamp(t - t1, 0.0, t2 - t1); };
+  Trajectory tr{angle, [&](double) { return 0.0; }, rate, [&](double) { return 0.0; }};
+  std::mt19937 rng(5);
+  int one_sided = 0, refused_timed = 0, far = 0, far_paired = 0;
+  for (int sweep = 0; sweep < 10; ++sweep) {
+    const JointStateBuffer b = joints(moving(), tr, 0.0, 5.0, 100.0, noise, rng);
+    for (double t = 1.5; t < 4.5; t += 0.0093) {
+      const PairingResult plain = b.pair(t, exposure);
+      const PairingResult timed = b.pair(t, exposure, true);
+      const bool full = plain.ok && plain.interpolated.window == InterpolationWindow::kFull &&
+                        plain.interpolated.described;
+      if (plain.ok && !full) {
+        ++one_sided;
+        EXPECT_FALSE(timed.ok) << "t " << t;
+        EXPECT_TRUE(timed.moving);
+        EXPECT_NE(timed.reason.find("next to a change of the turntable's speed"), std::string::npos) << timed.reason;
+        if (!timed.ok) ++refused_timed;
+      } else {
+        EXPECT_EQ(timed.ok, plain.ok) << "t " << t << ": " << timed.reason;
+        if (timed.ok && plain.ok) EXPECT_EQ(timed.outer, plain.outer);
+      }
+      // At rest well before the start, at constant speed well after the ramp: (nearly) all pair;
+      // the few refused are the quadratic's tests' false alarms (1 % each per axis).
+      if (t < t1 - 0.2 || t > t2 + 0.2) {
+        ++far;
+        far_paired += timed.ok;
+      }
+    }
+  }
+  std::printf("[figures] a row's start with the camera time modelled: %d images paired one-sided or widened "
+              "without it, %d of them refused with it; %d of %d far from the changes of speed paired\n",
+              one_sided, refused_timed, far_paired, far);
+  EXPECT_GT(one_sided, 10 * 10);  // the start and the end of the ramp both give one-sided fits
+  EXPECT_GT(far, 10 * 150);
+  EXPECT_GT(far_paired, 0.95 * far);
+}
+
 TEST(PairingAtSpeed, AConstantAccelerationBelowTheLimitIsUsedAndAboveItRefused) {
   // Slow velocity changes (0.3, 0.7, 1.0°/s², below max_acceleration ~1.15°/s²) through the whole
   // sweep: the images are used, unbiased (a linear fit over ± 50 ms would be off by 0.5 .. 1.8"),

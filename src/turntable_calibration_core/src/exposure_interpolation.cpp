@@ -278,6 +278,17 @@ ExposureAngles interpolateExposure(const InterpolationCriterion& c, const std::v
       return r;
     }
   }
+  if (c.require_constant_speed && !(r.window == InterpolationWindow::kFull && r.described)) {
+    r.moving = true;
+    std::snprintf(buf, sizeof(buf),
+                  "paired next to a change of the turntable's speed (the %s window of %d joint states %.3f .. %.3f s%s): "
+                  "with the camera's time modelled (clock offset, rolling shutter) its angles at another moment than "
+                  "the exposure's midpoint cannot be taken from this fit",
+                  toString(r.window), f.n, s[f.lo].t, s[f.hi].t,
+                  r.described ? "" : ", not one constant acceleration");
+    r.reason = buf;
+    return r;
+  }
   r.ok = true;
   double sig[2], curv[2], noise[2];
   for (int k = 0; k < 2; ++k) {

@@ -73,8 +73,11 @@ class JointStateBuffer {
   bool add(double stamp, double outer, double inner, double outer_velocity = 0.0, double inner_velocity = 0.0);
   /// The angles of an exposure that starts at `image_stamp` and lasts `exposure` s (< 0: the
   /// options' default exposure), in the options' mode. Standstill mode: samples after the end of
-  /// the exposure are not used. Moving mode: the samples around its midpoint are.
-  PairingResult pair(double image_stamp, double exposure = -1.0) const;
+  /// the exposure are not used. Moving mode: the samples around its midpoint are; with
+  /// `time_modelled` (the camera's clock offset or rolling shutter is modelled: core
+  /// parameter_layout.h timeModelled) only a full window at one constant acceleration pairs
+  /// (exposure_interpolation.h InterpolationCriterion::require_constant_speed).
+  PairingResult pair(double image_stamp, double exposure = -1.0, bool time_modelled = false) const;
 
   size_t size() const { return samples_.size(); }
   int duplicates() const { return duplicates_; }
@@ -89,7 +92,7 @@ class JointStateBuffer {
  private:
   PairingOptions options_;
   PairingResult pairStill(double image_stamp, double exposure) const;
-  PairingResult pairMoving(double image_stamp, double exposure) const;
+  PairingResult pairMoving(double image_stamp, double exposure, bool time_modelled) const;
   std::deque<EncoderSample> samples_;
   int duplicates_ = 0, out_of_order_ = 0, non_finite_ = 0;
 };

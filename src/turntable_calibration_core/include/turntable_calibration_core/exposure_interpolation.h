@@ -39,6 +39,15 @@
 // neither is, the one with the smaller misfit (the larger test statistic over its limit) is used
 // with a widened sigma (below).
 //
+// Refusal when the camera's time is modelled (require_constant_speed: a clock offset or a rolling
+// shutter, given or estimated; parameter_layout.h timeModelled). Its corners' angles are then the
+// fitted ones moved by rate x (row x line delay - offset), which holds only while the speed is
+// constant over that time: an image whose angles do not come from the full window F described by
+// the quadratic (a one-sided or a widened fit: next to a row's acceleration, or at rest in the
+// ringing after a move, or at a standstill that a move starts right after) is REFUSED as moving,
+// at rest or not (at 20 deg/s^2 a 20 ms offset is 14"; a frame at the start of a row's move, paired
+// at rest, cost 7x the noise in the sim).
+//
 // Refusal: when the acceleration the used window finds is beyond max_acceleration by more than
 // its noise (|a| - z sigma_a > max_acceleration, either axis), the exposure spans a velocity change
 // and the image is REFUSED; the reason gives a, its sigma, the samples and the limit; it counts as
@@ -80,6 +89,8 @@ struct InterpolationCriterion {
   double max_gap = 0.1;                               // s: a larger gap between the samples around the exposure refuses it
   double max_acceleration = 0.02;                     // rad/s² (~1.1°/s²): a larger one at the exposure refuses it
   double significance = 2.576;                        // z of the acceleration and cubic tests (99 % two-sided)
+  // the camera's time is modelled: only the full window described by the quadratic is used (above)
+  bool require_constant_speed = false;
   /// Throws InvalidInput naming the parameter when one is negative, zero where it must not be, or not finite.
   void validate() const;
 };
