@@ -618,17 +618,25 @@ void readChosenFreeRunningFrames(BagRead& r, const std::vector<std::unique_ptr<R
   std::stable_sort(r.deferred.begin(), r.deferred.end(), [](const DeferredImage& a, const DeferredImage& b) {
     return a.camera != b.camera ? a.camera < b.camera : a.stamp < b.stamp;
   });
+  // Decided first, all bags (each camera in stamp order), so that the detection budget's drops
+  // (frame_selection.h DetectionBudget) are known before any frame is read.
+  for (const auto& d : r.deferred) {
+    std::string segment;
+    // Not chosen: taken while moving, or not the first after a settle; outside the sweep: in
+    // no row; or skipped by sweep.max_frames_per_second or the budget (sweep.max_images).
+    if (!r.frames.decide(d.camera, d.stamp, &segment)) continue;
+    r.selected.insert({d.camera, std::llround(d.stamp * 1e9)});
+    if (!segment.empty()) r.session.setPlacement(d.camera, d.stamp, segment);
+  }
+  for (const auto& [c, t] : r.frames.takeDropped()) {
+    r.selected.erase({c, std::llround(t * 1e9)});
+    r.frames.discard(c, t);
+  }
   for (size_t i = 0; i < bags.size(); ++i) {
     std::vector<std::pair<ros::Time, ros::Time>> windows;
     std::vector<std::string> free_topics;
     for (const auto& d : r.deferred) {
-      if (d.bag != i) continue;
-      std::string segment;
-      // Not chosen: taken while moving, or not the first after a settle; outside the sweep: in
-      // no row; or skipped by sweep.max_frames_per_second.
-      if (!r.frames.decide(d.camera, d.stamp, &segment)) continue;
-      r.selected.insert({d.camera, std::llround(d.stamp * 1e9)});
-      if (!segment.empty()) r.session.setPlacement(d.camera, d.stamp, segment);
+      if (d.bag != i || !r.selected.count({d.camera, std::llround(d.stamp * 1e9)})) continue;
       windows.push_back({d.time, d.time});
       free_topics.push_back(r.config.cameras[d.camera].image_topic);
     }
@@ -695,10 +703,16 @@ void judgeCameras(BagRead& r, Inputs* in) {
       else if (!r.frames.sweepSeen())
         std::fprintf(stderr, "%s (free-running): %d frames named by the capture log used, %d other frames not used\n",
                      name.c_str(), f.named, f.not_chosen);
-      else
+      else {
+        char budget[200] = "";
+        if (f.budget)
+          std::snprintf(budget, sizeof(budget), " (%d of them to keep sweep.max_images, %zu a camera: the rest one "
+                        "per %.3f s, evenly over the sweep)", f.budget, r.frames.budget().perCamera(),
+                        r.frames.budget().spacing(ci));
         std::fprintf(stderr, "%s (free-running, continuous sweep): %d frames in the rows detected, %d skipped by "
-                     "sweep.max_frames_per_second, %d outside the rows; %d named by the capture log, %d not chosen\n",
-                     name.c_str(), f.kept, f.skipped_load, f.outside_sweep, f.named, f.not_chosen);
+                     "sweep.max_frames_per_second%s, %d outside the rows; %d named by the capture log, %d not chosen\n",
+                     name.c_str(), f.kept, f.skipped_load, budget, f.outside_sweep, f.named, f.not_chosen);
+      }
       in->data.stats[c].skipped_load = f.skipped_load;
       in->data.stats[c].outside_sweep = f.outside_sweep;
       in->data.stats[c].not_chosen = f.not_chosen;

@@ -346,7 +346,7 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
   }
   if (root["sweep"]) {
     const YAML::Node w = root["sweep"];
-    checkKeys(w, where, "sweep", {"log_topic", "max_frames_per_second", "wait_s", "wait_buffer_mb"});
+    checkKeys(w, where, "sweep", {"log_topic", "max_frames_per_second", "wait_s", "wait_buffer_mb", "max_images"});
     c.sweep_log_topic = get<std::string>(w, "log_topic", where, "sweep", c.sweep_log_topic);
     if (c.sweep_log_topic.empty()) fail(where, "sweep.log_topic", "must not be empty");
     auto& f = c.frames;
@@ -359,6 +359,17 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     const double mb = getNumber(w, "wait_buffer_mb", where, "sweep", static_cast<double>(f.max_bytes >> 20));
     if (!(mb >= 1) || !std::isfinite(mb)) fail(where, "sweep.wait_buffer_mb", "must be a finite number >= 1 (MiB)");
     f.max_bytes = static_cast<size_t>(mb * 1048576.0);
+    const double mi = getNumber(w, "max_images", where, "sweep", static_cast<double>(c.sweep_max_images));
+    if (!(mi >= 0) || !std::isfinite(mi) || mi != std::floor(mi))
+      fail(where, "sweep.max_images", "must be a whole number >= 0 (row frames kept for the solve, all cameras; 0 = no limit)");
+    c.sweep_max_images = static_cast<size_t>(mi);
+  }
+  {
+    // Each free-running camera its equal share of the detection budget (at least 100 frames).
+    size_t free_running = 0;
+    for (const auto& cam : c.cameras) free_running += cam.free_running;
+    c.frames.max_images_per_camera =
+        c.sweep_max_images == 0 || free_running == 0 ? 0 : std::max<size_t>(100, c.sweep_max_images / free_running);
   }
   if (root["output"]) {
     checkKeys(root["output"], where, "output", {"turntable_frame"});

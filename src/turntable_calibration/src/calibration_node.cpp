@@ -509,7 +509,19 @@ void CalibrationNode::publishDiagnostics() {
 void CalibrationNode::collect() {
   auto results = pool_->takeResults();
   std::lock_guard<std::mutex> lk(mutex_);
-  for (auto& d : results) session_->addDetection(d);
+  // The detection budget's drops (frame_selection.h DetectionBudget): a result of a dropped frame
+  // is not kept, a stored one is removed.
+  for (auto& d : results)
+    if (!frames_->discard(d.camera, d.stamp)) session_->addDetection(d);
+  const auto drops = frames_->takeDropped();
+  if (drops.empty()) return;
+  for (const auto& [c, t] : session_->removeDetections(drops)) frames_->discard(c, t);
+  if (!budget_announced_) {
+    budget_announced_ = true;
+    ROS_INFO("%s: the row frames kept reached sweep.max_images (%zu a camera): thinned evenly over the sweep "
+             "from now on (slots of %.3f s; counted skipped by the load)",
+             ros::this_node::getName().c_str(), frames_->budget().perCamera(), frames_->budget().spacing(drops[0].first));
+  }
 }
 
 PreparedData CalibrationNode::prepared() {

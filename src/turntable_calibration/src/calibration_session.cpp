@@ -2,33 +2,25 @@
 
 #include <turntable_calibration_core/detection.h>
 #include <turntable_calibration_core/exceptions.h>
+#include <turntable_calibration_core/parameter_layout.h>
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <sstream>
 
 namespace turntable_calibration {
 
-// An image paired at speed whose camera's time is modelled (a clock offset estimated or given, a
-// rolling shutter): its corners' angles are the paired ones plus rate x (row x line delay - offset),
-// which holds while the speed is constant over that time. An image whose pairing window saw the
-// speed change (a one-sided fit, or a widened one: next to a row's acceleration or ringing) would
-// carry the change into that correction (at 20 deg/s^2, 20 ms off is 14 arcsec; a frame at the
-// start of a row's move, paired at rest, cost 7x the noise): refused, as moving. The reason, or
-// nullptr when the image is usable.
-static const char* nearSpeedChange(const CalibrationConfig& config, int camera, const PairingResult& pr) {
-  const ExposureAngles& e = pr.interpolated;
-  if (config.pairing.mode != PairingMode::kMoving || !e.ok) return nullptr;
-  const CameraConfig& cam = config.cameras[camera];
-  const bool timed = config.solver.estimate_time_offset || config.solver.estimate_rolling_shutter ||
-                     cam.time_offset_s != 0.0 || cam.rolling_shutter_line_delay_us != 0.0;
-  if (!timed) return nullptr;
-  // (at rest too: an image at the start of a row's move, or in the ringing after the move to it, is
-  // paired at a standstill its true exposure, offset by the clock, was not at)
-  if (e.window == InterpolationWindow::kFull && e.described) return nullptr;
-  return "paired next to a change of the turntable's speed (its joint states do not follow one constant "
-         "acceleration over pairing.moving_window): with the camera's time modelled (clock offset, rolling "
-         "shutter) its angles at another moment than the stamp's cannot be taken from this fit";
+// The solve's view of a configured camera (its initial intrinsics are the caller's).
+static CameraSetup cameraSetup(const CameraConfig& c) {
+  CameraSetup s;
+  s.name = c.name;
+  s.model = c.model;
+  s.choose_model = c.auto_model;
+  s.fixed = c.fixed;
+  s.time_offset_s = c.time_offset_s;
+  s.rolling_shutter_line_delay_us = c.rolling_shutter_line_delay_us;
+  return s;
 }
 
 // ------------------------------------------------------------------ DetectionPool
@@ -224,6 +216,22 @@ void CalibrationSession::setPlacement(int camera, double stamp, const std::strin
 
 void CalibrationSession::addDetection(const DetectionRecord& d) { detections_.push_back(d); }
 
+std::vector<std::pair<int, double>> CalibrationSession::removeDetections(
+    const std::vector<std::pair<int, double>>& frames) {
+  std::vector<std::pair<int, double>> found;
+  if (frames.empty()) return found;
+  std::set<std::pair<int, long long>> keys;
+  for (const auto& [c, t] : frames) keys.insert({c, std::llround(t * 1e9)});
+  auto gone = std::remove_if(detections_.begin(), detections_.end(), [&](const DetectionRecord& d) {
+    if (!keys.count({d.camera, std::llround(d.stamp * 1e9)})) return false;
+    found.push_back({d.camera, d.stamp});
+    return true;
+  });
+  detections_.erase(gone, detections_.end());
+  detections_.shrink_to_fit();
+  return found;
+}
+
 void assignAngleGroups(std::vector<Observation>* observations, const StandstillCriterion& standstill) {
   // The images of one standstill were paired with (nearly) the same encoder samples, so their
   // angle errors are one: stamps within one window length of the group's first image, angles
@@ -258,6 +266,9 @@ PreparedData CalibrationSession::prepare() const {
     return a.camera != b.camera ? a.camera < b.camera : a.stamp < b.stamp;
   });
   std::vector<int> width(nc, 0), height(nc, 0);
+  // A camera whose time is modelled pairs at one constant speed only (JointStateBuffer::pair).
+  std::vector<char> timed(nc);
+  for (int c = 0; c < nc; ++c) timed[c] = timeModelled(cameraSetup(config_.cameras[c]), config_.solver);
   for (const auto& d : sorted) {
     auto& st = P.stats[d.camera];
     const std::string& cam = config_.cameras[d.camera].name;
@@ -278,15 +289,10 @@ PreparedData CalibrationSession::prepare() const {
       continue;
     }
     ++st.detected;
-    const PairingResult pr = joints_.pair(d.stamp, config_.cameras[d.camera].exposure);
+    const PairingResult pr = joints_.pair(d.stamp, config_.cameras[d.camera].exposure, timed[d.camera]);
     if (!pr.ok) {
       (pr.moving ? st.rejected_moving : st.unpaired)++;
       P.rejections.push_back({cam, d.stamp, pr.reason});
-      continue;
-    }
-    if (const char* why = nearSpeedChange(config_, d.camera, pr)) {
-      ++st.rejected_moving;
-      P.rejections.push_back({cam, d.stamp, why});
       continue;
     }
     int placement = d.placement >= 0 ? d.placement : 0;
@@ -323,13 +329,7 @@ PreparedData CalibrationSession::prepare() const {
   assignAngleGroups(&P.observations, config_.pairing.standstill);
   for (int c = 0; c < nc; ++c) {
     if (images_[c] == 0) P.stats[c].images = P.stats[c].detected + P.stats[c].no_board;
-    CameraSetup s;
-    s.name = config_.cameras[c].name;
-    s.model = config_.cameras[c].model;
-    s.choose_model = config_.cameras[c].auto_model;
-    s.fixed = config_.cameras[c].fixed;
-    s.time_offset_s = config_.cameras[c].time_offset_s;
-    s.rolling_shutter_line_delay_us = config_.cameras[c].rolling_shutter_line_delay_us;
+    CameraSetup s = cameraSetup(config_.cameras[c]);
     int w = width[c], h = height[c];
     const std::array<double, 9>* K = nullptr;
     const std::vector<double>* D = nullptr;

@@ -148,9 +148,95 @@ void LoadRule::observe(double now, size_t completed, size_t in_flight, bool acti
   total_rate_ = std::max(r, 1.0);
 }
 
+// ------------------------------------------------------------------ DetectionBudget
+static long long nsKey(double stamp) { return std::llround(stamp * 1e9); }
+
+bool DetectionBudget::admit(int camera, double stamp) {
+  if (per_camera_ == 0) return true;
+  Camera& c = cameras_[camera];
+  const long long k = nsKey(stamp);
+  if (c.kept.count(k)) return false;  // the same frame twice
+  if (c.spacing > 0.0 && !c.slots.insert(static_cast<long long>(std::floor(stamp / c.spacing))).second) return false;
+  c.kept.emplace(k, stamp);
+  if (c.kept.size() > per_camera_) thin(camera, c);
+  return c.kept.count(k) > 0;
+}
+
+void DetectionBudget::thin(int camera, Camera& c) {
+  while (c.kept.size() > per_camera_) {
+    // The first grid: about twice the mean gap of the kept frames (half of them left); then doubled.
+    const double span = c.kept.rbegin()->second - c.kept.begin()->second;
+    const double first = 2.0 * span / std::max<double>(1.0, static_cast<double>(per_camera_));
+    c.spacing = c.spacing > 0.0 ? 2.0 * c.spacing : std::max(first, 1e-6);
+    c.slots.clear();
+    for (auto it = c.kept.begin(); it != c.kept.end();) {
+      if (c.slots.insert(static_cast<long long>(std::floor(it->second / c.spacing))).second) {
+        ++it;
+      } else {
+        dropped_.push_back({camera, it->second});
+        it = c.kept.erase(it);
+      }
+    }
+  }
+}
+
+void DetectionBudget::forget(int camera, double stamp) {
+  auto it = cameras_.find(camera);
+  if (it == cameras_.end()) return;
+  Camera& c = it->second;
+  if (!c.kept.erase(nsKey(stamp))) return;
+  if (c.spacing > 0.0) c.slots.erase(static_cast<long long>(std::floor(stamp / c.spacing)));
+}
+
+std::vector<std::pair<int, double>> DetectionBudget::takeDropped() {
+  std::vector<std::pair<int, double>> out;
+  out.swap(dropped_);
+  return out;
+}
+
+double DetectionBudget::spacing(int camera) const {
+  auto it = cameras_.find(camera);
+  return it == cameras_.end() ? 0.0 : it->second.spacing;
+}
+
+size_t DetectionBudget::kept(int camera) const {
+  auto it = cameras_.find(camera);
+  return it == cameras_.end() ? 0 : it->second.kept.size();
+}
+
 // ------------------------------------------------------------------ FrameSelection
 FrameSelection::FrameSelection(FrameSelectionOptions options)
-    : options_(options), rows_(options.max_rows, options.forget_rows_after), load_(options.load) {}
+    : options_(options),
+      rows_(options.max_rows, options.forget_rows_after),
+      load_(options.load),
+      budget_(options.max_images_per_camera) {}
+
+bool FrameSelection::admitted(int camera, double stamp) {
+  const bool ok = budget_.admit(camera, stamp);
+  for (const auto& [cam, t] : budget_.takeDropped()) {
+    if (cam == camera && nsKey(t) == nsKey(stamp)) continue;  // this candidate itself: skipped below
+    FrameCounts& c = counts_[cam];
+    --c.kept;
+    ++c.skipped_load;
+    ++c.budget;
+    dropped_.insert({cam, nsKey(t)});
+    to_remove_.push_back({cam, t});
+  }
+  if (!ok) {
+    FrameCounts& c = counts_[camera];
+    ++c.skipped_load;
+    ++c.budget;
+  }
+  return ok;
+}
+
+std::vector<std::pair<int, double>> FrameSelection::takeDropped() {
+  std::vector<std::pair<int, double>> out;
+  out.swap(to_remove_);
+  return out;
+}
+
+bool FrameSelection::discard(int camera, double stamp) { return dropped_.erase({camera, nsKey(stamp)}) > 0; }
 
 long long FrameSelection::key(double stamp) { return std::llround(stamp * 1e9); }
 
@@ -161,11 +247,11 @@ void FrameSelection::candidate(int camera, PendingFrame frame, const RowSpan& ro
   int n = sharing();
   if (n == 0) n = std::max(1, static_cast<int>(row.cameras.size()));
   FrameCounts& c = counts_[camera];
-  if (load_.keep(camera, frame.stamp, n)) {
-    ++c.kept;
-    out->push_back({camera, std::move(frame), row.segment, false});
-  } else {
+  if (!load_.keep(camera, frame.stamp, n)) {
     ++c.skipped_load;
+  } else if (admitted(camera, frame.stamp)) {
+    ++counts_[camera].kept;
+    out->push_back({camera, std::move(frame), row.segment, false});
   }
 }
 
@@ -282,6 +368,7 @@ void FrameSelection::queueFull(const SelectedFrame& f) {
     --c.named;
   } else {
     --c.kept;
+    budget_.forget(f.camera, f.frame.stamp);
   }
   ++c.skipped_load;
 }
@@ -303,13 +390,14 @@ bool FrameSelection::decide(int camera, double stamp, std::string* segment) {
     return false;
   }
   if (const RowSpan* row = rows_.at(camera, stamp)) {
-    if (load_.keep(camera, stamp, static_cast<int>(row->cameras.size()))) {
-      ++c.kept;
-      if (segment) *segment = row->segment;
-      return true;
+    if (!load_.keep(camera, stamp, static_cast<int>(row->cameras.size()))) {
+      ++c.skipped_load;
+      return false;
     }
-    ++c.skipped_load;
-    return false;
+    if (!admitted(camera, stamp)) return false;
+    ++counts_[camera].kept;
+    if (segment) *segment = row->segment;
+    return true;
   }
   ++(rows_.seen() ? c.outside_sweep : c.not_chosen);
   return false;
@@ -342,6 +430,12 @@ std::string frameAccountingTable(const std::vector<std::string>& names, const st
                   ok ? "yes" : ("NO: " + std::to_string(r - f.total() - u) + " unaccounted").c_str());
     s += line;
   }
+  for (size_t c = 0; c < names.size(); ++c)
+    if (counts[c].budget) {
+      std::snprintf(line, sizeof(line), "%s: %d of skip_load dropped or skipped to keep sweep.max_images\n",
+                    names[c].c_str(), counts[c].budget);
+      s += line;
+    }
   return s;
 }
 

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <deque>
 #include <numeric>
+#include <set>
 
 using namespace turntable_calibration;
 
@@ -380,6 +381,92 @@ TEST(FrameSelection, OfflineDecidesEveryFrameOfTheRowsOrTheCap) {
     expectAccounted(f, 0, 150 * 30);
     EXPECT_TRUE(f.decide(1, 0.5));  // named
     EXPECT_EQ(f.counts(1).named, 1);
+  }
+}
+
+// The detection budget: a long sweep keeps at most its share a camera, spread evenly over the
+// whole sweep (not the first frames), named frames untouched, every frame accounted; live, the
+// drops reach the caller (stored ones removed, results of queued ones discarded).
+TEST(DetectionBudget, KeepsAtMostItsShareEvenlyOverTheWholeSweep) {
+  DetectionBudget b(100);
+  int admitted = 0;
+  std::set<long long> kept;
+  for (int k = 0; k < 30 * 600; ++k) {  // 10 minutes at 30 Hz
+    const double t = k / 30.0;
+    if (b.admit(0, t)) {
+      ++admitted;
+      kept.insert(std::llround(t * 1e9));
+    }
+    for (const auto& [c, d] : b.takeDropped()) {
+      EXPECT_EQ(c, 0);
+      EXPECT_EQ(kept.erase(std::llround(d * 1e9)), 1u) << "dropped " << d << " s, never kept";
+    }
+    ASSERT_LE(b.kept(0), 100u);
+  }
+  EXPECT_EQ(kept.size(), b.kept(0));
+  EXPECT_GE(kept.size(), 50u);  // at least half the budget left after a thinning
+  // Evenly: every 60 s of the sweep holds its share (10 % of the kept), within a frame or two.
+  std::vector<int> per_minute(10, 0);
+  for (long long k : kept) ++per_minute[std::min<long long>(9, k / 60000000000LL)];
+  for (int m = 0; m < 10; ++m)
+    EXPECT_NEAR(per_minute[m], kept.size() / 10.0, 2.0) << "minute " << m;
+  EXPECT_GT(b.spacing(0), 5.0);  // 600 s over 50-100 frames
+  // A camera of its own, and no budget at all.
+  EXPECT_TRUE(b.admit(1, 3.0));
+  DetectionBudget none(0);
+  for (int k = 0; k < 1000; ++k) EXPECT_TRUE(none.admit(0, k * 0.01));
+}
+
+TEST(FrameSelection, TheBudgetDropsStoredAndQueuedDetectionsAndCountsThem) {
+  FrameSelectionOptions o;
+  o.max_images_per_camera = 200;
+  FrameSelection f(o);
+  f.rowStarted(row("r0", 0.0, {0}));
+  const double named = 370 / 30.0 + 0.001;
+  f.name(0, named);  // the capture log names one frame: never dropped
+  std::set<long long> stored, queued;  // what a node holds: detected, and still in detection
+  int offered = 0;
+  for (int k = 0; k < 30 * 120; ++k) {  // two minutes at 30 Hz: 3600 candidates
+    const double t = k / 30.0 + 0.001;
+    ++offered;
+    for (auto& s : f.offer(0, frame(t))) queued.insert(std::llround(s.frame.stamp * 1e9));
+    if (k % 7 == 6) {  // detection completes in batches: results of dropped frames are discarded
+      for (long long q : queued)
+        if (!f.discard(0, q * 1e-9)) stored.insert(q);
+      queued.clear();
+    }
+    for (const auto& [c, t0] : f.takeDropped()) {
+      const long long key = std::llround(t0 * 1e9);
+      if (stored.erase(key)) EXPECT_TRUE(f.discard(c, t0));  // removed from the store
+    }
+  }
+  for (long long q : queued)
+    if (!f.discard(0, q * 1e-9)) stored.insert(q);
+  const FrameCounts c = f.counts(0);
+  EXPECT_LE(stored.size(), 201u);
+  EXPECT_GE(stored.size(), 101u);
+  EXPECT_EQ(static_cast<int>(stored.size()), c.kept + c.named);
+  EXPECT_EQ(c.named, 1);
+  EXPECT_EQ(stored.count(std::llround(named * 1e9)), 1u);
+  EXPECT_GT(c.budget, 3000);
+  EXPECT_EQ(c.skipped_load, c.budget);  // no load cap offline-like here: every skip is the budget's
+  expectAccounted(f, 0, offered);
+  const std::string table = frameAccountingTable({"cam0"}, {c}, {offered}, {0});
+  EXPECT_NE(table.find("to keep sweep.max_images"), std::string::npos) << table;
+  // The configuration shares sweep.max_images among the free-running cameras.
+  const std::string cfg =
+      "board: {inner_corners: [9, 6], square_size: 0.05}\n"
+      "cameras:\n  - {name: cam0, image_topic: /cam0/image_raw, free_running: true}\n"
+      "  - {name: cam1, image_topic: /cam1/image_raw, free_running: true}\n"
+      "  - {name: cam2, image_topic: /cam2/image_raw}\n";
+  EXPECT_EQ(parseCalibrationConfig(cfg, "t").frames.max_images_per_camera, 10000u);
+  EXPECT_EQ(parseCalibrationConfig(cfg + "sweep: {max_images: 3000}\n", "t").frames.max_images_per_camera, 1500u);
+  EXPECT_EQ(parseCalibrationConfig(cfg + "sweep: {max_images: 0}\n", "t").frames.max_images_per_camera, 0u);
+  try {
+    parseCalibrationConfig(cfg + "sweep: {max_images: -5}\n", "t.yaml");
+    FAIL() << "max_images -5 accepted";
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("sweep.max_images"), std::string::npos) << e.what();
   }
 }
 

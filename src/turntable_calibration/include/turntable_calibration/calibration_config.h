@@ -54,6 +54,9 @@ struct CalibrationConfig {
   // detected (frame_selection.h: the load rule's cap, the wait for a record).
   std::string sweep_log_topic = "/sequencer/sweep_log";
   FrameSelectionOptions frames;
+  // sweep.max_images: the row frames kept for the solve, all free-running cameras together (each
+  // its equal share: frames.max_images_per_camera; frame_selection.h DetectionBudget); 0: no budget
+  size_t sweep_max_images = 20000;
 
   int cameraIndex(const std::string& name) const;
   int placementIndex(const std::string& name) const;

@@ -100,6 +100,7 @@ class CalibrationNode {
   // Free-running cameras: the frames the capture log names, or the sweep log's rows want under
   // the load rule (frame_selection.h); guarded by mutex_.
   std::unique_ptr<FrameSelection> frames_;
+  bool budget_announced_ = false;             // the detection budget's thinning said once
   bool warned_standstill_ = false;
   std::unique_ptr<ClockOffsetMonitor> clocks_;  // each camera's clock against the turntable's
   /// Gives the selected frames to detection: needed ones (a triggered camera's, a frame the

@@ -107,6 +107,9 @@ class CalibrationSession {
   /// The board placement an image belongs to (from the sequencer's capture log).
   void setPlacement(int camera, double stamp, const std::string& placement);
   void addDetection(const DetectionRecord& d);
+  /// Removes the stored detections of these frames (camera, stamp to the nanosecond; the
+  /// detection budget's drops, frame_selection.h); returns the ones found.
+  std::vector<std::pair<int, double>> removeDetections(const std::vector<std::pair<int, double>>& frames);
   void countImage(int camera) { ++images_[camera]; }
 
   const std::vector<DetectionRecord>& detections() const { return detections_; }

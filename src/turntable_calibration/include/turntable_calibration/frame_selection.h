@@ -31,6 +31,19 @@
 // sweep (a sweep log seen). Row spans closed more than `forget_rows_after` s (of frame stamps)
 // ago are forgotten, at most `max_rows` are kept: memory stays bounded however long the sweep.
 //
+// The detection budget (DetectionBudget, sweep.max_images): the load rule bounds the rate, not
+// the count, and a detection costs memory until the solve (10-25 KB, and the solve ~50 KB an
+// image): where detection keeps up with every frame (8 cameras x 30 Hz at 640x360), ten minutes
+// kept 84 000 detections and the solve needed 1.7 GB. So each camera keeps at most its share of
+// sweep.max_images of the row frames, spread evenly over the whole sweep (not the first ones):
+// when a camera's kept frames exceed its share, a grid of slots over the stamps is laid (its
+// spacing about twice the mean gap of the kept frames, then doubled as often as needed), each
+// slot keeps its earliest frame, the others are dropped (their detections removed, or never made
+// when still in the queue), and from then on a candidate whose slot is taken is skipped. The kept
+// frames' spacing grows with the sweep's length, memory does not. Frames the capture log names
+// are never subject to it. Dropped and skipped frames count as skipped by the load (FrameCounts::
+// budget says how many of those were for the budget).
+//
 // Every frame offered ends in exactly one count: named (detected), kept by the load rule
 // (detected), skipped by the load rule, outside the sweep, not chosen, or still waiting
 // (FrameCounts::total() is the number offered).
@@ -147,11 +160,43 @@ class LoadRule {
   size_t last_completed_ = 0;
 };
 
+/// Each camera's row frames kept within a count, evenly over the sweep (see the file comment).
+class DetectionBudget {
+ public:
+  /// At most `per_camera` kept frames per camera (0: no budget).
+  explicit DetectionBudget(size_t per_camera = 0) : per_camera_(per_camera) {}
+  /// A candidate the load rule kept: false when its slot holds a frame already (skip it), or
+  /// when the thinning it caused dropped it. Frames admitted before and dropped now are in
+  /// takeDropped().
+  bool admit(int camera, double stamp);
+  /// A frame admitted but not detected after all (the detection queue was full): forgotten.
+  void forget(int camera, double stamp);
+  /// The frames dropped since the last call: (camera, stamp).
+  std::vector<std::pair<int, double>> takeDropped();
+  /// s: a camera's slot spacing (0: no thinning yet).
+  double spacing(int camera) const;
+  size_t perCamera() const { return per_camera_; }
+  size_t kept(int camera) const;
+
+ private:
+  struct Camera {
+    double spacing = 0.0;
+    std::map<long long, double> kept;  // ns key -> stamp, in order
+    std::set<long long> slots;
+  };
+  void thin(int camera, Camera& c);
+  size_t per_camera_;
+  std::map<int, Camera> cameras_;
+  std::vector<std::pair<int, double>> dropped_;
+};
+
 /// What became of a free-running camera's frames (per camera).
 struct FrameCounts {
   int named = 0;           // named by the capture log: detected
   int kept = 0;            // in a row span, kept by the load rule: detected
-  int skipped_load = 0;    // in a row span, skipped by the load rule (or the detection queue was full)
+  int skipped_load = 0;    // in a row span, skipped by the load rule (or the detection queue was full,
+                           // or dropped or skipped to keep the detection budget)
+  int budget = 0;          // of skipped_load: dropped or skipped to keep the budget (sweep.max_images)
   int outside_sweep = 0;   // in no row span (a sweep log was seen)
   int not_chosen = 0;      // named by no capture-log record (no sweep log seen)
   int waiting = 0;         // still waiting for a record
@@ -172,6 +217,9 @@ struct FrameSelectionOptions {
   /// Row spans kept (0: all, offline) and forgotten this long (s) after their end.
   size_t max_rows = 32;
   double forget_rows_after = 10.0;
+  /// The detection budget: row frames kept per camera (0: none; the configuration gives each
+  /// free-running camera its share of sweep.max_images).
+  size_t max_images_per_camera = 0;
 };
 
 /// A frame to detect, with the placement its record gives (empty: none).
@@ -198,6 +246,13 @@ class FrameSelection {
                 const std::string& segment);
   /// A selected frame the detection queue had no room for: counted skipped by the load.
   void queueFull(const SelectedFrame& f);
+  /// The budget's drops (camera, stamp) since the last call: the caller removes their stored
+  /// detections (CalibrationSession::removeDetection) and calls discard() for each it removed.
+  std::vector<std::pair<int, double>> takeDropped();
+  /// A detection result of (camera, stamp): true when the budget dropped that frame (do not
+  /// store it); the frame is forgotten then.
+  bool discard(int camera, double stamp);
+  const DetectionBudget& budget() const { return budget_; }
   /// The detector's progress (LoadRule::observe).
   void observeDetection(double now, size_t completed, size_t in_flight) {
     load_.observe(now, completed, in_flight, !rows_.openCameras().empty());
@@ -226,9 +281,15 @@ class FrameSelection {
   void dropWaiting(int camera, std::deque<PendingFrame>::iterator it);
   void evict(double newest);
 
+  // The load rule kept a candidate: through the budget (counts the drops it causes).
+  bool admitted(int camera, double stamp);
+
   FrameSelectionOptions options_;
   SweepRows rows_;
   LoadRule load_;
+  DetectionBudget budget_;
+  std::set<std::pair<int, long long>> dropped_;        // dropped by the budget, not yet discarded
+  std::vector<std::pair<int, double>> to_remove_;       // dropped, for the caller to remove
   std::map<int, std::set<long long>> named_;      // stamps the capture log named
   std::map<int, std::set<long long>> delivered_;  // named stamps whose frame was handed out
   std::map<int, std::deque<PendingFrame>> waiting_;
