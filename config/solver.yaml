@@ -105,10 +105,14 @@ sweep:                           # continuous sweeps (issue 32): which frames of
   log_topic: /sequencer/sweep_log  # turntable_calibration_msgs/SweepRecord of the sequencer
   max_frames_per_second: 0       # per camera, a fixed cap on the frames detected along a row (0 = none: the
                                  # live node adapts to the detection throughput; calibrate_bag detects every
-                                 # frame of a row); given, both keep at most this many, spread evenly. Each
-                                 # detection kept costs the node ~10-25 KB until the solve, and the solve's
-                                 # size: where detection keeps up with every camera (small frames), a long
-                                 # sweep needs this cap (docs/results.md, "The live node under a sweep's load")
+                                 # frame of a row); given, both keep at most this many, spread evenly
+  max_images: 20000              # the row frames kept for the solve, all free-running cameras together (each
+                                 # its equal share; 0 = no limit). A detection costs ~10-25 KB until the solve
+                                 # and the solve ~50 KB an image: past its share a camera's kept frames are
+                                 # thinned evenly over the whole sweep (a grid of slots, its spacing doubled as
+                                 # the sweep grows), so memory stays bounded however long the sweep; the frames
+                                 # dropped count as skipped by the load (docs/results.md, "The live node under a
+                                 # sweep's load"). Frames the capture log names are never dropped
   wait_s: 0.5                    # s (of the stamps): how long a frame in no known row waits for its record
                                  # (records and frames cross on the network) once a sweep log is seen
   wait_buffer_mb: 256            # MiB: the waiting frames of all cameras hold at most this many pixels (the

@@ -602,7 +602,8 @@ void CalibrationNode::publishStatus(const std::vector<CameraStats>& stats) {
       st.images_received.push_back(received_[c]);
       const FrameCounts f = frames_->counts(static_cast<int>(c));
       st.frames_not_chosen.push_back(f.not_chosen);
-      st.frames_detected.push_back(submitted_[c]);
+      // a free-running camera's: named or kept (the detection budget's drops count as skipped by the load)
+      st.frames_detected.push_back(config_.cameras[c].free_running ? f.detected() : submitted_[c]);
       st.frames_skipped_load.push_back(f.skipped_load);
       st.frames_outside_sweep.push_back(f.outside_sweep);
       st.frames_undecodable.push_back(undecodable_[c]);

@@ -17,7 +17,9 @@ int32[] frames_not_chosen    # per camera (free-running): frames no capture-log 
 #                   + frames_undecodable + frames_pending
 int32[] frames_detected      # given to detection (board found or not): every frame of a triggered camera,
                              # a free-running camera's frames the capture log names or the load rule kept
-int32[] frames_skipped_load  # in a sweep row, skipped by the load rule (detection cannot keep up)
+                             # (and the detection budget did not drop)
+int32[] frames_skipped_load  # in a sweep row, skipped by the load rule (detection cannot keep up), or
+                             # dropped or skipped to keep the detection budget (sweep.max_images)
 int32[] frames_outside_sweep # in no sweep row of the sweep log (a sweep log seen), not used
 int32[] frames_undecodable   # the message could not be decoded
 int32[] frames_pending       # waiting for their record (frame_selection's short wait)

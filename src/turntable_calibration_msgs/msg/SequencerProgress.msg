@@ -8,5 +8,5 @@ float64 inner                # planned inner angle, rad
 string segment               # board placement / segment name
 float64 elapsed              # seconds since the sweep started
 float64 remaining            # estimated seconds left
-string state                 # "moving", "capturing", "paused", "done", "failed"
+string state                 # "moving", "capturing", "sweeping" (a row of a continuous plan), "paused", "done", "failed"
 string message
