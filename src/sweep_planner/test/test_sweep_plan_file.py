@@ -55,3 +55,32 @@ def test_a_bad_row_is_refused_naming_it(tmp_path, change, needle):
     with pytest.raises(PlanningError) as e:
         accuracy.load_plan_file(path, load_rig(RIG))
     assert needle in str(e.value) and "plan.yaml" in str(e.value)
+
+
+def test_a_pose_a_rounding_beyond_a_soft_limit_is_put_on_it(tmp_path):
+    """A lattice pose on a soft limit comes out of the arithmetic a rounding beyond it (20 x 3 deg is
+    60.00000000000001 deg), which the driver refuses (strictly: no motion). The planner's lattice and
+    the plan file's reader put such a pose on the limit; a pose truly beyond it is still refused.
+    (Found on `sim_rig.py --plan best --minutes 10`: pose 111 of 190 at inner +60 deg refused.)"""
+    from sweep_planner import planning
+    rig = load_rig(RIG)
+    hi = rig.inner_limits[1]
+    path = tmp_path / "plan.yaml"
+    path.write_text("kind: file\nposes:\n- {segment: board0, camera: cam0, outer_deg: -48.0, "
+                    "inner_deg: 60.00000000000001}\n")
+    plan = accuracy.load_plan_file(str(path), rig)
+    inner = plan.poses()[0].inner
+    assert math.radians(60.00000000000001) > hi  # the rounding the driver refuses
+    assert inner <= hi and inner == pytest.approx(hi, abs=1e-12)
+    path.write_text("kind: file\nposes:\n- {segment: board0, camera: cam0, outer_deg: -48.0, inner_deg: 60.001}\n")
+    with pytest.raises(PlanningError, match="beyond the soft limits"):
+        accuracy.load_plan_file(str(path), rig)
+    # The lattice: a limit a rounding below a lattice pose.
+    import copy
+    r = copy.copy(rig)
+    cam, pl = sorted(rig.cameras)[0], rig.placements[0]
+    bc, ac = planning.centred_pose(rig, cam, pl)
+    r.inner_limits = (rig.inner_limits[0], ac + 2 * rig.step - 1e-12)
+    cands = planning._lattice_candidates(r, cam, pl)
+    assert any(j == 2 for (_, j, _, _) in cands)  # the pose on the limit is kept ...
+    assert all(a <= r.inner_limits[1] for (_, _, _, a) in cands)  # ... on it, not beyond

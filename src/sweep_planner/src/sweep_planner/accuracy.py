@@ -510,7 +510,7 @@ def load_plan_file(path, rig):
     if not isinstance(doc, dict) or not isinstance(doc.get("poses", [] if has_rows else None), list) \
             or not (doc.get("poses") or has_rows):
         raise PlanningError("%s: poses: expected a non-empty list of {segment, camera, outer_deg, inner_deg}" % path)
-    from .planning import within_limits
+    from .planning import clamp_to_limits, within_limits
     chosen = []
     extra = placements_from_file(doc, path, rig)
     if extra:  # a best plan: its own placements replace the rig's
@@ -534,6 +534,7 @@ def load_plan_file(path, rig):
         if not within_limits(rig, b, a):
             raise PlanningError("%s: outer %.3f° inner %.3f° is beyond the soft limits" % (where, math.degrees(b),
                                                                                            math.degrees(a)))
+        b, a = clamp_to_limits(rig, b, a)
         chosen.append((seg, cam, k, 0, b, a))
     plan = plan_from_poses(rig, "file", chosen)
     # keep the file's order (the planner already ordered it)

@@ -203,8 +203,17 @@ def corner_pixels(rig, camera, placement, outer, inner):
 
 
 def within_limits(rig, outer, inner, eps=1e-9):
+    """Inside the soft limits, or beyond one by at most eps (rad): the rounding of a lattice pose
+    on a limit (20 x 3 deg is 60.00000000000001 deg); clamp_to_limits puts such a pose on it."""
     return (rig.outer_limits[0] - eps <= outer <= rig.outer_limits[1] + eps
             and rig.inner_limits[0] - eps <= inner <= rig.inner_limits[1] + eps)
+
+
+def clamp_to_limits(rig, outer, inner):
+    """(outer, inner) inside the soft limits: a pose within_limits took within its eps beyond a
+    limit is put on the limit, which the driver accepts (it refuses 1e-16 rad beyond: no motion)."""
+    return (min(max(outer, rig.outer_limits[0]), rig.outer_limits[1]),
+            min(max(inner, rig.inner_limits[0]), rig.inner_limits[1]))
 
 
 def centred_pose(rig, camera, placement):
@@ -294,8 +303,10 @@ def _lattice_candidates(rig, camera, placement, step=None, search_range=None):
     for i in range(-n, n + 1):
         for j in range(-n, n + 1):
             b, a = bc + i * step, ac + j * step
-            if within_limits(rig, b, a) and view_counts(rig, camera, placement, b, a):
-                cand.append((i, j, b, a))
+            if within_limits(rig, b, a):
+                b, a = clamp_to_limits(rig, b, a)
+                if view_counts(rig, camera, placement, b, a):
+                    cand.append((i, j, b, a))
     return cand
 
 
@@ -361,6 +372,7 @@ def _blocks_paper(rig, camera, placement):
                 raise PlanningError("paper plan, camera %s, placement %s: pose outer %.3f° inner %.3f° is "
                                     "beyond the soft limits" % (camera, placement.name, math.degrees(b),
                                                                 math.degrees(a)))
+            b, a = clamp_to_limits(rig, b, a)
             if not board_fully_visible(rig, camera, placement, b, a):
                 raise PlanningError("paper plan, camera %s, placement %s: at outer %.3f° inner %.3f° the "
                                     "board is not fully inside the image (margin %.0f px)"
