@@ -79,13 +79,13 @@ def sweep_record(rospy, state, start, end=None, cameras=(), key="row1"):
     return r
 
 
-def test_node_under_a_sweeps_load_counts_every_frame_and_spreads_the_kept_ones(nodes, rospy_client, tmp_path):
-    harness.require_built("turntable_calibration")
-    rospy = rospy_client
+def feed_a_row(nodes, rospy, tmp_path, cams, rate, seconds, extra=None):
+    """The live node (1 detection thread) fed `cams` free-running cameras at `rate` for `seconds`,
+    a row of the sweep log over [1, 5] s of it. Returns (last status, frame stamps sent per camera,
+    row start, row end, output folder, VmHWM kB at the end, half-way)."""
     from sensor_msgs.msg import Image, JointState
     from turntable_calibration_msgs.msg import CalibrationStatus, SweepRecord
-    cams, rate, seconds = 4, 30.0, 6.0
-    cfg = solver_config(str(tmp_path / "solver.yaml"), cams)
+    cfg = solver_config(str(tmp_path / "solver.yaml"), cams, extra)
     out = str(tmp_path / "out")
     calib = nodes.rosrun("calibration_node", "turntable_calibration", "calibration_node", "_config:=" + cfg,
                          "_output_dir:=" + out, "_resume:=false", "_auto_solve:=false", "_detection_threads:=1",
@@ -148,7 +148,13 @@ def test_node_under_a_sweeps_load_counts_every_frame_and_spreads_the_kept_ones(n
     time.sleep(2.5)
     st = status["last"]
     sub.unregister()
-    hwm = vm(pid, "VmHWM")
+    return st, sent, start, end, out, vm(pid, "VmHWM"), hwm_mid
+
+
+def test_node_under_a_sweeps_load_counts_every_frame_and_spreads_the_kept_ones(nodes, rospy_client, tmp_path):
+    harness.require_built("turntable_calibration")
+    cams, rate, seconds = 4, 30.0, 6.0
+    st, sent, start, end, out, hwm, hwm_mid = feed_a_row(nodes, rospy_client, tmp_path, cams, rate, seconds)
     in_row = [sum(1 for s in sent[c] if start <= s <= end) for c in range(cams)]
     received_all = sum(st.images_received)
     print("sent %d, received %d; per camera detected %s skipped %s outside %s pending %s; detection %.1f frames/s; "
@@ -263,7 +269,45 @@ def test_calibrate_bag_selects_a_sweeps_rows_and_refuses_standstill(tmp_path):
     assert obs["cameras"][0]["frames"]["skipped_load"] == in_row - len(detected)
     assert ("%d frames in the rows detected, %d skipped by sweep.max_frames_per_second"
             % (len(detected), in_row - len(detected))) in err, err
+    # the detection budget (sweep.max_images 20, one camera): at most 20 of the row's frames, the
+    # first of each slot of the sweep's time (the gaps within a frame period of each other; the row's
+    # first frame may lie anywhere in its slot, so the first gap can be shorter)
+    rc, out, err = run({"sweep": {"max_images": 20}}, "budget")
+    obs = yaml.safe_load(open(str(tmp_path / "budget" / "observations.yaml")))
+    detected = sorted([o["stamp"] for o in obs["observations"]] + [r["stamp"] for r in obs.get("rejected") or []])
+    assert 10 <= len(detected) <= 20, (len(detected), err)
+    gaps = np.diff(detected)
+    assert gaps[1:].max() - gaps[1:].min() <= 2.0 / 30 + 1e-6 and gaps[0] <= gaps.max(), gaps
+    assert detected[0] - (1700000000.0 + 0.5) < gaps.max() and (1700000000.0 + 2.5) - detected[-1] < 2 * gaps.max()
+    assert obs["cameras"][0]["frames"]["skipped_load"] == in_row - len(detected)
+    assert ("%d of them to keep sweep.max_images, 20 a camera" % (in_row - len(detected))) in err, err
     # the frames were taken at speed: pairing.mode standstill is refused, naming the key
     rc, out, err = run({"pairing": {"mode": "standstill"}}, "standstill")
     assert rc == 2, (rc, err)
     assert "pairing.mode" in err and "/sequencer/sweep_log" in err and "moving" in err, err
+
+
+def test_the_detection_budget_keeps_the_rows_frames_evenly_and_accounts_the_rest(nodes, rospy_client, tmp_path):
+    """sweep.max_images 32 for 4 cameras (8 each): the live node drops stored detections and discards
+    queued ones as the row goes on; what is left is at most the budget, spread over the whole row
+    (not its first frames), and every frame is still in one count (the drops as skipped by the load)."""
+    harness.require_built("turntable_calibration")
+    cams, rate, seconds = 4, 30.0, 6.0
+    st, sent, start, end, out, _, _ = feed_a_row(nodes, rospy_client, tmp_path, cams, rate, seconds,
+                                                 {"sweep": {"max_images": 32}})
+    in_row = [sum(1 for s in sent[c] if start <= s <= end) for c in range(cams)]
+    print("budget 8 a camera: detected %s skipped %s of %s in the row" % (list(st.frames_detected),
+                                                                        list(st.frames_skipped_load), in_row))
+    harness.wait_for(lambda: os.path.exists(os.path.join(out, "observations.yaml")), 10.0, "observations.yaml")
+    obs = yaml.safe_load(open(os.path.join(out, "observations.yaml")))
+    for c in range(cams):
+        assert st.images_received[c] == (st.frames_detected[c] + st.frames_skipped_load[c] + st.frames_outside_sweep[c]
+                                         + st.frames_not_chosen[c] + st.frames_undecodable[c] + st.frames_pending[c]), st
+        assert 4 <= st.frames_detected[c] <= 8, st
+        name = "cam%d" % c
+        stamps = sorted([o["stamp"] for o in obs["observations"] if o["camera"] == name] +
+                        [r["stamp"] for r in obs.get("rejected") or [] if r["camera"] == name])
+        assert len(stamps) == st.frames_detected[c], (name, stamps, st.frames_detected[c])
+        # over the whole row: the first and the last quarter both hold kept frames
+        q = 0.25 * (end - start)
+        assert any(s < start + q for s in stamps) and any(s > end - q for s in stamps), (name, start, end, stamps)

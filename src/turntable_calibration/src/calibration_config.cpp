@@ -365,11 +365,11 @@ CalibrationConfig parseCalibrationConfig(const std::string& text, const std::str
     c.sweep_max_images = static_cast<size_t>(mi);
   }
   {
-    // Each free-running camera its equal share of the detection budget (at least 100 frames).
+    // Each free-running camera its equal share of the detection budget.
     size_t free_running = 0;
     for (const auto& cam : c.cameras) free_running += cam.free_running;
     c.frames.max_images_per_camera =
-        c.sweep_max_images == 0 || free_running == 0 ? 0 : std::max<size_t>(100, c.sweep_max_images / free_running);
+        c.sweep_max_images == 0 || free_running == 0 ? 0 : std::max<size_t>(1, c.sweep_max_images / free_running);
   }
   if (root["output"]) {
     checkKeys(root["output"], where, "output", {"turntable_frame"});
