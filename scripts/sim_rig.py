@@ -481,6 +481,11 @@ def main():
         # The best plan within --minutes: planned once here (its placements make the sim world and
         # the solver configuration), then driven by the sequencer from its plan file.
         multi_placement = True
+        if preflight is not None:
+            # chosen on what the preflight measured (the corner noise, the encoders' window noise),
+            # as real_rig.py does, not on the data sheet's values it corrected
+            args.rig_config = preflight_files.apply(preflight, args.rig_config, "rig", args.output,
+                                                    args.use_preflight)
         args.sim_world, args.calibration_config, args.plan_file = setup_best_plan(args)
     elif args.plan_file:
         with open(args.plan_file) as f:

@@ -172,6 +172,11 @@ def test_the_file_round_trip_and_its_use(tmp_path):
     assert yaml.safe_load(open(out_solver))["pairing"]["encoder_noise_arcsec"] == 3.0
     assert yaml.safe_load(open(out_rig))["planning"]["corner_sigma_px"] == 0.004
     assert open(out_tt).readline().startswith("# %s with the values the preflight" % tt)
+    # a copy applied again (sim_rig plans a best plan on the preflight's rig, then applies all):
+    # the same file, the same values, not a copy of the copy
+    again = files.apply(pre, out_rig, "rig", str(tmp_path), path)
+    assert again == out_rig and yaml.safe_load(open(again))["planning"]["corner_sigma_px"] == 0.004
+    assert not any(n.endswith("_preflight_preflight.yaml") for n in os.listdir(str(tmp_path)))
     # a clock to fix: refused, naming it
     findings, proposed = judge.judge(measured([axis("outer", 1.0), axis("inner", 1.0)],
                                               [camera("cam0", upper_ms=50.0)]), SETTLE, F_PX, 0.02)

@@ -131,7 +131,8 @@ def apply(pre, source, section, out_dir, preflight_path):
     absolute_board_files(doc, os.path.dirname(os.path.abspath(source)))
     os.makedirs(out_dir, exist_ok=True)
     name, ext = os.path.splitext(os.path.basename(source))
-    out = os.path.join(out_dir, "%s_preflight%s" % (name, ext))
+    # a copy made before (the same proposals): written again in place, not copied twice
+    out = os.path.join(out_dir, "%s%s" % (name if name.endswith("_preflight") else name + "_preflight", ext))
     with open(out, "w") as f:
         f.write("# %s with the values the preflight %s proposed: %s\n" % (
             source, preflight_path, ", ".join("%s" % k for k in leaves(changes))))
