@@ -30,7 +30,7 @@ published with the stamp of its exposure in the loop, the joint states (encoder 
 world) consistent with it: the node's pairing (moving), detection and solve run for real.
 
 What the repetition means for the result: the images repeat every period, with the SAME image noise
-each time, so the solve sees each distinct image (at most rate x PERIOD_S per camera) many times
+each time, so the solve sees each distinct image (at most rate x PERIOD_S x --periods per camera) many times
 and its reported 1-sigma falls as 1/sqrt(images used) although the information is that of the
 distinct images only. The study prints the distinct images used and the 1-sigma scaled by
 sqrt(used / distinct) (what the distinct images alone would give, roughly); the obtained errors
@@ -122,11 +122,12 @@ def frame_offset(c, n_cameras, rate):
     return c / (n_cameras * rate)
 
 
-def render(workdir, n_cameras, rate, scale):
-    """The frames of one period per camera, rendered by rig_sim's make_sim_bag (cached): a list per
-    camera of (width, height, mono8 bytes), frame k at path(k / rate + offset)."""
-    per = int(round(PERIOD_S * rate))
-    tag = "c%d_r%g_s%d" % (n_cameras, rate, scale)
+def render(workdir, n_cameras, rate, scale, periods=1):
+    """The frames of `periods` periods per camera, rendered by rig_sim's make_sim_bag (cached): a
+    list per camera of (width, height, mono8 bytes), frame k at path(k / rate + offset). The periods
+    repeat the path's poses, each frame with its own image noise (--periods: distinct frames)."""
+    per = int(round(PERIOD_S * rate)) * periods
+    tag = "c%d_r%g_s%d%s" % (n_cameras, rate, scale, "" if periods == 1 else "_p%d" % periods)
     world_path = os.path.join(workdir, "world_%s.yaml" % tag)
     bag = os.path.join(workdir, "frames_%s.bag" % tag)
     truth = os.path.join(workdir, "truth_%s.yaml" % tag)
@@ -349,11 +350,14 @@ def main():
     ap.add_argument("--workdir", default="/tmp/sweep_load_study", help="cache of the rendered frames, the run's files")
     ap.add_argument("--threads", type=int, default=0, help="the node's detection threads (0: all cores)")
     ap.add_argument("--keep", action="store_true", help="keep the run's output folder")
+    ap.add_argument("--periods", type=int, default=1,
+                    help="periods of the path rendered (default 1): the same poses again, each frame with its "
+                         "own image noise, so fewer frames repeat in the solve")
     a = ap.parse_args()
     if a.cameras < 1 or a.rate <= 0 or a.minutes <= 0 or a.scale < 1:
         ap.error("--cameras >= 1, --rate > 0, --minutes > 0, --scale >= 1")
     os.makedirs(a.workdir, exist_ok=True)
-    frames, world_path, truth_path = render(a.workdir, a.cameras, a.rate, a.scale)
+    frames, world_path, truth_path = render(a.workdir, a.cameras, a.rate, a.scale, a.periods)
     world = yaml.safe_load(open(world_path))
     w, h = frames[0][0][0], frames[0][0][1]
     run = tempfile.mkdtemp(prefix="run_", dir=a.workdir)
