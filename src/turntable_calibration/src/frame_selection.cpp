@@ -238,7 +238,7 @@ std::vector<std::pair<int, double>> FrameSelection::takeDropped() {
 
 bool FrameSelection::discard(int camera, double stamp) { return dropped_.erase({camera, nsKey(stamp)}) > 0; }
 
-long long FrameSelection::key(double stamp) { return std::llround(stamp * 1e9); }
+long long FrameSelection::key(double stamp) { return nsKey(stamp); }
 
 int FrameSelection::sharing() const { return static_cast<int>(rows_.openCameras().size()); }
 
@@ -367,6 +367,9 @@ void FrameSelection::queueFull(const SelectedFrame& f) {
   if (f.needed) {
     --c.named;
   } else {
+    // dropped by the budget between its selection and its submission (another camera's frame
+    // thinned it): counted skipped then already
+    if (dropped_.erase({f.camera, key(f.frame.stamp)})) return;
     --c.kept;
     budget_.forget(f.camera, f.frame.stamp);
   }

@@ -470,6 +470,28 @@ TEST(FrameSelection, TheBudgetDropsStoredAndQueuedDetectionsAndCountsThem) {
   }
 }
 
+// Live, a frame is selected under the lock and submitted after it: another camera's frame can thin
+// it away in between; when the queue then has no room for it, it is not counted twice.
+TEST(FrameSelection, AFrameDroppedBeforeItsSubmissionIsCountedOnce) {
+  FrameSelectionOptions o;
+  o.max_images_per_camera = 4;
+  FrameSelection f(o);
+  f.rowStarted(row("r0", 0.0, {0}));
+  std::vector<SelectedFrame> held;
+  int offered = 0;
+  for (int k = 0; k < 5; ++k) {  // the fifth thins the first four: two of them are dropped
+    ++offered;
+    for (auto& s : f.offer(0, frame(0.1 + k / 30.0))) held.push_back(std::move(s));
+  }
+  const auto drops = f.takeDropped();
+  ASSERT_FALSE(drops.empty());
+  for (const auto& s : held) f.queueFull(s);  // none of them found room
+  const FrameCounts c = f.counts(0);
+  EXPECT_EQ(c.kept, 0) << "kept " << c.kept << " skipped " << c.skipped_load;
+  EXPECT_EQ(c.skipped_load, offered);
+  expectAccounted(f, 0, offered);
+}
+
 TEST(FrameSelection, AccountingTableAddsUp) {
   FrameCounts a;
   a.kept = 10;
