@@ -40,14 +40,38 @@ def ros_env(master_uri, extra=None, ip="127.0.0.1"):
     return env
 
 
-def wait_for_master(uri, timeout=30.0):
-    """Waits until the master at uri answers; False after timeout s."""
+class _Transport(xmlrpc.client.Transport):
+    """An XML-RPC transport whose connections time out (a socket that accepts and never answers
+    must not hang the wait)."""
+
+    def __init__(self, timeout):
+        super().__init__()
+        self._timeout = timeout
+
+    def make_connection(self, host):
+        conn = super().make_connection(host)
+        conn.timeout = self._timeout
+        return conn
+
+
+class PortTaken(RuntimeError):
+    """Another XML-RPC server (a ROS node, not a master) answers on the master's port."""
+
+
+def wait_for_master(uri, timeout=30.0, alive=None):
+    """Waits until the master at uri answers; False after timeout s, or as soon as `alive()` (the
+    roscore process, when given) says it has ended. Raises PortTaken when a server that is not a
+    master answers there (the free port was taken by another process before roscore bound it)."""
     deadline = time.time() + timeout
     while time.time() < deadline:
         try:
-            xmlrpc.client.ServerProxy(uri).getSystemState("/rig_bringup")
+            xmlrpc.client.ServerProxy(uri, transport=_Transport(2.0)).getSystemState("/rig_bringup")
             return True
+        except xmlrpc.client.Fault as e:
+            raise PortTaken("%s answers, but is not a ROS master (%s)" % (uri, e.faultString))
         except OSError:
+            if alive is not None and not alive():
+                return False
             time.sleep(0.2)
     return False
 
@@ -103,19 +127,34 @@ class RosMaster:
     """roscore on a free port of `host` with its own ROS_HOME (`home`, or a new temporary folder);
     the processes it starts log to `log_dir`/<name>.log (or the temporary folder)."""
 
-    def __init__(self, host="127.0.0.1", home=None, log_dir=None, timeout=30.0):
-        self.port = free_port(host)
-        self.uri = "http://%s:%d" % (host, self.port)
+    def __init__(self, host="127.0.0.1", home=None, log_dir=None, timeout=30.0, attempts=3):
         self.home = home or tempfile.mkdtemp(prefix="tc_roshome_")
         self.log_dir = log_dir
-        self.env = ros_env(self.uri, {"ROS_HOME": self.home, "ROS_LOG_DIR": os.path.join(self.home, "log")}, ip=host)
         self.started = []  # every process start() made: shutdown() stops those still running
-        self.proc = self._process("roscore" if log_dir else "roscore_%d" % self.port,
-                                  ["roscore", "-p", str(self.port)], self.env, None)
-        if not wait_for_master(self.uri, timeout):
+        # The free port can be taken by another process (a node's XML-RPC server) before roscore
+        # binds it: then roscore exits or another server answers there; another port is tried.
+        tried = []
+        for attempt in range(attempts):
+            self.port = free_port(host)
+            self.uri = "http://%s:%d" % (host, self.port)
+            self.env = ros_env(self.uri, {"ROS_HOME": self.home, "ROS_LOG_DIR": os.path.join(self.home, "log")},
+                               ip=host)
+            self.proc = self._process("roscore" if log_dir else "roscore_%d" % self.port,
+                                      ["roscore", "-p", str(self.port)], self.env, None)
+            try:
+                # (roscore does not exit when its port is taken: it says so and waits for a master)
+                up = lambda: self.proc.alive() and "Address already in use" not in self.proc.output()
+                if wait_for_master(self.uri, timeout, alive=up):
+                    return
+                why = "roscore ended or its port is in use" if not up() else "no answer within %g s" % timeout
+            except PortTaken as e:
+                why = str(e)
             out = self.proc.output()
             self.proc.stop()
-            raise RuntimeError("roscore did not come up on port %d:\n%s" % (self.port, out))
+            tried.append("port %d: %s" % (self.port, why))
+            if "Address already in use" not in out and "not a ROS master" not in why:
+                break  # not the port: trying another would not help
+        raise RuntimeError("roscore did not come up (%s):\n%s" % ("; ".join(tried), out))
 
     def _process(self, name, cmd, env, cwd):
         log_path = os.path.join(self.log_dir, name + ".log") if self.log_dir else None
