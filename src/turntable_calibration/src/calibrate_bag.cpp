@@ -625,18 +625,18 @@ void readChosenFreeRunningFrames(BagRead& r, const std::vector<std::unique_ptr<R
     // Not chosen: taken while moving, or not the first after a settle; outside the sweep: in
     // no row; or skipped by sweep.max_frames_per_second or the budget (sweep.max_images).
     if (!r.frames.decide(d.camera, d.stamp, &segment)) continue;
-    r.selected.insert({d.camera, std::llround(d.stamp * 1e9)});
+    r.selected.insert({d.camera, stampKey(d.stamp)});
     if (!segment.empty()) r.session.setPlacement(d.camera, d.stamp, segment);
   }
   for (const auto& [c, t] : r.frames.takeDropped()) {
-    r.selected.erase({c, std::llround(t * 1e9)});
+    r.selected.erase({c, stampKey(t)});
     r.frames.discard(c, t);
   }
   for (size_t i = 0; i < bags.size(); ++i) {
     std::vector<std::pair<ros::Time, ros::Time>> windows;
     std::vector<std::string> free_topics;
     for (const auto& d : r.deferred) {
-      if (d.bag != i || !r.selected.count({d.camera, std::llround(d.stamp * 1e9)})) continue;
+      if (d.bag != i || !r.selected.count({d.camera, stampKey(d.stamp)})) continue;
       windows.push_back({d.time, d.time});
       free_topics.push_back(r.config.cameras[d.camera].image_topic);
     }

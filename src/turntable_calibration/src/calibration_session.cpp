@@ -221,14 +221,13 @@ std::vector<std::pair<int, double>> CalibrationSession::removeDetections(
   std::vector<std::pair<int, double>> found;
   if (frames.empty()) return found;
   std::set<std::pair<int, long long>> keys;
-  for (const auto& [c, t] : frames) keys.insert({c, std::llround(t * 1e9)});
+  for (const auto& [c, t] : frames) keys.insert({c, stampKey(t)});
   auto gone = std::remove_if(detections_.begin(), detections_.end(), [&](const DetectionRecord& d) {
-    if (!keys.count({d.camera, std::llround(d.stamp * 1e9)})) return false;
+    if (!keys.count({d.camera, stampKey(d.stamp)})) return false;
     found.push_back({d.camera, d.stamp});
     return true;
   });
-  detections_.erase(gone, detections_.end());
-  detections_.shrink_to_fit();
+  detections_.erase(gone, detections_.end());  // its capacity stays: the budget bounds it
   return found;
 }
 

@@ -149,12 +149,10 @@ void LoadRule::observe(double now, size_t completed, size_t in_flight, bool acti
 }
 
 // ------------------------------------------------------------------ DetectionBudget
-static long long nsKey(double stamp) { return std::llround(stamp * 1e9); }
-
 bool DetectionBudget::admit(int camera, double stamp) {
   if (per_camera_ == 0) return true;
   Camera& c = cameras_[camera];
-  const long long k = nsKey(stamp);
+  const long long k = stampKey(stamp);
   if (c.kept.count(k)) return false;  // the same frame twice
   if (c.spacing > 0.0 && !c.slots.insert(static_cast<long long>(std::floor(stamp / c.spacing))).second) return false;
   c.kept.emplace(k, stamp);
@@ -184,7 +182,7 @@ void DetectionBudget::forget(int camera, double stamp) {
   auto it = cameras_.find(camera);
   if (it == cameras_.end()) return;
   Camera& c = it->second;
-  if (!c.kept.erase(nsKey(stamp))) return;
+  if (!c.kept.erase(stampKey(stamp))) return;
   if (c.spacing > 0.0) c.slots.erase(static_cast<long long>(std::floor(stamp / c.spacing)));
 }
 
@@ -214,12 +212,12 @@ FrameSelection::FrameSelection(FrameSelectionOptions options)
 bool FrameSelection::admitted(int camera, double stamp) {
   const bool ok = budget_.admit(camera, stamp);
   for (const auto& [cam, t] : budget_.takeDropped()) {
-    if (cam == camera && nsKey(t) == nsKey(stamp)) continue;  // this candidate itself: skipped below
+    if (cam == camera && stampKey(t) == stampKey(stamp)) continue;  // this candidate itself: skipped below
     FrameCounts& c = counts_[cam];
     --c.kept;
     ++c.skipped_load;
     ++c.budget;
-    dropped_.insert({cam, nsKey(t)});
+    dropped_.insert({cam, stampKey(t)});
     to_remove_.push_back({cam, t});
   }
   if (!ok) {
@@ -236,9 +234,9 @@ std::vector<std::pair<int, double>> FrameSelection::takeDropped() {
   return out;
 }
 
-bool FrameSelection::discard(int camera, double stamp) { return dropped_.erase({camera, nsKey(stamp)}) > 0; }
+bool FrameSelection::discard(int camera, double stamp) { return dropped_.erase({camera, stampKey(stamp)}) > 0; }
 
-long long FrameSelection::key(double stamp) { return nsKey(stamp); }
+long long FrameSelection::key(double stamp) { return stampKey(stamp); }
 
 int FrameSelection::sharing() const { return static_cast<int>(rows_.openCameras().size()); }
 

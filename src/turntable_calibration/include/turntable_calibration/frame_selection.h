@@ -51,6 +51,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cmath>
 #include <cstddef>
 #include <deque>
 #include <limits>
@@ -60,6 +61,9 @@
 #include <vector>
 
 namespace turntable_calibration {
+
+/// A stamp as the frame logs key it: whole nanoseconds (the capture log, the detection budget).
+inline long long stampKey(double stamp) { return std::llround(stamp * 1e9); }
 
 struct PendingFrame {
   double stamp = 0.0;
