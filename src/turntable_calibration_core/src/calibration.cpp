@@ -142,17 +142,25 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
                              "the turntable's measured noise at standstill (the spread of its joint states at rest)");
     }
   }
+  // Images whose errors are correlated (fit_check.h test 5, SolveOptions::image_variance_inflation):
+  // their camera's share of the information counts that many times less.
+  const std::vector<Eigen::MatrixXd> inflation =
+      options.compute_covariance
+          ? imageInflationTerms(B, observations, options, R.covariance_sigma_px, static_cast<int>(placements.size()))
+          : std::vector<Eigen::MatrixXd>();
   if (options.compute_covariance) {
     const double s = R.covariance_sigma_px;
-    have_cov = ambientCovariance(*B.problem, B.free_blocks, O.N, O.deficiency, s, &cov_all,
-                                 O.G.size() ? &O.G : nullptr);
+    Eigen::MatrixXd G = O.G;
+    for (const auto& h : inflation)
+      if (h.size()) G = G.size() ? Eigen::MatrixXd(G + h) : h;
+    have_cov = ambientCovariance(*B.problem, B.free_blocks, O.N, O.deficiency, s, &cov_all, G.size() ? &G : nullptr);
     if (!have_cov) R.warnings.push_back("the covariance could not be computed (the problem is too close to singular)");
   }
   R.covariance_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cov).count();
 
   assembleResult(P, B, S.use, cov_all, have_cov, cameras, placements, observations, options, &R);
   // What each placement constrains, and what the boards' printed scale costs.
-  observabilityReport(R, P, B, O.N, cameras, placements, observations, options, O.deficiency, O.angles);
+  observabilityReport(R, P, B, O.N, cameras, placements, observations, options, O.deficiency, O.angles, inflation);
   timeReport(observations, options, &R);
   assembleResiduals(S, observations, &R);
   return R;
@@ -635,7 +643,35 @@ void checkAndRefit(const std::vector<CameraSetup>& cameras, const std::vector<Pl
     current = again;
     current_fit = checkFit(FittedModel::fromResult(current, placements, kept), kept, fo);
   }
+  // Test 5 (fit_check.h): cameras whose images repeat each other's errors are solved again with
+  // their share of the covariance inflated (the same estimate; sigmas that hold).
+  auto inflate = [&](CalibrationResult* res, const FitCheck& fit, const std::vector<Observation>& obs) {
+    if (!options.compute_covariance || !fit.inflated() || !options.image_variance_inflation.empty()) return;
+    SolveOptions inflated = options;
+    inflated.image_variance_inflation = fit.varianceInflation();
+    CalibrationResult again;
+    try {
+      again = calibrateChosen(cameras, placements, obs, inflated);
+    } catch (const CalibrationError&) {
+      return;
+    }
+    if (!again.usable()) return;
+    for (const auto& cf : fit.cameras) {
+      if (!(cf.variance_inflation > 1.0)) continue;
+      again.warnings.push_back(
+          cf.camera + ": neighbouring images repeat each other's errors (the residuals of images within " +
+          detail::fmt(cf.error_correlation_radius_px, 0) + " px of motion of each other correlate: " +
+          detail::fmt(cf.error_correlation, 2) + " beyond independent images, " + detail::fmt(cf.error_correlation_z, 0) +
+          " standard errors), so its " + std::to_string(cf.num_images) + " images count as " +
+          std::to_string(static_cast<int>(std::round(cf.num_images / cf.variance_inflation))) +
+          " independent ones: its sigmas (intrinsics, mount, camera-to-camera) carry that, x" +
+          detail::fmt(std::sqrt(cf.variance_inflation), 2) + " on its own share; more images of the same poses will "
+          "not lower them, other angles or placements will");
+    }
+    *res = again;
+  };
   if (!left.empty() && current_fit.passed()) {
+    inflate(&current, current_fit, kept);
     for (auto& im : current_fit.images) im.observation = original[im.observation];
     for (auto& ir : current.images) ir.observation = original[ir.observation];
     for (auto& cr : current.corners) cr.observation = original[cr.observation];
@@ -647,6 +683,8 @@ void checkAndRefit(const std::vector<CameraSetup>& cameras, const std::vector<Pl
                             std::to_string(left.size()) + " image(s) left out, each fitting far worse than the others "
                             "(a moved board, a bad detection or motion blur in that image alone): " + names);
     *R = current;
+  } else {
+    inflate(R, fc, observations);
   }
   explainMisfits(cameras, placements, observations, options, *R, &fc);
   R->fit = fc;

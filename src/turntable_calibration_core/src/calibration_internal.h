@@ -101,12 +101,19 @@ Observability analyseObservability(BuiltProblem& B, const std::vector<CameraSetu
                                    const std::vector<Observation>& observations,
                                    const std::vector<std::vector<int>>& obs_of_cam, const SolveOptions& options,
                                    CalibrationResult* R);
+/// The images' correlated errors (SolveOptions::image_variance_inflation, fit_check.h test 5) as a
+/// term of the covariance: per placement σ² Σ_c (f_c − 1) N_cp, N_cp the normal matrix of camera
+/// c's residual blocks of placement p, so that σ² N⁻¹ + N⁻¹ (G + Σ_p H_p) N⁻¹ counts each camera's
+/// images f_c times. Empty when no camera is inflated.
+std::vector<Eigen::MatrixXd> imageInflationTerms(BuiltProblem& B, const std::vector<Observation>& observations,
+                                                 const SolveOptions& options, double sigma, int num_placements);
 /// PlacementResult's c2c sigmas and summary, R.observability_report, and the warning when the
-/// boards' printed scale dominates.
+/// boards' printed scale dominates. `inflation`: imageInflationTerms (empty: none).
 void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltProblem& B, const Eigen::MatrixXd& N,
                          const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
                          const std::vector<Observation>& observations, const SolveOptions& options, int deficiency,
-                         const AngleNoise& angles = AngleNoise());
+                         const AngleNoise& angles = AngleNoise(),
+                         const std::vector<Eigen::MatrixXd>& inflation = {});
 
 // ----------------------------------------------------------- result_assembly.cpp
 /// Cameras, placements, turntable and camera-to-camera transforms with their sigmas from the

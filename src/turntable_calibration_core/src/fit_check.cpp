@@ -27,6 +27,7 @@ struct ImageData {
   std::vector<Eigen::Vector2d> uv;
   std::vector<Eigen::Vector3d> X;  // board coordinates, the printed scale applied
   std::vector<double> w;           // sigma_ref / sigma (1 without sigmas)
+  std::vector<int> id;             // board corner ids
 };
 
 // The free fit of one image: its board pose T_C_W (angle-axis, t) with the intrinsics held.
@@ -145,6 +146,103 @@ std::vector<std::string> FitCheck::failures() const {
   return out;
 }
 
+namespace {
+
+// Test 5 (fit_check.h): the free fit's whitened residuals of the camera's images `mine` against
+// those of their neighbours (same placement, fx × angle difference within a radius).
+void errorCorrelation(const FittedModel::Camera& cam, const std::vector<int>& mine,
+                      const std::vector<Observation>& observations, const std::vector<Eigen::Vector2d>& angles,
+                      const std::vector<ImageData>& data, const std::vector<std::vector<Eigen::Vector2d>>& free_res,
+                      double s2, const FitCheckOptions& opt, CameraFit* cf) {
+  if (opt.correlation_radii_px.empty() || mine.size() < 2 || !(s2 > 0) || !(cam.intrinsics.fx > 0)) return;
+  const double r_max = *std::max_element(opt.correlation_radii_px.begin(), opt.correlation_radii_px.end());
+  const double fx = cam.intrinsics.fx;
+  // Whitened residuals by corner id (weighted units over σ_f), and each image's sum of squares.
+  int max_id = -1;
+  for (int i : mine)
+    for (int id : data[i].id) max_id = std::max(max_id, id);
+  if (max_id < 0) return;
+  const double inv = 1.0 / std::sqrt(s2);
+  double self = 0.0;
+  std::vector<std::vector<int>> slot(mine.size());  // per image: id -> index into its corners, -1
+  for (size_t a = 0; a < mine.size(); ++a) {
+    const int i = mine[a];
+    slot[a].assign(max_id + 1, -1);
+    for (size_t k = 0; k < data[i].id.size(); ++k) {
+      if (data[i].id[k] >= 0) slot[a][data[i].id[k]] = static_cast<int>(k);
+      self += (data[i].w[k] * inv * free_res[i][k]).squaredNorm();
+    }
+  }
+  if (!(self > 0)) return;
+  // The images in order of their outer angle, so that a pair's candidates are a window.
+  std::vector<size_t> order(mine.size());
+  for (size_t a = 0; a < order.size(); ++a) order[a] = a;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return angles[mine[a]][0] < angles[mine[b]][0]; });
+  const size_t nr = opt.correlation_radii_px.size();
+  std::vector<double> cross(nr, 0.0), var(nr, 0.0);
+  std::vector<int> pairs(nr, 0);
+  for (size_t x = 0; x < order.size(); ++x) {
+    const size_t a = order[x];
+    const int i = mine[a];
+    for (size_t y = x + 1; y < order.size(); ++y) {
+      const size_t b = order[y];
+      const int j = mine[b];
+      const double d_outer = angles[j][0] - angles[i][0];
+      if (d_outer * fx > r_max) break;
+      if (observations[i].placement != observations[j].placement) continue;
+      const double d_px = fx * std::hypot(d_outer, angles[j][1] - angles[i][1]);
+      if (d_px > r_max) continue;
+      double dot = 0.0, sq = 0.0;
+      for (size_t k = 0; k < data[i].id.size(); ++k) {
+        const int id = data[i].id[k];
+        const int l = id >= 0 ? slot[b][id] : -1;
+        if (l < 0) continue;
+        const Eigen::Vector2d qi = data[i].w[k] * inv * free_res[i][k];
+        const Eigen::Vector2d qj = data[j].w[l] * inv * free_res[j][l];
+        dot += qi.dot(qj);
+        sq += qi.cwiseProduct(qj).squaredNorm();
+      }
+      for (size_t r = 0; r < nr; ++r)
+        if (d_px <= opt.correlation_radii_px[r]) {
+          cross[r] += 2.0 * dot;  // (i, j) and (j, i)
+          var[r] += 4.0 * sq;
+          ++pairs[r];
+        }
+    }
+  }
+  // The largest significant correlation over the radii (or, none significant, the most nearly so).
+  auto zOf = [&](size_t r) { return var[r] > 0 ? cross[r] / std::sqrt(var[r]) : 0.0; };
+  int best = -1, best_z = 0;
+  for (size_t r = 0; r < nr; ++r) {
+    if (zOf(r) >= opt.correlation_min_z && (best < 0 || cross[r] > cross[best])) best = static_cast<int>(r);
+    if (zOf(r) > zOf(best_z)) best_z = static_cast<int>(r);
+  }
+  for (size_t q = 0; q < nr; ++q) {
+    cf->correlation_by_radius.push_back(cross[q] / self);
+    cf->correlation_z_by_radius.push_back(zOf(q));
+  }
+  const int r = best >= 0 ? best : best_z;
+  cf->error_correlation = cross[r] / self;
+  cf->error_correlation_z = zOf(r);
+  cf->error_correlation_radius_px = opt.correlation_radii_px[r];
+  cf->error_correlation_pairs = pairs[r];
+  cf->variance_inflation = best >= 0 ? 1.0 + std::max(0.0, cf->error_correlation) : 1.0;
+}
+
+}  // namespace
+
+std::vector<double> FitCheck::varianceInflation() const {
+  std::vector<double> f;
+  for (const auto& c : cameras) f.push_back(c.variance_inflation);
+  return f;
+}
+
+bool FitCheck::inflated() const {
+  for (const auto& c : cameras)
+    if (c.variance_inflation > 1.0) return true;
+  return false;
+}
+
 FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observations, const FitCheckOptions& opt) {
   FitCheck F;
   F.checked = true;
@@ -181,6 +279,7 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
         }
         data[i].uv.push_back(uv);
         data[i].X.push_back(M.board[i].cornerPosition(o.corner_ids[k]));
+        data[i].id.push_back(o.corner_ids[k]);
         data[i].w.push_back(o.corner_sigmas.empty() || !(sigma_ref > 0) ? 1.0 : sigma_ref / o.corner_sigmas[k]);
       }
     }
@@ -370,6 +469,8 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       // A pattern alone fails no camera (a few thousandths of a pixel can be 5 standard errors on
       // sharp renders): it makes calibrate() fit the other lens models (test 4), which decide.
     }
+    // ---- Test 5: neighbouring images that repeat each other's errors.
+    errorCorrelation(cam, mine, observations, angles, data, free_res, s2, opt, &cf);
     // ---- In words: the figures that matter.
     {
       std::ostringstream s;
@@ -380,6 +481,11 @@ FitCheck checkFit(const FittedModel& M, const std::vector<Observation>& observat
       if (cf.pose_misfit)
         s << "; the turntable model costs " << fmt(cf.pose_ratio, 1) << "x what the noise explains (limit "
           << fmt(cf.pose_ratio_limit, 1) << ")";
+      if (cf.variance_inflation > 1.0)
+        s << "; its images repeat each other's errors (within " << fmt(cf.error_correlation_radius_px, 0)
+          << " px of motion: correlation " << fmt(cf.error_correlation, 2) << ", " << fmt(cf.error_correlation_z, 0)
+          << " standard errors): worth " << static_cast<int>(std::round(cf.num_images / cf.variance_inflation))
+          << " independent images";
       cf.summary = s.str();
     }
     if (cf.pose_misfit) {

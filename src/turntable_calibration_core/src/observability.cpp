@@ -79,13 +79,38 @@ std::string arcsecMm(double rot_rad, double trans_m) {
 
 }  // namespace
 
+std::vector<Eigen::MatrixXd> imageInflationTerms(BuiltProblem& B, const std::vector<Observation>& observations,
+                                                 const SolveOptions& options, double sigma, int num_placements) {
+  const auto& f = options.image_variance_inflation;
+  if (std::none_of(f.begin(), f.end(), [](double x) { return x > 1.0; }) || !(sigma > 0)) return {};
+  std::vector<Eigen::MatrixXd> H;
+  for (int p = 0; p < num_placements; ++p) {
+    Eigen::MatrixXd Hp;
+    for (size_t c = 0; c < f.size(); ++c) {
+      if (!(f[c] > 1.0)) continue;
+      std::vector<ceres::ResidualBlockId> ids;
+      for (size_t b = 0; b < B.block_ids.size(); ++b) {
+        const int o = B.block_observation[b];
+        if (o >= 0 && B.block_placement[b] == p && observations[o].camera == static_cast<int>(c))
+          ids.push_back(B.block_ids[b]);
+      }
+      if (ids.empty()) continue;
+      const Eigen::MatrixXd Ncp = normalMatrix(*B.problem, B.free_blocks, ids, options.num_threads);
+      if (Hp.size() == 0) Hp = Eigen::MatrixXd::Zero(Ncp.rows(), Ncp.cols());
+      Hp += (f[c] - 1.0) * sigma * sigma * Ncp;
+    }
+    H.push_back(Hp);
+  }
+  return H;
+}
+
 // Fills PlacementResult's c2c sigmas and summary, CalibrationResult::observability_report, and
 // the warning when the printed scale dominates. Works on the normal matrix of the solution: the
 // contribution of one placement is the information of its residual blocks.
 void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltProblem& B, const Eigen::MatrixXd& N,
                          const std::vector<CameraSetup>& cameras, const std::vector<PlacementSetup>& placements,
                          const std::vector<Observation>& observations, const SolveOptions& options, int deficiency,
-                         const AngleNoise& angles) {
+                         const AngleNoise& angles, const std::vector<Eigen::MatrixXd>& inflation) {
   const ParameterLayout& layout = *B.layout;
   const int np = static_cast<int>(N.rows());
   const int nc = static_cast<int>(cameras.size());
@@ -115,8 +140,16 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
   auto fmtPair = [&](int c) { return cameras[0].name + "→" + cameras[c].name; };
   const bool reportable = options.shared_board_pose && deficiency == 0 && nc > 1 && sigma > 0;
 
-  const Eigen::MatrixXd G = angles.empty() ? Eigen::MatrixXd() : angles.term();
-  const Eigen::MatrixXd* Gp = angles.empty() ? nullptr : &G;
+  // The images' correlated errors (imageInflationTerms): in every sigma below, beside the angles'.
+  Eigen::MatrixXd H;
+  for (const auto& h : inflation)
+    if (h.size()) H = H.size() ? Eigen::MatrixXd(H + h) : h;
+  auto plus = [&](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) -> Eigen::MatrixXd {
+    return a.size() == 0 ? b : b.size() == 0 ? a : Eigen::MatrixXd(a + b);
+  };
+  const Eigen::MatrixXd G = plus(angles.empty() ? Eigen::MatrixXd() : angles.term(), H);
+  const Eigen::MatrixXd* Gp = G.size() ? &G : nullptr;
+  const Eigen::MatrixXd* Hp = H.size() ? &H : nullptr;
   std::vector<double> rot_all, trans_all;
   if (reportable) c2cSigmas(N, {}, &rot_all, &trans_all, Gp);
 
@@ -152,8 +185,10 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
           drop.push_back(j);
       }
       std::vector<double> rot_wo, trans_wo;
-      const Eigen::MatrixXd G_wo = angles.empty() ? Eigen::MatrixXd() : angles.term(pl);
-      c2cSigmas(N - Np, drop, &rot_wo, &trans_wo, angles.empty() ? nullptr : &G_wo);
+      const Eigen::MatrixXd H_wo =
+          pl < static_cast<int>(inflation.size()) && inflation[pl].size() && H.size() ? Eigen::MatrixXd(H - inflation[pl]) : H;
+      const Eigen::MatrixXd G_wo = plus(angles.empty() ? Eigen::MatrixXd() : angles.term(pl), H_wo);
+      c2cSigmas(N - Np, drop, &rot_wo, &trans_wo, G_wo.size() ? &G_wo : nullptr);
       pr.c2c_rotation_sigma = rot_all;
       pr.c2c_translation_sigma = trans_all;
       pr.c2c_rotation_sigma_without = rot_wo;
@@ -208,7 +243,7 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
   // The paired angles: the camera-to-camera sigmas if the angles were exact.
   if (reportable && !angles.empty()) {
     std::vector<double> rot_exact, trans_exact, s_all;
-    c2cSigmas(N, {}, &rot_exact, &trans_exact, nullptr);
+    c2cSigmas(N, {}, &rot_exact, &trans_exact, Hp);
     for (const auto& o : observations) s_all.push_back(std::max(o.outer_sigma, o.inner_sigma));
     std::nth_element(s_all.begin(), s_all.begin() + s_all.size() / 2, s_all.end());
     const double median_arcsec = s_all[s_all.size() / 2] * 206264.806;

@@ -229,3 +229,89 @@ TEST(FitCheck, AcceptMisfitWritesItWithTheWarningFirst) {
   ASSERT_FALSE(res.warnings.empty());
   EXPECT_EQ(res.warnings[0].rfind("MISFIT", 0), 0u) << res.warnings[0];
 }
+
+// Test 5: images that repeat each other's errors. Every pose of a 4 x 4 grid is taken `copies`
+// times, each copy with its own corner noise and encoder noise; with `bias_px` every copy of a
+// pose also carries the same per-corner error (a detector's error that depends on the image, as
+// a sweep that retraces its path shows it). Independent copies: no inflation, the sigmas hold.
+// Shared errors: the images count as fewer, the correlation is found (for copies alone
+// 1 + (copies − 1) ρ, ρ = bias² / (bias² + noise²)) and the sigmas that hold come from it; without
+// the test the same data give sigmas far too small.
+namespace {
+struct RepeatOutcome {
+  double error_over_sigma = 0.0;  // RMS over seeds and the 6 camera-to-camera axes
+  double inflation = 0.0;         // mean variance_inflation over seeds and cameras
+  int inflated_cameras = 0;
+};
+RepeatOutcome repeatedPoses(double bias_px, bool test5, int seeds) {
+  const auto rig = paperRig();
+  constexpr int kCopies = 6;
+  constexpr double kNoise = 0.02;
+  RepeatOutcome out;
+  double s2 = 0.0, infl = 0.0;
+  int n = 0, ni = 0;
+  for (int seed = 0; seed < seeds; ++seed) {
+    std::mt19937 rng(4100 + seed);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    std::vector<Observation> obs;
+    int index = 0;
+    for (size_t c = 0; c < rig.intrinsics.size(); ++c)
+      for (int b = 0; b < 4; ++b)
+        for (int a = 0; a < 4; ++a) {
+          const double outer_true = rig.centres[c].first + (a - 1.5) * 3.0 * kDeg;
+          const double inner_true = rig.centres[c].second + (b - 1.5) * 3.0 * kDeg;
+          std::vector<Eigen::Vector2d> bias(rig.board.numCorners());
+          for (auto& e : bias) e = bias_px * Eigen::Vector2d(n01(rng), n01(rng));
+          for (int k = 0; k < kCopies; ++k, ++index) {
+            const double outer = outer_true + kEncoderSigma * n01(rng), inner = inner_true + kEncoderSigma * n01(rng);
+            Observation o = observe(rig, static_cast<int>(c), outer, inner, outer_true, inner_true, kNoise, rng, index);
+            for (size_t j = 0; j < o.corners.size(); ++j) o.corners[j] += bias[o.corner_ids[j]];
+            if (o.corners.size() >= 12) obs.push_back(o);
+          }
+        }
+    SolveOptions so;
+    if (!test5) so.fit_check.correlation_radii_px.clear();
+    const auto res = calibrate(setups(rig), placement(rig), obs, so);
+    EXPECT_TRUE(res.usable()) << joined(res.errors);
+    if (!res.usable()) continue;
+    EXPECT_TRUE(res.fit.passed()) << joined(res.fit.failures());
+    for (const auto& cf : res.fit.cameras) {
+      infl += cf.variance_inflation;
+      ++ni;
+      if (cf.variance_inflation > 1.0) ++out.inflated_cameras;
+    }
+    const auto err = relativeError(res.camera_to_camera[0], rig, 1);
+    for (int i = 0; i < 3; ++i) {
+      s2 += std::pow(err[i] / res.camera_to_camera[0].rotation_sigma[i], 2) +
+            std::pow(err[3 + i] / res.camera_to_camera[0].translation_sigma[i], 2);
+      n += 2;
+    }
+  }
+  out.error_over_sigma = std::sqrt(s2 / std::max(1, n));
+  out.inflation = infl / std::max(1, ni);
+  return out;
+}
+}  // namespace
+
+TEST(FitCheck, ImagesRepeatingTheirErrorsCountAsFewer) {
+  const int seeds = 6;
+  const RepeatOutcome independent = repeatedPoses(0.0, true, seeds);
+  const RepeatOutcome shared = repeatedPoses(0.04, true, seeds);
+  const RepeatOutcome unchecked = repeatedPoses(0.04, false, seeds);
+  std::cout << "error / sigma RMS (camera-to-camera): independent copies " << independent.error_over_sigma
+            << " (inflation " << independent.inflation << ", " << independent.inflated_cameras
+            << " cameras inflated); copies sharing their errors " << shared.error_over_sigma << " (inflation "
+            << shared.inflation << "), without test 5 " << unchecked.error_over_sigma << "\n";
+  // Independent images: nothing found, nothing changed, the sigmas hold.
+  EXPECT_EQ(independent.inflated_cameras, 0);
+  EXPECT_GT(independent.error_over_sigma, 0.6);
+  EXPECT_LT(independent.error_over_sigma, 1.4);
+  // Shared errors: found in every camera at about 1 + 5 x 0.8 (the grid's poses lie 3 deg, ~65 px,
+  // apart: only the copies are neighbours), and the sigmas hold again.
+  EXPECT_EQ(shared.inflated_cameras, 2 * seeds);
+  EXPECT_NEAR(shared.inflation, 5.0, 0.8);
+  EXPECT_GT(shared.error_over_sigma, 0.6);
+  EXPECT_LT(shared.error_over_sigma, 1.4);
+  // Unchecked, the same data give sigmas far too small.
+  EXPECT_GT(unchecked.error_over_sigma, 1.7);
+}

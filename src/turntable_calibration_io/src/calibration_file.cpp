@@ -387,6 +387,14 @@ void fitCheck(YAML::Emitter& e, const FitCheck& f) {
     e << YAML::Key << "angle_share" << YAML::Value << c.angle_share;
     e << YAML::Key << "lens_pattern_px" << YAML::Value << c.lens_pattern_px;
     e << YAML::Key << "lens_ratio" << YAML::Value << c.lens_ratio;
+    e << YAML::Key << "error_correlation" << YAML::Value << c.error_correlation;
+    e << YAML::Key << "error_correlation_z" << YAML::Value << c.error_correlation_z;
+    e << YAML::Key << "error_correlation_radius_px" << YAML::Value << c.error_correlation_radius_px;
+    e << YAML::Key << "variance_inflation" << YAML::Value << c.variance_inflation;
+    if (!c.correlation_by_radius.empty()) {
+      e << YAML::Key << "error_correlation_by_radius" << YAML::Value << YAML::Flow << c.correlation_by_radius;
+      e << YAML::Key << "error_correlation_z_by_radius" << YAML::Value << YAML::Flow << c.correlation_z_by_radius;
+    }
     if (!c.alternative_model.empty()) {
       e << YAML::Key << "alternative_model" << YAML::Value << c.alternative_model;
       e << YAML::Key << "alternative_rms_px" << YAML::Value << c.alternative_rms_px;

@@ -144,6 +144,12 @@ struct SolveOptions {
   bool check_fit = true;
   bool accept_misfit = false;
   FitCheckOptions fit_check;
+  // Per camera (setup order; empty or 1: none) the factor its images' share of the covariance is
+  // inflated by: images whose errors are correlated (fit_check.h, test 5) carry the information
+  // of num_images / it independent ones. calibrate() sets it from the fit check and solves again;
+  // the estimate is unchanged, every sigma of the camera (its intrinsics, mount, camera-to-camera)
+  // carries it: sigma² N⁻¹ (Σ_c f_c N_c) N⁻¹ with N_c the camera's share of the normal matrix.
+  std::vector<double> image_variance_inflation;
   // Called after each Levenberg-Marquardt iteration with (iteration, cost); may be empty.
   std::function<void(int, double)> progress;
 };

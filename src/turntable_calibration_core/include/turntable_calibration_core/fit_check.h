@@ -41,6 +41,26 @@
 //    models too: one that halves its residual is a lens misfit of the model used (a pose absorbs
 //    much of a wrong lens model's error locally, so test 3 alone misses it).
 //
+// 5. Images that repeat each other's errors: the free fit's residuals of two images of one camera and
+//    board placement whose turntable angles differ by little (the board moved by at most R px in the
+//    image, fx × the angle difference) are correlated when the detector's error depends on the
+//    image (a corner's sub-pixel phase, its neighbourhood) and the same image comes back: a sweep
+//    that retraces its path, a pose visited again, a continuous sweep whose frames step by a whole
+//    pixel. The noise-based covariance counts such images as independent and its sigmas shrink as
+//    1/sqrt(images) while the error does not. Per camera, over the neighbourhoods of radius R
+//    (FitCheckOptions::correlation_radii_px), the sum of the whitened residuals' products over
+//    every pair of neighbours, over the images' own sum of squares:
+//        error_correlation(R) = Σ_{i≠j, |Δθ| fx <= R} <q_i, q_j> / Σ_i |q_i|²
+//    (q: the residuals of the corners both images saw, over σ_f): 0 for independent images, m − 1
+//    for m identical ones. Where it lies beyond correlation_min_z of its null spread (the products'
+//    own), the camera's images carry the information of num_images / (1 + error_correlation)
+//    independent ones (the largest over R): variance_inflation = 1 + error_correlation, which
+//    calibrate() applies to the camera's share of the covariance (SolveOptions::
+//    image_variance_inflation) and names in a warning. It fails no camera: the estimate is right,
+//    its sigma was too small. The free fit takes each image's own pose, so errors of the paired
+//    angles (a rigid motion of the board; shared joint-state samples of a sweep's frames) do not
+//    count here: the covariance has their term already.
+//
 // A camera fails the check when test 1 or 4 fails beyond the thresholds of FitCheckOptions;
 // calibrate() then refuses the result (errors) or, with SolveOptions::accept_misfit, reports it
 // with the misfit named first (warnings). Single outlier images (test 1 per image) are left out
@@ -106,6 +126,10 @@ struct FitCheckOptions {
   double alternative_above_corner_sigmas = 5.0;
   double alternative_ratio = 0.5;
   int lens_rings = 6;
+  // Test 5: the neighbourhood radii (px of image motion) and the significance (standard errors of
+  // the null) beyond which the images' errors count as correlated. Empty radii: no test 5.
+  std::vector<double> correlation_radii_px = {1.0, 2.0, 4.0, 8.0, 16.0, 32.0};
+  double correlation_min_z = 4.0;
   int num_threads = 1;
 };
 
@@ -139,6 +163,16 @@ struct CameraFit {
   double lens_pattern_px = 0.0;    // its RMS, px
   double lens_max_z = 0.0;         // the largest ring mean in standard errors
   std::vector<double> ring_radius_px, ring_radial_px;  // the rings' mean radius and radial mean
+  // Test 5: the neighbouring images' error correlation at the radius that gave the largest
+  // significant value (or the largest z when none was significant), its z, and the inflation of
+  // the camera's covariance share it implies (1: independent images; num_images / it: the
+  // images' worth in independent ones).
+  double error_correlation = 0.0;
+  double error_correlation_z = 0.0;
+  double error_correlation_radius_px = 0.0;
+  int error_correlation_pairs = 0;
+  double variance_inflation = 1.0;
+  std::vector<double> correlation_by_radius, correlation_z_by_radius;  // per FitCheckOptions radius
   // Where test 1 failed: the change of the model that explains it (calibrate(), test 2):
   // "camera_moved", "board_moved", "outer_scale", "inner_scale", "lens", "time_offset" (a camera
   // clock off the turntable's, images paired during a sweep: tried first, with the cameras' clock
@@ -175,6 +209,10 @@ struct FitCheck {
   std::vector<std::string> failures() const;
   /// The one thing to do of the first camera that failed ("" when every camera passed).
   std::string advice() const;
+  /// Per camera its variance_inflation (test 5; 1 where the images are independent).
+  std::vector<double> varianceInflation() const;
+  /// True when some camera's variance_inflation exceeds 1.
+  bool inflated() const;
 };
 
 /// Runs the check on a fitted model. Observations of cameras with fewer than 2 images are skipped.
