@@ -32,9 +32,11 @@ world) consistent with it: the node's pairing (moving), detection and solve run 
 What the repetition means for the result: the images repeat every period, with the SAME image noise
 each time, so the solve sees each distinct image (at most rate x PERIOD_S x --periods per camera) many times
 and its reported 1-sigma falls as 1/sqrt(images used) although the information is that of the
-distinct images only. The study prints the distinct images used and the 1-sigma scaled by
-sqrt(used / distinct) (what the distinct images alone would give, roughly); the obtained errors
-should be judged against that, not against the solve's own sigma.
+distinct images only. The fit check's test 5 (fit_check.h: images that repeat each other's
+errors) finds such images from their residuals and inflates each camera's share of the covariance,
+so the solve's own sigma is the one to judge the errors against. The study also prints the
+distinct images used and the 1-sigma scaled by sqrt(used / distinct), the rough stand-in it used
+before test 5 (with test 5 the scaling counts the repetition twice).
 
 The rendered frames are cached in --workdir (default /tmp/sweep_load_study) and reused.
 """
