@@ -15,7 +15,10 @@ cameras:                          # one entry per camera node; the key is the no
     # trigger_service: /cam0/trigger  # with trigger: false, a vendor driver's std_srvs/Trigger service
     #                               # fired before that wait (or trigger_topic: a std_msgs/Empty topic)
     T_platform_camera:            # rough pose of the optical frame on the platform (maps camera -> platform)
-      translation_m: [0.0, 0.0, 0.0]
+      translation_m: [0.0, 0.0, 0.0]  # to a centimetre if you can: a continuous plan's predicted translation
+                                      # sigma grows with the camera's distance from the axes (the paired
+                                      # angles' error acts through it); at zero here it is up to 1.4x off
+                                      # for a camera 6 cm away (docs/results.md, "The continuous sweep")
       rpy_deg: [0.0, 0.0, 0.0]    # cam0 looks along the platform's +Z
   cam1:
     image_width: 1920
