@@ -1,6 +1,7 @@
 // Re-verification of a stored calibration (verification.h): the stored model held, the board
 // pose(s) estimated, per camera a chi-square test of its estimated pose change.
 #include "turntable_calibration_core/verification.h"
+#include "calibration_internal.h"
 #include "turntable_calibration_core/fit_check.h"
 
 #include "turntable_calibration_core/covariance.h"
@@ -582,6 +583,18 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
     }
     M.num_shared_parameters = 6 * units.size();
     R.fit = checkFit(M, obs);
+    // Test 5: images that repeat each other's errors make every sigma of the tests above too small
+    // (they count them as independent), so an unchanged camera is called changed more often than
+    // the false-alarm rate says.
+    for (const auto& cf : R.fit.cameras)
+      if (cf.variance_inflation > 1.0)
+        R.warnings.push_back(
+            cf.camera + ": its verification images repeat each other's errors (neighbours within " +
+            detail::fmt(cf.error_correlation_radius_px, 0) + " px of motion correlate, " +
+            detail::fmt(cf.error_correlation, 2) + " beyond independent images): its " + std::to_string(cf.num_images) +
+            " images are worth about " + std::to_string(static_cast<int>(std::round(cf.num_images / cf.variance_inflation))) +
+            " independent ones, which the change test does not know, so its 'changed' verdict is called more often "
+            "than the false-alarm rate says; verify with images of distinct poses (a stop-and-go plan)");
     for (const auto& cf : R.fit.cameras) {
       if (cf.passed()) continue;
       const int c = static_cast<int>(&cf - R.fit.cameras.data());
