@@ -107,7 +107,8 @@ std::vector<CameraSetup> hypothesisCameras(const StoredCalibration& stored, cons
 
 Hypothesis runHypothesis(const StoredCalibration& stored, const std::vector<PlacementSetup>& placements,
                          const std::vector<Observation>& obs, const BoardUnits& units, const ParameterValues& start,
-                         const std::vector<char>& free_pose, int intrinsics_camera, bool solve, int max_iterations) {
+                         const std::vector<char>& free_pose, int intrinsics_camera, bool solve, int max_iterations,
+                         const std::vector<double>& inflation = {}, double sigma = 0.0) {
   Hypothesis H;
   H.P = std::make_unique<ParameterValues>(start);
   const auto cams = hypothesisCameras(stored, free_pose, intrinsics_camera);
@@ -138,7 +139,38 @@ Hypothesis runHypothesis(const StoredCalibration& stored, const std::vector<Plac
     H.angles = angleNoise(H.B, obs);
     if (!H.angles.empty()) H.G = H.angles.term();
   }
+  // Images that repeat each other's errors (fit check test 5): their camera's share of the
+  // information counts that many times less, as in the calibration's covariance.
+  if (sigma > 0 && !inflation.empty()) {
+    SolveOptions io = so;
+    io.image_variance_inflation = inflation;
+    for (const auto& h : detail::imageInflationTerms(H.B, obs, io, sigma, static_cast<int>(placements.size())))
+      if (h.size()) H.G = H.G.size() ? Eigen::MatrixXd(H.G + h) : h;
+  }
   return H;
+}
+
+// The fitted model of a hypothesis for the fit check: the stored lenses and turntable model, the
+// hypothesis's camera and board poses.
+FittedModel fittedModelOf(const Hypothesis& H, const StoredCalibration& stored,
+                          const std::vector<PlacementSetup>& placements, const std::vector<Observation>& obs,
+                          const BoardUnits& units) {
+  FittedModel M;
+  for (size_t c = 0; c < stored.cameras.size(); ++c) {
+    FittedModel::Camera m;
+    m.name = stored.cameras[c].name;
+    m.model = stored.cameras[c].model;
+    m.intrinsics = stored.cameras[c].initial;
+    m.T_platform_camera = fromPose6(H.P->T_P_C[c]);
+    M.cameras.push_back(m);
+  }
+  M.turntable = stored.turntable;
+  for (size_t i = 0; i < obs.size(); ++i) {
+    M.T_base_board.push_back(fromPose6(H.P->T_B_W[units.of_observation[i]]));
+    M.board.push_back(placements[obs[i].placement].board);
+  }
+  M.num_shared_parameters = 6 * units.size();
+  return M;
 }
 
 // The data a hypothesis is built on (for the stored model's consider covariance).
@@ -460,6 +492,10 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
                          " px): the test uses the larger; blurred images, a refocused lens or a changed lens "
                          "model would show like this");
   const double sigma = R.sigma_used_px;
+  // Test 5 of the fit check on that hypothesis: cameras whose verification images repeat each
+  // other's errors have their share of every test's covariance inflated.
+  const std::vector<double> inflation = checkFit(fittedModelOf(Hall, stored, placements, obs, units), obs)
+                                            .varianceInflation();
 
   // Step by step: each camera not yet found changed is tested with the ones found changed kept free;
   // the most significant one above the threshold is taken as changed, and the rest tested again.
@@ -471,7 +507,8 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
     std::vector<char> free_pose = changed;
     free_pose[c] = 1;
     for (int k = 0; k < nc; ++k) free_pose[k] = free_pose[k] && testable[k];
-    Hypothesis H = runHypothesis(stored, placements, obs, units, *H0.P, free_pose, -1, true, options.max_iterations);
+    Hypothesis H = runHypothesis(stored, placements, obs, units, *H0.P, free_pose, -1, true, options.max_iterations,
+                                 inflation, sigma);
     return poseTest(H, data, c, sigma, options.null_space_tolerance);
   };
   // Forward: the most significant camera above the threshold is taken as changed; backward: a
@@ -531,7 +568,8 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
     std::vector<char> free_pose = changed;
     free_pose[c] = 1;
     for (int k = 0; k < nc; ++k) free_pose[k] = free_pose[k] && testable[k];
-    Hypothesis Hi = runHypothesis(stored, placements, obs, units, *H0.P, free_pose, c, true, options.max_iterations);
+    Hypothesis Hi = runHypothesis(stored, placements, obs, units, *H0.P, free_pose, c, true, options.max_iterations,
+                                  inflation, sigma);
     const auto names = parameterNames(stored.cameras[c].model);
     std::vector<int> idx, cols;
     for (size_t j = 0; j < names.size(); ++j)
@@ -567,34 +605,17 @@ VerificationResult verifyCalibration(const StoredCalibration& stored, const std:
     for (int u = 0; u < units.size(); ++u) R.T_base_board[units.placement[u]] = fromPose6(Hf.P->T_B_W[u]);
     // The goodness-of-fit check of that hypothesis: the stored lenses and turntable model, the
     // changed cameras' poses, the board pose(s) estimated.
-    FittedModel M;
-    for (int c = 0; c < nc; ++c) {
-      FittedModel::Camera m;
-      m.name = stored.cameras[c].name;
-      m.model = stored.cameras[c].model;
-      m.intrinsics = stored.cameras[c].initial;
-      m.T_platform_camera = fromPose6(Hf.P->T_P_C[c]);
-      M.cameras.push_back(m);
-    }
-    M.turntable = stored.turntable;
-    for (size_t i = 0; i < obs.size(); ++i) {
-      M.T_base_board.push_back(fromPose6(Hf.P->T_B_W[units.of_observation[i]]));
-      M.board.push_back(placements[obs[i].placement].board);
-    }
-    M.num_shared_parameters = 6 * units.size();
+    const FittedModel M = fittedModelOf(Hf, stored, placements, obs, units);
     R.fit = checkFit(M, obs);
-    // Test 5: images that repeat each other's errors make every sigma of the tests above too small
-    // (they count them as independent), so an unchanged camera is called changed more often than
-    // the false-alarm rate says.
-    for (const auto& cf : R.fit.cameras)
-      if (cf.variance_inflation > 1.0)
+    // Test 5 (found on the hypothesis with every tested pose free, above): said in words.
+    for (size_t c = 0; c < inflation.size() && c < R.fit.cameras.size(); ++c)
+      if (inflation[c] > 1.0)
         R.warnings.push_back(
-            cf.camera + ": its verification images repeat each other's errors (neighbours within " +
-            detail::fmt(cf.error_correlation_radius_px, 0) + " px of motion correlate, " +
-            detail::fmt(cf.error_correlation, 2) + " beyond independent images): its " + std::to_string(cf.num_images) +
-            " images are worth about " + std::to_string(static_cast<int>(std::round(cf.num_images / cf.variance_inflation))) +
-            " independent ones, which the change test does not know, so its 'changed' verdict is called more often "
-            "than the false-alarm rate says; verify with images of distinct poses (a stop-and-go plan)");
+            R.fit.cameras[c].camera + ": its verification images repeat each other's errors: they are worth about " +
+            std::to_string(static_cast<int>(std::round(R.fit.cameras[c].num_images / inflation[c]))) + " of " +
+            std::to_string(R.fit.cameras[c].num_images) + " independent images, and its change test counts them "
+            "so (its covariance share x" + detail::fmt(inflation[c], 2) + "): the verdict holds its false-alarm "
+            "rate, but a small change is harder to see; images of distinct poses (a stop-and-go plan) see more");
     for (const auto& cf : R.fit.cameras) {
       if (cf.passed()) continue;
       const int c = static_cast<int>(&cf - R.fit.cameras.data());

@@ -387,3 +387,60 @@ TEST(Verification, BadInputIsRefusedWithAClearMessage) {
   obs[1].outer = std::nan("");
   EXPECT_THROW(verifyCalibration(stored, board, obs), InvalidInput);
 }
+
+// Verification images that repeat each other's errors (each pose of the 3x3 grid taken 6 times,
+// every copy with its own noise and, with `bias_px`, the same per-corner error): the fit check's
+// test 5 finds them and the change test counts them as the fewer independent images they are
+// worth, so an unchanged rig keeps its chi-square(6) statistic (mean 6) and its false-alarm rate;
+// counted as independent the same data give statistics about 5x larger (nearly every camera
+// "changed"). Independent copies are left alone.
+namespace {
+struct RepeatTally {
+  Tally tally;
+  int warned = 0;
+};
+RepeatTally repeatedVerification(double bias_px, int seeds) {
+  const SyntheticRig rig = paperRig();
+  const auto stored = storedFrom(rig, 0.02);
+  constexpr int kCopies = 6;
+  RepeatTally out;
+  for (int seed = 0; seed < seeds; ++seed) {
+    std::mt19937 rng(7300 + seed);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    std::vector<Observation> obs;
+    for (const auto& exact : verificationData(rig, 0.0, 1)) {
+      std::vector<Eigen::Vector2d> bias(exact.corners.size());
+      for (auto& b : bias) b = bias_px * Eigen::Vector2d(n01(rng), n01(rng));
+      for (int k = 0; k < kCopies; ++k) {
+        Observation o = exact;
+        o.image_id += "#" + std::to_string(k);
+        o.stamp = static_cast<double>(obs.size());
+        for (size_t j = 0; j < o.corners.size(); ++j) o.corners[j] += bias[j] + 0.02 * Eigen::Vector2d(n01(rng), n01(rng));
+        obs.push_back(o);
+      }
+    }
+    VerificationOptions opt;
+    opt.corner_sigma_px = 0.02;
+    const auto R = verifyCalibration(stored, placementsOf(rig), obs, opt);
+    out.tally.add(R);
+    for (const auto& w : R.warnings) out.warned += w.find("repeat each other's errors") != std::string::npos;
+  }
+  return out;
+}
+}  // namespace
+
+TEST(Verification, ImagesRepeatingTheirErrorsKeepTheFalseAlarmRate) {
+  const int seeds = 8;
+  const RepeatTally shared = repeatedVerification(0.04, seeds), independent = repeatedVerification(0.0, seeds);
+  std::cout << "unchanged rig, 6 copies a pose: shared errors mean statistic " << shared.tally.mean() << ", "
+            << shared.tally.changed << " of " << shared.tally.verdicts << " changed, " << shared.warned
+            << " warnings; independent copies " << independent.tally.mean() << ", " << independent.tally.changed
+            << " changed, " << independent.warned << " warnings\n";
+  EXPECT_EQ(shared.warned, 2 * seeds);
+  EXPECT_GT(shared.tally.mean(), 3.5);
+  EXPECT_LT(shared.tally.mean(), 9.0);
+  EXPECT_LE(shared.tally.changed, 2);
+  EXPECT_EQ(independent.warned, 0);
+  EXPECT_GT(independent.tally.mean(), 3.5);
+  EXPECT_LT(independent.tally.mean(), 9.0);
+}
