@@ -77,3 +77,24 @@ def test_a_misfit_written_on_request_is_not_trusted_with_the_misfit_first(tmp_pa
     c["fit_check"] = _fit_check(True)
     yaml.safe_dump(c, open(os.path.join(d, "calibration.yaml"), "w"))
     assert "NOT TRUSTED near the image edges" in V.verdict(d).reason
+
+
+def test_images_repeating_their_errors_are_named_in_the_verdict(tmp_path):
+    # The fit check's test 5: a camera whose images repeat each other's errors passes (the fit is
+    # right), its sigmas count the images as the fewer they are worth, and the verdict says how many.
+    d = _folder(str(tmp_path), outlier=False)
+    c = yaml.safe_load(open(os.path.join(d, "calibration.yaml")))
+    fit = _fit_check(True)
+    fit["cameras"]["cam0"].update({"num_images": 1200, "variance_inflation": 10.0, "error_correlation": 9.0})
+    fit["cameras"]["cam1"].update({"num_images": 35, "variance_inflation": 1.0, "error_correlation": 0.01})
+    c["fit_check"] = fit
+    yaml.safe_dump(c, open(os.path.join(d, "calibration.yaml"), "w"))
+    v = V.verdict(d)
+    assert "NOT TRUSTED near the image edges" in v.reason, v.reason
+    assert v.reason.endswith("the images of cam0 repeat each other's errors, and their sigmas count them as "
+                             "120 of 1200 independent ones"), v.reason
+    assert ResultFolder(d, residual_corners=False).fit_check.repeated() == [("cam0", 1200, 10.0)]
+    # Independent images: nothing said.
+    fit["cameras"]["cam0"]["variance_inflation"] = 1.0
+    yaml.safe_dump(c, open(os.path.join(d, "calibration.yaml"), "w"))
+    assert "repeat each other's errors" not in V.verdict(d).reason

@@ -4,12 +4,13 @@
 // of an 8-camera, 2000-image re-solve).
 //
 //   rosrun rig_sim make_sim_observations --world W.yaml --poses FILE --output observations.yaml
-//       [--corner-px 0.05] [--seed N]
+//       [--corner-px 0.05] [--seed N] [--focal-length-mm 3.6] [--pixel-size-um 3]
 //
 // Poses file: make_sim_bag's (`camera outer_rad inner_rad [segment] [moving]`, '#' comments;
 // `moving` lines are skipped). Only images that see the whole board are kept (what the detector
-// returns). The initial intrinsics are the data sheet's (3.6 mm, 3 µm pixels, centred, no
-// distortion), as make_sim_bag's nominal camera_info.
+// returns). The initial intrinsics are the data sheet's (--focal-length-mm, --pixel-size-um:
+// 3.6 mm, 3 µm pixels; centred, no distortion), as make_sim_bag's nominal camera_info: give the
+// pixel pitch of a world whose cameras are not the sim's 1920x1080 (e.g. 9 µm at 640x360).
 #include "rig_sim/sim_world.h"
 #include "rig_sim/synthetic_observations.h"
 
@@ -32,7 +33,7 @@ namespace po = boost::program_options;
 
 int main(int argc, char** argv) {
   std::string world_path, poses_path, output;
-  double corner_px = 0.05, seed = 1;
+  double corner_px = 0.05, seed = 1, focal_length_mm = 3.6, pixel_size_um = 3.0;
   po::options_description opts(
       "usage: make_sim_observations --world SIM_WORLD.yaml --poses FILE --output observations.yaml [options]\n\noptions");
   opts.add_options()
@@ -41,6 +42,8 @@ int main(int argc, char** argv) {
       ("output", po::value<std::string>(&output), "the observations.yaml to write (required)")
       ("corner-px", po::value<double>(&corner_px), "1-sigma of each corner coordinate, px (0.05)")
       ("seed", po::value<double>(&seed), "noise seed (1)")
+      ("focal-length-mm", po::value<double>(&focal_length_mm), "data-sheet focal length for the initial K (3.6)")
+      ("pixel-size-um", po::value<double>(&pixel_size_um), "data-sheet pixel pitch for the initial K (3.0)")
       ("help,h", "this help");
   tc::parseCommandLine("make_sim_observations", opts, argc, argv);
   if (world_path.empty() || poses_path.empty() || output.empty()) {
@@ -52,13 +55,18 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "make_sim_observations: --corner-px must be >= 0 and --seed a whole number >= 0\n");
     return 2;
   }
+  if (!(focal_length_mm > 0) || !(pixel_size_um > 0) || !std::isfinite(focal_length_mm) || !std::isfinite(pixel_size_um)) {
+    std::fprintf(stderr, "make_sim_observations: --focal-length-mm and --pixel-size-um must be positive\n");
+    return 2;
+  }
   try {
     const rig_sim::SimWorld world = rig_sim::SimWorld::loadFile(world_path);
     tc::PreparedData data;
     for (const auto& c : world.cameras()) {
       tc::CameraSetup s;
       s.name = c.name;
-      s.initial = tc::CameraIntrinsics::fromDataSheet(c.intrinsics.width, c.intrinsics.height, 3.6, 3.0e-3);
+      s.initial = tc::CameraIntrinsics::fromDataSheet(c.intrinsics.width, c.intrinsics.height, focal_length_mm,
+                                                      pixel_size_um * 1e-3);
       data.cameras.push_back(s);
       data.intrinsics_source.push_back("data sheet (make_sim_observations)");
     }

@@ -75,6 +75,17 @@ def _misfit(fit):
     return fit.sentence().rstrip(". "), fit.advice or "check the images, the pairing and the lens model"
 
 
+def _repeated(fit):
+    """'; ...' naming the cameras whose images repeat each other's errors (the fit check's test 5:
+    their sigmas count them as the fewer independent images they are worth), or ''."""
+    rep = fit.repeated() if fit is not None else []
+    if not rep:
+        return ""
+    return "; the images of %s repeat each other's errors, and their sigmas count them as %s independent ones" % (
+        ", ".join(n for n, _, _ in rep),
+        ", ".join("%d of %d" % (round(k / f), k) for _, k, f in rep))
+
+
 def _refused(folder):
     misfit = _misfit(getattr(folder, "fit_check", None))
     if misfit:
@@ -142,12 +153,13 @@ def verdict(directory):
                        % (len(bad), ", ".join(bad[:3]) + (" ..." if len(bad) > 3 else "")))
     reach = lens_reach(result)
     short = [(n, r, img) for n, (r, img) in sorted(reach.items()) if r < LENS_REACH * img]
+    repeated = _repeated(result.fit_check)
     if short:
         where = ", ".join("%s beyond %.0f px" % (n, r) for n, r, _ in short)
         return Verdict(False, "NOT TRUSTED near the image edges: the lens model is not constrained %s from the "
-                       "centre (the image corners are %.0f px out); to do: %s"
-                       % (where, max(img for _, _, img in short), NEAR_OR_COVERAGE))
+                       "centre (the image corners are %.0f px out); to do: %s%s"
+                       % (where, max(img for _, _, img in short), NEAR_OR_COVERAGE, repeated))
     return Verdict(True, "TRUSTED: every parameter is constrained by the data and the detected corners reach at "
                    "least %d %% of the way to the image corners in every camera (reprojection RMS %.3f px, "
-                   "corner noise %.3f px)" % (round(100 * LENS_REACH), result.rms_px, result.sigma0_px))
+                   "corner noise %.3f px)%s" % (round(100 * LENS_REACH), result.rms_px, result.sigma0_px, repeated))
 

@@ -236,6 +236,16 @@ class FitCheck:
         bad = [(n, c) for n, c in self.cameras.items() if not c.get("passed", True)]
         return sorted(bad, key=lambda nc: bool(nc[1].get("collateral_of")))
 
+    def repeated(self):
+        """The cameras whose images repeat each other's errors (test 5): [(name, images, inflation)],
+        inflation > 1 (the images are worth images / inflation independent ones)."""
+        out = []
+        for n, c in self.cameras.items():
+            f = float(c.get("variance_inflation", 1.0) or 1.0)
+            if f > 1.0:
+                out.append((n, int(c.get("num_images", 0) or 0), f))
+        return out
+
     def sentence(self):
         """The first failing camera in words: its summary and first cause."""
         bad = self.failed()
