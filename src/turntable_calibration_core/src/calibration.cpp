@@ -150,9 +150,7 @@ CalibrationResult calibrateOnce(const std::vector<CameraSetup>& cameras, const s
           : std::vector<Eigen::MatrixXd>();
   if (options.compute_covariance) {
     const double s = R.covariance_sigma_px;
-    Eigen::MatrixXd G = O.G;
-    for (const auto& h : inflation)
-      if (h.size()) G = G.size() ? Eigen::MatrixXd(G + h) : h;
+    const Eigen::MatrixXd G = addTerms(O.G, sumTerms(inflation));
     have_cov = ambientCovariance(*B.problem, B.free_blocks, O.N, O.deficiency, s, &cov_all, G.size() ? &G : nullptr);
     if (!have_cov) R.warnings.push_back("the covariance could not be computed (the problem is too close to singular)");
   }

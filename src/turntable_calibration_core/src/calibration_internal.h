@@ -101,6 +101,10 @@ Observability analyseObservability(BuiltProblem& B, const std::vector<CameraSetu
                                    const std::vector<Observation>& observations,
                                    const std::vector<std::vector<int>>& obs_of_cam, const SolveOptions& options,
                                    CalibrationResult* R);
+/// a + b of covariance terms (G of marginalCovariance / ambientCovariance), an empty matrix being
+/// none; and the sum of a list of them.
+Eigen::MatrixXd addTerms(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b);
+Eigen::MatrixXd sumTerms(const std::vector<Eigen::MatrixXd>& terms);
 /// The images' correlated errors (SolveOptions::image_variance_inflation, fit_check.h test 5) as a
 /// term of the covariance: per placement σ² Σ_c (f_c − 1) N_cp, N_cp the normal matrix of camera
 /// c's residual blocks of placement p, so that σ² N⁻¹ + N⁻¹ (G + Σ_p H_p) N⁻¹ counts each camera's

@@ -180,7 +180,6 @@ void errorCorrelation(const FittedModel::Camera& cam, const std::vector<int>& mi
   std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return angles[mine[a]][0] < angles[mine[b]][0]; });
   const size_t nr = opt.correlation_radii_px.size();
   std::vector<double> cross(nr, 0.0), var(nr, 0.0);
-  std::vector<int> pairs(nr, 0);
   for (size_t x = 0; x < order.size(); ++x) {
     const size_t a = order[x];
     const int i = mine[a];
@@ -206,7 +205,6 @@ void errorCorrelation(const FittedModel::Camera& cam, const std::vector<int>& mi
         if (d_px <= opt.correlation_radii_px[r]) {
           cross[r] += 2.0 * dot;  // (i, j) and (j, i)
           var[r] += 4.0 * sq;
-          ++pairs[r];
         }
     }
   }
@@ -225,7 +223,6 @@ void errorCorrelation(const FittedModel::Camera& cam, const std::vector<int>& mi
   cf->error_correlation = cross[r] / self;
   cf->error_correlation_z = zOf(r);
   cf->error_correlation_radius_px = opt.correlation_radii_px[r];
-  cf->error_correlation_pairs = pairs[r];
   cf->variance_inflation = best >= 0 ? 1.0 + std::max(0.0, cf->error_correlation) : 1.0;
 }
 

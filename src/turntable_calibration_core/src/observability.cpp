@@ -79,28 +79,35 @@ std::string arcsecMm(double rot_rad, double trans_m) {
 
 }  // namespace
 
+Eigen::MatrixXd addTerms(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.size() == 0 ? b : b.size() == 0 ? a : Eigen::MatrixXd(a + b);
+}
+
+Eigen::MatrixXd sumTerms(const std::vector<Eigen::MatrixXd>& terms) {
+  Eigen::MatrixXd sum;
+  for (const auto& t : terms) sum = addTerms(sum, t);
+  return sum;
+}
+
 std::vector<Eigen::MatrixXd> imageInflationTerms(BuiltProblem& B, const std::vector<Observation>& observations,
                                                  const SolveOptions& options, double sigma, int num_placements) {
   const auto& f = options.image_variance_inflation;
   if (std::none_of(f.begin(), f.end(), [](double x) { return x > 1.0; }) || !(sigma > 0)) return {};
-  std::vector<Eigen::MatrixXd> H;
-  for (int p = 0; p < num_placements; ++p) {
-    Eigen::MatrixXd Hp;
-    for (size_t c = 0; c < f.size(); ++c) {
-      if (!(f[c] > 1.0)) continue;
-      std::vector<ceres::ResidualBlockId> ids;
-      for (size_t b = 0; b < B.block_ids.size(); ++b) {
-        const int o = B.block_observation[b];
-        if (o >= 0 && B.block_placement[b] == p && observations[o].camera == static_cast<int>(c))
-          ids.push_back(B.block_ids[b]);
-      }
-      if (ids.empty()) continue;
-      const Eigen::MatrixXd Ncp = normalMatrix(*B.problem, B.free_blocks, ids, options.num_threads);
-      if (Hp.size() == 0) Hp = Eigen::MatrixXd::Zero(Ncp.rows(), Ncp.cols());
-      Hp += (f[c] - 1.0) * sigma * sigma * Ncp;
-    }
-    H.push_back(Hp);
+  // The residual blocks of each inflated camera, per placement.
+  std::vector<std::vector<std::vector<ceres::ResidualBlockId>>> ids(
+      num_placements, std::vector<std::vector<ceres::ResidualBlockId>>(f.size()));
+  for (size_t b = 0; b < B.block_ids.size(); ++b) {
+    const int o = B.block_observation[b], p = B.block_placement[b];
+    if (o < 0 || p < 0 || p >= num_placements) continue;
+    const int c = observations[o].camera;
+    if (c >= 0 && c < static_cast<int>(f.size()) && f[c] > 1.0) ids[p][c].push_back(B.block_ids[b]);
   }
+  std::vector<Eigen::MatrixXd> H(num_placements);
+  for (int p = 0; p < num_placements; ++p)
+    for (size_t c = 0; c < f.size(); ++c)
+      if (!ids[p][c].empty())
+        H[p] = addTerms(H[p], (f[c] - 1.0) * sigma * sigma *
+                                  normalMatrix(*B.problem, B.free_blocks, ids[p][c], options.num_threads));
   return H;
 }
 
@@ -141,13 +148,8 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
   const bool reportable = options.shared_board_pose && deficiency == 0 && nc > 1 && sigma > 0;
 
   // The images' correlated errors (imageInflationTerms): in every sigma below, beside the angles'.
-  Eigen::MatrixXd H;
-  for (const auto& h : inflation)
-    if (h.size()) H = H.size() ? Eigen::MatrixXd(H + h) : h;
-  auto plus = [&](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) -> Eigen::MatrixXd {
-    return a.size() == 0 ? b : b.size() == 0 ? a : Eigen::MatrixXd(a + b);
-  };
-  const Eigen::MatrixXd G = plus(angles.empty() ? Eigen::MatrixXd() : angles.term(), H);
+  const Eigen::MatrixXd H = sumTerms(inflation);
+  const Eigen::MatrixXd G = addTerms(angles.empty() ? Eigen::MatrixXd() : angles.term(), H);
   const Eigen::MatrixXd* Gp = G.size() ? &G : nullptr;
   const Eigen::MatrixXd* Hp = H.size() ? &H : nullptr;
   std::vector<double> rot_all, trans_all;
@@ -187,7 +189,7 @@ void observabilityReport(CalibrationResult& R, const ParameterValues& P, BuiltPr
       std::vector<double> rot_wo, trans_wo;
       const Eigen::MatrixXd H_wo =
           pl < static_cast<int>(inflation.size()) && inflation[pl].size() && H.size() ? Eigen::MatrixXd(H - inflation[pl]) : H;
-      const Eigen::MatrixXd G_wo = plus(angles.empty() ? Eigen::MatrixXd() : angles.term(pl), H_wo);
+      const Eigen::MatrixXd G_wo = addTerms(angles.empty() ? Eigen::MatrixXd() : angles.term(pl), H_wo);
       c2cSigmas(N - Np, drop, &rot_wo, &trans_wo, G_wo.size() ? &G_wo : nullptr);
       pr.c2c_rotation_sigma = rot_all;
       pr.c2c_translation_sigma = trans_all;

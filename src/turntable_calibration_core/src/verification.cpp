@@ -144,8 +144,8 @@ Hypothesis runHypothesis(const StoredCalibration& stored, const std::vector<Plac
   if (sigma > 0 && !inflation.empty()) {
     SolveOptions io = so;
     io.image_variance_inflation = inflation;
-    for (const auto& h : detail::imageInflationTerms(H.B, obs, io, sigma, static_cast<int>(placements.size())))
-      if (h.size()) H.G = H.G.size() ? Eigen::MatrixXd(H.G + h) : h;
+    H.G = detail::addTerms(
+        H.G, detail::sumTerms(detail::imageInflationTerms(H.B, obs, io, sigma, static_cast<int>(placements.size()))));
   }
   return H;
 }

@@ -170,7 +170,6 @@ struct CameraFit {
   double error_correlation = 0.0;
   double error_correlation_z = 0.0;
   double error_correlation_radius_px = 0.0;
-  int error_correlation_pairs = 0;
   double variance_inflation = 1.0;
   std::vector<double> correlation_by_radius, correlation_z_by_radius;  // per FitCheckOptions radius
   // Where test 1 failed: the change of the model that explains it (calibrate(), test 2):
