@@ -19,20 +19,15 @@ import argparse
 import copy
 import os
 
-import numpy as np
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def world_pose(p):
-    """4x4 of a sim world pose {translation, rpy_deg} (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    from scipy.spatial.transform import Rotation
-    T = np.eye(4)
-    r, p_, y = p["rpy_deg"]
-    T[:3, :3] = Rotation.from_euler("ZYX", [y, p_, r], degrees=True).as_matrix()
-    T[:3, 3] = p["translation"]
-    return T
+    """4x4 of a sim world pose {translation, rpy_deg} (the core's poseFromRpy, through the planner)."""
+    from sweep_planner.rig import transform
+    return transform(p["translation"], p["rpy_deg"])
 
 
 def main():
